@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.25)
+project(jolimas VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(JM_ASAN "Build with address and undefined-behaviour sanitizers" OFF)
+add_compile_options(-Wall -Wextra -Werror -Wno-format-truncation)
+add_compile_definitions(_DEFAULT_SOURCE _XOPEN_SOURCE=700)
+if(JM_ASAN)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
+pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
+pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+find_package(OpenMP REQUIRED)
+find_library(M_LIB m REQUIRED)
+
+# Base: status, logging, files, JSON, config, stage runner (no OpenCV, no Ceres).
+add_library(jm_base STATIC
+  pipeline/status.c pipeline/log.c pipeline/config.c pipeline/runner.c
+  io/fs.c io/json.c)
+target_include_directories(jm_base PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(jm_base PUBLIC PkgConfig::JANSSON PkgConfig::INIH PkgConfig::XXHASH ${M_LIB})
+
+add_executable(jolimas pipeline/main.c pipeline/stages.c)
+target_link_libraries(jolimas PRIVATE jm_base)
+
+# Tests: one executable per module, run by ctest.
+enable_testing()
+function(jm_test name)
+  add_executable(${name} tests/${name}.c ${ARGN})
+  target_link_libraries(${name} PRIVATE jm_base PkgConfig::CMOCKA)
+  target_compile_definitions(${name} PRIVATE JM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    JM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  add_test(NAME ${name} COMMAND ${name})
+endfunction()
+jm_test(test_fs)
+jm_test(test_config)
+jm_test(test_runner)
+jm_test(test_cli)
+add_dependencies(test_cli jolimas)

@@ -1,0 +1,54 @@
+/* File-system helpers: atomic writes (temp file in the same folder, then rename), folders. */
+#ifndef JM_FS_H
+#define JM_FS_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+/* An output file being written: data goes to `tmp`, and only jm_atomic_commit makes `path` appear. */
+typedef struct {
+    FILE *f;
+    char path[4096];
+    char tmp[4096];
+} jm_atomic;
+
+/* Opens a temp file beside `path` for writing. On failure sets the message and returns JM_ERR_IO. */
+int jm_atomic_open(jm_atomic *a, const char *path);
+/* Flushes, fsyncs, closes and renames onto the target. On any failure removes the temp file. */
+int jm_atomic_commit(jm_atomic *a);
+/* Closes and removes the temp file (safe to call after a failed commit). */
+void jm_atomic_abort(jm_atomic *a);
+
+/* Writes `len` bytes to `path` atomically. */
+int jm_write_file_atomic(const char *path, const void *data, size_t len);
+
+/* Reads a whole file into a malloc'ed NUL-terminated buffer the caller frees; *len may be NULL. */
+int jm_read_file(const char *path, char **data, size_t *len);
+
+/* Creates a folder and its parents (like mkdir -p). */
+int jm_mkdir_p(const char *path);
+
+/* Removes a file or a folder tree; a missing path is success. */
+int jm_remove_tree(const char *path);
+
+/* Removes leftover temp files (`*.tmp.*` from jm_atomic, `tmp.<pid>*` from OpenEXR) in a folder. */
+int jm_remove_temp_files(const char *dir);
+
+int jm_is_dir(const char *path);
+int jm_is_file(const char *path);
+
+/* snprintf into out (size n) of "a/b"; returns JM_ERR_INPUT if it does not fit. */
+int jm_path_join(char *out, size_t n, const char *a, const char *b);
+
+/* Pointer to the last component of a path (inside `path`). */
+const char *jm_path_base(const char *path);
+
+/* Copies the file name without its extension into out. */
+void jm_path_stem(char *out, size_t n, const char *path);
+
+/* Sorted list of the regular files in dir whose lower-cased extension is in `exts`
+ * (a NULL-terminated list such as {".png", ".jpg", NULL}). The caller frees with jm_free_list. */
+int jm_list_files(const char *dir, const char *const *exts, char ***names, size_t *count);
+void jm_free_list(char **names, size_t count);
+
+#endif

@@ -1,0 +1,44 @@
+#include "json.h"
+
+#include "../pipeline/status.h"
+#include "fs.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+int jm_json_save(const json_t *j, const char *path)
+{
+    char *s = json_dumps(j, JSON_SORT_KEYS | JSON_INDENT(2) | JSON_REAL_PRECISION(17));
+    if (!s) return jm_fail(JM_ERR_NOMEM, "%s: cannot serialise JSON", path);
+    size_t n = strlen(s);
+    s[n] = '\n';
+    int rc = jm_write_file_atomic(path, s, n + 1);
+    free(s);
+    return rc;
+}
+
+int jm_json_load(const char *path, json_t **out)
+{
+    json_error_t e;
+    *out = json_load_file(path, 0, &e);
+    if (!*out) return jm_fail(JM_ERR_INPUT, "%s:%d: %s", path, e.line, e.text);
+    return JM_OK;
+}
+
+json_t *jm_json_darray(const double *v, int n)
+{
+    json_t *a = json_array();
+    for (int i = 0; i < n; i++) json_array_append_new(a, json_real(v[i]));
+    return a;
+}
+
+int jm_json_get_darray(const json_t *a, double *v, int n)
+{
+    if (!json_is_array(a) || (int)json_array_size(a) != n) return -1;
+    for (int i = 0; i < n; i++) {
+        json_t *x = json_array_get(a, (size_t)i);
+        if (!json_is_number(x)) return -1;
+        v[i] = json_number_value(x);
+    }
+    return 0;
+}

@@ -1,0 +1,19 @@
+/* JSON files through jansson: stable (sorted keys, indented), atomic save and checked load. */
+#ifndef JM_JSON_H
+#define JM_JSON_H
+
+#include <jansson.h>
+
+/* Saves `j` to `path` atomically with sorted keys and 2-space indent. Does not take ownership. */
+int jm_json_save(const json_t *j, const char *path);
+
+/* Loads `path`; on failure returns JM_ERR_INPUT with "path:line: reason". The caller owns *out. */
+int jm_json_load(const char *path, json_t **out);
+
+/* Array of n doubles (new reference). */
+json_t *jm_json_darray(const double *v, int n);
+
+/* Reads exactly n numbers from a JSON array into v; returns 0 or -1. */
+int jm_json_get_darray(const json_t *a, double *v, int n);
+
+#endif

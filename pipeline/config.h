@@ -1,0 +1,69 @@
+/* Configuration: every key of every stage, read from INI files (inih) and --set overrides. */
+#ifndef JM_CONFIG_H
+#define JM_CONFIG_H
+
+#include <stddef.h>
+
+#define JM_CFG_STR 256
+
+typedef struct {
+    struct { int threads, seed; } run;
+    struct {
+        int stride, target_count, sharpness_window, max_frames, max_dim;
+        double min_sharpness, duplicate_diff;
+    } frames;
+    struct {
+        char camera_model[JM_CFG_STR], camera_params[JM_CFG_STR], matcher[JM_CFG_STR];
+        int overlap, exhaustive_max, min_registered, max_features, single_thread, use_masks;
+    } sfm;
+    struct {
+        int ransac_iterations, min_inliers;
+        double inlier_threshold;
+    } plane;
+    struct {
+        double value_percentile, value_floor, value_margin, saturation_max, min_core_rise;
+        double min_fit_iou, max_axis_ratio;
+        int min_area, close_px, samples;
+        double max_area_frac;
+    } detect;
+    struct {
+        double ray_tolerance, min_spread_deg, match_iou;
+        int min_views, off_frames, ransac_iterations;
+    } tracks;
+    struct {
+        char fit_frames[JM_CFG_STR], loss[JM_CFG_STR];
+        int refine, max_iterations;
+        double loss_scale;
+    } quadrics;
+    struct {
+        int dilate_px;
+        double soft_falloff;
+    } predict;
+    struct {
+        char formats[JM_CFG_STR];
+        int exr, overlays, cleaned;
+    } export_;
+} jm_config;
+
+/* Sets every key to its documented default (the values in configs/default.ini). */
+void jm_config_init(jm_config *c);
+
+/* Applies an INI file on top of `c`. Unknown sections/keys, bad or out-of-range values and
+ * repeated keys fail with JM_ERR_USAGE and "FILE:LINE: reason"; `c` may then be partly updated. */
+int jm_config_load(jm_config *c, const char *path);
+
+/* Applies one "section.key=value" override (from --set). */
+int jm_config_set(jm_config *c, const char *assignment);
+
+/* Writes the canonical "key = value" lines of one section (or of all, section NULL, with
+ * [section] headers) into buf. Returns the length, or -1 if it does not fit. */
+int jm_config_format(const jm_config *c, const char *section, char *buf, size_t n);
+
+/* Writes the whole effective configuration to `path` atomically. */
+int jm_config_write(const jm_config *c, const char *path);
+
+/* Number of keys, and the section and key name of key i (for tests and docs). */
+size_t jm_config_key_count(void);
+void jm_config_key_name(size_t i, const char **section, const char **key);
+
+#endif

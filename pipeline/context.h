@@ -1,0 +1,25 @@
+/* What every stage of `jolimas run` sees: the workspace, the inputs and the configuration. */
+#ifndef JM_CONTEXT_H
+#define JM_CONTEXT_H
+
+#include "config.h"
+
+typedef struct jm_ctx {
+    char ws[4096];         /* workspace folder (exists) */
+    char input[4096];      /* video file or image folder */
+    char colmap_dir[4096]; /* existing COLMAP model to import, or "" */
+    int input_is_video;
+    jm_config cfg;
+} jm_ctx;
+
+/* Stage entry points (each in its module); 0 or a negative jm_status with the message set. */
+int jm_stage_frames(jm_ctx *ctx);
+int jm_stage_sfm(jm_ctx *ctx);
+int jm_stage_plane(jm_ctx *ctx);
+int jm_stage_detect(jm_ctx *ctx);
+int jm_stage_tracks(jm_ctx *ctx);
+int jm_stage_quadrics(jm_ctx *ctx);
+int jm_stage_predict(jm_ctx *ctx);
+int jm_stage_export(jm_ctx *ctx);
+
+#endif

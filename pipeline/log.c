@@ -1,0 +1,91 @@
+#include "log.h"
+
+#include <stdarg.h>
+#include <time.h>
+#include <unistd.h>
+
+static jm_log_level g_level = JM_LOG_INFO;
+static FILE *g_stream;
+
+void jm_log_set_level(jm_log_level level) { g_level = level; }
+jm_log_level jm_log_get_level(void) { return g_level; }
+void jm_log_set_stream(FILE *f) { g_stream = f; }
+
+static FILE *stream(void) { return g_stream ? g_stream : stderr; }
+
+void jm_log(jm_log_level level, const char *fmt, ...)
+{
+    static const char *prefix[] = {"error: ", "warning: ", "", "debug: "};
+    if (level > g_level) return;
+    FILE *f = stream();
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(f, "jolimas: %s", prefix[level]);
+    vfprintf(f, fmt, ap);
+    fputc('\n', f);
+    va_end(ap);
+}
+
+double jm_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void jm_progress_begin(jm_progress *p, const char *label, long total)
+{
+    p->label = label;
+    p->total = total > 0 ? total : 1;
+    p->done = 0;
+    p->t0 = jm_now();
+    p->last_print = 0;
+    p->tty = isatty(fileno(stream()));
+    p->last_decile = 0;
+}
+
+static void draw(jm_progress *p, int final)
+{
+    double el = jm_now() - p->t0;
+    double eta = p->done > 0 ? el * (double)(p->total - p->done) / (double)p->done : 0;
+    int pct = (int)(100 * p->done / p->total);
+    FILE *f = stream();
+    if (p->tty) {
+        char bar[31];
+        int fill = (int)(30 * p->done / p->total);
+        for (int i = 0; i < 30; i++) bar[i] = i < fill ? '#' : '.';
+        bar[30] = '\0';
+        fprintf(f, "\r%-9s [%s] %3d%% %ld/%ld  %.1fs elapsed, ETA %.1fs%s", p->label, bar, pct,
+                p->done, p->total, el, eta, final ? "\n" : "");
+    } else {
+        fprintf(f, "jolimas: %s: %ld/%ld (%d%%), %.1fs elapsed, ETA %.1fs\n", p->label, p->done,
+                p->total, pct, el, eta);
+    }
+    fflush(f);
+}
+
+void jm_progress_step(jm_progress *p)
+{
+    p->done++;
+    if (g_level < JM_LOG_INFO) return;
+    if (p->tty) {
+        double t = jm_now();
+        if (t - p->last_print > 0.1 || p->done == p->total) {
+            p->last_print = t;
+            draw(p, 0);
+        }
+    } else {
+        int dec = (int)(10 * p->done / p->total);
+        if (dec > p->last_decile && p->done < p->total) {
+            p->last_decile = dec;
+            draw(p, 0);
+        }
+    }
+}
+
+void jm_progress_end(jm_progress *p)
+{
+    if (g_level < JM_LOG_INFO) return;
+    p->done = p->total;
+    draw(p, 1);
+}

@@ -1,0 +1,212 @@
+/* jolimas command-line interface. */
+#include "../io/fs.h"
+#include "context.h"
+#include "log.h"
+#include "stages.h"
+#include "status.h"
+#include "version.h"
+
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+
+static const char *const video_exts[] = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm", NULL};
+
+static void usage_main(FILE *f)
+{
+    fprintf(f,
+            "usage: jolimas <command> [options]\n\n"
+            "commands:\n"
+            "  run INPUT -o WS      the whole pipeline on a video, an image folder, or (--colmap) a model\n"
+            "  detect IMAGE... -o D detect highlights in single images (for tuning)\n"
+            "  predict --model WS IMAGES -o OUT  apply a fitted workspace to new images\n"
+            "  info WS              summary of a workspace\n"
+            "  export WS            re-run the export stage of a workspace\n"
+            "  help [COMMAND]       this text, or a command's options\n\n"
+            "Exit codes: 0 ok, 1 internal error, 2 usage, 3 bad input, 4 COLMAP failure,\n"
+            "5 degenerate geometry, 6 I/O error, 7 not implemented.\n");
+}
+
+static void usage_run(FILE *f)
+{
+    fprintf(f,
+            "usage: jolimas run INPUT -o WS [options]\n\n"
+            "INPUT is a video file or a folder of images (png/jpg/tiff, taken in name order).\n\n"
+            "  -o, --output WS        workspace folder (created)\n"
+            "  -c, --config FILE      INI file applied over configs/default.ini's defaults\n"
+            "      --set S.K=V        override one key (repeatable), e.g. --set detect.min_area=60\n"
+            "      --colmap DIR       use this COLMAP model (cameras/images/points3D) instead of running COLMAP\n"
+            "      --from STAGE       re-run from STAGE on\n"
+            "      --until STAGE      stop after STAGE\n"
+            "      --force            re-run every stage\n"
+            "  -q, --quiet            warnings and errors only\n"
+            "  -v, --verbose          debug messages\n\n"
+            "stages: frames sfm plane detect tracks quadrics predict export\n");
+}
+
+static int parse_level(int quiet, int verbose)
+{
+    if (quiet) jm_log_set_level(JM_LOG_WARN);
+    if (verbose) jm_log_set_level(JM_LOG_DEBUG);
+    return 0;
+}
+
+/* Identity of the inputs for the manifest: path, size and mtime of the video or of each image. */
+static int input_key(const jm_ctx *ctx, char **out)
+{
+    size_t cap = 4096, len = 0;
+    char *k = malloc(cap);
+    if (!k) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    k[0] = '\0';
+#define ADD(...)                                                               \
+    do {                                                                       \
+        int w_ = snprintf(k + len, cap - len, __VA_ARGS__);                    \
+        while (w_ >= 0 && (size_t)w_ >= cap - len) {                           \
+            char *nk_ = realloc(k, cap *= 2);                                  \
+            if (!nk_) { free(k); return jm_fail(JM_ERR_NOMEM, "out of memory"); } \
+            k = nk_;                                                           \
+            w_ = snprintf(k + len, cap - len, __VA_ARGS__);                    \
+        }                                                                      \
+        len += (size_t)w_;                                                     \
+    } while (0)
+    struct stat st;
+    ADD("input=%s\ncolmap=%s\n", ctx->input, ctx->colmap_dir);
+    if (ctx->input_is_video) {
+        stat(ctx->input, &st);
+        ADD("%lld %lld\n", (long long)st.st_size, (long long)st.st_mtime);
+    } else {
+        static const char *const img_exts[] = {".png", ".jpg", ".jpeg", ".tif", ".tiff", NULL};
+        char **names;
+        size_t n;
+        int rc = jm_list_files(ctx->input, img_exts, &names, &n);
+        if (rc) { free(k); return rc; }
+        for (size_t i = 0; i < n; i++) {
+            char p[4096];
+            if (jm_path_join(p, sizeof p, ctx->input, names[i]) == JM_OK && stat(p, &st) == 0)
+                ADD("%s %lld %lld\n", names[i], (long long)st.st_size, (long long)st.st_mtime);
+        }
+        jm_free_list(names, n);
+    }
+#undef ADD
+    *out = k;
+    return JM_OK;
+}
+
+static int has_video_ext(const char *path)
+{
+    const char *dot = strrchr(path, '.');
+    if (!dot) return 0;
+    for (const char *const *e = video_exts; *e; e++)
+        if (!strcasecmp(dot, *e)) return 1;
+    return 0;
+}
+
+static int cmd_run(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"output", required_argument, 0, 'o'}, {"config", required_argument, 0, 'c'},
+        {"set", required_argument, 0, 's'},    {"colmap", required_argument, 0, 'm'},
+        {"from", required_argument, 0, 'f'},   {"until", required_argument, 0, 'u'},
+        {"force", no_argument, 0, 'F'},        {"quiet", no_argument, 0, 'q'},
+        {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
+        {0, 0, 0, 0}};
+    static jm_ctx ctx;
+    memset(&ctx, 0, sizeof ctx);
+    jm_config_init(&ctx.cfg);
+    const char *ws = NULL, *from = NULL, *until = NULL;
+    int force = 0, quiet = 0, verbose = 0, c, rc;
+    const char *sets[256];
+    int nsets = 0;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:c:qvh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': ws = optarg; break;
+        case 'c':
+            if ((rc = jm_config_load(&ctx.cfg, optarg))) return rc;
+            break;
+        case 's':
+            if (nsets == 256) return jm_fail(JM_ERR_USAGE, "too many --set options");
+            sets[nsets++] = optarg;
+            break;
+        case 'm': snprintf(ctx.colmap_dir, sizeof ctx.colmap_dir, "%s", optarg); break;
+        case 'f': from = optarg; break;
+        case 'u': until = optarg; break;
+        case 'F': force = 1; break;
+        case 'q': quiet = 1; break;
+        case 'v': verbose = 1; break;
+        case 'h': usage_run(stdout); return JM_OK;
+        default: usage_run(stderr); return jm_fail(JM_ERR_USAGE, "run: bad option (see jolimas help run)");
+        }
+    }
+    parse_level(quiet, verbose);
+    for (int i = 0; i < nsets; i++)
+        if ((rc = jm_config_set(&ctx.cfg, sets[i]))) return rc;
+    if (optind != argc - 1) return jm_fail(JM_ERR_USAGE, "run: expected one INPUT (see jolimas help run)");
+    if (!ws) return jm_fail(JM_ERR_USAGE, "run: missing -o WS (see jolimas help run)");
+    const char *input = argv[optind];
+    if (jm_is_dir(input)) {
+        ctx.input_is_video = 0;
+    } else if (jm_is_file(input)) {
+        if (!has_video_ext(input))
+            return jm_fail(JM_ERR_INPUT, "%s: not a video (.mp4 .mov .avi .mkv .m4v .webm) or an image folder", input);
+        ctx.input_is_video = 1;
+    } else {
+        return jm_fail(JM_ERR_INPUT, "%s: no such file or folder", input);
+    }
+    if (ctx.colmap_dir[0] && !jm_is_dir(ctx.colmap_dir))
+        return jm_fail(JM_ERR_INPUT, "%s: --colmap: no such folder", ctx.colmap_dir);
+    if (ctx.colmap_dir[0] && ctx.input_is_video)
+        return jm_fail(JM_ERR_USAGE, "--colmap needs INPUT to be the model's image folder, not a video");
+    if (!realpath(input, ctx.input)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", input);
+    if (ctx.colmap_dir[0]) {
+        char tmp[4096];
+        if (!realpath(ctx.colmap_dir, tmp)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", ctx.colmap_dir);
+        memcpy(ctx.colmap_dir, tmp, sizeof tmp);
+    }
+    if ((rc = jm_mkdir_p(ws))) return rc;
+    if (!realpath(ws, ctx.ws)) return jm_fail(JM_ERR_IO, "%s: cannot resolve path", ws);
+    jm_remove_temp_files(ctx.ws);
+
+    char cfg_path[4096], *key = NULL;
+    if ((rc = jm_path_join(cfg_path, sizeof cfg_path, ctx.ws, "config.ini")) ||
+        (rc = jm_config_write(&ctx.cfg, cfg_path)) || (rc = input_key(&ctx, &key)))
+        return rc;
+    jm_runner_opts ro = {ctx.ws, &ctx.cfg, key, from, until, force};
+    rc = jm_runner_run(jm_pipeline_stages, jm_pipeline_stage_count, &ro, &ctx);
+    free(key);
+    if (rc == JM_OK) jm_info("workspace ready: %s", ctx.ws);
+    return rc;
+}
+
+static int cmd_help(int argc, char **argv)
+{
+    if (argc > 1 && !strcmp(argv[1], "run")) usage_run(stdout);
+    else usage_main(stdout);
+    return JM_OK;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage_main(stderr);
+        return jm_exit_code(JM_ERR_USAGE);
+    }
+    const char *cmd = argv[1];
+    int rc;
+    if (!strcmp(cmd, "run")) rc = cmd_run(argc - 1, argv + 1);
+    else if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) rc = cmd_help(argc - 1, argv + 1);
+    else if (!strcmp(cmd, "--version")) {
+        printf("jolimas %s\n", JM_VERSION);
+        rc = JM_OK;
+    } else if (!strcmp(cmd, "detect") || !strcmp(cmd, "predict") || !strcmp(cmd, "info") || !strcmp(cmd, "export"))
+        rc = jm_fail(JM_ERR_NOT_IMPLEMENTED, "%s: command not implemented yet", cmd);
+    else {
+        usage_main(stderr);
+        rc = jm_fail(JM_ERR_USAGE, "unknown command '%s'", cmd);
+    }
+    if (rc) jm_error("%s", jm_last_error());
+    return jm_exit_code(rc);
+}

@@ -1,0 +1,38 @@
+/* Stage runner: runs a table of stages in order over a workspace, recording each in
+ * manifest.json with a hash of its inputs and parameters, skipping stages that are up to date
+ * and resuming at the first unfinished one after a kill. */
+#ifndef JM_RUNNER_H
+#define JM_RUNNER_H
+
+#include "config.h"
+
+#include <stddef.h>
+
+typedef struct {
+    const char *name;
+    const char *section;        /* config section hashed into the stage's key, or NULL */
+    const char *const *outputs; /* workspace-relative files/folders it writes, NULL-terminated;
+                                   the first is always written, the rest may be optional */
+    int (*run)(void *user);     /* returns 0 or a negative jm_status with the message set */
+} jm_stage;
+
+typedef struct {
+    const char *workspace;
+    const jm_config *config;
+    const char *input_key; /* identity of the inputs (paths, sizes, times), hashed into stage 1 */
+    const char *from;      /* re-run from this stage on (NULL: first out-of-date stage) */
+    const char *until;     /* stop after this stage (NULL: last) */
+    int force;             /* re-run every stage from `from` (or the first) on */
+} jm_runner_opts;
+
+/* Index of a stage by name, or -1. */
+int jm_stage_index(const jm_stage *stages, size_t n, const char *name);
+
+/* Runs the stages. A failing stage has its outputs removed, is recorded as failed with its
+ * message, and its status is returned. The workspace folder must exist. */
+int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user);
+
+/* Computes the key of every stage into keys[i] (17 bytes each: 16 hex digits + NUL). */
+void jm_runner_keys(const jm_stage *stages, size_t n, const jm_runner_opts *o, char (*keys)[17]);
+
+#endif

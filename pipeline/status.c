@@ -1,0 +1,48 @@
+#include "status.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+
+static _Thread_local char jm_errbuf[2048];
+
+int jm_fail(int status, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(jm_errbuf, sizeof jm_errbuf, fmt, ap);
+    va_end(ap);
+    return status;
+}
+
+const char *jm_last_error(void) { return jm_errbuf; }
+
+void jm_clear_error(void) { jm_errbuf[0] = '\0'; }
+
+int jm_exit_code(int status)
+{
+    switch (status) {
+    case JM_OK: return 0;
+    case JM_ERR_USAGE: return 2;
+    case JM_ERR_INPUT: return 3;
+    case JM_ERR_COLMAP: return 4;
+    case JM_ERR_GEOMETRY: return 5;
+    case JM_ERR_IO: return 6;
+    case JM_ERR_NOT_IMPLEMENTED: return 7;
+    default: return 1;
+    }
+}
+
+const char *jm_status_name(int status)
+{
+    switch (status) {
+    case JM_OK: return "ok";
+    case JM_ERR_USAGE: return "usage error";
+    case JM_ERR_INPUT: return "bad input";
+    case JM_ERR_COLMAP: return "COLMAP failure";
+    case JM_ERR_GEOMETRY: return "degenerate geometry";
+    case JM_ERR_IO: return "I/O error";
+    case JM_ERR_NOT_IMPLEMENTED: return "not implemented";
+    case JM_ERR_NOMEM: return "out of memory";
+    default: return "internal error";
+    }
+}

@@ -1,0 +1,34 @@
+/* Status codes and the thread-local error message shared by every jolimas module. */
+#ifndef JM_STATUS_H
+#define JM_STATUS_H
+
+/* Every fallible jolimas call returns 0 on success or one of these negative codes. */
+typedef enum {
+    JM_OK = 0,
+    JM_ERR_USAGE = -1,       /* bad command line or config value */
+    JM_ERR_INPUT = -2,       /* unreadable or invalid input file */
+    JM_ERR_COLMAP = -3,      /* colmap missing, failed, or produced no usable model */
+    JM_ERR_GEOMETRY = -4,    /* degenerate geometry: no plane, no light, no ellipse */
+    JM_ERR_IO = -5,          /* cannot write the workspace */
+    JM_ERR_NOT_IMPLEMENTED = -6,
+    JM_ERR_NOMEM = -7,
+    JM_ERR_INTERNAL = -8
+} jm_status;
+
+/* Sets the thread-local message (printf format) and returns status, so callers write
+ * `return jm_fail(JM_ERR_INPUT, "%s: frame %d: ...", path, i);`. */
+int jm_fail(int status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* The last message set on this thread (never NULL; empty when none). Owned by the library. */
+const char *jm_last_error(void);
+
+/* Clears the thread-local message. */
+void jm_clear_error(void);
+
+/* Process exit code documented in README.md for a status (0 for JM_OK). */
+int jm_exit_code(int status);
+
+/* Short name of a status, e.g. "bad input". Static string. */
+const char *jm_status_name(int status);
+
+#endif

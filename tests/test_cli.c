@@ -1,0 +1,100 @@
+/* Runs the real jolimas executable: exit codes and one-line messages for usage and bad input. */
+#include "testutil.h"
+
+#include "io/fs.h"
+
+#include <sys/wait.h>
+
+#define JM_EXE JM_BINARY_DIR "/jolimas"
+
+static char tmp[256];
+static char err[8192];
+
+/* Runs "jolimas ARGS", returns its exit code; stderr lands in err. */
+static int jm_run(const char *args)
+{
+    char cmd[4096], ep[512];
+    snprintf(ep, sizeof ep, "%s/stderr.txt", tmp);
+    snprintf(cmd, sizeof cmd, "%s %s >/dev/null 2>%s", JM_EXE, args, ep);
+    int st = system(cmd);
+    FILE *f = fopen(ep, "r");
+    size_t n = f ? fread(err, 1, sizeof err - 1, f) : 0;
+    err[n] = '\0';
+    if (f) fclose(f);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static int setup(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(tmp, sizeof tmp);
+    return 0;
+}
+
+static int teardown(void **s)
+{
+    (void)s;
+    jm_remove_tree(tmp);
+    return 0;
+}
+
+static void test_usage_errors(void **s)
+{
+    (void)s;
+    char a[1024];
+    assert_int_equal(jm_run("bogus"), 2);
+    assert_non_null(strstr(err, "jolimas: error: unknown command 'bogus'\n"));
+    snprintf(a, sizeof a, "run %s", tmp);
+    assert_int_equal(jm_run(a), 2);
+    assert_string_equal(err, "jolimas: error: run: missing -o WS (see jolimas help run)\n");
+    snprintf(a, sizeof a, "run %s -o %s/ws --set detect.nokey=1", tmp, tmp);
+    assert_int_equal(jm_run(a), 2);
+    assert_string_equal(err, "jolimas: error: --set detect.nokey=1: unknown key 'detect.nokey'\n");
+    snprintf(a, sizeof a, "run %s -o %s/ws --from nostage", tmp, tmp);
+    assert_int_equal(jm_run(a), 2);
+    assert_string_equal(err, "jolimas: error: --from nostage: unknown stage\n");
+    assert_int_equal(jm_run("help run"), 0);
+}
+
+static void test_bad_config_file(void **s)
+{
+    (void)s;
+    char a[1024], ini[512], want[1024];
+    snprintf(ini, sizeof ini, "%s/my.ini", tmp);
+    jm_test_write(ini, "[frames]\nstride = 2\ntarget = 5\n");
+    snprintf(a, sizeof a, "run %s -o %s/ws -c %s", tmp, tmp, ini);
+    assert_int_equal(jm_run(a), 2);
+    snprintf(want, sizeof want, "jolimas: error: %s:3: unknown key 'frames.target'\n", ini);
+    assert_string_equal(err, want);
+}
+
+static void test_bad_input_leaves_no_workspace(void **s)
+{
+    (void)s;
+    char a[1024], want[1024], ws[512];
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    snprintf(a, sizeof a, "run %s/missing.mp4 -o %s", tmp, ws);
+    assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s/missing.mp4: no such file or folder\n", tmp);
+    assert_string_equal(err, want);
+    assert_false(jm_is_dir(ws));
+    char txt[512];
+    snprintf(txt, sizeof txt, "%s/notes.txt", tmp);
+    jm_test_write(txt, "x");
+    snprintf(a, sizeof a, "run %s -o %s", txt, ws);
+    assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want,
+             "jolimas: error: %s: not a video (.mp4 .mov .avi .mkv .m4v .webm) or an image folder\n", txt);
+    assert_string_equal(err, want);
+    assert_false(jm_is_dir(ws));
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_usage_errors, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_bad_config_file, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_bad_input_leaves_no_workspace, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,188 @@
+#include "testutil.h"
+
+#include "io/fs.h"
+#include "pipeline/config.h"
+#include "pipeline/status.h"
+
+static char tmp[256];
+static char path[512];
+
+static int setup(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(path, sizeof path, "%s/c.ini", tmp);
+    return 0;
+}
+
+static int teardown(void **s)
+{
+    (void)s;
+    jm_remove_tree(tmp);
+    return 0;
+}
+
+static void formatted(const jm_config *c, char *buf, size_t n) { assert_true(jm_config_format(c, NULL, buf, n) > 0); }
+
+/* configs/default.ini names every key, with exactly the built-in default. */
+static void test_default_ini_matches_builtin(void **s)
+{
+    (void)s;
+    static char a[65536], b[65536];
+    jm_config def, fromfile;
+    jm_config_init(&def);
+    memset(&fromfile, 0x5a, sizeof fromfile); /* garbage: every key must be overwritten */
+    for (size_t i = 0; i < sizeof fromfile.sfm.camera_params; i++) fromfile.sfm.camera_params[i] = 'x';
+    fromfile.sfm.camera_params[sizeof fromfile.sfm.camera_params - 1] = 0;
+    assert_int_equal(jm_config_load(&fromfile, JM_SOURCE_DIR "/configs/default.ini"), 0);
+    formatted(&def, a, sizeof a);
+    formatted(&fromfile, b, sizeof b);
+    assert_string_equal(a, b);
+
+    char *text;
+    assert_int_equal(jm_read_file(JM_SOURCE_DIR "/configs/default.ini", &text, NULL), 0);
+    for (size_t i = 0; i < jm_config_key_count(); i++) {
+        const char *sec, *key;
+        jm_config_key_name(i, &sec, &key);
+        char hs[64], hk[80];
+        snprintf(hs, sizeof hs, "\n[%s]\n", sec);
+        snprintf(hk, sizeof hk, "\n%s =", key);
+        const char *ps = strstr(text, hs);
+        if (!ps) fail_msg("default.ini lacks section [%s]", sec);
+        const char *pk = strstr(ps, hk), *next = strstr(ps + 1, "\n[");
+        if (!pk || (next && pk > next)) fail_msg("default.ini lacks %s.%s", sec, key);
+        /* the key is documented by a comment line just above it */
+        const char *prev = pk; /* pk is the newline ending the line above the key */
+        while (prev > text && prev[-1] != '\n') prev--;
+        if (prev[0] != ';') fail_msg("%s.%s has no comment line above it", sec, key);
+    }
+    free(text);
+}
+
+static void test_presets_load(void **s)
+{
+    (void)s;
+    jm_config c;
+    jm_config_init(&c);
+    assert_int_equal(jm_config_load(&c, JM_SOURCE_DIR "/configs/fast.ini"), 0);
+    assert_int_equal(c.frames.target_count, 30);
+    assert_int_equal(c.quadrics.refine, 0);
+    jm_config_init(&c);
+    assert_int_equal(jm_config_load(&c, JM_SOURCE_DIR "/configs/quality.ini"), 0);
+    assert_int_equal(c.frames.target_count, 120);
+    assert_int_equal(c.plane.ransac_iterations, 10000);
+}
+
+static void test_good_file_values(void **s)
+{
+    (void)s;
+    jm_config c;
+    jm_config_init(&c);
+    jm_test_write(path, "; comment\n# other comment\n[detect]\nmin_area = 120\nsaturation_max=70.5 ; inline\n"
+                        "[sfm]\ncamera_model = OPENCV\nuse_masks = yes\ncamera_params = 500,320,240,0\n");
+    assert_int_equal(jm_config_load(&c, path), 0);
+    assert_int_equal(c.detect.min_area, 120);
+    assert_near(c.detect.saturation_max, 70.5, 0);
+    assert_string_equal(c.sfm.camera_model, "OPENCV");
+    assert_int_equal(c.sfm.use_masks, 1);
+    assert_string_equal(c.sfm.camera_params, "500,320,240,0");
+    assert_int_equal(c.plane.min_inliers, 30); /* untouched keys keep defaults */
+}
+
+/* Each bad file gives JM_ERR_USAGE and exactly "FILE:LINE: reason". */
+static void expect_error(const char *text, const char *reason)
+{
+    jm_config c;
+    jm_config_init(&c);
+    jm_test_write(path, text);
+    assert_int_equal(jm_config_load(&c, path), JM_ERR_USAGE);
+    char want[1024];
+    snprintf(want, sizeof want, "%s:%s", path, reason);
+    assert_string_equal(jm_last_error(), want);
+}
+
+static void test_bad_files(void **s)
+{
+    (void)s;
+    expect_error("[detect]\nmin_area = 10\nfoo = 1\n", "3: unknown key 'detect.foo'");
+    expect_error("[detect]\n\nmin_area = -3\n", "3: detect.min_area = -3 is out of range [1, 100000000]");
+    expect_error("[detect]\nsaturation_max = abc\n", "2: detect.saturation_max = 'abc' is not a number");
+    expect_error("[detect]\nmin_area = 1.5\n", "2: detect.min_area = '1.5' is not an integer");
+    expect_error("[detect]\nsaturation_max = nan\n", "2: detect.saturation_max = 'nan' is not a number");
+    expect_error("[detector]\nmin_area = 10\n", "2: unknown section [detector]");
+    expect_error("min_area = 10\n", "1: key 'min_area' outside a [section]");
+    expect_error("[sfm]\ncamera_model = FISHEYE\n",
+                 "2: sfm.camera_model = 'FISHEYE' is not one of SIMPLE_PINHOLE|PINHOLE|SIMPLE_RADIAL|RADIAL|OPENCV");
+    expect_error("[sfm]\nuse_masks = maybe\n", "2: sfm.use_masks = 'maybe' is not a boolean (true/false)");
+    expect_error("[detect]\nmin_area = 10\n  20\n",
+                 "3: key 'detect.min_area' given twice (an indented line continues the previous value)");
+    expect_error("[detect]\nmin_area = 10\nmin_area = 11\n",
+                 "3: key 'detect.min_area' given twice (an indented line continues the previous value)");
+    expect_error("[detect]\nthis line has no equals sign\n", "2: syntax error (expected 'key = value' or '[section]')");
+    expect_error("[detect]\nsaturation_max = 300\n", "2: detect.saturation_max = 300 is out of range [0, 255]");
+    /* '#' is not an inline comment in inih: the value is taken whole and rejected */
+    expect_error("[detect]\nmin_area = 10 # ten\n", "2: detect.min_area = '10 # ten' is not an integer");
+}
+
+static void test_missing_file(void **s)
+{
+    (void)s;
+    jm_config c;
+    jm_config_init(&c);
+    assert_int_equal(jm_config_load(&c, "/nonexistent/x.ini"), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "/nonexistent/x.ini: cannot open config file");
+}
+
+static void test_set_overrides(void **s)
+{
+    (void)s;
+    jm_config c;
+    jm_config_init(&c);
+    assert_int_equal(jm_config_set(&c, "tracks.min_views=5"), 0);
+    assert_int_equal(c.tracks.min_views, 5);
+    assert_int_equal(jm_config_set(&c, "quadrics.fit_frames=1-21,25"), 0);
+    assert_string_equal(c.quadrics.fit_frames, "1-21,25");
+    assert_int_equal(jm_config_set(&c, "tracks.nope=5"), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "--set tracks.nope=5: unknown key 'tracks.nope'");
+    assert_int_equal(jm_config_set(&c, "min_views=5"), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "--set min_views=5: expected section.key=value");
+    assert_int_equal(jm_config_set(&c, "tracks.min_views=2"), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "--set tracks.min_views=2: tracks.min_views = 2 is out of range [3, 1000000]");
+}
+
+/* The effective config written to a workspace reads back to the same configuration. */
+static void test_write_roundtrip(void **s)
+{
+    (void)s;
+    static char a[65536], b[65536];
+    jm_config c, d;
+    jm_config_init(&c);
+    jm_config_set(&c, "detect.saturation_max=71.123456789012345");
+    jm_config_set(&c, "sfm.camera_params=1,2,3");
+    jm_config_set(&c, "export.exr=false");
+    assert_int_equal(jm_config_write(&c, path), 0);
+    jm_config_init(&d);
+    assert_int_equal(jm_config_load(&d, path), 0);
+    formatted(&c, a, sizeof a);
+    formatted(&d, b, sizeof b);
+    assert_string_equal(a, b);
+    assert_true(d.detect.saturation_max == 71.123456789012345);
+    /* per-section text, used for stage hashes, holds only that section */
+    int n = jm_config_format(&c, "predict", a, sizeof a);
+    assert_int_equal(n, (int)strlen("dilate_px = 0\nsoft_falloff = 0.5\n"));
+    assert_string_equal(a, "dilate_px = 0\nsoft_falloff = 0.5\n");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_default_ini_matches_builtin, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_presets_load, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_good_file_values, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_bad_files, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_missing_file, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_set_overrides, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_write_roundtrip, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,199 @@
+#include "testutil.h"
+
+#include "io/fs.h"
+#include "io/json.h"
+#include "pipeline/status.h"
+
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+static char tmp[256];
+
+static int count_entries(const char *dir)
+{
+    char **names;
+    size_t n;
+    static const char *const any[] = {".txt", ".json", ".png", NULL};
+    assert_int_equal(jm_list_files(dir, any, &names, &n), 0);
+    jm_free_list(names, n);
+    return (int)n;
+}
+
+static void test_atomic_write_roundtrip(void **s)
+{
+    (void)s;
+    char path[512];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(path, sizeof path, "%s/a.txt", tmp);
+    assert_int_equal(jm_write_file_atomic(path, "hello\0world", 11), 0);
+    char *data;
+    size_t len;
+    assert_int_equal(jm_read_file(path, &data, &len), 0);
+    assert_int_equal(len, 11);
+    assert_memory_equal(data, "hello\0world", 11);
+    free(data);
+    /* Overwrite replaces the whole file, and no temp file is left behind. */
+    assert_int_equal(jm_write_file_atomic(path, "x", 1), 0);
+    assert_int_equal(jm_read_file(path, &data, &len), 0);
+    assert_int_equal(len, 1);
+    free(data);
+    assert_int_equal(count_entries(tmp), 1);
+    jm_remove_tree(tmp);
+}
+
+static void test_atomic_abort_leaves_nothing(void **s)
+{
+    (void)s;
+    char path[512];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(path, sizeof path, "%s/b.txt", tmp);
+    jm_atomic a;
+    assert_int_equal(jm_atomic_open(&a, path), 0);
+    fputs("partial", a.f);
+    jm_atomic_abort(&a);
+    assert_false(jm_is_file(path));
+    assert_int_equal(count_entries(tmp), 0);
+    jm_remove_tree(tmp);
+}
+
+static void test_killed_writer_leaves_no_target(void **s)
+{
+    (void)s;
+    char path[512];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(path, sizeof path, "%s/c.json", tmp);
+    pid_t pid = fork();
+    if (pid == 0) {
+        jm_atomic a;
+        if (jm_atomic_open(&a, path)) _exit(1);
+        fputs("{\"partial\":", a.f);
+        fflush(a.f);
+        raise(SIGKILL);
+        _exit(2);
+    }
+    int st;
+    waitpid(pid, &st, 0);
+    assert_true(WIFSIGNALED(st));
+    assert_false(jm_is_file(path));
+    /* the temp file is there until the workspace is cleaned */
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "ls -A %s | grep -q '^c\\.json\\.tmp\\.'", tmp);
+    assert_int_equal(system(cmd), 0);
+    assert_int_equal(jm_remove_temp_files(tmp), 0);
+    snprintf(cmd, sizeof cmd, "test -z \"$(ls -A %s)\"", tmp);
+    assert_int_equal(system(cmd), 0);
+    jm_remove_tree(tmp);
+}
+
+static void test_write_into_missing_folder_fails(void **s)
+{
+    (void)s;
+    int rc = jm_write_file_atomic("/nonexistent-jm/dir/x.txt", "a", 1);
+    assert_int_equal(rc, JM_ERR_IO);
+    assert_string_equal(jm_last_error(), "/nonexistent-jm/dir/x.txt: cannot create file: No such file or directory");
+}
+
+static void test_mkdir_remove_tree(void **s)
+{
+    (void)s;
+    char path[512], f[600];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(path, sizeof path, "%s/x/y/z", tmp);
+    assert_int_equal(jm_mkdir_p(path), 0);
+    assert_true(jm_is_dir(path));
+    assert_int_equal(jm_mkdir_p(path), 0); /* idempotent */
+    snprintf(f, sizeof f, "%s/file.txt", path);
+    jm_test_write(f, "1");
+    assert_int_equal(jm_mkdir_p(f), JM_ERR_IO); /* a file is in the way */
+    snprintf(path, sizeof path, "%s/x", tmp);
+    assert_int_equal(jm_remove_tree(path), 0);
+    assert_false(jm_is_dir(path));
+    assert_int_equal(jm_remove_tree(path), 0); /* missing is fine */
+    jm_remove_tree(tmp);
+}
+
+static void test_list_files_sorted_filtered(void **s)
+{
+    (void)s;
+    char p[600];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    const char *files[] = {"b.PNG", "a.png", "c.jpg", "notes.txt", ".hidden.png", "z10.png", "z9.png"};
+    for (size_t i = 0; i < sizeof files / sizeof *files; i++) {
+        snprintf(p, sizeof p, "%s/%s", tmp, files[i]);
+        jm_test_write(p, "x");
+    }
+    snprintf(p, sizeof p, "%s/dir.png", tmp);
+    mkdir(p, 0755);
+    static const char *const exts[] = {".png", ".jpg", NULL};
+    char **names;
+    size_t n;
+    assert_int_equal(jm_list_files(tmp, exts, &names, &n), 0);
+    assert_int_equal(n, 5);
+    const char *want[] = {"a.png", "b.PNG", "c.jpg", "z10.png", "z9.png"};
+    for (size_t i = 0; i < n; i++) assert_string_equal(names[i], want[i]);
+    jm_free_list(names, n);
+    jm_remove_tree(tmp);
+}
+
+static void test_path_helpers(void **s)
+{
+    (void)s;
+    char out[64];
+    assert_int_equal(jm_path_join(out, sizeof out, "a/", "b"), 0);
+    assert_string_equal(out, "a/b");
+    assert_int_equal(jm_path_join(out, sizeof out, "a", "b.png"), 0);
+    assert_string_equal(out, "a/b.png");
+    assert_int_equal(jm_path_join(out, 4, "abc", "def"), JM_ERR_INPUT);
+    assert_string_equal(jm_path_base("/x/y/frame_0001.png"), "frame_0001.png");
+    jm_path_stem(out, sizeof out, "/x/y/frame_0001.png");
+    assert_string_equal(out, "frame_0001");
+    jm_path_stem(out, sizeof out, "a.b.tiff");
+    assert_string_equal(out, "a.b");
+}
+
+static void test_json_roundtrip_exact(void **s)
+{
+    (void)s;
+    char path[512];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(path, sizeof path, "%s/j.json", tmp);
+    double v[3] = {0.1, 1.0 / 3.0, -2.5e-300};
+    json_t *j = json_object();
+    json_object_set_new(j, "z", jm_json_darray(v, 3));
+    json_object_set_new(j, "a", json_string("first"));
+    assert_int_equal(jm_json_save(j, path), 0);
+    json_decref(j);
+    char *text;
+    assert_int_equal(jm_read_file(path, &text, NULL), 0);
+    assert_true(strstr(text, "\"a\"") < strstr(text, "\"z\"")); /* sorted keys */
+    free(text);
+    assert_int_equal(jm_json_load(path, &j), 0);
+    double w[3];
+    assert_int_equal(jm_json_get_darray(json_object_get(j, "z"), w, 3), 0);
+    for (int i = 0; i < 3; i++) assert_true(v[i] == w[i]); /* bit-exact */
+    assert_int_equal(jm_json_get_darray(json_object_get(j, "z"), w, 2), -1);
+    json_decref(j);
+    jm_test_write(path, "{\n  \"a\": [1,\n}\n");
+    assert_int_equal(jm_json_load(path, &j), JM_ERR_INPUT);
+    char want[600];
+    snprintf(want, sizeof want, "%s:3:", path);
+    assert_true(strncmp(jm_last_error(), want, strlen(want)) == 0);
+    jm_remove_tree(tmp);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_atomic_write_roundtrip),
+        cmocka_unit_test(test_atomic_abort_leaves_nothing),
+        cmocka_unit_test(test_killed_writer_leaves_no_target),
+        cmocka_unit_test(test_write_into_missing_folder_fails),
+        cmocka_unit_test(test_mkdir_remove_tree),
+        cmocka_unit_test(test_list_files_sorted_filtered),
+        cmocka_unit_test(test_path_helpers),
+        cmocka_unit_test(test_json_roundtrip_exact),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

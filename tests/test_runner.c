@@ -1,0 +1,236 @@
+#include "testutil.h"
+
+#include "io/fs.h"
+#include "io/json.h"
+#include "pipeline/runner.h"
+#include "pipeline/status.h"
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+/* Three fake stages a -> b -> c. Each writes its output file; b can fail or kill the process
+ * half-way through writing. */
+typedef struct {
+    const char *ws;
+    int runs[3];
+    int fail_b, kill_b;
+    int b_saw_stale; /* b found a partial output of an earlier run when it started */
+} fake;
+
+static fake F;
+static char ws[256];
+
+static int write_out(int i, const char *name)
+{
+    char p[512];
+    snprintf(p, sizeof p, "%s/%s", F.ws, name);
+    F.runs[i]++;
+    return jm_write_file_atomic(p, name, strlen(name));
+}
+
+static int run_a(void *u) { (void)u; return write_out(0, "a.txt"); }
+static int run_c(void *u) { (void)u; return write_out(2, "c.txt"); }
+static int run_b(void *u)
+{
+    (void)u;
+    char p[512];
+    snprintf(p, sizeof p, "%s/bdir", F.ws);
+    if (jm_is_dir(p)) F.b_saw_stale = 1;
+    jm_mkdir_p(p);
+    snprintf(p, sizeof p, "%s/bdir/part1", F.ws);
+    jm_write_file_atomic(p, "1", 1);
+    if (F.kill_b) raise(SIGKILL);
+    if (F.fail_b) return jm_fail(JM_ERR_INPUT, "b.in: frame 7: broken");
+    return write_out(1, "b.txt");
+}
+
+static const char *const oa[] = {"a.txt", NULL}, *const ob[] = {"b.txt", "bdir", NULL}, *const oc[] = {"c.txt", NULL};
+static const jm_stage STAGES[] = {{"a", "frames", oa, run_a}, {"b", "detect", ob, run_b}, {"c", "predict", oc, run_c}};
+
+static jm_config cfg;
+
+static int go(const char *from, const char *until, int force, const char *input)
+{
+    jm_runner_opts o = {ws, &cfg, input ? input : "input-v1", from, until, force};
+    return jm_runner_run(STAGES, 3, &o, NULL);
+}
+
+static void reset_counts(void) { memset(F.runs, 0, sizeof F.runs); }
+
+static void expect_runs(int a, int b, int c)
+{
+    if (F.runs[0] != a || F.runs[1] != b || F.runs[2] != c)
+        fail_msg("runs a=%d b=%d c=%d, expected %d %d %d", F.runs[0], F.runs[1], F.runs[2], a, b, c);
+    reset_counts();
+}
+
+static const char *stage_field(const char *stage, const char *field)
+{
+    static char out[256];
+    char p[512];
+    json_t *m;
+    snprintf(p, sizeof p, "%s/manifest.json", ws);
+    if (jm_json_load(p, &m)) return NULL;
+    const char *v = json_string_value(json_object_get(json_object_get(json_object_get(m, "stages"), stage), field));
+    snprintf(out, sizeof out, "%s", v ? v : "(none)");
+    json_decref(m);
+    return out;
+}
+
+static int setup(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(ws, sizeof ws);
+    memset(&F, 0, sizeof F);
+    F.ws = ws;
+    jm_config_init(&cfg);
+    return 0;
+}
+
+static int teardown(void **s)
+{
+    (void)s;
+    jm_remove_tree(ws);
+    return 0;
+}
+
+static void test_runs_then_skips(void **s)
+{
+    (void)s;
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(1, 1, 1);
+    assert_string_equal(stage_field("b", "status"), "done");
+    assert_int_equal(strlen(stage_field("b", "hash")), 16);
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(0, 0, 0);
+}
+
+static void test_param_change_invalidates_downstream(void **s)
+{
+    (void)s;
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(1, 1, 1);
+    char h_a[32], h_b[32];
+    snprintf(h_a, sizeof h_a, "%s", stage_field("a", "hash"));
+    snprintf(h_b, sizeof h_b, "%s", stage_field("b", "hash"));
+    /* a parameter of b's section: b and c run again, a does not */
+    assert_int_equal(jm_config_set(&cfg, "detect.min_area=77"), 0);
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(0, 1, 1);
+    assert_string_equal(stage_field("a", "hash"), h_a);
+    assert_string_not_equal(stage_field("b", "hash"), h_b);
+    /* a parameter of another stage's section does not touch b */
+    assert_int_equal(jm_config_set(&cfg, "plane.min_inliers=99"), 0);
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(0, 0, 0);
+    /* changing it back is a change too */
+    assert_int_equal(jm_config_set(&cfg, "detect.min_area=40"), 0);
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(0, 1, 1);
+    assert_string_equal(stage_field("b", "hash"), h_b);
+    /* new input: everything */
+    assert_int_equal(go(NULL, NULL, 0, "input-v2"), 0);
+    expect_runs(1, 1, 1);
+}
+
+static void test_from_until_force(void **s)
+{
+    (void)s;
+    assert_int_equal(go(NULL, "b", 0, NULL), 0);
+    expect_runs(1, 1, 0);
+    assert_string_equal(stage_field("c", "status"), "(none)");
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(0, 0, 1);
+    assert_int_equal(go("b", NULL, 0, NULL), 0);
+    expect_runs(0, 1, 1);
+    assert_int_equal(go(NULL, NULL, 1, NULL), 0);
+    expect_runs(1, 1, 1);
+    assert_int_equal(go("c", "a", 0, NULL), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "--until a comes before --from c");
+    assert_int_equal(go("zz", NULL, 0, NULL), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "--from zz: unknown stage");
+    expect_runs(0, 0, 0);
+}
+
+static void test_missing_output_reruns(void **s)
+{
+    (void)s;
+    char p[512];
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(1, 1, 1);
+    snprintf(p, sizeof p, "%s/b.txt", ws);
+    unlink(p);
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(0, 1, 1);
+}
+
+static void test_failure_removes_outputs_and_resumes(void **s)
+{
+    (void)s;
+    char p[512];
+    F.fail_b = 1;
+    assert_int_equal(go(NULL, NULL, 0, NULL), JM_ERR_INPUT);
+    assert_string_equal(jm_last_error(), "b.in: frame 7: broken");
+    assert_string_equal(stage_field("b", "status"), "failed");
+    assert_string_equal(stage_field("b", "error"), "b.in: frame 7: broken");
+    snprintf(p, sizeof p, "%s/bdir", ws);
+    assert_false(jm_is_dir(p)); /* no partial output */
+    expect_runs(1, 0, 0);
+    F.fail_b = 0;
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(0, 1, 1);
+}
+
+/* A real SIGKILL in the middle of stage b: the next run skips a, cleans b's partial output,
+ * re-runs b and goes on with c. */
+static void test_kill_mid_stage_resumes(void **s)
+{
+    (void)s;
+    pid_t pid = fork();
+    if (pid == 0) {
+        F.kill_b = 1;
+        go(NULL, NULL, 0, NULL);
+        _exit(0);
+    }
+    int st;
+    waitpid(pid, &st, 0);
+    assert_true(WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL);
+    assert_string_equal(stage_field("a", "status"), "done");
+    assert_string_equal(stage_field("b", "status"), "running");
+    char p[512];
+    snprintf(p, sizeof p, "%s/bdir/part1", ws);
+    assert_true(jm_is_file(p)); /* the killed run left a partial output */
+    F.b_saw_stale = 0;
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(0, 1, 1);
+    assert_int_equal(F.b_saw_stale, 0);
+    assert_string_equal(stage_field("b", "status"), "done");
+    assert_string_equal(stage_field("c", "status"), "done");
+}
+
+static void test_corrupt_manifest_reruns_all(void **s)
+{
+    (void)s;
+    char p[512];
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(1, 1, 1);
+    snprintf(p, sizeof p, "%s/manifest.json", ws);
+    jm_test_write(p, "{ truncated");
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(1, 1, 1);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_runs_then_skips, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_param_change_invalidates_downstream, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_from_until_force, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_missing_output_reruns, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_failure_removes_outputs_and_resumes, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_kill_mid_stage_resumes, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_corrupt_manifest_reruns_all, setup, teardown),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
