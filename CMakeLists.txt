@@ -34,20 +34,37 @@ add_library(jm_base STATIC
 target_include_directories(jm_base PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(jm_base PUBLIC PkgConfig::JANSSON PkgConfig::INIH PkgConfig::XXHASH ${M_LIB})
 
-add_executable(jolimas pipeline/main.c pipeline/stages.c)
-target_link_libraries(jolimas PRIVATE jm_base)
+# Math: cameras, COLMAP models, plane, conics, quadrics (no OpenCV: fast, valgrind-clean tests).
+add_library(jm_math STATIC
+  pipeline/rng.c sfm/camera.c sfm/colmap_model.c sfm/plane.c)
+target_link_libraries(jm_math PUBLIC jm_base PkgConfig::LAPACKE)
+
+# The only code that sees OpenCV.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio photo)
+add_library(jm_cv STATIC io/cv.cpp)
+target_include_directories(jm_cv PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(jm_cv PUBLIC jm_base ${OpenCV_LIBS})
+
+# Stages and the CLI.
+add_library(jm_pipeline STATIC
+  pipeline/stages.c pipeline/workspace.c pipeline/frames.c pipeline/stage_sfm.c sfm/colmap_run.c)
+target_compile_definitions(jm_pipeline PRIVATE JM_HAVE_FRAMES JM_HAVE_SFM JM_HAVE_PLANE)
+target_link_libraries(jm_pipeline PUBLIC jm_math jm_cv OpenMP::OpenMP_C)
+
+add_executable(jolimas pipeline/main.c)
+target_link_libraries(jolimas PRIVATE jm_pipeline)
 
 # Tests: one executable per module, run by ctest.
 enable_testing()
-function(jm_test name)
+function(jm_test name lib)
   add_executable(${name} tests/${name}.c ${ARGN})
-  target_link_libraries(${name} PRIVATE jm_base PkgConfig::CMOCKA)
+  target_link_libraries(${name} PRIVATE ${lib} PkgConfig::CMOCKA)
   target_compile_definitions(${name} PRIVATE JM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     JM_BINARY_DIR="${CMAKE_BINARY_DIR}")
   add_test(NAME ${name} COMMAND ${name})
 endfunction()
-jm_test(test_fs)
-jm_test(test_config)
-jm_test(test_runner)
-jm_test(test_cli)
+jm_test(test_fs jm_base)
+jm_test(test_config jm_base)
+jm_test(test_runner jm_base)
+jm_test(test_cli jm_base)
 add_dependencies(test_cli jolimas)

@@ -1,0 +1,305 @@
+// The OpenCV shim: the only file that includes OpenCV.
+#include "cv.h"
+
+extern "C" {
+#include "../io/fs.h"
+#include "../pipeline/status.h"
+}
+
+#include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#define GUARD(what, ...)                                                              \
+    try {                                                                             \
+        __VA_ARGS__                                                                   \
+    } catch (const cv::Exception &e) {                                                \
+        return jm_fail(JM_ERR_INPUT, "%s: OpenCV: %s", what, e.err.c_str());          \
+    } catch (const std::bad_alloc &) {                                                \
+        return jm_fail(JM_ERR_NOMEM, "%s: out of memory", what);                      \
+    } catch (...) {                                                                   \
+        return jm_fail(JM_ERR_INTERNAL, "%s: unexpected C++ exception", what);        \
+    }
+
+static cv::Mat wrap(const jm_image *img)
+{
+    return cv::Mat(img->height, img->width, CV_8UC(img->channels), img->data, img->stride);
+}
+
+static int from_mat(const cv::Mat &m, jm_image *out)
+{
+    int rc = jm_image_alloc(out, m.cols, m.rows, m.channels());
+    if (rc) return rc;
+    for (int y = 0; y < m.rows; y++) memcpy(out->data + (size_t)y * out->stride, m.ptr(y), (size_t)m.cols * m.channels());
+    return JM_OK;
+}
+
+extern "C" {
+
+int jm_image_alloc(jm_image *img, int width, int height, int channels)
+{
+    memset(img, 0, sizeof *img);
+    if (width <= 0 || height <= 0 || (channels != 1 && channels != 3))
+        return jm_fail(JM_ERR_INTERNAL, "bad image size %dx%dx%d", width, height, channels);
+    img->stride = (size_t)width * (size_t)channels;
+    img->data = (unsigned char *)calloc((size_t)height, img->stride);
+    if (!img->data) return jm_fail(JM_ERR_NOMEM, "out of memory for a %dx%d image", width, height);
+    img->width = width;
+    img->height = height;
+    img->channels = channels;
+    return JM_OK;
+}
+
+void jm_image_free(jm_image *img)
+{
+    if (!img) return;
+    free(img->data);
+    memset(img, 0, sizeof *img);
+}
+
+void jm_cv_quiet(void) { cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT); }
+
+/* Reads width/height from PNG and JPEG headers; other formats report 0 (checked after decoding). */
+static int header_size(const char *path, int *w, int *h)
+{
+    *w = *h = 0;
+    FILE *f = fopen(path, "rb");
+    if (!f) return jm_fail(JM_ERR_INPUT, "%s: cannot open: %s", path, strerror(errno));
+    unsigned char b[32];
+    size_t n = fread(b, 1, sizeof b, f);
+    int rc = JM_OK;
+    if (n == 0) {
+        rc = jm_fail(JM_ERR_INPUT, "%s: empty file", path);
+    } else if (n >= 24 && !memcmp(b, "\x89PNG\r\n\x1a\n", 8)) {
+        *w = (int)((unsigned)b[16] << 24 | (unsigned)b[17] << 16 | (unsigned)b[18] << 8 | b[19]);
+        *h = (int)((unsigned)b[20] << 24 | (unsigned)b[21] << 16 | (unsigned)b[22] << 8 | b[23]);
+        if (*w <= 0 || *h <= 0) rc = jm_fail(JM_ERR_INPUT, "%s: PNG header declares a bad size", path);
+    } else if (n >= 4 && b[0] == 0xFF && b[1] == 0xD8) {
+        fseek(f, 2, SEEK_SET);
+        for (;;) {
+            int c = fgetc(f);
+            while (c == 0xFF) c = fgetc(f);
+            if (c == EOF) break;
+            int hi = fgetc(f), lo = fgetc(f);
+            if (hi == EOF || lo == EOF) break;
+            long len = hi << 8 | lo;
+            if ((c >= 0xC0 && c <= 0xCF) && c != 0xC4 && c != 0xC8 && c != 0xCC) {
+                unsigned char s[5];
+                if (fread(s, 1, 5, f) == 5) {
+                    *h = s[1] << 8 | s[2];
+                    *w = s[3] << 8 | s[4];
+                }
+                break;
+            }
+            if (len < 2 || fseek(f, len - 2, SEEK_CUR) != 0) break;
+        }
+    }
+    fclose(f);
+    return rc;
+}
+
+int jm_image_size(const char *path, int *width, int *height)
+{
+    int rc = header_size(path, width, height);
+    if (rc || (*width > 0 && *height > 0)) return rc;
+    jm_image img;
+    if ((rc = jm_image_read(path, 1, 0, &img))) return rc;
+    *width = img.width;
+    *height = img.height;
+    jm_image_free(&img);
+    return JM_OK;
+}
+
+int jm_image_read(const char *path, int channels, int max_dim, jm_image *out)
+{
+    memset(out, 0, sizeof *out);
+    int w, h, rc = header_size(path, &w, &h);
+    if (rc) return rc;
+    if (max_dim > 0 && (w > max_dim || h > max_dim))
+        return jm_fail(JM_ERR_INPUT, "%s: image is %dx%d, larger than frames.max_dim = %d", path, w, h, max_dim);
+    GUARD(path, {
+        int flags = cv::IMREAD_IGNORE_ORIENTATION | (channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
+        cv::Mat m = cv::imread(path, flags);
+        if (m.empty()) return jm_fail(JM_ERR_INPUT, "%s: cannot decode image (corrupt or unsupported format)", path);
+        if (max_dim > 0 && (m.cols > max_dim || m.rows > max_dim))
+            return jm_fail(JM_ERR_INPUT, "%s: image is %dx%d, larger than frames.max_dim = %d", path, m.cols, m.rows, max_dim);
+        return from_mat(m, out);
+    })
+}
+
+int jm_image_write(const char *path, const jm_image *img)
+{
+    GUARD(path, {
+        const char *dot = strrchr(path, '.');
+        std::string ext = dot ? dot : ".png";
+        std::vector<int> params;
+        if (ext == ".jpg" || ext == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, 90};
+        else params = {cv::IMWRITE_PNG_COMPRESSION, 3};
+        std::vector<uchar> buf;
+        if (!cv::imencode(ext, wrap(img), buf, params))
+            return jm_fail(JM_ERR_IO, "%s: cannot encode image", path);
+        return jm_write_file_atomic(path, buf.data(), buf.size());
+    })
+}
+
+struct jm_video {
+    cv::VideoCapture cap;
+    char path[4096];
+};
+
+int jm_video_open(const char *path, jm_video **v, jm_video_info *info)
+{
+    *v = nullptr;
+    memset(info, 0, sizeof *info);
+    GUARD(path, {
+        jm_video *vid = new jm_video();
+        snprintf(vid->path, sizeof vid->path, "%s", path);
+        if (!vid->cap.open(path, cv::CAP_FFMPEG)) {
+            delete vid;
+            return jm_fail(JM_ERR_INPUT, "%s: cannot open video (corrupt, empty or unsupported codec)", path);
+        }
+        vid->cap.set(cv::CAP_PROP_ORIENTATION_AUTO, 1);
+        info->fps = vid->cap.get(cv::CAP_PROP_FPS);
+        info->frame_count = (long)vid->cap.get(cv::CAP_PROP_FRAME_COUNT);
+        info->rotation = (int)vid->cap.get(cv::CAP_PROP_ORIENTATION_META);
+        int w = (int)vid->cap.get(cv::CAP_PROP_FRAME_WIDTH), h = (int)vid->cap.get(cv::CAP_PROP_FRAME_HEIGHT);
+        if (info->rotation == 90 || info->rotation == 270 || info->rotation == -90) std::swap(w, h);
+        info->width = w;
+        info->height = h;
+        *v = vid;
+        return JM_OK;
+    })
+}
+
+int jm_video_read(jm_video *v, jm_image *frame)
+{
+    memset(frame, 0, sizeof *frame);
+    GUARD(v->path, {
+        cv::Mat m;
+        if (!v->cap.read(m) || m.empty()) return 0;
+        if (m.type() != CV_8UC3) return jm_fail(JM_ERR_INPUT, "%s: unsupported frame type", v->path);
+        int rc = from_mat(m, frame);
+        return rc ? rc : 1;
+    })
+}
+
+void jm_video_close(jm_video *v) { delete v; }
+
+int jm_cv_sharpness(const jm_image *img, double *out)
+{
+    GUARD("sharpness", {
+        cv::Mat g, lap;
+        if (img->channels == 3) cv::cvtColor(wrap(img), g, cv::COLOR_BGR2GRAY);
+        else g = wrap(img);
+        cv::Laplacian(g, lap, CV_64F);
+        cv::Scalar mu, sd;
+        cv::meanStdDev(lap, mu, sd);
+        *out = sd[0] * sd[0];
+        return JM_OK;
+    })
+}
+
+int jm_cv_hsv(const jm_image *bgr, jm_image *hsv)
+{
+    GUARD("hsv", {
+        cv::Mat m;
+        cv::cvtColor(wrap(bgr), m, cv::COLOR_BGR2HSV);
+        return from_mat(m, hsv);
+    })
+}
+
+static int morph(jm_image *mask, int radius, int op)
+{
+    if (radius <= 0) return JM_OK;
+    GUARD("morphology", {
+        cv::Mat k = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
+        cv::Mat m = wrap(mask);
+        cv::morphologyEx(m, m, op, k, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+        return JM_OK;
+    })
+}
+
+int jm_cv_close(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_CLOSE); }
+int jm_cv_dilate(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_DILATE); }
+
+int jm_cv_components(const jm_image *mask, int **labels, int *count)
+{
+    *labels = nullptr;
+    GUARD("components", {
+        cv::Mat lab;
+        int n = cv::connectedComponents(wrap(mask), lab, 8, CV_32S);
+        int *out = (int *)malloc((size_t)mask->width * mask->height * sizeof(int));
+        if (!out) return jm_fail(JM_ERR_NOMEM, "out of memory");
+        for (int y = 0; y < mask->height; y++) memcpy(out + (size_t)y * mask->width, lab.ptr<int>(y), mask->width * sizeof(int));
+        *labels = out;
+        *count = n;
+        return JM_OK;
+    })
+}
+
+int jm_cv_outer_contour(const int *labels, int width, int height, int label, int x0, int y0, int w, int h,
+                        int hull, double **pts, int *npts)
+{
+    *pts = nullptr;
+    *npts = 0;
+    (void)height;
+    GUARD("contour", {
+        cv::Mat m(h + 2, w + 2, CV_8U, cv::Scalar(0));
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++)
+                if (labels[(size_t)(y0 + y) * width + x0 + x] == label) m.at<uchar>(y + 1, x + 1) = 255;
+        std::vector<std::vector<cv::Point>> cs;
+        cv::findContours(m, cs, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+        if (cs.empty()) return JM_OK;
+        size_t best = 0;
+        for (size_t i = 1; i < cs.size(); i++)
+            if (cs[i].size() > cs[best].size()) best = i;
+        std::vector<cv::Point> c = cs[best];
+        if (hull) {
+            std::vector<cv::Point> hc;
+            cv::convexHull(c, hc);
+            c = hc;
+        }
+        double *out = (double *)malloc(2 * c.size() * sizeof(double));
+        if (!out) return jm_fail(JM_ERR_NOMEM, "out of memory");
+        for (size_t i = 0; i < c.size(); i++) {
+            out[2 * i] = c[i].x - 1 + x0 + 0.5;
+            out[2 * i + 1] = c[i].y - 1 + y0 + 0.5;
+        }
+        *pts = out;
+        *npts = (int)c.size();
+        return JM_OK;
+    })
+}
+
+int jm_cv_inpaint(const jm_image *bgr, const jm_image *mask, double radius, jm_image *out)
+{
+    GUARD("inpaint", {
+        cv::Mat r;
+        cv::inpaint(wrap(bgr), wrap(mask), r, radius, cv::INPAINT_TELEA);
+        return from_mat(r, out);
+    })
+}
+
+int jm_cv_draw_ellipse(jm_image *bgr, double cx, double cy, double a, double b, double angle,
+                       unsigned char r, unsigned char g, unsigned char bl, int thickness)
+{
+    GUARD("draw", {
+        cv::Mat m = wrap(bgr);
+        cv::RotatedRect rr(cv::Point2f((float)(cx - 0.5), (float)(cy - 0.5)), cv::Size2f((float)(2 * a), (float)(2 * b)),
+                           (float)(angle * 180.0 / CV_PI));
+        cv::ellipse(m, rr, cv::Scalar(bl, g, r), thickness, cv::LINE_AA);
+        return JM_OK;
+    })
+}
+
+} // extern "C"

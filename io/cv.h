@@ -1,0 +1,82 @@
+/* C interface to the few OpenCV calls jolimas needs. Only io/cv.cpp includes OpenCV.
+ * Every call returns 0 or a negative jm_status with the thread-local message set. */
+#ifndef JM_CV_H
+#define JM_CV_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* An 8-bit image, BGR (3 channels) or grey (1), rows `stride` bytes apart. `data` is malloc'ed
+ * by whoever created the image and released with jm_image_free. */
+typedef struct {
+    int width, height, channels;
+    size_t stride;
+    unsigned char *data;
+} jm_image;
+
+/* Allocates a zeroed image (stride = width*channels). */
+int jm_image_alloc(jm_image *img, int width, int height, int channels);
+void jm_image_free(jm_image *img);
+
+/* Reads an image file ignoring EXIF orientation (as COLMAP does); channels 1 or 3. Images larger
+ * than max_dim in either direction are rejected before decoding (0 = no limit). */
+int jm_image_read(const char *path, int channels, int max_dim, jm_image *out);
+
+/* Width and height from the file header without decoding the pixels. */
+int jm_image_size(const char *path, int *width, int *height);
+
+/* Writes PNG (or JPEG for .jpg) atomically (encoded in memory, temp file, rename). */
+int jm_image_write(const char *path, const jm_image *img);
+
+/* Video decoding through the FFMPEG backend. Frames come out upright (rotation metadata applied). */
+typedef struct jm_video jm_video;
+typedef struct {
+    int width, height;  /* of the decoded (rotated) frames */
+    double fps;
+    long frame_count;   /* from the container; may be approximate */
+    int rotation;       /* degrees from the metadata */
+} jm_video_info;
+
+int jm_video_open(const char *path, jm_video **v, jm_video_info *info);
+/* Reads the next frame into *frame (allocated by the shim). Returns 1 for a frame, 0 at the end. */
+int jm_video_read(jm_video *v, jm_image *frame);
+void jm_video_close(jm_video *v);
+
+/* Variance of the Laplacian of the grey image (sharpness). */
+int jm_cv_sharpness(const jm_image *img, double *out);
+
+/* BGR -> HSV (OpenCV ranges: H 0-179, S and V 0-255), 3 channels. */
+int jm_cv_hsv(const jm_image *bgr, jm_image *hsv);
+
+/* In-place morphological closing of a 0/255 mask with an elliptic kernel of this radius. */
+int jm_cv_close(jm_image *mask, int radius);
+/* In-place dilation of a 0/255 mask by `radius` pixels (elliptic kernel). */
+int jm_cv_dilate(jm_image *mask, int radius);
+
+/* 8-connected components of a 0/255 mask: labels (int32 per pixel, 0 = background, row-major
+ * width*height, malloc'ed) and the number of labels including background. */
+int jm_cv_components(const jm_image *mask, int **labels, int *count);
+
+/* Outer boundary of the pixels with label `label` in `labels` (bounding box x0,y0,w,h), as
+ * COLMAP-convention points (OpenCV coordinates + 0.5); with hull != 0 its convex hull.
+ * *pts is malloc'ed: 2 doubles per point. */
+int jm_cv_outer_contour(const int *labels, int width, int height, int label, int x0, int y0, int w, int h,
+                        int hull, double **pts, int *npts);
+
+/* Fills masked (nonzero) pixels of a BGR image by Telea inpainting with this radius. */
+int jm_cv_inpaint(const jm_image *bgr, const jm_image *mask, double radius, jm_image *out);
+
+/* Draws an ellipse outline (COLMAP-convention centre, semi-axes, angle in radians) in place. */
+int jm_cv_draw_ellipse(jm_image *bgr, double cx, double cy, double a, double b, double angle,
+                       unsigned char r, unsigned char g, unsigned char bl, int thickness);
+
+/* Quiets OpenCV's own logging (called once by main). */
+void jm_cv_quiet(void);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,235 @@
+#include "frames.h"
+
+#include "../io/cv.h"
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "context.h"
+#include "log.h"
+#include "status.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define TW 64
+#define TH 48
+
+static int cmp_dbl(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+size_t jm_frames_select(size_t n, const double *sharp, const unsigned char *thumbs, int tw, int th,
+                        const jm_frames_opts *o, unsigned char *keep)
+{
+    memset(keep, 0, n);
+    if (!n) return 0;
+    size_t stride = o->stride > 0 ? (size_t)o->stride : (size_t)fmax(1.0, floor((double)n / o->target_count));
+    /* candidates: sharpest frame of each window */
+    size_t *cand = malloc((n / stride + 1) * sizeof *cand), nc = 0;
+    for (size_t s = 0; s < n; s += stride) {
+        size_t best = s;
+        for (size_t i = s; i < s + stride && i < n; i++)
+            if (sharp[i] > sharp[best]) best = i;
+        cand[nc++] = best;
+    }
+    double *nb = malloc((2 * (size_t)o->sharpness_window + 1) * sizeof *nb);
+    size_t kept = 0;
+    const unsigned char *last = NULL;
+    for (size_t c = 0; c < nc; c++) {
+        size_t i = cand[c];
+        if (o->sharpness_window > 0) {
+            size_t m = 0;
+            for (long k = (long)c - o->sharpness_window; k <= (long)c + o->sharpness_window; k++)
+                if (k >= 0 && k < (long)nc && k != (long)c) nb[m++] = sharp[cand[k]];
+            if (m) {
+                qsort(nb, m, sizeof *nb, cmp_dbl);
+                double med = m % 2 ? nb[m / 2] : 0.5 * (nb[m / 2 - 1] + nb[m / 2]);
+                if (sharp[i] < o->min_sharpness * med) continue;
+            }
+        }
+        const unsigned char *t = thumbs + i * (size_t)tw * th;
+        if (last) {
+            double diff = 0;
+            for (int k = 0; k < tw * th; k++) diff += abs((int)t[k] - (int)last[k]);
+            if (diff / (tw * th) < o->duplicate_diff) continue;
+        }
+        keep[i] = 1;
+        last = t;
+        kept++;
+    }
+    free(nb);
+    free(cand);
+    return kept;
+}
+
+static void thumbnail(const jm_image *f, unsigned char *out)
+{
+    for (int y = 0; y < TH; y++)
+        for (int x = 0; x < TW; x++) {
+            int x0 = x * f->width / TW, x1 = (x + 1) * f->width / TW, y0 = y * f->height / TH, y1 = (y + 1) * f->height / TH;
+            long s = 0, c = 0;
+            for (int yy = y0; yy < y1; yy++)
+                for (int xx = x0; xx < x1; xx++) {
+                    const unsigned char *p = f->data + (size_t)yy * f->stride + (size_t)xx * f->channels;
+                    s += f->channels == 3 ? (p[0] + 2 * p[1] + p[2]) / 4 : p[0];
+                    c++;
+                }
+            out[y * TW + x] = (unsigned char)(c ? s / c : 0);
+        }
+}
+
+static const char *const IMG_EXTS[] = {".png", ".jpg", ".jpeg", ".tif", ".tiff", NULL};
+
+static int frames_from_folder(jm_ctx *ctx, const char *imgdir, json_t *frames)
+{
+    char **names;
+    size_t n;
+    int rc = jm_list_files(ctx->input, IMG_EXTS, &names, &n);
+    if (rc) return rc;
+    if (n == 0) {
+        jm_free_list(names, n);
+        return jm_fail(JM_ERR_INPUT, "%s: no images (png, jpg, tiff) in the folder", ctx->input);
+    }
+    if (n < 3 || n > (size_t)ctx->cfg.frames.max_frames) {
+        jm_free_list(names, n);
+        return jm_fail(JM_ERR_INPUT, "%s: %zu images; jolimas needs 3 to frames.max_frames = %d", ctx->input, n,
+                       ctx->cfg.frames.max_frames);
+    }
+    int w0 = 0, h0 = 0;
+    jm_progress pr;
+    jm_progress_begin(&pr, "frames", (long)n);
+    for (size_t i = 0; i < n && rc == JM_OK; i++) {
+        char src[4096], dst[4096];
+        if ((rc = jm_path_join(src, sizeof src, ctx->input, names[i])) || (rc = jm_path_join(dst, sizeof dst, imgdir, names[i])))
+            break;
+        if (strchr(names[i], ' ')) {
+            rc = jm_fail(JM_ERR_INPUT, "%s: image names with spaces break COLMAP's text models; rename it", src);
+            break;
+        }
+        jm_image img;
+        if ((rc = jm_image_read(src, 3, ctx->cfg.frames.max_dim, &img))) break;
+        if (i == 0) w0 = img.width, h0 = img.height;
+        else if (img.width != w0 || img.height != h0)
+            rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu is %dx%d but the first image is %dx%d (one camera needs one size)",
+                         src, i + 1, img.width, img.height, w0, h0);
+        jm_image_free(&img);
+        if (rc) break;
+        if (symlink(src, dst) != 0) {
+            rc = jm_fail(JM_ERR_IO, "%s: cannot link to %s", dst, src);
+            break;
+        }
+        json_t *f = json_object();
+        json_object_set_new(f, "name", json_string(names[i]));
+        json_object_set_new(f, "source", json_string(src));
+        json_object_set_new(f, "source_index", json_integer((json_int_t)i));
+        json_array_append_new(frames, f);
+        jm_progress_step(&pr);
+    }
+    jm_progress_end(&pr);
+    jm_free_list(names, n);
+    return rc;
+}
+
+static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, json_t *root)
+{
+    jm_video *v;
+    jm_video_info info;
+    int rc = jm_video_open(ctx->input, &v, &info);
+    if (rc) return rc;
+    if (info.width > ctx->cfg.frames.max_dim || info.height > ctx->cfg.frames.max_dim) {
+        jm_video_close(v);
+        return jm_fail(JM_ERR_INPUT, "%s: video is %dx%d, larger than frames.max_dim = %d", ctx->input, info.width,
+                       info.height, ctx->cfg.frames.max_dim);
+    }
+    /* pass 1: sharpness and thumbnails of every frame */
+    size_t cap = 256, n = 0;
+    double *sharp = malloc(cap * sizeof *sharp);
+    unsigned char *thumbs = malloc(cap * TW * TH);
+    jm_image f;
+    int r = 0;
+    while (sharp && thumbs && (r = jm_video_read(v, &f)) == 1) {
+        if (n == (size_t)ctx->cfg.frames.max_frames * 100) {
+            jm_image_free(&f);
+            rc = jm_fail(JM_ERR_INPUT, "%s: more than %zu video frames", ctx->input, n);
+            break;
+        }
+        if (n == cap) {
+            cap *= 2;
+            double *ns = realloc(sharp, cap * sizeof *sharp);
+            unsigned char *nt = realloc(thumbs, cap * TW * TH);
+            if (ns) sharp = ns;
+            if (nt) thumbs = nt;
+            if (!ns || !nt) { jm_image_free(&f); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); break; }
+        }
+        jm_cv_sharpness(&f, &sharp[n]);
+        thumbnail(&f, thumbs + n * TW * TH);
+        jm_image_free(&f);
+        n++;
+        if (n % 100 == 0) jm_debug("frames: decoded %zu", n);
+    }
+    if (!rc && r < 0) rc = r;
+    jm_video_close(v);
+    if (!rc && n < 3) rc = jm_fail(JM_ERR_INPUT, "%s: the video has %zu decodable frames, jolimas needs at least 3", ctx->input, n);
+    unsigned char *keep = rc ? NULL : malloc(n);
+    if (!rc && !keep) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    size_t kept = 0;
+    if (!rc) {
+        jm_frames_opts o = {ctx->cfg.frames.stride, ctx->cfg.frames.target_count, ctx->cfg.frames.sharpness_window,
+                            ctx->cfg.frames.min_sharpness, ctx->cfg.frames.duplicate_diff};
+        kept = jm_frames_select(n, sharp, thumbs, TW, TH, &o, keep);
+        jm_info("frames: %zu of %zu video frames chosen", kept, n);
+        if (kept < 3) rc = jm_fail(JM_ERR_INPUT, "%s: only %zu distinct sharp frames (need 3)", ctx->input, kept);
+    }
+    /* pass 2: write the chosen frames */
+    if (!rc && (rc = jm_video_open(ctx->input, &v, &info)) == JM_OK) {
+        jm_progress pr;
+        jm_progress_begin(&pr, "frames", (long)kept);
+        size_t out = 0;
+        for (size_t i = 0; i < n && rc == JM_OK; i++) {
+            if ((r = jm_video_read(v, &f)) != 1) {
+                rc = r < 0 ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
+                break;
+            }
+            if (keep[i]) {
+                char name[64], path[4096];
+                snprintf(name, sizeof name, "frame_%06zu.png", ++out);
+                if (!(rc = jm_path_join(path, sizeof path, imgdir, name))) rc = jm_image_write(path, &f);
+                json_t *fr = json_object();
+                json_object_set_new(fr, "name", json_string(name));
+                json_object_set_new(fr, "source_index", json_integer((json_int_t)i));
+                json_object_set_new(fr, "time", json_real(info.fps > 0 ? (double)i / info.fps : 0));
+                json_object_set_new(fr, "sharpness", json_real(sharp[i]));
+                json_array_append_new(frames, fr);
+                jm_progress_step(&pr);
+            }
+            jm_image_free(&f);
+        }
+        jm_progress_end(&pr);
+        jm_video_close(v);
+    }
+    json_object_set_new(root, "fps", json_real(info.fps));
+    json_object_set_new(root, "video_frames", json_integer((json_int_t)n));
+    json_object_set_new(root, "rotation", json_integer(info.rotation));
+    free(sharp);
+    free(thumbs);
+    free(keep);
+    return rc;
+}
+
+int jm_stage_frames(jm_ctx *ctx)
+{
+    char imgdir[4096], fj[4096];
+    int rc;
+    if ((rc = jm_path_join(imgdir, sizeof imgdir, ctx->ws, "images")) || (rc = jm_mkdir_p(imgdir))) return rc;
+    json_t *root = json_object(), *frames = json_array();
+    json_object_set_new(root, "source", json_string(ctx->input));
+    json_object_set_new(root, "kind", json_string(ctx->input_is_video ? "video" : "images"));
+    rc = ctx->input_is_video ? frames_from_video(ctx, imgdir, frames, root) : frames_from_folder(ctx, imgdir, frames);
+    json_object_set_new(root, "frames", frames);
+    if (!rc && !(rc = jm_path_join(fj, sizeof fj, ctx->ws, "frames.json"))) rc = jm_json_save(root, fj);
+    json_decref(root);
+    return rc;
+}

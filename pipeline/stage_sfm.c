@@ -1,0 +1,180 @@
+/* Stages sfm (COLMAP or an imported model) and plane (dominant plane of the points). */
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "../sfm/colmap_run.h"
+#include "../sfm/plane.h"
+#include "context.h"
+#include "log.h"
+#include "status.h"
+#include "workspace.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* An imported model folder may hold the model itself or COLMAP's numbered sub-models. */
+static int read_import(const char *dir, jm_colmap_model *m)
+{
+    char sub[4200];
+    snprintf(sub, sizeof sub, "%s/cameras.bin", dir);
+    int direct = jm_is_file(sub);
+    snprintf(sub, sizeof sub, "%s/cameras.txt", dir);
+    direct |= jm_is_file(sub);
+    if (direct) return jm_colmap_read(dir, m);
+    memset(m, 0, sizeof *m);
+    int found = 0;
+    for (int i = 0; i < 100; i++) {
+        snprintf(sub, sizeof sub, "%s/%d", dir, i);
+        if (!jm_is_dir(sub)) continue;
+        jm_colmap_model t;
+        int rc = jm_colmap_read(sub, &t);
+        if (rc) { jm_colmap_free(m); return rc; }
+        found = 1;
+        if (t.nimages > m->nimages) { jm_colmap_free(m); *m = t; }
+        else jm_colmap_free(&t);
+    }
+    return found ? JM_OK : jm_colmap_read(dir, m); /* reports what is missing */
+}
+
+int jm_stage_sfm(jm_ctx *ctx)
+{
+    char **names;
+    size_t n;
+    int rc = jm_ws_frames(ctx->ws, &names, &n);
+    if (rc) return rc;
+    char sfm[4096], sparse[4096], imgs[4096], db[4200], models[4200], log[4200];
+    jm_ws_path(sfm, sizeof sfm, ctx->ws, "sfm");
+    jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse");
+    jm_ws_path(imgs, sizeof imgs, ctx->ws, "images");
+    snprintf(db, sizeof db, "%s/database.db", sfm);
+    snprintf(models, sizeof models, "%s/models", sfm);
+    snprintf(log, sizeof log, "%s/colmap.log", sfm);
+    jm_colmap_model m;
+    if ((rc = jm_mkdir_p(sfm)) || (rc = jm_mkdir_p(sparse))) goto out;
+    if (ctx->colmap_dir[0]) {
+        if ((rc = read_import(ctx->colmap_dir, &m))) goto out;
+        jm_info("sfm: imported %s (%zu images, %zu points)", ctx->colmap_dir, m.nimages, m.npoints);
+    } else {
+        const jm_config *c = &ctx->cfg;
+        /* auto: video frames are ordered (sequential); small unordered sets are matched exhaustively */
+        int exhaustive = !strcmp(c->sfm.matcher, "exhaustive") ||
+                         (!strcmp(c->sfm.matcher, "auto") && !ctx->input_is_video && n <= (size_t)c->sfm.exhaustive_max);
+        char masks[4200];
+        snprintf(masks, sizeof masks, "%s/masks", sfm);
+        jm_colmap_job job = {db, imgs, (c->sfm.use_masks && jm_is_dir(masks)) ? masks : NULL, models, log,
+                             c->sfm.camera_model, c->sfm.camera_params, exhaustive, c->sfm.overlap,
+                             c->sfm.max_features, c->run.threads, c->sfm.single_thread, c->run.seed, 3};
+        if ((rc = jm_colmap_reconstruct(&job, &m))) goto out;
+    }
+    size_t registered = 0;
+    json_t *missing = json_array();
+    for (size_t i = 0; i < n; i++) {
+        if (jm_colmap_image_by_name(&m, names[i])) registered++;
+        else json_array_append_new(missing, json_string(names[i]));
+    }
+    if (registered < (size_t)ctx->cfg.sfm.min_registered || registered < 3) {
+        json_decref(missing);
+        jm_colmap_free(&m);
+        rc = jm_fail(ctx->colmap_dir[0] ? JM_ERR_INPUT : JM_ERR_COLMAP,
+                     "sfm: only %zu of %zu frames are registered in the model (need %d); see %s", registered, n,
+                     ctx->cfg.sfm.min_registered, ctx->colmap_dir[0] ? ctx->colmap_dir : log);
+        goto out;
+    }
+    if (registered < n) jm_warn("sfm: %zu of %zu frames not registered; their masks will be empty", n - registered, n);
+    rc = jm_colmap_write_binary(sparse, &m);
+    json_t *sum = json_object();
+    json_object_set_new(sum, "frames", json_integer((json_int_t)n));
+    json_object_set_new(sum, "registered", json_integer((json_int_t)registered));
+    json_object_set_new(sum, "points", json_integer((json_int_t)m.npoints));
+    json_object_set_new(sum, "unregistered", missing);
+    json_object_set_new(sum, "imported", json_string(ctx->colmap_dir));
+    if (!rc) {
+        char p[4200];
+        snprintf(p, sizeof p, "%s/summary.json", sfm);
+        rc = jm_json_save(sum, p);
+    }
+    json_decref(sum);
+    jm_info("sfm: %zu/%zu frames registered, %zu points", registered, n, m.npoints);
+    jm_colmap_free(&m);
+out:
+    jm_free_list(names, n);
+    return rc;
+}
+
+static int cmp_dbl(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+int jm_stage_plane(jm_ctx *ctx)
+{
+    char sparse[4096], out[4096];
+    jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse");
+    jm_ws_path(out, sizeof out, ctx->ws, "plane.json");
+    jm_colmap_model m;
+    int rc = jm_colmap_read(sparse, &m);
+    if (rc) return rc;
+    double *pts = malloc((m.npoints ? m.npoints : 1) * 3 * sizeof(double));
+    double *cams = malloc((m.nimages ? m.nimages : 1) * 3 * sizeof(double));
+    double *dist = malloc((m.npoints ? m.npoints : 1) * sizeof(double));
+    if (!pts || !cams || !dist) {
+        rc = jm_fail(JM_ERR_NOMEM, "plane: out of memory");
+        goto out;
+    }
+    for (size_t i = 0; i < m.npoints; i++) memcpy(pts + 3 * i, m.points[i].xyz, 3 * sizeof(double));
+    for (size_t i = 0; i < m.nimages; i++) jm_colmap_image_center(&m.images[i], cams + 3 * i);
+    /* scale: median distance from the points to the mean camera centre */
+    double cc[3] = {0, 0, 0};
+    for (size_t i = 0; i < m.nimages; i++)
+        for (int j = 0; j < 3; j++) cc[j] += cams[3 * i + j] / (double)m.nimages;
+    for (size_t i = 0; i < m.npoints; i++) {
+        double d2 = 0;
+        for (int j = 0; j < 3; j++) d2 += (pts[3 * i + j] - cc[j]) * (pts[3 * i + j] - cc[j]);
+        dist[i] = sqrt(d2);
+    }
+    qsort(dist, m.npoints, sizeof *dist, cmp_dbl);
+    double scale = m.npoints ? dist[m.npoints / 2] : 1;
+    jm_plane_opts o;
+    jm_plane_opts_init(&o);
+    o.iterations = ctx->cfg.plane.ransac_iterations;
+    o.threshold = ctx->cfg.plane.inlier_threshold * scale;
+    o.min_inliers = (size_t)ctx->cfg.plane.min_inliers;
+    o.seed = (unsigned long long)ctx->cfg.run.seed;
+    jm_plane pl;
+    if ((rc = jm_plane_fit(pts, m.npoints, cams, m.nimages, &o, &pl, NULL))) {
+        rc = jm_fail(rc, "%s: %s", sparse, jm_last_error());
+        goto out;
+    }
+    json_t *j = json_object();
+    json_object_set_new(j, "normal", jm_json_darray(pl.n, 3));
+    json_object_set_new(j, "d", json_real(pl.d));
+    json_object_set_new(j, "origin", jm_json_darray(pl.origin, 3));
+    json_object_set_new(j, "axis_u", jm_json_darray(pl.u, 3));
+    json_object_set_new(j, "axis_v", jm_json_darray(pl.v, 3));
+    json_object_set_new(j, "inliers", json_integer((json_int_t)pl.inliers));
+    json_object_set_new(j, "points", json_integer((json_int_t)m.npoints));
+    json_object_set_new(j, "rms", json_real(pl.rms));
+    json_object_set_new(j, "threshold", json_real(pl.threshold));
+    json_object_set_new(j, "scale", json_real(scale));
+    json_t *hs = json_object();
+    for (size_t i = 0; i < m.nimages; i++) {
+        const jm_camera *c = jm_colmap_camera_by_id(&m, m.images[i].camera_id);
+        double K[9], R[9], H[9];
+        jm_camera_K(c, K);
+        jm_quat_to_R(m.images[i].q, R);
+        jm_plane_homography(&pl, K, R, m.images[i].t, H);
+        json_object_set_new(hs, m.images[i].name, jm_json_darray(H, 9));
+    }
+    json_object_set_new(j, "homographies", hs);
+    rc = jm_json_save(j, out);
+    json_decref(j);
+    jm_info("plane: %zu of %zu points within %.3g (RMS %.3g), normal (%.4f, %.4f, %.4f)", pl.inliers, m.npoints,
+            pl.threshold, pl.rms, pl.n[0], pl.n[1], pl.n[2]);
+out:
+    free(pts);
+    free(cams);
+    free(dist);
+    jm_colmap_free(&m);
+    return rc;
+}

@@ -1,0 +1,65 @@
+#include "workspace.h"
+
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "status.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+int jm_ws_path(char *out, size_t n, const char *ws, const char *rel)
+{
+    return jm_path_join(out, n, ws, rel) ? jm_fail(JM_ERR_IO, "%s/%s: path too long", ws, rel) : JM_OK;
+}
+
+int jm_ws_frames(const char *ws, char ***names, size_t *count)
+{
+    char p[4096];
+    json_t *j;
+    *names = NULL;
+    *count = 0;
+    int rc = jm_ws_path(p, sizeof p, ws, "frames.json");
+    if (rc || (rc = jm_json_load(p, &j))) return rc;
+    json_t *fr = json_object_get(j, "frames");
+    size_t n = json_array_size(fr);
+    char **v = calloc(n ? n : 1, sizeof *v);
+    if (!v) { json_decref(j); return jm_fail(JM_ERR_NOMEM, "out of memory"); }
+    for (size_t i = 0; i < n; i++) {
+        const char *s = json_string_value(json_object_get(json_array_get(fr, i), "name"));
+        if (!s || !(v[i] = strdup(s))) {
+            jm_free_list(v, i);
+            json_decref(j);
+            return jm_fail(JM_ERR_INPUT, "%s: frame %zu has no name", p, i + 1);
+        }
+    }
+    json_decref(j);
+    *names = v;
+    *count = n;
+    return JM_OK;
+}
+
+int jm_parse_frame_ranges(const char *spec, size_t nframes, unsigned char *allowed)
+{
+    if (!strcmp(spec, "all") || !spec[0]) {
+        memset(allowed, 1, nframes);
+        return JM_OK;
+    }
+    memset(allowed, 0, nframes);
+    const char *p = spec;
+    while (*p) {
+        char *end;
+        long a = strtol(p, &end, 10), b;
+        if (end == p || a < 1) return jm_fail(JM_ERR_USAGE, "quadrics.fit_frames = '%s': expected ranges like 1-21,25", spec);
+        p = end;
+        b = a;
+        if (*p == '-') {
+            b = strtol(p + 1, &end, 10);
+            if (end == p + 1 || b < a) return jm_fail(JM_ERR_USAGE, "quadrics.fit_frames = '%s': bad range", spec);
+            p = end;
+        }
+        for (long i = a; i <= b && (size_t)i <= nframes; i++) allowed[i - 1] = 1;
+        if (*p == ',') p++;
+        else if (*p) return jm_fail(JM_ERR_USAGE, "quadrics.fit_frames = '%s': expected ranges like 1-21,25", spec);
+    }
+    return JM_OK;
+}

@@ -1,0 +1,18 @@
+/* Reading what earlier stages wrote into a workspace. */
+#ifndef JM_WORKSPACE_H
+#define JM_WORKSPACE_H
+
+#include <stddef.h>
+
+/* The frames chosen by the frames stage, in order (file names inside WS/images).
+ * The caller frees with jm_free_list. */
+int jm_ws_frames(const char *ws, char ***names, size_t *count);
+
+/* out = ws/rel; JM_ERR_IO if too long. */
+int jm_ws_path(char *out, size_t n, const char *ws, const char *rel);
+
+/* 1-based frame positions allowed for fitting, from quadrics.fit_frames ("all" or "1-21,25").
+ * allowed[i] is set for frame i (0-based). JM_ERR_USAGE on a bad spec. */
+int jm_parse_frame_ranges(const char *spec, size_t nframes, unsigned char *allowed);
+
+#endif

@@ -1,0 +1,215 @@
+#include "colmap_run.h"
+
+#include "../io/fs.h"
+#include "../pipeline/log.h"
+#include "../pipeline/status.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+int jm_colmap_exec(char *const argv[], const char *log_path)
+{
+    int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (fd < 0) return -1;
+    dprintf(fd, "\n$");
+    for (int i = 0; argv[i]; i++) dprintf(fd, " %s", argv[i]);
+    dprintf(fd, "\n");
+    pid_t pid = fork();
+    if (pid < 0) {
+        close(fd);
+        return -1;
+    }
+    if (pid == 0) {
+        dup2(fd, 1);
+        dup2(fd, 2);
+        close(fd);
+        int devnull = open("/dev/null", O_RDONLY);
+        if (devnull >= 0) dup2(devnull, 0);
+        execvp(argv[0], argv);
+        _exit(127);
+    }
+    close(fd);
+    int st;
+    while (waitpid(pid, &st, 0) < 0)
+        if (errno != EINTR) return -1;
+    if (WIFEXITED(st)) return WEXITSTATUS(st);
+    return 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+}
+
+int jm_colmap_version(int *version)
+{
+    *version = 0;
+    char tmpl[] = "/tmp/jm_colmap_help.XXXXXX";
+    int fd = mkstemp(tmpl);
+    if (fd < 0) return jm_fail(JM_ERR_IO, "cannot create a temp file: %s", strerror(errno));
+    close(fd);
+    char *argv[] = {"colmap", "help", NULL};
+    int rc = jm_colmap_exec(argv, tmpl);
+    char *text = NULL;
+    jm_read_file(tmpl, &text, NULL);
+    unlink(tmpl);
+    if (rc == 127 || !text) {
+        free(text);
+        return jm_fail(JM_ERR_COLMAP, "colmap: not found on PATH (install the Debian package 'colmap')");
+    }
+    const char *p = strstr(text, "COLMAP ");
+    int maj = 0, min = 0;
+    if (!p || sscanf(p, "COLMAP %d.%d", &maj, &min) != 2) {
+        free(text);
+        return jm_fail(JM_ERR_COLMAP, "colmap: cannot read the version from 'colmap help'");
+    }
+    free(text);
+    *version = maj * 100 + min;
+    return JM_OK;
+}
+
+/* Last non-empty line of the log, for error messages. */
+static void last_line(const char *log, char *out, size_t n)
+{
+    char *text = NULL;
+    out[0] = '\0';
+    if (jm_read_file(log, &text, NULL)) return;
+    char *end = text + strlen(text);
+    while (end > text && (end[-1] == '\n' || end[-1] == '\r' || end[-1] == ' ')) *--end = '\0';
+    char *s = strrchr(text, '\n');
+    snprintf(out, n, "%s", s ? s + 1 : text);
+    free(text);
+}
+
+typedef struct {
+    char *v[64];
+    int n;
+    char buf[64][512];
+} argv_t;
+
+static void arg(argv_t *a, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void arg(argv_t *a, const char *fmt, ...)
+{
+    if (a->n >= 63) return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(a->buf[a->n], sizeof a->buf[a->n], fmt, ap);
+    va_end(ap);
+    a->v[a->n] = a->buf[a->n];
+    a->v[++a->n] = NULL;
+}
+
+static int run(argv_t *a, const char *log)
+{
+    jm_info("sfm: colmap %s", a->v[1]);
+    int rc = jm_colmap_exec(a->v, log);
+    if (rc != 0) {
+        char line[512];
+        last_line(log, line, sizeof line);
+        return jm_fail(JM_ERR_COLMAP, "colmap %s failed (exit %d); see %s: %s", a->v[1], rc, log, line);
+    }
+    return JM_OK;
+}
+
+int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
+{
+    memset(model, 0, sizeof *model);
+    int version, rc;
+    if ((rc = jm_colmap_version(&version))) return rc;
+    if (version < 306)
+        return jm_fail(JM_ERR_COLMAP, "colmap %d.%d is too old (jolimas needs 3.6 or newer)", version / 100, version % 100);
+    /* option names moved in 3.13 */
+    const char *fx = version >= 313 ? "FeatureExtraction" : "SiftExtraction";
+    const char *fm = version >= 313 ? "FeatureMatching" : "SiftMatching";
+    unlink(job->database);
+    if ((rc = jm_mkdir_p(job->models_path))) return rc;
+
+    argv_t a = {0};
+    arg(&a, "colmap");
+    arg(&a, "feature_extractor");
+    arg(&a, "--database_path");
+    arg(&a, "%s", job->database);
+    arg(&a, "--image_path");
+    arg(&a, "%s", job->image_path);
+    arg(&a, "--ImageReader.single_camera");
+    arg(&a, "1");
+    arg(&a, "--ImageReader.camera_model");
+    arg(&a, "%s", job->camera_model);
+    if (job->camera_params && job->camera_params[0]) {
+        arg(&a, "--ImageReader.camera_params");
+        arg(&a, "%s", job->camera_params);
+    }
+    if (job->mask_path) {
+        arg(&a, "--ImageReader.mask_path");
+        arg(&a, "%s", job->mask_path);
+    }
+    arg(&a, "--%s.use_gpu", fx);
+    arg(&a, "0");
+    arg(&a, "--SiftExtraction.max_num_features");
+    arg(&a, "%d", job->max_features);
+    arg(&a, "--%s.num_threads", fx);
+    arg(&a, "%d", job->threads > 0 ? job->threads : -1);
+    if ((rc = run(&a, job->log_path))) return rc;
+
+    memset(&a, 0, sizeof a);
+    arg(&a, "colmap");
+    arg(&a, job->exhaustive ? "exhaustive_matcher" : "sequential_matcher");
+    arg(&a, "--database_path");
+    arg(&a, "%s", job->database);
+    arg(&a, "--%s.use_gpu", fm);
+    arg(&a, "0");
+    if (!job->exhaustive) {
+        arg(&a, "--SequentialMatching.overlap");
+        arg(&a, "%d", job->overlap);
+    }
+    arg(&a, "--%s.num_threads", fm);
+    arg(&a, "%d", job->threads > 0 ? job->threads : -1);
+    if ((rc = run(&a, job->log_path))) return rc;
+
+    memset(&a, 0, sizeof a);
+    arg(&a, "colmap");
+    arg(&a, "mapper");
+    arg(&a, "--database_path");
+    arg(&a, "%s", job->database);
+    arg(&a, "--image_path");
+    arg(&a, "%s", job->image_path);
+    arg(&a, "--output_path");
+    arg(&a, "%s", job->models_path);
+    arg(&a, "--random_seed");
+    arg(&a, "%d", job->seed);
+    arg(&a, "--Mapper.min_model_size");
+    arg(&a, "%d", job->min_model_size);
+    if (job->camera_params && job->camera_params[0]) {
+        arg(&a, "--Mapper.ba_refine_focal_length");
+        arg(&a, "0");
+        arg(&a, "--Mapper.ba_refine_extra_params");
+        arg(&a, "0");
+    }
+    arg(&a, "--Mapper.num_threads");
+    arg(&a, "%d", job->single_thread ? 1 : (job->threads > 0 ? job->threads : -1));
+    if ((rc = run(&a, job->log_path))) return rc;
+
+    /* sub-models 0, 1, ... in no size order: take the one with the most registered images */
+    size_t best = 0;
+    for (int i = 0; i < 100; i++) {
+        char dir[4200];
+        snprintf(dir, sizeof dir, "%s/%d", job->models_path, i);
+        if (!jm_is_dir(dir)) continue;
+        jm_colmap_model m;
+        if ((rc = jm_colmap_read(dir, &m))) {
+            jm_colmap_free(model);
+            return jm_fail(JM_ERR_COLMAP, "colmap mapper wrote an unreadable model: %s", jm_last_error());
+        }
+        jm_debug("sfm: model %d has %zu images, %zu points", i, m.nimages, m.npoints);
+        if (m.nimages > best) {
+            jm_colmap_free(model);
+            *model = m;
+            best = m.nimages;
+        } else {
+            jm_colmap_free(&m);
+        }
+    }
+    if (!best) return jm_fail(JM_ERR_COLMAP, "colmap mapper reconstructed no model (too little texture or overlap?); see %s", job->log_path);
+    return JM_OK;
+}

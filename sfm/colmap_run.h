@@ -1,0 +1,35 @@
+/* Runs the colmap executable as a subprocess (CPU only) and maps option names by version. */
+#ifndef JM_COLMAP_RUN_H
+#define JM_COLMAP_RUN_H
+
+#include "colmap_model.h"
+
+typedef struct {
+    const char *database;     /* path of the database (deleted first: a stale one ignores new options) */
+    const char *image_path;   /* folder of images */
+    const char *mask_path;    /* NULL or a folder of <name>.png masks (0 = ignore) */
+    const char *models_path;  /* folder for the mapper's sub-models (created) */
+    const char *log_path;     /* COLMAP's stdout and stderr are appended here */
+    const char *camera_model; /* e.g. "SIMPLE_RADIAL" */
+    const char *camera_params;/* "" to estimate */
+    int exhaustive;           /* exhaustive matcher instead of sequential */
+    int overlap;              /* sequential overlap */
+    int max_features;
+    int threads;              /* extraction and matching threads (0 = all cores) */
+    int single_thread;        /* mapper with one thread (reproducible models) */
+    int seed;
+    int min_model_size;
+} jm_colmap_job;
+
+/* Version of the colmap on PATH as major*100+minor (3.8 -> 308). JM_ERR_COLMAP if colmap is
+ * missing or its version cannot be read. */
+int jm_colmap_version(int *version);
+
+/* feature_extractor -> matcher -> mapper; then reads the sub-model with the most registered
+ * images into *model (caller frees). Errors name the failing command and the log. */
+int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model);
+
+/* Runs argv (argv[0] = "colmap") with output appended to log_path; returns the exit code or -1. */
+int jm_colmap_exec(char *const argv[], const char *log_path);
+
+#endif
