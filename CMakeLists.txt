@@ -36,7 +36,7 @@ target_link_libraries(jm_base PUBLIC PkgConfig::JANSSON PkgConfig::INIH PkgConfi
 
 # Math: cameras, COLMAP models, plane, conics, quadrics (no OpenCV: fast, valgrind-clean tests).
 add_library(jm_math STATIC
-  pipeline/rng.c sfm/camera.c sfm/colmap_model.c sfm/plane.c)
+  pipeline/rng.c sfm/camera.c sfm/colmap_model.c sfm/plane.c specular/conic.c specular/quadric.c)
 target_link_libraries(jm_math PUBLIC jm_base PkgConfig::LAPACKE)
 
 # The only code that sees OpenCV.
@@ -67,4 +67,6 @@ jm_test(test_fs jm_base)
 jm_test(test_config jm_base)
 jm_test(test_runner jm_base)
 jm_test(test_cli jm_base)
+jm_test(test_conic jm_math)
+jm_test(test_quadric jm_math)
 add_dependencies(test_cli jolimas)

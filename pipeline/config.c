@@ -39,7 +39,7 @@ static const key_def KEYS[] = {
     {"sfm", "camera_params", T_STR, O(sfm.camera_params), 0, 0, "", NULL},
     {"sfm", "matcher", T_ENUM, O(sfm.matcher), 0, 0, "auto", "auto|sequential|exhaustive"},
     {"sfm", "overlap", T_INT, O(sfm.overlap), 1, 1000, "10", NULL},
-    {"sfm", "exhaustive_max", T_INT, O(sfm.exhaustive_max), 0, 100000, "40", NULL},
+    {"sfm", "exhaustive_max", T_INT, O(sfm.exhaustive_max), 0, 100000, "20", NULL},
     {"sfm", "min_registered", T_INT, O(sfm.min_registered), 3, 1000000, "3", NULL},
     {"sfm", "max_features", T_INT, O(sfm.max_features), 100, 100000, "8192", NULL},
     {"sfm", "single_thread", T_BOOL, O(sfm.single_thread), 0, 1, "true", NULL},
