@@ -36,7 +36,8 @@ target_link_libraries(jm_base PUBLIC PkgConfig::JANSSON PkgConfig::INIH PkgConfi
 
 # Math: cameras, COLMAP models, plane, conics, quadrics (no OpenCV: fast, valgrind-clean tests).
 add_library(jm_math STATIC
-  pipeline/rng.c sfm/camera.c sfm/colmap_model.c sfm/plane.c specular/conic.c specular/quadric.c)
+  pipeline/rng.c sfm/camera.c sfm/colmap_model.c sfm/plane.c specular/conic.c specular/quadric.c
+  specular/tracks.c specular/predict.c)
 target_link_libraries(jm_math PUBLIC jm_base PkgConfig::LAPACKE)
 
 # The only code that sees OpenCV.
@@ -45,11 +46,19 @@ add_library(jm_cv STATIC io/cv.cpp)
 target_include_directories(jm_cv PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(jm_cv PUBLIC jm_base ${OpenCV_LIBS})
 
+# The only code that sees Ceres, and the refinement built on it.
+find_package(Ceres 2.1 REQUIRED)
+add_library(jm_refine STATIC specular/lsq.cpp specular/refine.c)
+target_link_libraries(jm_refine PUBLIC jm_math Ceres::ceres)
+
 # Stages and the CLI.
 add_library(jm_pipeline STATIC
-  pipeline/stages.c pipeline/workspace.c pipeline/frames.c pipeline/stage_sfm.c sfm/colmap_run.c)
-target_compile_definitions(jm_pipeline PRIVATE JM_HAVE_FRAMES JM_HAVE_SFM JM_HAVE_PLANE)
-target_link_libraries(jm_pipeline PUBLIC jm_math jm_cv OpenMP::OpenMP_C)
+  pipeline/stages.c pipeline/workspace.c pipeline/frames.c pipeline/stage_sfm.c sfm/colmap_run.c
+  pipeline/stage_detect.c specular/detect.c pipeline/scene.c pipeline/stage_model.c
+  pipeline/stage_predict.c)
+target_compile_definitions(jm_pipeline PRIVATE JM_HAVE_FRAMES JM_HAVE_SFM JM_HAVE_PLANE JM_HAVE_DETECT
+  JM_HAVE_TRACKS JM_HAVE_QUADRICS JM_HAVE_PREDICT)
+target_link_libraries(jm_pipeline PUBLIC jm_math jm_cv jm_refine OpenMP::OpenMP_C)
 
 add_executable(jolimas pipeline/main.c)
 target_link_libraries(jolimas PRIVATE jm_pipeline)

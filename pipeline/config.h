@@ -21,13 +21,13 @@ typedef struct {
         double inlier_threshold;
     } plane;
     struct {
-        double value_percentile, value_floor, value_margin, saturation_max, min_core_rise;
+        double specular_radiance, value_floor, value_margin, saturation_max, min_core_rise, max_edge_drop;
         double min_fit_iou, max_axis_ratio;
         int min_area, close_px, samples;
         double max_area_frac;
     } detect;
     struct {
-        double ray_tolerance, min_spread_deg, match_iou;
+        double ray_tolerance, min_spread_deg, match_coverage;
         int min_views, off_frames, ransac_iterations;
     } tracks;
     struct {

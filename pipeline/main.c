@@ -1,7 +1,9 @@
 /* jolimas command-line interface. */
+#include "../io/cv.h"
 #include "../io/fs.h"
 #include "context.h"
 #include "log.h"
+#include "stage_detect.h"
 #include "stages.h"
 #include "status.h"
 #include "version.h"
@@ -181,15 +183,51 @@ static int cmd_run(int argc, char **argv)
     return rc;
 }
 
+static void usage_detect(FILE *f)
+{
+    fprintf(f, "usage: jolimas detect IMAGE... -o DIR [-c FILE] [--set detect.KEY=V]...\n\n"
+               "Runs the highlight detector alone (no poses: no undistortion) and writes DIR/<stem>.png\n"
+               "(255 = highlight), DIR/<stem>_overlay.jpg and DIR/detections.json, for tuning [detect].\n");
+}
+
+static int cmd_detect(int argc, char **argv)
+{
+    static const struct option opts[] = {{"output", required_argument, 0, 'o'}, {"config", required_argument, 0, 'c'},
+                                         {"set", required_argument, 0, 's'},    {"quiet", no_argument, 0, 'q'},
+                                         {"help", no_argument, 0, 'h'},         {0, 0, 0, 0}};
+    jm_config cfg;
+    jm_config_init(&cfg);
+    const char *out = NULL;
+    int c, rc;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:c:qh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': out = optarg; break;
+        case 'c': if ((rc = jm_config_load(&cfg, optarg))) return rc; break;
+        case 's': if ((rc = jm_config_set(&cfg, optarg))) return rc; break;
+        case 'q': jm_log_set_level(JM_LOG_WARN); break;
+        case 'h': usage_detect(stdout); return JM_OK;
+        default: usage_detect(stderr); return jm_fail(JM_ERR_USAGE, "detect: bad option (see jolimas help detect)");
+        }
+    }
+    if (!out) return jm_fail(JM_ERR_USAGE, "detect: missing -o DIR (see jolimas help detect)");
+    if (optind >= argc) return jm_fail(JM_ERR_USAGE, "detect: no images given");
+    for (int i = optind; i < argc; i++)
+        if (!jm_is_file(argv[i])) return jm_fail(JM_ERR_INPUT, "%s: no such image", argv[i]);
+    return jm_cmd_detect(argc - optind, argv + optind, out, &cfg);
+}
+
 static int cmd_help(int argc, char **argv)
 {
     if (argc > 1 && !strcmp(argv[1], "run")) usage_run(stdout);
+    else if (argc > 1 && !strcmp(argv[1], "detect")) usage_detect(stdout);
     else usage_main(stdout);
     return JM_OK;
 }
 
 int main(int argc, char **argv)
 {
+    jm_cv_quiet();
     if (argc < 2) {
         usage_main(stderr);
         return jm_exit_code(JM_ERR_USAGE);
@@ -197,11 +235,12 @@ int main(int argc, char **argv)
     const char *cmd = argv[1];
     int rc;
     if (!strcmp(cmd, "run")) rc = cmd_run(argc - 1, argv + 1);
+    else if (!strcmp(cmd, "detect")) rc = cmd_detect(argc - 1, argv + 1);
     else if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) rc = cmd_help(argc - 1, argv + 1);
     else if (!strcmp(cmd, "--version")) {
         printf("jolimas %s\n", JM_VERSION);
         rc = JM_OK;
-    } else if (!strcmp(cmd, "detect") || !strcmp(cmd, "predict") || !strcmp(cmd, "info") || !strcmp(cmd, "export"))
+    } else if (!strcmp(cmd, "predict") || !strcmp(cmd, "info") || !strcmp(cmd, "export"))
         rc = jm_fail(JM_ERR_NOT_IMPLEMENTED, "%s: command not implemented yet", cmd);
     else {
         usage_main(stderr);

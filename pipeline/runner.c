@@ -29,9 +29,15 @@ void jm_runner_keys(const jm_stage *stages, size_t n, const jm_runner_opts *o, c
         XXH3_64bits_update(st, JM_VERSION, strlen(JM_VERSION) + 1);
         XXH3_64bits_update(st, prev, strlen(prev) + 1);
         XXH3_64bits_update(st, stages[i].name, strlen(stages[i].name) + 1);
-        if (stages[i].section && sect) {
-            int len = jm_config_format(o->config, stages[i].section, sect, 65536);
-            if (len > 0) XXH3_64bits_update(st, sect, (size_t)len);
+        /* the stage's config sections, comma separated */
+        for (const char *p = stages[i].section; p && *p && sect;) {
+            const char *comma = strchr(p, ',');
+            size_t len = comma ? (size_t)(comma - p) : strlen(p);
+            char name[64];
+            snprintf(name, sizeof name, "%.*s", (int)len, p);
+            int tl = jm_config_format(o->config, name, sect, 65536);
+            if (tl > 0) XXH3_64bits_update(st, sect, (size_t)tl);
+            p = comma ? comma + 1 : p + len;
         }
         if (i == 0 && o->input_key) XXH3_64bits_update(st, o->input_key, strlen(o->input_key));
         snprintf(keys[i], 17, "%016llx", (unsigned long long)XXH3_64bits_digest(st));

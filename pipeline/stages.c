@@ -60,7 +60,7 @@ const jm_stage jm_pipeline_stages[] = {
     {"sfm", "sfm", out_sfm, run_sfm},
     {"plane", "plane", out_plane, run_plane},
     {"detect", "detect", out_detect, run_detect},
-    {"tracks", "tracks", out_tracks, run_tracks},
+    {"tracks", "tracks,quadrics", out_tracks, run_tracks},
     {"quadrics", "quadrics", out_quadrics, run_quadrics},
     {"predict", "predict", out_predict, run_predict},
     {"export", "export", out_export, run_export},

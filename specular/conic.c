@@ -287,3 +287,20 @@ int jm_ellipse_fit(const double *pts, int n, jm_ellipse *e, double *rms)
     }
     return JM_OK;
 }
+
+double jm_ellipse_iou(const jm_ellipse *p, const jm_ellipse *q)
+{
+    double ax0, ay0, ax1, ay1, bx0, by0, bx1, by1;
+    jm_ellipse_bbox(p, &ax0, &ay0, &ax1, &ay1);
+    jm_ellipse_bbox(q, &bx0, &by0, &bx1, &by1);
+    double x0 = floor(fmin(ax0, bx0)), y0 = floor(fmin(ay0, by0)), x1 = ceil(fmax(ax1, bx1)), y1 = ceil(fmax(ay1, by1));
+    /* sample on a grid of at most ~256 x 256 over the union box */
+    double step = fmax(fmax(x1 - x0, y1 - y0) / 256.0, 0.25);
+    long inter = 0, uni = 0;
+    for (double y = y0 + step / 2; y < y1; y += step)
+        for (double x = x0 + step / 2; x < x1; x += step) {
+            int a = jm_ellipse_contains(p, x, y), b = jm_ellipse_contains(q, x, y);
+            inter += a & b, uni += a | b;
+        }
+    return uni ? (double)inter / (double)uni : 0;
+}

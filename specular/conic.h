@@ -51,6 +51,9 @@ void jm_ellipse_sample(const jm_ellipse *e, int n, double *pts);
 /* IoU of two w*h masks (nonzero = set); 1 if both are empty. */
 double jm_mask_iou(const unsigned char *a, const unsigned char *b, size_t n);
 
+/* IoU of two ellipses (area overlap, sampled on a grid of at most 256 x 256 over their joint box). */
+double jm_ellipse_iou(const jm_ellipse *p, const jm_ellipse *q);
+
 /* Direct least-squares ellipse fit (Fitzgibbon, in Halir-Flusser's stable form) on centred and
  * scaled points. rms (may be NULL) receives the RMS Sampson distance of the points in pixels.
  * JM_ERR_GEOMETRY with fewer than 6 points or no ellipse solution. */

@@ -1,0 +1,149 @@
+#include "scene.h"
+
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "../sfm/colmap_model.h"
+#include "../specular/quadric.h"
+#include "status.h"
+#include "workspace.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+void jm_scene_free(jm_scene *s)
+{
+    if (!s) return;
+    for (size_t i = 0; i < s->n; i++) {
+        for (int k = 0; k < s->frames[i].ndet; k++) free(s->frames[i].dets[k].samples);
+        free(s->frames[i].dets);
+        free(s->frames[i].name);
+    }
+    free(s->frames);
+    memset(s, 0, sizeof *s);
+}
+
+static int cmp_dbl(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static int load_plane(const char *ws, jm_plane *p)
+{
+    char path[4096];
+    json_t *j;
+    int rc = jm_ws_path(path, sizeof path, ws, "plane.json");
+    if (rc || (rc = jm_json_load(path, &j))) return rc;
+    memset(p, 0, sizeof *p);
+    if (jm_json_get_darray(json_object_get(j, "normal"), p->n, 3) || !json_is_number(json_object_get(j, "d")) ||
+        jm_json_get_darray(json_object_get(j, "origin"), p->origin, 3) ||
+        jm_json_get_darray(json_object_get(j, "axis_u"), p->u, 3) || jm_json_get_darray(json_object_get(j, "axis_v"), p->v, 3))
+        rc = jm_fail(JM_ERR_INPUT, "%s: missing or bad normal/d/origin/axis", path);
+    p->d = json_number_value(json_object_get(j, "d"));
+    json_decref(j);
+    return rc;
+}
+
+static int load_detections(const char *ws, jm_scene *s)
+{
+    char path[4096];
+    json_t *j;
+    int rc = jm_ws_path(path, sizeof path, ws, "detections.json");
+    if (rc || (rc = jm_json_load(path, &j))) return rc;
+    json_t *frames = json_object_get(j, "frames");
+    if (json_array_size(frames) != s->n) {
+        json_decref(j);
+        return jm_fail(JM_ERR_INPUT, "%s: %zu frames, frames.json has %zu", path, json_array_size(frames), s->n);
+    }
+    for (size_t i = 0; i < s->n && !rc; i++) {
+        json_t *bl = json_object_get(json_array_get(frames, i), "blobs");
+        jm_frame *f = &s->frames[i];
+        f->ndet = (int)json_array_size(bl);
+        f->dets = calloc((size_t)(f->ndet ? f->ndet : 1), sizeof(jm_det));
+        if (!f->dets) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); break; }
+        for (int k = 0; k < f->ndet; k++) {
+            json_t *b = json_array_get(bl, (size_t)k);
+            jm_det *d = &f->dets[k];
+            double c[2], e[5];
+            d->fit_ok = json_is_true(json_object_get(b, "fit_ok"));
+            d->border = json_is_true(json_object_get(b, "border"));
+            d->area = (int)json_integer_value(json_object_get(b, "area"));
+            jm_json_get_darray(json_object_get(b, "bbox"), d->bbox, 4);
+            if (jm_json_get_darray(json_object_get(b, "centroid"), c, 2)) {
+                rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu blob %d: no centroid", path, i + 1, k);
+                break;
+            }
+            jm_camera_undistort_pixel(&s->cam, c[0], c[1], &d->u, &d->v);
+            if (d->fit_ok && !jm_json_get_darray(json_object_get(b, "ellipse"), e, 5)) {
+                d->e = (jm_ellipse){e[0], e[1], e[2], e[3], e[4]};
+                jm_ellipse_to_dual(&d->e, d->Cs);
+                d->u = e[0], d->v = e[1];
+            } else {
+                d->fit_ok = 0;
+            }
+            json_t *sm = json_object_get(b, "samples");
+            d->nsamples = (int)json_array_size(sm) / 2;
+            d->samples = malloc(sizeof(double) * 2 * (size_t)(d->nsamples ? d->nsamples : 1));
+            if (!d->samples || (d->nsamples && jm_json_get_darray(sm, d->samples, 2 * d->nsamples))) {
+                rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu blob %d: bad samples", path, i + 1, k);
+                break;
+            }
+        }
+    }
+    json_decref(j);
+    return rc;
+}
+
+int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
+{
+    memset(s, 0, sizeof *s);
+    char **names, sparse[4096];
+    size_t n;
+    int rc = jm_ws_frames(ws, &names, &n);
+    if (rc) return rc;
+    jm_colmap_model m;
+    jm_ws_path(sparse, sizeof sparse, ws, "sparse");
+    if ((rc = jm_colmap_read(sparse, &m))) {
+        jm_free_list(names, n);
+        return rc;
+    }
+    if (!m.ncameras) rc = jm_fail(JM_ERR_INPUT, "%s: no camera", sparse);
+    s->frames = calloc(n ? n : 1, sizeof(jm_frame));
+    if (!rc && !s->frames) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!rc) rc = load_plane(ws, &s->plane);
+    if (!rc) {
+        s->n = n;
+        s->cam = m.cameras[0];
+        s->width = (int)s->cam.width, s->height = (int)s->cam.height;
+        jm_camera_K(&s->cam, s->K);
+        jm_plane_reflection(&s->plane, s->S);
+        double *dist = malloc(n * sizeof(double));
+        size_t nd = 0;
+        for (size_t i = 0; i < n; i++) {
+            jm_frame *f = &s->frames[i];
+            f->name = names[i];
+            names[i] = NULL;
+            const jm_colmap_image *im = jm_colmap_image_by_name(&m, f->name);
+            if (!im) continue;
+            f->registered = 1;
+            jm_quat_to_R(im->q, f->R);
+            memcpy(f->t, im->t, sizeof f->t);
+            jm_camera_P(s->K, f->R, f->t, f->P);
+            jm_mirror_camera(f->P, s->S, f->Pm);
+            jm_colmap_image_center(im, f->C);
+            if (dist) dist[nd++] = fabs(jm_plane_distance(&s->plane, f->C));
+        }
+        if (dist && nd) {
+            qsort(dist, nd, sizeof *dist, cmp_dbl);
+            s->scale = dist[nd / 2];
+        }
+        free(dist);
+        if (!(s->scale > 0)) rc = jm_fail(JM_ERR_GEOMETRY, "%s: the cameras lie on the plane", sparse);
+    }
+    if (!rc && with_detections) rc = load_detections(ws, s);
+    jm_colmap_free(&m);
+    jm_free_list(names, n);
+    if (rc) jm_scene_free(s);
+    return rc;
+}

@@ -1,0 +1,215 @@
+/* Stage detect, and `jolimas detect IMAGE...`: highlights per frame, in parallel. */
+#include "../io/cv.h"
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "../sfm/colmap_model.h"
+#include "../specular/detect.h"
+#include "context.h"
+#include "log.h"
+#include "stage_detect.h"
+#include "status.h"
+#include "workspace.h"
+
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+void jm_detect_opts_from_config(const jm_config *c, jm_detect_opts *o)
+{
+    jm_detect_opts_init(o);
+    o->specular_radiance = c->detect.specular_radiance;
+    o->value_floor = c->detect.value_floor;
+    o->value_margin = c->detect.value_margin;
+    o->saturation_max = c->detect.saturation_max;
+    o->min_core_rise = c->detect.min_core_rise;
+    o->max_edge_drop = c->detect.max_edge_drop;
+    o->min_area = c->detect.min_area;
+    o->max_area_frac = c->detect.max_area_frac;
+    o->close_px = c->detect.close_px;
+    o->min_fit_iou = c->detect.min_fit_iou;
+    o->max_axis_ratio = c->detect.max_axis_ratio;
+    o->samples = c->detect.samples;
+}
+
+json_t *jm_detection_to_json(const char *name, const jm_detection *d)
+{
+    json_t *f = json_object(), *bl = json_array();
+    json_object_set_new(f, "name", json_string(name));
+    json_object_set_new(f, "threshold", json_real(d->threshold));
+    json_object_set_new(f, "median_whiteness", json_real(d->median_w));
+    json_object_set_new(f, "rejected", json_integer(d->rejected));
+    for (int i = 0; i < d->nblobs; i++) {
+        const jm_blob *b = &d->blobs[i];
+        json_t *o = json_object();
+        double c[2] = {b->cx, b->cy}, bbox[4] = {b->x0, b->y0, b->w, b->h}, Cs[9];
+        double e[5] = {b->ellipse.cx, b->ellipse.cy, b->ellipse.a, b->ellipse.b, b->ellipse.theta};
+        json_object_set_new(o, "centroid", jm_json_darray(c, 2));
+        json_object_set_new(o, "area", json_integer(b->area));
+        json_object_set_new(o, "bbox", jm_json_darray(bbox, 4));
+        json_object_set_new(o, "fit_ok", json_boolean(b->fit_ok));
+        json_object_set_new(o, "fit_iou", json_real(b->fit_iou));
+        json_object_set_new(o, "border", json_boolean(b->border));
+        if (b->fit_ok) {
+            jm_ellipse_to_dual(&b->ellipse, Cs);
+            json_object_set_new(o, "ellipse", jm_json_darray(e, 5));
+            json_object_set_new(o, "dual_conic", jm_json_darray(Cs, 9));
+        }
+        json_object_set_new(o, "mean_v", json_real(b->mean_v));
+        json_object_set_new(o, "max_v", json_real(b->max_v));
+        json_object_set_new(o, "saturated_frac", json_real(b->saturated_frac));
+        json_object_set_new(o, "edge_drop", json_real(b->edge_drop));
+        json_object_set_new(o, "samples", jm_json_darray(b->samples, 2 * b->nsamples));
+        json_array_append_new(bl, o);
+    }
+    json_object_set_new(f, "blobs", bl);
+    return f;
+}
+
+/* Detects in every named image of `dir`, writing masks into `maskdir`. results[i] is NULL
+ * where nothing was done; the first error (in frame order) is returned. */
+static int detect_all(char **names, size_t n, const char *dir, const char *maskdir, const jm_camera *cam,
+                      const jm_detect_opts *o, int max_dim, int threads, json_t **results)
+{
+    int *rcs = calloc(n, sizeof *rcs);
+    char (*msgs)[512] = calloc(n, sizeof *msgs);
+    if (!rcs || !msgs) {
+        free(rcs);
+        free(msgs);
+        return jm_fail(JM_ERR_NOMEM, "detect: out of memory");
+    }
+    jm_progress pr;
+    jm_progress_begin(&pr, "detect", (long)n);
+    if (threads > 0) omp_set_num_threads(threads);
+#pragma omp parallel for schedule(dynamic, 1)
+    for (long i = 0; i < (long)n; i++) {
+        char path[4096], mpath[4096], stem[1024];
+        jm_image img;
+        jm_detection d;
+        int rc = jm_path_join(path, sizeof path, dir, names[i]);
+        if (!rc) rc = jm_image_read(path, 3, max_dim, &img);
+        if (!rc) {
+            rc = jm_detect_frame(&img, cam, o, &d);
+            jm_image_free(&img);
+            if (!rc) {
+                jm_image m = {d.width, d.height, 1, (size_t)d.width, d.mask};
+                jm_path_stem(stem, sizeof stem, names[i]);
+                char file[1100];
+                snprintf(file, sizeof file, "%s.png", stem);
+                rc = jm_path_join(mpath, sizeof mpath, maskdir, file);
+                if (!rc) rc = jm_image_write(mpath, &m);
+                results[i] = jm_detection_to_json(names[i], &d);
+                jm_detection_free(&d);
+            }
+        }
+        if (rc) snprintf(msgs[i], sizeof msgs[i], "%s", jm_last_error());
+        rcs[i] = rc;
+#pragma omp critical
+        jm_progress_step(&pr);
+    }
+    jm_progress_end(&pr);
+    int rc = JM_OK;
+    for (size_t i = 0; i < n && !rc; i++)
+        if (rcs[i]) rc = jm_fail(rcs[i], "frame %zu: %s", i + 1, msgs[i]);
+    free(rcs);
+    free(msgs);
+    return rc;
+}
+
+int jm_stage_detect(jm_ctx *ctx)
+{
+    char **names;
+    size_t n;
+    int rc = jm_ws_frames(ctx->ws, &names, &n);
+    if (rc) return rc;
+    char imgs[4096], maskdir[4096], sparse[4096], out[4096];
+    jm_ws_path(imgs, sizeof imgs, ctx->ws, "images");
+    jm_ws_path(maskdir, sizeof maskdir, ctx->ws, "detect");
+    jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse");
+    jm_ws_path(out, sizeof out, ctx->ws, "detections.json");
+    jm_colmap_model m;
+    if ((rc = jm_colmap_read(sparse, &m))) {
+        jm_free_list(names, n);
+        return rc;
+    }
+    const jm_camera *cam = m.ncameras ? &m.cameras[0] : NULL; /* one shared camera */
+    jm_detect_opts o;
+    jm_detect_opts_from_config(&ctx->cfg, &o);
+    json_t **res = calloc(n, sizeof *res);
+    if (!res) rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory");
+    if (!rc) rc = jm_mkdir_p(maskdir);
+    if (!rc) rc = detect_all(names, n, imgs, maskdir, cam, &o, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, res);
+    json_t *root = json_object(), *frames = json_array();
+    size_t nblobs = 0, empty = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (!res || !res[i]) continue;
+        size_t k = json_array_size(json_object_get(res[i], "blobs"));
+        nblobs += k;
+        empty += k == 0;
+        json_array_append_new(frames, res[i]);
+    }
+    json_object_set_new(root, "frames", frames);
+    if (!rc) rc = jm_json_save(root, out);
+    json_decref(root);
+    free(res);
+    if (!rc) {
+        jm_info("detect: %zu highlights in %zu frames", nblobs, n);
+        if (nblobs == 0) jm_warn("detect: no highlight detected in any frame; masks will be empty");
+        else if (empty) jm_info("detect: %zu frames without a highlight", empty);
+    }
+    jm_colmap_free(&m);
+    jm_free_list(names, n);
+    return rc;
+}
+
+int jm_cmd_detect(int nimages, char **images, const char *outdir, const jm_config *cfg)
+{
+    int rc = jm_mkdir_p(outdir);
+    if (rc) return rc;
+    jm_detect_opts o;
+    jm_detect_opts_from_config(cfg, &o);
+    json_t **res = calloc((size_t)nimages, sizeof *res);
+    json_t *frames = json_array();
+    for (int i = 0; i < nimages && !rc; i++) {
+        /* each image may come from its own folder */
+        char dir[4096];
+        snprintf(dir, sizeof dir, "%s", images[i]);
+        char *slash = strrchr(dir, '/');
+        char *base = (char *)jm_path_base(images[i]);
+        if (slash) *slash = '\0';
+        else snprintf(dir, sizeof dir, ".");
+        rc = detect_all(&base, 1, dir, outdir, NULL, &o, cfg->frames.max_dim, 1, &res[i]);
+        if (!rc && res[i]) {
+            jm_image img;
+            if (!jm_image_read(images[i], 3, cfg->frames.max_dim, &img)) {
+                json_t *bl = json_object_get(res[i], "blobs");
+                for (size_t k = 0; k < json_array_size(bl); k++) {
+                    double e[5];
+                    json_t *b = json_array_get(bl, k);
+                    if (!jm_json_get_darray(json_object_get(b, "ellipse"), e, 5))
+                        jm_cv_draw_ellipse(&img, e[0], e[1], e[2], e[3], e[4], 0, 255, 0, 2);
+                    else {
+                        double bb[4];
+                        jm_json_get_darray(json_object_get(b, "bbox"), bb, 4);
+                        jm_cv_draw_ellipse(&img, bb[0] + bb[2] / 2, bb[1] + bb[3] / 2, bb[2] / 2, bb[3] / 2, 0, 255, 128, 0, 1);
+                    }
+                }
+                char stem[1024], p[4096];
+                jm_path_stem(stem, sizeof stem, images[i]);
+                snprintf(p, sizeof p, "%s/%s_overlay.jpg", outdir, stem);
+                rc = jm_image_write(p, &img);
+                jm_image_free(&img);
+            }
+            json_array_append_new(frames, res[i]);
+        }
+    }
+    free(res);
+    json_t *root = json_object();
+    json_object_set_new(root, "frames", frames);
+    if (!rc) {
+        char p[4096];
+        snprintf(p, sizeof p, "%s/detections.json", outdir);
+        rc = jm_json_save(root, p);
+    }
+    json_decref(root);
+    return rc;
+}

@@ -1,0 +1,398 @@
+/* Stages tracks (lights from mirrored rays), quadrics (one dual quadric per light, association,
+ * on/off) and predict (per-frame masks). */
+#include "../io/cv.h"
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "../specular/predict.h"
+#include "../specular/quadric.h"
+#include "../specular/refine.h"
+#include "../specular/tracks.h"
+#include "context.h"
+#include "log.h"
+#include "scene.h"
+#include "status.h"
+#include "workspace.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int in_front_of_plane(const double X[3], void *u) { return jm_plane_distance((const jm_plane *)u, X) > 0; }
+
+static json_t *pairs_json(const jm_ray *rays, int n, const int *assign, int light)
+{
+    json_t *a = json_array();
+    for (int i = 0; i < n; i++)
+        if (assign[i] == light) {
+            json_t *p = json_array();
+            json_array_append_new(p, json_integer(rays[i].frame));
+            json_array_append_new(p, json_integer(rays[i].det));
+            json_array_append_new(a, p);
+        }
+    return a;
+}
+
+int jm_stage_tracks(jm_ctx *ctx)
+{
+    jm_scene s;
+    int rc = jm_scene_load(ctx->ws, 1, &s);
+    if (rc) return rc;
+    unsigned char *allowed = malloc(s.n ? s.n : 1);
+    jm_ray *rays = NULL, *real = NULL;
+    int *assign = NULL, nr = 0, nl = 0;
+    jm_light_hyp *lights = NULL;
+    if (!allowed) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    if ((rc = jm_parse_frame_ranges(ctx->cfg.quadrics.fit_frames, s.n, allowed))) goto out;
+    int total = 0;
+    for (size_t i = 0; i < s.n; i++) total += s.frames[i].ndet;
+    rays = malloc(sizeof *rays * (size_t)(total ? total : 1));
+    real = malloc(sizeof *real * (size_t)(total ? total : 1));
+    assign = malloc(sizeof *assign * (size_t)(total ? total : 1));
+    if (!rays || !real || !assign) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    for (size_t i = 0; i < s.n; i++) {
+        const jm_frame *f = &s.frames[i];
+        if (!f->registered || !allowed[i]) continue;
+        for (int k = 0; k < f->ndet; k++) {
+            if (jm_ray_from_pixel(f->Pm, f->dets[k].u, f->dets[k].v, &rays[nr]) ||
+                jm_ray_from_pixel(f->P, f->dets[k].u, f->dets[k].v, &real[nr]))
+                continue;
+            rays[nr].frame = real[nr].frame = (int)i;
+            rays[nr].det = real[nr].det = k;
+            nr++;
+        }
+    }
+    double tol = ctx->cfg.tracks.ray_tolerance * s.scale;
+    jm_tracks_opts o = {tol, ctx->cfg.tracks.min_views, ctx->cfg.tracks.min_spread_deg, ctx->cfg.tracks.ransac_iterations,
+                        (unsigned long long)ctx->cfg.run.seed, 16};
+    if ((rc = jm_tracks_find(rays, nr, &o, in_front_of_plane, &s.plane, assign, &lights, &nl))) goto out;
+    json_t *root = json_object(), *jl = json_array(), *jo = json_array();
+    json_object_set_new(root, "tolerance", json_real(tol));
+    json_object_set_new(root, "rays", json_integer(nr));
+    int kept = 0;
+    for (int l = 0; l < nl; l++) {
+        /* a bright object (not a reflection): its real-camera rays meet better, on or above the plane */
+        const jm_ray **sel = malloc(sizeof *sel * (size_t)nr);
+        int k = 0;
+        for (int i = 0; i < nr; i++)
+            if (assign[i] == l) sel[k++] = &real[i];
+        double Xr[3] = {0, 0, 0}, ss = 0;
+        int real_ok = sel && k >= 2 && jm_rays_meet(sel, k, Xr) == JM_OK;
+        for (int i = 0; real_ok && i < k; i++) ss += pow(jm_ray_distance(sel[i], Xr), 2);
+        free(sel);
+        double real_rms = real_ok ? sqrt(ss / k) : INFINITY;
+        int object = real_ok && real_rms < lights[l].rms && jm_plane_distance(&s.plane, Xr) > -tol;
+        json_t *o2 = json_object();
+        json_object_set_new(o2, "point", jm_json_darray(lights[l].X, 3));
+        json_object_set_new(o2, "views", json_integer(lights[l].nviews));
+        json_object_set_new(o2, "spread_deg", json_real(lights[l].spread_deg));
+        json_object_set_new(o2, "rms", json_real(lights[l].rms));
+        json_object_set_new(o2, "real_rms", real_ok ? json_real(real_rms) : json_null());
+        json_object_set_new(o2, "detections", pairs_json(rays, nr, assign, l));
+        if (object) {
+            json_array_append_new(jo, o2);
+            jm_info("tracks: a bright object at (%.3f, %.3f, %.3f) seen in %d frames is not a reflection", Xr[0], Xr[1], Xr[2],
+                    lights[l].nviews);
+        } else {
+            json_object_set_new(o2, "id", json_integer(kept++));
+            json_array_append_new(jl, o2);
+            jm_info("tracks: light %d near (%.3f, %.3f, %.3f): %d views over %.0f deg, rays within %.3g RMS", kept - 1,
+                    lights[l].X[0], lights[l].X[1], lights[l].X[2], lights[l].nviews, lights[l].spread_deg, lights[l].rms);
+        }
+    }
+    json_object_set_new(root, "lights", jl);
+    json_object_set_new(root, "objects", jo);
+    if (!kept) jm_warn("tracks: no light found (%d highlights); masks will be empty", nr);
+    char path[4096];
+    jm_ws_path(path, sizeof path, ctx->ws, "tracks.json");
+    rc = jm_json_save(root, path);
+    json_decref(root);
+out:
+    free(allowed);
+    free(rays);
+    free(real);
+    free(assign);
+    free(lights);
+    jm_scene_free(&s);
+    return rc;
+}
+
+/* ---------- quadrics ---------- */
+
+enum { ST_OUT = 0, ST_ON = 1, ST_OFF = 2 };
+static const char *const STATE_NAME[] = {"out", "on", "off"};
+
+typedef struct {
+    int id;
+    int ok;
+    double Q[16], Q_linear[16];
+    int nfit;
+    int *fit;          /* per frame: detection used for fitting, or -1 */
+    unsigned char *state;
+    double rms_linear, rms_refined;
+    jm_lsq_summary summary;
+} light_t;
+
+/* Collects the fit views of a light and solves linearly. */
+static int fit_linear(const jm_scene *s, light_t *L)
+{
+    int n = 0;
+    double *Ps = malloc(sizeof(double) * 12 * s->n), *Cs = malloc(sizeof(double) * 9 * s->n);
+    if (!Ps || !Cs) { free(Ps); free(Cs); return jm_fail(JM_ERR_NOMEM, "out of memory"); }
+    for (size_t i = 0; i < s->n; i++) {
+        if (L->fit[i] < 0) continue;
+        memcpy(Ps + 12 * n, s->frames[i].Pm, 12 * sizeof(double));
+        memcpy(Cs + 9 * n, s->frames[i].dets[L->fit[i]].Cs, 9 * sizeof(double));
+        n++;
+    }
+    L->nfit = n;
+    int rc = jm_quadric_linear(Ps, Cs, n, 1, L->Q, NULL);
+    jm_ellipsoid e;
+    if (!rc) rc = jm_dual_to_ellipsoid(L->Q, &e);
+    free(Ps);
+    free(Cs);
+    return rc;
+}
+
+/* RMS Sampson distance (pixels) of the fit views' contour samples to the predicted conics. */
+static double sampson_rms(const jm_scene *s, const light_t *L, const double Q[16])
+{
+    double ss = 0;
+    long cnt = 0;
+    for (size_t i = 0; i < s->n; i++) {
+        if (L->fit[i] < 0) continue;
+        jm_ellipse e;
+        double C[9];
+        if (!jm_predict_conic(s->frames[i].Pm, Q, &e, C)) continue;
+        const jm_det *d = &s->frames[i].dets[L->fit[i]];
+        for (int k = 0; k < d->nsamples; k++) {
+            double r = jm_conic_sampson(C, d->samples[2 * k], d->samples[2 * k + 1]);
+            ss += r * r, cnt++;
+        }
+    }
+    return cnt ? sqrt(ss / cnt) : NAN;
+}
+
+/* Association of every frame: state (on/off/out) and the detection to fit with. */
+static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed)
+{
+    const int W = s->width, H = s->height;
+    unsigned char *pred = malloc((size_t)W * H);
+    unsigned char **miss = calloc((size_t)nl, sizeof *miss);
+    if (!pred || !miss) { free(pred); free(miss); return jm_fail(JM_ERR_NOMEM, "out of memory"); }
+    for (int l = 0; l < nl; l++) miss[l] = calloc(s->n, 1);
+    char maskdir[4096];
+    jm_ws_path(maskdir, sizeof maskdir, ctx->ws, "detect");
+    int rc = JM_OK;
+    for (size_t i = 0; i < s->n && !rc; i++) {
+        const jm_frame *f = &s->frames[i];
+        for (int l = 0; l < nl; l++) L[l].state[i] = ST_OUT, L[l].fit[i] = -1;
+        if (!f->registered) continue;
+        char stem[1024], file[1100], path[4096];
+        jm_path_stem(stem, sizeof stem, f->name);
+        snprintf(file, sizeof file, "%s.png", stem);
+        jm_path_join(path, sizeof path, maskdir, file);
+        jm_image dm;
+        if ((rc = jm_image_read(path, 1, 0, &dm))) break;
+        if (dm.width != W || dm.height != H) {
+            rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu: mask is %dx%d, the camera %dx%d", path, i + 1, dm.width, dm.height, W, H);
+            jm_image_free(&dm);
+            break;
+        }
+        /* best detection per light by ellipse IoU, claimed greedily */
+        double best_iou[16];
+        int best_det[16];
+        for (int l = 0; l < nl; l++) {
+            best_iou[l] = 0, best_det[l] = -1;
+            jm_ellipse e;
+            if (!L[l].ok || !jm_predict_conic(f->Pm, L[l].Q, &e, NULL) || !jm_predict_in_view(&e, W, H)) continue;
+            memset(pred, 0, (size_t)W * H);
+            size_t np = jm_predict_raster(&s->cam, &e, pred, W, H, 1), hit = 0;
+            if (!np) continue;
+            for (size_t p = 0; p < (size_t)W * H; p++) hit += pred[p] && dm.data[p];
+            double cover = (double)hit / (double)np;
+            miss[l][i] = cover < ctx->cfg.tracks.match_coverage;
+            L[l].state[i] = ST_ON;
+            for (int k = 0; k < f->ndet; k++) {
+                if (!f->dets[k].fit_ok || f->dets[k].border) continue;
+                double iou = jm_ellipse_iou(&e, &f->dets[k].e);
+                if (iou > best_iou[l]) best_iou[l] = iou, best_det[l] = k;
+            }
+        }
+        jm_image_free(&dm);
+        for (int round = 0; round < nl; round++) {
+            int bl = -1;
+            for (int l = 0; l < nl; l++)
+                if (best_det[l] >= 0 && (bl < 0 || best_iou[l] > best_iou[bl])) bl = l;
+            if (bl < 0 || best_iou[bl] < 0.5) break;
+            if (allowed[i] && !miss[bl][i]) L[bl].fit[i] = best_det[bl];
+            for (int l = 0; l < nl; l++)
+                if (l != bl && best_det[l] == best_det[bl]) best_det[l] = -1;
+            best_det[bl] = -1;
+        }
+    }
+    /* a run of at least off_frames in-view misses is OFF; shorter gaps stay ON (predicted) */
+    for (int l = 0; l < nl && !rc; l++) {
+        size_t i = 0;
+        while (i < s->n) {
+            if (!(L[l].state[i] == ST_ON && miss[l][i])) { i++; continue; }
+            size_t j = i;
+            while (j < s->n && ((L[l].state[j] == ST_ON && miss[l][j]) || L[l].state[j] == ST_OUT)) j++;
+            size_t cnt = 0;
+            for (size_t k = i; k < j; k++) cnt += L[l].state[k] == ST_ON;
+            if (cnt >= (size_t)ctx->cfg.tracks.off_frames)
+                for (size_t k = i; k < j; k++)
+                    if (L[l].state[k] == ST_ON) L[l].state[k] = ST_OFF, L[l].fit[k] = -1;
+            i = j;
+        }
+    }
+    for (int l = 0; l < nl; l++) free(miss[l]);
+    free(miss);
+    free(pred);
+    return rc;
+}
+
+static json_t *mat_json(const double *m, int rows, int cols)
+{
+    json_t *a = json_array();
+    for (int r = 0; r < rows; r++) json_array_append_new(a, jm_json_darray(m + cols * r, cols));
+    return a;
+}
+
+int jm_stage_quadrics(jm_ctx *ctx)
+{
+    jm_scene s;
+    int rc = jm_scene_load(ctx->ws, 1, &s);
+    if (rc) return rc;
+    char path[4096];
+    json_t *tr = NULL;
+    jm_ws_path(path, sizeof path, ctx->ws, "tracks.json");
+    if ((rc = jm_json_load(path, &tr))) { jm_scene_free(&s); return rc; }
+    json_t *jl = json_object_get(tr, "lights");
+    int nl = (int)json_array_size(jl);
+    if (nl > 16) nl = 16;
+    light_t *L = calloc((size_t)(nl ? nl : 1), sizeof *L);
+    unsigned char *allowed = malloc(s.n ? s.n : 1);
+    if (!L || !allowed) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    if ((rc = jm_parse_frame_ranges(ctx->cfg.quadrics.fit_frames, s.n, allowed))) goto out;
+    for (int l = 0; l < nl; l++) {
+        L[l].id = l;
+        L[l].fit = malloc(sizeof(int) * s.n);
+        L[l].state = calloc(s.n, 1);
+        if (!L[l].fit || !L[l].state) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+        for (size_t i = 0; i < s.n; i++) L[l].fit[i] = -1;
+        json_t *dets = json_object_get(json_array_get(jl, (size_t)l), "detections");
+        for (size_t k = 0; k < json_array_size(dets); k++) {
+            json_t *p = json_array_get(dets, k);
+            size_t fi = (size_t)json_integer_value(json_array_get(p, 0));
+            int di = (int)json_integer_value(json_array_get(p, 1));
+            if (fi < s.n && allowed[fi] && di >= 0 && di < s.frames[fi].ndet && s.frames[fi].dets[di].fit_ok &&
+                !s.frames[fi].dets[di].border)
+                L[l].fit[fi] = di;
+        }
+        L[l].ok = fit_linear(&s, &L[l]) == JM_OK;
+        if (!L[l].ok) jm_warn("quadrics: light %d: %s", l, jm_last_error());
+    }
+    /* associate, refit, twice */
+    for (int pass = 0; pass < 2 && !rc; pass++) {
+        if ((rc = associate(ctx, &s, L, nl, allowed))) break;
+        for (int l = 0; l < nl; l++) {
+            if (!L[l].ok) continue;
+            double keep[16];
+            memcpy(keep, L[l].Q, sizeof keep);
+            if (fit_linear(&s, &L[l])) {
+                jm_warn("quadrics: light %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
+                memcpy(L[l].Q, keep, sizeof keep);
+            }
+        }
+    }
+    if (rc) goto out;
+    for (int l = 0; l < nl; l++) {
+        if (!L[l].ok) continue;
+        memcpy(L[l].Q_linear, L[l].Q, sizeof L[l].Q);
+        L[l].rms_linear = sampson_rms(&s, &L[l], L[l].Q);
+        L[l].rms_refined = L[l].rms_linear;
+        if (ctx->cfg.quadrics.refine) {
+            jm_refine_opts ro;
+            jm_refine_opts_init(&ro);
+            ro.max_iterations = ctx->cfg.quadrics.max_iterations;
+            ro.loss = !strcmp(ctx->cfg.quadrics.loss, "huber") ? JM_LOSS_HUBER : !strcmp(ctx->cfg.quadrics.loss, "cauchy") ? JM_LOSS_CAUCHY : JM_LOSS_NONE;
+            ro.loss_scale = ctx->cfg.quadrics.loss_scale;
+            int nv = 0;
+            const double **Pv = malloc(sizeof *Pv * s.n), **Sv = malloc(sizeof *Sv * s.n);
+            int *ns = malloc(sizeof *ns * s.n);
+            for (size_t i = 0; Pv && Sv && ns && i < s.n; i++) {
+                if (L[l].fit[i] < 0) continue;
+                Pv[nv] = s.frames[i].Pm;
+                Sv[nv] = s.frames[i].dets[L[l].fit[i]].samples;
+                ns[nv] = s.frames[i].dets[L[l].fit[i]].nsamples;
+                nv++;
+            }
+            double Qr[16];
+            if (Pv && Sv && ns && jm_refine_quadric(Pv, Sv, ns, nv, L[l].Q, &ro, Qr, &L[l].summary) == JM_OK) {
+                double r1 = sampson_rms(&s, &L[l], Qr);
+                if (r1 <= L[l].rms_linear) {
+                    memcpy(L[l].Q, Qr, sizeof Qr);
+                    L[l].rms_refined = r1;
+                }
+            } else {
+                jm_warn("quadrics: light %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
+            }
+            free(Pv), free(Sv), free(ns);
+        }
+    }
+    /* lights.json */
+    json_t *root = json_object(), *frames = json_array(), *lights = json_array();
+    json_object_set_new(root, "version", json_integer(1));
+    for (size_t i = 0; i < s.n; i++) json_array_append_new(frames, json_string(s.frames[i].name));
+    json_object_set_new(root, "frames", frames);
+    json_t *pl = json_object();
+    json_object_set_new(pl, "normal", jm_json_darray(s.plane.n, 3));
+    json_object_set_new(pl, "d", json_real(s.plane.d));
+    json_object_set_new(root, "plane", pl);
+    int good = 0;
+    for (int l = 0; l < nl; l++) {
+        if (!L[l].ok) continue;
+        jm_ellipsoid e;
+        if (jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
+        json_t *o = json_object(), *st = json_array(), *ff = json_array(), *fi = json_array();
+        json_object_set_new(o, "id", json_integer(good));
+        json_object_set_new(o, "center", jm_json_darray(e.center, 3));
+        json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
+        json_object_set_new(o, "rotation", mat_json(e.R, 3, 3));
+        json_object_set_new(o, "dual_quadric", mat_json(L[l].Q, 4, 4));
+        json_object_set_new(o, "dual_quadric_linear", mat_json(L[l].Q_linear, 4, 4));
+        for (size_t i = 0; i < s.n; i++) {
+            json_array_append_new(st, json_string(STATE_NAME[L[l].state[i]]));
+            if (L[l].fit[i] < 0) continue;
+            json_array_append_new(ff, json_string(s.frames[i].name));
+            jm_ellipse pe;
+            double iou = jm_predict_conic(s.frames[i].Pm, L[l].Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s.frames[i].dets[L[l].fit[i]].e) : 0;
+            json_array_append_new(fi, json_real(iou));
+        }
+        json_object_set_new(o, "state", st);
+        json_object_set_new(o, "fit_frames", ff);
+        json_object_set_new(o, "fit_iou", fi);
+        json_t *rms = json_object();
+        json_object_set_new(rms, "linear", json_real(L[l].rms_linear));
+        json_object_set_new(rms, "refined", json_real(L[l].rms_refined));
+        json_object_set_new(o, "rms_px", rms);
+        json_object_set_new(o, "refinement", json_string(L[l].summary.brief));
+        json_array_append_new(lights, o);
+        jm_info("quadrics: light %d at (%.3f, %.3f, %.3f), axes %.3g %.3g %.3g, %d views, RMS %.2f px linear, %.2f refined",
+                good, e.center[0], e.center[1], e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear,
+                L[l].rms_refined);
+        good++;
+    }
+    json_object_set_new(root, "lights", lights);
+    if (nl && !good) jm_warn("quadrics: no light could be reconstructed; masks will be empty");
+    jm_ws_path(path, sizeof path, ctx->ws, "lights.json");
+    rc = jm_json_save(root, path);
+    json_decref(root);
+out:
+    for (int l = 0; L && l < nl; l++) free(L[l].fit), free(L[l].state);
+    free(L);
+    free(allowed);
+    json_decref(tr);
+    jm_scene_free(&s);
+    return rc;
+}

@@ -1,0 +1,155 @@
+/* Stage predict: per frame and light, the predicted conic and its mask in the original image;
+ * and the export stage's consumer layouts. */
+#include "../io/cv.h"
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "../specular/predict.h"
+#include "context.h"
+#include "log.h"
+#include "scene.h"
+#include "stage_predict.h"
+#include "status.h"
+#include "workspace.h"
+
+#include <math.h>
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+void jm_lights_free(jm_lights *L)
+{
+    if (!L) return;
+    for (int l = 0; l < L->n; l++) free(L->state[l]);
+    free(L->state);
+    free(L->Q);
+    memset(L, 0, sizeof *L);
+}
+
+int jm_lights_load(const char *path, size_t nframes, jm_lights *L)
+{
+    memset(L, 0, sizeof *L);
+    json_t *j;
+    int rc = jm_json_load(path, &j);
+    if (rc) return rc;
+    json_t *jl = json_object_get(j, "lights");
+    if (json_array_size(json_object_get(j, "frames")) != nframes)
+        rc = jm_fail(JM_ERR_INPUT, "%s: %zu frames, the workspace has %zu", path, json_array_size(json_object_get(j, "frames")), nframes);
+    L->n = (int)json_array_size(jl);
+    L->Q = calloc((size_t)(L->n ? L->n : 1), 16 * sizeof(double));
+    L->state = calloc((size_t)(L->n ? L->n : 1), sizeof *L->state);
+    if (!rc && (!L->Q || !L->state)) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    for (int l = 0; l < L->n && !rc; l++) {
+        json_t *o = json_array_get(jl, (size_t)l), *q = json_object_get(o, "dual_quadric"), *st = json_object_get(o, "state");
+        for (int r = 0; r < 4 && !rc; r++)
+            if (jm_json_get_darray(json_array_get(q, (size_t)r), L->Q + 16 * l + 4 * r, 4))
+                rc = jm_fail(JM_ERR_INPUT, "%s: light %d: bad dual_quadric", path, l);
+        L->state[l] = calloc(nframes ? nframes : 1, 1);
+        if (!rc && (!L->state[l] || json_array_size(st) != nframes))
+            rc = jm_fail(JM_ERR_INPUT, "%s: light %d: state needs %zu entries", path, l, nframes);
+        for (size_t i = 0; i < nframes && !rc; i++) {
+            const char *v = json_string_value(json_array_get(st, i));
+            L->state[l][i] = v && !strcmp(v, "on") ? 1 : v && !strcmp(v, "off") ? 2 : 0;
+        }
+    }
+    json_decref(j);
+    if (rc) jm_lights_free(L);
+    return rc;
+}
+
+static int write_mask(const char *dir, const char *name, const unsigned char *m, int w, int h)
+{
+    char stem[1024], file[1100], path[4096];
+    jm_path_stem(stem, sizeof stem, name);
+    snprintf(file, sizeof file, "%s.png", stem);
+    int rc = jm_path_join(path, sizeof path, dir, file);
+    jm_image img = {w, h, 1, (size_t)w, (unsigned char *)m};
+    return rc ? rc : jm_image_write(path, &img);
+}
+
+int jm_stage_predict(jm_ctx *ctx)
+{
+    jm_scene s;
+    int rc = jm_scene_load(ctx->ws, 0, &s);
+    if (rc) return rc;
+    char path[4096], masks[4096];
+    jm_lights L;
+    jm_ws_path(path, sizeof path, ctx->ws, "lights.json");
+    jm_ws_path(masks, sizeof masks, ctx->ws, "masks");
+    if ((rc = jm_lights_load(path, s.n, &L))) { jm_scene_free(&s); return rc; }
+    if ((rc = jm_mkdir_p(masks))) goto out;
+    for (int l = 0; l < L.n && !rc; l++) {
+        char d[4200];
+        snprintf(d, sizeof d, "%s/light_%d", masks, l);
+        rc = jm_mkdir_p(d);
+    }
+    if (rc) goto out;
+    const int W = s.width, H = s.height;
+    json_t **pf = calloc(s.n ? s.n : 1, sizeof *pf);
+    int *rcs = calloc(s.n ? s.n : 1, sizeof *rcs);
+    char (*msgs)[512] = calloc(s.n ? s.n : 1, sizeof *msgs);
+    if (!pf || !rcs || !msgs) { free(pf); free(rcs); free(msgs); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    jm_progress pr;
+    jm_progress_begin(&pr, "predict", (long)s.n);
+    if (ctx->cfg.run.threads > 0) omp_set_num_threads(ctx->cfg.run.threads);
+#pragma omp parallel for schedule(dynamic, 1)
+    for (long i = 0; i < (long)s.n; i++) {
+        const jm_frame *f = &s.frames[i];
+        unsigned char *uni = calloc((size_t)W * H, 1), *one = malloc((size_t)W * H);
+        json_t *fr = json_object(), *pl = json_array();
+        json_object_set_new(fr, "name", json_string(f->name));
+        int r = uni && one ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+        for (int l = 0; l < L.n && !r; l++) {
+            memset(one, 0, (size_t)W * H);
+            jm_ellipse e;
+            int on = f->registered && L.state[l][i] == 1 && jm_predict_conic(f->Pm, L.Q + 16 * l, &e, NULL);
+            if (on) {
+                jm_predict_raster(&s.cam, &e, one, W, H, 255);
+                if (ctx->cfg.predict.dilate_px > 0) {
+                    jm_image im = {W, H, 1, (size_t)W, one};
+                    r = jm_cv_dilate(&im, ctx->cfg.predict.dilate_px);
+                }
+                for (size_t p = 0; p < (size_t)W * H; p++) uni[p] |= one[p];
+            }
+            char d[4200];
+            snprintf(d, sizeof d, "%s/light_%d", masks, l);
+            if (!r) r = write_mask(d, f->name, one, W, H);
+            json_t *o = json_object();
+            json_object_set_new(o, "light", json_integer(l));
+            static const char *const names[] = {"out", "on", "off"};
+            json_object_set_new(o, "state", json_string(f->registered ? names[L.state[l][i]] : "out"));
+            if (on) {
+                double ev[5] = {e.cx, e.cy, e.a, e.b, e.theta};
+                json_object_set_new(o, "ellipse", jm_json_darray(ev, 5));
+            }
+            json_array_append_new(pl, o);
+        }
+        if (!r) r = write_mask(masks, f->name, uni, W, H);
+        json_object_set_new(fr, "lights", pl);
+        pf[i] = fr;
+        if (r) snprintf(msgs[i], sizeof msgs[i], "%s", jm_last_error());
+        rcs[i] = r;
+        free(uni);
+        free(one);
+#pragma omp critical
+        jm_progress_step(&pr);
+    }
+    jm_progress_end(&pr);
+    for (size_t i = 0; i < s.n && !rc; i++)
+        if (rcs[i]) rc = jm_fail(rcs[i], "frame %zu: %s", i + 1, msgs[i]);
+    json_t *root = json_object(), *frames = json_array();
+    for (size_t i = 0; i < s.n; i++)
+        if (pf[i]) json_array_append_new(frames, pf[i]);
+    json_object_set_new(root, "frames", frames);
+    json_object_set_new(root, "lights", json_integer(L.n));
+    jm_ws_path(path, sizeof path, ctx->ws, "predictions.json");
+    if (!rc) rc = jm_json_save(root, path);
+    json_decref(root);
+    free(pf);
+    free(rcs);
+    free(msgs);
+    if (!rc && L.n == 0) jm_warn("predict: no light reconstructed; every mask is empty");
+out:
+    jm_lights_free(&L);
+    jm_scene_free(&s);
+    return rc;
+}

@@ -1,0 +1,232 @@
+#include "detect.h"
+
+#include "../pipeline/status.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+void jm_detect_opts_init(jm_detect_opts *o)
+{
+    o->specular_radiance = 0.5;
+    o->value_floor = 150;
+    o->value_margin = 12;
+    o->saturation_max = 90;
+    o->min_core_rise = 8;
+    o->max_edge_drop = 24;
+    o->min_area = 100;
+    o->max_area_frac = 0.25;
+    o->close_px = 3;
+    o->min_fit_iou = 0.8;
+    o->max_axis_ratio = 12;
+    o->samples = 40;
+}
+
+static double srgb_to_lin(double v)
+{
+    v /= 255.0;
+    return v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
+}
+
+static double lin_to_srgb(double l)
+{
+    if (l <= 0) return 0;
+    if (l >= 1) return 255;
+    return 255.0 * (l <= 0.0031308 ? 12.92 * l : 1.055 * pow(l, 1 / 2.4) - 0.055);
+}
+
+void jm_detection_free(jm_detection *d)
+{
+    if (!d) return;
+    for (int i = 0; i < d->nblobs; i++) free(d->blobs[i].samples);
+    free(d->blobs);
+    free(d->mask);
+    memset(d, 0, sizeof *d);
+}
+
+/* Resamples a closed polygon to n points evenly spaced along its perimeter, skipping the
+ * parts that run along the image border (they are not highlight edges). */
+static int resample(const double *poly, int np, int n, int W, int H, double *out)
+{
+    double per = 0;
+    for (int i = 0; i < np; i++) {
+        int j = (i + 1) % np;
+        per += hypot(poly[2 * j] - poly[2 * i], poly[2 * j + 1] - poly[2 * i + 1]);
+    }
+    if (!(per > 0)) return 0;
+    int k = 0;
+    double step = per / n, pos = 0, next = 0;
+    for (int i = 0; i < np && k < n; i++) {
+        int j = (i + 1) % np;
+        double x0 = poly[2 * i], y0 = poly[2 * i + 1], x1 = poly[2 * j], y1 = poly[2 * j + 1];
+        double len = hypot(x1 - x0, y1 - y0);
+        while (next <= pos + len && k < n) {
+            double t = len > 0 ? (next - pos) / len : 0, x = x0 + t * (x1 - x0), y = y0 + t * (y1 - y0);
+            if (x > 1.0 && y > 1.0 && x < W - 1.0 && y < H - 1.0) {
+                out[2 * k] = x, out[2 * k + 1] = y;
+                k++;
+            } else {
+                n--; /* a border sample: drop it */
+            }
+            next += step;
+        }
+        pos += len;
+    }
+    return k;
+}
+
+static int cmp_blob(const void *a, const void *b)
+{
+    const jm_blob *x = a, *y = b;
+    if (x->area != y->area) return (y->area > x->area) - (y->area < x->area);
+    if (x->y0 != y->y0) return (x->y0 > y->y0) - (x->y0 < y->y0);
+    return (x->x0 > y->x0) - (x->x0 < y->x0);
+}
+
+int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, jm_detection *out)
+{
+    memset(out, 0, sizeof *out);
+    if (bgr->channels != 3) return jm_fail(JM_ERR_INTERNAL, "detect: need a BGR image");
+    const int W = bgr->width, H = bgr->height;
+    const size_t N = (size_t)W * H;
+    out->width = W, out->height = H;
+    unsigned char *white = malloc(N);
+    jm_image cand;
+    int rc = jm_image_alloc(&cand, W, H, 1);
+    out->mask = calloc(N, 1);
+    if (!white || rc || !out->mask) {
+        free(white);
+        jm_image_free(&cand);
+        jm_detection_free(out);
+        return rc ? rc : jm_fail(JM_ERR_NOMEM, "detect: out of memory");
+    }
+    /* whiteness = min(B, G, R); saturation as in HSV */
+    long hist[256] = {0};
+    int clip = 0;
+    for (int y = 0; y < H; y++) {
+        const unsigned char *p = bgr->data + (size_t)y * bgr->stride;
+        for (int x = 0; x < W; x++, p += 3) {
+            int mn = p[0] < p[1] ? p[0] : p[1], mx = p[0] > p[1] ? p[0] : p[1];
+            if (p[2] < mn) mn = p[2];
+            if (p[2] > mx) mx = p[2];
+            white[(size_t)y * W + x] = (unsigned char)mn;
+            hist[mn]++;
+            if (mn > clip) clip = mn;
+        }
+    }
+    long acc = 0;
+    int med = 0;
+    while (med < 255 && (acc += hist[med]) < (long)(N / 2)) med++;
+    double T = lin_to_srgb(srgb_to_lin(med) + o->specular_radiance);
+    T = fmin(T, clip - o->value_margin); /* contrast adaptation for globally bright frames */
+    T = fmax(T, o->value_floor);
+    out->threshold = T, out->median_w = med;
+    for (int y = 0; y < H; y++) {
+        const unsigned char *p = bgr->data + (size_t)y * bgr->stride;
+        for (int x = 0; x < W; x++, p += 3) {
+            int mn = white[(size_t)y * W + x], mx = p[0] > p[1] ? p[0] : p[1];
+            if (p[2] > mx) mx = p[2];
+            double sat = mx ? 255.0 * (mx - mn) / mx : 0;
+            cand.data[(size_t)y * W + x] = (mn >= T && sat <= o->saturation_max) ? 255 : 0;
+        }
+    }
+    int *labels = NULL, nl = 0;
+    if ((rc = jm_cv_close(&cand, o->close_px)) || (rc = jm_cv_components(&cand, &labels, &nl))) goto fail;
+    /* per-label stats */
+    typedef struct { long area, sx, sy, sv; int x0, y0, x1, y1, maxv, nsat; } st_t;
+    st_t *st = calloc((size_t)nl, sizeof *st);
+    out->blobs = calloc((size_t)(nl > 1 ? nl : 1), sizeof(jm_blob));
+    if (!st || !out->blobs) { free(st); rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory"); goto fail; }
+    for (int l = 0; l < nl; l++) st[l].x0 = W, st[l].y0 = H, st[l].x1 = -1, st[l].y1 = -1;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            int l = labels[(size_t)y * W + x];
+            if (!l) continue;
+            st_t *s = &st[l];
+            int v = white[(size_t)y * W + x];
+            s->area++, s->sx += x, s->sy += y, s->sv += v;
+            if (v > s->maxv) s->maxv = v;
+            if (v >= clip - 1) s->nsat++;
+            if (x < s->x0) s->x0 = x;
+            if (y < s->y0) s->y0 = y;
+            if (x > s->x1) s->x1 = x;
+            if (y > s->y1) s->y1 = y;
+        }
+    for (int l = 1; l < nl; l++) {
+        st_t *s = &st[l];
+        if (s->area < o->min_area || s->area > o->max_area_frac * (double)N) continue;
+        if (s->maxv - T < o->min_core_rise) { out->rejected++; continue; }
+        /* edge test: mean whiteness in a 3-pixel ring outside the blob */
+        int m = 3, rx0 = s->x0 - m < 0 ? 0 : s->x0 - m, ry0 = s->y0 - m < 0 ? 0 : s->y0 - m;
+        int rx1 = s->x1 + m >= W ? W - 1 : s->x1 + m, ry1 = s->y1 + m >= H ? H - 1 : s->y1 + m;
+        jm_image sub;
+        if ((rc = jm_image_alloc(&sub, rx1 - rx0 + 1, ry1 - ry0 + 1, 1))) { free(st); goto fail; }
+        for (int y = ry0; y <= ry1; y++)
+            for (int x = rx0; x <= rx1; x++)
+                sub.data[(size_t)(y - ry0) * sub.stride + (x - rx0)] = labels[(size_t)y * W + x] == l ? 255 : 0;
+        jm_cv_dilate(&sub, m);
+        double rs = 0;
+        long rn = 0;
+        for (int y = ry0; y <= ry1; y++)
+            for (int x = rx0; x <= rx1; x++)
+                if (sub.data[(size_t)(y - ry0) * sub.stride + (x - rx0)] && labels[(size_t)y * W + x] != l)
+                    rs += white[(size_t)y * W + x], rn++;
+        jm_image_free(&sub);
+        double drop = rn ? T - rs / (double)rn : 0;
+        if (drop > o->max_edge_drop) { out->rejected++; continue; }
+
+        jm_blob *b = &out->blobs[out->nblobs];
+        b->area = (int)s->area;
+        b->cx = (double)s->sx / s->area + 0.5, b->cy = (double)s->sy / s->area + 0.5;
+        b->x0 = s->x0, b->y0 = s->y0, b->w = s->x1 - s->x0 + 1, b->h = s->y1 - s->y0 + 1;
+        b->mean_v = (double)s->sv / s->area, b->max_v = s->maxv;
+        b->saturated_frac = (double)s->nsat / s->area;
+        b->edge_drop = drop;
+        b->border = s->x0 == 0 || s->y0 == 0 || s->x1 == W - 1 || s->y1 == H - 1;
+        double *hull = NULL;
+        int nh = 0;
+        if ((rc = jm_cv_outer_contour(labels, W, H, l, b->x0, b->y0, b->w, b->h, 1, &hull, &nh))) { free(st); goto fail; }
+        /* samples along the free hull boundary, in the original image */
+        b->samples = malloc(2 * sizeof(double) * (size_t)(o->samples > 6 ? o->samples : 6));
+        b->nsamples = (hull && b->samples) ? resample(hull, nh, o->samples, W, H, b->samples) : 0;
+        free(hull);
+        jm_ellipse ed;
+        b->fit_ok = b->nsamples >= 6 && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
+        if (b->fit_ok) {
+            /* blob vs ellipse IoU within the blob's box grown by the ellipse's */
+            double ex0, ey0, ex1, ey1;
+            jm_ellipse_bbox(&ed, &ex0, &ey0, &ex1, &ey1);
+            int bx0 = (int)fmax(0, fmin(b->x0, floor(ex0))), by0 = (int)fmax(0, fmin(b->y0, floor(ey0)));
+            int bx1 = (int)fmin(W - 1, fmax(b->x0 + b->w - 1, ceil(ex1))), by1 = (int)fmin(H - 1, fmax(b->y0 + b->h - 1, ceil(ey1)));
+            long inter = 0, uni = 0;
+            for (int y = by0; y <= by1; y++)
+                for (int x = bx0; x <= bx1; x++) {
+                    int in_b = labels[(size_t)y * W + x] == l, in_e = jm_ellipse_contains(&ed, x + 0.5, y + 0.5);
+                    inter += in_b & in_e, uni += in_b | in_e;
+                }
+            b->fit_iou = uni ? (double)inter / uni : 0;
+            /* the model's geometry: undistorted samples and their ellipse */
+            if (cam)
+                for (int k = 0; k < b->nsamples; k++)
+                    jm_camera_undistort_pixel(cam, b->samples[2 * k], b->samples[2 * k + 1], &b->samples[2 * k], &b->samples[2 * k + 1]);
+            b->fit_ok = jm_ellipse_fit(b->samples, b->nsamples, &b->ellipse, NULL) == JM_OK && b->fit_iou >= o->min_fit_iou &&
+                        b->ellipse.a <= o->max_axis_ratio * b->ellipse.b;
+        }
+        for (int y = b->y0; y < b->y0 + b->h; y++)
+            for (int x = b->x0; x < b->x0 + b->w; x++)
+                if (labels[(size_t)y * W + x] == l) out->mask[(size_t)y * W + x] = 255;
+        out->nblobs++;
+    }
+    free(st);
+    free(labels);
+    free(white);
+    jm_image_free(&cand);
+    qsort(out->blobs, (size_t)out->nblobs, sizeof(jm_blob), cmp_blob); /* stable order: largest first */
+    return JM_OK;
+fail:
+    free(labels);
+    free(white);
+    jm_image_free(&cand);
+    jm_detection_free(out);
+    return rc;
+}

@@ -1,0 +1,83 @@
+#include "predict.h"
+
+#include "quadric.h"
+
+#include <math.h>
+#include <string.h>
+
+int jm_predict_conic(const double Pm[12], const double Q[16], jm_ellipse *e, double C[9])
+{
+    double Cs[9];
+    jm_quadric_project(Pm, Q, Cs);
+    if (!(Cs[8] < 0)) return 0; /* the principal plane meets the quadric */
+    double c[3] = {-Q[3] / -Q[15], -Q[7] / -Q[15], -Q[11] / -Q[15]};
+    if (!(jm_camera_depth(Pm, c) > 0)) return 0;
+    if (jm_dual_to_ellipse(Cs, e)) return 0;
+    if (C) jm_ellipse_to_point(e, C);
+    return 1;
+}
+
+int jm_predict_in_view(const jm_ellipse *e, int w, int h)
+{
+    double x0, y0, x1, y1;
+    jm_ellipse_bbox(e, &x0, &y0, &x1, &y1);
+    return x1 > 0 && y1 > 0 && x0 < w && y0 < h;
+}
+
+/* Box of the ellipse in the distorted image (boundary samples distorted, plus a margin). */
+static void distorted_box(const jm_camera *cam, const jm_ellipse *e, int w, int h, int *i0, int *j0, int *i1, int *j1)
+{
+    double pts[2 * 72], x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    jm_ellipse_sample(e, 72, pts);
+    for (int k = 0; k < 72; k++) {
+        double x, y;
+        jm_camera_distort_pixel(cam, pts[2 * k], pts[2 * k + 1], &x, &y);
+        x0 = fmin(x0, x), y0 = fmin(y0, y), x1 = fmax(x1, x), y1 = fmax(y1, y);
+    }
+    double m = 2 + 0.05 * e->a;
+    *i0 = (int)fmax(0, floor(x0 - m)), *j0 = (int)fmax(0, floor(y0 - m));
+    *i1 = (int)fmin(w - 1, ceil(x1 + m)), *j1 = (int)fmin(h - 1, ceil(y1 + m));
+}
+
+size_t jm_predict_raster(const jm_camera *cam, const jm_ellipse *e, unsigned char *mask, int w, int h, unsigned char value)
+{
+    if (!cam || jm_camera_is_pinhole(cam)) return jm_ellipse_raster(e, mask, w, h, (size_t)w, value);
+    double C[9];
+    jm_ellipse_to_point(e, C);
+    int i0, j0, i1, j1;
+    distorted_box(cam, e, w, h, &i0, &j0, &i1, &j1);
+    size_t n = 0;
+    for (int j = j0; j <= j1; j++)
+        for (int i = i0; i <= i1; i++) {
+            double u, v;
+            jm_camera_undistort_pixel(cam, i + 0.5, j + 0.5, &u, &v);
+            double val = C[0] * u * u + 2 * C[1] * u * v + C[4] * v * v + 2 * C[2] * u + 2 * C[5] * v + C[8];
+            if (val < 0) mask[(size_t)j * w + i] = value, n++;
+        }
+    return n;
+}
+
+void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, float *img, int w, int h)
+{
+    jm_ellipse big = *e;
+    big.a *= 1 + falloff, big.b *= 1 + falloff;
+    double C[9];
+    jm_ellipse_to_point(e, C);
+    int i0, j0, i1, j1;
+    if (cam) {
+        distorted_box(cam, &big, w, h, &i0, &j0, &i1, &j1);
+    } else {
+        double x0, y0, x1, y1;
+        jm_ellipse_bbox(&big, &x0, &y0, &x1, &y1);
+        i0 = (int)fmax(0, floor(x0)), j0 = (int)fmax(0, floor(y0)), i1 = (int)fmin(w - 1, ceil(x1)), j1 = (int)fmin(h - 1, ceil(y1));
+    }
+    for (int j = j0; j <= j1; j++)
+        for (int i = i0; i <= i1; i++) {
+            double u = i + 0.5, v = j + 0.5;
+            if (cam) jm_camera_undistort_pixel(cam, i + 0.5, j + 0.5, &u, &v);
+            double rho2 = C[0] * u * u + 2 * C[1] * u * v + C[4] * v * v + 2 * C[2] * u + 2 * C[5] * v + C[8] + 1;
+            double rho = sqrt(fmax(0, rho2));
+            double val = rho <= 1 ? 1 : 1 - (rho - 1) / falloff;
+            if (val > 0 && val > img[(size_t)j * w + i]) img[(size_t)j * w + i] = (float)val;
+        }
+}

@@ -1,0 +1,27 @@
+/* Predicted highlight of a light in a view, and its raster in the original (distorted) image. Pure C. */
+#ifndef JM_PREDICT_H
+#define JM_PREDICT_H
+
+#include "../sfm/camera.h"
+#include "conic.h"
+
+#include <stddef.h>
+
+/* Conic of dual quadric Q seen by the mirrored camera Pm (undistorted pixels). Returns 1 and fills
+ * e and the point conic C (x^T C x < 0 inside) when the prediction is a real ellipse in front of
+ * the camera, 0 otherwise (grazing view, or the quadric behind or crossing the principal plane). */
+int jm_predict_conic(const double Pm[12], const double Q[16], jm_ellipse *e, double C[9]);
+
+/* Whether the ellipse's box overlaps the w x h image. */
+int jm_predict_in_view(const jm_ellipse *e, int w, int h);
+
+/* Sets to `value` the pixels of the original image whose undistorted centre lies inside the
+ * (undistorted) ellipse e / point conic C. cam NULL or distortion-free: exact pixel-centre raster.
+ * Returns the number of pixels set. */
+size_t jm_predict_raster(const jm_camera *cam, const jm_ellipse *e, unsigned char *mask, int w, int h, unsigned char value);
+
+/* Soft prediction in [0, 1]: 1 inside, falling linearly to 0 at normalised radius 1 + falloff.
+ * Writes max(existing, value) into a float image w x h. */
+void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, float *img, int w, int h);
+
+#endif
