@@ -115,6 +115,7 @@ static void test_param_change_invalidates_downstream(void **s)
     snprintf(h_a, sizeof h_a, "%s", stage_field("a", "hash"));
     snprintf(h_b, sizeof h_b, "%s", stage_field("b", "hash"));
     /* a parameter of b's section: b and c run again, a does not */
+    jm_config original = cfg;
     assert_int_equal(jm_config_set(&cfg, "detect.min_area=77"), 0);
     assert_int_equal(go(NULL, NULL, 0, NULL), 0);
     expect_runs(0, 1, 1);
@@ -125,7 +126,7 @@ static void test_param_change_invalidates_downstream(void **s)
     assert_int_equal(go(NULL, NULL, 0, NULL), 0);
     expect_runs(0, 0, 0);
     /* changing it back is a change too */
-    assert_int_equal(jm_config_set(&cfg, "detect.min_area=40"), 0);
+    cfg.detect.min_area = original.detect.min_area;
     assert_int_equal(go(NULL, NULL, 0, NULL), 0);
     expect_runs(0, 1, 1);
     assert_string_equal(stage_field("b", "hash"), h_b);
