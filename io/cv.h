@@ -66,6 +66,14 @@ int jm_cv_components(const jm_image *mask, int **labels, int *count);
 int jm_cv_outer_contour(const int *labels, int width, int height, int label, int x0, int y0, int w, int h,
                         int hull, double **pts, int *npts);
 
+/* Splits the pixels with label `label` (bounding box x0,y0,w,h) at concavities: while the deepest
+ * convexity defect of a part is at least min_depth pixels deep, the part is cut along the
+ * shortest chord from that defect to the far side of its contour (at most max_parts parts, each
+ * at least min_area pixels). Parts get labels `label` and next_label, next_label+1, ... in place.
+ * Returns the number of parts in *nparts (1: unchanged). */
+int jm_cv_split_concave(int *labels, int width, int height, int label, int x0, int y0, int w, int h, double min_depth,
+                        int min_area, int max_parts, int next_label, int *nparts);
+
 /* Fills masked (nonzero) pixels of a BGR image by Telea inpainting with this radius. */
 int jm_cv_inpaint(const jm_image *bgr, const jm_image *mask, double radius, jm_image *out);
 

@@ -12,6 +12,7 @@
 typedef struct {
     double u, v;          /* undistorted centre (ellipse centre if fit_ok, else centroid) */
     int fit_ok, border, area;
+    double free_frac;     /* share of its contour that is a real highlight edge */
     double bbox[4];
     jm_ellipse e;         /* undistorted */
     double Cs[9];         /* its dual conic */

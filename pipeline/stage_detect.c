@@ -49,6 +49,8 @@ json_t *jm_detection_to_json(const char *name, const jm_detection *d)
         json_object_set_new(o, "fit_ok", json_boolean(b->fit_ok));
         json_object_set_new(o, "fit_iou", json_real(b->fit_iou));
         json_object_set_new(o, "border", json_boolean(b->border));
+        json_object_set_new(o, "cut", json_boolean(b->cut));
+        json_object_set_new(o, "free_frac", json_real(b->free_frac));
         if (b->fit_ok) {
             jm_ellipse_to_dual(&b->ellipse, Cs);
             json_object_set_new(o, "ellipse", jm_json_darray(e, 5));

@@ -123,7 +123,8 @@ static const char *const STATE_NAME[] = {"out", "on", "off"};
 
 typedef struct {
     int id;
-    int ok;
+    int ok, from_sphere;
+    double X[3]; /* where its mirrored rays meet (tracks) */
     double Q[16], Q_linear[16];
     int nfit;
     int *fit;          /* per frame: detection used for fitting, or -1 */
@@ -131,6 +132,9 @@ typedef struct {
     double rms_linear, rms_refined;
     jm_lsq_summary summary;
 } light_t;
+
+/* A detection whose conic can enter the linear solution: a good ellipse, mostly real edges. */
+static int linear_ok(const jm_det *d) { return d->fit_ok && d->free_frac >= 0.75; }
 
 /* Collects the fit views of a light and solves linearly. */
 static int fit_linear(const jm_scene *s, light_t *L)
@@ -170,6 +174,58 @@ static double sampson_rms(const jm_scene *s, const light_t *L, const double Q[16
         }
     }
     return cnt ? sqrt(ss / cnt) : NAN;
+}
+
+static void refine_opts_from_config(const jm_config *c, jm_refine_opts *ro)
+{
+    jm_refine_opts_init(ro);
+    ro->max_iterations = c->quadrics.max_iterations;
+    ro->loss = !strcmp(c->quadrics.loss, "huber") ? JM_LOSS_HUBER : !strcmp(c->quadrics.loss, "cauchy") ? JM_LOSS_CAUCHY : JM_LOSS_NONE;
+    ro->loss_scale = c->quadrics.loss_scale;
+}
+
+/* Refines Q over the light's fit views (contour samples); Qr receives the result. */
+static int refine_views(const jm_scene *s, light_t *L, const jm_config *c, const double Q[16], double Qr[16])
+{
+    jm_refine_opts ro;
+    refine_opts_from_config(c, &ro);
+    int nv = 0, rc;
+    const double **Pv = malloc(sizeof *Pv * s->n), **Sv = malloc(sizeof *Sv * s->n);
+    int *ns = malloc(sizeof *ns * s->n);
+    if (!Pv || !Sv || !ns) {
+        rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    } else {
+        for (size_t i = 0; i < s->n; i++) {
+            if (L->fit[i] < 0) continue;
+            Pv[nv] = s->frames[i].Pm;
+            Sv[nv] = s->frames[i].dets[L->fit[i]].samples;
+            ns[nv] = s->frames[i].dets[L->fit[i]].nsamples;
+            nv++;
+        }
+        rc = jm_refine_quadric(Pv, Sv, ns, nv, Q, &ro, Qr, &L->summary);
+    }
+    free(Pv), free(Sv), free(ns);
+    return rc;
+}
+
+/* Fallback start when the linear solution is no ellipsoid: a sphere at the rays' meeting point,
+ * its radius from the highlight sizes (a ~ f r / depth), refined on the contour samples. */
+static int sphere_start(const jm_scene *s, light_t *L, jm_ctx *ctx)
+{
+    double rs = 0;
+    int n = 0;
+    for (size_t i = 0; i < s->n; i++) {
+        if (L->fit[i] < 0) continue;
+        double depth = jm_camera_depth(s->frames[i].Pm, L->X);
+        const jm_ellipse *e = &s->frames[i].dets[L->fit[i]].e;
+        if (depth > 0) rs += sqrt(e->a * e->b) * depth / s->K[0], n++;
+    }
+    if (n < 3) return jm_fail(JM_ERR_GEOMETRY, "quadric: %d views, need at least 3", n);
+    jm_ellipsoid e0 = {{L->X[0], L->X[1], L->X[2]}, {rs / n, rs / n, rs / n}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    double Q0[16];
+    jm_ellipsoid_to_dual(&e0, Q0);
+    L->from_sphere = 1;
+    return refine_views(s, L, &ctx->cfg, Q0, L->Q);
 }
 
 /* Association of every frame: state (on/off/out) and the detection to fit with. */
@@ -213,7 +269,7 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
             miss[l][i] = cover < ctx->cfg.tracks.match_coverage;
             L[l].state[i] = ST_ON;
             for (int k = 0; k < f->ndet; k++) {
-                if (!f->dets[k].fit_ok || f->dets[k].border) continue;
+                if (!linear_ok(&f->dets[k])) continue;
                 double iou = jm_ellipse_iou(&e, &f->dets[k].e);
                 if (iou > best_iou[l]) best_iou[l] = iou, best_det[l] = k;
             }
@@ -285,12 +341,18 @@ int jm_stage_quadrics(jm_ctx *ctx)
             json_t *p = json_array_get(dets, k);
             size_t fi = (size_t)json_integer_value(json_array_get(p, 0));
             int di = (int)json_integer_value(json_array_get(p, 1));
-            if (fi < s.n && allowed[fi] && di >= 0 && di < s.frames[fi].ndet && s.frames[fi].dets[di].fit_ok &&
-                !s.frames[fi].dets[di].border)
+            if (fi < s.n && allowed[fi] && di >= 0 && di < s.frames[fi].ndet && linear_ok(&s.frames[fi].dets[di]))
                 L[l].fit[fi] = di;
         }
+        jm_json_get_darray(json_object_get(json_array_get(jl, (size_t)l), "point"), L[l].X, 3);
         L[l].ok = fit_linear(&s, &L[l]) == JM_OK;
-        if (!L[l].ok) jm_warn("quadrics: light %d: %s", l, jm_last_error());
+        if (!L[l].ok) {
+            char why[512];
+            snprintf(why, sizeof why, "%s", jm_last_error());
+            L[l].ok = sphere_start(&s, &L[l], ctx) == JM_OK;
+            jm_warn("quadrics: light %d: linear solution failed (%s)%s", l, why,
+                    L[l].ok ? "; refined from a sphere at the rays' meeting point instead" : "");
+        }
     }
     /* associate, refit, twice */
     for (int pass = 0; pass < 2 && !rc; pass++) {
@@ -299,8 +361,8 @@ int jm_stage_quadrics(jm_ctx *ctx)
             if (!L[l].ok) continue;
             double keep[16];
             memcpy(keep, L[l].Q, sizeof keep);
-            if (fit_linear(&s, &L[l])) {
-                jm_warn("quadrics: light %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
+            if (fit_linear(&s, &L[l]) && refine_views(&s, &L[l], &ctx->cfg, keep, L[l].Q)) {
+                jm_debug("quadrics: light %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
                 memcpy(L[l].Q, keep, sizeof keep);
             }
         }
@@ -312,23 +374,8 @@ int jm_stage_quadrics(jm_ctx *ctx)
         L[l].rms_linear = sampson_rms(&s, &L[l], L[l].Q);
         L[l].rms_refined = L[l].rms_linear;
         if (ctx->cfg.quadrics.refine) {
-            jm_refine_opts ro;
-            jm_refine_opts_init(&ro);
-            ro.max_iterations = ctx->cfg.quadrics.max_iterations;
-            ro.loss = !strcmp(ctx->cfg.quadrics.loss, "huber") ? JM_LOSS_HUBER : !strcmp(ctx->cfg.quadrics.loss, "cauchy") ? JM_LOSS_CAUCHY : JM_LOSS_NONE;
-            ro.loss_scale = ctx->cfg.quadrics.loss_scale;
-            int nv = 0;
-            const double **Pv = malloc(sizeof *Pv * s.n), **Sv = malloc(sizeof *Sv * s.n);
-            int *ns = malloc(sizeof *ns * s.n);
-            for (size_t i = 0; Pv && Sv && ns && i < s.n; i++) {
-                if (L[l].fit[i] < 0) continue;
-                Pv[nv] = s.frames[i].Pm;
-                Sv[nv] = s.frames[i].dets[L[l].fit[i]].samples;
-                ns[nv] = s.frames[i].dets[L[l].fit[i]].nsamples;
-                nv++;
-            }
             double Qr[16];
-            if (Pv && Sv && ns && jm_refine_quadric(Pv, Sv, ns, nv, L[l].Q, &ro, Qr, &L[l].summary) == JM_OK) {
+            if (refine_views(&s, &L[l], &ctx->cfg, L[l].Q, Qr) == JM_OK) {
                 double r1 = sampson_rms(&s, &L[l], Qr);
                 if (r1 <= L[l].rms_linear) {
                     memcpy(L[l].Q, Qr, sizeof Qr);
@@ -337,7 +384,6 @@ int jm_stage_quadrics(jm_ctx *ctx)
             } else {
                 jm_warn("quadrics: light %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
             }
-            free(Pv), free(Sv), free(ns);
         }
     }
     /* lights.json */

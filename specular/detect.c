@@ -75,6 +75,86 @@ static int resample(const double *poly, int np, int n, int W, int H, double *out
     return k;
 }
 
+/* Measures, fits and records one blob (the pixels labelled `l` inside the box), and adds it to the mask. */
+static int build_blob(jm_detection *out, const int *labels, const unsigned char *white, int W, int H, int l, int bx0, int by0,
+                      int bx1, int by1, int clip, double drop, const jm_camera *cam, const jm_detect_opts *o)
+{
+    long area = 0, sx = 0, sy = 0, sv = 0, nsat = 0;
+    int x0 = W, y0 = H, x1 = -1, y1 = -1, maxv = 0;
+    for (int y = by0; y <= by1; y++)
+        for (int x = bx0; x <= bx1; x++) {
+            if (labels[(size_t)y * W + x] != l) continue;
+            int v = white[(size_t)y * W + x];
+            area++, sx += x, sy += y, sv += v;
+            if (v > maxv) maxv = v;
+            if (v >= clip - 1) nsat++;
+            if (x < x0) x0 = x;
+            if (y < y0) y0 = y;
+            if (x > x1) x1 = x;
+            if (y > y1) y1 = y;
+        }
+    if (!area) return JM_OK;
+    jm_blob *b = &out->blobs[out->nblobs];
+    b->area = (int)area;
+    b->cx = (double)sx / area + 0.5, b->cy = (double)sy / area + 0.5;
+    b->x0 = x0, b->y0 = y0, b->w = x1 - x0 + 1, b->h = y1 - y0 + 1;
+    b->mean_v = (double)sv / area, b->max_v = maxv;
+    b->saturated_frac = (double)nsat / area;
+    b->edge_drop = drop;
+    b->border = x0 == 0 || y0 == 0 || x1 == W - 1 || y1 == H - 1;
+    double *hull = NULL;
+    int nh = 0;
+    int rc = jm_cv_outer_contour(labels, W, H, l, b->x0, b->y0, b->w, b->h, 1, &hull, &nh);
+    if (rc) return rc;
+    /* samples along the free hull boundary, in the original image */
+    b->samples = malloc(2 * sizeof(double) * (size_t)(o->samples > 6 ? o->samples : 6));
+    b->nsamples = (hull && b->samples) ? resample(hull, nh, o->samples, W, H, b->samples) : 0;
+    free(hull);
+    /* samples on a cut between split parts are not highlight edges either */
+    int kept = 0;
+    for (int k = 0; k < b->nsamples; k++) {
+        int px = (int)b->samples[2 * k], py = (int)b->samples[2 * k + 1], cut = 0;
+        for (int dy = -2; dy <= 2 && !cut; dy++)
+            for (int dx = -2; dx <= 2 && !cut; dx++) {
+                int x = px + dx, y = py + dy;
+                if (x < 0 || y < 0 || x >= W || y >= H) continue;
+                int lab = labels[(size_t)y * W + x];
+                cut = lab != 0 && lab != l;
+            }
+        if (!cut) b->samples[2 * kept] = b->samples[2 * k], b->samples[2 * kept + 1] = b->samples[2 * k + 1], kept++;
+        else b->cut = 1;
+    }
+    b->nsamples = kept;
+    b->free_frac = (double)kept / o->samples;
+    jm_ellipse ed;
+    b->fit_ok = b->nsamples >= 6 && b->free_frac >= 0.5 && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
+    if (b->fit_ok) {
+        /* blob vs ellipse IoU within the blob's box grown by the ellipse's */
+        double ex0, ey0, ex1, ey1;
+        jm_ellipse_bbox(&ed, &ex0, &ey0, &ex1, &ey1);
+        int qx0 = (int)fmax(0, fmin(b->x0, floor(ex0))), qy0 = (int)fmax(0, fmin(b->y0, floor(ey0)));
+        int qx1 = (int)fmin(W - 1, fmax(b->x0 + b->w - 1, ceil(ex1))), qy1 = (int)fmin(H - 1, fmax(b->y0 + b->h - 1, ceil(ey1)));
+        long inter = 0, uni = 0;
+        for (int y = qy0; y <= qy1; y++)
+            for (int x = qx0; x <= qx1; x++) {
+                int in_b = labels[(size_t)y * W + x] == l, in_e = jm_ellipse_contains(&ed, x + 0.5, y + 0.5);
+                inter += in_b & in_e, uni += in_b | in_e;
+            }
+        b->fit_iou = uni ? (double)inter / uni : 0;
+        /* the model's geometry: undistorted samples and their ellipse */
+        if (cam)
+            for (int k = 0; k < b->nsamples; k++)
+                jm_camera_undistort_pixel(cam, b->samples[2 * k], b->samples[2 * k + 1], &b->samples[2 * k], &b->samples[2 * k + 1]);
+        b->fit_ok = jm_ellipse_fit(b->samples, b->nsamples, &b->ellipse, NULL) == JM_OK && b->fit_iou >= o->min_fit_iou &&
+                    b->ellipse.a <= o->max_axis_ratio * b->ellipse.b;
+    }
+    for (int y = b->y0; y < b->y0 + b->h; y++)
+        for (int x = b->x0; x < b->x0 + b->w; x++)
+            if (labels[(size_t)y * W + x] == l) out->mask[(size_t)y * W + x] = 255;
+    out->nblobs++;
+    return JM_OK;
+}
+
 static int cmp_blob(const void *a, const void *b)
 {
     const jm_blob *x = a, *y = b;
@@ -135,7 +215,8 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
     /* per-label stats */
     typedef struct { long area, sx, sy, sv; int x0, y0, x1, y1, maxv, nsat; } st_t;
     st_t *st = calloc((size_t)nl, sizeof *st);
-    out->blobs = calloc((size_t)(nl > 1 ? nl : 1), sizeof(jm_blob));
+    out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));
+    int next_label = nl;
     if (!st || !out->blobs) { free(st); rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory"); goto fail; }
     for (int l = 0; l < nl; l++) st[l].x0 = W, st[l].y0 = H, st[l].x1 = -1, st[l].y1 = -1;
     for (int y = 0; y < H; y++)
@@ -175,47 +256,21 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
         double drop = rn ? T - rs / (double)rn : 0;
         if (drop > o->max_edge_drop) { out->rejected++; continue; }
 
-        jm_blob *b = &out->blobs[out->nblobs];
-        b->area = (int)s->area;
-        b->cx = (double)s->sx / s->area + 0.5, b->cy = (double)s->sy / s->area + 0.5;
-        b->x0 = s->x0, b->y0 = s->y0, b->w = s->x1 - s->x0 + 1, b->h = s->y1 - s->y0 + 1;
-        b->mean_v = (double)s->sv / s->area, b->max_v = s->maxv;
-        b->saturated_frac = (double)s->nsat / s->area;
-        b->edge_drop = drop;
-        b->border = s->x0 == 0 || s->y0 == 0 || s->x1 == W - 1 || s->y1 == H - 1;
-        double *hull = NULL;
-        int nh = 0;
-        if ((rc = jm_cv_outer_contour(labels, W, H, l, b->x0, b->y0, b->w, b->h, 1, &hull, &nh))) { free(st); goto fail; }
-        /* samples along the free hull boundary, in the original image */
-        b->samples = malloc(2 * sizeof(double) * (size_t)(o->samples > 6 ? o->samples : 6));
-        b->nsamples = (hull && b->samples) ? resample(hull, nh, o->samples, W, H, b->samples) : 0;
-        free(hull);
-        jm_ellipse ed;
-        b->fit_ok = b->nsamples >= 6 && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
-        if (b->fit_ok) {
-            /* blob vs ellipse IoU within the blob's box grown by the ellipse's */
-            double ex0, ey0, ex1, ey1;
-            jm_ellipse_bbox(&ed, &ex0, &ey0, &ex1, &ey1);
-            int bx0 = (int)fmax(0, fmin(b->x0, floor(ex0))), by0 = (int)fmax(0, fmin(b->y0, floor(ey0)));
-            int bx1 = (int)fmin(W - 1, fmax(b->x0 + b->w - 1, ceil(ex1))), by1 = (int)fmin(H - 1, fmax(b->y0 + b->h - 1, ceil(ey1)));
-            long inter = 0, uni = 0;
-            for (int y = by0; y <= by1; y++)
-                for (int x = bx0; x <= bx1; x++) {
-                    int in_b = labels[(size_t)y * W + x] == l, in_e = jm_ellipse_contains(&ed, x + 0.5, y + 0.5);
-                    inter += in_b & in_e, uni += in_b | in_e;
-                }
-            b->fit_iou = uni ? (double)inter / uni : 0;
-            /* the model's geometry: undistorted samples and their ellipse */
-            if (cam)
-                for (int k = 0; k < b->nsamples; k++)
-                    jm_camera_undistort_pixel(cam, b->samples[2 * k], b->samples[2 * k + 1], &b->samples[2 * k], &b->samples[2 * k + 1]);
-            b->fit_ok = jm_ellipse_fit(b->samples, b->nsamples, &b->ellipse, NULL) == JM_OK && b->fit_iou >= o->min_fit_iou &&
-                        b->ellipse.a <= o->max_axis_ratio * b->ellipse.b;
+        /* merged highlights (two lights, or a highlight and a reflection) are split at concavities */
+        int nparts = 1;
+        if ((rc = jm_cv_split_concave(labels, W, H, l, s->x0, s->y0, s->x1 - s->x0 + 1, s->y1 - s->y0 + 1,
+                                      fmax(8.0, 0.15 * sqrt((double)s->area)), o->min_area, 3, next_label, &nparts))) {
+            free(st);
+            goto fail;
         }
-        for (int y = b->y0; y < b->y0 + b->h; y++)
-            for (int x = b->x0; x < b->x0 + b->w; x++)
-                if (labels[(size_t)y * W + x] == l) out->mask[(size_t)y * W + x] = 255;
-        out->nblobs++;
+        for (int part = 0; part < nparts; part++) {
+            int pl = part == 0 ? l : next_label + part - 1;
+            if ((rc = build_blob(out, labels, white, W, H, pl, s->x0, s->y0, s->x1, s->y1, clip, drop, cam, o))) {
+                free(st);
+                goto fail;
+            }
+        }
+        next_label += nparts - 1;
     }
     free(st);
     free(labels);

@@ -31,6 +31,8 @@ typedef struct {
     double fit_iou;            /* blob vs its ellipse, in the original image */
     int fit_ok;                /* ellipse usable for reconstruction */
     int border;                /* touches the image border (fitted to the free boundary only) */
+    int cut;                   /* split from a merged blob (the cut is not a highlight edge) */
+    double free_frac;          /* fraction of boundary samples that are real highlight edges */
     double mean_v, max_v, saturated_frac, edge_drop;
     int nsamples;
     double *samples;           /* undistorted boundary samples, 2 per point (owned by the result) */
