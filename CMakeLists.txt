@@ -25,6 +25,7 @@ pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 find_package(OpenMP REQUIRED)
+find_package(OpenEXR 3.1 REQUIRED CONFIG)
 find_library(M_LIB m REQUIRED)
 
 # Base: status, logging, files, JSON, config, stage runner (no OpenCV, no Ceres).
@@ -55,10 +56,10 @@ target_link_libraries(jm_refine PUBLIC jm_math Ceres::ceres)
 add_library(jm_pipeline STATIC
   pipeline/stages.c pipeline/workspace.c pipeline/frames.c pipeline/stage_sfm.c sfm/colmap_run.c
   pipeline/stage_detect.c specular/detect.c pipeline/scene.c pipeline/stage_model.c
-  pipeline/stage_predict.c)
+  pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c io/exr.c)
 target_compile_definitions(jm_pipeline PRIVATE JM_HAVE_FRAMES JM_HAVE_SFM JM_HAVE_PLANE JM_HAVE_DETECT
-  JM_HAVE_TRACKS JM_HAVE_QUADRICS JM_HAVE_PREDICT)
-target_link_libraries(jm_pipeline PUBLIC jm_math jm_cv jm_refine OpenMP::OpenMP_C)
+  JM_HAVE_TRACKS JM_HAVE_QUADRICS JM_HAVE_PREDICT JM_HAVE_EXPORT)
+target_link_libraries(jm_pipeline PUBLIC jm_math jm_cv jm_refine OpenEXR::OpenEXRCore OpenMP::OpenMP_C)
 
 add_executable(jolimas pipeline/main.c)
 target_link_libraries(jolimas PRIVATE jm_pipeline)

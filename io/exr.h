@@ -1,0 +1,44 @@
+/* OpenEXR files through the OpenEXR Core C API: single part, scanline, ZIP, written atomically
+ * (temp file renamed by exr_finish). */
+#ifndef JM_EXR_H
+#define JM_EXR_H
+
+typedef struct {
+    const char *name;  /* e.g. "R", "spec.Y", "light_0.Y" */
+    const float *data; /* width*height, row-major; stored as HALF */
+} jm_exr_plane;
+
+enum { JM_EXR_STRING, JM_EXR_M44D, JM_EXR_M44F, JM_EXR_M33D, JM_EXR_INT, JM_EXR_DOUBLE, JM_EXR_V3D };
+
+typedef struct {
+    const char *name;
+    int type;       /* JM_EXR_* */
+    const char *s;  /* string value */
+    double m[16];   /* matrix / vector / double value (row-major as given) */
+    int i;
+} jm_exr_attr;
+
+/* Writes the planes and attributes to `path`. The inputs stay owned by the caller. */
+int jm_exr_write(const char *path, int width, int height, const jm_exr_plane *planes, int nplanes,
+                 const jm_exr_attr *attrs, int nattrs);
+
+#define JM_EXR_MAX_CHANNELS 64
+
+typedef struct {
+    int width, height, nchannels;
+    char names[JM_EXR_MAX_CHANNELS][64];
+    float *data[JM_EXR_MAX_CHANNELS]; /* width*height each, malloc'ed */
+} jm_exr_image;
+
+/* Reads every channel of a scanline file as float; rejects tiled/deep/multi-part files, sampling
+ * other than 1 and images over max_dim (0 = no limit) before allocating. Free with jm_exr_free. */
+int jm_exr_read(const char *path, int max_dim, jm_exr_image *img);
+void jm_exr_free(jm_exr_image *img);
+/* The channel named `name`, or NULL. */
+const float *jm_exr_channel(const jm_exr_image *img, const char *name);
+
+/* Reads a string / m44d attribute (buf of n bytes; m 16 doubles). */
+int jm_exr_read_attr_string(const char *path, const char *name, char *buf, int n);
+int jm_exr_read_attr_m44d(const char *path, const char *name, double m[16]);
+
+#endif

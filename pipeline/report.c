@@ -1,0 +1,158 @@
+/* report.json and a self-contained report.html (inline SVG plots). */
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "../specular/quadric.h"
+#include "context.h"
+#include "scene.h"
+#include "stage_predict.h"
+#include "status.h"
+#include "workspace.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+    char *s;
+    size_t n, cap;
+} sbuf;
+
+static void put(sbuf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void put(sbuf *b, const char *fmt, ...)
+{
+    va_list ap;
+    for (;;) {
+        va_start(ap, fmt);
+        int w = vsnprintf(b->s ? b->s + b->n : NULL, b->s ? b->cap - b->n : 0, fmt, ap);
+        va_end(ap);
+        if (w < 0) return;
+        if (b->s && (size_t)w < b->cap - b->n) {
+            b->n += (size_t)w;
+            return;
+        }
+        size_t nc = (b->cap + (size_t)w + 1) * 2;
+        char *ns = realloc(b->s, nc);
+        if (!ns) return;
+        b->s = ns, b->cap = nc;
+    }
+}
+
+static void plane_uv(const jm_scene *s, const double X[3], double *u, double *v)
+{
+    double d[3] = {X[0] - s->plane.origin[0], X[1] - s->plane.origin[1], X[2] - s->plane.origin[2]};
+    *u = d[0] * s->plane.u[0] + d[1] * s->plane.u[1] + d[2] * s->plane.u[2];
+    *v = d[0] * s->plane.v[0] + d[1] * s->plane.v[1] + d[2] * s->plane.v[2];
+}
+
+int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L)
+{
+    static const char *const col[6] = {"#2a2", "#28f", "#d2d", "#cc0", "#0cc", "#f80"};
+    static const char *const sname[3] = {"out", "on", "off"};
+    json_t *rep = json_object(), *lights = json_array(), *frames = json_array(), *timing = json_object();
+    char path[4096];
+    json_t *man = NULL;
+    jm_ws_path(path, sizeof path, ctx->ws, "manifest.json");
+    if (jm_json_load(path, &man) == JM_OK) {
+        const char *k;
+        json_t *v;
+        json_object_foreach(json_object_get(man, "stages"), k, v) {
+            json_t *sec = json_object_get(v, "seconds");
+            if (sec) json_object_set(timing, k, sec);
+        }
+    }
+    /* detections per frame, for the agreement plot */
+    json_t *dets = NULL;
+    jm_ws_path(path, sizeof path, ctx->ws, "detections.json");
+    jm_json_load(path, &dets);
+    double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+    double (*cuv)[2] = calloc(s->n ? s->n : 1, sizeof *cuv), (*luv)[2] = calloc((size_t)(L->n ? L->n : 1), sizeof *luv);
+    for (size_t i = 0; i < s->n; i++) {
+        json_t *f = json_object();
+        json_object_set_new(f, "name", json_string(s->frames[i].name));
+        json_object_set_new(f, "registered", json_boolean(s->frames[i].registered));
+        json_t *bl = json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs");
+        json_object_set_new(f, "detections", json_integer((json_int_t)json_array_size(bl)));
+        json_t *st = json_array();
+        for (int l = 0; l < L->n; l++) json_array_append_new(st, json_string(sname[L->state[l][i]]));
+        json_object_set_new(f, "states", st);
+        json_array_append_new(frames, f);
+        if (!s->frames[i].registered) continue;
+        plane_uv(s, s->frames[i].C, &cuv[i][0], &cuv[i][1]);
+        umin = fmin(umin, cuv[i][0]), umax = fmax(umax, cuv[i][0]), vmin = fmin(vmin, cuv[i][1]), vmax = fmax(vmax, cuv[i][1]);
+    }
+    for (int l = 0; l < L->n; l++) {
+        jm_ellipsoid e;
+        json_t *o = json_object();
+        json_object_set_new(o, "id", json_integer(l));
+        if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e) == JM_OK) {
+            json_object_set_new(o, "center", jm_json_darray(e.center, 3));
+            json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
+            json_object_set_new(o, "height_above_plane", json_real(jm_plane_distance(&s->plane, e.center)));
+            plane_uv(s, e.center, &luv[l][0], &luv[l][1]);
+            umin = fmin(umin, luv[l][0]), umax = fmax(umax, luv[l][0]), vmin = fmin(vmin, luv[l][1]), vmax = fmax(vmax, luv[l][1]);
+        }
+        int on = 0, off = 0, out = 0;
+        for (size_t i = 0; i < s->n; i++) on += L->state[l][i] == 1, off += L->state[l][i] == 2, out += L->state[l][i] == 0;
+        json_object_set_new(o, "frames_on", json_integer(on));
+        json_object_set_new(o, "frames_off", json_integer(off));
+        json_object_set_new(o, "frames_out", json_integer(out));
+        json_array_append_new(lights, o);
+    }
+    json_object_set_new(rep, "lights", lights);
+    json_object_set_new(rep, "frames", frames);
+    json_object_set_new(rep, "stage_seconds", timing);
+    jm_ws_path(path, sizeof path, ctx->ws, "report.json");
+    int rc = jm_json_save(rep, path);
+
+    sbuf h = {0};
+    put(&h, "<!doctype html><html><head><meta charset=\"utf-8\"><title>jolimas report</title><style>"
+            "body{font-family:sans-serif;margin:2em;max-width:70em}svg{background:#fafafa;border:1px solid #ccc}"
+            "td,th{padding:2px 8px;text-align:right}</style></head><body><h1>jolimas report</h1>");
+    put(&h, "<p>%zu frames, %d light(s). Workspace: %s</p>", s->n, L->n, ctx->ws);
+    /* top view */
+    double span = fmax(umax - umin, vmax - vmin), pad = 0.1 * span + 1e-9, sc = 380 / (span + 2 * pad);
+    put(&h, "<h2>Lights and cameras seen from above the plane</h2><svg id=\"topview\" width=\"400\" height=\"400\">");
+    for (size_t i = 0; i < s->n; i++)
+        if (s->frames[i].registered)
+            put(&h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3\" fill=\"#888\"><title>%s</title></circle>", 10 + (cuv[i][0] - umin + pad) * sc,
+                390 - (cuv[i][1] - vmin + pad) * sc, s->frames[i].name);
+    for (int l = 0; l < L->n; l++)
+        put(&h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"8\" fill=\"%s\"><title>light %d</title></circle><text x=\"%.1f\" y=\"%.1f\">light %d</text>",
+            10 + (luv[l][0] - umin + pad) * sc, 390 - (luv[l][1] - vmin + pad) * sc, col[l % 6], l, 22 + (luv[l][0] - umin + pad) * sc,
+            394 - (luv[l][1] - vmin + pad) * sc, l);
+    put(&h, "</svg><p>grey: camera centres; coloured: light centres (quadric centres), in the plane's own axes.</p>");
+    /* timeline */
+    double cw = s->n ? fmin(20, 760.0 / (double)s->n) : 1;
+    put(&h, "<h2>On/off timeline</h2><svg id=\"timeline\" width=\"%.0f\" height=\"%d\">", 80 + cw * (double)s->n, 30 + 24 * (L->n + 1));
+    for (int l = 0; l < L->n; l++) {
+        put(&h, "<text x=\"2\" y=\"%d\">light %d</text>", 22 + 24 * l, l);
+        for (size_t i = 0; i < s->n; i++) {
+            const char *c = L->state[l][i] == 1 ? col[l % 6] : L->state[l][i] == 2 ? "#333" : "#ddd";
+            put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s</title></rect>", 70 + cw * (double)i,
+                8 + 24 * l, cw - 1, c, s->frames[i].name, sname[L->state[l][i]]);
+        }
+    }
+    put(&h, "<text x=\"2\" y=\"%d\">detections</text>", 22 + 24 * L->n);
+    for (size_t i = 0; i < s->n; i++) {
+        long nd = (long)json_array_size(json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs"));
+        put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"%ld\" fill=\"#c44\"><title>%s: %ld</title></rect>", 70 + cw * (double)i,
+            26 + 24 * L->n - (int)(6 * (nd > 3 ? 3 : nd)), cw - 1, 6 * (nd > 3 ? 3 : nd), s->frames[i].name, nd);
+    }
+    put(&h, "</svg><p>colour: on; black: off; light grey: out of view or unregistered. Red bars: detected highlights per frame.</p>");
+    /* timings */
+    put(&h, "<h2>Stage timings</h2><table><tr><th>stage</th><th>seconds</th></tr>");
+    const char *k;
+    json_t *v;
+    json_object_foreach(timing, k, v) put(&h, "<tr><td>%s</td><td>%.2f</td></tr>", k, json_number_value(v));
+    put(&h, "</table></body></html>\n");
+    jm_ws_path(path, sizeof path, ctx->ws, "report.html");
+    if (!rc) rc = h.s ? jm_write_file_atomic(path, h.s, h.n) : jm_fail(JM_ERR_NOMEM, "report: out of memory");
+    free(h.s);
+    free(cuv);
+    free(luv);
+    json_decref(dets);
+    json_decref(man);
+    json_decref(rep);
+    return rc;
+}

@@ -1,0 +1,276 @@
+/* Stage export: consumer layouts (COLMAP, nerfstudio), EXR files, overlays and the report. */
+#include "../io/cv.h"
+#include "../io/exr.h"
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "../specular/predict.h"
+#include "context.h"
+#include "log.h"
+#include "scene.h"
+#include "stage_predict.h"
+#include "status.h"
+#include "version.h"
+#include "workspace.h"
+
+#include <math.h>
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+static float srgb_to_linear(unsigned char c)
+{
+    double v = c / 255.0;
+    return (float)(v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4));
+}
+
+static int read_mask(const char *dir, const char *name, int W, int H, jm_image *m)
+{
+    char stem[1024], file[1100], path[4096];
+    jm_path_stem(stem, sizeof stem, name);
+    snprintf(file, sizeof file, "%s.png", stem);
+    int rc = jm_path_join(path, sizeof path, dir, file);
+    if (!rc) rc = jm_image_read(path, 1, 0, m);
+    if (!rc && (m->width != W || m->height != H)) {
+        jm_image_free(m);
+        rc = jm_fail(JM_ERR_INPUT, "%s: mask is not %dx%d", path, W, H);
+    }
+    return rc;
+}
+
+typedef struct {
+    int colmap, nerfstudio;
+} formats_t;
+
+static int parse_formats(const char *spec, formats_t *f)
+{
+    memset(f, 0, sizeof *f);
+    char buf[256];
+    snprintf(buf, sizeof buf, "%s", spec);
+    for (char *save = NULL, *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
+        while (*t == ' ') t++;
+        if (!strcmp(t, "colmap")) f->colmap = 1;
+        else if (!strcmp(t, "nerfstudio")) f->nerfstudio = 1;
+        else if (!strcmp(t, "undistorted"))
+            return jm_fail(JM_ERR_NOT_IMPLEMENTED, "export.formats: 'undistorted' (COLMAP dense geometry masks) is not implemented yet");
+        else if (*t) return jm_fail(JM_ERR_USAGE, "export.formats: unknown format '%s' (colmap, nerfstudio)", t);
+    }
+    return JM_OK;
+}
+
+/* One frame's exports. */
+static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const formats_t *fm, const char *lights_json)
+{
+    const jm_frame *f = &s->frames[i];
+    const int W = s->width, H = s->height;
+    const size_t N = (size_t)W * H;
+    char dir[4096], path[4200], stem[1024];
+    jm_path_stem(stem, sizeof stem, f->name);
+    jm_image uni, det, img;
+    int rc;
+    jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
+    if ((rc = read_mask(dir, f->name, W, H, &uni))) return rc;
+    jm_ws_path(dir, sizeof dir, ctx->ws, "detect");
+    if ((rc = read_mask(dir, f->name, W, H, &det))) { jm_image_free(&uni); return rc; }
+    jm_ws_path(dir, sizeof dir, ctx->ws, "images");
+    snprintf(path, sizeof path, "%s/%s", dir, f->name);
+    if ((rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &img))) goto out;
+    /* keep masks: 0 = ignore (specular), 255 = use */
+    jm_image keep;
+    if ((rc = jm_image_alloc(&keep, W, H, 1))) goto out;
+    for (size_t p = 0; p < N; p++) keep.data[p] = uni.data[p] ? 0 : 255;
+    if (fm->colmap) {
+        jm_ws_path(dir, sizeof dir, ctx->ws, "colmap_masks");
+        snprintf(path, sizeof path, "%s/%s.png", dir, f->name); /* COLMAP wants the image name + .png */
+        if ((rc = jm_image_write(path, &keep))) { jm_image_free(&keep); goto out; }
+    }
+    if (fm->nerfstudio) {
+        jm_ws_path(dir, sizeof dir, ctx->ws, "nerfstudio/masks");
+        snprintf(path, sizeof path, "%s/%s.png", dir, stem);
+        if ((rc = jm_image_write(path, &keep))) { jm_image_free(&keep); goto out; }
+    }
+    jm_image_free(&keep);
+    if (ctx->cfg.export_.exr) {
+        int np = 5 + L->n;
+        float *buf = calloc((size_t)np * N, sizeof(float));
+        jm_exr_plane *pl = calloc((size_t)np, sizeof *pl);
+        char (*names)[32] = calloc((size_t)np, sizeof *names);
+        if (!buf || !pl || !names) {
+            free(buf), free(pl), free(names);
+            rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+            goto out;
+        }
+        static const char *const fixed[5] = {"B", "G", "R", "detect.Y", "spec.Y"};
+        for (int k = 0; k < np; k++) {
+            if (k < 5) snprintf(names[k], sizeof names[k], "%s", fixed[k]);
+            else snprintf(names[k], sizeof names[k], "light_%d.Y", k - 5);
+            pl[k] = (jm_exr_plane){names[k], buf + (size_t)k * N};
+        }
+        for (size_t p = 0; p < N; p++) {
+            for (int c = 0; c < 3; c++) buf[(size_t)c * N + p] = srgb_to_linear(img.data[3 * p + (size_t)c]);
+            buf[3 * N + p] = det.data[p] ? 1.0f : 0.0f;
+        }
+        for (int l = 0; l < L->n; l++) {
+            jm_ellipse e;
+            if (!f->registered || L->state[l][i] != 1 || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
+            jm_predict_soft(&s->cam, &e, ctx->cfg.predict.soft_falloff, buf + 4 * N, W, H);
+            jm_image lm;
+            char ld[4200];
+            jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
+            snprintf(ld, sizeof ld, "%s/light_%d", dir, l);
+            if (read_mask(ld, f->name, W, H, &lm) == JM_OK) {
+                for (size_t p = 0; p < N; p++) buf[(size_t)(5 + l) * N + p] = lm.data[p] ? 1.0f : 0.0f;
+                jm_image_free(&lm);
+            }
+        }
+        /* attributes: COLMAP cam_from_world, K, the plane, and the EXR-convention worldToCamera
+         * (camera y up: F = diag(1,-1,1); Imath row vectors, so the transpose) */
+        jm_exr_attr at[8];
+        int na = 0;
+        double M[16] = {0}, WC[16] = {0};
+        for (int r = 0; r < 3; r++) {
+            for (int c = 0; c < 3; c++) M[4 * r + c] = f->R[3 * r + c];
+            M[4 * r + 3] = f->t[r];
+        }
+        M[15] = 1;
+        for (int r = 0; r < 4; r++)
+            for (int c = 0; c < 4; c++) WC[4 * c + r] = (r == 1 ? -1 : 1) * M[4 * r + c];
+        char plane[256];
+        snprintf(plane, sizeof plane, "{\"normal\": [%.17g, %.17g, %.17g], \"d\": %.17g}", s->plane.n[0], s->plane.n[1], s->plane.n[2], s->plane.d);
+        at[na++] = (jm_exr_attr){.name = "jolimas/version", .type = JM_EXR_STRING, .s = JM_VERSION};
+        at[na++] = (jm_exr_attr){.name = "jolimas/frame", .type = JM_EXR_INT, .i = (int)i};
+        at[na++] = (jm_exr_attr){.name = "jolimas/image", .type = JM_EXR_STRING, .s = f->name};
+        at[na] = (jm_exr_attr){.name = "jolimas/K", .type = JM_EXR_M33D};
+        memcpy(at[na++].m, s->K, 9 * sizeof(double));
+        at[na++] = (jm_exr_attr){.name = "jolimas/plane", .type = JM_EXR_STRING, .s = plane};
+        at[na++] = (jm_exr_attr){.name = "jolimas/lights", .type = JM_EXR_STRING, .s = lights_json};
+        if (f->registered) {
+            at[na] = (jm_exr_attr){.name = "jolimas/camFromWorld", .type = JM_EXR_M44D};
+            memcpy(at[na++].m, M, sizeof M);
+            at[na] = (jm_exr_attr){.name = "worldToCamera", .type = JM_EXR_M44F};
+            memcpy(at[na++].m, WC, sizeof WC);
+        }
+        jm_ws_path(dir, sizeof dir, ctx->ws, "exr");
+        snprintf(path, sizeof path, "%s/%s.exr", dir, stem);
+        rc = jm_exr_write(path, W, H, pl, np, at, na);
+        free(buf), free(pl), free(names);
+        if (rc) goto out;
+    }
+    if (ctx->cfg.export_.overlays) {
+        for (size_t p = 0; p < N; p++)
+            if (det.data[p]) img.data[3 * p] = (unsigned char)(img.data[3 * p] / 2), img.data[3 * p + 2] = (unsigned char)(128 + img.data[3 * p + 2] / 2);
+        static const unsigned char col[6][3] = {{0, 255, 0}, {0, 128, 255}, {255, 0, 255}, {255, 255, 0}, {0, 255, 255}, {255, 128, 0}};
+        for (int l = 0; l < L->n; l++) {
+            jm_ellipse e;
+            if (!f->registered || L->state[l][i] != 1 || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
+            double cx, cy;
+            jm_camera_distort_pixel(&s->cam, e.cx, e.cy, &cx, &cy);
+            jm_cv_draw_ellipse(&img, cx, cy, e.a, e.b, e.theta, col[l % 6][0], col[l % 6][1], col[l % 6][2], 2);
+        }
+        jm_ws_path(dir, sizeof dir, ctx->ws, "overlays");
+        snprintf(path, sizeof path, "%s/%s.jpg", dir, stem);
+        rc = jm_image_write(path, &img);
+    }
+out:
+    jm_image_free(&uni);
+    jm_image_free(&det);
+    jm_image_free(&img);
+    return rc;
+}
+
+static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
+{
+    json_t *t = json_object(), *frames = json_array();
+    const double *p = s->cam.params;
+    int m = s->cam.model;
+    double fx = p[0], fy = (m == 1 || m == 4) ? p[1] : p[0], cx = (m == 1 || m == 4) ? p[2] : p[1], cy = (m == 1 || m == 4) ? p[3] : p[2];
+    double k1 = m == 2 || m == 3 ? p[3] : m == 4 ? p[4] : 0, k2 = m == 3 ? p[4] : m == 4 ? p[5] : 0;
+    json_object_set_new(t, "camera_model", json_string("OPENCV"));
+    json_object_set_new(t, "fl_x", json_real(fx));
+    json_object_set_new(t, "fl_y", json_real(fy));
+    json_object_set_new(t, "cx", json_real(cx));
+    json_object_set_new(t, "cy", json_real(cy));
+    json_object_set_new(t, "w", json_integer(s->width));
+    json_object_set_new(t, "h", json_integer(s->height));
+    json_object_set_new(t, "k1", json_real(k1));
+    json_object_set_new(t, "k2", json_real(k2));
+    json_object_set_new(t, "p1", json_real(m == 4 ? p[6] : 0));
+    json_object_set_new(t, "p2", json_real(m == 4 ? p[7] : 0));
+    for (size_t i = 0; i < s->n; i++) {
+        const jm_frame *f = &s->frames[i];
+        if (!f->registered) continue;
+        /* camera->world in the OpenGL convention: [R^T | C], camera y and z columns negated */
+        double c2w[16] = {0};
+        for (int r = 0; r < 3; r++) {
+            for (int c = 0; c < 3; c++) c2w[4 * r + c] = f->R[3 * c + r] * (c == 0 ? 1 : -1);
+            c2w[4 * r + 3] = f->C[r];
+        }
+        c2w[15] = 1;
+        char stem[1024], fp[1200], mp[1200];
+        jm_path_stem(stem, sizeof stem, f->name);
+        snprintf(fp, sizeof fp, "../images/%s", f->name);
+        snprintf(mp, sizeof mp, "masks/%s.png", stem);
+        json_t *o = json_object(), *mat = json_array();
+        for (int r = 0; r < 4; r++) json_array_append_new(mat, jm_json_darray(c2w + 4 * r, 4));
+        json_object_set_new(o, "file_path", json_string(fp));
+        json_object_set_new(o, "mask_path", json_string(mp));
+        json_object_set_new(o, "transform_matrix", mat);
+        json_array_append_new(frames, o);
+    }
+    json_object_set_new(t, "frames", frames);
+    char path[4096];
+    jm_ws_path(path, sizeof path, ctx->ws, "nerfstudio/transforms.json");
+    int rc = jm_json_save(t, path);
+    json_decref(t);
+    return rc;
+}
+
+int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L);
+
+int jm_stage_export(jm_ctx *ctx)
+{
+    formats_t fm;
+    int rc = parse_formats(ctx->cfg.export_.formats, &fm);
+    if (rc) return rc;
+    jm_scene s;
+    if ((rc = jm_scene_load(ctx->ws, 0, &s))) return rc;
+    jm_lights L;
+    char path[4096], *lights_json = NULL;
+    jm_ws_path(path, sizeof path, ctx->ws, "lights.json");
+    if ((rc = jm_lights_load(path, s.n, &L))) { jm_scene_free(&s); return rc; }
+    if ((rc = jm_read_file(path, &lights_json, NULL))) goto out;
+    static const char *const dirs[] = {"exr", "colmap_masks", "nerfstudio/masks", "overlays"};
+    for (int k = 0; k < 4 && !rc; k++) {
+        if ((k == 0 && !ctx->cfg.export_.exr) || (k == 1 && !fm.colmap) || (k == 2 && !fm.nerfstudio) || (k == 3 && !ctx->cfg.export_.overlays))
+            continue;
+        char d[4096];
+        jm_ws_path(d, sizeof d, ctx->ws, dirs[k]);
+        rc = jm_mkdir_p(d);
+        if (!rc && k == 0) jm_remove_temp_files(d); /* leftovers of a killed EXR write */
+    }
+    if (rc) goto out;
+    int *rcs = calloc(s.n ? s.n : 1, sizeof *rcs);
+    char (*msgs)[512] = calloc(s.n ? s.n : 1, sizeof *msgs);
+    if (!rcs || !msgs) { free(rcs); free(msgs); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    jm_progress pr;
+    jm_progress_begin(&pr, "export", (long)s.n);
+    if (ctx->cfg.run.threads > 0) omp_set_num_threads(ctx->cfg.run.threads);
+#pragma omp parallel for schedule(dynamic, 1)
+    for (long i = 0; i < (long)s.n; i++) {
+        rcs[i] = export_frame(ctx, &s, &L, (size_t)i, &fm, lights_json);
+        if (rcs[i]) snprintf(msgs[i], sizeof msgs[i], "%s", jm_last_error());
+#pragma omp critical
+        jm_progress_step(&pr);
+    }
+    jm_progress_end(&pr);
+    for (size_t i = 0; i < s.n && !rc; i++)
+        if (rcs[i]) rc = jm_fail(rcs[i], "frame %zu: %s", i + 1, msgs[i]);
+    free(rcs);
+    free(msgs);
+    if (!rc && fm.nerfstudio) rc = write_transforms(ctx, &s);
+    if (!rc) rc = jm_export_report(ctx, &s, &L);
+out:
+    free(lights_json);
+    jm_lights_free(&L);
+    jm_scene_free(&s);
+    return rc;
+}
