@@ -48,6 +48,7 @@ static const key_def KEYS[] = {
     {"plane", "ransac_iterations", T_INT, O(plane.ransac_iterations), 10, 1000000, "2000", NULL},
     {"plane", "inlier_threshold", T_DBL, O(plane.inlier_threshold), 1e-6, 1, "0.01", NULL},
     {"plane", "min_inliers", T_INT, O(plane.min_inliers), 3, 100000000, "30", NULL},
+    {"plane", "given", T_STR, O(plane.given), 0, 0, "", NULL},
 
     {"detect", "specular_radiance", T_DBL, O(detect.specular_radiance), 0.001, 1, "0.5", NULL},
     {"detect", "value_floor", T_DBL, O(detect.value_floor), 0, 255, "150", NULL},

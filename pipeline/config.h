@@ -19,6 +19,7 @@ typedef struct {
     struct {
         int ransac_iterations, min_inliers;
         double inlier_threshold;
+        char given[JM_CFG_STR];
     } plane;
     struct {
         double specular_radiance, value_floor, value_margin, saturation_max, min_core_rise, max_edge_drop;

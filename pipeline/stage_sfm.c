@@ -107,6 +107,50 @@ static int cmp_dbl(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* plane.given = "nx,ny,nz,d": normalised, oriented towards the cameras, with a frame at the
+ * projection of the points' (or cameras') centroid. */
+static int given_plane(const char *spec, const double *pts, size_t n, const double *cams, size_t nc, double thr, jm_plane *pl)
+{
+    double v[4];
+    memset(pl, 0, sizeof *pl);
+    if (sscanf(spec, "%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3]) != 4)
+        return jm_fail(JM_ERR_USAGE, "plane.given = '%s': expected nx,ny,nz,d", spec);
+    double len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (!(len > 0)) return jm_fail(JM_ERR_USAGE, "plane.given = '%s': the normal is zero", spec);
+    for (int j = 0; j < 3; j++) pl->n[j] = v[j] / len;
+    pl->d = v[3] / len;
+    double side = 0, c[3] = {0, 0, 0};
+    const double *src = n ? pts : cams;
+    size_t ns = n ? n : nc;
+    for (size_t i = 0; i < nc; i++) side += jm_plane_distance(pl, cams + 3 * i);
+    if (side < 0) {
+        for (int j = 0; j < 3; j++) pl->n[j] = -pl->n[j];
+        pl->d = -pl->d;
+    }
+    for (size_t i = 0; i < ns; i++)
+        for (int j = 0; j < 3; j++) c[j] += src[3 * i + j] / (double)ns;
+    double dc = jm_plane_distance(pl, c), ss = 0;
+    for (int j = 0; j < 3; j++) pl->origin[j] = c[j] - dc * pl->n[j];
+    /* u: the world axis least aligned with n, made orthogonal */
+    int k = fabs(pl->n[0]) < fabs(pl->n[1]) ? (fabs(pl->n[0]) < fabs(pl->n[2]) ? 0 : 2) : (fabs(pl->n[1]) < fabs(pl->n[2]) ? 1 : 2);
+    double e[3] = {0, 0, 0};
+    e[k] = 1;
+    double en = e[0] * pl->n[0] + e[1] * pl->n[1] + e[2] * pl->n[2];
+    for (int j = 0; j < 3; j++) pl->u[j] = e[j] - en * pl->n[j];
+    double un = sqrt(pl->u[0] * pl->u[0] + pl->u[1] * pl->u[1] + pl->u[2] * pl->u[2]);
+    for (int j = 0; j < 3; j++) pl->u[j] /= un;
+    pl->v[0] = pl->n[1] * pl->u[2] - pl->n[2] * pl->u[1];
+    pl->v[1] = pl->n[2] * pl->u[0] - pl->n[0] * pl->u[2];
+    pl->v[2] = pl->n[0] * pl->u[1] - pl->n[1] * pl->u[0];
+    for (size_t i = 0; i < n; i++) {
+        double dd = jm_plane_distance(pl, pts + 3 * i);
+        if (fabs(dd) < thr) pl->inliers++, ss += dd * dd;
+    }
+    pl->rms = pl->inliers ? sqrt(ss / (double)pl->inliers) : 0;
+    pl->threshold = thr;
+    return JM_OK;
+}
+
 int jm_stage_plane(jm_ctx *ctx)
 {
     char sparse[4096], out[4096];
@@ -135,6 +179,10 @@ int jm_stage_plane(jm_ctx *ctx)
     }
     qsort(dist, m.npoints, sizeof *dist, cmp_dbl);
     double scale = m.npoints ? dist[m.npoints / 2] : 1;
+    if (!m.npoints && !ctx->cfg.plane.given[0]) {
+        rc = jm_fail(JM_ERR_GEOMETRY, "%s: the model has no 3D points to find the plane in (give plane.given = nx,ny,nz,d)", sparse);
+        goto out;
+    }
     jm_plane_opts o;
     jm_plane_opts_init(&o);
     o.iterations = ctx->cfg.plane.ransac_iterations;
@@ -142,7 +190,9 @@ int jm_stage_plane(jm_ctx *ctx)
     o.min_inliers = (size_t)ctx->cfg.plane.min_inliers;
     o.seed = (unsigned long long)ctx->cfg.run.seed;
     jm_plane pl;
-    if ((rc = jm_plane_fit(pts, m.npoints, cams, m.nimages, &o, &pl, NULL))) {
+    if (ctx->cfg.plane.given[0]) {
+        if ((rc = given_plane(ctx->cfg.plane.given, pts, m.npoints, cams, m.nimages, o.threshold, &pl))) goto out;
+    } else if ((rc = jm_plane_fit(pts, m.npoints, cams, m.nimages, &o, &pl, NULL))) {
         rc = jm_fail(rc, "%s: %s", sparse, jm_last_error());
         goto out;
     }

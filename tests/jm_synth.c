@@ -1,0 +1,35 @@
+/* jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--seed S]: writes a
+ * synthetic capture with ground truth (see tests/synth_scene.h). */
+#include "synth_scene.h"
+
+#include "pipeline/status.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fprintf(stderr, "usage: jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--seed S]\n");
+        return 2;
+    }
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    for (int i = 2; i + 1 < argc; i += 2) {
+        if (!strcmp(argv[i], "--frames")) o.frames = atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--size")) sscanf(argv[i + 1], "%dx%d", &o.width, &o.height), o.focal = 500.0 * o.width / 640;
+        else if (!strcmp(argv[i], "--seed")) o.seed = strtoull(argv[i + 1], NULL, 10);
+        else if (!strcmp(argv[i], "--switch")) sscanf(argv[i + 1], "%d-%d", &o.off_from[0], &o.off_to[0]);
+        else if (!strcmp(argv[i], "--lights") && atoi(argv[i + 1]) == 2) {
+            o.nlights = 2;
+            o.light[1][0] = 0.5, o.light[1][1] = 0.35, o.light[1][2] = 1.5, o.intensity[1] = 1.8;
+        } else {
+            fprintf(stderr, "jm_synth: unknown option %s\n", argv[i]);
+            return 2;
+        }
+    }
+    int rc = jm_synth_render(&o, argv[1]);
+    if (rc) fprintf(stderr, "jm_synth: %s\n", jm_last_error());
+    return rc ? 1 : 0;
+}

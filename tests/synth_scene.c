@@ -1,0 +1,227 @@
+#include "synth_scene.h"
+
+#include "io/cv.h"
+#include "io/fs.h"
+#include "io/json.h"
+#include "pipeline/rng.h"
+#include "pipeline/status.h"
+#include "sfm/colmap_model.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+#define TABLE 1.6 /* half size of the table (m) */
+
+void jm_synth_opts_init(jm_synth_opts *o)
+{
+    memset(o, 0, sizeof *o);
+    o->width = 640, o->height = 480, o->frames = 30, o->focal = 500;
+    o->arc_deg = 100, o->radius = 1.0, o->height_m = 0.95, o->shake = 0.01;
+    o->nlights = 1;
+    o->light[0][0] = -0.15, o->light[0][1] = 0.25, o->light[0][2] = 1.4;
+    o->intensity[0] = 1.8;
+    o->shininess = 200, o->ks = 1.0;
+    o->noise = 1.0;
+    o->white_patches = 3;
+    o->seed = 1;
+}
+
+static double hash2(int x, int y, uint64_t seed)
+{
+    uint64_t h = (uint64_t)(uint32_t)x * 0x9E3779B97F4A7C15ull ^ (uint64_t)(uint32_t)y * 0xC2B2AE3D27D4EB4Full ^ seed;
+    h ^= h >> 33, h *= 0xff51afd7ed558ccdull, h ^= h >> 33, h *= 0xc4ceb9fe1a85ec53ull, h ^= h >> 33;
+    return (double)(h >> 11) / 9007199254740992.0;
+}
+
+static double vnoise(double x, double y, uint64_t seed)
+{
+    int xi = (int)floor(x), yi = (int)floor(y);
+    double fx = x - xi, fy = y - yi;
+    fx = fx * fx * (3 - 2 * fx), fy = fy * fy * (3 - 2 * fy);
+    double a = hash2(xi, yi, seed), b = hash2(xi + 1, yi, seed), c = hash2(xi, yi + 1, seed), d = hash2(xi + 1, yi + 1, seed);
+    return a + (b - a) * fx + (c - a) * fy + (a - b - c + d) * fx * fy;
+}
+
+/* Diffuse albedo of the table at (x, y): a granite-like multi-octave pattern, linear RGB. */
+static void albedo(const jm_synth_opts *o, double x, double y, const double (*patch)[3], double rgb[3])
+{
+    double v = 0, amp = 0.5, f = 12;
+    for (int k = 0; k < 5; k++, amp *= 0.55, f *= 2.1) v += amp * vnoise(x * f, y * f, o->seed + (uint64_t)k);
+    double w = vnoise(x * 40, y * 40, o->seed + 99);
+    double base = 0.06 + 0.22 * v + (w > 0.8 ? 0.12 : 0);
+    rgb[0] = base * 1.05, rgb[1] = base, rgb[2] = base * 0.92;
+    for (int p = 0; p < o->white_patches; p++)
+        if (fabs(x - patch[p][0]) < patch[p][2] && fabs(y - patch[p][1]) < patch[p][2]) rgb[0] = rgb[1] = rgb[2] = 0.85;
+}
+
+void jm_synth_pose(const jm_synth_opts *o, int i, double R[9], double t[3])
+{
+    jm_rng r;
+    jm_rng_seed(&r, o->seed * 7919 + (uint64_t)i);
+    double s = o->frames > 1 ? (double)i / (o->frames - 1) : 0.5;
+    double ang = (-0.5 + s) * o->arc_deg * PI / 180 - PI / 2;
+    double C[3] = {o->radius * cos(ang) + o->shake * jm_rng_normal(&r), o->radius * sin(ang) + o->shake * jm_rng_normal(&r),
+                   o->height_m + 0.05 * sin(3 * s) + o->shake * jm_rng_normal(&r)};
+    /* look between the table centre and the first light's highlight */
+    const double *L = o->light[0];
+    double k = L[2] / (L[2] + C[2]);
+    double spec[2] = {L[0] + k * (C[0] - L[0]), L[1] + k * (C[1] - L[1])};
+    double tg[3] = {0.75 * spec[0] + 0.01 * jm_rng_normal(&r), 0.75 * spec[1] + 0.01 * jm_rng_normal(&r), 0};
+    double z[3] = {tg[0] - C[0], tg[1] - C[1], tg[2] - C[2]}, zn = sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);
+    for (int j = 0; j < 3; j++) z[j] /= zn;
+    double roll = 0.02 * jm_rng_normal(&r);
+    double up[3] = {sin(roll), 0, cos(roll)};
+    double x[3] = {z[1] * up[2] - z[2] * up[1], z[2] * up[0] - z[0] * up[2], z[0] * up[1] - z[1] * up[0]};
+    double xn = sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+    for (int j = 0; j < 3; j++) x[j] /= xn;
+    double y[3] = {z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]};
+    for (int j = 0; j < 3; j++) R[j] = x[j], R[3 + j] = y[j], R[6 + j] = z[j];
+    for (int j = 0; j < 3; j++) t[j] = -(R[3 * j] * C[0] + R[3 * j + 1] * C[1] + R[3 * j + 2] * C[2]);
+}
+
+static int light_on(const jm_synth_opts *o, int l, int frame1)
+{
+    return !(o->off_from[l] && frame1 >= o->off_from[l] && frame1 <= o->off_to[l]);
+}
+
+static unsigned char encode(double lin)
+{
+    if (lin <= 0) return 0;
+    double v = lin <= 0.0031308 ? 12.92 * lin : 1.055 * pow(lin, 1 / 2.4) - 0.055;
+    v *= 255;
+    return (unsigned char)(v >= 255 ? 255 : v + 0.5);
+}
+
+int jm_synth_render(const jm_synth_opts *o, const char *dir)
+{
+    char p[4096];
+    int rc;
+    snprintf(p, sizeof p, "%s/images", dir);
+    if ((rc = jm_mkdir_p(p))) return rc;
+    snprintf(p, sizeof p, "%s/gt", dir);
+    if ((rc = jm_mkdir_p(p))) return rc;
+    const int W = o->width, H = o->height;
+    double patch[8][3];
+    jm_rng pr;
+    jm_rng_seed(&pr, o->seed + 5);
+    for (int k = 0; k < o->white_patches && k < 8; k++) {
+        double a = 2 * PI * jm_rng_uniform(&pr), rad = 0.35 + 0.3 * jm_rng_uniform(&pr);
+        patch[k][0] = rad * cos(a), patch[k][1] = rad * sin(a), patch[k][2] = 0.03 + 0.02 * jm_rng_uniform(&pr);
+    }
+    jm_image img, mask[JM_SYNTH_MAX_LIGHTS];
+    if ((rc = jm_image_alloc(&img, W, H, 3))) return rc;
+    for (int l = 0; l < o->nlights; l++)
+        if ((rc = jm_image_alloc(&mask[l], W, H, 1))) return rc;
+    jm_colmap_model gt = {0};
+    gt.ncameras = 1;
+    gt.cameras = calloc(1, sizeof(jm_camera));
+    gt.cameras[0] = (jm_camera){1, 1, W, H, 4, {o->focal, o->focal, W / 2.0, H / 2.0}};
+    gt.nimages = (size_t)o->frames;
+    gt.images = calloc((size_t)o->frames, sizeof(jm_colmap_image));
+    json_t *scene = json_object(), *jframes = json_array(), *jlights = json_array();
+    jm_rng noise;
+    jm_rng_seed(&noise, o->seed + 11);
+    for (int f = 0; f < o->frames && !rc; f++) {
+        double R[9], t[3], C[3];
+        jm_synth_pose(o, f, R, t);
+        for (int j = 0; j < 3; j++) C[j] = -(R[j] * t[0] + R[3 + j] * t[1] + R[6 + j] * t[2]);
+        for (int l = 0; l < o->nlights; l++) memset(mask[l].data, 0, (size_t)W * H);
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++) {
+                /* ray through the pixel centre, in world coordinates */
+                double dc[3] = {(x + 0.5 - W / 2.0) / o->focal, (y + 0.5 - H / 2.0) / o->focal, 1}, d[3];
+                for (int j = 0; j < 3; j++) d[j] = R[j] * dc[0] + R[3 + j] * dc[1] + R[6 + j] * dc[2];
+                double lin[3] = {0.35, 0.37, 0.40}; /* background wall */
+                if (d[2] < 0) {
+                    double s = -C[2] / d[2], X[3] = {C[0] + s * d[0], C[1] + s * d[1], 0};
+                    if (fabs(X[0]) < TABLE && fabs(X[1]) < TABLE) {
+                        double a[3];
+                        albedo(o, X[0], X[1], patch, a);
+                        double diff = 0.25, spec_total = 0;
+                        double v[3] = {C[0] - X[0], C[1] - X[1], C[2] - X[2]}, vn = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                        for (int j = 0; j < 3; j++) v[j] /= vn;
+                        for (int l = 0; l < o->nlights; l++) {
+                            if (!light_on(o, l, f + 1)) continue;
+                            double Lv[3] = {o->light[l][0] - X[0], o->light[l][1] - X[1], o->light[l][2] - X[2]};
+                            double d2 = Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2], ln = sqrt(d2);
+                            for (int j = 0; j < 3; j++) Lv[j] /= ln;
+                            double E = o->intensity[l] / d2;
+                            diff += 0.35 * E * Lv[2];
+                            double h[3] = {Lv[0] + v[0], Lv[1] + v[1], Lv[2] + v[2]}, hn = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+                            double spec = o->ks * E * pow(fmax(0, h[2] / hn), o->shininess);
+                            spec_total += spec;
+                            if (spec >= 0.5) mask[l].data[(size_t)y * W + x] = 255;
+                        }
+                        for (int j = 0; j < 3; j++) lin[j] = a[j] * diff + spec_total;
+                    }
+                }
+                unsigned char *px = img.data + (size_t)y * img.stride + 3 * (size_t)x;
+                for (int j = 0; j < 3; j++) {
+                    double v8 = encode(lin[2 - j]) + o->noise * jm_rng_normal(&noise);
+                    px[j] = (unsigned char)(v8 < 0 ? 0 : v8 > 255 ? 255 : v8 + 0.5);
+                }
+            }
+        char name[64];
+        snprintf(name, sizeof name, "frame_%04d.png", f + 1);
+        snprintf(p, sizeof p, "%s/images/%s", dir, name);
+        if ((rc = jm_image_write(p, &img))) break;
+        for (int l = 0; l < o->nlights && !rc; l++) {
+            snprintf(p, sizeof p, "%s/gt/mask_L%d_%04d.png", dir, l, f + 1);
+            rc = jm_image_write(p, &mask[l]);
+        }
+        jm_colmap_image *im = &gt.images[f];
+        im->id = (unsigned)f + 1, im->camera_id = 1, im->name = strdup(name);
+        jm_R_to_quat(R, im->q);
+        memcpy(im->t, t, sizeof im->t);
+        json_t *jf = json_object(), *Rj = json_array(), *on = json_array();
+        for (int r = 0; r < 3; r++) json_array_append_new(Rj, jm_json_darray(R + 3 * r, 3));
+        for (int l = 0; l < o->nlights; l++) json_array_append_new(on, json_boolean(light_on(o, l, f + 1)));
+        json_object_set_new(jf, "name", json_string(name));
+        json_object_set_new(jf, "R_w2c", Rj);
+        json_object_set_new(jf, "t", jm_json_darray(t, 3));
+        json_object_set_new(jf, "C", jm_json_darray(C, 3));
+        json_object_set_new(jf, "lights_on", on);
+        json_array_append_new(jframes, jf);
+    }
+    /* points on the table for the plane stage of imported models */
+    gt.npoints = 2000;
+    gt.points = calloc(gt.npoints, sizeof(jm_colmap_point));
+    for (size_t k = 0; k < gt.npoints; k++) {
+        gt.points[k].id = (long long)k + 1;
+        gt.points[k].xyz[0] = (2 * jm_rng_uniform(&pr) - 1) * 0.8, gt.points[k].xyz[1] = (2 * jm_rng_uniform(&pr) - 1) * 0.8;
+    }
+    if (!rc) {
+        snprintf(p, sizeof p, "%s/gt", dir);
+        rc = jm_colmap_write_text(p, &gt);
+    }
+    for (int l = 0; l < o->nlights; l++) {
+        json_t *jl = json_object();
+        json_object_set_new(jl, "kind", json_string("point"));
+        json_object_set_new(jl, "position", jm_json_darray(o->light[l], 3));
+        json_array_append_new(jlights, jl);
+    }
+    double K[3][3] = {{o->focal, 0, W / 2.0}, {0, o->focal, H / 2.0}, {0, 0, 1}}, pl[4] = {0, 0, 1, 0};
+    json_t *Kj = json_array();
+    for (int r = 0; r < 3; r++) json_array_append_new(Kj, jm_json_darray(K[r], 3));
+    json_object_set_new(scene, "scene", json_string("synthetic"));
+    json_object_set_new(scene, "width", json_integer(W));
+    json_object_set_new(scene, "height", json_integer(H));
+    json_object_set_new(scene, "K", Kj);
+    json_object_set_new(scene, "plane", jm_json_darray(pl, 4));
+    json_object_set_new(scene, "shininess", json_real(o->shininess));
+    json_object_set_new(scene, "lights", jlights);
+    json_object_set_new(scene, "frames", jframes);
+    if (!rc) {
+        snprintf(p, sizeof p, "%s/gt/scene.json", dir);
+        rc = jm_json_save(scene, p);
+    }
+    json_decref(scene);
+    jm_colmap_free(&gt);
+    jm_image_free(&img);
+    for (int l = 0; l < o->nlights; l++) jm_image_free(&mask[l]);
+    return rc;
+}

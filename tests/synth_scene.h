@@ -1,0 +1,34 @@
+/* Synthetic captures with ground truth, in the layout of ../shared/dev-data: a procedurally
+ * textured table top (with flat white patches as clutter), Blinn-Phong point lights, a handheld
+ * camera walking an arc, lights switching off, noise and clipping. Deterministic from a seed. */
+#ifndef JM_SYNTH_SCENE_H
+#define JM_SYNTH_SCENE_H
+
+#define JM_SYNTH_MAX_LIGHTS 4
+
+typedef struct {
+    int width, height, frames;
+    double focal;
+    double arc_deg, radius, height_m; /* camera path */
+    double shake;                     /* hand shake (m) */
+    int nlights;
+    double light[JM_SYNTH_MAX_LIGHTS][3];
+    double intensity[JM_SYNTH_MAX_LIGHTS];
+    int off_from[JM_SYNTH_MAX_LIGHTS], off_to[JM_SYNTH_MAX_LIGHTS]; /* 1-based frames, 0 = never off */
+    double shininess, ks;
+    double noise;      /* std-dev of pixel noise (0-255 levels) */
+    int white_patches; /* clutter: flat white squares on the table */
+    unsigned long long seed;
+} jm_synth_opts;
+
+/* One light at (-0.15, 0.25, 1.4), 30 frames at 640x480, f 500, 100 deg arc at 1 m. */
+void jm_synth_opts_init(jm_synth_opts *o);
+
+/* Renders into dir: images/frame_0001.png..., gt/scene.json, gt/cameras.txt, gt/images.txt,
+ * gt/points3D.txt (points on the table), gt/mask_L<i>_<f>.png (specular radiance >= 0.5). */
+int jm_synth_render(const jm_synth_opts *o, const char *dir);
+
+/* Pose of frame i (0-based): world->camera R, t. */
+void jm_synth_pose(const jm_synth_opts *o, int i, double R[9], double t[3]);
+
+#endif
