@@ -38,7 +38,7 @@ target_link_libraries(jm_base PUBLIC PkgConfig::JANSSON PkgConfig::INIH PkgConfi
 # Math: cameras, COLMAP models, plane, conics, quadrics (no OpenCV: fast, valgrind-clean tests).
 add_library(jm_math STATIC
   pipeline/rng.c sfm/camera.c sfm/colmap_model.c sfm/plane.c specular/conic.c specular/quadric.c
-  specular/tracks.c specular/predict.c)
+  specular/tracks.c specular/predict.c sfm/align.c)
 target_link_libraries(jm_math PUBLIC jm_base PkgConfig::LAPACKE)
 
 # The only code that sees OpenCV.
@@ -52,14 +52,18 @@ find_package(Ceres 2.1 REQUIRED)
 add_library(jm_refine STATIC specular/lsq.cpp specular/refine.c)
 target_link_libraries(jm_refine PUBLIC jm_math Ceres::ceres)
 
+# EXR files (OpenEXR Core, C).
+add_library(jm_exr STATIC io/exr.c)
+target_link_libraries(jm_exr PUBLIC jm_base OpenEXR::OpenEXRCore)
+
 # Stages and the CLI.
 add_library(jm_pipeline STATIC
   pipeline/stages.c pipeline/workspace.c pipeline/frames.c pipeline/stage_sfm.c sfm/colmap_run.c
   pipeline/stage_detect.c specular/detect.c pipeline/scene.c pipeline/stage_model.c
-  pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c io/exr.c)
+  pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c)
 target_compile_definitions(jm_pipeline PRIVATE JM_HAVE_FRAMES JM_HAVE_SFM JM_HAVE_PLANE JM_HAVE_DETECT
   JM_HAVE_TRACKS JM_HAVE_QUADRICS JM_HAVE_PREDICT JM_HAVE_EXPORT)
-target_link_libraries(jm_pipeline PUBLIC jm_math jm_cv jm_refine OpenEXR::OpenEXRCore OpenMP::OpenMP_C)
+target_link_libraries(jm_pipeline PUBLIC jm_math jm_cv jm_refine jm_exr OpenMP::OpenMP_C)
 
 add_executable(jolimas pipeline/main.c)
 target_link_libraries(jolimas PRIVATE jm_pipeline)
@@ -86,4 +90,14 @@ jm_test(test_runner jm_base)
 jm_test(test_cli jm_base)
 jm_test(test_conic jm_math)
 jm_test(test_quadric jm_math)
+jm_test(test_camera jm_math)
+jm_test(test_plane jm_math)
+jm_test(test_colmap_model jm_math)
+jm_test(test_tracks jm_math)
+jm_test(test_refine jm_refine)
+jm_test(test_detect jm_pipeline)
+jm_test(test_exr jm_exr)
+jm_test(test_e2e "jm_synthlib;jm_exr")
+add_dependencies(test_e2e jolimas)
+set_tests_properties(test_e2e PROPERTIES TIMEOUT 900)
 add_dependencies(test_cli jolimas)

@@ -1,0 +1,120 @@
+#include "testutil.h"
+
+#include "io/cv.h"
+#include "pipeline/rng.h"
+#include "specular/detect.h"
+
+enum { W = 640, H = 480 };
+
+/* A highlight: whiteness 255 inside the ellipse scaled by 1, falling linearly to the background at
+ * scale 2; a textured grey background; a flat white square; a saturated orange patch. */
+static void scene(jm_image *img, const jm_ellipse *e, double bg)
+{
+    jm_rng r;
+    jm_rng_seed(&r, 1);
+    jm_image_alloc(img, W, H, 3);
+    double C[9];
+    jm_ellipse_to_point(e, C);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            double u = x + 0.5, v = y + 0.5, c = cos(e->theta), s = sin(e->theta);
+            double du = ((u - e->cx) * c + (v - e->cy) * s) / e->a, dv = (-(u - e->cx) * s + (v - e->cy) * c) / e->b;
+            double rho = sqrt(du * du + dv * dv);
+            double w = rho <= 1 ? 255 : rho >= 2 ? bg : 255 - (255 - bg) * (rho - 1);
+            double tex = 8 * jm_rng_normal(&r);
+            unsigned char *p = img->data + (size_t)y * img->stride + 3 * (size_t)x;
+            if (x > 480 && x < 540 && y > 60 && y < 120) { /* flat white object */
+                p[0] = p[1] = p[2] = 252;
+            } else if (x > 60 && x < 140 && y > 360 && y < 420) { /* bright but saturated */
+                p[0] = 0, p[1] = 140, p[2] = 255;
+            } else {
+                double g = w + (rho >= 2 ? tex : 0);
+                unsigned char q = (unsigned char)(g < 0 ? 0 : g > 255 ? 255 : g);
+                p[0] = q, p[1] = q, p[2] = (unsigned char)fmin(255, q + (rho >= 2 ? 6 : 0));
+            }
+        }
+}
+
+static void test_known_ellipse(void **s)
+{
+    (void)s;
+    jm_ellipse truth = {300.3, 250.6, 48, 30, 0.5};
+    jm_image img;
+    scene(&img, &truth, 90);
+    jm_detect_opts o;
+    jm_detect_opts_init(&o);
+    jm_detection d;
+    assert_int_equal(jm_detect_frame(&img, NULL, &o, &d), 0);
+    assert_int_equal(d.nblobs, 1); /* the white square and the orange patch are not highlights */
+    assert_true(d.rejected >= 1);
+    const jm_blob *b = &d.blobs[0];
+    assert_true(b->fit_ok);
+    /* the detected outline is the ellipse scaled to where whiteness crosses the threshold */
+    double k = 1 + (255 - d.threshold) / (255 - 90);
+    print_message("threshold %.1f, fitted c=(%.3f, %.3f) a=%.3f b=%.3f th=%.4f; expected a=%.3f b=%.3f\n", d.threshold,
+                  b->ellipse.cx, b->ellipse.cy, b->ellipse.a, b->ellipse.b, b->ellipse.theta, k * truth.a, k * truth.b);
+    assert_near(b->ellipse.cx, truth.cx, 0.1);
+    assert_near(b->ellipse.cy, truth.cy, 0.1);
+    assert_near(b->ellipse.a / (k * truth.a), 1, 0.01);
+    assert_near(b->ellipse.b / (k * truth.b), 1, 0.01);
+    assert_near(b->ellipse.theta, truth.theta, 0.01);
+    assert_true(b->fit_iou > 0.97);
+    assert_int_equal(b->nsamples, o.samples);
+    assert_false(b->border);
+    /* the mask holds exactly the blob */
+    size_t n = 0;
+    for (size_t p = 0; p < (size_t)W * H; p++) n += d.mask[p] == 255;
+    assert_int_equal(n, (size_t)b->area);
+    jm_detection_free(&d);
+    jm_image_free(&img);
+}
+
+static void test_two_merged_highlights_split(void **s)
+{
+    (void)s;
+    jm_image img, img2;
+    jm_ellipse a = {250, 240, 40, 26, 0.2}, b = {335, 250, 34, 30, -0.3};
+    scene(&img, &a, 90);
+    scene(&img2, &b, 90);
+    for (size_t p = 0; p < (size_t)W * H * 3; p++) img.data[p] = img.data[p] > img2.data[p] ? img.data[p] : img2.data[p];
+    jm_detect_opts o;
+    jm_detect_opts_init(&o);
+    jm_detection d;
+    assert_int_equal(jm_detect_frame(&img, NULL, &o, &d), 0);
+    assert_int_equal(d.nblobs, 2);
+    /* each part's ellipse lies at its highlight */
+    double c0 = fmin(hypot(d.blobs[0].ellipse.cx - a.cx, d.blobs[0].ellipse.cy - a.cy), hypot(d.blobs[0].ellipse.cx - b.cx, d.blobs[0].ellipse.cy - b.cy));
+    double c1 = fmin(hypot(d.blobs[1].ellipse.cx - a.cx, d.blobs[1].ellipse.cy - a.cy), hypot(d.blobs[1].ellipse.cx - b.cx, d.blobs[1].ellipse.cy - b.cy));
+    print_message("split parts: areas %d %d, centre errors %.2f %.2f px\n", d.blobs[0].area, d.blobs[1].area, c0, c1);
+    assert_true(c0 < 6 && c1 < 6);
+    assert_true(d.blobs[0].cut && d.blobs[1].cut);
+    jm_detection_free(&d);
+    jm_image_free(&img);
+    jm_image_free(&img2);
+}
+
+static void test_nothing_to_detect(void **s)
+{
+    (void)s;
+    jm_image img;
+    jm_image_alloc(&img, W, H, 3);
+    memset(img.data, 80, (size_t)W * H * 3);
+    jm_detect_opts o;
+    jm_detect_opts_init(&o);
+    jm_detection d;
+    assert_int_equal(jm_detect_frame(&img, NULL, &o, &d), 0);
+    assert_int_equal(d.nblobs, 0);
+    for (size_t p = 0; p < (size_t)W * H; p++) assert_int_equal(d.mask[p], 0);
+    jm_detection_free(&d);
+    jm_image_free(&img);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_known_ellipse),
+        cmocka_unit_test(test_two_merged_highlights_split),
+        cmocka_unit_test(test_nothing_to_detect),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

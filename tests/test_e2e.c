@@ -1,0 +1,270 @@
+/* End to end on captures the tests render themselves: the real jolimas executable, its outputs
+ * read back and checked against the generator's ground truth. */
+#include "testutil.h"
+
+#include "io/cv.h"
+#include "io/exr.h"
+#include "io/fs.h"
+#include "io/json.h"
+#include "pipeline/status.h"
+#include "sfm/align.h"
+#include "sfm/colmap_model.h"
+#include "synth_scene.h"
+
+#include <sys/wait.h>
+
+static char tmp[256];
+
+static int run(const char *args)
+{
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd, "%s/jolimas %s -q > %s/log.txt 2>&1", JM_BINARY_DIR, args, tmp);
+    int st = system(cmd);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static void read_mask(const char *path, jm_image *m)
+{
+    if (jm_image_read(path, 1, 0, m)) fail_msg("%s", jm_last_error());
+}
+
+static double mask_iou(const jm_image *a, const jm_image *b)
+{
+    long i = 0, u = 0;
+    for (size_t p = 0; p < (size_t)a->width * a->height; p++) i += a->data[p] && b->data[p], u += a->data[p] || b->data[p];
+    return u ? (double)i / u : 1;
+}
+
+static int cmp(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Imported ground-truth cameras: light position, held-out IoU, every layout, EXR read back. */
+static void test_synthetic_gt_cameras(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(tmp, sizeof tmp);
+    char cap[512], ws[512], args[2048], p[1024];
+    snprintf(cap, sizeof cap, "%s/cap", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    assert_int_equal(jm_synth_render(&o, cap), 0);
+    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s --set quadrics.fit_frames=1-21", cap, cap, ws);
+    assert_int_equal(run(args), 0);
+
+    json_t *lj;
+    snprintf(p, sizeof p, "%s/lights.json", ws);
+    assert_int_equal(jm_json_load(p, &lj), 0);
+    json_t *lights = json_object_get(lj, "lights");
+    assert_int_equal(json_array_size(lights), 1);
+    double c[3];
+    assert_int_equal(jm_json_get_darray(json_object_get(json_array_get(lights, 0), "center"), c, 3), 0);
+    double err = sqrt(pow(c[0] - o.light[0][0], 2) + pow(c[1] - o.light[0][1], 2) + pow(c[2] - o.light[0][2], 2));
+    print_message("light centre error %.1f mm\n", 1000 * err);
+    assert_true(err < 0.03);
+    /* fitted only on frames 1-21 */
+    json_t *ff = json_object_get(json_array_get(lights, 0), "fit_frames");
+    for (size_t k = 0; k < json_array_size(ff); k++) assert_true(strcmp(json_string_value(json_array_get(ff, k)), "frame_0022.png") < 0);
+    json_decref(lj);
+
+    /* held-out frames 22-30: predicted masks against the ground truth */
+    double ious[9];
+    for (int f = 22; f <= 30; f++) {
+        jm_image pm, gm, cm, pl;
+        snprintf(p, sizeof p, "%s/masks/frame_%04d.png", ws, f);
+        read_mask(p, &pm);
+        snprintf(p, sizeof p, "%s/masks/light_0/frame_%04d.png", ws, f);
+        read_mask(p, &pl);
+        snprintf(p, sizeof p, "%s/gt/mask_L0_%04d.png", cap, f);
+        read_mask(p, &gm);
+        ious[f - 22] = mask_iou(&pm, &gm);
+        /* COLMAP masks are the inverse, named <image name>.png */
+        snprintf(p, sizeof p, "%s/colmap_masks/frame_%04d.png.png", ws, f);
+        read_mask(p, &cm);
+        for (size_t q = 0; q < (size_t)pm.width * pm.height; q++) {
+            assert_true(pm.data[q] == 0 || pm.data[q] == 255);
+            assert_int_equal(cm.data[q], 255 - pm.data[q]);
+            assert_int_equal(pl.data[q], pm.data[q]); /* one light: union = that light */
+        }
+        jm_image_free(&pm), jm_image_free(&gm), jm_image_free(&cm), jm_image_free(&pl);
+    }
+    qsort(ious, 9, sizeof *ious, cmp);
+    print_message("held-out IoU median %.3f, worst %.3f\n", ious[4], ious[0]);
+    assert_true(ious[4] > 0.8);
+
+    /* EXR: channels and attributes */
+    jm_exr_image ex;
+    snprintf(p, sizeof p, "%s/exr/frame_0025.exr", ws);
+    assert_int_equal(jm_exr_read(p, 0, &ex), 0);
+    const char *names[6] = {"B", "G", "R", "detect.Y", "light_0.Y", "spec.Y"};
+    assert_int_equal(ex.nchannels, 6);
+    for (int k = 0; k < 6; k++) assert_string_equal(ex.names[k], names[k]);
+    jm_image lm, dm, img;
+    snprintf(p, sizeof p, "%s/masks/light_0/frame_0025.png", ws);
+    read_mask(p, &lm);
+    snprintf(p, sizeof p, "%s/detect/frame_0025.png", ws);
+    read_mask(p, &dm);
+    snprintf(p, sizeof p, "%s/images/frame_0025.png", cap);
+    assert_int_equal(jm_image_read(p, 3, 0, &img), 0);
+    const float *L0 = jm_exr_channel(&ex, "light_0.Y"), *D = jm_exr_channel(&ex, "detect.Y"), *S = jm_exr_channel(&ex, "spec.Y"),
+                *R = jm_exr_channel(&ex, "R");
+    for (size_t q = 0; q < (size_t)lm.width * lm.height; q++) {
+        assert_true(L0[q] == (lm.data[q] ? 1.0f : 0.0f));
+        assert_true(D[q] == (dm.data[q] ? 1.0f : 0.0f));
+        if (lm.data[q]) assert_true(S[q] == 1.0f);
+        assert_true(S[q] >= 0 && S[q] <= 1);
+        double v = img.data[3 * q + 2] / 255.0, lin = v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
+        assert_true(fabs(R[q] - lin) <= 1e-3 * fmax(1, lin)); /* HALF precision */
+    }
+    jm_image_free(&lm), jm_image_free(&dm), jm_image_free(&img);
+    jm_exr_free(&ex);
+    double M[16], Rw[9], t[3];
+    jm_synth_pose(&o, 24, Rw, t);
+    snprintf(p, sizeof p, "%s/exr/frame_0025.exr", ws);
+    assert_int_equal(jm_exr_read_attr_m44d(p, "jolimas/camFromWorld", M), 0);
+    for (int r = 0; r < 3; r++) {
+        for (int k = 0; k < 3; k++) assert_near(M[4 * r + k], Rw[3 * r + k], 1e-12);
+        assert_near(M[4 * r + 3], t[r], 1e-12);
+    }
+
+    /* nerfstudio: every frame, a mask path, camera centres from the poses */
+    json_t *tj;
+    snprintf(p, sizeof p, "%s/nerfstudio/transforms.json", ws);
+    assert_int_equal(jm_json_load(p, &tj), 0);
+    json_t *fr = json_object_get(tj, "frames");
+    assert_int_equal(json_array_size(fr), 30);
+    for (size_t k = 0; k < 30; k++) {
+        json_t *f = json_array_get(fr, k);
+        assert_non_null(json_string_value(json_object_get(f, "mask_path")));
+        double row[4], C[3];
+        jm_synth_pose(&o, (int)k, Rw, t);
+        for (int j = 0; j < 3; j++) C[j] = -(Rw[j] * t[0] + Rw[3 + j] * t[1] + Rw[6 + j] * t[2]);
+        for (int r = 0; r < 3; r++) {
+            assert_int_equal(jm_json_get_darray(json_array_get(json_object_get(f, "transform_matrix"), (size_t)r), row, 4), 0);
+            assert_near(row[3], C[r], 1e-9);
+            assert_near(row[0], Rw[r], 1e-12); /* camera x axis, unchanged in the OpenGL convention */
+        }
+    }
+    json_decref(tj);
+
+    /* a re-run is up to date, and a forced re-run gives byte-identical outputs */
+    char *a, *b;
+    size_t la, lb;
+    snprintf(p, sizeof p, "%s/lights.json", ws);
+    assert_int_equal(jm_read_file(p, &a, &la), 0);
+    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s --set quadrics.fit_frames=1-21 --from detect", cap, cap, ws);
+    assert_int_equal(run(args), 0);
+    assert_int_equal(jm_read_file(p, &b, &lb), 0);
+    assert_int_equal(la, lb);
+    assert_memory_equal(a, b, la);
+    free(a), free(b);
+    jm_remove_tree(tmp);
+}
+
+/* A light switched off for frames 12-17 is OFF exactly there, and its masks are empty. */
+static void test_switch_off(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(tmp, sizeof tmp);
+    char cap[512], ws[512], args[2048], p[1024];
+    snprintf(cap, sizeof cap, "%s/cap", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.off_from[0] = 12, o.off_to[0] = 17;
+    o.width = 480, o.height = 360, o.focal = 375;
+    assert_int_equal(jm_synth_render(&o, cap), 0);
+    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s", cap, cap, ws);
+    assert_int_equal(run(args), 0);
+    json_t *lj;
+    snprintf(p, sizeof p, "%s/lights.json", ws);
+    assert_int_equal(jm_json_load(p, &lj), 0);
+    json_t *lights = json_object_get(lj, "lights");
+    assert_int_equal(json_array_size(lights), 1);
+    json_t *st = json_object_get(json_array_get(lights, 0), "state");
+    int right = 0;
+    for (int f = 1; f <= 30; f++) {
+        const char *v = json_string_value(json_array_get(st, (size_t)f - 1));
+        right += !strcmp(v, (f >= 12 && f <= 17) ? "off" : "on");
+        if (f >= 12 && f <= 17) {
+            jm_image m;
+            snprintf(p, sizeof p, "%s/masks/frame_%04d.png", ws, f);
+            read_mask(p, &m);
+            for (size_t q = 0; q < (size_t)m.width * m.height; q++) assert_int_equal(m.data[q], 0);
+            jm_image_free(&m);
+        }
+    }
+    print_message("on/off correct in %d of 30 frames\n", right);
+    assert_true(right >= 29);
+    json_decref(lj);
+    jm_remove_tree(tmp);
+}
+
+/* The full pipeline with real COLMAP on a small rendered capture. */
+static void test_real_colmap(void **s)
+{
+    (void)s;
+    if (system("command -v colmap > /dev/null") != 0) skip();
+    jm_test_tmpdir(tmp, sizeof tmp);
+    char cap[512], ws[512], args[2048], p[1024];
+    snprintf(cap, sizeof cap, "%s/cap", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.frames = 16;
+    assert_int_equal(jm_synth_render(&o, cap), 0);
+    snprintf(args, sizeof args, "run %s/images -o %s", cap, ws);
+    assert_int_equal(run(args), 0);
+    jm_colmap_model m;
+    snprintf(p, sizeof p, "%s/sparse", ws);
+    assert_int_equal(jm_colmap_read(p, &m), 0);
+    assert_int_equal(m.nimages, 16);
+    /* align COLMAP's frame to the ground truth by the camera centres */
+    double A[16 * 3], B[16 * 3], sc, R[9], t[3];
+    for (int i = 0; i < 16; i++) {
+        char name[64];
+        snprintf(name, sizeof name, "frame_%04d.png", i + 1);
+        const jm_colmap_image *im = jm_colmap_image_by_name(&m, name);
+        assert_non_null(im);
+        jm_colmap_image_center(im, A + 3 * i);
+        double Rg[9], tg[3];
+        jm_synth_pose(&o, i, Rg, tg);
+        for (int j = 0; j < 3; j++) B[3 * i + j] = -(Rg[j] * tg[0] + Rg[3 + j] * tg[1] + Rg[6 + j] * tg[2]);
+    }
+    assert_int_equal(jm_similarity_align(A, B, 16, &sc, R, t), 0);
+    double worst = 0;
+    for (int i = 0; i < 16; i++) {
+        double y[3];
+        jm_similarity_apply(sc, R, t, A + 3 * i, y);
+        worst = fmax(worst, sqrt(pow(y[0] - B[3 * i], 2) + pow(y[1] - B[3 * i + 1], 2) + pow(y[2] - B[3 * i + 2], 2)));
+    }
+    jm_colmap_free(&m);
+    json_t *lj;
+    snprintf(p, sizeof p, "%s/lights.json", ws);
+    assert_int_equal(jm_json_load(p, &lj), 0);
+    json_t *lights = json_object_get(lj, "lights");
+    assert_int_equal(json_array_size(lights), 1);
+    double c[3], y[3];
+    jm_json_get_darray(json_object_get(json_array_get(lights, 0), "center"), c, 3);
+    jm_similarity_apply(sc, R, t, c, y);
+    double err = sqrt(pow(y[0] - o.light[0][0], 2) + pow(y[1] - o.light[0][1], 2) + pow(y[2] - o.light[0][2], 2));
+    print_message("COLMAP: worst camera centre error %.2f mm; light centre error %.1f mm\n", 1000 * worst, 1000 * err);
+    assert_true(worst < 0.01);
+    assert_true(err < 0.05);
+    json_decref(lj);
+    jm_remove_tree(tmp);
+}
+
+int main(void)
+{
+    jm_cv_quiet();
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_synthetic_gt_cameras),
+        cmocka_unit_test(test_switch_off),
+        cmocka_unit_test(test_real_colmap),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

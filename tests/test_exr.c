@@ -1,0 +1,81 @@
+#include "testutil.h"
+
+#include "io/exr.h"
+#include "io/fs.h"
+#include "pipeline/status.h"
+
+static char dir[256];
+
+static void test_roundtrip_channels_and_attributes(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(dir, sizeof dir);
+    enum { W = 37, H = 21 }; /* not a multiple of the 16-line ZIP chunk */
+    static float r[W * H], g[W * H], m[W * H], l0[W * H], l10[W * H];
+    for (int i = 0; i < W * H; i++) {
+        r[i] = (float)(i % 7) * 0.125f; /* exactly representable in HALF */
+        g[i] = (float)(i % 3) * 0.5f;
+        m[i] = (i % 5 == 0) ? 1.0f : 0.0f;
+        l0[i] = (i % 2) ? 1.0f : 0.0f;
+        l10[i] = 0.25f;
+    }
+    jm_exr_plane pl[5] = {{"R", r}, {"G", g}, {"detect.Y", m}, {"light_0.Y", l0}, {"light_10.Y", l10}};
+    jm_exr_attr at[3] = {{.name = "jolimas/lights", .type = JM_EXR_STRING, .s = "{\"lights\": []}"},
+                         {.name = "jolimas/camFromWorld", .type = JM_EXR_M44D, .m = {0.1, 0.2, 0.3, 1.0 / 3.0, 1, 2, 3, 4, 5, 6, 7, 8, 0, 0, 0, 1}},
+                         {.name = "jolimas/frame", .type = JM_EXR_INT, .i = 12}};
+    char path[512];
+    snprintf(path, sizeof path, "%s/f.exr", dir);
+    assert_int_equal(jm_exr_write(path, W, H, pl, 5, at, 3), 0);
+    /* no temp file left, only the target */
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "test \"$(ls -A %s)\" = f.exr", dir);
+    assert_int_equal(system(cmd), 0);
+    jm_exr_image img;
+    assert_int_equal(jm_exr_read(path, 0, &img), 0);
+    assert_int_equal(img.width, W);
+    assert_int_equal(img.height, H);
+    assert_int_equal(img.nchannels, 5);
+    /* stored in sorted order */
+    const char *order[5] = {"G", "R", "detect.Y", "light_0.Y", "light_10.Y"};
+    for (int c = 0; c < 5; c++) assert_string_equal(img.names[c], order[c]);
+    for (int c = 0; c < 5; c++) {
+        const float *got = jm_exr_channel(&img, pl[c].name);
+        assert_non_null(got);
+        assert_memory_equal(got, pl[c].data, sizeof(float) * W * H);
+    }
+    assert_null(jm_exr_channel(&img, "B"));
+    jm_exr_free(&img);
+    char sbuf[128];
+    assert_int_equal(jm_exr_read_attr_string(path, "jolimas/lights", sbuf, sizeof sbuf), 0);
+    assert_string_equal(sbuf, "{\"lights\": []}");
+    double M[16];
+    assert_int_equal(jm_exr_read_attr_m44d(path, "jolimas/camFromWorld", M), 0);
+    assert_memory_equal(M, at[1].m, sizeof M);
+    assert_int_equal(jm_exr_read_attr_m44d(path, "nope", M), JM_ERR_INPUT);
+    /* too large for the reader's limit: refused before allocating */
+    assert_int_equal(jm_exr_read(path, 16, &img), JM_ERR_INPUT);
+    jm_remove_tree(dir);
+}
+
+static void test_bad_files(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(dir, sizeof dir);
+    char path[512];
+    snprintf(path, sizeof path, "%s/bad.exr", dir);
+    jm_test_write(path, "not an exr file at all");
+    jm_exr_image img;
+    assert_int_equal(jm_exr_read(path, 0, &img), JM_ERR_INPUT);
+    assert_non_null(strstr(jm_last_error(), path));
+    float d[4] = {0};
+    jm_exr_plane pl[1] = {{"Y", d}};
+    assert_int_equal(jm_exr_write("/nonexistent-jm/x.exr", 2, 2, pl, 1, NULL, 0), JM_ERR_IO);
+    assert_non_null(strstr(jm_last_error(), "/nonexistent-jm/x.exr: cannot create"));
+    jm_remove_tree(dir);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_roundtrip_channels_and_attributes), cmocka_unit_test(test_bad_files)};
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

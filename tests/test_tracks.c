@@ -1,0 +1,95 @@
+#include "testutil.h"
+
+#include "pipeline/rng.h"
+#include "specular/tracks.h"
+#include "synth.h"
+
+static const double K[9] = {500, 0, 320, 0, 500, 240, 0, 0, 1};
+static const double target[3] = {0.1, -0.3, 0};
+
+static int above(const double X[3], void *u)
+{
+    (void)u;
+    return X[2] > 0;
+}
+
+/* Two lights seen in 20 frames through mirrored cameras (highlight centre = projection of the
+ * light, plus 1 px noise), one light missing in some frames, and 10 random outlier blobs. */
+static void test_two_lights(void **s)
+{
+    (void)s;
+    double L[2][3] = {{0.3, -0.2, 1.5}, {-0.4, 0.1, 1.2}}, S[16];
+    jm_synth_S_z0(S);
+    jm_ray rays[60];
+    int truth[60], n = 0;
+    jm_rng r;
+    jm_rng_seed(&r, 4);
+    for (int i = 0; i < 20; i++) {
+        double R[9], t[3], P[12], Pm[12];
+        jm_synth_camera(i, 20, 110, 1.0, 1.0, target, R, t);
+        jm_camera_P(K, R, t, P);
+        jm_mirror_camera(P, S, Pm);
+        for (int l = 0; l < 2; l++) {
+            if (l == 1 && i >= 14 && i < 18) continue; /* switched off */
+            double X[4] = {L[l][0], L[l][1], L[l][2], 1}, x[3];
+            for (int k = 0; k < 3; k++) x[k] = Pm[4 * k] * X[0] + Pm[4 * k + 1] * X[1] + Pm[4 * k + 2] * X[2] + Pm[4 * k + 3];
+            assert_int_equal(jm_ray_from_pixel(Pm, x[0] / x[2] + jm_rng_normal(&r), x[1] / x[2] + jm_rng_normal(&r), &rays[n]), 0);
+            rays[n].frame = i, rays[n].det = l, truth[n] = l;
+            n++;
+        }
+        if (i % 2 == 0) {
+            assert_int_equal(jm_ray_from_pixel(Pm, 640 * jm_rng_uniform(&r), 480 * jm_rng_uniform(&r), &rays[n]), 0);
+            rays[n].frame = i, rays[n].det = 2, truth[n] = -1;
+            n++;
+        }
+    }
+    jm_tracks_opts o = {0.03, 3, 10, 2000, 1, 8};
+    int assign[60], nl;
+    jm_light_hyp *lights;
+    assert_int_equal(jm_tracks_find(rays, n, &o, above, NULL, assign, &lights, &nl), 0);
+    assert_int_equal(nl, 2);
+    /* each found light is one true light, with its rays */
+    for (int k = 0; k < 2; k++) {
+        int best = 0;
+        double d0 = hypot(hypot(lights[k].X[0] - L[0][0], lights[k].X[1] - L[0][1]), lights[k].X[2] - L[0][2]);
+        double d1 = hypot(hypot(lights[k].X[0] - L[1][0], lights[k].X[1] - L[1][1]), lights[k].X[2] - L[1][2]);
+        if (d1 < d0) best = 1;
+        assert_true(fmin(d0, d1) < 0.03);
+        int good = 0, bad = 0;
+        for (int i = 0; i < n; i++)
+            if (assign[i] == k) {
+                if (truth[i] == best) good++;
+                else bad++;
+            }
+        assert_int_equal(good, best == 0 ? 20 : 16);
+        assert_true(bad <= 1);
+        assert_true(lights[k].spread_deg > 20);
+    }
+    free(lights);
+    /* with a 40 degree spread requirement nothing qualifies */
+    o.min_spread_deg = 60;
+    assert_int_equal(jm_tracks_find(rays, n, &o, above, NULL, assign, &lights, &nl), 0);
+    assert_int_equal(nl, 0);
+    free(lights);
+}
+
+static void test_ray_geometry(void **s)
+{
+    (void)s;
+    jm_ray a = {{0, 0, 0}, {1, 0, 0}, 0, 0}, b = {{0, 1, 1}, {0, 0, -1}, 1, 0};
+    double X[3];
+    assert_int_equal(jm_ray_meet(&a, &b, X), 0);
+    assert_near(X[0], 0, 1e-12);
+    assert_near(X[1], 0.5, 1e-12);
+    assert_near(X[2], 0, 1e-12);
+    double Y[3] = {5, 3, 4};
+    assert_near(jm_ray_distance(&a, Y), 5, 1e-12);
+    jm_ray c = {{0, 1, 0}, {1, 0, 0}, 2, 0};
+    assert_int_not_equal(jm_ray_meet(&a, &c, X), 0); /* parallel */
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_two_lights), cmocka_unit_test(test_ray_geometry)};
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
