@@ -133,7 +133,9 @@ typedef struct {
     jm_lsq_summary summary;
 } light_t;
 
-/* A detection whose conic can enter the linear solution: a good ellipse, mostly real edges. */
+/* A detection whose conic can enter the linear solution: a good ellipse, mostly real edges.
+ * Other fitted detections (cut by the border or by a split) still give the refinement their
+ * real edge samples. */
 static int linear_ok(const jm_det *d) { return d->fit_ok && d->free_frac >= 0.75; }
 
 /* Collects the fit views of a light and solves linearly. */
@@ -143,7 +145,7 @@ static int fit_linear(const jm_scene *s, light_t *L)
     double *Ps = malloc(sizeof(double) * 12 * s->n), *Cs = malloc(sizeof(double) * 9 * s->n);
     if (!Ps || !Cs) { free(Ps); free(Cs); return jm_fail(JM_ERR_NOMEM, "out of memory"); }
     for (size_t i = 0; i < s->n; i++) {
-        if (L->fit[i] < 0) continue;
+        if (L->fit[i] < 0 || !linear_ok(&s->frames[i].dets[L->fit[i]])) continue;
         memcpy(Ps + 12 * n, s->frames[i].Pm, 12 * sizeof(double));
         memcpy(Cs + 9 * n, s->frames[i].dets[L->fit[i]].Cs, 9 * sizeof(double));
         n++;
@@ -269,7 +271,7 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
             miss[l][i] = cover < ctx->cfg.tracks.match_coverage;
             L[l].state[i] = ST_ON;
             for (int k = 0; k < f->ndet; k++) {
-                if (!linear_ok(&f->dets[k])) continue;
+                if (!f->dets[k].fit_ok) continue;
                 double iou = jm_ellipse_iou(&e, &f->dets[k].e);
                 if (iou > best_iou[l]) best_iou[l] = iou, best_det[l] = k;
             }
@@ -341,7 +343,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
             json_t *p = json_array_get(dets, k);
             size_t fi = (size_t)json_integer_value(json_array_get(p, 0));
             int di = (int)json_integer_value(json_array_get(p, 1));
-            if (fi < s.n && allowed[fi] && di >= 0 && di < s.frames[fi].ndet && linear_ok(&s.frames[fi].dets[di]))
+            if (fi < s.n && allowed[fi] && di >= 0 && di < s.frames[fi].ndet && s.frames[fi].dets[di].fit_ok)
                 L[l].fit[fi] = di;
         }
         jm_json_get_darray(json_object_get(json_array_get(jl, (size_t)l), "point"), L[l].X, 3);

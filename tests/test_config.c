@@ -41,6 +41,13 @@ static void test_default_ini_matches_builtin(void **s)
 
     char *text;
     assert_int_equal(jm_read_file(JM_SOURCE_DIR "/configs/default.ini", &text, NULL), 0);
+    /* inih (Debian) truncates lines of 200 bytes or more */
+    for (const char *l = text; *l;) {
+        const char *e = strchr(l, '\n');
+        size_t len = e ? (size_t)(e - l) + 1 : strlen(l);
+        if (len >= 200) fail_msg("default.ini line too long for inih: %.40s...", l);
+        l += len;
+    }
     for (size_t i = 0; i < jm_config_key_count(); i++) {
         const char *sec, *key;
         jm_config_key_name(i, &sec, &key);

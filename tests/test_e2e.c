@@ -203,6 +203,40 @@ static void test_switch_off(void **s)
     jm_remove_tree(tmp);
 }
 
+/* No light at all: a success, every mask present and empty, and a warning that says so. */
+static void test_no_highlight(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(tmp, sizeof tmp);
+    char cap[512], ws[512], args[2048], p[1024];
+    snprintf(cap, sizeof cap, "%s/cap", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.nlights = 0, o.frames = 6, o.width = 320, o.height = 240, o.focal = 250;
+    assert_int_equal(jm_synth_render(&o, cap), 0);
+    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s", cap, cap, ws);
+    assert_int_equal(run(args), 0);
+    char *log;
+    snprintf(p, sizeof p, "%s/log.txt", tmp);
+    assert_int_equal(jm_read_file(p, &log, NULL), 0);
+    assert_non_null(strstr(log, "jolimas: warning: detect: no highlight detected in any frame; masks will be empty"));
+    free(log);
+    for (int f = 1; f <= 6; f++) {
+        jm_image m;
+        snprintf(p, sizeof p, "%s/masks/frame_%04d.png", ws, f);
+        read_mask(p, &m);
+        assert_int_equal(m.width, 320);
+        for (size_t q = 0; q < (size_t)m.width * m.height; q++) assert_int_equal(m.data[q], 0);
+        jm_image_free(&m);
+        snprintf(p, sizeof p, "%s/colmap_masks/frame_%04d.png.png", ws, f);
+        read_mask(p, &m);
+        for (size_t q = 0; q < (size_t)m.width * m.height; q++) assert_int_equal(m.data[q], 255);
+        jm_image_free(&m);
+    }
+    jm_remove_tree(tmp);
+}
+
 /* The full pipeline with real COLMAP on a small rendered capture. */
 static void test_real_colmap(void **s)
 {
@@ -264,6 +298,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_synthetic_gt_cameras),
         cmocka_unit_test(test_switch_off),
+        cmocka_unit_test(test_no_highlight),
         cmocka_unit_test(test_real_colmap),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
