@@ -84,7 +84,7 @@ static int detect_all(char **names, size_t n, const char *dir, const char *maskd
     if (threads > 0) omp_set_num_threads(threads);
 #pragma omp parallel for schedule(dynamic, 1)
     for (long i = 0; i < (long)n; i++) {
-        char path[4096], mpath[4096], stem[1024];
+        char path[4096], mpath[4096];
         jm_image img;
         jm_detection d;
         int rc = jm_path_join(path, sizeof path, dir, names[i]);
@@ -94,10 +94,7 @@ static int detect_all(char **names, size_t n, const char *dir, const char *maskd
             jm_image_free(&img);
             if (!rc) {
                 jm_image m = {d.width, d.height, 1, (size_t)d.width, d.mask};
-                jm_path_stem(stem, sizeof stem, names[i]);
-                char file[1100];
-                snprintf(file, sizeof file, "%s.png", stem);
-                rc = jm_path_join(mpath, sizeof mpath, maskdir, file);
+                rc = jm_ws_stem_path(mpath, sizeof mpath, maskdir, names[i], ".png");
                 if (!rc) rc = jm_image_write(mpath, &m);
                 results[i] = jm_detection_to_json(names[i], &d);
                 jm_detection_free(&d);
@@ -195,10 +192,9 @@ int jm_cmd_detect(int nimages, char **images, const char *outdir, const jm_confi
                         jm_cv_draw_ellipse(&img, bb[0] + bb[2] / 2, bb[1] + bb[3] / 2, bb[2] / 2, bb[3] / 2, 0, 255, 128, 0, 1);
                     }
                 }
-                char stem[1024], p[4096];
-                jm_path_stem(stem, sizeof stem, images[i]);
-                snprintf(p, sizeof p, "%s/%s_overlay.jpg", outdir, stem);
-                rc = jm_image_write(p, &img);
+                char p[4096];
+                rc = jm_ws_stem_path(p, sizeof p, outdir, images[i], "_overlay.jpg");
+                if (!rc) rc = jm_image_write(p, &img);
                 jm_image_free(&img);
             }
             json_array_append_new(frames, res[i]);

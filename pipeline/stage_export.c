@@ -25,10 +25,8 @@ static float srgb_to_linear(unsigned char c)
 
 static int read_mask(const char *dir, const char *name, int W, int H, jm_image *m)
 {
-    char stem[1024], file[1100], path[4096];
-    jm_path_stem(stem, sizeof stem, name);
-    snprintf(file, sizeof file, "%s.png", stem);
-    int rc = jm_path_join(path, sizeof path, dir, file);
+    char path[4096];
+    int rc = jm_ws_stem_path(path, sizeof path, dir, name, ".png");
     if (!rc) rc = jm_image_read(path, 1, 0, m);
     if (!rc && (m->width != W || m->height != H)) {
         jm_image_free(m);
@@ -63,8 +61,7 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
     const jm_frame *f = &s->frames[i];
     const int W = s->width, H = s->height;
     const size_t N = (size_t)W * H;
-    char dir[4096], path[4200], stem[1024];
-    jm_path_stem(stem, sizeof stem, f->name);
+    char dir[4096], path[4200];
     jm_image uni, det, img;
     int rc;
     jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
@@ -85,8 +82,10 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
     }
     if (fm->nerfstudio) {
         jm_ws_path(dir, sizeof dir, ctx->ws, "nerfstudio/masks");
-        snprintf(path, sizeof path, "%s/%s.png", dir, stem);
-        if ((rc = jm_image_write(path, &keep))) { jm_image_free(&keep); goto out; }
+        if ((rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".png")) || (rc = jm_image_write(path, &keep))) {
+            jm_image_free(&keep);
+            goto out;
+        }
     }
     jm_image_free(&keep);
     if (ctx->cfg.export_.exr) {
@@ -150,8 +149,8 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
             memcpy(at[na++].m, WC, sizeof WC);
         }
         jm_ws_path(dir, sizeof dir, ctx->ws, "exr");
-        snprintf(path, sizeof path, "%s/%s.exr", dir, stem);
-        rc = jm_exr_write(path, W, H, pl, np, at, na);
+        rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".exr");
+        if (!rc) rc = jm_exr_write(path, W, H, pl, np, at, na);
         free(buf), free(pl), free(names);
         if (rc) goto out;
     }
@@ -167,8 +166,8 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
             jm_cv_draw_ellipse(&img, cx, cy, e.a, e.b, e.theta, col[l % 6][0], col[l % 6][1], col[l % 6][2], 2);
         }
         jm_ws_path(dir, sizeof dir, ctx->ws, "overlays");
-        snprintf(path, sizeof path, "%s/%s.jpg", dir, stem);
-        rc = jm_image_write(path, &img);
+        rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".jpg");
+        if (!rc) rc = jm_image_write(path, &img);
     }
 out:
     jm_image_free(&uni);
@@ -205,10 +204,9 @@ static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
             c2w[4 * r + 3] = f->C[r];
         }
         c2w[15] = 1;
-        char stem[1024], fp[1200], mp[1200];
-        jm_path_stem(stem, sizeof stem, f->name);
+        char fp[1200], mp[1200];
         snprintf(fp, sizeof fp, "../images/%s", f->name);
-        snprintf(mp, sizeof mp, "masks/%s.png", stem);
+        jm_ws_stem_path(mp, sizeof mp, "masks", f->name, ".png");
         json_t *o = json_object(), *mat = json_array();
         for (int r = 0; r < 4; r++) json_array_append_new(mat, jm_json_darray(c2w + 4 * r, 4));
         json_object_set_new(o, "file_path", json_string(fp));

@@ -245,12 +245,9 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
         const jm_frame *f = &s->frames[i];
         for (int l = 0; l < nl; l++) L[l].state[i] = ST_OUT, L[l].fit[i] = -1;
         if (!f->registered) continue;
-        char stem[1024], file[1100], path[4096];
-        jm_path_stem(stem, sizeof stem, f->name);
-        snprintf(file, sizeof file, "%s.png", stem);
-        jm_path_join(path, sizeof path, maskdir, file);
+        char path[4096];
         jm_image dm;
-        if ((rc = jm_image_read(path, 1, 0, &dm))) break;
+        if ((rc = jm_ws_stem_path(path, sizeof path, maskdir, f->name, ".png")) || (rc = jm_image_read(path, 1, 0, &dm))) break;
         if (dm.width != W || dm.height != H) {
             rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu: mask is %dx%d, the camera %dx%d", path, i + 1, dm.width, dm.height, W, H);
             jm_image_free(&dm);

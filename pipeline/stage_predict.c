@@ -58,10 +58,8 @@ int jm_lights_load(const char *path, size_t nframes, jm_lights *L)
 
 static int write_mask(const char *dir, const char *name, const unsigned char *m, int w, int h)
 {
-    char stem[1024], file[1100], path[4096];
-    jm_path_stem(stem, sizeof stem, name);
-    snprintf(file, sizeof file, "%s.png", stem);
-    int rc = jm_path_join(path, sizeof path, dir, file);
+    char path[4096];
+    int rc = jm_ws_stem_path(path, sizeof path, dir, name, ".png");
     jm_image img = {w, h, 1, (size_t)w, (unsigned char *)m};
     return rc ? rc : jm_image_write(path, &img);
 }

@@ -4,12 +4,21 @@
 #include "../io/json.h"
 #include "status.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 int jm_ws_path(char *out, size_t n, const char *ws, const char *rel)
 {
     return jm_path_join(out, n, ws, rel) ? jm_fail(JM_ERR_IO, "%s/%s: path too long", ws, rel) : JM_OK;
+}
+
+int jm_ws_stem_path(char *out, size_t n, const char *dir, const char *image_name, const char *ext)
+{
+    char stem[1024], file[1100];
+    jm_path_stem(stem, sizeof stem, image_name);
+    snprintf(file, sizeof file, "%s%s", stem, ext);
+    return jm_path_join(out, n, dir, file);
 }
 
 int jm_ws_frames(const char *ws, char ***names, size_t *count)

@@ -11,6 +11,9 @@ int jm_ws_frames(const char *ws, char ***names, size_t *count);
 /* out = ws/rel; JM_ERR_IO if too long. */
 int jm_ws_path(char *out, size_t n, const char *ws, const char *rel);
 
+/* out = dir/<stem of image_name><ext>, e.g. ("masks", "frame_1.jpg", ".png") -> masks/frame_1.png. */
+int jm_ws_stem_path(char *out, size_t n, const char *dir, const char *image_name, const char *ext);
+
 /* 1-based frame positions allowed for fitting, from quadrics.fit_frames ("all" or "1-21,25").
  * allowed[i] is set for frame i (0-based). JM_ERR_USAGE on a bad spec. */
 int jm_parse_frame_ranges(const char *spec, size_t nframes, unsigned char *allowed);

@@ -23,6 +23,21 @@ static int run(const char *args)
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
+/* Renders the capture o into tmp/cap and runs "jolimas run" on it into tmp/ws; gt != 0 imports
+ * the ground-truth cameras instead of running COLMAP. Returns the exit code. */
+static char cap[512], ws[512];
+static int render_and_run(const jm_synth_opts *o, int gt, const char *extra)
+{
+    char args[2048];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(cap, sizeof cap, "%s/cap", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    if (jm_synth_render(o, cap)) fail_msg("%s", jm_last_error());
+    if (gt) snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s %s", cap, cap, ws, extra);
+    else snprintf(args, sizeof args, "run %s/images -o %s %s", cap, ws, extra);
+    return run(args);
+}
+
 static void read_mask(const char *path, jm_image *m)
 {
     if (jm_image_read(path, 1, 0, m)) fail_msg("%s", jm_last_error());
@@ -45,15 +60,10 @@ static int cmp(const void *a, const void *b)
 static void test_synthetic_gt_cameras(void **s)
 {
     (void)s;
-    jm_test_tmpdir(tmp, sizeof tmp);
-    char cap[512], ws[512], args[2048], p[1024];
-    snprintf(cap, sizeof cap, "%s/cap", tmp);
-    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    char args[2048], p[1024];
     jm_synth_opts o;
     jm_synth_opts_init(&o);
-    assert_int_equal(jm_synth_render(&o, cap), 0);
-    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s --set quadrics.fit_frames=1-21", cap, cap, ws);
-    assert_int_equal(run(args), 0);
+    assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
 
     json_t *lj;
     snprintf(p, sizeof p, "%s/lights.json", ws);
@@ -168,17 +178,12 @@ static void test_synthetic_gt_cameras(void **s)
 static void test_switch_off(void **s)
 {
     (void)s;
-    jm_test_tmpdir(tmp, sizeof tmp);
-    char cap[512], ws[512], args[2048], p[1024];
-    snprintf(cap, sizeof cap, "%s/cap", tmp);
-    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    char p[1024];
     jm_synth_opts o;
     jm_synth_opts_init(&o);
     o.off_from[0] = 12, o.off_to[0] = 17;
     o.width = 480, o.height = 360, o.focal = 375;
-    assert_int_equal(jm_synth_render(&o, cap), 0);
-    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s", cap, cap, ws);
-    assert_int_equal(run(args), 0);
+    assert_int_equal(render_and_run(&o, 1, ""), 0);
     json_t *lj;
     snprintf(p, sizeof p, "%s/lights.json", ws);
     assert_int_equal(jm_json_load(p, &lj), 0);
@@ -207,16 +212,11 @@ static void test_switch_off(void **s)
 static void test_no_highlight(void **s)
 {
     (void)s;
-    jm_test_tmpdir(tmp, sizeof tmp);
-    char cap[512], ws[512], args[2048], p[1024];
-    snprintf(cap, sizeof cap, "%s/cap", tmp);
-    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    char p[1024];
     jm_synth_opts o;
     jm_synth_opts_init(&o);
     o.nlights = 0, o.frames = 6, o.width = 320, o.height = 240, o.focal = 250;
-    assert_int_equal(jm_synth_render(&o, cap), 0);
-    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s", cap, cap, ws);
-    assert_int_equal(run(args), 0);
+    assert_int_equal(render_and_run(&o, 1, ""), 0);
     char *log;
     snprintf(p, sizeof p, "%s/log.txt", tmp);
     assert_int_equal(jm_read_file(p, &log, NULL), 0);
@@ -242,16 +242,11 @@ static void test_real_colmap(void **s)
 {
     (void)s;
     if (system("command -v colmap > /dev/null") != 0) skip();
-    jm_test_tmpdir(tmp, sizeof tmp);
-    char cap[512], ws[512], args[2048], p[1024];
-    snprintf(cap, sizeof cap, "%s/cap", tmp);
-    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    char p[1024];
     jm_synth_opts o;
     jm_synth_opts_init(&o);
     o.frames = 16;
-    assert_int_equal(jm_synth_render(&o, cap), 0);
-    snprintf(args, sizeof args, "run %s/images -o %s", cap, ws);
-    assert_int_equal(run(args), 0);
+    assert_int_equal(render_and_run(&o, 0, ""), 0);
     jm_colmap_model m;
     snprintf(p, sizeof p, "%s/sparse", ws);
     assert_int_equal(jm_colmap_read(p, &m), 0);
