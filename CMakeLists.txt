@@ -75,6 +75,13 @@ target_link_libraries(jm_synthlib PUBLIC jm_math jm_cv)
 add_executable(jm_synth tests/jm_synth.c)
 target_link_libraries(jm_synth PRIVATE jm_synthlib)
 
+# Benchmarks (not part of the test run): make bench
+add_executable(bench_detect bench/bench_detect.c)
+target_link_libraries(bench_detect PRIVATE jm_pipeline jm_synthlib)
+add_executable(bench_quadrics bench/bench_quadrics.c)
+target_include_directories(bench_quadrics PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(bench_quadrics PRIVATE jm_refine)
+
 # Tests: one executable per module, run by ctest.
 enable_testing()
 function(jm_test name lib)

@@ -2,6 +2,7 @@
 #   make demo        set up and run the pipeline on the bundled sample capture (into demo_ws/)
 #   make test        set up and run the whole test suite (ctest)
 #   make ASAN=1 test the same under address + undefined-behaviour sanitizers (build-asan/)
+#   make bench       benchmarks (not part of the tests)
 ASAN ?= 0
 JOBS ?= 2
 ifeq ($(ASAN),1)
@@ -25,6 +26,10 @@ test: build
 
 demo: build
 	@bash scripts/demo.sh $(BUILD)
+
+bench: build
+	@$(BUILD)/bench_detect
+	@$(BUILD)/bench_quadrics
 
 clean:
 	rm -rf build build-asan demo_ws

@@ -66,6 +66,8 @@ void jm_image_free(jm_image *img)
     memset(img, 0, sizeof *img);
 }
 
+void jm_cv_set_threads(int n) { cv::setNumThreads(n); }
+
 void jm_cv_quiet(void) { cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT); }
 
 /* Reads width/height from PNG and JPEG headers; other formats report 0 (checked after decoding). */
@@ -234,12 +236,16 @@ int jm_cv_dilate(jm_image *mask, int radius) { return morph(mask, radius, cv::MO
 int jm_cv_components(const jm_image *mask, int **labels, int *count)
 {
     *labels = nullptr;
+    int *out = (int *)malloc((size_t)mask->width * mask->height * sizeof(int));
+    if (!out) return jm_fail(JM_ERR_NOMEM, "out of memory");
     GUARD("components", {
-        cv::Mat lab;
+        cv::Mat lab(mask->height, mask->width, CV_32S, out); /* OpenCV writes straight into our buffer */
+        /* plain labelling: WithStats is 8x slower here */
         int n = cv::connectedComponents(wrap(mask), lab, 8, CV_32S);
-        int *out = (int *)malloc((size_t)mask->width * mask->height * sizeof(int));
-        if (!out) return jm_fail(JM_ERR_NOMEM, "out of memory");
-        for (int y = 0; y < mask->height; y++) memcpy(out + (size_t)y * mask->width, lab.ptr<int>(y), mask->width * sizeof(int));
+        if (lab.data != (uchar *)out) {
+            free(out);
+            return jm_fail(JM_ERR_INTERNAL, "components: OpenCV reallocated the label image");
+        }
         *labels = out;
         *count = n;
         return JM_OK;

@@ -81,6 +81,9 @@ int jm_cv_inpaint(const jm_image *bgr, const jm_image *mask, double radius, jm_i
 int jm_cv_draw_ellipse(jm_image *bgr, double cx, double cy, double a, double b, double angle,
                        unsigned char r, unsigned char g, unsigned char bl, int thickness);
 
+/* Limits OpenCV's internal threads (benchmarks measure one core). */
+void jm_cv_set_threads(int n);
+
 /* Quiets OpenCV's own logging (called once by main). */
 void jm_cv_quiet(void);
 

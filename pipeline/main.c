@@ -9,6 +9,7 @@
 #include "version.h"
 
 #include <getopt.h>
+#include <malloc.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -227,6 +228,10 @@ static int cmd_help(int argc, char **argv)
 
 int main(int argc, char **argv)
 {
+    /* Per-frame buffers are megabytes: keep them in the heap rather than mmap'ing and unmapping
+     * them for every frame (page faults made detection 4x slower). */
+    mallopt(M_MMAP_THRESHOLD, 256 << 20);
+    mallopt(M_TRIM_THRESHOLD, 512 << 20);
     jm_cv_quiet();
     if (argc < 2) {
         usage_main(stderr);

@@ -180,20 +180,31 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
         jm_detection_free(out);
         return rc ? rc : jm_fail(JM_ERR_NOMEM, "detect: out of memory");
     }
-    /* whiteness = min(B, G, R); saturation as in HSV */
+    /* whiteness = min(B, G, R); `gated` keeps it only where the HSV saturation is low enough
+     * (255 (max - min) <= saturation_max * max, in integers) */
+    unsigned char *gated = malloc(N);
+    if (!gated) {
+        free(white);
+        jm_image_free(&cand);
+        jm_detection_free(out);
+        return jm_fail(JM_ERR_NOMEM, "detect: out of memory");
+    }
     long hist[256] = {0};
     int clip = 0;
+    const int smax = (int)o->saturation_max;
     for (int y = 0; y < H; y++) {
         const unsigned char *p = bgr->data + (size_t)y * bgr->stride;
+        unsigned char *wr = white + (size_t)y * W, *gr = gated + (size_t)y * W;
         for (int x = 0; x < W; x++, p += 3) {
             int mn = p[0] < p[1] ? p[0] : p[1], mx = p[0] > p[1] ? p[0] : p[1];
             if (p[2] < mn) mn = p[2];
             if (p[2] > mx) mx = p[2];
-            white[(size_t)y * W + x] = (unsigned char)mn;
+            wr[x] = (unsigned char)mn;
+            gr[x] = 255 * (mx - mn) <= smax * mx ? (unsigned char)mn : 0;
             hist[mn]++;
-            if (mn > clip) clip = mn;
         }
     }
+    for (clip = 255; clip > 0 && !hist[clip]; clip--) {}
     long acc = 0;
     int med = 0;
     while (med < 255 && (acc += hist[med]) < (long)(N / 2)) med++;
@@ -201,38 +212,42 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
     T = fmin(T, clip - o->value_margin); /* contrast adaptation for globally bright frames */
     T = fmax(T, o->value_floor);
     out->threshold = T, out->median_w = med;
-    for (int y = 0; y < H; y++) {
-        const unsigned char *p = bgr->data + (size_t)y * bgr->stride;
-        for (int x = 0; x < W; x++, p += 3) {
-            int mn = white[(size_t)y * W + x], mx = p[0] > p[1] ? p[0] : p[1];
-            if (p[2] > mx) mx = p[2];
-            double sat = mx ? 255.0 * (mx - mn) / mx : 0;
-            cand.data[(size_t)y * W + x] = (mn >= T && sat <= o->saturation_max) ? 255 : 0;
-        }
-    }
+    const int Ti = (int)ceil(T);
+    for (size_t q = 0; q < N; q++) cand.data[q] = gated[q] >= Ti ? 255 : 0;
+    free(gated);
     int *labels = NULL, nl = 0;
     if ((rc = jm_cv_close(&cand, o->close_px)) || (rc = jm_cv_components(&cand, &labels, &nl))) goto fail;
-    /* per-label stats */
-    typedef struct { long area, sx, sy, sv; int x0, y0, x1, y1, maxv, nsat; } st_t;
+    /* per-label stats, over each label's box only */
+    typedef struct { long area, sv; int x0, y0, x1, y1, maxv; } st_t;
     st_t *st = calloc((size_t)nl, sizeof *st);
     out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));
     int next_label = nl;
     if (!st || !out->blobs) { free(st); rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory"); goto fail; }
     for (int l = 0; l < nl; l++) st[l].x0 = W, st[l].y0 = H, st[l].x1 = -1, st[l].y1 = -1;
-    for (int y = 0; y < H; y++)
+    for (int y = 0; y < H; y++) {
+        const int *lr = labels + (size_t)y * W;
         for (int x = 0; x < W; x++) {
-            int l = labels[(size_t)y * W + x];
+            int l = lr[x];
             if (!l) continue;
             st_t *s = &st[l];
-            int v = white[(size_t)y * W + x];
-            s->area++, s->sx += x, s->sy += y, s->sv += v;
-            if (v > s->maxv) s->maxv = v;
-            if (v >= clip - 1) s->nsat++;
+            s->area++;
             if (x < s->x0) s->x0 = x;
-            if (y < s->y0) s->y0 = y;
             if (x > s->x1) s->x1 = x;
-            if (y > s->y1) s->y1 = y;
+            if (y < s->y0) s->y0 = y;
+            s->y1 = y;
         }
+    }
+    for (int l = 1; l < nl; l++) {
+        st_t *s = &st[l];
+        if (s->area < o->min_area || s->area > o->max_area_frac * (double)N) continue;
+        for (int y = s->y0; y <= s->y1; y++)
+            for (int x = s->x0; x <= s->x1; x++) {
+                if (labels[(size_t)y * W + x] != l) continue;
+                int v = white[(size_t)y * W + x];
+                s->sv += v;
+                if (v > s->maxv) s->maxv = v;
+            }
+    }
     for (int l = 1; l < nl; l++) {
         st_t *s = &st[l];
         if (s->area < o->min_area || s->area > o->max_area_frac * (double)N) continue;
