@@ -251,6 +251,33 @@ static void test_real_colmap(void **s)
     snprintf(p, sizeof p, "%s/sparse", ws);
     assert_int_equal(jm_colmap_read(p, &m), 0);
     assert_int_equal(m.nimages, 16);
+    /* our reader + writer reproduce COLMAP's own binary model byte for byte */
+    int same = 0;
+    for (int k = 0; k < 10 && !same; k++) {
+        char cmd[2048];
+        snprintf(cmd, sizeof cmd, "cmp -s %s/sparse/images.bin %s/sfm/models/%d/images.bin && cmp -s %s/sparse/points3D.bin %s/sfm/models/%d/points3D.bin"
+                 " && cmp -s %s/sparse/cameras.bin %s/sfm/models/%d/cameras.bin", ws, ws, k, ws, ws, k, ws, ws, k);
+        same = system(cmd) == 0;
+    }
+    assert_true(same);
+    /* and COLMAP's own text export reads back to the same model */
+    char cmd[2048], txt[1024];
+    snprintf(txt, sizeof txt, "%s/txt", tmp);
+    jm_mkdir_p(txt);
+    snprintf(cmd, sizeof cmd, "colmap model_converter --input_path %s/sparse --output_path %s --output_type TXT > /dev/null 2>&1", ws, txt);
+    assert_int_equal(system(cmd), 0);
+    jm_colmap_model mt;
+    assert_int_equal(jm_colmap_read(txt, &mt), 0);
+    assert_int_equal(mt.nimages, m.nimages);
+    assert_int_equal(mt.npoints, m.npoints);
+    for (size_t i = 0; i < m.nimages; i++) {
+        const jm_colmap_image *a = &m.images[i], *b = jm_colmap_image_by_name(&mt, a->name);
+        assert_non_null(b);
+        assert_int_equal(a->npoints2d, b->npoints2d);
+        for (int k = 0; k < 4; k++) assert_near(a->q[k], b->q[k], 1e-15);
+        for (int k = 0; k < 3; k++) assert_near(a->t[k], b->t[k], 1e-14 * fmax(1, fabs(a->t[k])));
+    }
+    jm_colmap_free(&mt);
     /* align COLMAP's frame to the ground truth by the camera centres */
     double A[16 * 3], B[16 * 3], sc, R[9], t[3];
     for (int i = 0; i < 16; i++) {
