@@ -1,0 +1,89 @@
+/* COLMAP's own feature extraction with our colmap_masks/: no keypoint may land on a masked
+ * (0) pixel, while without the masks some do (so the test can fail). */
+#include "testutil.h"
+
+#include "io/cv.h"
+#include "io/fs.h"
+#include "pipeline/status.h"
+#include "synth_scene.h"
+
+#include <sqlite3.h>
+#include <sys/wait.h>
+
+static char tmp[256];
+
+static int sh(const char *cmd)
+{
+    int st = system(cmd);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+/* Keypoints of every image in db that fall on a 0 pixel of its mask (masks/<name>.png). */
+static long keypoints_on_masked(const char *db, const char *masks, long *total)
+{
+    sqlite3 *h;
+    sqlite3_stmt *q;
+    if (sqlite3_open(db, &h) != SQLITE_OK) fail_msg("%s: %s", db, sqlite3_errmsg(h));
+    if (sqlite3_prepare_v2(h, "SELECT images.name, keypoints.rows, keypoints.cols, keypoints.data FROM keypoints JOIN images "
+                              "ON keypoints.image_id = images.image_id", -1, &q, NULL) != SQLITE_OK)
+        fail_msg("%s", sqlite3_errmsg(h));
+    long bad = 0;
+    *total = 0;
+    while (sqlite3_step(q) == SQLITE_ROW) {
+        const char *name = (const char *)sqlite3_column_text(q, 0);
+        int rows = sqlite3_column_int(q, 1), cols = sqlite3_column_int(q, 2);
+        const float *kp = sqlite3_column_blob(q, 3);
+        char p[1024];
+        snprintf(p, sizeof p, "%s/%s.png", masks, name);
+        jm_image m;
+        if (jm_image_read(p, 1, 0, &m)) fail_msg("%s", jm_last_error());
+        for (int r = 0; r < rows; r++) {
+            int x = (int)floor(kp[r * cols]), y = (int)floor(kp[r * cols + 1]);
+            if (x >= 0 && y >= 0 && x < m.width && y < m.height && m.data[(size_t)y * m.width + x] == 0) bad++;
+        }
+        *total += rows;
+        jm_image_free(&m);
+    }
+    sqlite3_finalize(q);
+    sqlite3_close(h);
+    return bad;
+}
+
+static void test_colmap_respects_masks(void **s)
+{
+    (void)s;
+    if (sh("command -v colmap > /dev/null") != 0) skip();
+    jm_test_tmpdir(tmp, sizeof tmp);
+    char cap[512], ws[512], cmd[4096];
+    snprintf(cap, sizeof cap, "%s/cap", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.frames = 5;
+    assert_int_equal(jm_synth_render(&o, cap), 0);
+    /* masks grown by 12 px so that the masked area holds texture (and keypoints) */
+    snprintf(cmd, sizeof cmd, "%s/jolimas run %s/images --colmap %s/gt -o %s --set predict.dilate_px=12 --set export.exr=false -q",
+             JM_BINARY_DIR, cap, cap, ws);
+    assert_int_equal(sh(cmd), 0);
+    for (int with = 0; with <= 1; with++) {
+        char db[600], masks[600];
+        snprintf(db, sizeof db, "%s/db%d.db", tmp, with);
+        snprintf(masks, sizeof masks, "%s/colmap_masks", ws);
+        snprintf(cmd, sizeof cmd, "colmap feature_extractor --database_path %s --image_path %s/images --SiftExtraction.use_gpu 0 %s%s > %s/fx%d.log 2>&1",
+                 db, ws, with ? "--ImageReader.mask_path " : "", with ? masks : "", tmp, with);
+        assert_int_equal(sh(cmd), 0);
+        long total, bad = keypoints_on_masked(db, masks, &total);
+        print_message("%s masks: %ld keypoints, %ld on masked pixels\n", with ? "with" : "without", total, bad);
+        assert_true(total > 1000);
+        if (with) assert_int_equal(bad, 0);
+        else assert_true(bad > 0);
+    }
+    jm_remove_tree(tmp);
+}
+
+int main(void)
+{
+    jm_cv_quiet();
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_colmap_respects_masks)};
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
