@@ -223,6 +223,7 @@ static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
 }
 
 int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L);
+int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s);
 
 int jm_stage_export(jm_ctx *ctx)
 {
@@ -265,6 +266,7 @@ int jm_stage_export(jm_ctx *ctx)
     free(rcs);
     free(msgs);
     if (!rc && fm.nerfstudio) rc = write_transforms(ctx, &s);
+    if (!rc && ctx->cfg.export_.cleaned) rc = jm_export_cleaned(ctx, &s);
     if (!rc) rc = jm_export_report(ctx, &s, &L);
 out:
     free(lights_json);
