@@ -68,12 +68,20 @@ void jm_image_free(jm_image *img)
 
 void jm_cv_set_threads(int n) { cv::setNumThreads(n); }
 
-void jm_cv_quiet(void) { cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT); }
+void jm_cv_quiet(void)
+{
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+    /* FFmpeg's own messages ("moov atom not found") would break our one-line errors; read by
+     * OpenCV when its FFmpeg backend starts. A value set by the user wins. */
+    setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
+}
 
-/* Reads width/height from PNG and JPEG headers; other formats report 0 (checked after decoding). */
-static int header_size(const char *path, int *w, int *h)
+/* Reads width/height from PNG and JPEG headers (other formats report 0, checked after decoding)
+ * and whether the file is complete; an empty or unreadable file is an error. */
+static int header_size(const char *path, int *w, int *h, int *complete)
 {
     *w = *h = 0;
+    *complete = 1;
     FILE *f = fopen(path, "rb");
     if (!f) return jm_fail(JM_ERR_INPUT, "%s: cannot open: %s", path, strerror(errno));
     unsigned char b[32];
@@ -85,7 +93,32 @@ static int header_size(const char *path, int *w, int *h)
         *w = (int)((unsigned)b[16] << 24 | (unsigned)b[17] << 16 | (unsigned)b[18] << 8 | b[19]);
         *h = (int)((unsigned)b[20] << 24 | (unsigned)b[21] << 16 | (unsigned)b[22] << 8 | b[23]);
         if (*w <= 0 || *h <= 0) rc = jm_fail(JM_ERR_INPUT, "%s: PNG header declares a bad size", path);
+        /* walk the chunks to IEND: a truncated file is refused here, before libpng prints its own
+         * complaint on stderr */
+        long pos = 8, end;
+        fseek(f, 0, SEEK_END);
+        end = ftell(f);
+        int iend = 0;
+        while (!rc && pos + 12 <= end) {
+            unsigned char ch[8];
+            fseek(f, pos, SEEK_SET);
+            if (fread(ch, 1, 8, f) != 8) break;
+            long len = (long)((unsigned long)ch[0] << 24 | (unsigned long)ch[1] << 16 | (unsigned long)ch[2] << 8 | ch[3]);
+            if (!memcmp(ch + 4, "IEND", 4)) { iend = 1; break; }
+            pos += 12 + len;
+        }
+        *complete = iend;
     } else if (n >= 4 && b[0] == 0xFF && b[1] == 0xD8) {
+        /* a JPEG must end with its EOI marker (trailing padding aside), or libjpeg decodes a part */
+        unsigned char tail[64];
+        fseek(f, 0, SEEK_END);
+        long end = ftell(f), k = end < 64 ? end : 64;
+        fseek(f, end - k, SEEK_SET);
+        size_t got = fread(tail, 1, (size_t)k, f);
+        int eoi = 0;
+        for (long i = (long)got - 2; i >= 0 && !eoi; i--)
+            if (tail[i] == 0xFF && tail[i + 1] == 0xD9) eoi = 1;
+        *complete = eoi ? 1 : 2;
         fseek(f, 2, SEEK_SET);
         for (;;) {
             int c = fgetc(f);
@@ -111,7 +144,7 @@ static int header_size(const char *path, int *w, int *h)
 
 int jm_image_size(const char *path, int *width, int *height)
 {
-    int rc = header_size(path, width, height);
+    int complete, rc = header_size(path, width, height, &complete);
     if (rc || (*width > 0 && *height > 0)) return rc;
     jm_image img;
     if ((rc = jm_image_read(path, 1, 0, &img))) return rc;
@@ -124,10 +157,13 @@ int jm_image_size(const char *path, int *width, int *height)
 int jm_image_read(const char *path, int channels, int max_dim, jm_image *out)
 {
     memset(out, 0, sizeof *out);
-    int w, h, rc = header_size(path, &w, &h);
+    int w, h, complete, rc = header_size(path, &w, &h, &complete);
     if (rc) return rc;
     if (max_dim > 0 && (w > max_dim || h > max_dim))
         return jm_fail(JM_ERR_INPUT, "%s: image is %dx%d, larger than frames.max_dim = %d", path, w, h, max_dim);
+    /* refused here, before libpng/libjpeg print their own complaint or decode a part */
+    if (complete == 0) return jm_fail(JM_ERR_INPUT, "%s: truncated PNG (no IEND chunk)", path);
+    if (complete == 2) return jm_fail(JM_ERR_INPUT, "%s: truncated JPEG (no end-of-image marker)", path);
     GUARD(path, {
         int flags = cv::IMREAD_IGNORE_ORIENTATION | (channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
         cv::Mat m = cv::imread(path, flags);

@@ -77,9 +77,21 @@ static int input_key(const jm_ctx *ctx, char **out)
     } while (0)
     struct stat st;
     ADD("input=%s\ncolmap=%s\n", ctx->input, ctx->colmap_dir);
+    if (ctx->colmap_dir[0]) {
+        /* an imported model (or its numbered sub-models) that changes must invalidate sfm on */
+        static const char *const model_files[] = {"cameras.bin", "images.bin", "points3D.bin", "cameras.txt", "images.txt", "points3D.txt", NULL};
+        for (int sub = -1; sub < 10; sub++)
+            for (const char *const *mf = model_files; *mf; mf++) {
+                char p[4200];
+                if (sub < 0) snprintf(p, sizeof p, "%s/%s", ctx->colmap_dir, *mf);
+                else snprintf(p, sizeof p, "%s/%d/%s", ctx->colmap_dir, sub, *mf);
+                if (stat(p, &st) == 0)
+                    ADD("%s %lld %lld.%09ld\n", p, (long long)st.st_size, (long long)st.st_mtim.tv_sec, (long)st.st_mtim.tv_nsec);
+            }
+    }
     if (ctx->input_is_video) {
         stat(ctx->input, &st);
-        ADD("%lld %lld\n", (long long)st.st_size, (long long)st.st_mtime);
+        ADD("%lld %lld.%09ld\n", (long long)st.st_size, (long long)st.st_mtim.tv_sec, (long)st.st_mtim.tv_nsec);
     } else {
         static const char *const img_exts[] = {".png", ".jpg", ".jpeg", ".tif", ".tiff", NULL};
         char **names;
@@ -89,7 +101,7 @@ static int input_key(const jm_ctx *ctx, char **out)
         for (size_t i = 0; i < n; i++) {
             char p[4096];
             if (jm_path_join(p, sizeof p, ctx->input, names[i]) == JM_OK && stat(p, &st) == 0)
-                ADD("%s %lld %lld\n", names[i], (long long)st.st_size, (long long)st.st_mtime);
+                ADD("%s %lld %lld.%09ld\n", names[i], (long long)st.st_size, (long long)st.st_mtim.tv_sec, (long)st.st_mtim.tv_nsec);
         }
         jm_free_list(names, n);
     }

@@ -11,6 +11,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* An imported model folder may hold the model itself or COLMAP's numbered sub-models. */
 static int read_import(const char *dir, jm_colmap_model *m)
@@ -48,9 +49,13 @@ int jm_stage_sfm(jm_ctx *ctx)
     jm_ws_path(imgs, sizeof imgs, ctx->ws, "images");
     snprintf(db, sizeof db, "%s/database.db", sfm);
     snprintf(models, sizeof models, "%s/models", sfm);
-    snprintf(log, sizeof log, "%s/colmap.log", sfm);
+    /* the log outlives a failed stage (whose outputs are removed): it is not in sfm/ */
+    char logs[4096];
+    jm_ws_path(logs, sizeof logs, ctx->ws, "logs");
+    snprintf(log, sizeof log, "%s/colmap.log", logs);
     jm_colmap_model m;
-    if ((rc = jm_mkdir_p(sfm)) || (rc = jm_mkdir_p(sparse))) goto out;
+    if ((rc = jm_mkdir_p(sfm)) || (rc = jm_mkdir_p(sparse)) || (rc = jm_mkdir_p(logs))) goto out;
+    unlink(log);
     if (ctx->colmap_dir[0]) {
         if ((rc = read_import(ctx->colmap_dir, &m))) goto out;
         jm_info("sfm: imported %s (%zu images, %zu points)", ctx->colmap_dir, m.nimages, m.npoints);

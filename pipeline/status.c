@@ -2,15 +2,20 @@
 
 #include <stdarg.h>
 #include <stdio.h>
+#include <string.h>
 
 static _Thread_local char jm_errbuf[2048];
 
 int jm_fail(int status, const char *fmt, ...)
 {
+    /* format into a scratch buffer first: callers often prefix the current message,
+     * jm_fail(rc, "%s: %s", path, jm_last_error()) */
+    char tmp[sizeof jm_errbuf];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(jm_errbuf, sizeof jm_errbuf, fmt, ap);
+    vsnprintf(tmp, sizeof tmp, fmt, ap);
     va_end(ap);
+    memcpy(jm_errbuf, tmp, sizeof tmp);
     return status;
 }
 
