@@ -15,15 +15,9 @@ static char tmp[256], ws[512], err[16384];
 
 static int run(const char *env, const char *args)
 {
-    char cmd[8192], ep[512];
-    snprintf(ep, sizeof ep, "%s/stderr.txt", tmp);
-    snprintf(cmd, sizeof cmd, "%s %s/jolimas %s -q > /dev/null 2> %s", env ? env : "", JM_BINARY_DIR, args, ep);
-    int st = system(cmd);
-    FILE *f = fopen(ep, "r");
-    size_t n = f ? fread(err, 1, sizeof err - 1, f) : 0;
-    err[n] = '\0';
-    if (f) fclose(f);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    char a[4096];
+    snprintf(a, sizeof a, "%s -q", args);
+    return jm_test_jolimas(tmp, env, a, err, sizeof err);
 }
 
 static void images(const char *dir, int n, int w, int h)

@@ -3,26 +3,10 @@
 
 #include "io/fs.h"
 
-#include <sys/wait.h>
-
-#define JM_EXE JM_BINARY_DIR "/jolimas"
-
 static char tmp[256];
 static char err[8192];
 
-/* Runs "jolimas ARGS", returns its exit code; stderr lands in err. */
-static int jm_run(const char *args)
-{
-    char cmd[4096], ep[512];
-    snprintf(ep, sizeof ep, "%s/stderr.txt", tmp);
-    snprintf(cmd, sizeof cmd, "%s %s >/dev/null 2>%s", JM_EXE, args, ep);
-    int st = system(cmd);
-    FILE *f = fopen(ep, "r");
-    size_t n = f ? fread(err, 1, sizeof err - 1, f) : 0;
-    err[n] = '\0';
-    if (f) fclose(f);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+static int jm_run(const char *args) { return jm_test_jolimas(tmp, NULL, args, err, sizeof err); }
 
 static int setup(void **s)
 {

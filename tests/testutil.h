@@ -37,4 +37,22 @@ static inline void jm_test_write(const char *path, const char *text)
     fclose(f);
 }
 
+#ifdef JM_BINARY_DIR
+#include <sys/wait.h>
+/* Runs "[env] jolimas args" from the build folder with stdout discarded; its stderr goes to
+ * dir/stderr.txt and into err (n bytes). Returns the exit code (-1 if it did not exit). */
+static inline int jm_test_jolimas(const char *dir, const char *env, const char *args, char *err, size_t n)
+{
+    char cmd[8192], ep[512];
+    snprintf(ep, sizeof ep, "%s/stderr.txt", dir);
+    snprintf(cmd, sizeof cmd, "%s %s/jolimas %s > /dev/null 2> %s", env ? env : "", JM_BINARY_DIR, args, ep);
+    int st = system(cmd);
+    FILE *f = fopen(ep, "r");
+    size_t got = f ? fread(err, 1, n - 1, f) : 0;
+    err[got] = '\0';
+    if (f) fclose(f);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+#endif
+
 #endif
