@@ -3,6 +3,7 @@
 #   make test        set up and run the whole test suite (ctest)
 #   make ASAN=1 test the same under address + undefined-behaviour sanitizers (build-asan/)
 #   make bench       benchmarks (not part of the tests)
+#   make valgrind    the OpenCV-free tests under valgrind memcheck
 ASAN ?= 0
 JOBS ?= 2
 ifeq ($(ASAN),1)
@@ -11,7 +12,7 @@ else
 BUILD ?= build
 endif
 
-.PHONY: all deps build test demo bench clean
+.PHONY: all deps build test demo bench valgrind clean
 all: build
 
 deps:
@@ -26,6 +27,15 @@ test: build
 
 demo: build
 	@bash scripts/demo.sh $(BUILD)
+
+# OpenCV-free tests (OpenCV-linked binaries cannot load under valgrind here: use ASAN=1 for those)
+MEMCHECK_TESTS = test_fs test_config test_runner test_conic test_quadric test_camera test_plane \
+                 test_colmap_model test_tracks test_refine test_exr
+valgrind: build
+	@cd $(BUILD) && for t in $(MEMCHECK_TESTS); do \
+	  valgrind -q --error-exitcode=9 --leak-check=full --errors-for-leak-kinds=definite,indirect ./$$t > $$t.valgrind.log 2>&1 \
+	    || { cat $$t.valgrind.log; echo "valgrind: $$t FAILED"; exit 1; }; \
+	  echo "valgrind: $$t: no errors, no leaks"; done
 
 bench: build
 	@$(BUILD)/bench_detect
