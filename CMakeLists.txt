@@ -11,10 +11,19 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(JM_ASAN "Build with address and undefined-behaviour sanitizers" OFF)
-add_compile_options(-Wall -Wextra -Werror -Wno-format-truncation)
+option(JM_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
+add_compile_options(-Wall -Wextra -Werror)
+if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-format-truncation)
+endif()
 add_compile_definitions(_DEFAULT_SOURCE _XOPEN_SOURCE=700)
 if(JM_ASAN)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(JM_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -31,7 +40,7 @@ find_library(M_LIB m REQUIRED)
 
 # Base: status, logging, files, JSON, config, stage runner (no OpenCV, no Ceres).
 add_library(jm_base STATIC
-  pipeline/status.c pipeline/log.c pipeline/config.c pipeline/runner.c
+  pipeline/status.c pipeline/log.c pipeline/config.c pipeline/runner.c pipeline/workspace.c
   io/fs.c io/json.c)
 target_include_directories(jm_base PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(jm_base PUBLIC PkgConfig::JANSSON PkgConfig::INIH PkgConfig::XXHASH ${M_LIB})
@@ -59,7 +68,7 @@ target_link_libraries(jm_exr PUBLIC jm_base OpenEXR::OpenEXRCore)
 
 # Stages and the CLI.
 add_library(jm_pipeline STATIC
-  pipeline/stages.c pipeline/workspace.c pipeline/frames.c pipeline/stage_sfm.c sfm/colmap_run.c
+  pipeline/stages.c pipeline/frames.c pipeline/stage_sfm.c sfm/colmap_run.c
   pipeline/stage_detect.c specular/detect.c pipeline/scene.c pipeline/stage_model.c
   pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/clean.c)
 target_compile_definitions(jm_pipeline PRIVATE JM_HAVE_FRAMES JM_HAVE_SFM JM_HAVE_PLANE JM_HAVE_DETECT
@@ -82,6 +91,15 @@ target_link_libraries(bench_detect PRIVATE jm_pipeline jm_synthlib)
 add_executable(bench_quadrics bench/bench_quadrics.c)
 target_include_directories(bench_quadrics PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(bench_quadrics PRIVATE jm_refine)
+
+# Fuzz harnesses for every parser we own (make fuzz).
+if(JM_FUZZ)
+  foreach(f colmap_text colmap_bin config json)
+    add_executable(fuzz_${f} tests/fuzz/fuzz_${f}.c)
+    target_link_libraries(fuzz_${f} PRIVATE jm_math)
+    target_link_options(fuzz_${f} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+endif()
 
 # Tests: one executable per module, run by ctest.
 enable_testing()

@@ -4,6 +4,7 @@
 #   make ASAN=1 test the same under address + undefined-behaviour sanitizers (build-asan/)
 #   make bench       benchmarks (not part of the tests)
 #   make valgrind    the OpenCV-free tests under valgrind memcheck
+#   make fuzz        libFuzzer harnesses of our parsers (FUZZ_SECONDS=15 each)
 ASAN ?= 0
 JOBS ?= 2
 ifeq ($(ASAN),1)
@@ -12,7 +13,7 @@ else
 BUILD ?= build
 endif
 
-.PHONY: all deps build test demo bench valgrind clean
+.PHONY: all deps build test demo bench valgrind fuzz clean
 all: build
 
 deps:
@@ -37,9 +38,20 @@ valgrind: build
 	    || { cat $$t.valgrind.log; echo "valgrind: $$t FAILED"; exit 1; }; \
 	  echo "valgrind: $$t: no errors, no leaks"; done
 
+# libFuzzer harnesses (clang, ASan+UBSan) over the committed seed corpora, FUZZ_SECONDS each
+FUZZ_SECONDS ?= 15
+FUZZERS = colmap_text colmap_bin config json
+fuzz: deps
+	@CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DJM_FUZZ=ON >/dev/null
+	@cmake --build build-fuzz -j $(JOBS) $(addprefix --target fuzz_,$(FUZZERS))
+	@for f in $(FUZZERS); do rm -rf build-fuzz/corpus_$$f && cp -r tests/fuzz/corpus/$$f build-fuzz/corpus_$$f && \
+	  build-fuzz/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+	    build-fuzz/corpus_$$f > build-fuzz/fuzz_$$f.log 2>&1 || { tail -60 build-fuzz/fuzz_$$f.log; echo "fuzz_$$f: FAILED"; exit 1; }; \
+	  echo "fuzz_$$f: $$(grep -h number_of_executed_units build-fuzz/fuzz_$$f.log | awk '{print $$2}') inputs in $(FUZZ_SECONDS) s, no crash"; done
+
 bench: build
 	@$(BUILD)/bench_detect
 	@$(BUILD)/bench_quadrics
 
 clean:
-	rm -rf build build-asan demo_ws
+	rm -rf build build-asan build-fuzz demo_ws

@@ -4,7 +4,6 @@
 #include "../specular/quadric.h"
 #include "context.h"
 #include "scene.h"
-#include "stage_predict.h"
 #include "status.h"
 #include "workspace.h"
 

@@ -7,7 +7,6 @@
 #include "context.h"
 #include "log.h"
 #include "scene.h"
-#include "stage_predict.h"
 #include "status.h"
 #include "version.h"
 #include "workspace.h"

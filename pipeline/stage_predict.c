@@ -7,7 +7,6 @@
 #include "context.h"
 #include "log.h"
 #include "scene.h"
-#include "stage_predict.h"
 #include "status.h"
 #include "workspace.h"
 
@@ -15,46 +14,6 @@
 #include <omp.h>
 #include <stdlib.h>
 #include <string.h>
-
-void jm_lights_free(jm_lights *L)
-{
-    if (!L) return;
-    for (int l = 0; l < L->n; l++) free(L->state[l]);
-    free(L->state);
-    free(L->Q);
-    memset(L, 0, sizeof *L);
-}
-
-int jm_lights_load(const char *path, size_t nframes, jm_lights *L)
-{
-    memset(L, 0, sizeof *L);
-    json_t *j;
-    int rc = jm_json_load(path, &j);
-    if (rc) return rc;
-    json_t *jl = json_object_get(j, "lights");
-    if (json_array_size(json_object_get(j, "frames")) != nframes)
-        rc = jm_fail(JM_ERR_INPUT, "%s: %zu frames, the workspace has %zu", path, json_array_size(json_object_get(j, "frames")), nframes);
-    L->n = (int)json_array_size(jl);
-    L->Q = calloc((size_t)(L->n ? L->n : 1), 16 * sizeof(double));
-    L->state = calloc((size_t)(L->n ? L->n : 1), sizeof *L->state);
-    if (!rc && (!L->Q || !L->state)) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
-    for (int l = 0; l < L->n && !rc; l++) {
-        json_t *o = json_array_get(jl, (size_t)l), *q = json_object_get(o, "dual_quadric"), *st = json_object_get(o, "state");
-        for (int r = 0; r < 4 && !rc; r++)
-            if (jm_json_get_darray(json_array_get(q, (size_t)r), L->Q + 16 * l + 4 * r, 4))
-                rc = jm_fail(JM_ERR_INPUT, "%s: light %d: bad dual_quadric", path, l);
-        L->state[l] = calloc(nframes ? nframes : 1, 1);
-        if (!rc && (!L->state[l] || json_array_size(st) != nframes))
-            rc = jm_fail(JM_ERR_INPUT, "%s: light %d: state needs %zu entries", path, l, nframes);
-        for (size_t i = 0; i < nframes && !rc; i++) {
-            const char *v = json_string_value(json_array_get(st, i));
-            L->state[l][i] = v && !strcmp(v, "on") ? 1 : v && !strcmp(v, "off") ? 2 : 0;
-        }
-    }
-    json_decref(j);
-    if (rc) jm_lights_free(L);
-    return rc;
-}
 
 static int write_mask(const char *dir, const char *name, const unsigned char *m, int w, int h)
 {

@@ -3,7 +3,7 @@
 set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config libceres-dev libopencv-dev libopenexr-dev
       openexr libeigen3-dev libjansson-dev libinih-dev libcmocka-dev liblapacke-dev libxxhash-dev libsqlite3-dev
-      colmap ffmpeg valgrind)
+      colmap ffmpeg valgrind clang libfuzzer-14-dev)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
