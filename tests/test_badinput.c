@@ -332,6 +332,34 @@ static void test_bad_config_and_outputs(void **s)
     assert_non_null(strstr(err, logp));
 }
 
+/* 36: the output disk fills up (a 200 KB tmpfs): I/O error, one line, nothing half-written */
+static void test_disk_full(void **s)
+{
+    (void)s;
+    char d[512], m[512], fs[512], a[2048], cmd[1024];
+    snprintf(fs, sizeof fs, "%s/tiny", tmp);
+    jm_mkdir_p(fs);
+    snprintf(cmd, sizeof cmd, "mount -t tmpfs -o size=200k tmpfs %s 2> /dev/null", fs);
+    if (system(cmd) != 0) {
+        print_message("skipped: cannot mount a small tmpfs here (needs root)\n");
+        skip();
+    }
+    snprintf(d, sizeof d, "%s/imgs", tmp);
+    images(d, 3, 320, 240);
+    snprintf(m, sizeof m, "%s/model", tmp);
+    model(m, "1 PINHOLE 320 240 250 250 160 120\n", IMGS, "");
+    snprintf(ws, sizeof ws, "%s/ws", fs);
+    snprintf(a, sizeof a, "run %s --colmap %s -o %s --set plane.given=0,0,-1,2", d, m, ws);
+    static const char *const export_out[] = {"report.json", "exr", "colmap_masks", "overlays", "cleaned", NULL};
+    expect(NULL, a, 6, ws, "No space left on device", export_out);
+    snprintf(cmd, sizeof cmd, "test -z \"$(find %s -name '*.tmp.*' -o -name 'tmp.*')\"", fs);
+    int clean = system(cmd) == 0;
+    snprintf(cmd, sizeof cmd, "umount %s", fs);
+    assert_int_equal(system(cmd), 0);
+    assert_true(clean); /* no temp file left either */
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+}
+
 int main(void)
 {
     jm_cv_quiet();
@@ -339,6 +367,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_bad_images_and_videos, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_models, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_config_and_outputs, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_disk_full, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
