@@ -123,27 +123,30 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L)
     put(&h, "</svg><p>grey: camera centres; coloured: light centres (quadric centres), in the plane's own axes.</p>");
     /* timeline */
     double cw = s->n ? fmin(20, 760.0 / (double)s->n) : 1;
-    put(&h, "<h2>On/off timeline</h2><svg id=\"timeline\" width=\"%.0f\" height=\"%d\">", 80 + cw * (double)s->n, 30 + 24 * (L->n + 1));
+    put(&h, "<h2>On/off timeline</h2><svg id=\"timeline\" width=\"%.0f\" height=\"%d\">", 100 + cw * (double)s->n, 30 + 24 * (L->n + 1));
     for (int l = 0; l < L->n; l++) {
         put(&h, "<text x=\"2\" y=\"%d\">light %d</text>", 22 + 24 * l, l);
         for (size_t i = 0; i < s->n; i++) {
             const char *c = L->state[l][i] == 1 ? col[l % 6] : L->state[l][i] == 2 ? "#333" : "#ddd";
-            put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s</title></rect>", 70 + cw * (double)i,
+            put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s</title></rect>", 90 + cw * (double)i,
                 8 + 24 * l, cw - 1, c, s->frames[i].name, sname[L->state[l][i]]);
         }
     }
     put(&h, "<text x=\"2\" y=\"%d\">detections</text>", 22 + 24 * L->n);
     for (size_t i = 0; i < s->n; i++) {
         long nd = (long)json_array_size(json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs"));
-        put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"%ld\" fill=\"#c44\"><title>%s: %ld</title></rect>", 70 + cw * (double)i,
+        put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"%ld\" fill=\"#c44\"><title>%s: %ld</title></rect>", 90 + cw * (double)i,
             26 + 24 * L->n - (int)(6 * (nd > 3 ? 3 : nd)), cw - 1, 6 * (nd > 3 ? 3 : nd), s->frames[i].name, nd);
     }
     put(&h, "</svg><p>colour: on; black: off; light grey: out of view or unregistered. Red bars: detected highlights per frame.</p>");
     /* timings */
     put(&h, "<h2>Stage timings</h2><table><tr><th>stage</th><th>seconds</th></tr>");
-    const char *k;
-    json_t *v;
-    json_object_foreach(timing, k, v) put(&h, "<tr><td>%s</td><td>%.2f</td></tr>", k, json_number_value(v));
+    static const char *const order[] = {"frames", "sfm", "plane", "detect", "tracks", "quadrics", "predict", NULL};
+    for (const char *const *k = order; *k; k++) {
+        json_t *v = json_object_get(timing, *k);
+        if (v) put(&h, "<tr><td>%s</td><td>%.2f</td></tr>", *k, json_number_value(v));
+    }
+    put(&h, "<tr><td>export</td><td>(running while this was written)</td></tr>");
     put(&h, "</table></body></html>\n");
     jm_ws_path(path, sizeof path, ctx->ws, "report.html");
     if (!rc) rc = h.s ? jm_write_file_atomic(path, h.s, h.n) : jm_fail(JM_ERR_NOMEM, "report: out of memory");
