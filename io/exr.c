@@ -205,16 +205,24 @@ done:
     return rc;
 }
 
-int jm_exr_read_attr_m44d(const char *path, const char *name, double m[16])
+int jm_exr_read_attr_num(const char *path, const char *name, int type, double *v)
 {
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = on_error;
     exr_context_t ctx = NULL;
     int rc = JM_OK, kind = JM_ERR_INPUT;
-    exr_attr_m44d_t a;
     CHECK(exr_start_read(&ctx, path, &init), "cannot read");
-    CHECK(exr_attr_get_m44d(ctx, 0, name, &a), name);
-    for (int k = 0; k < 16; k++) m[k] = a.m[k];
+    if (type == JM_EXR_M44D) {
+        exr_attr_m44d_t a;
+        CHECK(exr_attr_get_m44d(ctx, 0, name, &a), name);
+        for (int k = 0; k < 16; k++) v[k] = a.m[k];
+    } else if (type == JM_EXR_DOUBLE) {
+        CHECK(exr_attr_get_double(ctx, 0, name, v), name);
+    } else {
+        int32_t i;
+        CHECK(exr_attr_get_int(ctx, 0, name, &i), name);
+        *v = i;
+    }
 done:
     if (ctx) exr_finish(&ctx);
     return rc;

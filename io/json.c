@@ -3,6 +3,8 @@
 #include "../pipeline/status.h"
 #include "fs.h"
 
+#include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -41,4 +43,13 @@ int jm_json_get_darray(const json_t *a, double *v, int n)
         v[i] = json_number_value(x);
     }
     return 0;
+}
+
+double jm_json_num(const json_t *o, const char *path)
+{
+    char buf[256];
+    snprintf(buf, sizeof buf, "%s", path);
+    for (char *save = NULL, *t = strtok_r(buf, ".", &save); t && o; t = strtok_r(NULL, ".", &save))
+        o = json_is_array(o) ? json_array_get(o, strtoul(t, NULL, 10)) : json_object_get(o, t);
+    return json_is_number(o) ? json_number_value(o) : NAN;
 }

@@ -16,4 +16,8 @@ json_t *jm_json_darray(const double *v, int n);
 /* Reads exactly n numbers from a JSON array into v; returns 0 or -1. */
 int jm_json_get_darray(const json_t *a, double *v, int n);
 
+/* The number at a dotted path of object keys and array indices ("lights.per_light.0.centre_error_m"),
+ * or NaN when there is none. */
+double jm_json_num(const json_t *o, const char *path);
+
 #endif

@@ -78,6 +78,7 @@ static const key_def KEYS[] = {
 
     {"predict", "dilate_px", T_INT, O(predict.dilate_px), 0, 200, "0", NULL},
     {"predict", "soft_falloff", T_DBL, O(predict.soft_falloff), 0.01, 10, "0.5", NULL},
+    {"predict", "masks", T_ENUM, O(predict.masks), 0, 0, "binary", "binary|soft"},
 
     {"export", "formats", T_STR, O(export_.formats), 0, 0, "colmap,nerfstudio", NULL},
     {"export", "exr", T_BOOL, O(export_.exr), 0, 1, "true", NULL},

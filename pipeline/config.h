@@ -39,6 +39,7 @@ typedef struct {
     struct {
         int dilate_px;
         double soft_falloff;
+        char masks[JM_CFG_STR];
     } predict;
     struct {
         char formats[JM_CFG_STR];

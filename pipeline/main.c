@@ -1,7 +1,9 @@
 /* jolimas command-line interface. */
 #include "../io/cv.h"
 #include "../io/fs.h"
+#include "../io/json.h"
 #include "context.h"
+#include "eval.h"
 #include "log.h"
 #include "stage_detect.h"
 #include "stages.h"
@@ -26,6 +28,7 @@ static void usage_main(FILE *f)
             "  run INPUT -o WS      the whole pipeline on a video, an image folder, or (--colmap) a model\n"
             "  detect IMAGE... -o D detect highlights in single images (for tuning)\n"
             "  predict --model WS IMAGES -o OUT  apply a fitted workspace to new images\n"
+            "  eval WS GT           a finished workspace against ground truth (dev-data layout)\n"
             "  info WS              summary of a workspace\n"
             "  export WS            re-run the export stage of a workspace\n"
             "  help [COMMAND]       this text, or a command's options\n\n"
@@ -230,10 +233,58 @@ static int cmd_detect(int argc, char **argv)
     return jm_cmd_detect(argc - optind, argv + optind, out, &cfg);
 }
 
+static void usage_eval(FILE *f)
+{
+    fprintf(f, "usage: jolimas eval WS GT [-o FILE] [-q|-v]\n\n"
+               "Compares a finished workspace with ground truth in the layout of the development captures\n"
+               "(GT/gt/scene.json, GT/gt/mask_L<i>_<NNNN>.png, optional spec_L and diffuse_ files):\n"
+               "camera poses after a similarity alignment of the camera centres, the plane normal, light\n"
+               "count and centres, per-light predicted masks on fit and held-out frames, on/off states,\n"
+               "detected and predicted union masks against a single-image threshold baseline, and cleaned\n"
+               "images (PSNR inside the true highlight). Prints a table; writes JSON to FILE\n"
+               "(default WS/eval.json).\n");
+}
+
+static int cmd_eval(int argc, char **argv)
+{
+    static const struct option opts[] = {{"output", required_argument, 0, 'o'}, {"quiet", no_argument, 0, 'q'},
+                                         {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    const char *out = NULL;
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:qvh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': out = optarg; break;
+        case 'q': jm_log_set_level(JM_LOG_WARN); break;
+        case 'v': jm_log_set_level(JM_LOG_DEBUG); break;
+        case 'h': usage_eval(stdout); return JM_OK;
+        default: usage_eval(stderr); return jm_fail(JM_ERR_USAGE, "eval: bad option (see jolimas help eval)");
+        }
+    }
+    if (argc - optind != 2) {
+        usage_eval(stderr);
+        return jm_fail(JM_ERR_USAGE, "eval: expected a workspace and a ground-truth folder");
+    }
+    const char *ws = argv[optind], *gt = argv[optind + 1];
+    if (!jm_is_dir(ws)) return jm_fail(JM_ERR_INPUT, "%s: no such workspace", ws);
+    if (!jm_is_dir(gt)) return jm_fail(JM_ERR_INPUT, "%s: no such ground-truth folder", gt);
+    json_t *r;
+    int rc = jm_eval(ws, gt, &r);
+    if (rc) return rc;
+    char path[4096];
+    if (!out) snprintf(path, sizeof path, "%s/eval.json", ws), out = path;
+    rc = jm_json_save(r, out);
+    if (!rc) jm_eval_print(stdout, r);
+    json_decref(r);
+    return rc;
+}
+
 static int cmd_help(int argc, char **argv)
 {
     if (argc > 1 && !strcmp(argv[1], "run")) usage_run(stdout);
     else if (argc > 1 && !strcmp(argv[1], "detect")) usage_detect(stdout);
+    else if (argc > 1 && !strcmp(argv[1], "eval")) usage_eval(stdout);
     else usage_main(stdout);
     return JM_OK;
 }
@@ -253,6 +304,7 @@ int main(int argc, char **argv)
     int rc;
     if (!strcmp(cmd, "run")) rc = cmd_run(argc - 1, argv + 1);
     else if (!strcmp(cmd, "detect")) rc = cmd_detect(argc - 1, argv + 1);
+    else if (!strcmp(cmd, "eval")) rc = cmd_eval(argc - 1, argv + 1);
     else if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) rc = cmd_help(argc - 1, argv + 1);
     else if (!strcmp(cmd, "--version")) {
         printf("jolimas %s\n", JM_VERSION);

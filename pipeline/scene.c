@@ -121,10 +121,17 @@ int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
         jm_plane_reflection(&s->plane, s->S);
         double *dist = malloc(n * sizeof(double));
         size_t nd = 0;
+        json_t *fj = NULL, *fa;
+        jm_ws_path(sparse, sizeof sparse, ws, "frames.json");
+        if (jm_json_load(sparse, &fj)) jm_clear_error(); /* jm_ws_frames read it a moment ago */
+        fa = json_object_get(fj, "frames");
         for (size_t i = 0; i < n; i++) {
             jm_frame *f = &s->frames[i];
             f->name = names[i];
             names[i] = NULL;
+            json_t *fo = json_array_get(fa, i), *si = json_object_get(fo, "source_index"), *tm = json_object_get(fo, "time");
+            f->source_index = json_is_integer(si) ? (long)json_integer_value(si) : (long)i;
+            f->time = json_is_number(tm) ? json_number_value(tm) : NAN;
             const jm_colmap_image *im = jm_colmap_image_by_name(&m, f->name);
             if (!im) continue;
             f->registered = 1;
@@ -135,6 +142,8 @@ int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
             jm_colmap_image_center(im, f->C);
             if (dist) dist[nd++] = fabs(jm_plane_distance(&s->plane, f->C));
         }
+        json_decref(fj);
+        jm_ws_path(sparse, sizeof sparse, ws, "sparse");
         if (dist && nd) {
             qsort(dist, nd, sizeof *dist, cmp_dbl);
             s->scale = dist[nd / 2];

@@ -22,6 +22,8 @@ typedef struct {
 
 typedef struct {
     char *name;
+    long source_index; /* in the video or the sorted image folder */
+    double time;       /* seconds into the video; NAN for images */
     int registered;
     double R[9], t[3], P[12], Pm[12]; /* P = K[R|t] (undistorted), Pm = P S */
     double C[3];
@@ -40,7 +42,7 @@ typedef struct {
     double scale; /* median distance from the cameras to the plane */
 } jm_scene;
 
-/* Loads frames.json, sparse/, plane.json and (with_detections) detections.json. */
+/* Loads frames.json (names, source indices, times), sparse/, plane.json and (with_detections) detections.json. */
 int jm_scene_load(const char *ws, int with_detections, jm_scene *s);
 void jm_scene_free(jm_scene *s);
 

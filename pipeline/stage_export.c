@@ -116,13 +116,13 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
             jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
             snprintf(ld, sizeof ld, "%s/light_%d", dir, l);
             if (read_mask(ld, f->name, W, H, &lm) == JM_OK) {
-                for (size_t p = 0; p < N; p++) buf[(size_t)(5 + l) * N + p] = lm.data[p] ? 1.0f : 0.0f;
+                for (size_t p = 0; p < N; p++) buf[(size_t)(5 + l) * N + p] = (float)lm.data[p] / 255.0f;
                 jm_image_free(&lm);
             }
         }
         /* attributes: COLMAP cam_from_world, K, the plane, and the EXR-convention worldToCamera
          * (camera y up: F = diag(1,-1,1); Imath row vectors, so the transpose) */
-        jm_exr_attr at[8];
+        jm_exr_attr at[10];
         int na = 0;
         double M[16] = {0}, WC[16] = {0};
         for (int r = 0; r < 3; r++) {
@@ -137,6 +137,8 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
         at[na++] = (jm_exr_attr){.name = "jolimas/version", .type = JM_EXR_STRING, .s = JM_VERSION};
         at[na++] = (jm_exr_attr){.name = "jolimas/frame", .type = JM_EXR_INT, .i = (int)i};
         at[na++] = (jm_exr_attr){.name = "jolimas/image", .type = JM_EXR_STRING, .s = f->name};
+        at[na++] = (jm_exr_attr){.name = "jolimas/sourceFrame", .type = JM_EXR_INT, .i = (int)f->source_index};
+        if (!isnan(f->time)) at[na++] = (jm_exr_attr){.name = "jolimas/time", .type = JM_EXR_DOUBLE, .m = {f->time}};
         at[na] = (jm_exr_attr){.name = "jolimas/K", .type = JM_EXR_M33D};
         memcpy(at[na++].m, s->K, 9 * sizeof(double));
         at[na++] = (jm_exr_attr){.name = "jolimas/plane", .type = JM_EXR_STRING, .s = plane};

@@ -40,7 +40,7 @@ int jm_stage_predict(jm_ctx *ctx)
         rc = jm_mkdir_p(d);
     }
     if (rc) goto out;
-    const int W = s.width, H = s.height;
+    const int W = s.width, H = s.height, soft = !strcmp(ctx->cfg.predict.masks, "soft");
     json_t **pf = calloc(s.n ? s.n : 1, sizeof *pf);
     int *rcs = calloc(s.n ? s.n : 1, sizeof *rcs);
     char (*msgs)[512] = calloc(s.n ? s.n : 1, sizeof *msgs);
@@ -52,20 +52,27 @@ int jm_stage_predict(jm_ctx *ctx)
     for (long i = 0; i < (long)s.n; i++) {
         const jm_frame *f = &s.frames[i];
         unsigned char *uni = calloc((size_t)W * H, 1), *one = malloc((size_t)W * H);
+        float *fl = soft ? malloc((size_t)W * H * sizeof *fl) : NULL;
         json_t *fr = json_object(), *pl = json_array();
         json_object_set_new(fr, "name", json_string(f->name));
-        int r = uni && one ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+        int r = uni && one && (fl || !soft) ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
         for (int l = 0; l < L.n && !r; l++) {
             memset(one, 0, (size_t)W * H);
             jm_ellipse e;
             int on = f->registered && L.state[l][i] == 1 && jm_predict_conic(f->Pm, L.Q + 16 * l, &e, NULL);
-            if (on) {
+            if (on && soft) {
+                memset(fl, 0, (size_t)W * H * sizeof *fl);
+                jm_predict_soft(&s.cam, &e, ctx->cfg.predict.soft_falloff, fl, W, H);
+                for (size_t p = 0; p < (size_t)W * H; p++) one[p] = (unsigned char)lrintf(255.0f * fl[p]);
+            } else if (on) {
                 jm_predict_raster(&s.cam, &e, one, W, H, 255);
+            }
+            if (on) {
                 if (ctx->cfg.predict.dilate_px > 0) {
                     jm_image im = {W, H, 1, (size_t)W, one};
                     r = jm_cv_dilate(&im, ctx->cfg.predict.dilate_px);
                 }
-                for (size_t p = 0; p < (size_t)W * H; p++) uni[p] |= one[p];
+                for (size_t p = 0; p < (size_t)W * H; p++) uni[p] = one[p] > uni[p] ? one[p] : uni[p];
             }
             char d[4200];
             snprintf(d, sizeof d, "%s/light_%d", masks, l);
@@ -87,6 +94,7 @@ int jm_stage_predict(jm_ctx *ctx)
         rcs[i] = r;
         free(uni);
         free(one);
+        free(fl);
 #pragma omp critical
         jm_progress_step(&pr);
     }

@@ -176,8 +176,8 @@ static void test_write_roundtrip(void **s)
     assert_true(d.detect.saturation_max == 71.123456789012345);
     /* per-section text, used for stage hashes, holds only that section */
     int n = jm_config_format(&c, "predict", a, sizeof a);
-    assert_int_equal(n, (int)strlen("dilate_px = 0\nsoft_falloff = 0.5\n"));
-    assert_string_equal(a, "dilate_px = 0\nsoft_falloff = 0.5\n");
+    assert_int_equal(n, (int)strlen("dilate_px = 0\nsoft_falloff = 0.5\nmasks = binary\n"));
+    assert_string_equal(a, "dilate_px = 0\nsoft_falloff = 0.5\nmasks = binary\n");
 }
 
 int main(void)

@@ -7,7 +7,6 @@
 #include "io/fs.h"
 #include "io/json.h"
 #include "pipeline/status.h"
-#include "sfm/align.h"
 #include "sfm/colmap_model.h"
 #include "synth_scene.h"
 
@@ -134,7 +133,7 @@ static void test_synthetic_gt_cameras(void **s)
     double M[16], Rw[9], t[3];
     jm_synth_pose(&o, 24, Rw, t);
     snprintf(p, sizeof p, "%s/exr/frame_0025.exr", ws);
-    assert_int_equal(jm_exr_read_attr_m44d(p, "jolimas/camFromWorld", M), 0);
+    assert_int_equal(jm_exr_read_attr_num(p, "jolimas/camFromWorld", JM_EXR_M44D, M), 0);
     for (int r = 0; r < 3; r++) {
         for (int k = 0; k < 3; k++) assert_near(M[4 * r + k], Rw[3 * r + k], 1e-12);
         assert_near(M[4 * r + 3], t[r], 1e-12);
@@ -171,6 +170,30 @@ static void test_synthetic_gt_cameras(void **s)
     assert_int_equal(la, lb);
     assert_memory_equal(a, b, la);
     free(a), free(b);
+
+    /* soft masks: 255 wherever the binary mask is, a falloff around it, the EXR and COLMAP layouts following */
+    jm_image bin, soft, keep;
+    snprintf(p, sizeof p, "%s/masks/light_0/frame_0025.png", ws);
+    read_mask(p, &bin);
+    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s --set quadrics.fit_frames=1-21 --set predict.masks=soft", cap, cap, ws);
+    assert_int_equal(run(args), 0);
+    read_mask(p, &soft);
+    snprintf(p, sizeof p, "%s/colmap_masks/frame_0025.png.png", ws);
+    read_mask(p, &keep);
+    snprintf(p, sizeof p, "%s/exr/frame_0025.exr", ws);
+    assert_int_equal(jm_exr_read(p, 0, &ex), 0);
+    const float *L0s = jm_exr_channel(&ex, "light_0.Y");
+    long partial = 0, nb = 0;
+    for (size_t q = 0; q < (size_t)bin.width * bin.height; q++) {
+        if (bin.data[q]) assert_int_equal(soft.data[q], 255), nb++;
+        partial += soft.data[q] > 0 && soft.data[q] < 255;
+        assert_int_equal(keep.data[q], soft.data[q] ? 0 : 255);
+        assert_true(fabsf(L0s[q] - soft.data[q] / 255.0f) <= 1e-3f);
+    }
+    print_message("soft mask: %ld pixels at 255 (the binary mask), %ld in the falloff\n", nb, partial);
+    assert_true(nb > 0 && partial > nb / 4);
+    jm_image_free(&bin), jm_image_free(&soft), jm_image_free(&keep);
+    jm_exr_free(&ex);
     jm_remove_tree(tmp);
 }
 
@@ -278,39 +301,23 @@ static void test_real_colmap(void **s)
         for (int k = 0; k < 3; k++) assert_near(a->t[k], b->t[k], 1e-14 * fmax(1, fabs(a->t[k])));
     }
     jm_colmap_free(&mt);
-    /* align COLMAP's frame to the ground truth by the camera centres */
-    double A[16 * 3], B[16 * 3], sc, R[9], t[3];
-    for (int i = 0; i < 16; i++) {
-        char name[64];
-        snprintf(name, sizeof name, "frame_%04d.png", i + 1);
-        const jm_colmap_image *im = jm_colmap_image_by_name(&m, name);
-        assert_non_null(im);
-        jm_colmap_image_center(im, A + 3 * i);
-        double Rg[9], tg[3];
-        jm_synth_pose(&o, i, Rg, tg);
-        for (int j = 0; j < 3; j++) B[3 * i + j] = -(Rg[j] * tg[0] + Rg[3 + j] * tg[1] + Rg[6 + j] * tg[2]);
-    }
-    assert_int_equal(jm_similarity_align(A, B, 16, &sc, R, t), 0);
-    double worst = 0;
-    for (int i = 0; i < 16; i++) {
-        double y[3];
-        jm_similarity_apply(sc, R, t, A + 3 * i, y);
-        worst = fmax(worst, sqrt(pow(y[0] - B[3 * i], 2) + pow(y[1] - B[3 * i + 1], 2) + pow(y[2] - B[3 * i + 2], 2)));
-    }
     jm_colmap_free(&m);
-    json_t *lj;
-    snprintf(p, sizeof p, "%s/lights.json", ws);
-    assert_int_equal(jm_json_load(p, &lj), 0);
-    json_t *lights = json_object_get(lj, "lights");
-    assert_int_equal(json_array_size(lights), 1);
-    double c[3], y[3];
-    jm_json_get_darray(json_object_get(json_array_get(lights, 0), "center"), c, 3);
-    jm_similarity_apply(sc, R, t, c, y);
-    double err = sqrt(pow(y[0] - o.light[0][0], 2) + pow(y[1] - o.light[0][1], 2) + pow(y[2] - o.light[0][2], 2));
-    print_message("COLMAP: worst camera centre error %.2f mm; light centre error %.1f mm\n", 1000 * worst, 1000 * err);
+    /* jolimas eval against the generator's ground truth */
+    json_t *r;
+    snprintf(p, sizeof p, "%s/eval.json", tmp);
+    snprintf(cmd, sizeof cmd, "eval %s %s -o %s", ws, cap, p);
+    assert_int_equal(run(cmd), 0);
+    assert_int_equal(jm_json_load(p, &r), 0);
+    double worst = jm_json_num(r, "poses.centre_error_max_m"), err = jm_json_num(r, "lights.per_light.0.centre_error_m");
+    print_message("COLMAP: worst camera centre error %.2f mm, rotation median %.3f deg; light centre error %.1f mm; "
+                  "predicted IoU median %.3f (detected %.3f, threshold baseline %.3f)\n",
+                  1000 * worst, jm_json_num(r, "poses.rotation_error_median_deg"), 1000 * err, jm_json_num(r, "predict.iou_median"),
+                  jm_json_num(r, "detect.iou_median"), jm_json_num(r, "baseline.iou_median"));
+    assert_int_equal((int)jm_json_num(r, "poses.registered"), 16);
+    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
     assert_true(worst < 0.01);
     assert_true(err < 0.05);
-    json_decref(lj);
+    json_decref(r);
     jm_remove_tree(tmp);
 }
 

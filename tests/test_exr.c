@@ -20,12 +20,13 @@ static void test_roundtrip_channels_and_attributes(void **s)
         l10[i] = 0.25f;
     }
     jm_exr_plane pl[5] = {{"R", r}, {"G", g}, {"detect.Y", m}, {"light_0.Y", l0}, {"light_10.Y", l10}};
-    jm_exr_attr at[3] = {{.name = "jolimas/lights", .type = JM_EXR_STRING, .s = "{\"lights\": []}"},
+    jm_exr_attr at[4] = {{.name = "jolimas/lights", .type = JM_EXR_STRING, .s = "{\"lights\": []}"},
                          {.name = "jolimas/camFromWorld", .type = JM_EXR_M44D, .m = {0.1, 0.2, 0.3, 1.0 / 3.0, 1, 2, 3, 4, 5, 6, 7, 8, 0, 0, 0, 1}},
-                         {.name = "jolimas/frame", .type = JM_EXR_INT, .i = 12}};
+                         {.name = "jolimas/frame", .type = JM_EXR_INT, .i = 12},
+                         {.name = "jolimas/time", .type = JM_EXR_DOUBLE, .m = {2.4000000000000004}}};
     char path[512];
     snprintf(path, sizeof path, "%s/f.exr", dir);
-    assert_int_equal(jm_exr_write(path, W, H, pl, 5, at, 3), 0);
+    assert_int_equal(jm_exr_write(path, W, H, pl, 5, at, 4), 0);
     /* no temp file left, only the target */
     char cmd[600];
     snprintf(cmd, sizeof cmd, "test \"$(ls -A %s)\" = f.exr", dir);
@@ -49,9 +50,15 @@ static void test_roundtrip_channels_and_attributes(void **s)
     assert_int_equal(jm_exr_read_attr_string(path, "jolimas/lights", sbuf, sizeof sbuf), 0);
     assert_string_equal(sbuf, "{\"lights\": []}");
     double M[16];
-    assert_int_equal(jm_exr_read_attr_m44d(path, "jolimas/camFromWorld", M), 0);
+    assert_int_equal(jm_exr_read_attr_num(path, "jolimas/camFromWorld", JM_EXR_M44D, M), 0);
     assert_memory_equal(M, at[1].m, sizeof M);
-    assert_int_equal(jm_exr_read_attr_m44d(path, "nope", M), JM_ERR_INPUT);
+    assert_int_equal(jm_exr_read_attr_num(path, "nope", JM_EXR_M44D, M), JM_ERR_INPUT);
+    double v;
+    assert_int_equal(jm_exr_read_attr_num(path, "jolimas/time", JM_EXR_DOUBLE, &v), 0);
+    assert_true(v == 2.4000000000000004);
+    assert_int_equal(jm_exr_read_attr_num(path, "jolimas/frame", JM_EXR_INT, &v), 0);
+    assert_true(v == 12);
+    assert_int_equal(jm_exr_read_attr_num(path, "jolimas/frame", JM_EXR_DOUBLE, &v), JM_ERR_INPUT); /* an int, not a double */
     /* too large for the reader's limit: refused before allocating */
     assert_int_equal(jm_exr_read(path, 16, &img), JM_ERR_INPUT);
     jm_remove_tree(dir);
