@@ -70,7 +70,7 @@ target_link_libraries(jm_exr PUBLIC jm_base OpenEXR::OpenEXRCore)
 add_library(jm_pipeline STATIC
   pipeline/stages.c pipeline/frames.c pipeline/stage_sfm.c sfm/colmap_run.c
   pipeline/stage_detect.c specular/detect.c pipeline/scene.c pipeline/stage_model.c
-  pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/clean.c pipeline/eval.c)
+  pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/clean.c pipeline/eval.c pipeline/export_dense.c)
 target_compile_definitions(jm_pipeline PRIVATE JM_HAVE_FRAMES JM_HAVE_SFM JM_HAVE_PLANE JM_HAVE_DETECT
   JM_HAVE_TRACKS JM_HAVE_QUADRICS JM_HAVE_PREDICT JM_HAVE_EXPORT)
 target_link_libraries(jm_pipeline PUBLIC jm_math jm_cv jm_refine jm_exr OpenMP::OpenMP_C)

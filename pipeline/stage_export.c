@@ -35,7 +35,7 @@ static int read_mask(const char *dir, const char *name, int W, int H, jm_image *
 }
 
 typedef struct {
-    int colmap, nerfstudio;
+    int colmap, nerfstudio, undistorted;
 } formats_t;
 
 static int parse_formats(const char *spec, formats_t *f)
@@ -47,9 +47,8 @@ static int parse_formats(const char *spec, formats_t *f)
         while (*t == ' ') t++;
         if (!strcmp(t, "colmap")) f->colmap = 1;
         else if (!strcmp(t, "nerfstudio")) f->nerfstudio = 1;
-        else if (!strcmp(t, "undistorted"))
-            return jm_fail(JM_ERR_NOT_IMPLEMENTED, "export.formats: 'undistorted' (COLMAP dense geometry masks) is not implemented yet");
-        else if (*t) return jm_fail(JM_ERR_USAGE, "export.formats: unknown format '%s' (colmap, nerfstudio)", t);
+        else if (!strcmp(t, "undistorted")) f->undistorted = 1;
+        else if (*t) return jm_fail(JM_ERR_USAGE, "export.formats: unknown format '%s' (colmap, nerfstudio, undistorted)", t);
     }
     return JM_OK;
 }
@@ -225,6 +224,7 @@ static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
 
 int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L);
 int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s);
+int jm_export_dense(jm_ctx *ctx, const jm_scene *s, const jm_lights *L);
 
 int jm_stage_export(jm_ctx *ctx)
 {
@@ -268,6 +268,7 @@ int jm_stage_export(jm_ctx *ctx)
     free(msgs);
     if (!rc && fm.nerfstudio) rc = write_transforms(ctx, &s);
     if (!rc && ctx->cfg.export_.cleaned) rc = jm_export_cleaned(ctx, &s);
+    if (!rc && fm.undistorted) rc = jm_export_dense(ctx, &s, &L);
     if (!rc) rc = jm_export_report(ctx, &s, &L);
 out:
     free(lights_json);

@@ -7,6 +7,7 @@
 #include "io/fs.h"
 #include "io/json.h"
 #include "pipeline/status.h"
+#include "sfm/camera.h"
 #include "sfm/colmap_model.h"
 #include "synth_scene.h"
 
@@ -318,6 +319,50 @@ static void test_real_colmap(void **s)
     assert_true(worst < 0.01);
     assert_true(err < 0.05);
     json_decref(r);
+
+    /* the undistorted layout: COLMAP's undistorted images, and our masks drawn in those cameras
+     * agree with the original-geometry masks mapped through the cameras */
+    snprintf(cmd, sizeof cmd, "run %s/images -o %s --set export.formats=colmap,undistorted", cap, ws);
+    assert_int_equal(run(cmd), 0);
+    jm_colmap_model md;
+    snprintf(p, sizeof p, "%s/dense/sparse", ws);
+    assert_int_equal(jm_colmap_read(p, &md), 0);
+    snprintf(p, sizeof p, "%s/sparse", ws);
+    assert_int_equal(jm_colmap_read(p, &m), 0);
+    assert_int_equal(md.nimages, 16);
+    long inter = 0, uni = 0;
+    double Ko[9];
+    jm_camera_K(&m.cameras[0], Ko);
+    for (size_t i = 0; i < md.nimages; i++) {
+        const jm_camera *u = jm_colmap_camera_by_id(&md, md.images[i].camera_id);
+        assert_int_equal(u->model, JM_CAM_PINHOLE);
+        jm_image km, ui, om;
+        snprintf(p, sizeof p, "%s/dense/masks/%s.png", ws, md.images[i].name);
+        read_mask(p, &km);
+        snprintf(p, sizeof p, "%s/dense/images/%s", ws, md.images[i].name);
+        assert_int_equal(jm_image_read(p, 3, 0, &ui), 0);
+        assert_int_equal(km.width, ui.width), assert_int_equal(km.height, ui.height);
+        assert_int_equal(km.width, (int)u->width), assert_int_equal(km.height, (int)u->height);
+        snprintf(p, sizeof p, "%s/masks/%s", ws, md.images[i].name);
+        read_mask(p, &om);
+        double Ku[9];
+        jm_camera_K(u, Ku);
+        for (int y = 0; y < km.height; y++)
+            for (int x = 0; x < km.width; x++) {
+                double xn = (x + 0.5 - Ku[2]) / Ku[0], yn = (y + 0.5 - Ku[5]) / Ku[4], xd, yd;
+                jm_camera_distort_pixel(&m.cameras[0], Ko[0] * xn + Ko[2], Ko[4] * yn + Ko[5], &xd, &yd);
+                int a = km.data[(size_t)y * km.stride + x] == 0, ox = (int)floor(xd), oy = (int)floor(yd);
+                assert_true(km.data[(size_t)y * km.stride + x] == 0 || km.data[(size_t)y * km.stride + x] == 255);
+                int b = ox >= 0 && oy >= 0 && ox < om.width && oy < om.height && om.data[(size_t)oy * om.stride + ox];
+                inter += a && b, uni += a || b;
+            }
+        jm_image_free(&km), jm_image_free(&ui), jm_image_free(&om);
+    }
+    print_message("undistorted masks: %ld specular pixels in common with the original masks, IoU %.4f\n", inter, (double)inter / uni);
+    assert_true(inter > 1000);
+    assert_true((double)inter / uni > 0.97);
+    jm_colmap_free(&md);
+    jm_colmap_free(&m);
     jm_remove_tree(tmp);
 }
 
