@@ -23,6 +23,7 @@ int jm_json_load(const char *path, json_t **out)
 {
     json_error_t e;
     *out = json_load_file(path, 0, &e);
+    if (!*out && e.line < 1) return jm_fail(JM_ERR_INPUT, "%s: cannot read: %s", path, jm_is_file(path) ? e.text : "no such file");
     if (!*out) return jm_fail(JM_ERR_INPUT, "%s:%d: %s", path, e.line, e.text);
     return JM_OK;
 }

@@ -268,11 +268,12 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
     r = json_object();
 
     /* poses: similarity from the COLMAP camera centres to the true ones */
-    size_t m = 0;
+    size_t m = 0, nmatched = 0;
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     for (size_t i = 0; i < n; i++) {
         gi[i] = gt_frame(gframes, json_array_get(json_object_get(wf, "frames"), i), s.frames[i].name);
         if (gi[i] < 0) continue;
+        nmatched++;
         double C[3];
         if (jm_json_get_darray(json_object_get(json_array_get(gframes, (size_t)gi[i]), "C"), C, 3)) {
             rc = jm_fail(JM_ERR_INPUT, "%s/scene.json: frame %d: no camera centre C", gdir, gi[i] + 1);
@@ -307,7 +308,7 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
     double extent = sqrt(pow(hi[0] - lo[0], 2) + pow(hi[1] - lo[1], 2) + pow(hi[2] - lo[2], 2));
     json_t *po = json_object();
     json_object_set_new(po, "registered", json_integer((json_int_t)m));
-    json_object_set_new(po, "frames", json_integer((json_int_t)json_array_size(gframes)));
+    json_object_set_new(po, "frames", json_integer((json_int_t)nmatched));
     json_object_set_new(po, "scale", json_real(sc));
     json_object_set_new(po, "extent_m", json_real(extent));
     json_t *cm = median_json(ce, (int)m);

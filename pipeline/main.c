@@ -53,6 +53,22 @@ static void usage_run(FILE *f)
             "stages: frames sfm plane detect tracks quadrics predict export\n");
 }
 
+static void usage_predict(FILE *f)
+{
+    fprintf(f,
+            "usage: jolimas predict --model WS IMAGES -o OUT [options]\n\n"
+            "Applies the lights fitted in workspace WS to new images of the same scene: IMAGES (a folder,\n"
+            "or a video) are registered into WS's COLMAP model (colmap feature_extractor with WS's camera,\n"
+            "matches_importer against every WS image, image_registrator), the plane and the lights are WS's,\n"
+            "each light's on/off state is decided from the new images' detections, and OUT gets the same\n"
+            "outputs as jolimas run. OUT starts from WS's effective configuration (WS/config.ini).\n\n"
+            "  -m, --model WS         a finished workspace whose poses jolimas computed with COLMAP\n"
+            "  -o, --output OUT       workspace for the new images (created; not WS)\n"
+            "  -c, --config FILE      INI file applied over WS's configuration\n"
+            "      --set S.K=V        override one key (repeatable)\n"
+            "      --from, --until, --force, -q, -v   as for jolimas run\n");
+}
+
 static int parse_level(int quiet, int verbose)
 {
     if (quiet) jm_log_set_level(JM_LOG_WARN);
@@ -80,6 +96,16 @@ static int input_key(const jm_ctx *ctx, char **out)
     } while (0)
     struct stat st;
     ADD("input=%s\ncolmap=%s\n", ctx->input, ctx->colmap_dir);
+    if (ctx->model_ws[0]) {
+        /* jolimas predict: a changed model re-runs everything */
+        static const char *const model_files[] = {"lights.json", "plane.json", "sparse/images.bin", "sfm/database.db", NULL};
+        for (const char *const *mf = model_files; *mf; mf++) {
+            char p[4200];
+            snprintf(p, sizeof p, "%s/%s", ctx->model_ws, *mf);
+            if (stat(p, &st) == 0)
+                ADD("%s %lld %lld.%09ld\n", p, (long long)st.st_size, (long long)st.st_mtim.tv_sec, (long)st.st_mtim.tv_nsec);
+        }
+    }
     if (ctx->colmap_dir[0]) {
         /* an imported model (or its numbered sub-models) that changes must invalidate sfm on */
         static const char *const model_files[] = {"cameras.bin", "images.bin", "points3D.bin", "cameras.txt", "images.txt", "points3D.txt", NULL};
@@ -122,48 +148,69 @@ static int has_video_ext(const char *path)
     return 0;
 }
 
-static int cmd_run(int argc, char **argv)
+/* jolimas run, and (predict != 0) jolimas predict, which adds --model and drops --colmap. */
+static int cmd_run(int argc, char **argv, int predict)
 {
     static const struct option opts[] = {
         {"output", required_argument, 0, 'o'}, {"config", required_argument, 0, 'c'},
-        {"set", required_argument, 0, 's'},    {"colmap", required_argument, 0, 'm'},
+        {"set", required_argument, 0, 's'},    {"colmap", required_argument, 0, 'C'},
         {"from", required_argument, 0, 'f'},   {"until", required_argument, 0, 'u'},
         {"force", no_argument, 0, 'F'},        {"quiet", no_argument, 0, 'q'},
         {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
-        {0, 0, 0, 0}};
+        {"model", required_argument, 0, 'm'},  {0, 0, 0, 0}};
     static jm_ctx ctx;
     memset(&ctx, 0, sizeof ctx);
     jm_config_init(&ctx.cfg);
-    const char *ws = NULL, *from = NULL, *until = NULL;
+    const char *ws = NULL, *from = NULL, *until = NULL, *model = NULL, *cmd = predict ? "predict" : "run";
+    void (*usage)(FILE *) = predict ? usage_predict : usage_run;
     int force = 0, quiet = 0, verbose = 0, c, rc;
-    const char *sets[256];
-    int nsets = 0;
+    const char *sets[256], *configs[64];
+    int nsets = 0, nconfigs = 0;
     optind = 1;
-    while ((c = getopt_long(argc, argv, "o:c:qvh", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, predict ? "o:c:m:qvh" : "o:c:qvh", opts, NULL)) != -1) {
         switch (c) {
         case 'o': ws = optarg; break;
         case 'c':
-            if ((rc = jm_config_load(&ctx.cfg, optarg))) return rc;
+            if (nconfigs == 64) return jm_fail(JM_ERR_USAGE, "too many -c options");
+            configs[nconfigs++] = optarg;
             break;
         case 's':
             if (nsets == 256) return jm_fail(JM_ERR_USAGE, "too many --set options");
             sets[nsets++] = optarg;
             break;
-        case 'm': snprintf(ctx.colmap_dir, sizeof ctx.colmap_dir, "%s", optarg); break;
+        case 'C':
+            if (predict) return jm_fail(JM_ERR_USAGE, "predict: --colmap is not an option (the model gives the poses)");
+            snprintf(ctx.colmap_dir, sizeof ctx.colmap_dir, "%s", optarg);
+            break;
+        case 'm':
+            if (!predict) return jm_fail(JM_ERR_USAGE, "run: --model belongs to jolimas predict");
+            model = optarg;
+            break;
         case 'f': from = optarg; break;
         case 'u': until = optarg; break;
         case 'F': force = 1; break;
         case 'q': quiet = 1; break;
         case 'v': verbose = 1; break;
-        case 'h': usage_run(stdout); return JM_OK;
-        default: usage_run(stderr); return jm_fail(JM_ERR_USAGE, "run: bad option (see jolimas help run)");
+        case 'h': usage(stdout); return JM_OK;
+        default: usage(stderr); return jm_fail(JM_ERR_USAGE, "%s: bad option (see jolimas help %s)", cmd, cmd);
         }
     }
     parse_level(quiet, verbose);
+    if (predict) {
+        char p[4200];
+        if (!model) return jm_fail(JM_ERR_USAGE, "predict: missing --model WS (see jolimas help predict)");
+        snprintf(p, sizeof p, "%s/lights.json", model);
+        if (!jm_is_file(p)) return jm_fail(JM_ERR_INPUT, "%s: no lights.json: not a finished jolimas workspace", model);
+        if (!realpath(model, ctx.model_ws)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", model);
+        snprintf(p, sizeof p, "%s/config.ini", ctx.model_ws);
+        if ((rc = jm_config_load(&ctx.cfg, p))) return rc;
+    }
+    for (int i = 0; i < nconfigs; i++)
+        if ((rc = jm_config_load(&ctx.cfg, configs[i]))) return rc;
     for (int i = 0; i < nsets; i++)
         if ((rc = jm_config_set(&ctx.cfg, sets[i]))) return rc;
-    if (optind != argc - 1) return jm_fail(JM_ERR_USAGE, "run: expected one INPUT (see jolimas help run)");
-    if (!ws) return jm_fail(JM_ERR_USAGE, "run: missing -o WS (see jolimas help run)");
+    if (optind != argc - 1) return jm_fail(JM_ERR_USAGE, "%s: expected one INPUT (see jolimas help %s)", cmd, cmd);
+    if (!ws) return jm_fail(JM_ERR_USAGE, "%s: missing -o %s (see jolimas help %s)", cmd, predict ? "OUT" : "WS", cmd);
     const char *input = argv[optind];
     if (jm_is_dir(input)) {
         ctx.input_is_video = 0;
@@ -186,6 +233,7 @@ static int cmd_run(int argc, char **argv)
     }
     if ((rc = jm_mkdir_p(ws))) return rc;
     if (!realpath(ws, ctx.ws)) return jm_fail(JM_ERR_IO, "%s: cannot resolve path", ws);
+    if (predict && !strcmp(ctx.ws, ctx.model_ws)) return jm_fail(JM_ERR_USAGE, "predict: -o must not be the model's workspace");
     jm_remove_temp_files(ctx.ws);
 
     char cfg_path[4096], *key = NULL;
@@ -262,10 +310,7 @@ static int cmd_eval(int argc, char **argv)
         default: usage_eval(stderr); return jm_fail(JM_ERR_USAGE, "eval: bad option (see jolimas help eval)");
         }
     }
-    if (argc - optind != 2) {
-        usage_eval(stderr);
-        return jm_fail(JM_ERR_USAGE, "eval: expected a workspace and a ground-truth folder");
-    }
+    if (argc - optind != 2) return jm_fail(JM_ERR_USAGE, "eval: expected a workspace and a ground-truth folder");
     const char *ws = argv[optind], *gt = argv[optind + 1];
     if (!jm_is_dir(ws)) return jm_fail(JM_ERR_INPUT, "%s: no such workspace", ws);
     if (!jm_is_dir(gt)) return jm_fail(JM_ERR_INPUT, "%s: no such ground-truth folder", gt);
@@ -285,6 +330,7 @@ static int cmd_help(int argc, char **argv)
     if (argc > 1 && !strcmp(argv[1], "run")) usage_run(stdout);
     else if (argc > 1 && !strcmp(argv[1], "detect")) usage_detect(stdout);
     else if (argc > 1 && !strcmp(argv[1], "eval")) usage_eval(stdout);
+    else if (argc > 1 && !strcmp(argv[1], "predict")) usage_predict(stdout);
     else usage_main(stdout);
     return JM_OK;
 }
@@ -302,14 +348,15 @@ int main(int argc, char **argv)
     }
     const char *cmd = argv[1];
     int rc;
-    if (!strcmp(cmd, "run")) rc = cmd_run(argc - 1, argv + 1);
+    if (!strcmp(cmd, "run")) rc = cmd_run(argc - 1, argv + 1, 0);
+    else if (!strcmp(cmd, "predict")) rc = cmd_run(argc - 1, argv + 1, 1);
     else if (!strcmp(cmd, "detect")) rc = cmd_detect(argc - 1, argv + 1);
     else if (!strcmp(cmd, "eval")) rc = cmd_eval(argc - 1, argv + 1);
     else if (!strcmp(cmd, "help") || !strcmp(cmd, "--help") || !strcmp(cmd, "-h")) rc = cmd_help(argc - 1, argv + 1);
     else if (!strcmp(cmd, "--version")) {
         printf("jolimas %s\n", JM_VERSION);
         rc = JM_OK;
-    } else if (!strcmp(cmd, "predict") || !strcmp(cmd, "info") || !strcmp(cmd, "export"))
+    } else if (!strcmp(cmd, "info") || !strcmp(cmd, "export"))
         rc = jm_fail(JM_ERR_NOT_IMPLEMENTED, "%s: command not implemented yet", cmd);
     else {
         usage_main(stderr);

@@ -34,6 +34,16 @@ static json_t *pairs_json(const jm_ray *rays, int n, const int *assign, int ligh
 
 int jm_stage_tracks(jm_ctx *ctx)
 {
+    if (ctx->model_ws[0]) { /* jolimas predict: the lights come from the fitted workspace */
+        char path[4096];
+        json_t *t = json_object();
+        json_object_set_new(t, "model", json_string(ctx->model_ws));
+        json_object_set_new(t, "lights", json_array());
+        jm_ws_path(path, sizeof path, ctx->ws, "tracks.json");
+        int rc = jm_json_save(t, path);
+        json_decref(t);
+        return rc;
+    }
     jm_scene s;
     int rc = jm_scene_load(ctx->ws, 1, &s);
     if (rc) return rc;
@@ -313,11 +323,108 @@ static json_t *mat_json(const double *m, int rows, int cols)
     return a;
 }
 
+/* lights.json */
+static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
+{
+    char path[4096];
+    json_t *root = json_object(), *frames = json_array(), *lights = json_array();
+    json_object_set_new(root, "version", json_integer(1));
+    for (size_t i = 0; i < s->n; i++) json_array_append_new(frames, json_string(s->frames[i].name));
+    json_object_set_new(root, "frames", frames);
+    json_t *pl = json_object();
+    json_object_set_new(pl, "normal", jm_json_darray(s->plane.n, 3));
+    json_object_set_new(pl, "d", json_real(s->plane.d));
+    json_object_set_new(root, "plane", pl);
+    int good = 0;
+    for (int l = 0; l < nl; l++) {
+        if (!L[l].ok) continue;
+        jm_ellipsoid e;
+        if (jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
+        json_t *o = json_object(), *st = json_array(), *ff = json_array(), *fi = json_array();
+        json_object_set_new(o, "id", json_integer(good));
+        json_object_set_new(o, "center", jm_json_darray(e.center, 3));
+        json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
+        json_object_set_new(o, "rotation", mat_json(e.R, 3, 3));
+        json_object_set_new(o, "dual_quadric", mat_json(L[l].Q, 4, 4));
+        json_object_set_new(o, "dual_quadric_linear", mat_json(L[l].Q_linear, 4, 4));
+        for (size_t i = 0; i < s->n; i++) {
+            json_array_append_new(st, json_string(STATE_NAME[L[l].state[i]]));
+            if (L[l].fit[i] < 0) continue;
+            json_array_append_new(ff, json_string(s->frames[i].name));
+            jm_ellipse pe;
+            double iou = jm_predict_conic(s->frames[i].Pm, L[l].Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s->frames[i].dets[L[l].fit[i]].e) : 0;
+            json_array_append_new(fi, json_real(iou));
+        }
+        json_object_set_new(o, "state", st);
+        json_object_set_new(o, "fit_frames", ff);
+        json_object_set_new(o, "fit_iou", fi);
+        json_t *rms = json_object();
+        json_object_set_new(rms, "linear", json_real(L[l].rms_linear));
+        json_object_set_new(rms, "refined", json_real(L[l].rms_refined));
+        json_object_set_new(o, "rms_px", rms);
+        json_object_set_new(o, "refinement", json_string(L[l].summary.brief));
+        json_array_append_new(lights, o);
+        jm_info("quadrics: light %d at (%.3f, %.3f, %.3f), axes %.3g %.3g %.3g, %d views, RMS %.2f px linear, %.2f refined",
+                good, e.center[0], e.center[1], e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear,
+                L[l].rms_refined);
+        good++;
+    }
+    json_object_set_new(root, "lights", lights);
+    if (nl && !good) jm_warn("quadrics: no light could be reconstructed; masks will be empty");
+    jm_ws_path(path, sizeof path, ctx->ws, "lights.json");
+    int rc = jm_json_save(root, path);
+    json_decref(root);
+    return rc;
+}
+
+/* jolimas predict: the fitted workspace's lights, their states decided on the new frames. */
+static int model_lights(jm_ctx *ctx, jm_scene *s)
+{
+    char path[4096];
+    json_t *mj;
+    snprintf(path, sizeof path, "%s/lights.json", ctx->model_ws);
+    int rc = jm_json_load(path, &mj);
+    if (rc) return rc;
+    json_t *ml = json_object_get(mj, "lights");
+    int nl = (int)json_array_size(ml);
+    if (nl > 16) nl = 16;
+    light_t *L = calloc((size_t)(nl ? nl : 1), sizeof *L);
+    unsigned char *allowed = calloc(s->n ? s->n : 1, 1); /* nothing is fitted */
+    if (!L || !allowed) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    for (int l = 0; l < nl && !rc; l++) {
+        json_t *o = json_array_get(ml, (size_t)l), *q = json_object_get(o, "dual_quadric"), *ql = json_object_get(o, "dual_quadric_linear");
+        L[l].id = l, L[l].ok = 1;
+        L[l].fit = malloc(sizeof(int) * (s->n ? s->n : 1));
+        L[l].state = calloc(s->n ? s->n : 1, 1);
+        if (!L[l].fit || !L[l].state) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+        for (int r = 0; r < 4 && !rc; r++) {
+            if (jm_json_get_darray(json_array_get(q, (size_t)r), L[l].Q + 4 * r, 4))
+                rc = jm_fail(JM_ERR_INPUT, "%s: light %d: bad dual_quadric", path, l);
+            if (jm_json_get_darray(json_array_get(ql, (size_t)r), L[l].Q_linear + 4 * r, 4)) memcpy(L[l].Q_linear + 4 * r, L[l].Q + 4 * r, 4 * sizeof(double));
+        }
+        L[l].rms_linear = jm_json_num(o, "rms_px.linear");
+        L[l].rms_refined = jm_json_num(o, "rms_px.refined");
+        snprintf(L[l].summary.brief, sizeof L[l].summary.brief, "from %s", path);
+    }
+    if (!rc) rc = associate(ctx, s, L, nl, allowed);
+    if (!rc) rc = write_lights(ctx, s, L, nl);
+    for (int l = 0; L && l < nl; l++) free(L[l].fit), free(L[l].state);
+    free(L);
+    free(allowed);
+    json_decref(mj);
+    return rc;
+}
+
 int jm_stage_quadrics(jm_ctx *ctx)
 {
     jm_scene s;
     int rc = jm_scene_load(ctx->ws, 1, &s);
     if (rc) return rc;
+    if (ctx->model_ws[0]) {
+        rc = model_lights(ctx, &s);
+        jm_scene_free(&s);
+        return rc;
+    }
     char path[4096];
     json_t *tr = NULL;
     jm_ws_path(path, sizeof path, ctx->ws, "tracks.json");
@@ -385,54 +492,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
             }
         }
     }
-    /* lights.json */
-    json_t *root = json_object(), *frames = json_array(), *lights = json_array();
-    json_object_set_new(root, "version", json_integer(1));
-    for (size_t i = 0; i < s.n; i++) json_array_append_new(frames, json_string(s.frames[i].name));
-    json_object_set_new(root, "frames", frames);
-    json_t *pl = json_object();
-    json_object_set_new(pl, "normal", jm_json_darray(s.plane.n, 3));
-    json_object_set_new(pl, "d", json_real(s.plane.d));
-    json_object_set_new(root, "plane", pl);
-    int good = 0;
-    for (int l = 0; l < nl; l++) {
-        if (!L[l].ok) continue;
-        jm_ellipsoid e;
-        if (jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
-        json_t *o = json_object(), *st = json_array(), *ff = json_array(), *fi = json_array();
-        json_object_set_new(o, "id", json_integer(good));
-        json_object_set_new(o, "center", jm_json_darray(e.center, 3));
-        json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
-        json_object_set_new(o, "rotation", mat_json(e.R, 3, 3));
-        json_object_set_new(o, "dual_quadric", mat_json(L[l].Q, 4, 4));
-        json_object_set_new(o, "dual_quadric_linear", mat_json(L[l].Q_linear, 4, 4));
-        for (size_t i = 0; i < s.n; i++) {
-            json_array_append_new(st, json_string(STATE_NAME[L[l].state[i]]));
-            if (L[l].fit[i] < 0) continue;
-            json_array_append_new(ff, json_string(s.frames[i].name));
-            jm_ellipse pe;
-            double iou = jm_predict_conic(s.frames[i].Pm, L[l].Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s.frames[i].dets[L[l].fit[i]].e) : 0;
-            json_array_append_new(fi, json_real(iou));
-        }
-        json_object_set_new(o, "state", st);
-        json_object_set_new(o, "fit_frames", ff);
-        json_object_set_new(o, "fit_iou", fi);
-        json_t *rms = json_object();
-        json_object_set_new(rms, "linear", json_real(L[l].rms_linear));
-        json_object_set_new(rms, "refined", json_real(L[l].rms_refined));
-        json_object_set_new(o, "rms_px", rms);
-        json_object_set_new(o, "refinement", json_string(L[l].summary.brief));
-        json_array_append_new(lights, o);
-        jm_info("quadrics: light %d at (%.3f, %.3f, %.3f), axes %.3g %.3g %.3g, %d views, RMS %.2f px linear, %.2f refined",
-                good, e.center[0], e.center[1], e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear,
-                L[l].rms_refined);
-        good++;
-    }
-    json_object_set_new(root, "lights", lights);
-    if (nl && !good) jm_warn("quadrics: no light could be reconstructed; masks will be empty");
-    jm_ws_path(path, sizeof path, ctx->ws, "lights.json");
-    rc = jm_json_save(root, path);
-    json_decref(root);
+    rc = write_lights(ctx, &s, L, nl);
 out:
     for (int l = 0; L && l < nl; l++) free(L[l].fit), free(L[l].state);
     free(L);

@@ -37,6 +37,71 @@ static int read_import(const char *dir, jm_colmap_model *m)
     return found ? JM_OK : jm_colmap_read(dir, m); /* reports what is missing */
 }
 
+/* jolimas predict: the new frames registered into the fitted workspace's model (its database
+ * copied, features of the new frames, matches against every model image, image_registrator).
+ * *m gets the cameras and the new frames only, under their own names, without points. */
+static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm, const char *log, jm_colmap_model *m)
+{
+    char mdb[4200], db[4200], dir[4200], p[4400], msparse[4200], list[4200], pairs[4200], reg[4200];
+    memset(m, 0, sizeof *m);
+    snprintf(mdb, sizeof mdb, "%s/sfm/database.db", ctx->model_ws);
+    snprintf(msparse, sizeof msparse, "%s/sparse", ctx->model_ws);
+    if (!jm_is_file(mdb))
+        return jm_fail(JM_ERR_INPUT, "%s: no COLMAP database (sfm/database.db): the model must come from a jolimas run that ran COLMAP, not --colmap",
+                       ctx->model_ws);
+    jm_colmap_model mm;
+    int rc = jm_colmap_read(msparse, &mm);
+    if (rc) return rc;
+    char *data = NULL;
+    size_t len = 0;
+    snprintf(db, sizeof db, "%s/database.db", sfm);
+    snprintf(dir, sizeof dir, "%s/all/new", sfm);
+    snprintf(list, sizeof list, "%s/new_images.txt", sfm);
+    snprintf(pairs, sizeof pairs, "%s/pairs.txt", sfm);
+    snprintf(reg, sizeof reg, "%s/registered", sfm);
+    FILE *fl = NULL, *fp = NULL;
+    if (!(rc = jm_read_file(mdb, &data, &len))) rc = jm_write_file_atomic(db, data, len);
+    free(data);
+    if (!rc) rc = jm_mkdir_p(dir);
+    if (!rc && (!(fl = fopen(list, "w")) || !(fp = fopen(pairs, "w")))) rc = jm_fail(JM_ERR_IO, "%s: cannot write", sfm);
+    for (size_t i = 0; i < n && !rc; i++) {
+        char src[4096], real[4096];
+        jm_ws_path(src, sizeof src, ctx->ws, "images");
+        snprintf(p, sizeof p, "%s/%s", src, names[i]);
+        if (!realpath(p, real)) { rc = jm_fail(JM_ERR_INPUT, "%s: cannot resolve", p); break; }
+        snprintf(p, sizeof p, "%s/%s", dir, names[i]);
+        unlink(p);
+        if (symlink(real, p)) { rc = jm_fail(JM_ERR_IO, "%s: cannot link", p); break; }
+        fprintf(fl, "new/%s\n", names[i]);
+        for (size_t k = 0; k < mm.nimages; k++) fprintf(fp, "new/%s %s\n", names[i], mm.images[k].name);
+        for (size_t k = i + 1; k < n; k++) fprintf(fp, "new/%s new/%s\n", names[i], names[k]);
+    }
+    if (fl && fclose(fl) && !rc) rc = jm_fail(JM_ERR_IO, "%s: cannot write", list);
+    if (fp && fclose(fp) && !rc) rc = jm_fail(JM_ERR_IO, "%s: cannot write", pairs);
+    if (!rc && (!mm.nimages || !mm.ncameras)) rc = jm_fail(JM_ERR_INPUT, "%s: the model has no images", msparse);
+    if (!rc) {
+        snprintf(p, sizeof p, "%s/all", sfm);
+        jm_colmap_reg_job job = {db, p, list, pairs, msparse, reg, log, mm.images[0].camera_id, ctx->cfg.sfm.max_features, ctx->cfg.run.threads};
+        rc = jm_colmap_register(&job, m);
+    }
+    jm_colmap_free(&mm);
+    if (rc) return rc;
+    size_t k = 0;
+    for (size_t i = 0; i < m->nimages; i++) {
+        jm_colmap_image *im = &m->images[i];
+        free(im->points2d);
+        im->points2d = NULL, im->npoints2d = 0;
+        if (strncmp(im->name, "new/", 4)) { free(im->name); continue; }
+        memmove(im->name, im->name + 4, strlen(im->name) - 3);
+        m->images[k++] = *im;
+    }
+    m->nimages = k;
+    for (size_t i = 0; i < m->npoints; i++) free(m->points[i].track);
+    free(m->points);
+    m->points = NULL, m->npoints = 0;
+    return JM_OK;
+}
+
 int jm_stage_sfm(jm_ctx *ctx)
 {
     char **names;
@@ -56,7 +121,9 @@ int jm_stage_sfm(jm_ctx *ctx)
     jm_colmap_model m;
     if ((rc = jm_mkdir_p(sfm)) || (rc = jm_mkdir_p(sparse)) || (rc = jm_mkdir_p(logs))) goto out;
     unlink(log);
-    if (ctx->colmap_dir[0]) {
+    if (ctx->model_ws[0]) {
+        if ((rc = register_frames(ctx, names, n, sfm, log, &m))) goto out;
+    } else if (ctx->colmap_dir[0]) {
         if ((rc = read_import(ctx->colmap_dir, &m))) goto out;
         jm_info("sfm: imported %s (%zu images, %zu points)", ctx->colmap_dir, m.nimages, m.npoints);
     } else {
@@ -77,12 +144,13 @@ int jm_stage_sfm(jm_ctx *ctx)
         if (jm_colmap_image_by_name(&m, names[i])) registered++;
         else json_array_append_new(missing, json_string(names[i]));
     }
-    if (registered < (size_t)ctx->cfg.sfm.min_registered || registered < 3) {
+    size_t need = ctx->model_ws[0] ? 1 : (size_t)(ctx->cfg.sfm.min_registered > 3 ? ctx->cfg.sfm.min_registered : 3);
+    if (registered < need) {
         json_decref(missing);
         jm_colmap_free(&m);
         rc = jm_fail(ctx->colmap_dir[0] ? JM_ERR_INPUT : JM_ERR_COLMAP,
-                     "sfm: only %zu of %zu frames are registered in the model (need %d); see %s", registered, n,
-                     ctx->cfg.sfm.min_registered, ctx->colmap_dir[0] ? ctx->colmap_dir : log);
+                     "sfm: only %zu of %zu frames are registered in the model (need %zu); see %s", registered, n, need,
+                     ctx->colmap_dir[0] ? ctx->colmap_dir : log);
         goto out;
     }
     if (registered < n) jm_warn("sfm: %zu of %zu frames not registered; their masks will be empty", n - registered, n);
@@ -93,6 +161,7 @@ int jm_stage_sfm(jm_ctx *ctx)
     json_object_set_new(sum, "points", json_integer((json_int_t)m.npoints));
     json_object_set_new(sum, "unregistered", missing);
     json_object_set_new(sum, "imported", json_string(ctx->colmap_dir));
+    json_object_set_new(sum, "model", json_string(ctx->model_ws));
     if (!rc) {
         char p[4200];
         snprintf(p, sizeof p, "%s/summary.json", sfm);
@@ -184,7 +253,7 @@ int jm_stage_plane(jm_ctx *ctx)
     }
     qsort(dist, m.npoints, sizeof *dist, cmp_dbl);
     double scale = m.npoints ? dist[m.npoints / 2] : 1;
-    if (!m.npoints && !ctx->cfg.plane.given[0]) {
+    if (!m.npoints && !ctx->cfg.plane.given[0] && !ctx->model_ws[0]) {
         rc = jm_fail(JM_ERR_GEOMETRY, "%s: the model has no 3D points to find the plane in (give plane.given = nx,ny,nz,d)", sparse);
         goto out;
     }
@@ -195,8 +264,22 @@ int jm_stage_plane(jm_ctx *ctx)
     o.min_inliers = (size_t)ctx->cfg.plane.min_inliers;
     o.seed = (unsigned long long)ctx->cfg.run.seed;
     jm_plane pl;
-    if (ctx->cfg.plane.given[0]) {
-        if ((rc = given_plane(ctx->cfg.plane.given, pts, m.npoints, cams, m.nimages, o.threshold, &pl))) goto out;
+    char given[512];
+    snprintf(given, sizeof given, "%s", ctx->cfg.plane.given);
+    if (ctx->model_ws[0]) { /* jolimas predict: the fitted workspace's plane, in the same world */
+        char mp[4200];
+        json_t *mj;
+        snprintf(mp, sizeof mp, "%s/plane.json", ctx->model_ws);
+        if ((rc = jm_json_load(mp, &mj))) goto out;
+        double nd[4];
+        int bad = jm_json_get_darray(json_object_get(mj, "normal"), nd, 3) || !json_is_number(json_object_get(mj, "d"));
+        nd[3] = json_number_value(json_object_get(mj, "d"));
+        json_decref(mj);
+        if (bad) { rc = jm_fail(JM_ERR_INPUT, "%s: no normal and d", mp); goto out; }
+        snprintf(given, sizeof given, "%.17g,%.17g,%.17g,%.17g", nd[0], nd[1], nd[2], nd[3]);
+    }
+    if (given[0]) {
+        if ((rc = given_plane(given, pts, m.npoints, cams, m.nimages, o.threshold, &pl))) goto out;
     } else if ((rc = jm_plane_fit(pts, m.npoints, cams, m.nimages, &o, &pl, NULL))) {
         rc = jm_fail(rc, "%s: %s", sparse, jm_last_error());
         goto out;

@@ -213,3 +213,62 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
     if (!best) return jm_fail(JM_ERR_COLMAP, "colmap mapper reconstructed no model (too little texture or overlap?); see %s", job->log_path);
     return JM_OK;
 }
+
+int jm_colmap_register(const jm_colmap_reg_job *job, jm_colmap_model *model)
+{
+    memset(model, 0, sizeof *model);
+    int version, rc;
+    if ((rc = jm_colmap_version(&version))) return rc;
+    const char *fx = version >= 313 ? "FeatureExtraction" : "SiftExtraction";
+    const char *fm = version >= 313 ? "FeatureMatching" : "SiftMatching";
+    if ((rc = jm_mkdir_p(job->output_path))) return rc;
+    argv_t a = {0};
+    arg(&a, "colmap");
+    arg(&a, "feature_extractor");
+    arg(&a, "--database_path");
+    arg(&a, "%s", job->database);
+    arg(&a, "--image_path");
+    arg(&a, "%s", job->image_path);
+    arg(&a, "--image_list_path");
+    arg(&a, "%s", job->image_list);
+    arg(&a, "--ImageReader.existing_camera_id");
+    arg(&a, "%u", job->camera_id);
+    arg(&a, "--%s.use_gpu", fx);
+    arg(&a, "0");
+    arg(&a, "--SiftExtraction.max_num_features");
+    arg(&a, "%d", job->max_features);
+    arg(&a, "--%s.num_threads", fx);
+    arg(&a, "%d", job->threads > 0 ? job->threads : -1);
+    if ((rc = run(&a, job->log_path))) return rc;
+
+    memset(&a, 0, sizeof a);
+    arg(&a, "colmap");
+    arg(&a, "matches_importer");
+    arg(&a, "--database_path");
+    arg(&a, "%s", job->database);
+    arg(&a, "--match_list_path");
+    arg(&a, "%s", job->pairs);
+    arg(&a, "--match_type");
+    arg(&a, "pairs");
+    arg(&a, "--%s.use_gpu", fm);
+    arg(&a, "0");
+    arg(&a, "--%s.num_threads", fm);
+    arg(&a, "%d", job->threads > 0 ? job->threads : -1);
+    if ((rc = run(&a, job->log_path))) return rc;
+
+    memset(&a, 0, sizeof a);
+    arg(&a, "colmap");
+    arg(&a, "image_registrator");
+    arg(&a, "--database_path");
+    arg(&a, "%s", job->database);
+    arg(&a, "--input_path");
+    arg(&a, "%s", job->input_path);
+    arg(&a, "--output_path");
+    arg(&a, "%s", job->output_path);
+    arg(&a, "--Mapper.num_threads");
+    arg(&a, "%d", job->threads > 0 ? job->threads : -1);
+    if ((rc = run(&a, job->log_path))) return rc;
+    if ((rc = jm_colmap_read(job->output_path, model)))
+        return jm_fail(JM_ERR_COLMAP, "colmap image_registrator wrote an unreadable model: %s", jm_last_error());
+    return JM_OK;
+}

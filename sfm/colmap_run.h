@@ -29,6 +29,22 @@ int jm_colmap_version(int *version);
  * images into *model (caller frees). Errors name the failing command and the log. */
 int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model);
 
+typedef struct {
+    const char *database;    /* the fitted model's database, copied: new images are added to it */
+    const char *image_path;  /* folder the names in image_list are relative to */
+    const char *image_list;  /* file: one new image name per line */
+    const char *pairs;       /* file: "a b" image-name pairs to match */
+    const char *input_path;  /* the fitted model (ids as in the database) */
+    const char *output_path; /* folder for the model with the new images registered (created) */
+    const char *log_path;
+    unsigned camera_id;      /* the new images share this existing camera */
+    int max_features, threads;
+} jm_colmap_reg_job;
+
+/* feature_extractor (image_list, existing camera) -> matches_importer (pairs) ->
+ * image_registrator; reads the resulting model into *model (caller frees). */
+int jm_colmap_register(const jm_colmap_reg_job *job, jm_colmap_model *model);
+
 /* Runs argv (argv[0] = "colmap") with output appended to log_path; returns the exit code or -1. */
 int jm_colmap_exec(char *const argv[], const char *log_path);
 

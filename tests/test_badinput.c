@@ -299,7 +299,7 @@ static void test_bad_config_and_outputs(void **s)
     expect(NULL, a, 2, "plane.given = '1,2': expected nx,ny,nz,d", NULL, PLANE_OUT);
     snprintf(a, sizeof a, "run %s --colmap %s -o %s --set plane.given=0,0,-1,2 --set export.formats=colmap,ply", d, m, ws);
     static const char *const export_out[] = {"report.json", "colmap_masks", "exr", NULL};
-    expect(NULL, a, 2, "export.formats: unknown format 'ply' (colmap, nerfstudio)", NULL, export_out);
+    expect(NULL, a, 2, "export.formats: unknown format 'ply' (colmap, nerfstudio, undistorted)", NULL, export_out);
     snprintf(a, sizeof a, "%s/masks/img_01.png", ws);
     assert_true(jm_is_file(a)); /* predict's outputs stay */
     jm_remove_tree(ws);

@@ -73,9 +73,54 @@ static void test_bad_input_leaves_no_workspace(void **s)
     assert_false(jm_is_dir(ws));
 }
 
+/* jolimas predict and eval: usage and bad models, each one exact line, nothing written */
+static void test_predict_eval_errors(void **s)
+{
+    (void)s;
+    char a[2048], want[2048], out[512], model[512];
+    snprintf(out, sizeof out, "%s/out", tmp);
+    snprintf(model, sizeof model, "%s/model", tmp);
+    jm_mkdir_p(model);
+    snprintf(a, sizeof a, "predict %s -o %s", tmp, out);
+    assert_int_equal(jm_run(a), 2);
+    assert_string_equal(err, "jolimas: error: predict: missing --model WS (see jolimas help predict)\n");
+    snprintf(a, sizeof a, "predict --model %s %s -o %s", model, tmp, out);
+    assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s: no lights.json: not a finished jolimas workspace\n", model);
+    assert_string_equal(err, want);
+    snprintf(a, sizeof a, "predict --model %s %s -o %s --colmap %s", model, tmp, out, tmp);
+    assert_int_equal(jm_run(a), 2);
+    assert_string_equal(err, "jolimas: error: predict: --colmap is not an option (the model gives the poses)\n");
+    snprintf(a, sizeof a, "run %s -o %s --model %s", tmp, out, model);
+    assert_int_equal(jm_run(a), 2);
+    assert_string_equal(err, "jolimas: error: run: --model belongs to jolimas predict\n");
+    assert_false(jm_is_dir(out));
+    /* a workspace made from an imported model has no database to register new images into */
+    char p[1024];
+    snprintf(p, sizeof p, "%s/lights.json", model);
+    jm_test_write(p, "{\"frames\": [], \"lights\": []}");
+    snprintf(p, sizeof p, "%s/config.ini", model);
+    jm_test_write(p, "[frames]\nstride = 1\n");
+    snprintf(a, sizeof a, "predict --model %s %s -o %s", model, model, model);
+    assert_int_equal(jm_run(a), 2);
+    assert_string_equal(err, "jolimas: error: predict: -o must not be the model's workspace\n");
+    snprintf(a, sizeof a, "eval %s", model);
+    assert_int_equal(jm_run(a), 2);
+    assert_string_equal(err, "jolimas: error: eval: expected a workspace and a ground-truth folder\n");
+    snprintf(a, sizeof a, "eval %s %s/nogt", model, tmp);
+    assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s/nogt: no such ground-truth folder\n", tmp);
+    assert_string_equal(err, want);
+    snprintf(a, sizeof a, "eval %s %s", model, tmp);
+    assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s/scene.json: cannot read: no such file\n", tmp);
+    assert_string_equal(err, want);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_predict_eval_errors, setup, teardown),
         cmocka_unit_test_setup_teardown(test_usage_errors, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_config_file, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_input_leaves_no_workspace, setup, teardown),

@@ -269,8 +269,22 @@ static void test_real_colmap(void **s)
     char p[1024];
     jm_synth_opts o;
     jm_synth_opts_init(&o);
-    o.frames = 16;
-    assert_int_equal(render_and_run(&o, 0, ""), 0);
+    o.frames = 20; /* 1-16 for the run, 17-20 held back as new images for jolimas predict */
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(cap, sizeof cap, "%s/cap", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    if (jm_synth_render(&o, cap)) fail_msg("%s", jm_last_error());
+    char cmd[2048], newdir[1024];
+    snprintf(newdir, sizeof newdir, "%s/new", cap);
+    jm_mkdir_p(newdir);
+    for (int f = 17; f <= 20; f++) {
+        char a[1200], b[1200];
+        snprintf(a, sizeof a, "%s/images/frame_%04d.png", cap, f);
+        snprintf(b, sizeof b, "%s/frame_%04d.png", newdir, f);
+        assert_int_equal(rename(a, b), 0);
+    }
+    snprintf(cmd, sizeof cmd, "run %s/images -o %s", cap, ws);
+    assert_int_equal(run(cmd), 0);
     jm_colmap_model m;
     snprintf(p, sizeof p, "%s/sparse", ws);
     assert_int_equal(jm_colmap_read(p, &m), 0);
@@ -285,7 +299,7 @@ static void test_real_colmap(void **s)
     }
     assert_true(same);
     /* and COLMAP's own text export reads back to the same model */
-    char cmd[2048], txt[1024];
+    char txt[1024];
     snprintf(txt, sizeof txt, "%s/txt", tmp);
     jm_mkdir_p(txt);
     snprintf(cmd, sizeof cmd, "colmap model_converter --input_path %s/sparse --output_path %s --output_type TXT > /dev/null 2>&1", ws, txt);
@@ -363,6 +377,38 @@ static void test_real_colmap(void **s)
     assert_true((double)inter / uni > 0.97);
     jm_colmap_free(&md);
     jm_colmap_free(&m);
+
+    /* jolimas predict: frames 17-20, never seen by the model, registered into it and predicted */
+    char out[1024];
+    snprintf(out, sizeof out, "%s/out", tmp);
+    snprintf(cmd, sizeof cmd, "predict --model %s %s -o %s", ws, newdir, out);
+    assert_int_equal(run(cmd), 0);
+    snprintf(p, sizeof p, "%s/eval.json", tmp);
+    snprintf(cmd, sizeof cmd, "eval %s %s -o %s", out, cap, p);
+    assert_int_equal(run(cmd), 0);
+    assert_int_equal(jm_json_load(p, &r), 0);
+    double piou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
+    print_message("predict on 4 new frames: %.0f/4 registered, camera centre error max %.2f mm, light centre error %.1f mm, "
+                  "predicted IoU median %.3f, state %.0f/4\n",
+                  jm_json_num(r, "poses.registered"), 1000 * jm_json_num(r, "poses.centre_error_max_m"),
+                  1000 * jm_json_num(r, "lights.per_light.0.centre_error_m"), piou, jm_json_num(r, "lights.per_light.0.state_correct"));
+    assert_int_equal((int)jm_json_num(r, "poses.registered"), 4);
+    assert_int_equal((int)jm_json_num(r, "poses.frames"), 4);
+    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
+    assert_int_equal((int)jm_json_num(r, "lights.per_light.0.state_correct"), 4);
+    assert_true(jm_json_num(r, "lights.per_light.0.centre_error_m") < 0.05);
+    assert_true(piou > 0.8);
+    json_decref(r);
+    /* the model's lights, unchanged */
+    json_t *a, *b;
+    snprintf(p, sizeof p, "%s/lights.json", ws);
+    assert_int_equal(jm_json_load(p, &a), 0);
+    snprintf(p, sizeof p, "%s/lights.json", out);
+    assert_int_equal(jm_json_load(p, &b), 0);
+    assert_true(json_equal(json_object_get(json_array_get(json_object_get(a, "lights"), 0), "dual_quadric"),
+                           json_object_get(json_array_get(json_object_get(b, "lights"), 0), "dual_quadric")));
+    assert_int_equal(json_array_size(json_object_get(b, "frames")), 4);
+    json_decref(a), json_decref(b);
     jm_remove_tree(tmp);
 }
 
