@@ -81,7 +81,7 @@ target_link_libraries(jolimas PRIVATE jm_pipeline)
 # Synthetic captures with ground truth (tests, benchmarks, the bundled sample).
 add_library(jm_synthlib STATIC tests/synth_scene.c)
 target_include_directories(jm_synthlib PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(jm_synthlib PUBLIC jm_math jm_cv)
+target_link_libraries(jm_synthlib PUBLIC jm_math jm_cv OpenMP::OpenMP_C)
 add_executable(jm_synth tests/jm_synth.c)
 target_link_libraries(jm_synth PRIVATE jm_synthlib)
 

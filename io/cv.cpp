@@ -181,7 +181,7 @@ int jm_image_write(const char *path, const jm_image *img)
         std::string ext = dot ? dot : ".png";
         std::vector<int> params;
         if (ext == ".jpg" || ext == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, 90};
-        else params = {cv::IMWRITE_PNG_COMPRESSION, 3};
+        else params = {cv::IMWRITE_PNG_COMPRESSION, 1};
         std::vector<uchar> buf;
         if (!cv::imencode(ext, wrap(img), buf, params))
             return jm_fail(JM_ERR_IO, "%s: cannot encode image", path);

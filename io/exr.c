@@ -72,7 +72,7 @@ int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int
         }
         }
     }
-    CHECK(exr_set_zip_compression_level(ctx, part, 4), "compression level");
+    CHECK(exr_set_zip_compression_level(ctx, part, 1), "compression level");
     CHECK(exr_write_header(ctx), "write header");
     int32_t spc;
     CHECK(exr_get_scanlines_per_chunk(ctx, part, &spc), "chunk size");

@@ -16,10 +16,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-static float srgb_to_linear(unsigned char c)
+/* sRGB 8-bit -> linear, one table for every pixel */
+static float srgb_lut[256];
+static void srgb_lut_init(void)
 {
-    double v = c / 255.0;
-    return (float)(v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4));
+    for (int c = 0; c < 256; c++) {
+        double v = c / 255.0;
+        srgb_lut[c] = (float)(v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4));
+    }
 }
 
 static int read_mask(const char *dir, const char *name, int W, int H, jm_image *m)
@@ -103,7 +107,7 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
             pl[k] = (jm_exr_plane){names[k], buf + (size_t)k * N};
         }
         for (size_t p = 0; p < N; p++) {
-            for (int c = 0; c < 3; c++) buf[(size_t)c * N + p] = srgb_to_linear(img.data[3 * p + (size_t)c]);
+            for (int c = 0; c < 3; c++) buf[(size_t)c * N + p] = srgb_lut[img.data[3 * p + (size_t)c]];
             buf[3 * N + p] = det.data[p] ? 1.0f : 0.0f;
         }
         for (int l = 0; l < L->n; l++) {
@@ -230,6 +234,7 @@ int jm_stage_export(jm_ctx *ctx)
 {
     formats_t fm;
     int rc = parse_formats(ctx->cfg.export_.formats, &fm);
+    srgb_lut_init();
     if (rc) return rc;
     jm_scene s;
     if ((rc = jm_scene_load(ctx->ws, 0, &s))) return rc;

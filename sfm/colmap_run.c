@@ -112,6 +112,36 @@ static int run(argv_t *a, const char *log)
     return JM_OK;
 }
 
+/* A fresh "colmap CMD --database_path DB". */
+static void start(argv_t *a, const char *cmd, const char *db)
+{
+    memset(a, 0, sizeof *a);
+    arg(a, "colmap");
+    arg(a, "%s", cmd);
+    arg(a, "--database_path");
+    arg(a, "%s", db);
+}
+
+/* "--SEC.use_gpu 0 --SEC.num_threads N" (N = -1: all cores). */
+static void cpu_only(argv_t *a, const char *sec, int threads)
+{
+    arg(a, "--%s.use_gpu", sec);
+    arg(a, "0");
+    arg(a, "--%s.num_threads", sec);
+    arg(a, "%d", threads > 0 ? threads : -1);
+}
+
+/* feature_extractor's options shared by reconstruction and registration. */
+static void extractor(argv_t *a, const char *db, const char *image_path, const char *fx, int max_features, int threads)
+{
+    start(a, "feature_extractor", db);
+    arg(a, "--image_path");
+    arg(a, "%s", image_path);
+    cpu_only(a, fx, threads);
+    arg(a, "--SiftExtraction.max_num_features");
+    arg(a, "%d", max_features);
+}
+
 int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
 {
     memset(model, 0, sizeof *model);
@@ -125,13 +155,8 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
     unlink(job->database);
     if ((rc = jm_mkdir_p(job->models_path))) return rc;
 
-    argv_t a = {0};
-    arg(&a, "colmap");
-    arg(&a, "feature_extractor");
-    arg(&a, "--database_path");
-    arg(&a, "%s", job->database);
-    arg(&a, "--image_path");
-    arg(&a, "%s", job->image_path);
+    argv_t a;
+    extractor(&a, job->database, job->image_path, fx, job->max_features, job->threads);
     arg(&a, "--ImageReader.single_camera");
     arg(&a, "1");
     arg(&a, "--ImageReader.camera_model");
@@ -144,34 +169,17 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
         arg(&a, "--ImageReader.mask_path");
         arg(&a, "%s", job->mask_path);
     }
-    arg(&a, "--%s.use_gpu", fx);
-    arg(&a, "0");
-    arg(&a, "--SiftExtraction.max_num_features");
-    arg(&a, "%d", job->max_features);
-    arg(&a, "--%s.num_threads", fx);
-    arg(&a, "%d", job->threads > 0 ? job->threads : -1);
     if ((rc = run(&a, job->log_path))) return rc;
 
-    memset(&a, 0, sizeof a);
-    arg(&a, "colmap");
-    arg(&a, job->exhaustive ? "exhaustive_matcher" : "sequential_matcher");
-    arg(&a, "--database_path");
-    arg(&a, "%s", job->database);
-    arg(&a, "--%s.use_gpu", fm);
-    arg(&a, "0");
+    start(&a, job->exhaustive ? "exhaustive_matcher" : "sequential_matcher", job->database);
+    cpu_only(&a, fm, job->threads);
     if (!job->exhaustive) {
         arg(&a, "--SequentialMatching.overlap");
         arg(&a, "%d", job->overlap);
     }
-    arg(&a, "--%s.num_threads", fm);
-    arg(&a, "%d", job->threads > 0 ? job->threads : -1);
     if ((rc = run(&a, job->log_path))) return rc;
 
-    memset(&a, 0, sizeof a);
-    arg(&a, "colmap");
-    arg(&a, "mapper");
-    arg(&a, "--database_path");
-    arg(&a, "%s", job->database);
+    start(&a, "mapper", job->database);
     arg(&a, "--image_path");
     arg(&a, "%s", job->image_path);
     arg(&a, "--output_path");
@@ -222,45 +230,23 @@ int jm_colmap_register(const jm_colmap_reg_job *job, jm_colmap_model *model)
     const char *fx = version >= 313 ? "FeatureExtraction" : "SiftExtraction";
     const char *fm = version >= 313 ? "FeatureMatching" : "SiftMatching";
     if ((rc = jm_mkdir_p(job->output_path))) return rc;
-    argv_t a = {0};
-    arg(&a, "colmap");
-    arg(&a, "feature_extractor");
-    arg(&a, "--database_path");
-    arg(&a, "%s", job->database);
-    arg(&a, "--image_path");
-    arg(&a, "%s", job->image_path);
+    argv_t a;
+    extractor(&a, job->database, job->image_path, fx, job->max_features, job->threads);
     arg(&a, "--image_list_path");
     arg(&a, "%s", job->image_list);
     arg(&a, "--ImageReader.existing_camera_id");
     arg(&a, "%u", job->camera_id);
-    arg(&a, "--%s.use_gpu", fx);
-    arg(&a, "0");
-    arg(&a, "--SiftExtraction.max_num_features");
-    arg(&a, "%d", job->max_features);
-    arg(&a, "--%s.num_threads", fx);
-    arg(&a, "%d", job->threads > 0 ? job->threads : -1);
     if ((rc = run(&a, job->log_path))) return rc;
 
-    memset(&a, 0, sizeof a);
-    arg(&a, "colmap");
-    arg(&a, "matches_importer");
-    arg(&a, "--database_path");
-    arg(&a, "%s", job->database);
+    start(&a, "matches_importer", job->database);
+    cpu_only(&a, fm, job->threads);
     arg(&a, "--match_list_path");
     arg(&a, "%s", job->pairs);
     arg(&a, "--match_type");
     arg(&a, "pairs");
-    arg(&a, "--%s.use_gpu", fm);
-    arg(&a, "0");
-    arg(&a, "--%s.num_threads", fm);
-    arg(&a, "%d", job->threads > 0 ? job->threads : -1);
     if ((rc = run(&a, job->log_path))) return rc;
 
-    memset(&a, 0, sizeof a);
-    arg(&a, "colmap");
-    arg(&a, "image_registrator");
-    arg(&a, "--database_path");
-    arg(&a, "%s", job->database);
+    start(&a, "image_registrator", job->database);
     arg(&a, "--input_path");
     arg(&a, "%s", job->input_path);
     arg(&a, "--output_path");

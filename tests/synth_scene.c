@@ -88,12 +88,91 @@ static int light_on(const jm_synth_opts *o, int l, int frame1)
     return !(o->off_from[l] && frame1 >= o->off_from[l] && frame1 <= o->off_to[l]);
 }
 
-static unsigned char encode(double lin)
+/* 8-bit sRGB of a linear value, rounded: code k from lin >= enc_t[k] (the decoded k - 0.5). */
+static double enc_t[256];
+static void encode_init(void)
 {
-    if (lin <= 0) return 0;
-    double v = lin <= 0.0031308 ? 12.92 * lin : 1.055 * pow(lin, 1 / 2.4) - 0.055;
-    v *= 255;
-    return (unsigned char)(v >= 255 ? 255 : v + 0.5);
+    for (int k = 1; k < 256; k++) {
+        double v = (k - 0.5) / 255.0;
+        enc_t[k] = v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
+    }
+}
+
+/* enc_lut[i]: the code at lin = i / ENC_N; a bin is narrower than one code, so one step corrects it */
+#define ENC_N 65536
+static unsigned char enc_lut[ENC_N + 1];
+static void encode_lut_init(void)
+{
+    int k = 0;
+    for (int i = 0; i <= ENC_N; i++) {
+        while (k < 255 && (double)i / ENC_N >= enc_t[k + 1]) k++;
+        enc_lut[i] = (unsigned char)k;
+    }
+}
+
+static int encode(double lin)
+{
+    if (!(lin > 0)) return 0;
+    if (lin >= 1) return 255;
+    int k = enc_lut[(int)(lin * ENC_N)];
+    return k < 255 && lin >= enc_t[k + 1] ? k + 1 : k;
+}
+
+/* Pixel noise: a fixed table of standard normal samples, picked by a hash of frame, pixel and
+ * channel, so rows can be rendered in any order (and in parallel) with the same result. */
+#define NGAUSS 65536
+static double gauss[NGAUSS];
+static void gauss_init(uint64_t seed)
+{
+    jm_rng r;
+    jm_rng_seed(&r, seed);
+    for (int i = 0; i < NGAUSS; i++) gauss[i] = jm_rng_normal(&r);
+}
+
+/* Frame f into img and the lights' masks (zeroed first). */
+static void render_frame(const jm_synth_opts *o, int f, const double (*patch)[3], double lobe_min, jm_image *img, jm_image *mask)
+{
+    const int W = o->width, H = o->height;
+    double R[9], t[3], C[3];
+    jm_synth_pose(o, f, R, t);
+    for (int j = 0; j < 3; j++) C[j] = -(R[j] * t[0] + R[3 + j] * t[1] + R[6 + j] * t[2]);
+    for (int l = 0; l < o->nlights; l++) memset(mask[l].data, 0, (size_t)W * H);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            /* ray through the pixel centre, in world coordinates */
+            double dc[3] = {(x + 0.5 - W / 2.0) / o->focal, (y + 0.5 - H / 2.0) / o->focal, 1}, d[3];
+            for (int j = 0; j < 3; j++) d[j] = R[j] * dc[0] + R[3 + j] * dc[1] + R[6 + j] * dc[2];
+            double lin[3] = {0.35, 0.37, 0.40}; /* background wall */
+            if (d[2] < 0) {
+                double s = -C[2] / d[2], X[3] = {C[0] + s * d[0], C[1] + s * d[1], 0};
+                if (fabs(X[0]) < TABLE && fabs(X[1]) < TABLE) {
+                    double a[3];
+                    albedo(o, X[0], X[1], patch, a);
+                    double diff = 0.25, spec_total = 0;
+                    double v[3] = {C[0] - X[0], C[1] - X[1], C[2] - X[2]}, vn = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                    for (int j = 0; j < 3; j++) v[j] /= vn;
+                    for (int l = 0; l < o->nlights; l++) {
+                        if (!light_on(o, l, f + 1)) continue;
+                        double Lv[3] = {o->light[l][0] - X[0], o->light[l][1] - X[1], o->light[l][2] - X[2]};
+                        double d2 = Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2], ln = sqrt(d2);
+                        for (int j = 0; j < 3; j++) Lv[j] /= ln;
+                        double E = o->intensity[l] / d2;
+                        diff += 0.35 * E * Lv[2];
+                        double h[3] = {Lv[0] + v[0], Lv[1] + v[1], Lv[2] + v[2]}, hn = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+                        double c = h[2] / hn, spec = c > lobe_min ? o->ks * E * pow(c, o->shininess) : 0;
+                        spec_total += spec;
+                        if (spec >= 0.5) mask[l].data[(size_t)y * W + x] = 255;
+                    }
+                    for (int j = 0; j < 3; j++) lin[j] = a[j] * diff + spec_total;
+                }
+            }
+            unsigned char *px = img->data + (size_t)y * img->stride + 3 * (size_t)x;
+            for (int j = 0; j < 3; j++) {
+                int gi = (int)(hash2(x + W * j, y + H * f, o->seed + 11) * NGAUSS); /* hash2 is in [0, 1) */
+                double v8 = encode(lin[2 - j]) + o->noise * gauss[gi];
+                px[j] = (unsigned char)(v8 < 0 ? 0 : v8 > 255 ? 255 : v8 + 0.5);
+            }
+        }
 }
 
 int jm_synth_render(const jm_synth_opts *o, const char *dir)
@@ -112,10 +191,41 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
         double a = 2 * PI * jm_rng_uniform(&pr), rad = 0.35 + 0.3 * jm_rng_uniform(&pr);
         patch[k][0] = rad * cos(a), patch[k][1] = rad * sin(a), patch[k][2] = 0.03 + 0.02 * jm_rng_uniform(&pr);
     }
-    jm_image img, mask[JM_SYNTH_MAX_LIGHTS];
-    if ((rc = jm_image_alloc(&img, W, H, 3))) return rc;
-    for (int l = 0; l < o->nlights; l++)
-        if ((rc = jm_image_alloc(&mask[l], W, H, 1))) return rc;
+    encode_init();
+    encode_lut_init();
+    gauss_init(o->seed + 11);
+    /* Blinn-Phong lobes below 1e-9 of their peak are not evaluated */
+    const double lobe_min = exp(log(1e-9) / (o->shininess > 1 ? o->shininess : 1));
+    /* frames in parallel, each thread with its own buffers; every file depends on its frame only */
+    char err[1024] = "";
+#pragma omp parallel
+    {
+        jm_image img = {0}, mask[JM_SYNTH_MAX_LIGHTS] = {{0}};
+        int trc = jm_image_alloc(&img, W, H, 3);
+        for (int l = 0; l < o->nlights && !trc; l++) trc = jm_image_alloc(&mask[l], W, H, 1);
+#pragma omp for schedule(dynamic, 1)
+        for (int f = 0; f < o->frames; f++) {
+            char fp[4200];
+            int frc = trc;
+            if (!frc) {
+                render_frame(o, f, (const double(*)[3])patch, lobe_min, &img, mask);
+                snprintf(fp, sizeof fp, "%s/images/frame_%04d.png", dir, f + 1);
+                frc = jm_image_write(fp, &img);
+            }
+            for (int l = 0; l < o->nlights && !frc; l++) {
+                snprintf(fp, sizeof fp, "%s/gt/mask_L%d_%04d.png", dir, l, f + 1);
+                frc = jm_image_write(fp, &mask[l]);
+            }
+            if (frc)
+#pragma omp critical
+            {
+                if (!rc) rc = frc, snprintf(err, sizeof err, "%s", jm_last_error());
+            }
+        }
+        jm_image_free(&img);
+        for (int l = 0; l < o->nlights; l++) jm_image_free(&mask[l]);
+    }
+    if (rc) return jm_fail(rc, "%s", err);
     jm_colmap_model gt = {0};
     gt.ncameras = 1;
     gt.cameras = calloc(1, sizeof(jm_camera));
@@ -123,56 +233,12 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
     gt.nimages = (size_t)o->frames;
     gt.images = calloc((size_t)o->frames, sizeof(jm_colmap_image));
     json_t *scene = json_object(), *jframes = json_array(), *jlights = json_array();
-    jm_rng noise;
-    jm_rng_seed(&noise, o->seed + 11);
-    for (int f = 0; f < o->frames && !rc; f++) {
+    for (int f = 0; f < o->frames; f++) {
         double R[9], t[3], C[3];
         jm_synth_pose(o, f, R, t);
         for (int j = 0; j < 3; j++) C[j] = -(R[j] * t[0] + R[3 + j] * t[1] + R[6 + j] * t[2]);
-        for (int l = 0; l < o->nlights; l++) memset(mask[l].data, 0, (size_t)W * H);
-        for (int y = 0; y < H; y++)
-            for (int x = 0; x < W; x++) {
-                /* ray through the pixel centre, in world coordinates */
-                double dc[3] = {(x + 0.5 - W / 2.0) / o->focal, (y + 0.5 - H / 2.0) / o->focal, 1}, d[3];
-                for (int j = 0; j < 3; j++) d[j] = R[j] * dc[0] + R[3 + j] * dc[1] + R[6 + j] * dc[2];
-                double lin[3] = {0.35, 0.37, 0.40}; /* background wall */
-                if (d[2] < 0) {
-                    double s = -C[2] / d[2], X[3] = {C[0] + s * d[0], C[1] + s * d[1], 0};
-                    if (fabs(X[0]) < TABLE && fabs(X[1]) < TABLE) {
-                        double a[3];
-                        albedo(o, X[0], X[1], patch, a);
-                        double diff = 0.25, spec_total = 0;
-                        double v[3] = {C[0] - X[0], C[1] - X[1], C[2] - X[2]}, vn = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-                        for (int j = 0; j < 3; j++) v[j] /= vn;
-                        for (int l = 0; l < o->nlights; l++) {
-                            if (!light_on(o, l, f + 1)) continue;
-                            double Lv[3] = {o->light[l][0] - X[0], o->light[l][1] - X[1], o->light[l][2] - X[2]};
-                            double d2 = Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2], ln = sqrt(d2);
-                            for (int j = 0; j < 3; j++) Lv[j] /= ln;
-                            double E = o->intensity[l] / d2;
-                            diff += 0.35 * E * Lv[2];
-                            double h[3] = {Lv[0] + v[0], Lv[1] + v[1], Lv[2] + v[2]}, hn = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
-                            double spec = o->ks * E * pow(fmax(0, h[2] / hn), o->shininess);
-                            spec_total += spec;
-                            if (spec >= 0.5) mask[l].data[(size_t)y * W + x] = 255;
-                        }
-                        for (int j = 0; j < 3; j++) lin[j] = a[j] * diff + spec_total;
-                    }
-                }
-                unsigned char *px = img.data + (size_t)y * img.stride + 3 * (size_t)x;
-                for (int j = 0; j < 3; j++) {
-                    double v8 = encode(lin[2 - j]) + o->noise * jm_rng_normal(&noise);
-                    px[j] = (unsigned char)(v8 < 0 ? 0 : v8 > 255 ? 255 : v8 + 0.5);
-                }
-            }
         char name[64];
         snprintf(name, sizeof name, "frame_%04d.png", f + 1);
-        snprintf(p, sizeof p, "%s/images/%s", dir, name);
-        if ((rc = jm_image_write(p, &img))) break;
-        for (int l = 0; l < o->nlights && !rc; l++) {
-            snprintf(p, sizeof p, "%s/gt/mask_L%d_%04d.png", dir, l, f + 1);
-            rc = jm_image_write(p, &mask[l]);
-        }
         jm_colmap_image *im = &gt.images[f];
         im->id = (unsigned)f + 1, im->camera_id = 1, im->name = strdup(name);
         jm_R_to_quat(R, im->q);
@@ -221,7 +287,5 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
     }
     json_decref(scene);
     jm_colmap_free(&gt);
-    jm_image_free(&img);
-    for (int l = 0; l < o->nlights; l++) jm_image_free(&mask[l]);
     return rc;
 }
