@@ -12,6 +12,7 @@
 #include "workspace.h"
 
 #include <math.h>
+#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -197,21 +198,34 @@ int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s)
     jm_ws_path(dir, sizeof dir, ctx->ws, "cleaned");
     int rc = jm_mkdir_p(dir);
     if (rc) return rc;
-    cache_t *c = calloc(1, sizeof *c);
-    if (!c) return jm_fail(JM_ERR_NOMEM, "out of memory");
-    c->ctx = ctx, c->s = s;
-    for (int k = 0; k < CACHE; k++) c->slot[k].frame = -1;
-    long filled = 0, inpainted = 0;
+    /* contiguous blocks of frames per thread, each thread with its own cache of neighbours;
+     * a frame's output depends on the inputs only, so the thread count changes nothing */
+    const int nth = omp_get_max_threads();
+    cache_t *caches = calloc((size_t)nth, sizeof *caches);
+    if (!caches) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    long filled = 0, inpainted = 0, bad = -1;
+    char err[1024] = "";
     jm_progress pr;
     jm_progress_begin(&pr, "cleaned", (long)s->n);
-    for (long i = 0; i < (long)s->n && !rc; i++) {
-        rc = clean_frame(c, i, &filled, &inpainted);
-        if (rc) rc = jm_fail(rc, "frame %ld: %s", i + 1, jm_last_error());
-        jm_progress_step(&pr);
+#pragma omp parallel num_threads(nth) reduction(+ : filled, inpainted)
+    {
+        cache_t *c = &caches[omp_get_thread_num()];
+        c->ctx = ctx, c->s = s;
+        for (int k = 0; k < CACHE; k++) c->slot[k].frame = -1;
+#pragma omp for schedule(static)
+        for (long i = 0; i < (long)s->n; i++) {
+            int r = clean_frame(c, i, &filled, &inpainted);
+#pragma omp critical
+            {
+                if (r && (bad < 0 || i < bad)) bad = i, rc = r, snprintf(err, sizeof err, "%s", jm_last_error());
+                jm_progress_step(&pr);
+            }
+        }
+        for (int k = 0; k < CACHE; k++) jm_image_free(&c->slot[k].img), jm_image_free(&c->slot[k].mask), jm_image_free(&c->slot[k].halo);
     }
     jm_progress_end(&pr);
-    for (int k = 0; k < CACHE; k++) jm_image_free(&c->slot[k].img), jm_image_free(&c->slot[k].mask), jm_image_free(&c->slot[k].halo);
-    free(c);
-    if (!rc) jm_info("cleaned: %ld highlight pixels filled from other views, %ld inpainted", filled, inpainted);
-    return rc;
+    free(caches);
+    if (rc) return jm_fail(rc, "frame %ld: %s", bad + 1, err);
+    jm_info("cleaned: %ld highlight pixels filled from other views, %ld inpainted", filled, inpainted);
+    return JM_OK;
 }

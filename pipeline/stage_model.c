@@ -263,11 +263,11 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
             jm_image_free(&dm);
             break;
         }
-        /* best detection per light by ellipse IoU, claimed greedily */
-        double best_iou[16];
-        int best_det[16];
+        /* detections to lights: the assignment with the largest total ellipse IoU (each >= 0.5) */
+        double *score = calloc((size_t)nl * (size_t)(f->ndet ? f->ndet : 1), sizeof *score);
+        int match[16];
+        if (!score) { jm_image_free(&dm); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); break; }
         for (int l = 0; l < nl; l++) {
-            best_iou[l] = 0, best_det[l] = -1;
             jm_ellipse e;
             if (!L[l].ok || !jm_predict_conic(f->Pm, L[l].Q, &e, NULL) || !jm_predict_in_view(&e, W, H)) continue;
             memset(pred, 0, (size_t)W * H);
@@ -277,23 +277,14 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
             double cover = (double)hit / (double)np;
             miss[l][i] = cover < ctx->cfg.tracks.match_coverage;
             L[l].state[i] = ST_ON;
-            for (int k = 0; k < f->ndet; k++) {
-                if (!f->dets[k].fit_ok) continue;
-                double iou = jm_ellipse_iou(&e, &f->dets[k].e);
-                if (iou > best_iou[l]) best_iou[l] = iou, best_det[l] = k;
-            }
+            for (int k = 0; k < f->ndet; k++)
+                if (f->dets[k].fit_ok) score[l * f->ndet + k] = jm_ellipse_iou(&e, &f->dets[k].e);
         }
         jm_image_free(&dm);
-        for (int round = 0; round < nl; round++) {
-            int bl = -1;
-            for (int l = 0; l < nl; l++)
-                if (best_det[l] >= 0 && (bl < 0 || best_iou[l] > best_iou[bl])) bl = l;
-            if (bl < 0 || best_iou[bl] < 0.5) break;
-            if (allowed[i] && !miss[bl][i]) L[bl].fit[i] = best_det[bl];
-            for (int l = 0; l < nl; l++)
-                if (l != bl && best_det[l] == best_det[bl]) best_det[l] = -1;
-            best_det[bl] = -1;
-        }
+        rc = jm_assign_max(score, nl, f->ndet, 0.5, match);
+        free(score);
+        for (int l = 0; l < nl && !rc; l++)
+            if (match[l] >= 0 && allowed[i] && !miss[l][i]) L[l].fit[i] = match[l];
     }
     /* a run of at least off_frames in-view misses is OFF; shorter gaps stay ON (predicted) */
     for (int l = 0; l < nl && !rc; l++) {

@@ -1,4 +1,5 @@
 /* Stages sfm (COLMAP or an imported model) and plane (dominant plane of the points). */
+#include "../io/cv.h"
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "../sfm/colmap_run.h"
@@ -69,6 +70,13 @@ static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm,
         jm_ws_path(src, sizeof src, ctx->ws, "images");
         snprintf(p, sizeof p, "%s/%s", src, names[i]);
         if (!realpath(p, real)) { rc = jm_fail(JM_ERR_INPUT, "%s: cannot resolve", p); break; }
+        const jm_camera *cam = mm.nimages ? jm_colmap_camera_by_id(&mm, mm.images[0].camera_id) : NULL;
+        int w, h;
+        if (cam && !(rc = jm_image_size(real, &w, &h)) && (w != cam->width || h != cam->height)) {
+            rc = jm_fail(JM_ERR_INPUT, "%s: %dx%d, the model's camera is %lldx%lld", names[i], w, h, cam->width, cam->height);
+            break;
+        }
+        if (rc) break;
         snprintf(p, sizeof p, "%s/%s", dir, names[i]);
         unlink(p);
         if (symlink(real, p)) { rc = jm_fail(JM_ERR_IO, "%s: cannot link", p); break; }

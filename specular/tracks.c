@@ -170,3 +170,50 @@ int jm_tracks_find(const jm_ray *rays, int n, const jm_tracks_opts *o, int (*val
     *nlights = nl;
     return JM_OK;
 }
+
+int jm_assign_max(const double *score, int rows, int cols, double min_score, int *assign)
+{
+    for (int r = 0; r < rows; r++) assign[r] = -1;
+    const int n = rows > cols ? rows : cols;
+    if (n == 0) return JM_OK;
+    /* square cost matrix, 1-based as in the potentials formulation; pairs below min_score cost
+     * nothing, like leaving both unassigned */
+    double *u = calloc((size_t)n + 1, sizeof *u), *v = calloc((size_t)n + 1, sizeof *v), *minv = malloc(((size_t)n + 1) * sizeof *minv);
+    int *p = calloc((size_t)n + 1, sizeof *p), *way = calloc((size_t)n + 1, sizeof *way);
+    unsigned char *used = malloc((size_t)n + 1);
+    int rc = u && v && minv && p && way && used ? JM_OK : jm_fail(JM_ERR_NOMEM, "assignment: out of memory");
+#define COST(i, j) ((i) <= rows && (j) <= cols && score[((i) - 1) * cols + (j) - 1] >= min_score ? -score[((i) - 1) * cols + (j) - 1] : 0.0)
+    for (int i = 1; i <= n && !rc; i++) {
+        p[0] = i;
+        int j0 = 0;
+        for (int j = 0; j <= n; j++) minv[j] = INFINITY, used[j] = 0;
+        do {
+            used[j0] = 1;
+            int i0 = p[j0], j1 = 0;
+            double delta = INFINITY;
+            for (int j = 1; j <= n; j++) {
+                if (used[j]) continue;
+                double cur = COST(i0, j) - u[i0] - v[j];
+                if (cur < minv[j]) minv[j] = cur, way[j] = j0;
+                if (minv[j] < delta) delta = minv[j], j1 = j;
+            }
+            for (int j = 0; j <= n; j++) {
+                if (used[j]) u[p[j]] += delta, v[j] -= delta;
+                else minv[j] -= delta;
+            }
+            j0 = j1;
+        } while (p[j0] != 0);
+        do {
+            int j1 = way[j0];
+            p[j0] = p[j1];
+            j0 = j1;
+        } while (j0);
+    }
+    for (int j = 1; j <= n && !rc; j++) {
+        int i = p[j];
+        if (i >= 1 && i <= rows && j <= cols && score[(i - 1) * cols + j - 1] >= min_score) assign[i - 1] = j - 1;
+    }
+#undef COST
+    free(u), free(v), free(minv), free(p), free(way), free(used);
+    return rc;
+}

@@ -42,4 +42,9 @@ int jm_rays_meet(const jm_ray *const *rays, int n, double X[3]);
 int jm_tracks_find(const jm_ray *rays, int n, const jm_tracks_opts *o, int (*valid)(const double X[3], void *u),
                    void *user, int *assign, jm_light_hyp **lights, int *nlights);
 
+/* Optimal assignment (Hungarian method): rows to columns of the rows x cols score matrix
+ * (row-major), maximising the total score over pairs scoring at least min_score. assign[r]
+ * receives its column or -1. JM_ERR_NOMEM on allocation failure. */
+int jm_assign_max(const double *score, int rows, int cols, double min_score, int *assign);
+
 #endif

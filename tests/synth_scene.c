@@ -15,6 +15,7 @@
 
 #define PI 3.14159265358979323846
 #define TABLE 1.6 /* half size of the table (m) */
+#define TUBE_SAMPLES 24
 
 void jm_synth_opts_init(jm_synth_opts *o)
 {
@@ -37,21 +38,63 @@ static double hash2(int x, int y, uint64_t seed)
     return (double)(h >> 11) / 9007199254740992.0;
 }
 
-static double vnoise(double x, double y, uint64_t seed)
+/* Value noise over a lattice whose values are tabulated once per render (the same values as
+ * hashing each lattice point): one table per octave, covering the table top. */
+typedef struct {
+    double f;     /* frequency (lattice points per metre) */
+    int x0, n;    /* lattice indices x0 .. x0 + n - 1 in both axes */
+    double *v;
+} lattice_t;
+
+#define NOCT 6 /* five octaves of granite and one of speckle */
+typedef struct {
+    lattice_t oct[NOCT];
+} texture_t;
+
+static int lattice_init(lattice_t *l, double f, uint64_t seed)
 {
+    l->f = f;
+    l->x0 = (int)floor(-TABLE * f) - 1;
+    l->n = (int)ceil(TABLE * f) - l->x0 + 3;
+    l->v = malloc(sizeof(double) * (size_t)l->n * (size_t)l->n);
+    if (!l->v) return jm_fail(JM_ERR_NOMEM, "synth: out of memory");
+    for (int j = 0; j < l->n; j++)
+        for (int i = 0; i < l->n; i++) l->v[(size_t)j * l->n + i] = hash2(l->x0 + i, l->x0 + j, seed);
+    return JM_OK;
+}
+
+static int texture_init(texture_t *t, uint64_t seed)
+{
+    memset(t, 0, sizeof *t);
+    double f = 12;
+    int rc = JM_OK;
+    for (int k = 0; k < 5 && !rc; k++, f *= 2.1) rc = lattice_init(&t->oct[k], f, seed + (uint64_t)k);
+    if (!rc) rc = lattice_init(&t->oct[5], 40, seed + 99);
+    return rc;
+}
+
+static void texture_free(texture_t *t)
+{
+    for (int k = 0; k < NOCT; k++) free(t->oct[k].v);
+}
+
+static double vnoise(const lattice_t *l, double x, double y)
+{
+    x *= l->f, y *= l->f;
     int xi = (int)floor(x), yi = (int)floor(y);
     double fx = x - xi, fy = y - yi;
     fx = fx * fx * (3 - 2 * fx), fy = fy * fy * (3 - 2 * fy);
-    double a = hash2(xi, yi, seed), b = hash2(xi + 1, yi, seed), c = hash2(xi, yi + 1, seed), d = hash2(xi + 1, yi + 1, seed);
+    const double *r = l->v + (size_t)(yi - l->x0) * l->n + (xi - l->x0);
+    double a = r[0], b = r[1], c = r[l->n], d = r[l->n + 1];
     return a + (b - a) * fx + (c - a) * fy + (a - b - c + d) * fx * fy;
 }
 
 /* Diffuse albedo of the table at (x, y): a granite-like multi-octave pattern, linear RGB. */
-static void albedo(const jm_synth_opts *o, double x, double y, const double (*patch)[3], double rgb[3])
+static void albedo(const jm_synth_opts *o, const texture_t *t, double x, double y, const double (*patch)[3], double rgb[3])
 {
-    double v = 0, amp = 0.5, f = 12;
-    for (int k = 0; k < 5; k++, amp *= 0.55, f *= 2.1) v += amp * vnoise(x * f, y * f, o->seed + (uint64_t)k);
-    double w = vnoise(x * 40, y * 40, o->seed + 99);
+    double v = 0, amp = 0.5;
+    for (int k = 0; k < 5; k++, amp *= 0.55) v += amp * vnoise(&t->oct[k], x, y);
+    double w = vnoise(&t->oct[5], x, y);
     double base = 0.06 + 0.22 * v + (w > 0.8 ? 0.12 : 0);
     rgb[0] = base * 1.05, rgb[1] = base, rgb[2] = base * 0.92;
     for (int p = 0; p < o->white_patches; p++)
@@ -130,7 +173,8 @@ static void gauss_init(uint64_t seed)
 }
 
 /* Frame f into img and the lights' masks (zeroed first). */
-static void render_frame(const jm_synth_opts *o, int f, const double (*patch)[3], double lobe_min, jm_image *img, jm_image *mask)
+static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, const double (*patch)[3], double lobe_min, jm_image *img,
+                         jm_image *mask)
 {
     const int W = o->width, H = o->height;
     double R[9], t[3], C[3];
@@ -147,19 +191,26 @@ static void render_frame(const jm_synth_opts *o, int f, const double (*patch)[3]
                 double s = -C[2] / d[2], X[3] = {C[0] + s * d[0], C[1] + s * d[1], 0};
                 if (fabs(X[0]) < TABLE && fabs(X[1]) < TABLE) {
                     double a[3];
-                    albedo(o, X[0], X[1], patch, a);
+                    albedo(o, tex, X[0], X[1], patch, a);
                     double diff = 0.25, spec_total = 0;
                     double v[3] = {C[0] - X[0], C[1] - X[1], C[2] - X[2]}, vn = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
                     for (int j = 0; j < 3; j++) v[j] /= vn;
                     for (int l = 0; l < o->nlights; l++) {
                         if (!light_on(o, l, f + 1)) continue;
-                        double Lv[3] = {o->light[l][0] - X[0], o->light[l][1] - X[1], o->light[l][2] - X[2]};
-                        double d2 = Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2], ln = sqrt(d2);
-                        for (int j = 0; j < 3; j++) Lv[j] /= ln;
-                        double E = o->intensity[l] / d2;
-                        diff += 0.35 * E * Lv[2];
-                        double h[3] = {Lv[0] + v[0], Lv[1] + v[1], Lv[2] + v[2]}, hn = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
-                        double c = h[2] / hn, spec = c > lobe_min ? o->ks * E * pow(c, o->shininess) : 0;
+                        /* a point light, or a tube as TUBE_SAMPLES points along its length */
+                        int ns = o->length[l] > 0 ? TUBE_SAMPLES : 1;
+                        double spec = 0, ax = cos(o->yaw[l]), ay = sin(o->yaw[l]);
+                        for (int k = 0; k < ns; k++) {
+                            double off = ns > 1 ? o->length[l] * ((k + 0.5) / ns - 0.5) : 0;
+                            double Lv[3] = {o->light[l][0] + off * ax - X[0], o->light[l][1] + off * ay - X[1], o->light[l][2] - X[2]};
+                            double d2 = Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2], ln = sqrt(d2);
+                            for (int j = 0; j < 3; j++) Lv[j] /= ln;
+                            double E = o->intensity[l] / d2 / ns;
+                            diff += 0.35 * E * Lv[2];
+                            double h[3] = {Lv[0] + v[0], Lv[1] + v[1], Lv[2] + v[2]}, hn = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+                            double c = h[2] / hn;
+                            spec += c > lobe_min ? o->ks * E * pow(c, o->shininess) : 0;
+                        }
                         spec_total += spec;
                         if (spec >= 0.5) mask[l].data[(size_t)y * W + x] = 255;
                     }
@@ -173,6 +224,23 @@ static void render_frame(const jm_synth_opts *o, int f, const double (*patch)[3]
                 px[j] = (unsigned char)(v8 < 0 ? 0 : v8 > 255 ? 255 : v8 + 0.5);
             }
         }
+    /* motion blur: a horizontal box of blur_px pixels over the frame (the masks stay sharp) */
+    int b = (int)o->blur_px;
+    if (b > 1 && f + 1 >= o->blur_from && f + 1 <= o->blur_to) {
+        unsigned char *row = malloc(3 * (size_t)W);
+        for (int y = 0; y < H && row; y++) {
+            unsigned char *r = img->data + (size_t)y * img->stride;
+            memcpy(row, r, 3 * (size_t)W);
+            for (int x = 0; x < W; x++)
+                for (int j = 0; j < 3; j++) {
+                    int sum = 0, n = 0;
+                    for (int k = x - b / 2; k < x - b / 2 + b; k++)
+                        if (k >= 0 && k < W) sum += row[3 * k + j], n++;
+                    r[3 * x + j] = (unsigned char)((sum + n / 2) / n);
+                }
+        }
+        free(row);
+    }
 }
 
 int jm_synth_render(const jm_synth_opts *o, const char *dir)
@@ -194,6 +262,11 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
     encode_init();
     encode_lut_init();
     gauss_init(o->seed + 11);
+    texture_t tex;
+    if ((rc = texture_init(&tex, o->seed))) {
+        texture_free(&tex);
+        return rc;
+    }
     /* Blinn-Phong lobes below 1e-9 of their peak are not evaluated */
     const double lobe_min = exp(log(1e-9) / (o->shininess > 1 ? o->shininess : 1));
     /* frames in parallel, each thread with its own buffers; every file depends on its frame only */
@@ -208,7 +281,7 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
             char fp[4200];
             int frc = trc;
             if (!frc) {
-                render_frame(o, f, (const double(*)[3])patch, lobe_min, &img, mask);
+                render_frame(o, &tex, f, (const double(*)[3])patch, lobe_min, &img, mask);
                 snprintf(fp, sizeof fp, "%s/images/frame_%04d.png", dir, f + 1);
                 frc = jm_image_write(fp, &img);
             }
@@ -225,6 +298,7 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
         jm_image_free(&img);
         for (int l = 0; l < o->nlights; l++) jm_image_free(&mask[l]);
     }
+    texture_free(&tex);
     if (rc) return jm_fail(rc, "%s", err);
     jm_colmap_model gt = {0};
     gt.ncameras = 1;
@@ -266,7 +340,12 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
     }
     for (int l = 0; l < o->nlights; l++) {
         json_t *jl = json_object();
-        json_object_set_new(jl, "kind", json_string("point"));
+        json_object_set_new(jl, "kind", json_string(o->length[l] > 0 ? "tube" : "point"));
+        if (o->length[l] > 0) {
+            double size[2] = {o->length[l], 0};
+            json_object_set_new(jl, "size", jm_json_darray(size, 2));
+            json_object_set_new(jl, "rotation_z", json_real(o->yaw[l]));
+        }
         json_object_set_new(jl, "position", jm_json_darray(o->light[l], 3));
         json_array_append_new(jlights, jl);
     }

@@ -1,6 +1,7 @@
 /* Synthetic captures with ground truth, in the layout of ../shared/dev-data: a procedurally
- * textured table top (with flat white patches as clutter), Blinn-Phong point lights, a handheld
- * camera walking an arc, lights switching off, noise and clipping. Deterministic from a seed. */
+ * textured table top (with flat white patches as clutter), Blinn-Phong point and tube lights, a
+ * handheld camera walking an arc, lights switching off, motion blur, noise and clipping.
+ * Deterministic from a seed, whatever the number of threads. */
 #ifndef JM_SYNTH_SCENE_H
 #define JM_SYNTH_SCENE_H
 
@@ -14,9 +15,13 @@ typedef struct {
     int nlights;
     double light[JM_SYNTH_MAX_LIGHTS][3];
     double intensity[JM_SYNTH_MAX_LIGHTS];
+    double length[JM_SYNTH_MAX_LIGHTS]; /* 0: a point light; > 0: a tube this long (m), horizontal, its intensity spread over it, */
+    double yaw[JM_SYNTH_MAX_LIGHTS];    /* along (cos yaw, sin yaw, 0), centred on light[] */
     int off_from[JM_SYNTH_MAX_LIGHTS], off_to[JM_SYNTH_MAX_LIGHTS]; /* 1-based frames, 0 = never off */
     double shininess, ks;
     double noise;      /* std-dev of pixel noise (0-255 levels) */
+    double blur_px;    /* horizontal motion blur (box, pixels) of frames blur_from..blur_to (1-based) */
+    int blur_from, blur_to;
     int white_patches; /* clutter: flat white squares on the table */
     unsigned long long seed;
 } jm_synth_opts;

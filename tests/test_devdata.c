@@ -82,7 +82,7 @@ static void test_bulb_slate_holdout(void **s)
     char ws[512], args[2048];
     snprintf(ws, sizeof ws, "%s/ws", tmp);
     const char *cap = DEV "/dev_bulb_slate";
-    snprintf(args, sizeof args, "run %s/capture.mp4 -o %s --set quadrics.fit_frames=1-21", cap, ws);
+    snprintf(args, sizeof args, "run %s/capture.mp4 -o %s --set quadrics.fit_frames=1-21 --set export.formats=colmap,nerfstudio,undistorted", cap, ws);
     assert_int_equal(run(args), 0);
     json_t *r = evaluate(cap, ws);
     check_poses_detection(cap, r);
@@ -109,6 +109,24 @@ static void test_bulb_slate_holdout(void **s)
     assert_true(v == 24);
     assert_int_equal(jm_exr_read_attr_num(p, "jolimas/time", JM_EXR_DOUBLE, &v), 0);
     assert_true(fabs(v - 2.4) < 1e-9);
+    /* the undistorted layout: a mask per frame, the size of COLMAP's undistorted image, 0 = specular */
+    long specular = 0;
+    for (int f = 1; f <= 30; f++) {
+        jm_image m, im;
+        snprintf(p, sizeof p, "%s/dense/masks/frame_%06d.png.png", ws, f);
+        assert_int_equal(jm_image_read(p, 1, 0, &m), 0);
+        snprintf(p, sizeof p, "%s/dense/images/frame_%06d.png", ws, f);
+        assert_int_equal(jm_image_read(p, 3, 0, &im), 0);
+        assert_int_equal(m.width, im.width);
+        assert_int_equal(m.height, im.height);
+        for (size_t q = 0; q < (size_t)m.width * m.height; q++) {
+            assert_true(m.data[q] == 0 || m.data[q] == 255);
+            specular += m.data[q] == 0;
+        }
+        jm_image_free(&m), jm_image_free(&im);
+    }
+    print_message("dev_bulb_slate: 30 undistorted masks, %ld specular pixels\n", specular);
+    assert_true(specular > 30 * 500);
     jm_remove_tree(tmp);
 }
 

@@ -88,8 +88,31 @@ static void test_ray_geometry(void **s)
     assert_int_not_equal(jm_ray_meet(&a, &c, X), 0); /* parallel */
 }
 
+/* The assignment beats the greedy choice where the best single pair blocks a better whole. */
+static void test_assignment(void **s)
+{
+    (void)s;
+    /* greedy takes (0,0) = 0.9 and leaves row 1 with 0.1; the optimum is 0.8 + 0.85 */
+    const double a[2 * 2] = {0.9, 0.8, 0.85, 0.1};
+    int m[3];
+    assert_int_equal(jm_assign_max(a, 2, 2, 0.5, m), 0);
+    assert_int_equal(m[0], 1);
+    assert_int_equal(m[1], 0);
+    /* more rows than columns, a row whose every pair is below the minimum, an empty column */
+    const double b[3 * 4] = {0.2, 0.7, 0.0, 0.6, 0.1, 0.3, 0.0, 0.4, 0.9, 0.75, 0.0, 0.1};
+    assert_int_equal(jm_assign_max(b, 3, 4, 0.5, m), 0);
+    assert_int_equal(m[0], 1); /* 0.7 + 0.9 beats 0.6 + 0.9 and 0.75 + 0.6 */
+    assert_int_equal(m[1], -1);
+    assert_int_equal(m[2], 0);
+    const double c[2 * 3] = {0.6, 0.0, 0.0, 0.7, 0.0, 0.0};
+    assert_int_equal(jm_assign_max(c, 2, 3, 0.5, m), 0); /* two rows want column 0: the larger wins */
+    assert_int_equal(m[0], -1);
+    assert_int_equal(m[1], 0);
+    assert_int_equal(jm_assign_max(c, 0, 3, 0.5, m), 0);
+}
+
 int main(void)
 {
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_two_lights), cmocka_unit_test(test_ray_geometry)};
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_assignment), cmocka_unit_test(test_two_lights), cmocka_unit_test(test_ray_geometry)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
