@@ -198,6 +198,31 @@ static void test_synthetic_gt_cameras(void **s)
     jm_remove_tree(tmp);
 }
 
+/* A 0.8 m tube light (ground-truth cameras, fit on 1-21): one light, near its centre, and its
+ * predicted masks on the frames it was not fitted on. */
+static void test_tube_light(void **s)
+{
+    (void)s;
+    char p[1024], cmd[2048];
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.length[0] = 0.8, o.yaw[0] = 0.3, o.intensity[0] = 8, o.shininess = 1500;
+    assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
+    json_t *r;
+    snprintf(p, sizeof p, "%s/eval.json", tmp);
+    snprintf(cmd, sizeof cmd, "eval %s %s -o %s", ws, cap, p);
+    assert_int_equal(run(cmd), 0);
+    assert_int_equal(jm_json_load(p, &r), 0);
+    double err = jm_json_num(r, "lights.per_light.0.centre_error_m"), iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
+    print_message("tube: centre error %.1f mm, predicted IoU median %.3f on %.0f frames not fitted (detected %.3f, baseline %.3f)\n", 1000 * err, iou,
+                  jm_json_num(r, "lights.per_light.0.unfitted.frames"), jm_json_num(r, "detect.iou_median"), jm_json_num(r, "baseline.iou_median"));
+    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
+    assert_true(err < 0.03);
+    assert_true(iou > 0.7);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
 /* A light switched off for frames 12-17 is OFF exactly there, and its masks are empty. */
 static void test_switch_off(void **s)
 {
@@ -418,6 +443,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_synthetic_gt_cameras),
         cmocka_unit_test(test_switch_off),
+        cmocka_unit_test(test_tube_light),
         cmocka_unit_test(test_no_highlight),
         cmocka_unit_test(test_real_colmap),
     };
