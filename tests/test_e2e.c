@@ -131,6 +131,18 @@ static void test_synthetic_gt_cameras(void **s)
     }
     jm_image_free(&lm), jm_image_free(&dm), jm_image_free(&img);
     jm_exr_free(&ex);
+    /* OpenEXR's own exrheader reads it, with our channels and attributes */
+    char hdr[65536] = "";
+    snprintf(args, sizeof args, "exrheader %s/exr/frame_0025.exr 2>&1", ws);
+    FILE *ph = popen(args, "r");
+    assert_non_null(ph);
+    size_t nh = fread(hdr, 1, sizeof hdr - 1, ph);
+    hdr[nh] = '\0';
+    assert_int_equal(pclose(ph), 0);
+    static const char *const want[] = {"compression (type compression): zip", "light_0.Y, 16-bit floating-point", "worldToCamera (type m44f)",
+                                       "jolimas/lights (type string)", "jolimas/K (type m33d)", "jolimas/sourceFrame (type int): 24"};
+    for (int k = 0; k < 6; k++)
+        if (!strstr(hdr, want[k])) fail_msg("exrheader output lacks '%s'", want[k]);
     double M[16], Rw[9], t[3];
     jm_synth_pose(&o, 24, Rw, t);
     snprintf(p, sizeof p, "%s/exr/frame_0025.exr", ws);
