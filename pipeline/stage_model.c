@@ -160,10 +160,29 @@ static int fit_linear(const jm_scene *s, light_t *L)
         memcpy(Cs + 9 * n, s->frames[i].dets[L->fit[i]].Cs, 9 * sizeof(double));
         n++;
     }
+    /* alpha-sign check: a view whose scale is not positive, or that has the centre behind it,
+     * sees a crossing quadric or is an outlier: drop such views and solve again */
+    double *alpha = malloc(sizeof(double) * (s->n ? s->n : 1));
+    int rc = alpha ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+    for (int round = 0; round < 2 && !rc; round++) {
+        if ((rc = jm_quadric_linear(Ps, Cs, n, 1, L->Q, alpha))) break;
+        jm_ellipsoid e;
+        int kept = 0;
+        if (jm_dual_to_ellipsoid(L->Q, &e)) break; /* reported below */
+        for (int v = 0; v < n; v++) {
+            if (!(alpha[v] > 0) || jm_camera_depth(Ps + 12 * v, e.center) <= 0) continue;
+            memmove(Ps + 12 * kept, Ps + 12 * v, 12 * sizeof(double));
+            memmove(Cs + 9 * kept, Cs + 9 * v, 9 * sizeof(double));
+            kept++;
+        }
+        if (kept == n || kept < 3) break;
+        jm_debug("quadrics: light %d: %d of %d views fail the alpha-sign check; solving without them", L->id, n - kept, n);
+        n = kept;
+    }
     L->nfit = n;
-    int rc = jm_quadric_linear(Ps, Cs, n, 1, L->Q, NULL);
     jm_ellipsoid e;
     if (!rc) rc = jm_dual_to_ellipsoid(L->Q, &e);
+    free(alpha);
     free(Ps);
     free(Cs);
     return rc;
