@@ -44,7 +44,8 @@ static void plane_uv(const jm_scene *s, const double X[3], double *u, double *v)
     *v = d[0] * s->plane.v[0] + d[1] * s->plane.v[1] + d[2] * s->plane.v[2];
 }
 
-int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L)
+/* agree[i]: IoU of frame i's detected and predicted masks, -1 when both are empty. */
+int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const double *agree)
 {
     static const char *const col[6] = {"#2a2", "#28f", "#d2d", "#cc0", "#0cc", "#f80"};
     static const char *const sname[3] = {"out", "on", "off"};
@@ -72,6 +73,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L)
         json_object_set_new(f, "registered", json_boolean(s->frames[i].registered));
         json_t *bl = json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs");
         json_object_set_new(f, "detections", json_integer((json_int_t)json_array_size(bl)));
+        json_object_set_new(f, "detect_predict_iou", agree[i] >= 0 ? json_real(agree[i]) : json_null());
         json_t *st = json_array();
         for (int l = 0; l < L->n; l++) json_array_append_new(st, json_string(sname[L->state[l][i]]));
         json_object_set_new(f, "states", st);
@@ -139,6 +141,17 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L)
             26 + 24 * L->n - (int)(6 * (nd > 3 ? 3 : nd)), cw - 1, 6 * (nd > 3 ? 3 : nd), s->frames[i].name, nd);
     }
     put(&h, "</svg><p>colour: on; black: off; light grey: out of view or unregistered. Red bars: detected highlights per frame.</p>");
+    /* agreement */
+    put(&h, "<h2>Detection and prediction agreement</h2><svg id=\"agreement\" width=\"%.0f\" height=\"130\">", 100 + cw * (double)s->n);
+    for (int k = 0; k <= 4; k++)
+        put(&h, "<line x1=\"88\" x2=\"%.0f\" y1=\"%d\" y2=\"%d\" stroke=\"#ddd\"/><text x=\"2\" y=\"%d\">%.2f</text>", 90 + cw * (double)s->n,
+            110 - 25 * k, 110 - 25 * k, 114 - 25 * k, 0.25 * k);
+    for (size_t i = 0; i < s->n; i++) {
+        if (agree[i] < 0) continue;
+        put(&h, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"#557\"><title>%s: IoU %.3f</title></rect>", 90 + cw * (double)i,
+            110 - 100 * agree[i], cw - 1, 100 * agree[i], s->frames[i].name, agree[i]);
+    }
+    put(&h, "</svg><p>per frame: IoU of the detected highlights and the predicted masks (all lights); no bar where both are empty.</p>");
     /* timings */
     put(&h, "<h2>Stage timings</h2><table><tr><th>stage</th><th>seconds</th></tr>");
     static const char *const order[] = {"frames", "sfm", "plane", "detect", "tracks", "quadrics", "predict", NULL};

@@ -58,7 +58,8 @@ static int parse_formats(const char *spec, formats_t *f)
 }
 
 /* One frame's exports. */
-static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const formats_t *fm, const char *lights_json)
+static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const formats_t *fm, const char *lights_json,
+                        double *agree)
 {
     const jm_frame *f = &s->frames[i];
     const int W = s->width, H = s->height;
@@ -73,6 +74,10 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
     jm_ws_path(dir, sizeof dir, ctx->ws, "images");
     snprintf(path, sizeof path, "%s/%s", dir, f->name);
     if ((rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &img))) goto out;
+    /* agreement of the detected and predicted masks (IoU; -1 when both are empty) */
+    long in = 0, un = 0;
+    for (size_t p = 0; p < N; p++) in += uni.data[p] && det.data[p], un += uni.data[p] || det.data[p];
+    *agree = un ? (double)in / (double)un : -1;
     /* keep masks: 0 = ignore (specular), 255 = use */
     jm_image keep;
     if ((rc = jm_image_alloc(&keep, W, H, 1))) goto out;
@@ -226,7 +231,7 @@ static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
     return rc;
 }
 
-int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L);
+int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const double *agree);
 int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s);
 int jm_export_dense(jm_ctx *ctx, const jm_scene *s, const jm_lights *L);
 
@@ -254,14 +259,15 @@ int jm_stage_export(jm_ctx *ctx)
     }
     if (rc) goto out;
     int *rcs = calloc(s.n ? s.n : 1, sizeof *rcs);
+    double *agree = calloc(s.n ? s.n : 1, sizeof *agree);
     char (*msgs)[512] = calloc(s.n ? s.n : 1, sizeof *msgs);
-    if (!rcs || !msgs) { free(rcs); free(msgs); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    if (!rcs || !msgs || !agree) { free(rcs); free(msgs); free(agree); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
     jm_progress pr;
     jm_progress_begin(&pr, "export", (long)s.n);
     if (ctx->cfg.run.threads > 0) omp_set_num_threads(ctx->cfg.run.threads);
 #pragma omp parallel for schedule(dynamic, 1)
     for (long i = 0; i < (long)s.n; i++) {
-        rcs[i] = export_frame(ctx, &s, &L, (size_t)i, &fm, lights_json);
+        rcs[i] = export_frame(ctx, &s, &L, (size_t)i, &fm, lights_json, &agree[i]);
         if (rcs[i]) snprintf(msgs[i], sizeof msgs[i], "%s", jm_last_error());
 #pragma omp critical
         jm_progress_step(&pr);
@@ -274,7 +280,8 @@ int jm_stage_export(jm_ctx *ctx)
     if (!rc && fm.nerfstudio) rc = write_transforms(ctx, &s);
     if (!rc && ctx->cfg.export_.cleaned) rc = jm_export_cleaned(ctx, &s);
     if (!rc && fm.undistorted) rc = jm_export_dense(ctx, &s, &L);
-    if (!rc) rc = jm_export_report(ctx, &s, &L);
+    if (!rc) rc = jm_export_report(ctx, &s, &L, agree);
+    free(agree);
 out:
     free(lights_json);
     jm_lights_free(&L);

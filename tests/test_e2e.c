@@ -152,6 +152,31 @@ static void test_synthetic_gt_cameras(void **s)
         assert_near(M[4 * r + 3], t[r], 1e-12);
     }
 
+    /* report.json: per frame, the agreement of the detected and predicted masks; report.html holds its plots */
+    json_t *rj;
+    snprintf(p, sizeof p, "%s/report.json", ws);
+    assert_int_equal(jm_json_load(p, &rj), 0);
+    for (int f = 20; f <= 26; f += 3) {
+        jm_image pm, dm2;
+        snprintf(p, sizeof p, "%s/masks/frame_%04d.png", ws, f);
+        read_mask(p, &pm);
+        snprintf(p, sizeof p, "%s/detect/frame_%04d.png", ws, f);
+        read_mask(p, &dm2);
+        char key[64];
+        snprintf(key, sizeof key, "frames.%d.detect_predict_iou", f - 1);
+        assert_near(jm_json_num(rj, key), mask_iou(&pm, &dm2), 1e-12);
+        jm_image_free(&pm), jm_image_free(&dm2);
+    }
+    assert_int_equal((int)jm_json_num(rj, "lights.0.frames_on"), 30);
+    json_decref(rj);
+    char *html;
+    snprintf(p, sizeof p, "%s/report.html", ws);
+    assert_int_equal(jm_read_file(p, &html, NULL), 0);
+    static const char *const plots[] = {"<svg id=\"topview\"", "<svg id=\"timeline\"", "<svg id=\"agreement\"", "<h2>Stage timings</h2>"};
+    for (int k = 0; k < 4; k++)
+        if (!strstr(html, plots[k])) fail_msg("report.html lacks %s", plots[k]);
+    free(html);
+
     /* nerfstudio: every frame, a mask path, camera centres from the poses */
     json_t *tj;
     snprintf(p, sizeof p, "%s/nerfstudio/transforms.json", ws);
