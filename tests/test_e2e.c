@@ -38,6 +38,18 @@ static int render_and_run(const jm_synth_opts *o, int gt, const char *extra)
     return run(args);
 }
 
+/* jolimas eval of workspace w against the capture's ground truth: the JSON it writes. */
+static json_t *evaluate(const char *w)
+{
+    char p[1024], cmd[2048];
+    json_t *r;
+    snprintf(p, sizeof p, "%s/eval.json", tmp);
+    snprintf(cmd, sizeof cmd, "eval %s %s -o %s", w, cap, p);
+    assert_int_equal(run(cmd), 0);
+    assert_int_equal(jm_json_load(p, &r), 0);
+    return r;
+}
+
 static void read_mask(const char *path, jm_image *m)
 {
     if (jm_image_read(path, 1, 0, m)) fail_msg("%s", jm_last_error());
@@ -240,16 +252,11 @@ static void test_synthetic_gt_cameras(void **s)
 static void test_tube_light(void **s)
 {
     (void)s;
-    char p[1024], cmd[2048];
     jm_synth_opts o;
     jm_synth_opts_init(&o);
     o.length[0] = 0.8, o.yaw[0] = 0.3, o.intensity[0] = 8, o.shininess = 1500;
     assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
-    json_t *r;
-    snprintf(p, sizeof p, "%s/eval.json", tmp);
-    snprintf(cmd, sizeof cmd, "eval %s %s -o %s", ws, cap, p);
-    assert_int_equal(run(cmd), 0);
-    assert_int_equal(jm_json_load(p, &r), 0);
+    json_t *r = evaluate(ws);
     double err = jm_json_num(r, "lights.per_light.0.centre_error_m"), iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
     print_message("tube: centre error %.1f mm, predicted IoU median %.3f on %.0f frames not fitted (detected %.3f, baseline %.3f)\n", 1000 * err, iou,
                   jm_json_num(r, "lights.per_light.0.unfitted.frames"), jm_json_num(r, "detect.iou_median"), jm_json_num(r, "baseline.iou_median"));
@@ -380,11 +387,7 @@ static void test_real_colmap(void **s)
     jm_colmap_free(&mt);
     jm_colmap_free(&m);
     /* jolimas eval against the generator's ground truth */
-    json_t *r;
-    snprintf(p, sizeof p, "%s/eval.json", tmp);
-    snprintf(cmd, sizeof cmd, "eval %s %s -o %s", ws, cap, p);
-    assert_int_equal(run(cmd), 0);
-    assert_int_equal(jm_json_load(p, &r), 0);
+    json_t *r = evaluate(ws);
     double worst = jm_json_num(r, "poses.centre_error_max_m"), err = jm_json_num(r, "lights.per_light.0.centre_error_m");
     print_message("COLMAP: worst camera centre error %.2f mm, rotation median %.3f deg; light centre error %.1f mm; "
                   "predicted IoU median %.3f (detected %.3f, threshold baseline %.3f)\n",
@@ -445,10 +448,7 @@ static void test_real_colmap(void **s)
     snprintf(out, sizeof out, "%s/out", tmp);
     snprintf(cmd, sizeof cmd, "predict --model %s %s -o %s", ws, newdir, out);
     assert_int_equal(run(cmd), 0);
-    snprintf(p, sizeof p, "%s/eval.json", tmp);
-    snprintf(cmd, sizeof cmd, "eval %s %s -o %s", out, cap, p);
-    assert_int_equal(run(cmd), 0);
-    assert_int_equal(jm_json_load(p, &r), 0);
+    r = evaluate(out);
     double piou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
     print_message("predict on 4 new frames: %.0f/4 registered, camera centre error max %.2f mm, light centre error %.1f mm, "
                   "predicted IoU median %.3f, state %.0f/4\n",
