@@ -57,6 +57,12 @@ static int parse_formats(const char *spec, formats_t *f)
     return JM_OK;
 }
 
+int jm_export_check_formats(const char *spec)
+{
+    formats_t f;
+    return parse_formats(spec, &f);
+}
+
 /* One frame's exports. */
 static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const formats_t *fm, const char *lights_json,
                         double *agree)

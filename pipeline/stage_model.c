@@ -176,7 +176,7 @@ static int fit_linear(const jm_scene *s, light_t *L)
             kept++;
         }
         if (kept == n || kept < 3) break;
-        jm_debug("quadrics: light %d: %d of %d views fail the alpha-sign check; solving without them", L->id, n - kept, n);
+        jm_debug("quadrics: track %d: %d of %d views fail the alpha-sign check; solving without them", L->id, n - kept, n);
         n = kept;
     }
     L->nfit = n;
@@ -466,7 +466,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
             char why[512];
             snprintf(why, sizeof why, "%s", jm_last_error());
             L[l].ok = sphere_start(&s, &L[l], ctx) == JM_OK;
-            jm_warn("quadrics: light %d: linear solution failed (%s)%s", l, why,
+            jm_warn("quadrics: track %d: linear solution failed (%s)%s", l, why,
                     L[l].ok ? "; refined from a sphere at the rays' meeting point instead" : "");
         }
     }
@@ -478,7 +478,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
             double keep[16];
             memcpy(keep, L[l].Q, sizeof keep);
             if (fit_linear(&s, &L[l]) && refine_views(&s, &L[l], &ctx->cfg, keep, L[l].Q)) {
-                jm_debug("quadrics: light %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
+                jm_debug("quadrics: track %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
                 memcpy(L[l].Q, keep, sizeof keep);
             }
         }
@@ -498,7 +498,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
                     L[l].rms_refined = r1;
                 }
             } else {
-                jm_warn("quadrics: light %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
+                jm_warn("quadrics: track %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
             }
         }
     }
