@@ -425,6 +425,42 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
     return rc;
 }
 
+/* A light is dropped when its quadric is flat (a semi-axis below 1e-3 of the largest), or when
+ * it predicts the same highlights as a better-supported light (mean conic IoU above 0.5 over the
+ * frames where both are in view): one light found twice, e.g. from the two halves of a split blob. */
+static void drop_bad_lights(const jm_scene *s, light_t *L, int nl)
+{
+    for (int l = 0; l < nl; l++) {
+        jm_ellipsoid e;
+        if (!L[l].ok || jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
+        double amax = fmax(e.axes[0], fmax(e.axes[1], e.axes[2])), amin = fmin(e.axes[0], fmin(e.axes[1], e.axes[2]));
+        if (!(amin > 1e-3 * amax)) {
+            jm_warn("quadrics: track %d: flat quadric (axes %.3g %.3g %.3g) dropped", l, e.axes[0], e.axes[1], e.axes[2]);
+            L[l].ok = 0;
+        }
+    }
+    for (int a = 0; a < nl; a++)
+        for (int b = a + 1; b < nl; b++) {
+            if (!L[a].ok || !L[b].ok) continue;
+            double sum = 0;
+            int n = 0;
+            for (size_t i = 0; i < s->n; i++) {
+                jm_ellipse ea, eb;
+                if (!s->frames[i].registered || !jm_predict_conic(s->frames[i].Pm, L[a].Q, &ea, NULL) ||
+                    !jm_predict_conic(s->frames[i].Pm, L[b].Q, &eb, NULL) || !jm_predict_in_view(&ea, s->width, s->height) ||
+                    !jm_predict_in_view(&eb, s->width, s->height))
+                    continue;
+                sum += jm_ellipse_iou(&ea, &eb), n++;
+            }
+            if (!n || sum / n <= 0.5) continue;
+            /* keep the one fitted on more views (then the smaller residual) */
+            int worse = L[a].nfit > L[b].nfit || (L[a].nfit == L[b].nfit && L[a].rms_refined <= L[b].rms_refined) ? b : a;
+            jm_warn("quadrics: track %d predicts the highlights of track %d (mean IoU %.2f over %d frames): dropped", worse, worse == a ? b : a,
+                    sum / n, n);
+            L[worse].ok = 0;
+        }
+}
+
 int jm_stage_quadrics(jm_ctx *ctx)
 {
     jm_scene s;
@@ -502,6 +538,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
             }
         }
     }
+    drop_bad_lights(&s, L, nl);
     rc = write_lights(ctx, &s, L, nl);
 out:
     for (int l = 0; L && l < nl; l++) free(L[l].fit), free(L[l].state);
