@@ -425,20 +425,11 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
     return rc;
 }
 
-/* A light is dropped when its quadric is flat (a semi-axis below 1e-3 of the largest), or when
- * it predicts the same highlights as a better-supported light (mean conic IoU above 0.5 over the
- * frames where both are in view): one light found twice, e.g. from the two halves of a split blob. */
+/* A light is dropped when it predicts the same highlights as a better-supported light (mean conic
+ * IoU above 0.5 over the frames where both are in view): one light found twice, e.g. from the two
+ * halves of a split blob. (A flat quadric is no reason: a tube light gives one.) */
 static void drop_bad_lights(const jm_scene *s, light_t *L, int nl)
 {
-    for (int l = 0; l < nl; l++) {
-        jm_ellipsoid e;
-        if (!L[l].ok || jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
-        double amax = fmax(e.axes[0], fmax(e.axes[1], e.axes[2])), amin = fmin(e.axes[0], fmin(e.axes[1], e.axes[2]));
-        if (!(amin > 1e-3 * amax)) {
-            jm_warn("quadrics: track %d: flat quadric (axes %.3g %.3g %.3g) dropped", l, e.axes[0], e.axes[1], e.axes[2]);
-            L[l].ok = 0;
-        }
-    }
     for (int a = 0; a < nl; a++)
         for (int b = a + 1; b < nl; b++) {
             if (!L[a].ok || !L[b].ok) continue;
