@@ -197,6 +197,29 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
                     for (int j = 0; j < 3; j++) v[j] /= vn;
                     for (int l = 0; l < o->nlights; l++) {
                         if (!light_on(o, l, f + 1)) continue;
+                        if (o->ellipsoid[l][0] > 0) {
+                            /* the model itself: specular where the mirrored ray meets the ellipsoid */
+                            double cy = cos(o->yaw[l]), sy = sin(o->yaw[l]);
+                            double pw[3] = {X[0] - o->light[l][0], X[1] - o->light[l][1], X[2] - o->light[l][2]}, rw[3] = {-v[0], -v[1], v[2]};
+                            double p2[3] = {(cy * pw[0] + sy * pw[1]) / o->ellipsoid[l][0], (-sy * pw[0] + cy * pw[1]) / o->ellipsoid[l][1],
+                                            pw[2] / o->ellipsoid[l][2]};
+                            double r2[3] = {(cy * rw[0] + sy * rw[1]) / o->ellipsoid[l][0], (-sy * rw[0] + cy * rw[1]) / o->ellipsoid[l][1],
+                                            rw[2] / o->ellipsoid[l][2]};
+                            double qa = r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2], qb = p2[0] * r2[0] + p2[1] * r2[1] + p2[2] * r2[2];
+                            double qc = p2[0] * p2[0] + p2[1] * p2[1] + p2[2] * p2[2] - 1, disc = qb * qb - qa * qc;
+                            double Lv[3] = {-pw[0], -pw[1], -pw[2]}, d2 = Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2];
+                            diff += 0.35 * o->intensity[l] / d2 * Lv[2] / sqrt(d2);
+                            if (disc >= 0 && -qb + sqrt(disc) > 0) {
+                                spec_total += o->ks * 1.5;
+                                mask[l].data[(size_t)y * W + x] = 255;
+                            } else if (qb < 0) {
+                                /* a glow below the specular level around it, as real highlights have:
+                                 * by how far the ray misses (closest approach in the unit-sphere frame) */
+                                double miss = sqrt(fmax(0, qc + 1 - qb * qb / qa)) - 1;
+                                spec_total += o->ks * 0.48 * exp(-miss / 1.0);
+                            }
+                            continue;
+                        }
                         /* a point light, or a tube as TUBE_SAMPLES points along its length */
                         int ns = o->length[l] > 0 ? TUBE_SAMPLES : 1;
                         double spec = 0, ax = cos(o->yaw[l]), ay = sin(o->yaw[l]);
@@ -340,7 +363,11 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
     }
     for (int l = 0; l < o->nlights; l++) {
         json_t *jl = json_object();
-        json_object_set_new(jl, "kind", json_string(o->length[l] > 0 ? "tube" : "point"));
+        json_object_set_new(jl, "kind", json_string(o->ellipsoid[l][0] > 0 ? "quadric" : o->length[l] > 0 ? "tube" : "point"));
+        if (o->ellipsoid[l][0] > 0) {
+            json_object_set_new(jl, "axes", jm_json_darray(o->ellipsoid[l], 3));
+            json_object_set_new(jl, "rotation_z", json_real(o->yaw[l]));
+        }
         if (o->length[l] > 0) {
             double size[2] = {o->length[l], 0};
             json_object_set_new(jl, "size", jm_json_darray(size, 2));

@@ -1,7 +1,7 @@
 /* Synthetic captures with ground truth, in the layout of ../shared/dev-data: a procedurally
- * textured table top (with flat white patches as clutter), Blinn-Phong point and tube lights, a
- * handheld camera walking an arc, lights switching off, motion blur, noise and clipping.
- * Deterministic from a seed, whatever the number of threads. */
+ * textured table top (with flat white patches as clutter), Blinn-Phong point and tube lights or
+ * true ellipsoids (the model's own lights), a handheld camera walking an arc, lights switching
+ * off, motion blur, noise and clipping. Deterministic from a seed, whatever the thread count. */
 #ifndef JM_SYNTH_SCENE_H
 #define JM_SYNTH_SCENE_H
 
@@ -17,6 +17,10 @@ typedef struct {
     double intensity[JM_SYNTH_MAX_LIGHTS];
     double length[JM_SYNTH_MAX_LIGHTS]; /* 0: a point light; > 0: a tube this long (m), horizontal, its intensity spread over it, */
     double yaw[JM_SYNTH_MAX_LIGHTS];    /* along (cos yaw, sin yaw, 0), centred on light[] */
+    double ellipsoid[JM_SYNTH_MAX_LIGHTS][3]; /* > 0: the model's own light, an ellipsoid with these
+                                          semi-axes (x, y, z, turned by yaw about z) at light[]:
+                                          specular (radiance 1.5 ks) exactly where the mirrored ray
+                                          meets it, so the true masks are its predicted conics */
     int off_from[JM_SYNTH_MAX_LIGHTS], off_to[JM_SYNTH_MAX_LIGHTS]; /* 1-based frames, 0 = never off */
     double shininess, ks;
     double noise;      /* std-dev of pixel noise (0-255 levels) */

@@ -267,6 +267,26 @@ static void test_tube_light(void **s)
     jm_remove_tree(tmp);
 }
 
+/* The model's own light, a true ellipsoid (ground-truth cameras, fit on 1-21): its centre, and
+ * the held-out masks, which are exactly its conics. */
+static void test_ellipsoid_light(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.ellipsoid[0][0] = 0.08, o.ellipsoid[0][1] = 0.05, o.ellipsoid[0][2] = 0.04, o.yaw[0] = 0.4;
+    assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
+    json_t *r = evaluate(ws);
+    double err = jm_json_num(r, "lights.per_light.0.centre_error_m"), iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
+    print_message("ellipsoid light: centre error %.2f mm, predicted IoU median %.3f on %.0f frames not fitted, %.3f on fitted ones\n", 1000 * err,
+                  iou, jm_json_num(r, "lights.per_light.0.unfitted.frames"), jm_json_num(r, "lights.per_light.0.fit.iou_median"));
+    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
+    assert_true(err < 0.005);
+    assert_true(iou > 0.9);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
 /* A light switched off for frames 12-17 is OFF exactly there, and its masks are empty. */
 static void test_switch_off(void **s)
 {
@@ -481,6 +501,7 @@ int main(void)
         cmocka_unit_test(test_synthetic_gt_cameras),
         cmocka_unit_test(test_switch_off),
         cmocka_unit_test(test_tube_light),
+        cmocka_unit_test(test_ellipsoid_light),
         cmocka_unit_test(test_no_highlight),
         cmocka_unit_test(test_real_colmap),
     };

@@ -76,26 +76,30 @@ static void test_kill_resume_and_threads(void **s)
     assert_true(same_outputs(ref, one)); /* 1 and 2 threads */
     jm_rng r;
     jm_rng_seed(&r, 42);
-    int killed = 0;
-    for (int k = 0; k < 20; k++) {
+    /* 20 runs killed mid-way: a run that finishes before its kill (the machine's load moves the
+     * timing) does not count and is tried again with an earlier kill */
+    int killed = 0, tries = 0;
+    double span = T;
+    while (killed < 20 && tries < 80) {
         char ws[512];
-        snprintf(ws, sizeof ws, "%s/k%02d", tmp, k);
+        snprintf(ws, sizeof ws, "%s/k%02d", tmp, tries++);
         pid_t pid = start(ws, "2");
         struct timespec d = {0, 0};
-        double wait = T * jm_rng_uniform(&r);
+        double wait = span * jm_rng_uniform(&r);
         d.tv_sec = (time_t)wait, d.tv_nsec = (long)((wait - (double)d.tv_sec) * 1e9);
         nanosleep(&d, NULL);
         kill(pid, SIGKILL);
         int st;
         waitpid(pid, &st, 0);
-        killed += WIFSIGNALED(st);
+        if (WIFSIGNALED(st)) killed++;
+        else span *= 0.8;
         assert_int_equal(finish(start(ws, "2")), 0);
-        if (!same_outputs(ref, ws)) fail_msg("run %d killed after %.2f s of %.2f s: outputs differ", k, wait, T);
+        if (!same_outputs(ref, ws)) fail_msg("run %d killed after %.2f s of %.2f s: outputs differ", tries, wait, T);
         assert_true(no_temp_files(ws));
         jm_remove_tree(ws);
     }
-    print_message("%d of 20 runs were killed mid-way (uninterrupted run %.2f s); every resumed run matched\n", killed, T);
-    assert_true(killed >= 15);
+    print_message("%d runs killed mid-way in %d tries (uninterrupted run %.2f s); every resumed run matched\n", killed, tries, T);
+    assert_int_equal(killed, 20);
     jm_remove_tree(tmp);
 }
 
