@@ -107,8 +107,10 @@ static int ms_add_blobs(mstats *m, const jm_image *pred, unsigned char *const *g
     return JM_OK;
 }
 
-int jm_baseline_mask(const unsigned char *bgr, int width, int height, size_t stride, int threshold, int close_px, int min_area,
-                     unsigned char *mask)
+/* The single-image baseline: whiteness (min of B, G, R) >= threshold, a closing of close_px,
+ * components of at least min_area pixels; mask (width x height) gets 255 there. */
+static int baseline_mask(const unsigned char *bgr, int width, int height, size_t stride, int threshold, int close_px, int min_area,
+                         unsigned char *mask)
 {
     jm_image m = {width, height, 1, (size_t)width, mask};
     for (int y = 0; y < height; y++)
@@ -408,7 +410,7 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
         snprintf(p, sizeof p, "%s/images/%s", ws, name);
         if (!rc) rc = jm_image_read(p, 3, 0, &im);
         if (!rc && (im.width != W || im.height != H)) rc = jm_fail(JM_ERR_INPUT, "%s: not %dx%d", p, W, H);
-        if (!rc) rc = jm_baseline_mask(im.data, W, H, im.stride, BASELINE_T, BASELINE_CLOSE, BASELINE_MIN_AREA, base);
+        if (!rc) rc = baseline_mask(im.data, W, H, im.stride, BASELINE_T, BASELINE_CLOSE, BASELINE_MIN_AREA, base);
         jm_image_free(&im);
         if (!rc) {
             jm_image bim = {W, H, 1, (size_t)W, base};

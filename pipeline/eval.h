@@ -16,9 +16,4 @@ int jm_eval(const char *ws, const char *gt, json_t **out);
 /* The readable table of an evaluation. */
 void jm_eval_print(FILE *f, const json_t *r);
 
-/* The single-image baseline: whiteness (min of B, G, R) >= threshold, a closing of close_px,
- * components of at least min_area pixels. mask (width x height, caller-owned) gets 255 there. */
-int jm_baseline_mask(const unsigned char *bgr, int width, int height, size_t stride, int threshold, int close_px, int min_area,
-                     unsigned char *mask);
-
 #endif

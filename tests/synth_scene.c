@@ -131,21 +131,18 @@ static int light_on(const jm_synth_opts *o, int l, int frame1)
     return !(o->off_from[l] && frame1 >= o->off_from[l] && frame1 <= o->off_to[l]);
 }
 
-/* 8-bit sRGB of a linear value, rounded: code k from lin >= enc_t[k] (the decoded k - 0.5). */
+/* 8-bit sRGB of a linear value, rounded: code k from lin >= enc_t[k] (the decoded k - 0.5);
+ * enc_lut[i] is the code at lin = i / ENC_N, and a bin is narrower than one code, so one step
+ * corrects it. */
+#define ENC_N 65536
 static double enc_t[256];
+static unsigned char enc_lut[ENC_N + 1];
 static void encode_init(void)
 {
     for (int k = 1; k < 256; k++) {
         double v = (k - 0.5) / 255.0;
         enc_t[k] = v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
     }
-}
-
-/* enc_lut[i]: the code at lin = i / ENC_N; a bin is narrower than one code, so one step corrects it */
-#define ENC_N 65536
-static unsigned char enc_lut[ENC_N + 1];
-static void encode_lut_init(void)
-{
     int k = 0;
     for (int i = 0; i <= ENC_N; i++) {
         while (k < 255 && (double)i / ENC_N >= enc_t[k + 1]) k++;
@@ -283,7 +280,6 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
         patch[k][0] = rad * cos(a), patch[k][1] = rad * sin(a), patch[k][2] = 0.03 + 0.02 * jm_rng_uniform(&pr);
     }
     encode_init();
-    encode_lut_init();
     gauss_init(o->seed + 11);
     texture_t tex;
     if ((rc = texture_init(&tex, o->seed))) {

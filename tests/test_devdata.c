@@ -1,6 +1,6 @@
 /* The full pipeline, with real COLMAP, on the rendered development captures in
  * ../shared/dev-data (Blender Cycles, GGX). Skipped, with a message, when they are absent. */
-#include "testutil.h"
+#include "testeval.h"
 
 #include "io/cv.h"
 #include "io/exr.h"
@@ -27,18 +27,6 @@ static int run(const char *args)
     snprintf(cmd, sizeof cmd, "%s/jolimas %s -q > %s/log.txt 2>&1", JM_BINARY_DIR, args, tmp);
     int st = system(cmd);
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
-
-/* jolimas eval on the workspace: the JSON it writes. */
-static json_t *evaluate(const char *cap, const char *ws)
-{
-    char args[2048], p[1024];
-    json_t *r;
-    snprintf(p, sizeof p, "%s/eval.json", tmp);
-    snprintf(args, sizeof args, "eval %s %s -o %s", ws, cap, p);
-    assert_int_equal(run(args), 0);
-    assert_int_equal(jm_json_load(p, &r), 0);
-    return r;
 }
 
 static double num(const json_t *o, const char *path)
@@ -84,7 +72,7 @@ static void test_bulb_slate_holdout(void **s)
     const char *cap = DEV "/dev_bulb_slate";
     snprintf(args, sizeof args, "run %s/capture.mp4 -o %s --set quadrics.fit_frames=1-21 --set export.formats=colmap,nerfstudio,undistorted", cap, ws);
     assert_int_equal(run(args), 0);
-    json_t *r = evaluate(cap, ws);
+    json_t *r = jm_test_eval(tmp, ws, cap);
     check_poses_detection(cap, r);
     /* held-out frames 22-30: IoU with the true mask, coverage of radiance >= 1 */
     const json_t *l = light(r, 0);
@@ -140,7 +128,7 @@ static void test_pair_switch(void **s)
     const char *cap = DEV "/dev_pair_switch";
     snprintf(args, sizeof args, "run %s/images -o %s", cap, ws);
     assert_int_equal(run(args), 0);
-    json_t *r = evaluate(cap, ws);
+    json_t *r = jm_test_eval(tmp, ws, cap);
     check_poses_detection(cap, r);
     const json_t *b = light(r, 0), *t = light(r, 1); /* the bulb, switched off for frames 13-19; the 1 m tube */
     double eb = num(b, "centre_error_m"), et = num(t, "centre_error_m"), okb = num(b, "state_correct"), n = num(b, "state_frames");

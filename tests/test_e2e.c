@@ -1,6 +1,6 @@
 /* End to end on captures the tests render themselves: the real jolimas executable, its outputs
  * read back and checked against the generator's ground truth. */
-#include "testutil.h"
+#include "testeval.h"
 
 #include "io/cv.h"
 #include "io/exr.h"
@@ -36,18 +36,6 @@ static int render_and_run(const jm_synth_opts *o, int gt, const char *extra)
     if (gt) snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s %s", cap, cap, ws, extra);
     else snprintf(args, sizeof args, "run %s/images -o %s %s", cap, ws, extra);
     return run(args);
-}
-
-/* jolimas eval of workspace w against the capture's ground truth: the JSON it writes. */
-static json_t *evaluate(const char *w)
-{
-    char p[1024], cmd[2048];
-    json_t *r;
-    snprintf(p, sizeof p, "%s/eval.json", tmp);
-    snprintf(cmd, sizeof cmd, "eval %s %s -o %s", w, cap, p);
-    assert_int_equal(run(cmd), 0);
-    assert_int_equal(jm_json_load(p, &r), 0);
-    return r;
 }
 
 static void read_mask(const char *path, jm_image *m)
@@ -247,44 +235,42 @@ static void test_synthetic_gt_cameras(void **s)
     jm_remove_tree(tmp);
 }
 
-/* A 0.8 m tube light (ground-truth cameras, fit on 1-21): one light, near its centre, and its
- * predicted masks on the frames it was not fitted on. */
+/* One light of another kind, ground-truth cameras, fit on 1-21: it is found once, near its centre,
+ * and its predicted masks match on the frames it was not fitted on. */
+static void check_one_light(const jm_synth_opts *o, const char *what, double max_err, double min_iou)
+{
+    assert_int_equal(render_and_run(o, 1, "--set quadrics.fit_frames=1-21"), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap);
+    double err = jm_json_num(r, "lights.per_light.0.centre_error_m"), iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
+    print_message("%s: centre error %.2f mm, predicted IoU median %.3f on %.0f frames not fitted, %.3f on fitted ones "
+                  "(union: detected %.3f, baseline %.3f)\n",
+                  what, 1000 * err, iou, jm_json_num(r, "lights.per_light.0.unfitted.frames"), jm_json_num(r, "lights.per_light.0.fit.iou_median"),
+                  jm_json_num(r, "detect.iou_median"), jm_json_num(r, "baseline.iou_median"));
+    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
+    assert_true(err < max_err);
+    assert_true(iou > min_iou);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
+/* A 0.8 m tube light. */
 static void test_tube_light(void **s)
 {
     (void)s;
     jm_synth_opts o;
     jm_synth_opts_init(&o);
     o.length[0] = 0.8, o.yaw[0] = 0.3, o.intensity[0] = 8, o.shininess = 1500;
-    assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
-    json_t *r = evaluate(ws);
-    double err = jm_json_num(r, "lights.per_light.0.centre_error_m"), iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
-    print_message("tube: centre error %.1f mm, predicted IoU median %.3f on %.0f frames not fitted (detected %.3f, baseline %.3f)\n", 1000 * err, iou,
-                  jm_json_num(r, "lights.per_light.0.unfitted.frames"), jm_json_num(r, "detect.iou_median"), jm_json_num(r, "baseline.iou_median"));
-    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
-    assert_true(err < 0.03);
-    assert_true(iou > 0.7);
-    json_decref(r);
-    jm_remove_tree(tmp);
+    check_one_light(&o, "tube", 0.03, 0.7);
 }
 
-/* The model's own light, a true ellipsoid (ground-truth cameras, fit on 1-21): its centre, and
- * the held-out masks, which are exactly its conics. */
+/* The model's own light, a true ellipsoid: its held-out masks are exactly its conics. */
 static void test_ellipsoid_light(void **s)
 {
     (void)s;
     jm_synth_opts o;
     jm_synth_opts_init(&o);
     o.ellipsoid[0][0] = 0.08, o.ellipsoid[0][1] = 0.05, o.ellipsoid[0][2] = 0.04, o.yaw[0] = 0.4;
-    assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
-    json_t *r = evaluate(ws);
-    double err = jm_json_num(r, "lights.per_light.0.centre_error_m"), iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
-    print_message("ellipsoid light: centre error %.2f mm, predicted IoU median %.3f on %.0f frames not fitted, %.3f on fitted ones\n", 1000 * err,
-                  iou, jm_json_num(r, "lights.per_light.0.unfitted.frames"), jm_json_num(r, "lights.per_light.0.fit.iou_median"));
-    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
-    assert_true(err < 0.005);
-    assert_true(iou > 0.9);
-    json_decref(r);
-    jm_remove_tree(tmp);
+    check_one_light(&o, "ellipsoid", 0.005, 0.9);
 }
 
 /* A light switched off for frames 12-17 is OFF exactly there, and its masks are empty. */
@@ -407,7 +393,7 @@ static void test_real_colmap(void **s)
     jm_colmap_free(&mt);
     jm_colmap_free(&m);
     /* jolimas eval against the generator's ground truth */
-    json_t *r = evaluate(ws);
+    json_t *r = jm_test_eval(tmp, ws, cap);
     double worst = jm_json_num(r, "poses.centre_error_max_m"), err = jm_json_num(r, "lights.per_light.0.centre_error_m");
     print_message("COLMAP: worst camera centre error %.2f mm, rotation median %.3f deg; light centre error %.1f mm; "
                   "predicted IoU median %.3f (detected %.3f, threshold baseline %.3f)\n",
@@ -468,7 +454,7 @@ static void test_real_colmap(void **s)
     snprintf(out, sizeof out, "%s/out", tmp);
     snprintf(cmd, sizeof cmd, "predict --model %s %s -o %s", ws, newdir, out);
     assert_int_equal(run(cmd), 0);
-    r = evaluate(out);
+    r = jm_test_eval(tmp, out, cap);
     double piou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
     print_message("predict on 4 new frames: %.0f/4 registered, camera centre error max %.2f mm, light centre error %.1f mm, "
                   "predicted IoU median %.3f, state %.0f/4\n",
