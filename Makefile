@@ -52,6 +52,7 @@ fuzz: deps
 bench: build
 	@$(BUILD)/bench_detect
 	@$(BUILD)/bench_quadrics
+	@$(BUILD)/bench_synth
 	@$(BUILD)/bench_pipeline
 
 clean:

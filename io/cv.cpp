@@ -45,27 +45,6 @@ static int from_mat(const cv::Mat &m, jm_image *out)
 
 extern "C" {
 
-int jm_image_alloc(jm_image *img, int width, int height, int channels)
-{
-    memset(img, 0, sizeof *img);
-    if (width <= 0 || height <= 0 || (channels != 1 && channels != 3))
-        return jm_fail(JM_ERR_INTERNAL, "bad image size %dx%dx%d", width, height, channels);
-    img->stride = (size_t)width * (size_t)channels;
-    img->data = (unsigned char *)calloc((size_t)height, img->stride);
-    if (!img->data) return jm_fail(JM_ERR_NOMEM, "out of memory for a %dx%d image", width, height);
-    img->width = width;
-    img->height = height;
-    img->channels = channels;
-    return JM_OK;
-}
-
-void jm_image_free(jm_image *img)
-{
-    if (!img) return;
-    free(img->data);
-    memset(img, 0, sizeof *img);
-}
-
 void jm_cv_set_threads(int n) { cv::setNumThreads(n); }
 
 void jm_cv_quiet(void)
@@ -176,14 +155,16 @@ int jm_image_read(const char *path, int channels, int max_dim, jm_image *out)
 
 int jm_image_write(const char *path, const jm_image *img)
 {
+    const char *dot = strrchr(path, '.');
+    if (!dot || (strcmp(dot, ".jpg") && strcmp(dot, ".jpeg"))) {
+        jm_atomic a;
+        int rc = jm_atomic_open(&a, path);
+        if (!rc && (rc = jm_png_write(a.f, path, img, 1))) jm_atomic_abort(&a);
+        return rc ? rc : jm_atomic_commit(&a);
+    }
     GUARD(path, {
-        const char *dot = strrchr(path, '.');
-        std::string ext = dot ? dot : ".png";
-        std::vector<int> params;
-        if (ext == ".jpg" || ext == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, 90};
-        else params = {cv::IMWRITE_PNG_COMPRESSION, 1};
         std::vector<uchar> buf;
-        if (!cv::imencode(ext, wrap(img), buf, params))
+        if (!cv::imencode(dot, wrap(img), buf, {cv::IMWRITE_JPEG_QUALITY, 90}))
             return jm_fail(JM_ERR_IO, "%s: cannot encode image", path);
         return jm_write_file_atomic(path, buf.data(), buf.size());
     })

@@ -3,23 +3,13 @@
 #ifndef JM_CV_H
 #define JM_CV_H
 
+#include "image.h"
+
 #include <stddef.h>
 
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-/* An 8-bit image, BGR (3 channels) or grey (1), rows `stride` bytes apart. `data` is malloc'ed
- * by whoever created the image and released with jm_image_free. */
-typedef struct {
-    int width, height, channels;
-    size_t stride;
-    unsigned char *data;
-} jm_image;
-
-/* Allocates a zeroed image (stride = width*channels). */
-int jm_image_alloc(jm_image *img, int width, int height, int channels);
-void jm_image_free(jm_image *img);
 
 /* Reads an image file ignoring EXIF orientation (as COLMAP does); channels 1 or 3. Images larger
  * than max_dim in either direction are rejected before decoding (0 = no limit). */
@@ -28,7 +18,8 @@ int jm_image_read(const char *path, int channels, int max_dim, jm_image *out);
 /* Width and height from the file header without decoding the pixels. */
 int jm_image_size(const char *path, int *width, int *height);
 
-/* Writes PNG (or JPEG for .jpg) atomically (encoded in memory, temp file, rename). */
+/* Writes JPEG for a .jpg or .jpeg path, otherwise PNG (jm_png_write, zlib level 1), atomically
+ * (temp file, rename). */
 int jm_image_write(const char *path, const jm_image *img);
 
 /* Video decoding through the FFMPEG backend. Frames come out upright (rotation metadata applied). */

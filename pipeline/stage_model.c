@@ -428,8 +428,9 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
 /* A light is dropped when it predicts the same highlights as a better-supported light (mean conic
  * IoU above 0.5 over the frames where both are in view): one light found twice, e.g. from the two
  * halves of a split blob. (A flat quadric is no reason: a tube light gives one.) */
-static void drop_bad_lights(const jm_scene *s, light_t *L, int nl)
+static int drop_bad_lights(const jm_scene *s, light_t *L, int nl)
 {
+    int dropped = 0;
     for (int a = 0; a < nl; a++)
         for (int b = a + 1; b < nl; b++) {
             if (!L[a].ok || !L[b].ok) continue;
@@ -448,8 +449,45 @@ static void drop_bad_lights(const jm_scene *s, light_t *L, int nl)
             int worse = L[a].nfit > L[b].nfit || (L[a].nfit == L[b].nfit && L[a].rms_refined <= L[b].rms_refined) ? b : a;
             jm_warn("quadrics: track %d predicts the highlights of track %d (mean IoU %.2f over %d frames): dropped", worse, worse == a ? b : a,
                     sum / n, n);
-            L[worse].ok = 0;
+            L[worse].ok = 0, dropped++;
         }
+    return dropped;
+}
+
+/* Associates detections with the lights and refits them twice, then refines each. */
+static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsigned char *allowed)
+{
+    int rc = JM_OK;
+    for (int pass = 0; pass < 2 && !rc; pass++) {
+        if ((rc = associate(ctx, s, L, nl, allowed))) break;
+        for (int l = 0; l < nl; l++) {
+            if (!L[l].ok) continue;
+            double keep[16];
+            memcpy(keep, L[l].Q, sizeof keep);
+            if (fit_linear(s, &L[l]) && refine_views(s, &L[l], &ctx->cfg, keep, L[l].Q)) {
+                jm_debug("quadrics: track %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
+                memcpy(L[l].Q, keep, sizeof keep);
+            }
+        }
+    }
+    for (int l = 0; l < nl && !rc; l++) {
+        if (!L[l].ok) continue;
+        memcpy(L[l].Q_linear, L[l].Q, sizeof L[l].Q);
+        L[l].rms_linear = sampson_rms(s, &L[l], L[l].Q);
+        L[l].rms_refined = L[l].rms_linear;
+        if (!ctx->cfg.quadrics.refine) continue;
+        double Qr[16];
+        if (refine_views(s, &L[l], &ctx->cfg, L[l].Q, Qr) == JM_OK) {
+            double r1 = sampson_rms(s, &L[l], Qr);
+            if (r1 <= L[l].rms_linear) {
+                memcpy(L[l].Q, Qr, sizeof Qr);
+                L[l].rms_refined = r1;
+            }
+        } else {
+            jm_warn("quadrics: track %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
+        }
+    }
+    return rc;
 }
 
 int jm_stage_quadrics(jm_ctx *ctx)
@@ -497,39 +535,11 @@ int jm_stage_quadrics(jm_ctx *ctx)
                     L[l].ok ? "; refined from a sphere at the rays' meeting point instead" : "");
         }
     }
-    /* associate, refit, twice */
-    for (int pass = 0; pass < 2 && !rc; pass++) {
-        if ((rc = associate(ctx, &s, L, nl, allowed))) break;
-        for (int l = 0; l < nl; l++) {
-            if (!L[l].ok) continue;
-            double keep[16];
-            memcpy(keep, L[l].Q, sizeof keep);
-            if (fit_linear(&s, &L[l]) && refine_views(&s, &L[l], &ctx->cfg, keep, L[l].Q)) {
-                jm_debug("quadrics: track %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
-                memcpy(L[l].Q, keep, sizeof keep);
-            }
-        }
-    }
+    /* all once more when a duplicate light is dropped, so the survivor gets the detections the
+     * duplicate had taken */
+    for (int round = 0; round < 2 && !rc; round++)
+        if ((rc = fit_lights(ctx, &s, L, nl, allowed)) || !drop_bad_lights(&s, L, nl)) break;
     if (rc) goto out;
-    for (int l = 0; l < nl; l++) {
-        if (!L[l].ok) continue;
-        memcpy(L[l].Q_linear, L[l].Q, sizeof L[l].Q);
-        L[l].rms_linear = sampson_rms(&s, &L[l], L[l].Q);
-        L[l].rms_refined = L[l].rms_linear;
-        if (ctx->cfg.quadrics.refine) {
-            double Qr[16];
-            if (refine_views(&s, &L[l], &ctx->cfg, L[l].Q, Qr) == JM_OK) {
-                double r1 = sampson_rms(&s, &L[l], Qr);
-                if (r1 <= L[l].rms_linear) {
-                    memcpy(L[l].Q, Qr, sizeof Qr);
-                    L[l].rms_refined = r1;
-                }
-            } else {
-                jm_warn("quadrics: track %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
-            }
-        }
-    }
-    drop_bad_lights(&s, L, nl);
     rc = write_lights(ctx, &s, L, nl);
 out:
     for (int l = 0; L && l < nl; l++) free(L[l].fit), free(L[l].state);

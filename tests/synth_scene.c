@@ -1,12 +1,13 @@
 #include "synth_scene.h"
 
-#include "io/cv.h"
 #include "io/fs.h"
+#include "io/image.h"
 #include "io/json.h"
 #include "pipeline/rng.h"
 #include "pipeline/status.h"
 #include "sfm/colmap_model.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -31,74 +32,134 @@ void jm_synth_opts_init(jm_synth_opts *o)
     o->seed = 1;
 }
 
-static double hash2(int x, int y, uint64_t seed)
+static uint64_t hash64(int x, int y, uint64_t seed)
 {
     uint64_t h = (uint64_t)(uint32_t)x * 0x9E3779B97F4A7C15ull ^ (uint64_t)(uint32_t)y * 0xC2B2AE3D27D4EB4Full ^ seed;
     h ^= h >> 33, h *= 0xff51afd7ed558ccdull, h ^= h >> 33, h *= 0xc4ceb9fe1a85ec53ull, h ^= h >> 33;
-    return (double)(h >> 11) / 9007199254740992.0;
+    return h;
 }
 
-/* Value noise over a lattice whose values are tabulated once per render (the same values as
- * hashing each lattice point): one table per octave, covering the table top. */
-typedef struct {
-    double f;     /* frequency (lattice points per metre) */
-    int x0, n;    /* lattice indices x0 .. x0 + n - 1 in both axes */
-    double *v;
-} lattice_t;
+static double hash2(int x, int y, uint64_t seed)
+{
+    return (double)(hash64(x, y, seed) >> 11) / 9007199254740992.0;
+}
 
-#define NOCT 6 /* five octaves of granite and one of speckle */
+/* The table top's grey level: five octaves of value noise (smoothstep-interpolated lattices of
+ * hashed values, "granite") plus a speckle octave, tabulated once per render every TEX_STEP over
+ * the whole table; pixels sample the table bilinearly. Each lattice is interpolated separably, so a
+ * texel costs two loads and a multiply-add per octave. */
+#define TEX_N 1601 /* texels per side: TEX_STEP = 2 mm */
+#define TEX_STEP (2 * TABLE / (TEX_N - 1))
+#define NOCT 6     /* five octaves of granite and one of speckle */
+
 typedef struct {
-    lattice_t oct[NOCT];
+    uint16_t *v; /* TEX_N x TEX_N grey levels in 1/65535 (a small table caches well), row y, column x,
+                    texel (i, j) at (-TABLE + i TEX_STEP, -TABLE + j TEX_STEP) */
 } texture_t;
 
-static int lattice_init(lattice_t *l, double f, uint64_t seed)
+/* One lattice axis: for every texel coordinate, its cell and smoothstep weight. */
+typedef struct {
+    int x0, n; /* lattice indices x0 .. x0 + n - 1 */
+    int *cell;
+    double *w;
+} axis_t;
+
+static int axis_init(axis_t *a, double f)
 {
-    l->f = f;
-    l->x0 = (int)floor(-TABLE * f) - 1;
-    l->n = (int)ceil(TABLE * f) - l->x0 + 3;
-    l->v = malloc(sizeof(double) * (size_t)l->n * (size_t)l->n);
-    if (!l->v) return jm_fail(JM_ERR_NOMEM, "synth: out of memory");
-    for (int j = 0; j < l->n; j++)
-        for (int i = 0; i < l->n; i++) l->v[(size_t)j * l->n + i] = hash2(l->x0 + i, l->x0 + j, seed);
+    a->x0 = (int)floor(-TABLE * f) - 1;
+    a->n = (int)ceil(TABLE * f) - a->x0 + 3;
+    a->cell = malloc(sizeof(int) * TEX_N);
+    a->w = malloc(sizeof(double) * TEX_N);
+    if (!a->cell || !a->w) return jm_fail(JM_ERR_NOMEM, "synth: out of memory");
+    for (int i = 0; i < TEX_N; i++) {
+        double u = (-TABLE + i * TEX_STEP) * f;
+        int c = (int)floor(u);
+        double t = u - c;
+        a->cell[i] = c - a->x0, a->w[i] = t * t * (3 - 2 * t);
+    }
     return JM_OK;
 }
 
 static int texture_init(texture_t *t, uint64_t seed)
 {
-    memset(t, 0, sizeof *t);
-    double f = 12;
+    axis_t ax[NOCT] = {{0}};
+    double *lat[NOCT] = {0};
+    double freq[NOCT], amp[NOCT];
     int rc = JM_OK;
-    for (int k = 0; k < 5 && !rc; k++, f *= 2.1) rc = lattice_init(&t->oct[k], f, seed + (uint64_t)k);
-    if (!rc) rc = lattice_init(&t->oct[5], 40, seed + 99);
+    t->v = malloc(sizeof(uint16_t) * TEX_N * TEX_N);
+    if (!t->v) rc = jm_fail(JM_ERR_NOMEM, "synth: out of memory");
+    for (int k = 0; k < NOCT; k++) freq[k] = k < 5 ? 12 * pow(2.1, k) : 40, amp[k] = 0.5 * pow(0.55, k);
+    for (int k = 0; k < NOCT && !rc; k++) {
+        uint64_t s = k < 5 ? seed + (uint64_t)k : seed + 99;
+        if ((rc = axis_init(&ax[k], freq[k]))) break;
+        int n = ax[k].n;
+        if (!(lat[k] = malloc(sizeof(double) * (size_t)n * n))) {
+            rc = jm_fail(JM_ERR_NOMEM, "synth: out of memory");
+            break;
+        }
+        for (int j = 0; j < n; j++)
+            for (int i = 0; i < n; i++) lat[k][(size_t)j * n + i] = hash2(ax[k].x0 + i, ax[k].x0 + j, s);
+    }
+    int nmax = 0;
+    for (int k = 0; k < NOCT && !rc; k++) nmax = ax[k].n > nmax ? ax[k].n : nmax;
+    if (!rc) {
+#pragma omp parallel
+        {
+            double *col = malloc(sizeof(double) * (size_t)nmax), *row = malloc(sizeof(double) * TEX_N);
+#pragma omp for schedule(static)
+            for (int j = 0; j < TEX_N; j++) {
+                if (!col || !row) continue;
+                for (int i = 0; i < TEX_N; i++) row[i] = 0;
+                for (int k = 0; k < NOCT; k++) {
+                    /* the lattice rows around texel row j, blended: then one lerp per texel */
+                    const axis_t *a = &ax[k];
+                    const double *r0 = lat[k] + (size_t)a->cell[j] * a->n, *r1 = r0 + a->n, fy = a->w[j];
+                    for (int c = 0; c < a->n; c++) col[c] = r0[c] + (r1[c] - r0[c]) * fy;
+                    if (k < 5)
+                        for (int i = 0; i < TEX_N; i++) {
+                            const double *p = col + a->cell[i];
+                            row[i] += amp[k] * (p[0] + (p[1] - p[0]) * a->w[i]);
+                        }
+                    else
+                        for (int i = 0; i < TEX_N; i++) {
+                            const double *p = col + a->cell[i];
+                            row[i] = 0.06 + 0.22 * row[i] + (p[0] + (p[1] - p[0]) * a->w[i] > 0.8 ? 0.12 : 0);
+                        }
+                }
+                for (int i = 0; i < TEX_N; i++) t->v[(size_t)j * TEX_N + i] = (uint16_t)(65535 * fmin(1, row[i]) + 0.5);
+            }
+            if (!col || !row)
+#pragma omp critical
+                rc = jm_fail(JM_ERR_NOMEM, "synth: out of memory");
+            free(col), free(row);
+        }
+    }
+    for (int k = 0; k < NOCT; k++) free(ax[k].cell), free(ax[k].w), free(lat[k]);
     return rc;
 }
 
 static void texture_free(texture_t *t)
 {
-    for (int k = 0; k < NOCT; k++) free(t->oct[k].v);
+    free(t->v);
 }
 
-static double vnoise(const lattice_t *l, double x, double y)
-{
-    x *= l->f, y *= l->f;
-    int xi = (int)floor(x), yi = (int)floor(y);
-    double fx = x - xi, fy = y - yi;
-    fx = fx * fx * (3 - 2 * fx), fy = fy * fy * (3 - 2 * fy);
-    const double *r = l->v + (size_t)(yi - l->x0) * l->n + (xi - l->x0);
-    double a = r[0], b = r[1], c = r[l->n], d = r[l->n + 1];
-    return a + (b - a) * fx + (c - a) * fy + (a - b - c + d) * fx * fy;
-}
-
-/* Diffuse albedo of the table at (x, y): a granite-like multi-octave pattern, linear RGB. */
+/* Diffuse albedo of the table at (x, y), linear RGB: the tabulated grey level, or a white patch. */
 static void albedo(const jm_synth_opts *o, const texture_t *t, double x, double y, const double (*patch)[3], double rgb[3])
 {
-    double v = 0, amp = 0.5;
-    for (int k = 0; k < 5; k++, amp *= 0.55) v += amp * vnoise(&t->oct[k], x, y);
-    double w = vnoise(&t->oct[5], x, y);
-    double base = 0.06 + 0.22 * v + (w > 0.8 ? 0.12 : 0);
-    rgb[0] = base * 1.05, rgb[1] = base, rgb[2] = base * 0.92;
     for (int p = 0; p < o->white_patches; p++)
-        if (fabs(x - patch[p][0]) < patch[p][2] && fabs(y - patch[p][1]) < patch[p][2]) rgb[0] = rgb[1] = rgb[2] = 0.85;
+        if (fabs(x - patch[p][0]) < patch[p][2] && fabs(y - patch[p][1]) < patch[p][2]) {
+            rgb[0] = rgb[1] = rgb[2] = 0.85;
+            return;
+        }
+    const double inv = 1 / TEX_STEP;
+    double u = (x + TABLE) * inv, v = (y + TABLE) * inv;
+    int i = (int)u, j = (int)v;
+    i = i < 0 ? 0 : i > TEX_N - 2 ? TEX_N - 2 : i, j = j < 0 ? 0 : j > TEX_N - 2 ? TEX_N - 2 : j;
+    double fx = u - i, fy = v - j;
+    const uint16_t *r = t->v + (size_t)j * TEX_N + i;
+    double top = r[0] + ((double)r[1] - r[0]) * fx, bot = r[TEX_N] + ((double)r[TEX_N + 1] - r[TEX_N]) * fx;
+    double base = (top + (bot - top) * fy) * (1 / 65535.0);
+    rgb[0] = base * 1.05, rgb[1] = base, rgb[2] = base * 0.92;
 }
 
 void jm_synth_pose(const jm_synth_opts *o, int i, double R[9], double t[3])
@@ -131,58 +192,98 @@ static int light_on(const jm_synth_opts *o, int l, int frame1)
     return !(o->off_from[l] && frame1 >= o->off_from[l] && frame1 <= o->off_to[l]);
 }
 
-/* 8-bit sRGB of a linear value, rounded: code k from lin >= enc_t[k] (the decoded k - 0.5);
- * enc_lut[i] is the code at lin = i / ENC_N, and a bin is narrower than one code, so one step
- * corrects it. */
-#define ENC_N 65536
-static double enc_t[256];
+/* 8-bit sRGB of a linear value, from a table of the codes of 0, 1 / ENC_N, ..., 1 (exactly
+ * rounded there; a value within half a table step of a code boundary may come out one code off,
+ * which the pixel noise swamps). */
+#define ENC_N 16384
 static unsigned char enc_lut[ENC_N + 1];
 static void encode_init(void)
 {
-    for (int k = 1; k < 256; k++) {
-        double v = (k - 0.5) / 255.0;
-        enc_t[k] = v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
-    }
-    int k = 0;
     for (int i = 0; i <= ENC_N; i++) {
-        while (k < 255 && (double)i / ENC_N >= enc_t[k + 1]) k++;
-        enc_lut[i] = (unsigned char)k;
+        double lin = (double)i / ENC_N, v = lin <= 0.0031308 ? 12.92 * lin : 1.055 * pow(lin, 1 / 2.4) - 0.055;
+        enc_lut[i] = (unsigned char)(255 * v + 0.5);
     }
 }
 
 static int encode(double lin)
 {
-    if (!(lin > 0)) return 0;
-    if (lin >= 1) return 255;
-    int k = enc_lut[(int)(lin * ENC_N)];
-    return k < 255 && lin >= enc_t[k + 1] ? k + 1 : k;
+    lin = lin > 0 ? lin : 0;
+    lin = lin < 1 ? lin : 1;
+    return enc_lut[(int)(lin * ENC_N + 0.5)];
 }
 
 /* Pixel noise: a fixed table of standard normal samples, picked by a hash of frame, pixel and
  * channel, so rows can be rendered in any order (and in parallel) with the same result. */
-#define NGAUSS 65536
-static double gauss[NGAUSS];
-static void gauss_init(uint64_t seed)
+#define NGAUSS 4096
+static int gauss[NGAUSS]; /* noise in whole codes: round(code + noise) = code + round(noise) */
+static void gauss_init(uint64_t seed, double sigma)
 {
     jm_rng r;
     jm_rng_seed(&r, seed);
-    for (int i = 0; i < NGAUSS; i++) gauss[i] = jm_rng_normal(&r);
+    for (int i = 0; i < NGAUSS; i++) gauss[i] = (int)floor(sigma * jm_rng_normal(&r) + 0.5);
 }
 
+/* The Blinn-Phong lobe (n.h)^shininess as a function of c2 = (n.h)^2, tabulated where it is at
+ * least 1e-9 of its peak (c2 >= min; below, it is not evaluated). Linear interpolation between
+ * LOBE_N + 1 values is within 1e-5 of it, relative, for any shininess. */
+#define LOBE_N 8192
+typedef struct {
+    double min, scale, v[LOBE_N + 2];
+} lobe_t;
+
+static void lobe_init(lobe_t *l, double shininess)
+{
+    l->min = exp(2 * log(1e-9) / (shininess > 1 ? shininess : 1));
+    l->scale = LOBE_N / (1 - l->min);
+    for (int i = 0; i <= LOBE_N; i++) l->v[i] = pow(l->min + i / l->scale, shininess / 2);
+    l->v[LOBE_N + 1] = l->v[LOBE_N];
+}
+
+static double lobe_eval(const lobe_t *l, double c2)
+{
+    double u = (c2 - l->min) * l->scale;
+    int i = (int)u;
+    if (i >= LOBE_N) return l->v[LOBE_N];
+    return l->v[i] + (l->v[i + 1] - l->v[i]) * (u - i);
+}
+
+/* A light as frame f sees it: its points (one, or TUBE_SAMPLES along a tube) and the intensity
+ * of each; its yaw for an ellipsoid. */
+typedef struct {
+    int on, ns;
+    double p[TUBE_SAMPLES][3], e, cy, sy, inv_axes[3];
+} light_t;
+
 /* Frame f into img and the lights' masks (zeroed first). */
-static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, const double (*patch)[3], double lobe_min, jm_image *img,
+static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, const double (*patch)[3], const lobe_t *lobe, jm_image *img,
                          jm_image *mask)
 {
     const int W = o->width, H = o->height;
     double R[9], t[3], C[3];
     jm_synth_pose(o, f, R, t);
     for (int j = 0; j < 3; j++) C[j] = -(R[j] * t[0] + R[3 + j] * t[1] + R[6 + j] * t[2]);
-    for (int l = 0; l < o->nlights; l++) memset(mask[l].data, 0, (size_t)W * H);
+    /* the ray through the centre of pixel (x, y) is d0 + x dx + y dy, in world coordinates */
+    double d0[3], dx[3], dy[3];
+    for (int j = 0; j < 3; j++) {
+        dx[j] = R[j] / o->focal, dy[j] = R[3 + j] / o->focal;
+        d0[j] = (0.5 - W / 2.0) * dx[j] + (0.5 - H / 2.0) * dy[j] + R[6 + j];
+    }
+    light_t lt[JM_SYNTH_MAX_LIGHTS];
+    for (int l = 0; l < o->nlights; l++) {
+        light_t *q = &lt[l];
+        q->on = light_on(o, l, f + 1), q->ns = o->length[l] > 0 ? TUBE_SAMPLES : 1;
+        q->cy = cos(o->yaw[l]), q->sy = sin(o->yaw[l]), q->e = o->intensity[l] / q->ns;
+        for (int j = 0; j < 3; j++) q->inv_axes[j] = o->ellipsoid[l][j] > 0 ? 1 / o->ellipsoid[l][j] : 0;
+        for (int k = 0; k < q->ns; k++) {
+            double off = q->ns > 1 ? o->length[l] * ((k + 0.5) / q->ns - 0.5) : 0;
+            q->p[k][0] = o->light[l][0] + off * q->cy, q->p[k][1] = o->light[l][1] + off * q->sy, q->p[k][2] = o->light[l][2];
+        }
+        memset(mask[l].data, 0, (size_t)W * H);
+    }
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
-            /* ray through the pixel centre, in world coordinates */
-            double dc[3] = {(x + 0.5 - W / 2.0) / o->focal, (y + 0.5 - H / 2.0) / o->focal, 1}, d[3];
-            for (int j = 0; j < 3; j++) d[j] = R[j] * dc[0] + R[3 + j] * dc[1] + R[6 + j] * dc[2];
+            double d[3];
+            for (int j = 0; j < 3; j++) d[j] = d0[j] + x * dx[j] + y * dy[j];
             double lin[3] = {0.35, 0.37, 0.40}; /* background wall */
             if (d[2] < 0) {
                 double s = -C[2] / d[2], X[3] = {C[0] + s * d[0], C[1] + s * d[1], 0};
@@ -190,18 +291,18 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
                     double a[3];
                     albedo(o, tex, X[0], X[1], patch, a);
                     double diff = 0.25, spec_total = 0;
-                    double v[3] = {C[0] - X[0], C[1] - X[1], C[2] - X[2]}, vn = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-                    for (int j = 0; j < 3; j++) v[j] /= vn;
+                    /* towards the camera: X - C is along d */
+                    double idn = -1 / sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]), v[3] = {d[0] * idn, d[1] * idn, d[2] * idn};
                     for (int l = 0; l < o->nlights; l++) {
-                        if (!light_on(o, l, f + 1)) continue;
+                        const light_t *q = &lt[l];
+                        if (!q->on) continue;
                         if (o->ellipsoid[l][0] > 0) {
                             /* the model itself: specular where the mirrored ray meets the ellipsoid */
-                            double cy = cos(o->yaw[l]), sy = sin(o->yaw[l]);
+                            double cy = q->cy, sy = q->sy;
+                            const double *ia = q->inv_axes;
                             double pw[3] = {X[0] - o->light[l][0], X[1] - o->light[l][1], X[2] - o->light[l][2]}, rw[3] = {-v[0], -v[1], v[2]};
-                            double p2[3] = {(cy * pw[0] + sy * pw[1]) / o->ellipsoid[l][0], (-sy * pw[0] + cy * pw[1]) / o->ellipsoid[l][1],
-                                            pw[2] / o->ellipsoid[l][2]};
-                            double r2[3] = {(cy * rw[0] + sy * rw[1]) / o->ellipsoid[l][0], (-sy * rw[0] + cy * rw[1]) / o->ellipsoid[l][1],
-                                            rw[2] / o->ellipsoid[l][2]};
+                            double p2[3] = {(cy * pw[0] + sy * pw[1]) * ia[0], (-sy * pw[0] + cy * pw[1]) * ia[1], pw[2] * ia[2]};
+                            double r2[3] = {(cy * rw[0] + sy * rw[1]) * ia[0], (-sy * rw[0] + cy * rw[1]) * ia[1], rw[2] * ia[2]};
                             double qa = r2[0] * r2[0] + r2[1] * r2[1] + r2[2] * r2[2], qb = p2[0] * r2[0] + p2[1] * r2[1] + p2[2] * r2[2];
                             double qc = p2[0] * p2[0] + p2[1] * p2[1] + p2[2] * p2[2] - 1, disc = qb * qb - qa * qc;
                             double Lv[3] = {-pw[0], -pw[1], -pw[2]}, d2 = Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2];
@@ -217,19 +318,15 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
                             }
                             continue;
                         }
-                        /* a point light, or a tube as TUBE_SAMPLES points along its length */
-                        int ns = o->length[l] > 0 ? TUBE_SAMPLES : 1;
-                        double spec = 0, ax = cos(o->yaw[l]), ay = sin(o->yaw[l]);
-                        for (int k = 0; k < ns; k++) {
-                            double off = ns > 1 ? o->length[l] * ((k + 0.5) / ns - 0.5) : 0;
-                            double Lv[3] = {o->light[l][0] + off * ax - X[0], o->light[l][1] + off * ay - X[1], o->light[l][2] - X[2]};
-                            double d2 = Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2], ln = sqrt(d2);
-                            for (int j = 0; j < 3; j++) Lv[j] /= ln;
-                            double E = o->intensity[l] / d2 / ns;
-                            diff += 0.35 * E * Lv[2];
-                            double h[3] = {Lv[0] + v[0], Lv[1] + v[1], Lv[2] + v[2]}, hn = sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
-                            double c = h[2] / hn;
-                            spec += c > lobe_min ? o->ks * E * pow(c, o->shininess) : 0;
+                        /* Blinn-Phong from each of the light's points: (n.h)^shininess, h the half vector */
+                        double spec = 0;
+                        for (int k = 0; k < q->ns; k++) {
+                            double Lv[3] = {q->p[k][0] - X[0], q->p[k][1] - X[1], q->p[k][2]};
+                            double il = 1 / sqrt(Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2]), E = q->e * il * il;
+                            diff += 0.35 * E * Lv[2] * il;
+                            double h[3] = {Lv[0] * il + v[0], Lv[1] * il + v[1], Lv[2] * il + v[2]};
+                            double hz2 = h[2] * h[2], hh = h[0] * h[0] + h[1] * h[1] + hz2;
+                            if (hz2 > lobe->min * hh) spec += o->ks * E * lobe_eval(lobe, hz2 / hh);
                         }
                         spec_total += spec;
                         if (spec >= 0.5) mask[l].data[(size_t)y * W + x] = 255;
@@ -238,10 +335,10 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
                 }
             }
             unsigned char *px = img->data + (size_t)y * img->stride + 3 * (size_t)x;
+            uint64_t hn = hash64(x, y + H * f, o->seed + 11); /* three picks of the noise table */
             for (int j = 0; j < 3; j++) {
-                int gi = (int)(hash2(x + W * j, y + H * f, o->seed + 11) * NGAUSS); /* hash2 is in [0, 1) */
-                double v8 = encode(lin[2 - j]) + o->noise * gauss[gi];
-                px[j] = (unsigned char)(v8 < 0 ? 0 : v8 > 255 ? 255 : v8 + 0.5);
+                int v8 = encode(lin[2 - j]) + gauss[(hn >> (16 * j)) & (NGAUSS - 1)];
+                px[j] = (unsigned char)(v8 < 0 ? 0 : v8 > 255 ? 255 : v8);
             }
         }
     /* motion blur: a horizontal box of blur_px pixels over the frame (the masks stay sharp) */
@@ -263,6 +360,17 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
     }
 }
 
+/* Fixtures need no temp file or fsync; frames are stored uncompressed (the fastest PNG, 0.9 MB
+ * at 640x480), masks compressed (mostly zeros). */
+static int write_png(const char *path, const jm_image *img, int level)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f) return jm_fail(JM_ERR_IO, "%s: cannot create: %s", path, strerror(errno));
+    int rc = jm_png_write(f, path, img, level);
+    if (fclose(f) && !rc) rc = jm_fail(JM_ERR_IO, "%s: cannot write: %s", path, strerror(errno));
+    return rc;
+}
+
 int jm_synth_render(const jm_synth_opts *o, const char *dir)
 {
     char p[4096];
@@ -280,14 +388,18 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
         patch[k][0] = rad * cos(a), patch[k][1] = rad * sin(a), patch[k][2] = 0.03 + 0.02 * jm_rng_uniform(&pr);
     }
     encode_init();
-    gauss_init(o->seed + 11);
+    gauss_init(o->seed + 11, o->noise);
     texture_t tex;
     if ((rc = texture_init(&tex, o->seed))) {
         texture_free(&tex);
         return rc;
     }
-    /* Blinn-Phong lobes below 1e-9 of their peak are not evaluated */
-    const double lobe_min = exp(log(1e-9) / (o->shininess > 1 ? o->shininess : 1));
+    lobe_t *lobe = malloc(sizeof *lobe);
+    if (!lobe) {
+        texture_free(&tex);
+        return jm_fail(JM_ERR_NOMEM, "synth: out of memory");
+    }
+    lobe_init(lobe, o->shininess);
     /* frames in parallel, each thread with its own buffers; every file depends on its frame only */
     char err[1024] = "";
 #pragma omp parallel
@@ -300,13 +412,13 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
             char fp[4200];
             int frc = trc;
             if (!frc) {
-                render_frame(o, &tex, f, (const double(*)[3])patch, lobe_min, &img, mask);
+                render_frame(o, &tex, f, (const double(*)[3])patch, lobe, &img, mask);
                 snprintf(fp, sizeof fp, "%s/images/frame_%04d.png", dir, f + 1);
-                frc = jm_image_write(fp, &img);
+                frc = write_png(fp, &img, 0);
             }
             for (int l = 0; l < o->nlights && !frc; l++) {
                 snprintf(fp, sizeof fp, "%s/gt/mask_L%d_%04d.png", dir, l, f + 1);
-                frc = jm_image_write(fp, &mask[l]);
+                frc = write_png(fp, &mask[l], 1);
             }
             if (frc)
 #pragma omp critical
@@ -318,6 +430,7 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
         for (int l = 0; l < o->nlights; l++) jm_image_free(&mask[l]);
     }
     texture_free(&tex);
+    free(lobe);
     if (rc) return jm_fail(rc, "%s", err);
     jm_colmap_model gt = {0};
     gt.ncameras = 1;

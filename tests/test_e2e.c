@@ -307,6 +307,64 @@ static void test_switch_off(void **s)
     jm_remove_tree(tmp);
 }
 
+/* One light found as two tracks (its detections split between them by frame parity, as the two
+ * halves of split blobs can be): one light comes out, fitted on all the detections again. */
+static void test_duplicate_light(void **s)
+{
+    (void)s;
+    char p[1024], args[2048];
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    assert_int_equal(render_and_run(&o, 1, ""), 0);
+    json_t *lj, *tj;
+    snprintf(p, sizeof p, "%s/lights.json", ws);
+    assert_int_equal(jm_json_load(p, &lj), 0);
+    json_t *l0 = json_array_get(json_object_get(lj, "lights"), 0);
+    double c0[3];
+    assert_int_equal(jm_json_get_darray(json_object_get(l0, "center"), c0, 3), 0);
+    size_t nfit = json_array_size(json_object_get(l0, "fit_frames"));
+    json_decref(lj);
+
+    snprintf(p, sizeof p, "%s/tracks.json", ws);
+    assert_int_equal(jm_json_load(p, &tj), 0);
+    json_t *tracks = json_object_get(tj, "lights"), *even = json_deep_copy(json_array_get(tracks, 0)), *odd = json_deep_copy(even);
+    json_t *de = json_array(), *dod = json_array(), *all = json_object_get(even, "detections");
+    for (size_t k = 0; k < json_array_size(all); k++) {
+        json_t *d = json_array_get(all, k);
+        json_array_append(json_integer_value(json_array_get(d, 0)) % 2 ? dod : de, d);
+    }
+    json_object_set_new(even, "detections", de);
+    json_object_set_new(odd, "detections", dod);
+    json_object_set_new(odd, "id", json_integer(1));
+    json_array_clear(tracks);
+    json_array_append_new(tracks, even);
+    json_array_append_new(tracks, odd);
+    assert_int_equal(jm_json_save(tj, p), 0);
+    json_decref(tj);
+
+    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s --from quadrics", cap, cap, ws);
+    assert_int_equal(run(args), 0);
+    char *log;
+    snprintf(p, sizeof p, "%s/log.txt", tmp);
+    assert_int_equal(jm_read_file(p, &log, NULL), 0);
+    assert_non_null(strstr(log, "jolimas: warning: quadrics: track "));
+    assert_non_null(strstr(log, " predicts the highlights of track "));
+    free(log);
+    snprintf(p, sizeof p, "%s/lights.json", ws);
+    assert_int_equal(jm_json_load(p, &lj), 0);
+    json_t *lights = json_object_get(lj, "lights");
+    assert_int_equal(json_array_size(lights), 1);
+    double c1[3];
+    assert_int_equal(jm_json_get_darray(json_object_get(json_array_get(lights, 0), "center"), c1, 3), 0);
+    double d = sqrt((c1[0] - c0[0]) * (c1[0] - c0[0]) + (c1[1] - c0[1]) * (c1[1] - c0[1]) + (c1[2] - c0[2]) * (c1[2] - c0[2]));
+    size_t nfit1 = json_array_size(json_object_get(json_array_get(lights, 0), "fit_frames"));
+    print_message("duplicate dropped: survivor fitted on %zu views (one track: %zu), centre %.2f mm from the one-track fit\n", nfit1, nfit, 1000 * d);
+    assert_int_equal(nfit1, nfit);
+    assert_true(d < 0.001);
+    json_decref(lj);
+    jm_remove_tree(tmp);
+}
+
 /* No light at all: a success, every mask present and empty, and a warning that says so. */
 static void test_no_highlight(void **s)
 {
@@ -488,6 +546,7 @@ int main(void)
         cmocka_unit_test(test_switch_off),
         cmocka_unit_test(test_tube_light),
         cmocka_unit_test(test_ellipsoid_light),
+        cmocka_unit_test(test_duplicate_light),
         cmocka_unit_test(test_no_highlight),
         cmocka_unit_test(test_real_colmap),
     };
