@@ -51,10 +51,11 @@ static const key_def KEYS[] = {
     {"plane", "given", T_STR, O(plane.given), 0, 0, "", NULL},
 
     {"detect", "specular_radiance", T_DBL, O(detect.specular_radiance), 0.001, 1, "0.5", NULL},
+    {"detect", "diffuse_percentile", T_DBL, O(detect.diffuse_percentile), 1, 99, "75", NULL},
     {"detect", "value_floor", T_DBL, O(detect.value_floor), 0, 255, "150", NULL},
-    {"detect", "value_margin", T_DBL, O(detect.value_margin), 0, 255, "12", NULL},
+    {"detect", "value_margin", T_DBL, O(detect.value_margin), 0, 255, "5", NULL},
     {"detect", "saturation_max", T_DBL, O(detect.saturation_max), 0, 255, "90", NULL},
-    {"detect", "min_core_rise", T_DBL, O(detect.min_core_rise), 0, 255, "8", NULL},
+    {"detect", "min_core_rise", T_DBL, O(detect.min_core_rise), 0, 255, "4", NULL},
     {"detect", "max_edge_drop", T_DBL, O(detect.max_edge_drop), 0, 255, "24", NULL},
     {"detect", "min_area", T_INT, O(detect.min_area), 1, 100000000, "100", NULL},
     {"detect", "max_area_frac", T_DBL, O(detect.max_area_frac), 0, 1, "0.25", NULL},

@@ -22,7 +22,7 @@ typedef struct {
         char given[JM_CFG_STR];
     } plane;
     struct {
-        double specular_radiance, value_floor, value_margin, saturation_max, min_core_rise, max_edge_drop;
+        double specular_radiance, diffuse_percentile, value_floor, value_margin, saturation_max, min_core_rise, max_edge_drop;
         double min_fit_iou, max_axis_ratio;
         int min_area, close_px, samples;
         double max_area_frac;

@@ -18,6 +18,7 @@ void jm_detect_opts_from_config(const jm_config *c, jm_detect_opts *o)
 {
     jm_detect_opts_init(o);
     o->specular_radiance = c->detect.specular_radiance;
+    o->diffuse_percentile = c->detect.diffuse_percentile;
     o->value_floor = c->detect.value_floor;
     o->value_margin = c->detect.value_margin;
     o->saturation_max = c->detect.saturation_max;

@@ -9,10 +9,11 @@
 void jm_detect_opts_init(jm_detect_opts *o)
 {
     o->specular_radiance = 0.5;
+    o->diffuse_percentile = 75;
     o->value_floor = 150;
-    o->value_margin = 12;
+    o->value_margin = 5;
     o->saturation_max = 90;
-    o->min_core_rise = 8;
+    o->min_core_rise = 4;
     o->max_edge_drop = 24;
     o->min_area = 100;
     o->max_area_frac = 0.25;
@@ -20,6 +21,7 @@ void jm_detect_opts_init(jm_detect_opts *o)
     o->min_fit_iou = 0.8;
     o->max_axis_ratio = 12;
     o->samples = 40;
+    o->min_part_frac = 0.15;
 }
 
 static double srgb_to_lin(double v)
@@ -207,7 +209,7 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
     for (clip = 255; clip > 0 && !hist[clip]; clip--) {}
     long acc = 0;
     int med = 0;
-    while (med < 255 && (acc += hist[med]) < (long)(N / 2)) med++;
+    while (med < 255 && (acc += hist[med]) < (long)((double)N * o->diffuse_percentile / 100)) med++;
     double T = lin_to_srgb(srgb_to_lin(med) + o->specular_radiance);
     T = fmin(T, clip - o->value_margin); /* contrast adaptation for globally bright frames */
     T = fmax(T, o->value_floor);
@@ -278,6 +280,7 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
             free(st);
             goto fail;
         }
+        int first = out->nblobs;
         for (int part = 0; part < nparts; part++) {
             int pl = part == 0 ? l : next_label + part - 1;
             if ((rc = build_blob(out, labels, white, W, H, pl, s->x0, s->y0, s->x1, s->y1, clip, drop, cam, o))) {
@@ -285,6 +288,9 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
                 goto fail;
             }
         }
+        /* a sliver cut off a merged blob is no highlight's outline */
+        for (int k = first; nparts > 1 && k < out->nblobs; k++)
+            if (out->blobs[k].area < o->min_part_frac * (double)s->area) out->blobs[k].fit_ok = 0;
         next_label += nparts - 1;
     }
     free(st);

@@ -7,7 +7,8 @@
 #include "conic.h"
 
 typedef struct {
-    double specular_radiance; /* linear radiance above the frame's median diffuse level (1 = clip) */
+    double specular_radiance; /* linear radiance above the frame's diffuse level (1 = clip) */
+    double diffuse_percentile; /* the diffuse level: this percentile of the frame's whiteness */
     double value_floor;       /* threshold never below this (0-255) */
     double value_margin;      /* threshold never above the frame's clip level minus this */
     double saturation_max;    /* HSV saturation cap of highlight pixels (0-255) */
@@ -19,6 +20,7 @@ typedef struct {
     double min_fit_iou;       /* below: the blob is kept in the mask but flagged not an ellipse */
     double max_axis_ratio;
     int samples;              /* boundary samples kept per blob */
+    double min_part_frac;     /* a part split off a merged blob smaller than this fraction of it is not fitted */
 } jm_detect_opts;
 
 /* Defaults documented in configs/default.ini. */
@@ -41,7 +43,7 @@ typedef struct {
 typedef struct {
     int width, height;
     double threshold;   /* whiteness threshold used (0-255) */
-    double median_w;    /* median whiteness (min of B, G, R) */
+    double median_w;    /* the diffuse level: whiteness (min of B, G, R) at diffuse_percentile */
     int nblobs;
     jm_blob *blobs;
     int rejected;       /* candidate blobs rejected as not specular */

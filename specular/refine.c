@@ -110,7 +110,13 @@ int jm_refine_quadric(const double *const *Pm, const double *const *samples, con
         lo.max_iterations = o->max_iterations;
         rc = jm_lsq_solve(p, &lo, s);
     }
-    if (!rc) jm_refine_params_to_dual(th, Q);
+    if (!rc) {
+        /* a light seen edge-on (a tube) drives one semi-axis towards 0: keep it at 1/1000 of the
+         * largest, so Q* stays a (thin) ellipsoid in double precision instead of a degenerate disc */
+        double top = fmax(th[6], fmax(th[7], th[8]));
+        for (int i = 6; i < 9; i++) th[i] = fmax(th[i], top - log(1000.0));
+        jm_refine_params_to_dual(th, Q);
+    }
     jm_lsq_destroy(p);
     free(v);
     return rc;

@@ -69,14 +69,22 @@ static void test_known_ellipse(void **s)
     jm_image_free(&img);
 }
 
+/* Two highlights that touch: the brighter of the two scenes per pixel. */
+static void merged_scene(jm_image *img, const jm_ellipse *a, const jm_ellipse *b)
+{
+    jm_image other;
+    scene(img, a, 90);
+    scene(&other, b, 90);
+    for (size_t p = 0; p < (size_t)W * H * 3; p++) img->data[p] = img->data[p] > other.data[p] ? img->data[p] : other.data[p];
+    jm_image_free(&other);
+}
+
 static void test_two_merged_highlights_split(void **s)
 {
     (void)s;
-    jm_image img, img2;
+    jm_image img;
     jm_ellipse a = {250, 240, 40, 26, 0.2}, b = {335, 250, 34, 30, -0.3};
-    scene(&img, &a, 90);
-    scene(&img2, &b, 90);
-    for (size_t p = 0; p < (size_t)W * H * 3; p++) img.data[p] = img.data[p] > img2.data[p] ? img.data[p] : img2.data[p];
+    merged_scene(&img, &a, &b);
     jm_detect_opts o;
     jm_detect_opts_init(&o);
     jm_detection d;
@@ -90,7 +98,33 @@ static void test_two_merged_highlights_split(void **s)
     assert_true(d.blobs[0].cut && d.blobs[1].cut);
     jm_detection_free(&d);
     jm_image_free(&img);
-    jm_image_free(&img2);
+}
+
+/* Unequal merged highlights: a part split off below min_part_frac of the merged blob is kept in
+ * the mask, but its ellipse is not used (here the smaller part is a third of it). */
+static void test_split_sliver_not_fitted(void **s)
+{
+    (void)s;
+    jm_image img;
+    jm_ellipse a = {236, 240, 50, 32, 0.2}, b = {335, 250, 30, 27, -0.3};
+    merged_scene(&img, &a, &b);
+    jm_detect_opts o;
+    jm_detect_opts_init(&o);
+    for (int k = 0; k < 2; k++) {
+        o.min_part_frac = k ? 0.4 : 0.15;
+        jm_detection d;
+        assert_int_equal(jm_detect_frame(&img, NULL, &o, &d), 0);
+        assert_int_equal(d.nblobs, 2);
+        double frac = (double)d.blobs[1].area / (d.blobs[0].area + d.blobs[1].area);
+        print_message("min_part_frac %.2f: parts of %d and %d px (%.2f), fitted %d %d\n", o.min_part_frac, d.blobs[0].area, d.blobs[1].area,
+                      frac, d.blobs[0].fit_ok, d.blobs[1].fit_ok);
+        assert_true(frac > 0.15 && frac < 0.4);
+        assert_true(d.blobs[0].fit_ok);
+        assert_int_equal(d.blobs[1].fit_ok, !k);
+        assert_int_equal(d.mask[(size_t)250 * W + 335], 255); /* in the mask either way */
+        jm_detection_free(&d);
+    }
+    jm_image_free(&img);
 }
 
 static void test_nothing_to_detect(void **s)
@@ -114,6 +148,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_known_ellipse),
         cmocka_unit_test(test_two_merged_highlights_split),
+        cmocka_unit_test(test_split_sliver_not_fitted),
         cmocka_unit_test(test_nothing_to_detect),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -118,6 +118,7 @@ static void test_bulb_slate_holdout(void **s)
     jm_remove_tree(tmp);
 }
 
+/* The switching capture, also fitted on frames 1-21: the bulb (off in 13-19) and the 1 m tube. */
 static void test_pair_switch(void **s)
 {
     (void)s;
@@ -126,20 +127,26 @@ static void test_pair_switch(void **s)
     char ws[512], args[2048];
     snprintf(ws, sizeof ws, "%s/ws", tmp);
     const char *cap = DEV "/dev_pair_switch";
-    snprintf(args, sizeof args, "run %s/images -o %s", cap, ws);
+    snprintf(args, sizeof args, "run %s/images -o %s --set quadrics.fit_frames=1-21", cap, ws);
     assert_int_equal(run(args), 0);
     json_t *r = jm_test_eval(tmp, ws, cap);
     check_poses_detection(cap, r);
-    const json_t *b = light(r, 0), *t = light(r, 1); /* the bulb, switched off for frames 13-19; the 1 m tube */
-    double eb = num(b, "centre_error_m"), et = num(t, "centre_error_m"), okb = num(b, "state_correct"), n = num(b, "state_frames");
-    print_message("dev_pair_switch: %.0f lights; bulb error %.1f cm, state %.0f/%.0f; tube error %.1f cm, state %.0f/%.0f; "
-                  "cleaned PSNR %.1f dB (plain inpainting %.1f dB)\n",
-                  num(r, "lights.reconstructed"), 100 * eb, okb, n, 100 * et, num(t, "state_correct"), num(t, "state_frames"),
-                  num(r, "cleaned.psnr_cleaned_db"), num(r, "cleaned.psnr_inpaint_db"));
     assert_int_equal((int)num(r, "lights.reconstructed"), 2);
-    assert_true(eb <= 0.05);
-    assert_true(et <= 0.15); /* the tube's centre is loosely defined */
-    assert_true(okb >= 0.95 * n);
+    static const char *const names[] = {"bulb", "tube"};
+    for (int k = 0; k < 2; k++) {
+        const json_t *l = light(r, k);
+        double err = num(l, "centre_error_m"), mi = num(l, "unfitted.iou_median"), mc = num(l, "unfitted.coverage_radiance1_median");
+        double ok = num(l, "state_correct"), n = num(l, "state_frames");
+        print_message("dev_pair_switch, fit 1-21: %s error %.1f cm, IoU median %.3f fitted / %.3f on %.0f other frames, coverage of "
+                      "radiance >= 1 median %.3f, state %.0f/%.0f\n",
+                      names[k], 100 * err, num(l, "fit.iou_median"), mi, num(l, "unfitted.frames"), mc, ok, n);
+        assert_true(err <= 0.05);
+        assert_true(mi >= 0.75);
+        assert_true(mc >= 0.95);
+        assert_true(ok >= 0.95 * n);
+    }
+    print_message("dev_pair_switch: cleaned PSNR %.1f dB (plain inpainting %.1f dB)\n", num(r, "cleaned.psnr_cleaned_db"),
+                  num(r, "cleaned.psnr_inpaint_db"));
     assert_true(num(r, "cleaned.psnr_cleaned_db") > num(r, "cleaned.psnr_inpaint_db"));
     json_decref(r);
     jm_remove_tree(tmp);

@@ -74,7 +74,7 @@ static void test_synthetic_gt_cameras(void **s)
     assert_int_equal(jm_json_get_darray(json_object_get(json_array_get(lights, 0), "center"), c, 3), 0);
     double err = sqrt(pow(c[0] - o.light[0][0], 2) + pow(c[1] - o.light[0][1], 2) + pow(c[2] - o.light[0][2], 2));
     print_message("light centre error %.1f mm\n", 1000 * err);
-    assert_true(err < 0.03);
+    assert_true(err < 0.04); /* a Blinn-Phong lobe's quadric is centred 2-3 cm off its point light */
     /* fitted only on frames 1-21 */
     json_t *ff = json_object_get(json_array_get(lights, 0), "fit_frames");
     for (size_t k = 0; k < json_array_size(ff); k++) assert_true(strcmp(json_string_value(json_array_get(ff, k)), "frame_0022.png") < 0);
@@ -103,7 +103,7 @@ static void test_synthetic_gt_cameras(void **s)
     }
     qsort(ious, 9, sizeof *ious, cmp);
     print_message("held-out IoU median %.3f, worst %.3f\n", ious[4], ious[0]);
-    assert_true(ious[4] > 0.8);
+    assert_true(ious[4] > 0.9);
 
     /* EXR: channels and attributes */
     jm_exr_image ex;
