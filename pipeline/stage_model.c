@@ -462,6 +462,13 @@ static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsign
         if ((rc = associate(ctx, s, L, nl, allowed))) break;
         for (int l = 0; l < nl; l++) {
             if (!L[l].ok) continue;
+            int views = 0;
+            for (size_t i = 0; i < s->n; i++) views += L[l].fit[i] >= 0;
+            if (views < 3) { /* a light needs 3 views: the detections matching this one went to others */
+                jm_warn("quadrics: track %d: %d views matched after association, need at least 3: dropped", l, views);
+                L[l].ok = 0;
+                continue;
+            }
             double keep[16];
             memcpy(keep, L[l].Q, sizeof keep);
             if (fit_linear(s, &L[l]) && refine_views(s, &L[l], &ctx->cfg, keep, L[l].Q)) {
