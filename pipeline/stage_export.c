@@ -3,6 +3,8 @@
 #include "../io/exr.h"
 #include "../io/fs.h"
 #include "../io/json.h"
+#include "../io/srgb.h"
+#include "../specular/conic.h"
 #include "../specular/predict.h"
 #include "context.h"
 #include "log.h"
@@ -20,10 +22,7 @@
 static float srgb_lut[256];
 static void srgb_lut_init(void)
 {
-    for (int c = 0; c < 256; c++) {
-        double v = c / 255.0;
-        srgb_lut[c] = (float)(v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4));
-    }
+    for (int c = 0; c < 256; c++) srgb_lut[c] = (float)jm_srgb_to_linear(c);
 }
 
 static int read_mask(const char *dir, const char *name, int W, int H, jm_image *m)
@@ -81,9 +80,9 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
     snprintf(path, sizeof path, "%s/%s", dir, f->name);
     if ((rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &img))) goto out;
     /* agreement of the detected and predicted masks (IoU; -1 when both are empty) */
-    long in = 0, un = 0;
-    for (size_t p = 0; p < N; p++) in += uni.data[p] && det.data[p], un += uni.data[p] || det.data[p];
-    *agree = un ? (double)in / (double)un : -1;
+    size_t un;
+    double iou = jm_mask_iou(uni.data, det.data, N, &un);
+    *agree = un ? iou : -1;
     /* keep masks: 0 = ignore (specular), 255 = use */
     jm_image keep;
     if ((rc = jm_image_alloc(&keep, W, H, 1))) goto out;
@@ -245,8 +244,8 @@ int jm_stage_export(jm_ctx *ctx)
 {
     formats_t fm;
     int rc = parse_formats(ctx->cfg.export_.formats, &fm);
-    srgb_lut_init();
     if (rc) return rc;
+    srgb_lut_init();
     jm_scene s;
     if ((rc = jm_scene_load(ctx->ws, 0, &s))) return rc;
     jm_lights L;

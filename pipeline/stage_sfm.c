@@ -65,12 +65,12 @@ static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm,
     free(data);
     if (!rc) rc = jm_mkdir_p(dir);
     if (!rc && (!(fl = fopen(list, "w")) || !(fp = fopen(pairs, "w")))) rc = jm_fail(JM_ERR_IO, "%s: cannot write", sfm);
+    const jm_camera *cam = mm.nimages ? jm_colmap_camera_by_id(&mm, mm.images[0].camera_id) : NULL;
     for (size_t i = 0; i < n && !rc; i++) {
         char src[4096], real[4096];
         jm_ws_path(src, sizeof src, ctx->ws, "images");
         snprintf(p, sizeof p, "%s/%s", src, names[i]);
         if (!realpath(p, real)) { rc = jm_fail(JM_ERR_INPUT, "%s: cannot resolve", p); break; }
-        const jm_camera *cam = mm.nimages ? jm_colmap_camera_by_id(&mm, mm.images[0].camera_id) : NULL;
         int w, h;
         if (cam && !(rc = jm_image_size(real, &w, &h)) && (w != cam->width || h != cam->height)) {
             rc = jm_fail(JM_ERR_INPUT, "%s: %dx%d, the model's camera is %lldx%lld", names[i], w, h, cam->width, cam->height);

@@ -208,7 +208,7 @@ void jm_ellipse_sample(const jm_ellipse *e, int n, double *pts)
     }
 }
 
-double jm_mask_iou(const unsigned char *a, const unsigned char *b, size_t n)
+double jm_mask_iou(const unsigned char *a, const unsigned char *b, size_t n, size_t *union_px)
 {
     size_t inter = 0, uni = 0;
     for (size_t i = 0; i < n; i++) {
@@ -216,6 +216,7 @@ double jm_mask_iou(const unsigned char *a, const unsigned char *b, size_t n)
         inter += (size_t)(x & y);
         uni += (size_t)(x | y);
     }
+    if (union_px) *union_px = uni;
     return uni ? (double)inter / (double)uni : 1.0;
 }
 

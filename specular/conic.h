@@ -48,8 +48,9 @@ double jm_ellipse_area(const jm_ellipse *e);
 /* n points on the boundary, evenly spaced in angle, into pts (2n doubles). */
 void jm_ellipse_sample(const jm_ellipse *e, int n, double *pts);
 
-/* IoU of two w*h masks (nonzero = set); 1 if both are empty. */
-double jm_mask_iou(const unsigned char *a, const unsigned char *b, size_t n);
+/* IoU of two masks of n pixels (nonzero = set); 1 if both are empty. *union_px (may be NULL)
+ * receives the size of their union. */
+double jm_mask_iou(const unsigned char *a, const unsigned char *b, size_t n, size_t *union_px);
 
 /* IoU of two ellipses (area overlap, sampled on a grid of at most 256 x 256 over their joint box). */
 double jm_ellipse_iou(const jm_ellipse *p, const jm_ellipse *q);

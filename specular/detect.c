@@ -1,5 +1,6 @@
 #include "detect.h"
 
+#include "../io/srgb.h"
 #include "../pipeline/status.h"
 
 #include <math.h>
@@ -22,19 +23,6 @@ void jm_detect_opts_init(jm_detect_opts *o)
     o->max_axis_ratio = 12;
     o->samples = 40;
     o->min_part_frac = 0.15;
-}
-
-static double srgb_to_lin(double v)
-{
-    v /= 255.0;
-    return v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
-}
-
-static double lin_to_srgb(double l)
-{
-    if (l <= 0) return 0;
-    if (l >= 1) return 255;
-    return 255.0 * (l <= 0.0031308 ? 12.92 * l : 1.055 * pow(l, 1 / 2.4) - 0.055);
 }
 
 void jm_detection_free(jm_detection *d)
@@ -210,7 +198,7 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
     long acc = 0;
     int med = 0;
     while (med < 255 && (acc += hist[med]) < (long)((double)N * o->diffuse_percentile / 100)) med++;
-    double T = lin_to_srgb(srgb_to_lin(med) + o->specular_radiance);
+    double T = jm_linear_to_srgb(jm_srgb_to_linear(med) + o->specular_radiance);
     T = fmin(T, clip - o->value_margin); /* contrast adaptation for globally bright frames */
     T = fmax(T, o->value_floor);
     out->threshold = T, out->median_w = med;

@@ -3,6 +3,7 @@
 #include "io/fs.h"
 #include "io/image.h"
 #include "io/json.h"
+#include "io/srgb.h"
 #include "pipeline/rng.h"
 #include "pipeline/status.h"
 #include "sfm/colmap_model.h"
@@ -199,10 +200,7 @@ static int light_on(const jm_synth_opts *o, int l, int frame1)
 static unsigned char enc_lut[ENC_N + 1];
 static void encode_init(void)
 {
-    for (int i = 0; i <= ENC_N; i++) {
-        double lin = (double)i / ENC_N, v = lin <= 0.0031308 ? 12.92 * lin : 1.055 * pow(lin, 1 / 2.4) - 0.055;
-        enc_lut[i] = (unsigned char)(255 * v + 0.5);
-    }
+    for (int i = 0; i <= ENC_N; i++) enc_lut[i] = (unsigned char)(jm_linear_to_srgb((double)i / ENC_N) + 0.5);
 }
 
 static int encode(double lin)

@@ -157,10 +157,13 @@ static void test_mask_iou(void **s)
 {
     (void)s;
     unsigned char a[10] = {1, 1, 1, 1, 0, 0, 0, 0, 0, 0}, b[10] = {0, 0, 255, 255, 255, 255, 0, 0, 0, 0}, z[10] = {0};
-    assert_near(jm_mask_iou(a, b, 10), 2.0 / 6.0, 1e-15);
-    assert_near(jm_mask_iou(a, a, 10), 1, 0);
-    assert_near(jm_mask_iou(z, z, 10), 1, 0);
-    assert_near(jm_mask_iou(a, z, 10), 0, 0);
+    size_t u;
+    assert_near(jm_mask_iou(a, b, 10, &u), 2.0 / 6.0, 1e-15);
+    assert_int_equal(u, 6);
+    assert_near(jm_mask_iou(a, a, 10, NULL), 1, 0);
+    assert_near(jm_mask_iou(z, z, 10, &u), 1, 0);
+    assert_int_equal(u, 0);
+    assert_near(jm_mask_iou(a, z, 10, NULL), 0, 0);
 }
 
 static void test_fit_exact_and_noisy(void **s)

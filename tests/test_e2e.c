@@ -9,6 +9,7 @@
 #include "pipeline/status.h"
 #include "sfm/camera.h"
 #include "sfm/colmap_model.h"
+#include "specular/conic.h"
 #include "synth_scene.h"
 
 #include <sys/wait.h>
@@ -45,9 +46,30 @@ static void read_mask(const char *path, jm_image *m)
 
 static double mask_iou(const jm_image *a, const jm_image *b)
 {
-    long i = 0, u = 0;
-    for (size_t p = 0; p < (size_t)a->width * a->height; p++) i += a->data[p] && b->data[p], u += a->data[p] || b->data[p];
-    return u ? (double)i / u : 1;
+    return jm_mask_iou(a->data, b->data, (size_t)a->width * a->height, NULL);
+}
+
+/* dir/lights.json; the caller frees it. */
+static json_t *load_lights(const char *dir)
+{
+    char p[1024];
+    json_t *j;
+    snprintf(p, sizeof p, "%s/lights.json", dir);
+    if (jm_json_load(p, &j)) fail_msg("%s", jm_last_error());
+    return j;
+}
+
+/* Light k's centre into c; returns how many frames it was fitted on. */
+static size_t light_centre(json_t *lj, int k, double c[3])
+{
+    json_t *l = json_array_get(json_object_get(lj, "lights"), (size_t)k);
+    if (jm_json_get_darray(json_object_get(l, "center"), c, 3)) fail_msg("lights.json: light %d has no centre", k);
+    return json_array_size(json_object_get(l, "fit_frames"));
+}
+
+static double dist3(const double a[3], const double b[3])
+{
+    return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
 }
 
 static int cmp(const void *a, const void *b)
@@ -65,14 +87,11 @@ static void test_synthetic_gt_cameras(void **s)
     jm_synth_opts_init(&o);
     assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
 
-    json_t *lj;
-    snprintf(p, sizeof p, "%s/lights.json", ws);
-    assert_int_equal(jm_json_load(p, &lj), 0);
-    json_t *lights = json_object_get(lj, "lights");
+    json_t *lj = load_lights(ws), *lights = json_object_get(lj, "lights");
     assert_int_equal(json_array_size(lights), 1);
     double c[3];
-    assert_int_equal(jm_json_get_darray(json_object_get(json_array_get(lights, 0), "center"), c, 3), 0);
-    double err = sqrt(pow(c[0] - o.light[0][0], 2) + pow(c[1] - o.light[0][1], 2) + pow(c[2] - o.light[0][2], 2));
+    light_centre(lj, 0, c);
+    double err = dist3(c, o.light[0]);
     print_message("light centre error %.1f mm\n", 1000 * err);
     assert_true(err < 0.04); /* a Blinn-Phong lobe's quadric is centred 2-3 cm off its point light */
     /* fitted only on frames 1-21 */
@@ -283,10 +302,7 @@ static void test_switch_off(void **s)
     o.off_from[0] = 12, o.off_to[0] = 17;
     o.width = 480, o.height = 360, o.focal = 375;
     assert_int_equal(render_and_run(&o, 1, ""), 0);
-    json_t *lj;
-    snprintf(p, sizeof p, "%s/lights.json", ws);
-    assert_int_equal(jm_json_load(p, &lj), 0);
-    json_t *lights = json_object_get(lj, "lights");
+    json_t *lj = load_lights(ws), *lights = json_object_get(lj, "lights");
     assert_int_equal(json_array_size(lights), 1);
     json_t *st = json_object_get(json_array_get(lights, 0), "state");
     int right = 0;
@@ -316,13 +332,9 @@ static void test_duplicate_light(void **s)
     jm_synth_opts o;
     jm_synth_opts_init(&o);
     assert_int_equal(render_and_run(&o, 1, ""), 0);
-    json_t *lj, *tj;
-    snprintf(p, sizeof p, "%s/lights.json", ws);
-    assert_int_equal(jm_json_load(p, &lj), 0);
-    json_t *l0 = json_array_get(json_object_get(lj, "lights"), 0);
+    json_t *lj = load_lights(ws), *tj;
     double c0[3];
-    assert_int_equal(jm_json_get_darray(json_object_get(l0, "center"), c0, 3), 0);
-    size_t nfit = json_array_size(json_object_get(l0, "fit_frames"));
+    size_t nfit = light_centre(lj, 0, c0);
     json_decref(lj);
 
     snprintf(p, sizeof p, "%s/tracks.json", ws);
@@ -350,14 +362,11 @@ static void test_duplicate_light(void **s)
     assert_non_null(strstr(log, "jolimas: warning: quadrics: track "));
     assert_non_null(strstr(log, " predicts the highlights of track "));
     free(log);
-    snprintf(p, sizeof p, "%s/lights.json", ws);
-    assert_int_equal(jm_json_load(p, &lj), 0);
-    json_t *lights = json_object_get(lj, "lights");
-    assert_int_equal(json_array_size(lights), 1);
+    lj = load_lights(ws);
+    assert_int_equal(json_array_size(json_object_get(lj, "lights")), 1);
     double c1[3];
-    assert_int_equal(jm_json_get_darray(json_object_get(json_array_get(lights, 0), "center"), c1, 3), 0);
-    double d = sqrt((c1[0] - c0[0]) * (c1[0] - c0[0]) + (c1[1] - c0[1]) * (c1[1] - c0[1]) + (c1[2] - c0[2]) * (c1[2] - c0[2]));
-    size_t nfit1 = json_array_size(json_object_get(json_array_get(lights, 0), "fit_frames"));
+    size_t nfit1 = light_centre(lj, 0, c1);
+    double d = dist3(c1, c0);
     print_message("duplicate dropped: survivor fitted on %zu views (one track: %zu), centre %.2f mm from the one-track fit\n", nfit1, nfit, 1000 * d);
     assert_int_equal(nfit1, nfit);
     assert_true(d < 0.001);
@@ -526,11 +535,7 @@ static void test_real_colmap(void **s)
     assert_true(piou > 0.8);
     json_decref(r);
     /* the model's lights, unchanged */
-    json_t *a, *b;
-    snprintf(p, sizeof p, "%s/lights.json", ws);
-    assert_int_equal(jm_json_load(p, &a), 0);
-    snprintf(p, sizeof p, "%s/lights.json", out);
-    assert_int_equal(jm_json_load(p, &b), 0);
+    json_t *a = load_lights(ws), *b = load_lights(out);
     assert_true(json_equal(json_object_get(json_array_get(json_object_get(a, "lights"), 0), "dual_quadric"),
                            json_object_get(json_array_get(json_object_get(b, "lights"), 0), "dual_quadric")));
     assert_int_equal(json_array_size(json_object_get(b, "frames")), 4);
