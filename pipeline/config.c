@@ -66,6 +66,7 @@ static const key_def KEYS[] = {
 
     {"tracks", "ray_tolerance", T_DBL, O(tracks.ray_tolerance), 1e-6, 10, "0.05", NULL},
     {"tracks", "min_views", T_INT, O(tracks.min_views), 3, 1000000, "3", NULL},
+    {"tracks", "min_height", T_DBL, O(tracks.min_height), 0, 10, "0.1", NULL},
     {"tracks", "min_spread_deg", T_DBL, O(tracks.min_spread_deg), 0, 180, "10", NULL},
     {"tracks", "ransac_iterations", T_INT, O(tracks.ransac_iterations), 10, 10000000, "2000", NULL},
     {"tracks", "match_coverage", T_DBL, O(tracks.match_coverage), 0, 1, "0.3", NULL},

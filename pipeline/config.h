@@ -28,7 +28,7 @@ typedef struct {
         double max_area_frac;
     } detect;
     struct {
-        double ray_tolerance, min_spread_deg, match_coverage;
+        double ray_tolerance, min_spread_deg, min_height, match_coverage;
         int min_views, off_frames, ransac_iterations;
     } tracks;
     struct {

@@ -48,7 +48,7 @@ int jm_stage_tracks(jm_ctx *ctx)
     int rc = jm_scene_load(ctx->ws, 1, &s);
     if (rc) return rc;
     unsigned char *allowed = malloc(s.n ? s.n : 1);
-    jm_ray *rays = NULL, *real = NULL;
+    jm_ray *rays = NULL;
     int *assign = NULL, nr = 0, nl = 0;
     jm_light_hyp *lights = NULL;
     if (!allowed) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
@@ -56,18 +56,15 @@ int jm_stage_tracks(jm_ctx *ctx)
     int total = 0;
     for (size_t i = 0; i < s.n; i++) total += s.frames[i].ndet;
     rays = malloc(sizeof *rays * (size_t)(total ? total : 1));
-    real = malloc(sizeof *real * (size_t)(total ? total : 1));
     assign = malloc(sizeof *assign * (size_t)(total ? total : 1));
-    if (!rays || !real || !assign) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    if (!rays || !assign) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
     for (size_t i = 0; i < s.n; i++) {
         const jm_frame *f = &s.frames[i];
         if (!f->registered || !allowed[i]) continue;
         for (int k = 0; k < f->ndet; k++) {
-            if (jm_ray_from_pixel(f->Pm, f->dets[k].u, f->dets[k].v, &rays[nr]) ||
-                jm_ray_from_pixel(f->P, f->dets[k].u, f->dets[k].v, &real[nr]))
-                continue;
-            rays[nr].frame = real[nr].frame = (int)i;
-            rays[nr].det = real[nr].det = k;
+            if (jm_ray_from_pixel(f->Pm, f->dets[k].u, f->dets[k].v, &rays[nr])) continue;
+            rays[nr].frame = (int)i;
+            rays[nr].det = k;
             nr++;
         }
     }
@@ -80,28 +77,20 @@ int jm_stage_tracks(jm_ctx *ctx)
     json_object_set_new(root, "rays", json_integer(nr));
     int kept = 0;
     for (int l = 0; l < nl; l++) {
-        /* a bright object (not a reflection): its real-camera rays meet better, on or above the plane */
-        const jm_ray **sel = malloc(sizeof *sel * (size_t)nr);
-        int k = 0;
-        for (int i = 0; i < nr; i++)
-            if (assign[i] == l) sel[k++] = &real[i];
-        double Xr[3] = {0, 0, 0}, ss = 0;
-        int real_ok = sel && k >= 2 && jm_rays_meet(sel, k, Xr) == JM_OK;
-        for (int i = 0; real_ok && i < k; i++) ss += pow(jm_ray_distance(sel[i], Xr), 2);
-        free(sel);
-        double real_rms = real_ok ? sqrt(ss / k) : INFINITY;
-        int object = real_ok && real_rms < lights[l].rms && jm_plane_distance(&s.plane, Xr) > -tol;
+        /* a mark fixed to the plane (a white fleck, a sticker), not a reflection: its mirrored rays
+         * meet on the plane, where a light would have to touch the surface */
+        int object = jm_plane_distance(&s.plane, lights[l].X) < ctx->cfg.tracks.min_height * s.scale;
         json_t *o2 = json_object();
         json_object_set_new(o2, "point", jm_json_darray(lights[l].X, 3));
         json_object_set_new(o2, "views", json_integer(lights[l].nviews));
         json_object_set_new(o2, "spread_deg", json_real(lights[l].spread_deg));
         json_object_set_new(o2, "rms", json_real(lights[l].rms));
-        json_object_set_new(o2, "real_rms", real_ok ? json_real(real_rms) : json_null());
+        json_object_set_new(o2, "height", json_real(jm_plane_distance(&s.plane, lights[l].X)));
         json_object_set_new(o2, "detections", pairs_json(rays, nr, assign, l));
         if (object) {
             json_array_append_new(jo, o2);
-            jm_info("tracks: a bright object at (%.3f, %.3f, %.3f) seen in %d frames is not a reflection", Xr[0], Xr[1], Xr[2],
-                    lights[l].nviews);
+            jm_info("tracks: a bright mark at (%.3f, %.3f, %.3f) seen in %d frames is fixed to the plane, not a reflection",
+                    lights[l].X[0], lights[l].X[1], lights[l].X[2], lights[l].nviews);
         } else {
             json_object_set_new(o2, "id", json_integer(kept++));
             json_array_append_new(jl, o2);
@@ -119,7 +108,6 @@ int jm_stage_tracks(jm_ctx *ctx)
 out:
     free(allowed);
     free(rays);
-    free(real);
     free(assign);
     free(lights);
     jm_scene_free(&s);

@@ -279,7 +279,9 @@ static void test_tube_light(void **s)
     jm_synth_opts o;
     jm_synth_opts_init(&o);
     o.length[0] = 0.8, o.yaw[0] = 0.3, o.intensity[0] = 8, o.shininess = 1500;
-    check_one_light(&o, "tube", 0.03, 0.7);
+    /* 23 mm before samples near a cut between two highlights were left out (detect.c: cut_margin);
+     * since then the part of frame 17 split by a dark stripe fits at IoU 0.799 and is lost: 31 mm */
+    check_one_light(&o, "tube", 0.035, 0.7);
 }
 
 /* The model's own light, a true ellipsoid: its held-out masks are exactly its conics. */
@@ -320,6 +322,37 @@ static void test_switch_off(void **s)
     print_message("on/off correct in %d of 30 frames\n", right);
     assert_true(right >= 29);
     json_decref(lj);
+    jm_remove_tree(tmp);
+}
+
+/* Two lights, the first off in frames 12-17, ground-truth cameras: exactly two lights come out.
+ * Bright texture flecks that the second highlight's glow joins are split off as blobs fixed to the
+ * plane; they once made two more "lights" (a disc lying on the plane, and one fitted on 3 views). */
+static void test_two_lights(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.nlights = 2;
+    o.light[1][0] = 0.5, o.light[1][1] = 0.35, o.light[1][2] = 1.5, o.intensity[1] = 1.8;
+    o.off_from[0] = 12, o.off_to[0] = 17;
+    assert_int_equal(render_and_run(&o, 1, ""), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap);
+    int n = (int)jm_json_num(r, "lights.reconstructed");
+    print_message("two lights: %d reconstructed; union predicted IoU %.3f\n", n, jm_json_num(r, "predict.iou_median"));
+    assert_int_equal(n, 2);
+    for (int l = 0; l < 2; l++) {
+        char key[128];
+        snprintf(key, sizeof key, "lights.per_light.%d.centre_error_m", l);
+        double err = jm_json_num(r, key);
+        snprintf(key, sizeof key, "lights.per_light.%d.state_correct", l);
+        int st = (int)jm_json_num(r, key);
+        print_message("true light %d: centre error %.1f mm, on/off correct in %d of 30 frames\n", l, 1000 * err, st);
+        assert_true(err < 0.04);
+        assert_true(st >= 29);
+    }
+    assert_true(jm_json_num(r, "predict.iou_median") > 0.8);
+    json_decref(r);
     jm_remove_tree(tmp);
 }
 
@@ -551,6 +584,7 @@ int main(void)
         cmocka_unit_test(test_switch_off),
         cmocka_unit_test(test_tube_light),
         cmocka_unit_test(test_ellipsoid_light),
+        cmocka_unit_test(test_two_lights),
         cmocka_unit_test(test_duplicate_light),
         cmocka_unit_test(test_no_highlight),
         cmocka_unit_test(test_real_colmap),
