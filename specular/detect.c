@@ -23,7 +23,6 @@ void jm_detect_opts_init(jm_detect_opts *o)
     o->max_axis_ratio = 12;
     o->samples = 40;
     o->min_part_frac = 0.15;
-    o->cut_margin = 0.13;
 }
 
 void jm_detection_free(jm_detection *d)
@@ -66,29 +65,9 @@ static int resample(const double *poly, int np, int n, int W, int H, double *out
     return k;
 }
 
-/* Whether boundary sample p lies on a cut of blob l: another label within 2 pixels, or one of the
- * `big` labels (the other highlights it was split from) within R. */
-static int on_cut(const int *labels, int W, int H, int l, const int *big, int n, int R, const double *p)
-{
-    int px = (int)p[0], py = (int)p[1];
-    for (int dy = -R; dy <= R; dy++)
-        for (int dx = -R; dx <= R; dx++) {
-            int x = px + dx, y = py + dy;
-            if (x < 0 || y < 0 || x >= W || y >= H) continue;
-            int lab = labels[(size_t)y * W + x];
-            if (!lab || lab == l) continue;
-            if (abs(dx) <= 2 && abs(dy) <= 2) return 1;
-            for (int i = 0; i < n; i++)
-                if (lab == big[i]) return 1;
-        }
-    return 0;
-}
-
-/* Measures, fits and records one blob (the pixels labelled `l` inside the box), and adds it to the mask.
- * `big` lists the labels of the highlights it was split from (n of them), slivers left out. */
-static int build_blob(jm_detection *out, const int *labels, const unsigned char *white, int W, int H, int l, const int *big,
-                      int n, int bx0, int by0, int bx1, int by1, int clip, double drop, const jm_camera *cam,
-                      const jm_detect_opts *o)
+/* Measures, fits and records one blob (the pixels labelled `l` inside the box), and adds it to the mask. */
+static int build_blob(jm_detection *out, const int *labels, const unsigned char *white, int W, int H, int l, int bx0, int by0,
+                      int bx1, int by1, int clip, double drop, const jm_camera *cam, const jm_detect_opts *o)
 {
     long area = 0, sx = 0, sy = 0, sv = 0, nsat = 0;
     int x0 = W, y0 = H, x1 = -1, y1 = -1, maxv = 0;
@@ -121,18 +100,18 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
     b->samples = malloc(2 * sizeof(double) * (size_t)(o->samples > 6 ? o->samples : 6));
     b->nsamples = (hull && b->samples) ? resample(hull, nh, o->samples, W, H, b->samples) : 0;
     free(hull);
-    /* samples on a cut between split parts are not highlight edges either, nor samples near a cut from
-     * another highlight: there the glow of both adds up above the threshold and pushes the outline out.
-     * (When that leaves too few samples, the cut is rather a dark stripe across one highlight.) */
-    int kept = 0, R = 2, wide = 2;
-    for (int i = 0; i < n; i++)
-        if (big[i] != l) wide = (int)fmax(2, lround(o->cut_margin * sqrt((double)area)));
-    for (int k = 0; k < b->nsamples && wide > 2; k++) kept += !on_cut(labels, W, H, l, big, n, wide, b->samples + 2 * k);
-    if (kept >= 0.5 * o->samples) R = wide;
-    kept = 0;
+    /* samples on a cut between split parts are not highlight edges either */
+    int kept = 0;
     for (int k = 0; k < b->nsamples; k++) {
-        if (!on_cut(labels, W, H, l, big, n, R, b->samples + 2 * k))
-            b->samples[2 * kept] = b->samples[2 * k], b->samples[2 * kept + 1] = b->samples[2 * k + 1], kept++;
+        int px = (int)b->samples[2 * k], py = (int)b->samples[2 * k + 1], cut = 0;
+        for (int dy = -2; dy <= 2 && !cut; dy++)
+            for (int dx = -2; dx <= 2 && !cut; dx++) {
+                int x = px + dx, y = py + dy;
+                if (x < 0 || y < 0 || x >= W || y >= H) continue;
+                int lab = labels[(size_t)y * W + x];
+                cut = lab != 0 && lab != l;
+            }
+        if (!cut) b->samples[2 * kept] = b->samples[2 * k], b->samples[2 * kept + 1] = b->samples[2 * k + 1], kept++;
         else b->cut = 1;
     }
     b->nsamples = kept;
@@ -289,24 +268,17 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
             free(st);
             goto fail;
         }
-        /* the parts' labels; a sliver cut off a merged blob is no highlight's outline */
-        int part_label[3], big[3], nbig = 0; /* nparts <= 3 */
+        int first = out->nblobs;
         for (int part = 0; part < nparts; part++) {
-            int pl = part_label[part] = part == 0 ? l : next_label + part - 1;
-            long pa = 0;
-            for (int y = s->y0; y <= s->y1; y++)
-                for (int x = s->x0; x <= s->x1; x++) pa += labels[(size_t)y * W + x] == pl;
-            if (nparts > 1 && pa >= o->min_part_frac * (double)s->area) big[nbig++] = pl;
-        }
-        for (int part = 0; part < nparts; part++) {
-            int before = out->nblobs, isbig = 0;
-            if ((rc = build_blob(out, labels, white, W, H, part_label[part], big, nbig, s->x0, s->y0, s->x1, s->y1, clip, drop, cam, o))) {
+            int pl = part == 0 ? l : next_label + part - 1;
+            if ((rc = build_blob(out, labels, white, W, H, pl, s->x0, s->y0, s->x1, s->y1, clip, drop, cam, o))) {
                 free(st);
                 goto fail;
             }
-            for (int i = 0; i < nbig; i++) isbig |= big[i] == part_label[part];
-            if (nparts > 1 && out->nblobs > before && !isbig) out->blobs[before].fit_ok = 0;
         }
+        /* a sliver cut off a merged blob is no highlight's outline */
+        for (int k = first; nparts > 1 && k < out->nblobs; k++)
+            if (out->blobs[k].area < o->min_part_frac * (double)s->area) out->blobs[k].fit_ok = 0;
         next_label += nparts - 1;
     }
     free(st);

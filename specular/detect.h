@@ -21,7 +21,6 @@ typedef struct {
     double max_axis_ratio;
     int samples;              /* boundary samples kept per blob */
     double min_part_frac;     /* a part split off a merged blob smaller than this fraction of it is not fitted */
-    double cut_margin;        /* boundary samples nearer a split cut than this times sqrt(part area) are not fitted */
 } jm_detect_opts;
 
 /* Defaults documented in configs/default.ini. */

@@ -279,9 +279,7 @@ static void test_tube_light(void **s)
     jm_synth_opts o;
     jm_synth_opts_init(&o);
     o.length[0] = 0.8, o.yaw[0] = 0.3, o.intensity[0] = 8, o.shininess = 1500;
-    /* 23 mm before samples near a cut between two highlights were left out (detect.c: cut_margin);
-     * since then the part of frame 17 split by a dark stripe fits at IoU 0.799 and is lost: 31 mm */
-    check_one_light(&o, "tube", 0.035, 0.7);
+    check_one_light(&o, "tube", 0.03, 0.7);
 }
 
 /* The model's own light, a true ellipsoid: its held-out masks are exactly its conics. */
