@@ -79,13 +79,14 @@ int jm_stage_tracks(jm_ctx *ctx)
     for (int l = 0; l < nl; l++) {
         /* a mark fixed to the plane (a white fleck, a sticker), not a reflection: its mirrored rays
          * meet on the plane, where a light would have to touch the surface */
-        int object = jm_plane_distance(&s.plane, lights[l].X) < ctx->cfg.tracks.min_height * s.scale;
+        double height = jm_plane_distance(&s.plane, lights[l].X);
+        int object = height < ctx->cfg.tracks.min_height * s.scale;
         json_t *o2 = json_object();
         json_object_set_new(o2, "point", jm_json_darray(lights[l].X, 3));
         json_object_set_new(o2, "views", json_integer(lights[l].nviews));
         json_object_set_new(o2, "spread_deg", json_real(lights[l].spread_deg));
         json_object_set_new(o2, "rms", json_real(lights[l].rms));
-        json_object_set_new(o2, "height", json_real(jm_plane_distance(&s.plane, lights[l].X)));
+        json_object_set_new(o2, "height", json_real(height));
         json_object_set_new(o2, "detections", pairs_json(rays, nr, assign, l));
         if (object) {
             json_array_append_new(jo, o2);
