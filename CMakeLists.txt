@@ -41,8 +41,8 @@ find_library(M_LIB m REQUIRED)
 
 # Base: status, logging, files, JSON, config, stage runner, images and PNG (no OpenCV, no Ceres).
 add_library(jm_base STATIC
-  pipeline/status.c pipeline/log.c pipeline/config.c pipeline/runner.c pipeline/workspace.c
-  io/fs.c io/json.c io/image.c)
+  pipeline/status.c pipeline/log.c pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c
+  io/fs.c io/json.c io/image.c io/proc.c)
 target_include_directories(jm_base PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(jm_base PUBLIC PkgConfig::JANSSON PkgConfig::INIH PkgConfig::XXHASH PkgConfig::PNG ${M_LIB})
 

@@ -3,6 +3,7 @@
 #include "../pipeline/status.h"
 
 #include <ctype.h>
+#include <limits.h>
 #include <dirent.h>
 #include <errno.h>
 #include <stdlib.h>
@@ -173,6 +174,64 @@ int jm_path_join(char *out, size_t n, const char *a, const char *b)
     int w = (la && a[la - 1] == '/') ? snprintf(out, n, "%s%s", a, b) : snprintf(out, n, "%s/%s", a, b);
     if (w < 0 || (size_t)w >= n) return jm_fail(JM_ERR_INPUT, "%s/%s: path too long", a, b);
     return JM_OK;
+}
+
+/* Appends the components of `rest` to the canonical `out`, folding "." and "..". */
+static int append_lexical(char *out, size_t n, const char *rest)
+{
+    size_t len = strlen(out);
+    for (const char *p = rest; *p;) {
+        while (*p == '/') p++;
+        const char *e = strchr(p, '/');
+        size_t cl = e ? (size_t)(e - p) : strlen(p);
+        if (cl == 0) break;
+        if (cl == 1 && p[0] == '.') {
+        } else if (cl == 2 && p[0] == '.' && p[1] == '.') {
+            char *s = strrchr(out, '/');
+            len = s && s != out ? (size_t)(s - out) : 1;
+            out[len] = '\0';
+        } else {
+            if (len + cl + 2 > n) return jm_fail(JM_ERR_INPUT, "%s: path too long", rest);
+            if (len > 1) out[len++] = '/';
+            memcpy(out + len, p, cl);
+            len += cl;
+            out[len] = '\0';
+        }
+        p += cl;
+    }
+    return JM_OK;
+}
+
+int jm_path_resolve(const char *path, char *out, size_t n)
+{
+    char abs[4096], head[4096], real[PATH_MAX];
+    if (path[0] == '/') {
+        if (snprintf(abs, sizeof abs, "%s", path) >= (int)sizeof abs) return jm_fail(JM_ERR_INPUT, "%s: path too long", path);
+    } else {
+        char cwd[4096];
+        if (!getcwd(cwd, sizeof cwd)) return jm_fail(JM_ERR_INPUT, "%s: cannot read the current folder: %s", path, strerror(errno));
+        if (snprintf(abs, sizeof abs, "%s/%s", cwd, path) >= (int)sizeof abs) return jm_fail(JM_ERR_INPUT, "%s: path too long", path);
+    }
+    /* the longest prefix that exists, cut at a '/' */
+    snprintf(head, sizeof head, "%s", abs);
+    size_t cut = strlen(head);
+    for (;;) {
+        if (realpath(head[0] ? head : "/", real)) break;
+        char *s = strrchr(head, '/');
+        if (!s) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", path);
+        *s = '\0';
+        cut = (size_t)(s - head);
+    }
+    if (strlen(real) + 1 > n) return jm_fail(JM_ERR_INPUT, "%s: path too long", path);
+    memcpy(out, real, strlen(real) + 1);
+    return append_lexical(out, n, abs + cut);
+}
+
+int jm_path_is_within(const char *p, const char *dir)
+{
+    size_t ld = strlen(dir);
+    if (ld == 1 && dir[0] == '/') return p[0] == '/';
+    return !strncmp(p, dir, ld) && (p[ld] == '\0' || p[ld] == '/');
 }
 
 const char *jm_path_base(const char *path)

@@ -40,6 +40,14 @@ int jm_is_file(const char *path);
 /* snprintf into out (size n) of "a/b"; returns JM_ERR_INPUT if it does not fit. */
 int jm_path_join(char *out, size_t n, const char *a, const char *b);
 
+/* The absolute, canonical form of a path that may not exist yet: the longest existing prefix
+ * through realpath (symlinks and `..` resolved), the rest appended with `.` and `..` folded.
+ * Returns JM_ERR_INPUT with a message if it does not fit or cannot be resolved. */
+int jm_path_resolve(const char *path, char *out, size_t n);
+
+/* 1 if canonical path `p` is `dir` or lies below it (both as given by jm_path_resolve). */
+int jm_path_is_within(const char *p, const char *dir);
+
 /* Pointer to the last component of a path (inside `path`). */
 const char *jm_path_base(const char *path);
 

@@ -4,6 +4,7 @@
  * for stereo_fusion --StereoFusion.mask_path (which resizes masks but does not undistort them). */
 #include "../io/cv.h"
 #include "../io/fs.h"
+#include "../io/proc.h"
 #include "../sfm/colmap_model.h"
 #include "../sfm/colmap_run.h"
 #include "../specular/predict.h"
@@ -60,7 +61,7 @@ int jm_export_dense(jm_ctx *ctx, const jm_scene *s, const jm_lights *L)
     jm_info("export: colmap image_undistorter into %s", dst);
     char *argv[] = {"colmap", "image_undistorter", "--image_path", images, "--input_path", sparse, "--output_path", tmp,
                     "--output_type", "COLMAP", NULL};
-    int ec = jm_colmap_exec(argv, log);
+    int ec = jm_proc_run(argv, log);
     if (ec == 127 || ec < 0) rc = jm_fail(JM_ERR_COLMAP, "colmap: not found on PATH (needed by export.formats = undistorted)");
     else if (ec) rc = jm_fail(JM_ERR_COLMAP, "colmap image_undistorter failed (exit %d); see %s", ec, log);
     jm_colmap_model m = {0};

@@ -9,6 +9,8 @@
 #include "stages.h"
 #include "status.h"
 #include "version.h"
+#include "wsguard.h"
+#include "../io/proc.h"
 
 #include <getopt.h>
 #include <malloc.h>
@@ -48,6 +50,8 @@ static void usage_run(FILE *f)
             "      --from STAGE       re-run from STAGE on\n"
             "      --until STAGE      stop after STAGE\n"
             "      --force            re-run every stage\n"
+            "      --adopt            write into an existing folder that is not a workspace (jolimas never\n"
+            "                         removes or replaces a file it did not write there)\n"
             "  -q, --quiet            warnings and errors only\n"
             "  -v, --verbose          debug messages\n\n"
             "stages: frames sfm plane detect tracks quadrics predict export\n");
@@ -66,7 +70,7 @@ static void usage_predict(FILE *f)
             "  -o, --output OUT       workspace for the new images (created; not WS)\n"
             "  -c, --config FILE      INI file applied over WS's configuration\n"
             "      --set S.K=V        override one key (repeatable)\n"
-            "      --from, --until, --force, -q, -v   as for jolimas run\n");
+            "      --from, --until, --force, --adopt, -q, -v   as for jolimas run\n");
 }
 
 static int parse_level(int quiet, int verbose)
@@ -148,6 +152,23 @@ static int has_video_ext(const char *path)
     return 0;
 }
 
+/* Every workspace-relative path jolimas rewrites: each stage's outputs and the root files
+ * (NULL-terminated; the caller frees the array, not the strings). */
+static const char **workspace_paths(void)
+{
+    size_t n = 0, k = 0;
+    for (size_t i = 0; i < jm_pipeline_stage_count; i++)
+        for (const char *const *p = jm_pipeline_stages[i].outputs; *p; p++) n++;
+    for (const char *const *p = jm_ws_root_files; *p; p++) n++;
+    const char **v = malloc((n + 1) * sizeof *v);
+    if (!v) return NULL;
+    for (size_t i = 0; i < jm_pipeline_stage_count; i++)
+        for (const char *const *p = jm_pipeline_stages[i].outputs; *p; p++) v[k++] = *p;
+    for (const char *const *p = jm_ws_root_files; *p; p++) v[k++] = *p;
+    v[k] = NULL;
+    return v;
+}
+
 /* jolimas run, and (predict != 0) jolimas predict, which adds --model and drops --colmap. */
 static int cmd_run(int argc, char **argv, int predict)
 {
@@ -157,13 +178,14 @@ static int cmd_run(int argc, char **argv, int predict)
         {"from", required_argument, 0, 'f'},   {"until", required_argument, 0, 'u'},
         {"force", no_argument, 0, 'F'},        {"quiet", no_argument, 0, 'q'},
         {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
-        {"model", required_argument, 0, 'm'},  {0, 0, 0, 0}};
+        {"model", required_argument, 0, 'm'},  {"adopt", no_argument, 0, 'A'},
+        {0, 0, 0, 0}};
     static jm_ctx ctx;
     memset(&ctx, 0, sizeof ctx);
     jm_config_init(&ctx.cfg);
     const char *ws = NULL, *from = NULL, *until = NULL, *model = NULL, *cmd = predict ? "predict" : "run";
     void (*usage)(FILE *) = predict ? usage_predict : usage_run;
-    int force = 0, quiet = 0, verbose = 0, c, rc;
+    int force = 0, adopt = 0, quiet = 0, verbose = 0, c, rc;
     const char *sets[256], *configs[64];
     int nsets = 0, nconfigs = 0;
     optind = 1;
@@ -189,6 +211,7 @@ static int cmd_run(int argc, char **argv, int predict)
         case 'f': from = optarg; break;
         case 'u': until = optarg; break;
         case 'F': force = 1; break;
+        case 'A': adopt = 1; break;
         case 'q': quiet = 1; break;
         case 'v': verbose = 1; break;
         case 'h': usage(stdout); return JM_OK;
@@ -232,18 +255,36 @@ static int cmd_run(int argc, char **argv, int predict)
         if (!realpath(ctx.colmap_dir, tmp)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", ctx.colmap_dir);
         memcpy(ctx.colmap_dir, tmp, sizeof tmp);
     }
-    if ((rc = jm_mkdir_p(ws))) return rc;
-    if (!realpath(ws, ctx.ws)) return jm_fail(JM_ERR_IO, "%s: cannot resolve path", ws);
-    if (predict && !strcmp(ctx.ws, ctx.model_ws)) return jm_fail(JM_ERR_USAGE, "predict: -o must not be the model's workspace");
-    jm_remove_temp_files(ctx.ws);
+    /* nothing jolimas rewrites may hold an input: checked before anything is written */
+    char wsr[4096], cfgr[4096];
+    if ((rc = jm_path_resolve(ws, wsr, sizeof wsr))) return rc;
+    const char **owned = workspace_paths();
+    if (!owned) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    rc = jm_ws_check_input(wsr, owned, ctx.input, "INPUT");
+    if (!rc && ctx.colmap_dir[0]) rc = jm_ws_check_input(wsr, owned, ctx.colmap_dir, "--colmap");
+    if (!rc && ctx.model_ws[0]) rc = jm_ws_check_input(wsr, owned, ctx.model_ws, "--model");
+    for (int i = 0; i < nconfigs && !rc; i++)
+        if (!(rc = jm_path_resolve(configs[i], cfgr, sizeof cfgr))) rc = jm_ws_check_input(wsr, owned, cfgr, "-c");
+    if (!rc && predict && !strcmp(wsr, ctx.model_ws)) rc = jm_fail(JM_ERR_USAGE, "predict: -o must not be the model's workspace");
+    jm_wsguard g;
+    if (!rc) rc = jm_ws_open(&g, ws, "run", adopt);
+    if (rc) {
+        free(owned);
+        return rc;
+    }
+    snprintf(ctx.ws, sizeof ctx.ws, "%s", g.root);
+    jm_ws_remove_root_temps(ctx.ws, owned);
+    free(owned);
 
     char cfg_path[4096], *key = NULL;
-    if ((rc = jm_path_join(cfg_path, sizeof cfg_path, ctx.ws, "config.ini")) ||
-        (rc = jm_config_write(&ctx.cfg, cfg_path)) || (rc = input_key(&ctx, &key)))
-        return rc;
+    rc = input_key(&ctx, &key);
     jm_runner_opts ro = {ctx.ws, &ctx.cfg, key, from, until, force};
-    rc = jm_runner_run(jm_pipeline_stages, jm_pipeline_stage_count, &ro, &ctx);
+    if (!rc) rc = jm_runner_check(jm_pipeline_stages, jm_pipeline_stage_count, &ro); /* before config.ini is written */
+    if (!rc) rc = jm_path_join(cfg_path, sizeof cfg_path, ctx.ws, "config.ini");
+    if (!rc) rc = jm_config_write(&ctx.cfg, cfg_path);
+    if (!rc) rc = jm_runner_run(jm_pipeline_stages, jm_pipeline_stage_count, &ro, &ctx);
     free(key);
+    jm_ws_close(&g);
     if (rc == JM_OK) jm_info("workspace ready: %s", ctx.ws);
     return rc;
 }
@@ -294,6 +335,26 @@ static void usage_eval(FILE *f)
                "(default WS/eval.json).\n");
 }
 
+/* eval -o FILE: replaces only an earlier jolimas eval file, and writes nothing else into the
+ * workspace; path gets the canonical FILE. */
+static int eval_output_ok(const char *ws, const char *file, char *path, size_t n)
+{
+    char own[4200];
+    int rc = jm_path_resolve(file, path, n);
+    if (rc || (rc = jm_path_join(own, sizeof own, ws, "eval.json"))) return rc;
+    if (!strcmp(path, own)) return JM_OK;
+    if (jm_path_is_within(path, ws))
+        return jm_fail(JM_ERR_USAGE, "%s: -o lies in the workspace %s, where jolimas eval writes only eval.json", file, ws);
+    struct stat st;
+    if (lstat(path, &st) != 0) return JM_OK;
+    json_t *j = NULL;
+    int ours = S_ISREG(st.st_mode) && jm_json_load(path, &j) == JM_OK &&
+               !strcmp(json_string_value(json_object_get(j, "kind")) ? json_string_value(json_object_get(j, "kind")) : "", "jolimas eval");
+    json_decref(j);
+    jm_clear_error();
+    return ours ? JM_OK : jm_fail(JM_ERR_USAGE, "%s: exists and is not a jolimas eval file; give -o another file", file);
+}
+
 static int cmd_eval(int argc, char **argv)
 {
     static const struct option opts[] = {{"output", required_argument, 0, 'o'}, {"quiet", no_argument, 0, 'q'},
@@ -313,16 +374,24 @@ static int cmd_eval(int argc, char **argv)
     }
     if (argc - optind != 2) return jm_fail(JM_ERR_USAGE, "eval: expected a workspace and a ground-truth folder");
     const char *ws = argv[optind], *gt = argv[optind + 1];
+    char mp[4200], path[4200];
     if (!jm_is_dir(ws)) return jm_fail(JM_ERR_INPUT, "%s: no such workspace", ws);
     if (!jm_is_dir(gt)) return jm_fail(JM_ERR_INPUT, "%s: no such ground-truth folder", gt);
-    json_t *r;
-    int rc = jm_eval(ws, gt, &r);
-    if (rc) return rc;
-    char path[4096];
-    if (!out) snprintf(path, sizeof path, "%s/eval.json", ws), out = path;
-    rc = jm_json_save(r, out);
+    snprintf(mp, sizeof mp, "%s/manifest.json", ws);
+    if (!jm_is_file(mp)) return jm_fail(JM_ERR_INPUT, "%s: not a jolimas workspace (no manifest.json)", ws);
+    jm_wsguard g;
+    int rc = jm_ws_open(&g, ws, "run", 0);
+    if (!rc) rc = jm_path_join(path, sizeof path, g.root, "eval.json");
+    if (!rc && out) rc = eval_output_ok(g.root, out, path, sizeof path);
+    json_t *r = NULL;
+    if (!rc) rc = jm_eval(g.root, gt, &r);
+    if (!rc) {
+        json_object_set_new(r, "kind", json_string("jolimas eval"));
+        rc = jm_json_save(r, path);
+    }
     if (!rc) jm_eval_print(stdout, r);
     json_decref(r);
+    jm_ws_close(&g);
     return rc;
 }
 
@@ -343,6 +412,7 @@ int main(int argc, char **argv)
     mallopt(M_MMAP_THRESHOLD, 256 << 20);
     mallopt(M_TRIM_THRESHOLD, 512 << 20);
     jm_cv_quiet();
+    jm_proc_stop_on_signals();
     if (argc < 2) {
         usage_main(stderr);
         return jm_exit_code(JM_ERR_USAGE);

@@ -5,6 +5,7 @@
 #include "log.h"
 #include "status.h"
 #include "version.h"
+#include "wsguard.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -63,109 +64,150 @@ static int outputs_exist(const char *ws, const jm_stage *s)
     return jm_path_join(path, sizeof path, ws, s->outputs[0]) == JM_OK && (jm_is_file(path) || jm_is_dir(path));
 }
 
-static int remove_outputs(const char *ws, const jm_stage *s)
+/* What a stage owns: the paths its record lists, or, for a record without them (a stage killed
+ * while running, which started on clean outputs, or a manifest older than path lists),
+ * everything at its outputs; an empty array for a stage that never ran. NULL on error. */
+static json_t *owned_paths(const char *ws, const jm_stage *s, const json_t *rec)
 {
-    for (const char *const *p = s->outputs; p && *p; p++) {
-        char path[4096];
-        int rc = jm_path_join(path, sizeof path, ws, *p);
-        if (!rc) rc = jm_remove_tree(path);
-        if (rc) return rc;
-    }
-    return JM_OK;
+    json_t *paths = json_object_get(rec, "paths");
+    if (json_is_array(paths)) return json_incref(paths);
+    return rec ? jm_ws_scan(ws, s->outputs) : json_array();
 }
 
-static int save_manifest(const char *ws, json_t *m)
+/* Removes what the stage owns, and only that. */
+static int remove_owned(const char *ws, const jm_stage *s, const json_t *rec)
 {
-    char path[4096];
-    int rc = jm_path_join(path, sizeof path, ws, "manifest.json");
-    return rc ? rc : jm_json_save(m, path);
+    json_t *owned = owned_paths(ws, s, rec);
+    if (!owned) return JM_ERR_IO;
+    int rc = jm_ws_remove_owned(ws, owned);
+    json_decref(owned);
+    return rc;
 }
 
-static json_t *load_manifest(const char *ws)
+/* Refuses a stage whose outputs hold anything it does not own. */
+static int check_owned(const char *ws, const jm_stage *s, const json_t *rec)
 {
-    char path[4096];
-    json_t *m = NULL;
-    if (jm_path_join(path, sizeof path, ws, "manifest.json") == JM_OK && jm_is_file(path)) {
-        if (jm_json_load(path, &m) != JM_OK || !json_is_object(json_object_get(m, "stages"))) {
-            jm_warn("%s: unreadable manifest, every stage will run again (%s)", path, jm_last_error());
-            json_decref(m);
-            m = NULL;
-        }
+    json_t *paths = json_object_get(rec, "paths");
+    if (rec && !json_is_array(paths)) return JM_OK; /* owns everything there */
+    json_t *none = json_array();
+    int rc = jm_ws_check_owned(ws, s->outputs, rec ? paths : none);
+    json_decref(none);
+    return rc;
+}
+
+static int is_fresh(const char *ws, const jm_stage *s, const json_t *rec, const char *key)
+{
+    const char *st = json_string_value(json_object_get(rec, "status"));
+    const char *h = json_string_value(json_object_get(rec, "hash"));
+    return st && !strcmp(st, "done") && h && !strcmp(h, key) && outputs_exist(ws, s);
+}
+
+/* Runs stage s over rec (already in the manifest m as "running"); records its paths or its error. */
+static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json_t *rec, void *user)
+{
+    char t1[32];
+    jm_info("%s: running", s->name);
+    double c0 = jm_now();
+    jm_clear_error();
+    int rc = s->run(user);
+    double secs = jm_now() - c0;
+    iso_now(t1, sizeof t1);
+    json_object_set_new(rec, "finished", json_string(t1));
+    json_object_set_new(rec, "seconds", json_real(secs));
+    json_t *paths = NULL;
+    if (!rc && !(paths = jm_ws_scan(o->workspace, s->outputs))) rc = JM_ERR_IO;
+    if (rc) {
+        char msg[2048];
+        snprintf(msg, sizeof msg, "%s", jm_last_error());
+        remove_owned(o->workspace, s, rec); /* no paths yet: everything at its outputs is this run's */
+        json_object_set_new(rec, "status", json_string("failed"));
+        json_object_set_new(rec, "error", json_string(msg));
+        json_object_set_new(rec, "paths", json_array());
+        jm_ws_manifest_save(o->workspace, m);
+        return jm_fail(rc, "%s", msg);
     }
-    if (!m) {
-        m = json_object();
-        json_object_set_new(m, "stages", json_object());
+    json_object_set_new(rec, "paths", paths);
+    json_object_set_new(rec, "status", json_string("done"));
+    rc = jm_ws_manifest_save(o->workspace, m);
+    if (!rc) jm_info("%s: done in %.2f s", s->name, secs);
+    return rc;
+}
+
+/* Everything before the first stage runs: stage keys, the manifest, the first stage to run,
+ * and the check that it and every later one up to --until own what lies at their outputs. */
+typedef struct {
+    char (*keys)[17];
+    json_t *m;
+    int first, until;
+} plan;
+
+static void plan_free(plan *p)
+{
+    free(p->keys);
+    json_decref(p->m);
+    memset(p, 0, sizeof *p);
+}
+
+static int prepare(const jm_stage *stages, size_t n, const jm_runner_opts *o, plan *p)
+{
+    memset(p, 0, sizeof *p);
+    int from = o->from ? jm_stage_index(stages, n, o->from) : 0;
+    p->until = o->until ? jm_stage_index(stages, n, o->until) : (int)n - 1;
+    if (from < 0) return jm_fail(JM_ERR_USAGE, "--from %s: unknown stage", o->from);
+    if (p->until < 0) return jm_fail(JM_ERR_USAGE, "--until %s: unknown stage", o->until);
+    if (p->until < from) return jm_fail(JM_ERR_USAGE, "--until %s comes before --from %s", o->until, o->from);
+    if (!(p->keys = malloc(n * sizeof *p->keys))) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    jm_runner_keys(stages, n, o, p->keys);
+    int rc = jm_ws_manifest_load(o->workspace, &p->m);
+    if (rc) {
+        plan_free(p);
+        return rc;
     }
-    json_object_set_new(m, "version", json_integer(1));
-    json_object_set_new(m, "jolimas", json_string(JM_VERSION));
-    return m;
+    if (!json_is_object(json_object_get(p->m, "stages"))) json_object_set_new(p->m, "stages", json_object());
+    if (!json_object_get(p->m, "command")) json_object_set_new(p->m, "command", json_string("run"));
+    json_object_set_new(p->m, "version", json_integer(1));
+    json_object_set_new(p->m, "jolimas", json_string(JM_VERSION));
+    json_t *recs = json_object_get(p->m, "stages");
+    p->first = (o->from || o->force) ? from : (int)n;
+    for (int i = 0; i < p->first && i <= p->until; i++)
+        if (!is_fresh(o->workspace, &stages[i], json_object_get(recs, stages[i].name), p->keys[i])) p->first = i;
+    for (int i = p->first; i <= p->until && rc == JM_OK; i++)
+        rc = check_owned(o->workspace, &stages[i], json_object_get(recs, stages[i].name));
+    if (rc) plan_free(p);
+    return rc;
+}
+
+int jm_runner_check(const jm_stage *stages, size_t n, const jm_runner_opts *o)
+{
+    plan p;
+    int rc = prepare(stages, n, o, &p);
+    if (!rc) plan_free(&p);
+    return rc;
 }
 
 int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user)
 {
-    int from = o->from ? jm_stage_index(stages, n, o->from) : 0;
-    int until = o->until ? jm_stage_index(stages, n, o->until) : (int)n - 1;
-    if (from < 0) return jm_fail(JM_ERR_USAGE, "--from %s: unknown stage", o->from);
-    if (until < 0) return jm_fail(JM_ERR_USAGE, "--until %s: unknown stage", o->until);
-    if (until < from) return jm_fail(JM_ERR_USAGE, "--until %s comes before --from %s", o->until, o->from);
-    int forced_from = (o->from || o->force) ? from : (int)n;
-
-    char (*keys)[17] = malloc(n * sizeof *keys);
-    if (!keys) return jm_fail(JM_ERR_NOMEM, "out of memory");
-    jm_runner_keys(stages, n, o, keys);
-    json_t *m = load_manifest(o->workspace);
-    json_t *recs = json_object_get(m, "stages");
-    int rc = JM_OK, rerun = 0;
-
-    for (int i = 0; i <= until && rc == JM_OK; i++) {
+    plan p;
+    int rc = prepare(stages, n, o, &p);
+    if (rc) return rc;
+    json_t *recs = json_object_get(p.m, "stages");
+    for (int i = 0; i <= p.until && rc == JM_OK; i++) {
         const jm_stage *s = &stages[i];
-        json_t *rec = json_object_get(recs, s->name);
-        const char *st = json_string_value(json_object_get(rec, "status"));
-        const char *h = json_string_value(json_object_get(rec, "hash"));
-        int fresh = st && !strcmp(st, "done") && h && !strcmp(h, keys[i]) && outputs_exist(o->workspace, s);
-        if (!rerun && fresh && i < forced_from) {
+        if (i < p.first) {
             jm_info("%s: up to date", s->name);
             continue;
         }
-        rerun = 1;
-        char t0[32], t1[32];
+        if ((rc = remove_owned(o->workspace, s, json_object_get(recs, s->name)))) break;
+        char t0[32];
         iso_now(t0, sizeof t0);
-        rec = json_object();
+        json_t *rec = json_object();
         json_object_set_new(rec, "status", json_string("running"));
-        json_object_set_new(rec, "hash", json_string(keys[i]));
+        json_object_set_new(rec, "hash", json_string(p.keys[i]));
         json_object_set_new(rec, "started", json_string(t0));
-        json_t *outs = json_array();
-        for (const char *const *p = s->outputs; p && *p; p++) json_array_append_new(outs, json_string(*p));
-        json_object_set_new(rec, "outputs", outs);
         json_object_set(recs, s->name, rec);
-        if ((rc = remove_outputs(o->workspace, s)) || (rc = save_manifest(o->workspace, m))) {
-            json_decref(rec);
-            break;
-        }
-        jm_info("%s: running", s->name);
-        double c0 = jm_now();
-        jm_clear_error();
-        rc = s->run(user);
-        double secs = jm_now() - c0;
-        iso_now(t1, sizeof t1);
-        json_object_set_new(rec, "finished", json_string(t1));
-        json_object_set_new(rec, "seconds", json_real(secs));
-        if (rc) {
-            char msg[2048];
-            snprintf(msg, sizeof msg, "%s", jm_last_error());
-            remove_outputs(o->workspace, s);
-            json_object_set_new(rec, "status", json_string("failed"));
-            json_object_set_new(rec, "error", json_string(msg));
-            save_manifest(o->workspace, m);
-            jm_fail(rc, "%s", msg);
-        } else {
-            json_object_set_new(rec, "status", json_string("done"));
-            rc = save_manifest(o->workspace, m);
-            jm_info("%s: done in %.2f s", s->name, secs);
-        }
+        if (!(rc = jm_ws_manifest_save(o->workspace, p.m))) rc = run_stage(o, s, p.m, rec, user);
         json_decref(rec);
     }
-    json_decref(m);
-    free(keys);
+    plan_free(&p);
     return rc;
 }

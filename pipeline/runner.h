@@ -28,9 +28,16 @@ typedef struct {
 /* Index of a stage by name, or -1. */
 int jm_stage_index(const jm_stage *stages, size_t n, const char *name);
 
-/* Runs the stages. A failing stage has its outputs removed, is recorded as failed with its
- * message, and its status is returned. The workspace folder must exist. */
+/* Runs the stages. Before any runs, the first stage to run and every later one up to --until
+ * must own whatever lies at their outputs (the paths their manifest record lists; JM_ERR_USAGE
+ * otherwise). A stage removes only what it owns before it runs, and its record then lists every
+ * path it made. A failing stage has its outputs removed, is recorded as failed with its
+ * message, and its status is returned. The workspace folder must exist; a manifest.json that
+ * cannot be read is JM_ERR_INPUT. */
 int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user);
+
+/* The checks of jm_runner_run alone, without running or writing anything. */
+int jm_runner_check(const jm_stage *stages, size_t n, const jm_runner_opts *o);
 
 /* Computes the key of every stage into keys[i] (17 bytes each: 16 hex digits + NUL). */
 void jm_runner_keys(const jm_stage *stages, size_t n, const jm_runner_opts *o, char (*keys)[17]);

@@ -9,6 +9,7 @@
 #include "stage_detect.h"
 #include "status.h"
 #include "workspace.h"
+#include "wsguard.h"
 
 #include <omp.h>
 #include <stdlib.h>
@@ -161,10 +162,81 @@ int jm_stage_detect(jm_ctx *ctx)
     return rc;
 }
 
+static int cmp_cstr(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
+
+/* The files `jolimas detect` writes into its folder (sorted, NULL-terminated, caller frees with
+ * jm_free_list(v, 2 n + 1)); two images that would write the same file are refused. */
+static int detect_outputs(int nimages, char **images, char ***out)
+{
+    size_t n = 2 * (size_t)nimages + 1;
+    char **v = calloc(n + 1, sizeof *v);
+    if (!v) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    int rc = JM_OK;
+    for (int i = 0; i < nimages && !rc; i++) {
+        char stem[1024], name[1100];
+        jm_path_stem(stem, sizeof stem, images[i]);
+        snprintf(name, sizeof name, "%s.png", stem);
+        if (!(v[2 * i] = strdup(name))) rc = JM_ERR_NOMEM;
+        snprintf(name, sizeof name, "%s_overlay.jpg", stem);
+        if (!(v[2 * i + 1] = strdup(name))) rc = JM_ERR_NOMEM;
+    }
+    if (!rc && !(v[n - 1] = strdup("detections.json"))) rc = JM_ERR_NOMEM;
+    if (rc) {
+        jm_free_list(v, n);
+        return jm_fail(rc, "out of memory");
+    }
+    qsort(v, n, sizeof *v, cmp_cstr);
+    for (size_t i = 1; i < n; i++)
+        if (!strcmp(v[i - 1], v[i])) {
+            char dup[1100];
+            snprintf(dup, sizeof dup, "%s", v[i]);
+            jm_free_list(v, n);
+            return jm_fail(JM_ERR_USAGE, "detect: two images would both write %s (same name in different folders)", dup);
+        }
+    *out = v;
+    return JM_OK;
+}
+
+static int detect_images(int nimages, char **images, const char *outdir, const jm_config *cfg);
+
 int jm_cmd_detect(int nimages, char **images, const char *outdir, const jm_config *cfg)
 {
-    int rc = jm_mkdir_p(outdir);
-    if (rc) return rc;
+    char root[4096], real[4096];
+    int rc = jm_path_resolve(outdir, root, sizeof root);
+    for (int i = 0; i < nimages && !rc; i++) {
+        if (!realpath(images[i], real)) rc = jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", images[i]);
+        else if (jm_path_is_within(real, root))
+            rc = jm_fail(JM_ERR_USAGE, "%s: lies in the output folder %s; give -o another folder", images[i], outdir);
+    }
+    char **planned = NULL;
+    if (rc || (rc = detect_outputs(nimages, images, &planned))) return rc;
+    size_t nplanned = 2 * (size_t)nimages + 1;
+    jm_wsguard g;
+    json_t *m = NULL, *none = json_array(), *paths = NULL;
+    if (!(rc = jm_ws_open(&g, outdir, "detect", 0)) && !(rc = jm_ws_manifest_load(g.root, &m))) {
+        const json_t *old = json_is_array(json_object_get(m, "paths")) ? json_object_get(m, "paths") : none;
+        if (!(rc = jm_ws_check_owned(g.root, (const char *const *)planned, old)) && !(rc = jm_ws_remove_owned(g.root, old))) {
+            rc = detect_images(nimages, images, g.root, cfg);
+            paths = jm_ws_scan(g.root, (const char *const *)planned);
+            if (!paths && !rc) rc = JM_ERR_IO;
+            if (rc && paths) jm_ws_remove_owned(g.root, paths); /* no partial output */
+            json_object_set_new(m, "command", json_string("detect"));
+            json_object_set_new(m, "paths", rc || !paths ? json_array() : json_incref(paths));
+            int save = jm_ws_manifest_save(g.root, m);
+            if (!rc) rc = save;
+        }
+    }
+    json_decref(paths);
+    json_decref(none);
+    json_decref(m);
+    jm_ws_close(&g);
+    jm_free_list(planned, nplanned);
+    return rc;
+}
+
+static int detect_images(int nimages, char **images, const char *outdir, const jm_config *cfg)
+{
+    int rc = JM_OK;
     jm_detect_opts o;
     jm_detect_opts_from_config(cfg, &o);
     json_t **res = calloc((size_t)nimages, sizeof *res);

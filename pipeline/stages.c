@@ -53,7 +53,7 @@ static const char *const out_tracks[] = {"tracks.json", NULL};
 static const char *const out_quadrics[] = {"lights.json", NULL};
 static const char *const out_predict[] = {"predictions.json", "masks", NULL};
 static const char *const out_export[] = {"report.json", "report.html", "exr", "colmap_masks", "nerfstudio",
-                                         "cleaned", "overlays", "dense", NULL};
+                                         "cleaned", "overlays", "dense", "dense.tmp", NULL};
 
 const jm_stage jm_pipeline_stages[] = {
     {"frames", "frames", out_frames, run_frames},

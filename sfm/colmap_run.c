@@ -1,46 +1,16 @@
 #include "colmap_run.h"
 
 #include "../io/fs.h"
+#include "../io/proc.h"
 #include "../pipeline/log.h"
 #include "../pipeline/status.h"
 
 #include <errno.h>
 #include <stdarg.h>
-#include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/wait.h>
 #include <unistd.h>
-
-int jm_colmap_exec(char *const argv[], const char *log_path)
-{
-    int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND, 0644);
-    if (fd < 0) return -1;
-    dprintf(fd, "\n$");
-    for (int i = 0; argv[i]; i++) dprintf(fd, " %s", argv[i]);
-    dprintf(fd, "\n");
-    pid_t pid = fork();
-    if (pid < 0) {
-        close(fd);
-        return -1;
-    }
-    if (pid == 0) {
-        dup2(fd, 1);
-        dup2(fd, 2);
-        close(fd);
-        int devnull = open("/dev/null", O_RDONLY);
-        if (devnull >= 0) dup2(devnull, 0);
-        execvp(argv[0], argv);
-        _exit(127);
-    }
-    close(fd);
-    int st;
-    while (waitpid(pid, &st, 0) < 0)
-        if (errno != EINTR) return -1;
-    if (WIFEXITED(st)) return WEXITSTATUS(st);
-    return 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
-}
 
 int jm_colmap_version(int *version)
 {
@@ -50,7 +20,7 @@ int jm_colmap_version(int *version)
     if (fd < 0) return jm_fail(JM_ERR_IO, "cannot create a temp file: %s", strerror(errno));
     close(fd);
     char *argv[] = {"colmap", "help", NULL};
-    int rc = jm_colmap_exec(argv, tmpl);
+    int rc = jm_proc_run(argv, tmpl);
     char *text = NULL;
     jm_read_file(tmpl, &text, NULL);
     unlink(tmpl);
@@ -103,7 +73,7 @@ static void arg(argv_t *a, const char *fmt, ...)
 static int run(argv_t *a, const char *log)
 {
     jm_info("sfm: colmap %s", a->v[1]);
-    int rc = jm_colmap_exec(a->v, log);
+    int rc = jm_proc_run(a->v, log);
     if (rc != 0) {
         char line[512];
         last_line(log, line, sizeof line);

@@ -45,7 +45,4 @@ typedef struct {
  * image_registrator; reads the resulting model into *model (caller frees). */
 int jm_colmap_register(const jm_colmap_reg_job *job, jm_colmap_model *model);
 
-/* Runs argv (argv[0] = "colmap") with output appended to log_path; returns the exit code or -1. */
-int jm_colmap_exec(char *const argv[], const char *log_path);
-
 #endif

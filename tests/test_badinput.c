@@ -7,6 +7,7 @@
 #include "pipeline/rng.h"
 #include "pipeline/status.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -330,6 +331,193 @@ static void test_bad_config_and_outputs(void **s)
     assert_non_null(strstr(err, logp));
 }
 
+/* Every entry below dir (type, size, link target) and every file's SHA-256: equal strings mean
+ * nothing was added, removed or changed, byte for byte. */
+static char *tree_state(const char *dir)
+{
+    char cmd[1200];
+    snprintf(cmd, sizeof cmd, "cd '%s' && { find . -printf '%%p %%y %%s %%l\\n' | sort; find . -type f -exec sha256sum {} + | sort; }", dir);
+    FILE *f = popen(cmd, "r");
+    if (!f) fail_msg("popen failed");
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap);
+    while (buf && (n += fread(buf + n, 1, cap - n - 1, f)) == cap - 1) buf = realloc(buf, cap *= 2);
+    pclose(f);
+    buf[n] = '\0';
+    return buf;
+}
+
+#define assert_unchanged(dir, before)                                                    \
+    do {                                                                                 \
+        char *after_ = tree_state(dir);                                                  \
+        if (strcmp(before, after_)) fail_msg("%s changed:\n%s\n---\n%s", dir, before, after_); \
+        free(after_);                                                                    \
+    } while (0)
+
+/* 37-50: jolimas never removes or replaces what it did not write, never writes where an input
+ * lies, and writes a workspace from one process at a time. Each refusal is exit 2 and touches
+ * nothing (every byte of the folders involved is compared). */
+static void test_foreign_folders(void **s)
+{
+    (void)s;
+    char proj[512], photos[512], other[512], m[512], a[4096], want[4096], p[1024];
+    snprintf(proj, sizeof proj, "%s/project", tmp);
+    snprintf(photos, sizeof photos, "%s/images", proj);
+    snprintf(other, sizeof other, "%s/other", tmp);
+    images(photos, 3, 64, 48);
+    images(other, 3, 64, 48);
+    char *before = tree_state(proj);
+    /* 37: the COLMAP project layout, -o the project: the photos are in what frames writes */
+    snprintf(a, sizeof a, "run %s -o %s --until frames", photos, proj);
+    snprintf(want, sizeof want, "%s: INPUT lies in %s, which jolimas rewrites; give -o a folder that does not hold it", photos, photos);
+    expect(NULL, a, 2, want, NULL, NULL);
+    assert_unchanged(proj, before);
+    /* 38: other photos into that project: its images/ is not jolimas's */
+    snprintf(a, sizeof a, "run %s -o %s --until frames", other, proj);
+    snprintf(want, sizeof want, "%s: not empty (images) and not a jolimas workspace (no manifest.json); give -o a new folder, or --adopt", proj);
+    expect(NULL, a, 2, want, NULL, NULL);
+    assert_unchanged(proj, before);
+    /* 39: the user's own COLMAP model and dense/ in the project, given as --colmap */
+    free(before);
+    snprintf(m, sizeof m, "%s/sparse/0", proj);
+    jm_mkdir_p(m);
+    model(m, CAMS, IMGS, "");
+    snprintf(p, sizeof p, "%s/dense/stereo", proj);
+    jm_mkdir_p(p);
+    snprintf(p, sizeof p, "%s/dense/stereo/patch-match.cfg", proj);
+    put(p, "img_01.png\n__auto__, 20\n", 25);
+    before = tree_state(proj);
+    snprintf(a, sizeof a, "run %s --colmap %s -o %s", other, m, proj);
+    snprintf(want, sizeof want, "%s: --colmap lies in %s/sparse, which jolimas rewrites", m, proj);
+    expect(NULL, a, 2, want, NULL, NULL);
+    assert_unchanged(proj, before);
+    /* 40: --adopt writes beside what is there, but refuses up front to replace dense/ (an output
+     * of export): no manifest, lock or config is left behind */
+    char cap[512];
+    snprintf(cap, sizeof cap, "%s/cap", tmp);
+    images(cap, 3, 64, 48); /* photos beside the adopted workspace's entries */
+    snprintf(p, sizeof p, "%s/dense", cap);
+    jm_mkdir_p(p);
+    snprintf(p, sizeof p, "%s/dense/fused.ply", cap);
+    put(p, "ply\n", 4);
+    char *cbefore = tree_state(cap);
+    snprintf(a, sizeof a, "run %s --colmap %s -o %s --adopt --set plane.given=0,0,-1,2", cap, m, cap);
+    snprintf(want, sizeof want, "%s/dense: jolimas did not write it and will not replace it; move it away or give -o a new folder", cap);
+    expect(NULL, a, 2, want, NULL, NULL);
+    assert_unchanged(cap, cbefore);
+    /* 41: --adopt and a root file a workspace owns */
+    unlink(p);
+    snprintf(p, sizeof p, "%s/dense", cap);
+    rmdir(p);
+    snprintf(p, sizeof p, "%s/config.ini", cap);
+    put(p, "[mine]\n", 7);
+    free(cbefore);
+    cbefore = tree_state(cap);
+    snprintf(want, sizeof want, "%s: --adopt: config.ini exists and jolimas did not write it", cap);
+    expect(NULL, a, 2, want, NULL, NULL);
+    assert_unchanged(cap, cbefore);
+    /* ... and without them it runs, and a forced re-run keeps the photos */
+    unlink(p);
+    assert_int_equal(run(NULL, a), 0);
+    snprintf(a, sizeof a, "run %s --colmap %s -o %s --force --set plane.given=0,0,-1,2", cap, m, cap);
+    assert_int_equal(run(NULL, a), 0);
+    for (int i = 1; i <= 3; i++) {
+        snprintf(p, sizeof p, "%s/img_%02d.png", cap, i);
+        assert_true(jm_is_file(p));
+    }
+    /* 42: a config file inside what a workspace rewrites */
+    char nw[512], ini[600];
+    snprintf(nw, sizeof nw, "%s/nw/logs", tmp);
+    jm_mkdir_p(nw);
+    snprintf(ini, sizeof ini, "%s/my.ini", nw);
+    put(ini, "[detect]\nmin_area = 50\n", 23);
+    snprintf(a, sizeof a, "run %s -o %s/nw -c %s", other, tmp, ini);
+    snprintf(want, sizeof want, "%s: -c lies in %s, which jolimas rewrites", ini, nw);
+    expect(NULL, a, 2, want, NULL, NULL);
+    assert_true(jm_is_file(ini));
+    /* 43: an input reached through a link into the workspace it would be written to */
+    char alias[600];
+    snprintf(a, sizeof a, "run %s --colmap %s -o %s --until frames", other, m, ws);
+    assert_int_equal(run(NULL, a), 0);
+    snprintf(alias, sizeof alias, "%s/alias", tmp);
+    snprintf(p, sizeof p, "%s/images", ws);
+    assert_int_equal(symlink(p, alias), 0);
+    snprintf(a, sizeof a, "run %s -o %s --until frames", alias, ws);
+    snprintf(want, sizeof want, "INPUT lies in %s/images, which jolimas rewrites", ws);
+    expect(NULL, a, 2, want, NULL, NULL);
+    /* 44: another process holds the workspace */
+    char *wbefore = tree_state(ws);
+    snprintf(p, sizeof p, "%s/jolimas.lock", ws);
+    int fd = open(p, O_RDWR);
+    struct flock fl = {.l_type = F_WRLCK, .l_whence = SEEK_SET};
+    assert_int_equal(fcntl(fd, F_SETLK, &fl), 0);
+    snprintf(a, sizeof a, "run %s --colmap %s -o %s --force", other, m, ws);
+    snprintf(want, sizeof want, "%s: in use by another jolimas process (pid %ld); wait for it to end or give -o another folder", ws,
+             (long)getpid());
+    expect(NULL, a, 2, want, NULL, NULL);
+    close(fd);
+    assert_unchanged(ws, wbefore);
+    free(wbefore);
+    /* 45: jolimas detect writing into its input's folder */
+    snprintf(p, sizeof p, "%s/img_01.png", other);
+    char *obefore = tree_state(other);
+    snprintf(a, sizeof a, "detect %s -o %s", p, other);
+    snprintf(want, sizeof want, "%s: lies in the output folder %s; give -o another folder", p, other);
+    expect(NULL, a, 2, want, NULL, NULL);
+    /* 46: ... or into someone else's folder */
+    snprintf(a, sizeof a, "detect %s -o %s", p, proj);
+    snprintf(want, sizeof want, "%s: not empty (", proj);
+    expect(NULL, a, 2, want, "not a jolimas workspace", NULL);
+    assert_unchanged(proj, before);
+    /* 47: a run into a detect folder, and a detect into a run workspace */
+    char det[512];
+    snprintf(det, sizeof det, "%s/det", tmp);
+    snprintf(a, sizeof a, "detect %s -o %s", p, det);
+    assert_int_equal(run(NULL, a), 0);
+    snprintf(a, sizeof a, "run %s -o %s", other, det);
+    snprintf(want, sizeof want, "%s: a folder made by jolimas detect, not by jolimas run; give -o another folder", det);
+    expect(NULL, a, 2, want, NULL, NULL);
+    snprintf(a, sizeof a, "detect %s -o %s", p, ws);
+    snprintf(want, sizeof want, "%s: a folder made by jolimas run, not by jolimas detect; give -o another folder", ws);
+    expect(NULL, a, 2, want, NULL, NULL);
+    assert_unchanged(other, obefore);
+    free(obefore);
+    /* 48: eval -o onto a file that is not an eval */
+    char user[600], gt[600];
+    snprintf(user, sizeof user, "%s/results.json", tmp);
+    put(user, "{\"mine\": 1}", 11);
+    snprintf(gt, sizeof gt, "%s/gt", tmp);
+    jm_mkdir_p(gt);
+    snprintf(a, sizeof a, "eval %s %s -o %s", ws, gt, user);
+    snprintf(want, sizeof want, "%s: exists and is not a jolimas eval file; give -o another file", user);
+    expect(NULL, a, 2, want, NULL, NULL);
+    char *data;
+    assert_int_equal(jm_read_file(user, &data, NULL), 0);
+    assert_string_equal(data, "{\"mine\": 1}");
+    free(data);
+    /* 49: predict's model inside what the new workspace rewrites */
+    char out[512], mdl[600];
+    snprintf(out, sizeof out, "%s/out", tmp);
+    snprintf(mdl, sizeof mdl, "%s/sfm/model", out);
+    jm_mkdir_p(mdl);
+    snprintf(p, sizeof p, "%s/lights.json", mdl);
+    put(p, "{}", 2);
+    snprintf(p, sizeof p, "%s/config.ini", mdl);
+    put(p, "", 0);
+    snprintf(a, sizeof a, "predict --model %s %s -o %s", mdl, other, out);
+    snprintf(want, sizeof want, "%s: --model lies in %s/sfm, which jolimas rewrites", mdl, out);
+    expect(NULL, a, 2, want, NULL, NULL);
+    assert_true(jm_is_file(p));
+    /* 50: a file someone put into a finished workspace's masks/ stops a forced re-run */
+    snprintf(p, sizeof p, "%s/masks/notes.txt", cap);
+    put(p, "mine", 4);
+    snprintf(a, sizeof a, "run %s --colmap %s -o %s --force --set plane.given=0,0,-1,2", cap, m, cap);
+    snprintf(want, sizeof want, "%s: jolimas did not write it and will not replace it; move it away or give -o a new folder", p);
+    expect(NULL, a, 2, want, NULL, NULL);
+    assert_true(jm_is_file(p));
+    free(before);
+}
+
 /* 36: the output disk fills up (a 200 KB tmpfs): I/O error, one line, nothing half-written */
 static void test_disk_full(void **s)
 {
@@ -366,6 +554,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_bad_models, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_config_and_outputs, setup, teardown),
         cmocka_unit_test_setup_teardown(test_disk_full, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_foreign_folders, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

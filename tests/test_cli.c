@@ -113,6 +113,11 @@ static void test_predict_eval_errors(void **s)
     assert_string_equal(err, want);
     snprintf(a, sizeof a, "eval %s %s", model, tmp);
     assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s: not a jolimas workspace (no manifest.json)\n", model);
+    assert_string_equal(err, want);
+    snprintf(p, sizeof p, "%s/manifest.json", model);
+    jm_test_write(p, "{\"stages\": {}}");
+    assert_int_equal(jm_run(a), 3);
     snprintf(want, sizeof want, "jolimas: error: %s/scene.json: cannot read: no such file\n", tmp);
     assert_string_equal(err, want);
 }

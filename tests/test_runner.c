@@ -210,16 +210,94 @@ static void test_kill_mid_stage_resumes(void **s)
     assert_string_equal(stage_field("c", "status"), "done");
 }
 
-static void test_corrupt_manifest_reruns_all(void **s)
+/* Without a readable manifest jolimas cannot tell what it wrote: it refuses and touches nothing. */
+static void test_corrupt_manifest_refused(void **s)
 {
     (void)s;
-    char p[512];
+    char p[512], want[700];
     assert_int_equal(go(NULL, NULL, 0, NULL), 0);
     expect_runs(1, 1, 1);
     snprintf(p, sizeof p, "%s/manifest.json", ws);
     jm_test_write(p, "{ truncated");
+    assert_int_equal(go(NULL, NULL, 1, NULL), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: unreadable manifest, so jolimas cannot tell which files it wrote; give -o a new folder", p);
+    assert_string_equal(jm_last_error(), want);
+    expect_runs(0, 0, 0);
+    snprintf(p, sizeof p, "%s/bdir/part1", ws);
+    assert_true(jm_is_file(p));
+}
+
+/* A stage replaces only what its record lists: a file someone else put among its outputs stops
+ * the run before anything runs, and survives; outputs of a stage that never ran are refused too. */
+static void test_foreign_files_refused(void **s)
+{
+    (void)s;
+    char p[512], want[700];
     assert_int_equal(go(NULL, NULL, 0, NULL), 0);
     expect_runs(1, 1, 1);
+    snprintf(p, sizeof p, "%s/bdir/notes.txt", ws);
+    jm_test_write(p, "mine");
+    assert_int_equal(go(NULL, NULL, 1, NULL), JM_ERR_USAGE);
+    snprintf(want, sizeof want, "%s: jolimas did not write it and will not replace it; move it away or give -o a new folder", p);
+    assert_string_equal(jm_last_error(), want);
+    expect_runs(0, 0, 0);
+    assert_true(jm_is_file(p));
+    /* up-to-date stages are not touched, so the file does not matter to a run that skips b */
+    assert_int_equal(go("c", NULL, 0, NULL), 0);
+    expect_runs(0, 0, 1);
+    unlink(p);
+    assert_int_equal(go(NULL, NULL, 1, NULL), 0);
+    expect_runs(1, 1, 1);
+    /* a fresh folder holding c.txt that no stage wrote */
+    jm_remove_tree(ws);
+    jm_mkdir_p(ws);
+    snprintf(p, sizeof p, "%s/c.txt", ws);
+    jm_test_write(p, "mine");
+    assert_int_equal(go(NULL, NULL, 0, NULL), JM_ERR_USAGE);
+    expect_runs(0, 0, 0);
+    char *data;
+    assert_int_equal(jm_read_file(p, &data, NULL), 0);
+    assert_string_equal(data, "mine");
+    free(data);
+}
+
+/* The manifest lists every path a stage made; a link among them is removed as a link. */
+static void test_paths_recorded_links_not_followed(void **s)
+{
+    (void)s;
+    char p[512], target[512], link[600];
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(1, 1, 1);
+    json_t *m;
+    snprintf(p, sizeof p, "%s/manifest.json", ws);
+    assert_int_equal(jm_json_load(p, &m), 0);
+    json_t *paths = json_object_get(json_object_get(json_object_get(m, "stages"), "b"), "paths");
+    assert_int_equal(json_array_size(paths), 3);
+    assert_string_equal(json_string_value(json_array_get(paths, 0)), "b.txt");
+    assert_string_equal(json_string_value(json_array_get(paths, 1)), "bdir");
+    assert_string_equal(json_string_value(json_array_get(paths, 2)), "bdir/part1");
+    json_decref(m);
+    /* stage b's folder made into a link to a folder outside (as a killed run could leave it) */
+    snprintf(target, sizeof target, "%s.outside", ws);
+    jm_mkdir_p(target);
+    snprintf(p, sizeof p, "%s/keep.txt", target);
+    jm_test_write(p, "keep");
+    snprintf(link, sizeof link, "%s/bdir", ws);
+    jm_remove_tree(link);
+    assert_int_equal(symlink(target, link), 0);
+    F.kill_b = 0;
+    /* a record without paths (a run killed mid-stage) owns everything at its outputs */
+    snprintf(p, sizeof p, "%s/manifest.json", ws);
+    assert_int_equal(jm_json_load(p, &m), 0);
+    json_object_del(json_object_get(json_object_get(m, "stages"), "b"), "paths");
+    json_object_set_new(json_object_get(json_object_get(m, "stages"), "b"), "status", json_string("running"));
+    assert_int_equal(jm_json_save(m, p), 0);
+    json_decref(m);
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    expect_runs(0, 1, 1);
+    snprintf(p, sizeof p, "%s/keep.txt", target);
+    assert_true(jm_is_file(p));
+    jm_remove_tree(target);
 }
 
 int main(void)
@@ -231,7 +309,9 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_missing_output_reruns, setup, teardown),
         cmocka_unit_test_setup_teardown(test_failure_removes_outputs_and_resumes, setup, teardown),
         cmocka_unit_test_setup_teardown(test_kill_mid_stage_resumes, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_corrupt_manifest_reruns_all, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_corrupt_manifest_refused, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_foreign_files_refused, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_paths_recorded_links_not_followed, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,0 +1,93 @@
+#include "proc.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+static volatile sig_atomic_t child_pid = 0;
+
+int jm_proc_run(char *const argv[], const char *log_path)
+{
+    int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (fd < 0) return -1;
+    dprintf(fd, "\n$");
+    for (int i = 0; argv[i]; i++) dprintf(fd, " %s", argv[i]);
+    dprintf(fd, "\n");
+    pid_t parent = getpid();
+    pid_t pid = fork();
+    if (pid < 0) {
+        close(fd);
+        return -1;
+    }
+    if (pid == 0) {
+        /* die with jolimas, even if it is SIGKILLed */
+        prctl(PR_SET_PDEATHSIG, SIGTERM);
+        if (getppid() != parent) _exit(128 + SIGTERM);
+        signal(SIGINT, SIG_DFL);
+        signal(SIGTERM, SIG_DFL);
+        signal(SIGHUP, SIG_DFL);
+        dup2(fd, 1);
+        dup2(fd, 2);
+        close(fd);
+        int devnull = open("/dev/null", O_RDONLY);
+        if (devnull >= 0) dup2(devnull, 0);
+        execvp(argv[0], argv);
+        _exit(127);
+    }
+    child_pid = pid;
+    close(fd);
+    int st;
+    pid_t w;
+    while ((w = waitpid(pid, &st, 0)) < 0 && errno == EINTR) {
+    }
+    child_pid = 0;
+    if (w < 0) return -1;
+    if (WIFEXITED(st)) return WEXITSTATUS(st);
+    return 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+}
+
+static void say(const char *s) { (void)!write(2, s, strlen(s)); }
+
+static void on_signal(int sig)
+{
+    pid_t c = child_pid;
+    say(sig == SIGINT ? "jolimas: interrupted (SIGINT)" : sig == SIGTERM ? "jolimas: terminated (SIGTERM)" : "jolimas: hung up (SIGHUP)");
+    if (c > 0) {
+        say("; stopping the child process");
+        kill(c, SIGTERM);
+        /* reap it (the main thread may reap it first: then ECHILD); SIGKILL after 5 s */
+        for (int i = 0; i < 500; i++) {
+            pid_t w = waitpid(c, NULL, WNOHANG);
+            if (w == c || (w < 0 && errno != EINTR)) break;
+            if (i == 499) {
+                kill(c, SIGKILL);
+                waitpid(c, NULL, 0);
+            }
+            struct timespec ts = {0, 10000000};
+            nanosleep(&ts, NULL);
+        }
+    }
+    say("; the workspace resumes on the next run\n");
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
+void jm_proc_stop_on_signals(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaddset(&sa.sa_mask, SIGINT);
+    sigaddset(&sa.sa_mask, SIGTERM);
+    sigaddset(&sa.sa_mask, SIGHUP);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
+}

@@ -1,0 +1,18 @@
+/* Child processes (COLMAP): run with argv (never a shell), output appended to a log, and stopped
+ * with their parent: by the signal handlers below on SIGINT/SIGTERM/SIGHUP, and by the kernel
+ * (PR_SET_PDEATHSIG) if jolimas is killed outright. */
+#ifndef JM_PROC_H
+#define JM_PROC_H
+
+/* Runs argv[0] (looked up on PATH) with argv, stdin from /dev/null, stdout and stderr appended to
+ * log_path (after a "$ argv..." line). Returns the child's exit code, 127 if it could not be
+ * started, 128 + N if signal N ended it, or -1 if the log cannot be opened or fork fails. */
+int jm_proc_run(char *const argv[], const char *log_path);
+
+/* Installs handlers for SIGINT, SIGTERM and SIGHUP: the running child (if any) is sent SIGTERM
+ * and reaped (SIGKILL after 5 s), a one-line note goes to stderr, and the process then dies of
+ * the same signal (exit status 128 + N in a shell). Locks held with fcntl are released by the
+ * kernel; a stage that was running is resumed by the next run. */
+void jm_proc_stop_on_signals(void);
+
+#endif

@@ -1,0 +1,61 @@
+/* A folder jolimas writes into (a `run`/`predict` workspace, a `detect -o` folder): it is new,
+ * empty, or one jolimas made (manifest.json); one process writes it at a time (a lock); jolimas
+ * removes or replaces only the paths its manifest lists; inputs never lie inside those paths. */
+#ifndef JM_WSGUARD_H
+#define JM_WSGUARD_H
+
+#include <jansson.h>
+#include <stddef.h>
+
+/* Root entries every workspace owns whatever its stages: manifest.json, config.ini, the lock
+ * file, logs/ and eval.json. NULL-terminated. */
+extern const char *const jm_ws_root_files[];
+
+typedef struct {
+    char root[4096]; /* canonical path of the folder */
+    int lock_fd;     /* -1 when not held */
+    int created;     /* jm_ws_open made the folder */
+} jm_wsguard;
+
+/* Opens `path` for `command` ("run" or "detect"; a folder made by one is refused by the other):
+ * creates it if it does not exist; accepts an empty folder or one whose manifest.json names the
+ * same command; refuses any other non-empty folder with JM_ERR_USAGE, unless `adopt` (then
+ * none of jm_ws_root_files may exist in it). Then takes the folder's lock (jolimas.lock, an
+ * fcntl write lock released when the process ends however it ends); a folder another process
+ * holds is refused with JM_ERR_USAGE naming that process. g is valid for jm_ws_close after any
+ * return. */
+int jm_ws_open(jm_wsguard *g, const char *path, const char *command, int adopt);
+
+/* Releases the lock. A folder that did not become a workspace (no manifest.json was written) is
+ * left as it was found: the lock file is removed, and so is the folder if jm_ws_open made it.
+ * Accepts a closed guard. */
+void jm_ws_close(jm_wsguard *g);
+
+/* Loads ws/manifest.json into *m (a new object when there is none); an unreadable one is
+ * JM_ERR_INPUT: without it jolimas cannot tell what it wrote. The caller decrefs *m. */
+int jm_ws_manifest_load(const char *ws, json_t **m);
+int jm_ws_manifest_save(const char *ws, const json_t *m);
+
+/* JM_ERR_USAGE if canonical `input` is ws/rel or lies below it for a rel in `rels`
+ * (NULL-terminated): the message names the input by `label` (e.g. "INPUT", "-c") and the
+ * workspace path that would be rewritten. */
+int jm_ws_check_input(const char *ws, const char *const *rels, const char *input, const char *label);
+
+/* Every existing path among and below the workspace-relative `rels`, relative to ws, as a
+ * sorted JSON array of strings. Symbolic links are listed, never followed. NULL on error (the
+ * message is set). */
+json_t *jm_ws_scan(const char *ws, const char *const *rels);
+
+/* JM_ERR_USAGE naming the first path among and below `rels` that is not in `owned` (a sorted
+ * JSON array of relative paths); empty folders do not count. JM_OK if there is none. */
+int jm_ws_check_owned(const char *ws, const char *const *rels, const json_t *owned);
+
+/* Removes the relative paths of `owned` from ws, deepest first: files and links are unlinked
+ * (a link's target is never touched), folders removed once empty; a missing path is fine. */
+int jm_ws_remove_owned(const char *ws, const json_t *owned);
+
+/* Removes temp files left by a killed atomic write (`<name>.tmp.XXXXXX`) of the root entries
+ * `names` (NULL-terminated), and only those. */
+void jm_ws_remove_root_temps(const char *ws, const char *const *names);
+
+#endif
