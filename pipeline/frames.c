@@ -109,6 +109,12 @@ static int frames_from_folder(jm_ctx *ctx, const char *imgdir, json_t *frames)
             rc = jm_fail(JM_ERR_INPUT, "%s: image names with spaces break COLMAP's text models; rename it", src);
             break;
         }
+        json_t *utf8 = json_string(names[i]); /* NULL unless valid UTF-8 */
+        json_decref(utf8);
+        if (!utf8) {
+            rc = jm_fail(JM_ERR_INPUT, "%s: the image name is not UTF-8 (JSON and COLMAP's database need it); rename it", src);
+            break;
+        }
         jm_image img;
         if ((rc = jm_image_read(src, 3, ctx->cfg.frames.max_dim, &img))) break;
         if (i == 0) w0 = img.width, h0 = img.height;

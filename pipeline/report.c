@@ -37,6 +37,23 @@ static void put(sbuf *b, const char *fmt, ...)
     }
 }
 
+/* Text for HTML (element content and quoted attributes): & < > " ' escaped; cut to fit n. */
+static const char *html(char *out, size_t n, const char *in)
+{
+    size_t k = 0;
+    for (; *in && k + 7 < n; in++) {
+        const char *r = *in == '&' ? "&amp;" : *in == '<' ? "&lt;" : *in == '>' ? "&gt;" : *in == '"' ? "&quot;" : *in == '\'' ? "&#39;" : NULL;
+        if (r) {
+            memcpy(out + k, r, strlen(r));
+            k += strlen(r);
+        } else {
+            out[k++] = *in;
+        }
+    }
+    out[k] = '\0';
+    return out;
+}
+
 static void plane_uv(const jm_scene *s, const double X[3], double *u, double *v)
 {
     double d[3] = {X[0] - s->plane.origin[0], X[1] - s->plane.origin[1], X[2] - s->plane.origin[2]};
@@ -110,14 +127,16 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
     put(&h, "<!doctype html><html><head><meta charset=\"utf-8\"><title>jolimas report</title><style>"
             "body{font-family:sans-serif;margin:2em;max-width:70em}svg{background:#fafafa;border:1px solid #ccc}"
             "td,th{padding:2px 8px;text-align:right}</style></head><body><h1>jolimas report</h1>");
-    put(&h, "<p>%zu frames, %d light(s). Workspace: %s</p>", s->n, L->n, ctx->ws);
+    char eb[8192], eb2[8192];
+    put(&h, "<p>%zu frames, %d light(s). Input: %s. Workspace: %s</p>", s->n, L->n, html(eb, sizeof eb, ctx->input),
+        html(eb2, sizeof eb2, ctx->ws));
     /* top view */
     double span = fmax(umax - umin, vmax - vmin), pad = 0.1 * span + 1e-9, sc = 380 / (span + 2 * pad);
     put(&h, "<h2>Lights and cameras seen from above the plane</h2><svg id=\"topview\" width=\"400\" height=\"400\">");
     for (size_t i = 0; i < s->n; i++)
         if (s->frames[i].registered)
             put(&h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3\" fill=\"#888\"><title>%s</title></circle>", 10 + (cuv[i][0] - umin + pad) * sc,
-                390 - (cuv[i][1] - vmin + pad) * sc, s->frames[i].name);
+                390 - (cuv[i][1] - vmin + pad) * sc, html(eb, sizeof eb, s->frames[i].name));
     for (int l = 0; l < L->n; l++)
         put(&h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"8\" fill=\"%s\"><title>light %d</title></circle><text x=\"%.1f\" y=\"%.1f\">light %d</text>",
             10 + (luv[l][0] - umin + pad) * sc, 390 - (luv[l][1] - vmin + pad) * sc, col[l % 6], l, 22 + (luv[l][0] - umin + pad) * sc,
@@ -131,14 +150,14 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
         for (size_t i = 0; i < s->n; i++) {
             const char *c = L->state[l][i] == 1 ? col[l % 6] : L->state[l][i] == 2 ? "#333" : "#ddd";
             put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s</title></rect>", 90 + cw * (double)i,
-                8 + 24 * l, cw - 1, c, s->frames[i].name, sname[L->state[l][i]]);
+                8 + 24 * l, cw - 1, c, html(eb, sizeof eb, s->frames[i].name), sname[L->state[l][i]]);
         }
     }
     put(&h, "<text x=\"2\" y=\"%d\">detections</text>", 22 + 24 * L->n);
     for (size_t i = 0; i < s->n; i++) {
         long nd = (long)json_array_size(json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs"));
         put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"%ld\" fill=\"#c44\"><title>%s: %ld</title></rect>", 90 + cw * (double)i,
-            26 + 24 * L->n - (int)(6 * (nd > 3 ? 3 : nd)), cw - 1, 6 * (nd > 3 ? 3 : nd), s->frames[i].name, nd);
+            26 + 24 * L->n - (int)(6 * (nd > 3 ? 3 : nd)), cw - 1, 6 * (nd > 3 ? 3 : nd), html(eb, sizeof eb, s->frames[i].name), nd);
     }
     put(&h, "</svg><p>colour: on; black: off; light grey: out of view or unregistered. Red bars: detected highlights per frame.</p>");
     /* agreement */
@@ -149,7 +168,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
     for (size_t i = 0; i < s->n; i++) {
         if (agree[i] < 0) continue;
         put(&h, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"#557\"><title>%s: IoU %.3f</title></rect>", 90 + cw * (double)i,
-            110 - 100 * agree[i], cw - 1, 100 * agree[i], s->frames[i].name, agree[i]);
+            110 - 100 * agree[i], cw - 1, 100 * agree[i], html(eb, sizeof eb, s->frames[i].name), agree[i]);
     }
     put(&h, "</svg><p>per frame: IoU of the detected highlights and the predicted masks (all lights); no bar where both are empty.</p>");
     /* timings */

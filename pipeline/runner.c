@@ -66,20 +66,25 @@ static int outputs_exist(const char *ws, const jm_stage *s)
 
 /* What a stage owns: the paths its record lists, or, for a record without them (a stage killed
  * while running, which started on clean outputs, or a manifest older than path lists),
- * everything at its outputs; an empty array for a stage that never ran. NULL on error. */
-static json_t *owned_paths(const char *ws, const jm_stage *s, const json_t *rec)
+ * everything at its outputs; nothing for a stage that never ran. */
+static int owned_paths(const char *ws, const jm_stage *s, const json_t *rec, json_t **owned)
 {
     json_t *paths = json_object_get(rec, "paths");
-    if (json_is_array(paths)) return json_incref(paths);
-    return rec ? jm_ws_scan(ws, s->outputs) : json_array();
+    if (json_is_array(paths)) {
+        *owned = json_incref(paths);
+        return JM_OK;
+    }
+    if (rec) return jm_ws_scan(ws, s->outputs, owned);
+    *owned = json_array();
+    return *owned ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
 }
 
 /* Removes what the stage owns, and only that. */
 static int remove_owned(const char *ws, const jm_stage *s, const json_t *rec)
 {
-    json_t *owned = owned_paths(ws, s, rec);
-    if (!owned) return JM_ERR_IO;
-    int rc = jm_ws_remove_owned(ws, owned);
+    json_t *owned;
+    int rc = owned_paths(ws, s, rec, &owned);
+    if (!rc) rc = jm_ws_remove_owned(ws, owned);
     json_decref(owned);
     return rc;
 }
@@ -115,7 +120,7 @@ static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json
     json_object_set_new(rec, "finished", json_string(t1));
     json_object_set_new(rec, "seconds", json_real(secs));
     json_t *paths = NULL;
-    if (!rc && !(paths = jm_ws_scan(o->workspace, s->outputs))) rc = JM_ERR_IO;
+    if (!rc) rc = jm_ws_scan(o->workspace, s->outputs, &paths);
     if (rc) {
         char msg[2048];
         snprintf(msg, sizeof msg, "%s", jm_last_error());

@@ -217,8 +217,8 @@ int jm_cmd_detect(int nimages, char **images, const char *outdir, const jm_confi
         const json_t *old = json_is_array(json_object_get(m, "paths")) ? json_object_get(m, "paths") : none;
         if (!(rc = jm_ws_check_owned(g.root, (const char *const *)planned, old)) && !(rc = jm_ws_remove_owned(g.root, old))) {
             rc = detect_images(nimages, images, g.root, cfg);
-            paths = jm_ws_scan(g.root, (const char *const *)planned);
-            if (!paths && !rc) rc = JM_ERR_IO;
+            int scanned = jm_ws_scan(g.root, (const char *const *)planned, &paths);
+            if (!rc) rc = scanned;
             if (rc && paths) jm_ws_remove_owned(g.root, paths); /* no partial output */
             json_object_set_new(m, "command", json_string("detect"));
             json_object_set_new(m, "paths", rc || !paths ? json_array() : json_incref(paths));

@@ -220,19 +220,19 @@ static int scan(const char *ws, const char *const *rels, strlist *l)
     return rc;
 }
 
-json_t *jm_ws_scan(const char *ws, const char *const *rels)
+int jm_ws_scan(const char *ws, const char *const *rels, json_t **out)
 {
     strlist l;
-    if (scan(ws, rels, &l)) return NULL;
-    json_t *a = json_array();
-    for (size_t i = 0; a && i < l.n; i++)
-        if (json_array_append_new(a, json_string(l.v[i]))) {
-            json_decref(a);
-            a = NULL;
-            jm_fail(JM_ERR_INPUT, "%s/%s: the name is not UTF-8", ws, l.v[i]);
-        }
+    *out = NULL;
+    int rc = scan(ws, rels, &l);
+    json_t *a = rc ? NULL : json_array();
+    if (!rc && !a) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    for (size_t i = 0; !rc && i < l.n; i++)
+        if (json_array_append_new(a, json_string(l.v[i]))) rc = jm_fail(JM_ERR_INPUT, "%s/%s: the name is not UTF-8", ws, l.v[i]);
+    if (!rc) *out = a;
+    else json_decref(a);
     list_free(&l);
-    return a;
+    return rc;
 }
 
 static int is_owned(const json_t *owned, const char *rel)

@@ -41,10 +41,10 @@ int jm_ws_manifest_save(const char *ws, const json_t *m);
  * workspace path that would be rewritten. */
 int jm_ws_check_input(const char *ws, const char *const *rels, const char *input, const char *label);
 
-/* Every existing path among and below the workspace-relative `rels`, relative to ws, as a
- * sorted JSON array of strings. Symbolic links are listed, never followed. NULL on error (the
- * message is set). */
-json_t *jm_ws_scan(const char *ws, const char *const *rels);
+/* Every existing path among and below the workspace-relative `rels`, relative to ws, into *out
+ * as a sorted JSON array of strings (the caller decrefs it). Symbolic links are listed, never
+ * followed. A name that is not UTF-8 is JM_ERR_INPUT. */
+int jm_ws_scan(const char *ws, const char *const *rels, json_t **out);
 
 /* JM_ERR_USAGE naming the first path among and below `rels` that is not in `owned` (a sorted
  * JSON array of relative paths); empty folders do not count. JM_OK if there is none. */

@@ -159,6 +159,10 @@ static void test_bad_images_and_videos(void **s)
     rename(p, q);
     snprintf(a, sizeof a, "run %s -o %s", d, ws);
     expect(NULL, a, 3, "my img.png", "names with spaces", FRAMES_OUT);
+    /* 51: a name that is not UTF-8 (Latin-1) */
+    snprintf(p, sizeof p, "%s/img_\xe9.png", d);
+    rename(q, p);
+    expect(NULL, a, 3, "img_\xe9.png", "the image name is not UTF-8", FRAMES_OUT);
     /* 9-11: zero-byte, truncated and fake videos */
     snprintf(p, sizeof p, "%s/zero.mp4", tmp);
     put(p, "", 0);
@@ -331,30 +335,7 @@ static void test_bad_config_and_outputs(void **s)
     assert_non_null(strstr(err, logp));
 }
 
-/* Every entry below dir (type, size, link target) and every file's SHA-256: equal strings mean
- * nothing was added, removed or changed, byte for byte. */
-static char *tree_state(const char *dir)
-{
-    char cmd[1200];
-    snprintf(cmd, sizeof cmd, "cd '%s' && { find . -printf '%%p %%y %%s %%l\\n' | sort; find . -type f -exec sha256sum {} + | sort; }", dir);
-    FILE *f = popen(cmd, "r");
-    if (!f) fail_msg("popen failed");
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc(cap);
-    while (buf && (n += fread(buf + n, 1, cap - n - 1, f)) == cap - 1) buf = realloc(buf, cap *= 2);
-    pclose(f);
-    buf[n] = '\0';
-    return buf;
-}
-
-#define assert_unchanged(dir, before)                                                    \
-    do {                                                                                 \
-        char *after_ = tree_state(dir);                                                  \
-        if (strcmp(before, after_)) fail_msg("%s changed:\n%s\n---\n%s", dir, before, after_); \
-        free(after_);                                                                    \
-    } while (0)
-
-/* 37-50: jolimas never removes or replaces what it did not write, never writes where an input
+/* 37-50 (51 is with the names above): jolimas never removes or replaces what it did not write, never writes where an input
  * lies, and writes a workspace from one process at a time. Each refusal is exit 2 and touches
  * nothing (every byte of the folders involved is compared). */
 static void test_foreign_folders(void **s)
@@ -366,17 +347,17 @@ static void test_foreign_folders(void **s)
     snprintf(other, sizeof other, "%s/other", tmp);
     images(photos, 3, 64, 48);
     images(other, 3, 64, 48);
-    char *before = tree_state(proj);
+    char *before = jm_test_tree_state(proj);
     /* 37: the COLMAP project layout, -o the project: the photos are in what frames writes */
     snprintf(a, sizeof a, "run %s -o %s --until frames", photos, proj);
     snprintf(want, sizeof want, "%s: INPUT lies in %s, which jolimas rewrites; give -o a folder that does not hold it", photos, photos);
     expect(NULL, a, 2, want, NULL, NULL);
-    assert_unchanged(proj, before);
+    assert_tree_unchanged(proj, before);
     /* 38: other photos into that project: its images/ is not jolimas's */
     snprintf(a, sizeof a, "run %s -o %s --until frames", other, proj);
     snprintf(want, sizeof want, "%s: not empty (images) and not a jolimas workspace (no manifest.json); give -o a new folder, or --adopt", proj);
     expect(NULL, a, 2, want, NULL, NULL);
-    assert_unchanged(proj, before);
+    assert_tree_unchanged(proj, before);
     /* 39: the user's own COLMAP model and dense/ in the project, given as --colmap */
     free(before);
     snprintf(m, sizeof m, "%s/sparse/0", proj);
@@ -386,11 +367,11 @@ static void test_foreign_folders(void **s)
     jm_mkdir_p(p);
     snprintf(p, sizeof p, "%s/dense/stereo/patch-match.cfg", proj);
     put(p, "img_01.png\n__auto__, 20\n", 25);
-    before = tree_state(proj);
+    before = jm_test_tree_state(proj);
     snprintf(a, sizeof a, "run %s --colmap %s -o %s", other, m, proj);
     snprintf(want, sizeof want, "%s: --colmap lies in %s/sparse, which jolimas rewrites", m, proj);
     expect(NULL, a, 2, want, NULL, NULL);
-    assert_unchanged(proj, before);
+    assert_tree_unchanged(proj, before);
     /* 40: --adopt writes beside what is there, but refuses up front to replace dense/ (an output
      * of export): no manifest, lock or config is left behind */
     char cap[512];
@@ -400,11 +381,11 @@ static void test_foreign_folders(void **s)
     jm_mkdir_p(p);
     snprintf(p, sizeof p, "%s/dense/fused.ply", cap);
     put(p, "ply\n", 4);
-    char *cbefore = tree_state(cap);
+    char *cbefore = jm_test_tree_state(cap);
     snprintf(a, sizeof a, "run %s --colmap %s -o %s --adopt --set plane.given=0,0,-1,2", cap, m, cap);
     snprintf(want, sizeof want, "%s/dense: jolimas did not write it and will not replace it; move it away or give -o a new folder", cap);
     expect(NULL, a, 2, want, NULL, NULL);
-    assert_unchanged(cap, cbefore);
+    assert_tree_unchanged(cap, cbefore);
     /* 41: --adopt and a root file a workspace owns */
     unlink(p);
     snprintf(p, sizeof p, "%s/dense", cap);
@@ -412,18 +393,25 @@ static void test_foreign_folders(void **s)
     snprintf(p, sizeof p, "%s/config.ini", cap);
     put(p, "[mine]\n", 7);
     free(cbefore);
-    cbefore = tree_state(cap);
+    cbefore = jm_test_tree_state(cap);
     snprintf(want, sizeof want, "%s: --adopt: config.ini exists and jolimas did not write it", cap);
     expect(NULL, a, 2, want, NULL, NULL);
-    assert_unchanged(cap, cbefore);
+    assert_tree_unchanged(cap, cbefore);
     /* ... and without them it runs, and a forced re-run keeps the photos */
     unlink(p);
     assert_int_equal(run(NULL, a), 0);
     snprintf(a, sizeof a, "run %s --colmap %s -o %s --force --set plane.given=0,0,-1,2", cap, m, cap);
     assert_int_equal(run(NULL, a), 0);
-    for (int i = 1; i <= 3; i++) {
+    free(cbefore);
+    for (int i = 1; i <= 3; i++) { /* images() makes the same bytes for every folder */
+        char q[1024], *x, *y;
+        size_t nx, ny;
         snprintf(p, sizeof p, "%s/img_%02d.png", cap, i);
-        assert_true(jm_is_file(p));
+        snprintf(q, sizeof q, "%s/img_%02d.png", other, i);
+        assert_int_equal(jm_read_file(p, &x, &nx), 0);
+        assert_int_equal(jm_read_file(q, &y, &ny), 0);
+        assert_true(nx == ny && !memcmp(x, y, nx));
+        free(x), free(y);
     }
     /* 42: a config file inside what a workspace rewrites */
     char nw[512], ini[600];
@@ -446,7 +434,7 @@ static void test_foreign_folders(void **s)
     snprintf(want, sizeof want, "INPUT lies in %s/images, which jolimas rewrites", ws);
     expect(NULL, a, 2, want, NULL, NULL);
     /* 44: another process holds the workspace */
-    char *wbefore = tree_state(ws);
+    char *wbefore = jm_test_tree_state(ws);
     snprintf(p, sizeof p, "%s/jolimas.lock", ws);
     int fd = open(p, O_RDWR);
     struct flock fl = {.l_type = F_WRLCK, .l_whence = SEEK_SET};
@@ -456,11 +444,11 @@ static void test_foreign_folders(void **s)
              (long)getpid());
     expect(NULL, a, 2, want, NULL, NULL);
     close(fd);
-    assert_unchanged(ws, wbefore);
+    assert_tree_unchanged(ws, wbefore);
     free(wbefore);
     /* 45: jolimas detect writing into its input's folder */
     snprintf(p, sizeof p, "%s/img_01.png", other);
-    char *obefore = tree_state(other);
+    char *obefore = jm_test_tree_state(other);
     snprintf(a, sizeof a, "detect %s -o %s", p, other);
     snprintf(want, sizeof want, "%s: lies in the output folder %s; give -o another folder", p, other);
     expect(NULL, a, 2, want, NULL, NULL);
@@ -468,7 +456,7 @@ static void test_foreign_folders(void **s)
     snprintf(a, sizeof a, "detect %s -o %s", p, proj);
     snprintf(want, sizeof want, "%s: not empty (", proj);
     expect(NULL, a, 2, want, "not a jolimas workspace", NULL);
-    assert_unchanged(proj, before);
+    assert_tree_unchanged(proj, before);
     /* 47: a run into a detect folder, and a detect into a run workspace */
     char det[512];
     snprintf(det, sizeof det, "%s/det", tmp);
@@ -480,7 +468,7 @@ static void test_foreign_folders(void **s)
     snprintf(a, sizeof a, "detect %s -o %s", p, ws);
     snprintf(want, sizeof want, "%s: a folder made by jolimas run, not by jolimas detect; give -o another folder", ws);
     expect(NULL, a, 2, want, NULL, NULL);
-    assert_unchanged(other, obefore);
+    assert_tree_unchanged(other, obefore);
     free(obefore);
     /* 48: eval -o onto a file that is not an eval */
     char user[600], gt[600];

@@ -37,6 +37,75 @@ static inline void jm_test_write(const char *path, const char *text)
     fclose(f);
 }
 
+/* Every entry below a folder (name, type, size, link target) and a 64-bit hash of every file's
+ * bytes, in name order, as one malloc'ed string: two equal states mean nothing was added,
+ * removed or changed. Links are listed, never followed. */
+#include <ftw.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <xxhash.h>
+typedef struct {
+    char *s;
+    size_t n, cap;
+    size_t skip;
+} jm_test_tree;
+static jm_test_tree jm_tree_;
+static inline int jm_tree_add_(const char *path, const struct stat *st, int flag, struct FTW *ftw)
+{
+    (void)flag, (void)ftw;
+    char line[8192], target[4096] = "";
+    unsigned long long h = 0;
+    if (S_ISLNK(st->st_mode)) {
+        ssize_t k = readlink(path, target, sizeof target - 1);
+        target[k > 0 ? k : 0] = '\0';
+    } else if (S_ISREG(st->st_mode)) {
+        FILE *f = fopen(path, "rb");
+        char *buf = malloc((size_t)st->st_size + 1);
+        size_t got = f && buf ? fread(buf, 1, (size_t)st->st_size, f) : 0;
+        h = XXH64(buf, got, 0);
+        free(buf);
+        if (f) fclose(f);
+    }
+    int w = snprintf(line, sizeof line, "%s %o %lld %s %016llx\n", path + jm_tree_.skip, (unsigned)(st->st_mode & S_IFMT),
+                     (long long)st->st_size, target, h);
+    if (jm_tree_.n + (size_t)w + 1 > jm_tree_.cap) {
+        jm_tree_.cap = 2 * (jm_tree_.cap + (size_t)w + 1);
+        jm_tree_.s = realloc(jm_tree_.s, jm_tree_.cap);
+    }
+    memcpy(jm_tree_.s + jm_tree_.n, line, (size_t)w + 1);
+    jm_tree_.n += (size_t)w;
+    return 0;
+}
+static inline int jm_tree_cmp_(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
+static inline char *jm_test_tree_state(const char *dir)
+{
+    memset(&jm_tree_, 0, sizeof jm_tree_);
+    jm_tree_.skip = strlen(dir);
+    jm_tree_.s = calloc(1, 1);
+    nftw(dir, jm_tree_add_, 16, FTW_PHYS);
+    /* sort the lines: readdir order is not stable across changes */
+    size_t nl = 0;
+    for (char *p = jm_tree_.s; *p; p++) nl += *p == '\n';
+    char **lines = malloc((nl + 1) * sizeof *lines), *save = NULL;
+    size_t k = 0;
+    for (char *t = strtok_r(jm_tree_.s, "\n", &save); t; t = strtok_r(NULL, "\n", &save)) lines[k++] = t;
+    qsort(lines, k, sizeof *lines, jm_tree_cmp_);
+    char *out = malloc(jm_tree_.n + 2);
+    size_t o = 0;
+    for (size_t i = 0; i < k; i++) o += (size_t)sprintf(out + o, "%s\n", lines[i]);
+    out[o] = '\0';
+    free(lines);
+    free(jm_tree_.s);
+    return out;
+}
+
+#define assert_tree_unchanged(dir, before)                                                 \
+    do {                                                                                   \
+        char *after_ = jm_test_tree_state(dir);                                            \
+        if (strcmp(before, after_)) fail_msg("%s changed:\n%s\n---\n%s", dir, before, after_); \
+        free(after_);                                                                      \
+    } while (0)
+
 #ifdef JM_BINARY_DIR
 #include <sys/wait.h>
 /* Runs "[env] jolimas args" from the build folder with stdout discarded; its stderr goes to
