@@ -39,42 +39,42 @@ find_package(OpenMP REQUIRED)
 find_package(OpenEXR 3.1 REQUIRED CONFIG)
 find_library(M_LIB m REQUIRED)
 
-# Base: status, logging, files, JSON, config, stage runner, images and PNG (no OpenCV, no Ceres).
-add_library(jm_base STATIC
-  pipeline/status.c pipeline/log.c pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c
-  io/fs.c io/json.c io/image.c io/proc.c)
-target_include_directories(jm_base PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(jm_base PUBLIC PkgConfig::JANSSON PkgConfig::INIH PkgConfig::XXHASH PkgConfig::PNG ${M_LIB})
+# One library per floor, each linking only the floors below it, so an include of a higher floor
+# fails to link: core (status, log, rng, numeric helpers) -> io -> sfm -> specular -> pipeline.
+# --as-needed keeps OpenCV and Ceres out of binaries that use none of their code (the math
+# tests stay OpenCV-free and run under valgrind).
+add_link_options(-Wl,--as-needed)
 
-# Math: cameras, COLMAP models, plane, conics, quadrics (no OpenCV: fast, valgrind-clean tests).
-add_library(jm_math STATIC
-  pipeline/rng.c sfm/camera.c sfm/colmap_model.c sfm/plane.c specular/conic.c specular/quadric.c
-  specular/tracks.c specular/predict.c sfm/align.c)
-target_link_libraries(jm_math PUBLIC jm_base PkgConfig::LAPACKE)
+add_library(jm_core STATIC core/status.c core/log.c core/rng.c core/numeric.c)
+target_include_directories(jm_core PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(jm_core PUBLIC ${M_LIB})
 
-# The only code that sees OpenCV.
+# io: files, JSON, PNG, EXR (OpenEXR Core), child processes; the OpenCV shim is its own library
+# (the only C++ that sees OpenCV).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio photo)
-add_library(jm_cv STATIC io/cv.cpp)
-target_include_directories(jm_cv PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(jm_cv PUBLIC jm_base ${OpenCV_LIBS})
+add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/proc.c io/exr.c)
+target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore)
+add_library(jm_io_cv STATIC io/cv.cpp)
+target_include_directories(jm_io_cv PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(jm_io_cv PUBLIC jm_io ${OpenCV_LIBS})
 
-# The only code that sees Ceres, and the refinement built on it.
+# sfm: cameras, COLMAP models and driver, plane, alignment.
+add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c)
+target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE)
+
+# specular: conics, quadrics, tracks, prediction, detection, refinement (the only code that sees Ceres).
 find_package(Ceres 2.1 REQUIRED)
-add_library(jm_refine STATIC specular/lsq.cpp specular/refine.c)
-target_link_libraries(jm_refine PUBLIC jm_math Ceres::ceres)
+add_library(jm_specular STATIC specular/conic.c specular/quadric.c specular/tracks.c specular/predict.c
+  specular/detect.c specular/lsq.cpp specular/refine.c)
+target_link_libraries(jm_specular PUBLIC jm_sfm jm_io_cv Ceres::ceres)
 
-# EXR files (OpenEXR Core, C).
-add_library(jm_exr STATIC io/exr.c)
-target_link_libraries(jm_exr PUBLIC jm_base OpenEXR::OpenEXRCore)
-
-# Stages and the CLI.
+# pipeline: configuration, stage runner, workspaces, stages, report, eval.
 add_library(jm_pipeline STATIC
-  pipeline/stages.c pipeline/frames.c pipeline/stage_sfm.c sfm/colmap_run.c
-  pipeline/stage_detect.c specular/detect.c pipeline/scene.c pipeline/stage_model.c
-  pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/clean.c pipeline/eval.c pipeline/export_dense.c)
-target_compile_definitions(jm_pipeline PRIVATE JM_HAVE_FRAMES JM_HAVE_SFM JM_HAVE_PLANE JM_HAVE_DETECT
-  JM_HAVE_TRACKS JM_HAVE_QUADRICS JM_HAVE_PREDICT JM_HAVE_EXPORT)
-target_link_libraries(jm_pipeline PUBLIC jm_math jm_cv jm_refine jm_exr OpenMP::OpenMP_C)
+  pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c
+  pipeline/stages.c pipeline/frames.c pipeline/stage_sfm.c pipeline/stage_detect.c pipeline/scene.c
+  pipeline/stage_model.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/clean.c
+  pipeline/eval.c pipeline/export_dense.c)
+target_link_libraries(jm_pipeline PUBLIC jm_specular PkgConfig::INIH PkgConfig::XXHASH OpenMP::OpenMP_C)
 
 add_executable(jolimas pipeline/main.c)
 target_link_libraries(jolimas PRIVATE jm_pipeline)
@@ -82,7 +82,7 @@ target_link_libraries(jolimas PRIVATE jm_pipeline)
 # Synthetic captures with ground truth (tests, benchmarks, the bundled sample).
 add_library(jm_synthlib STATIC tests/synth_scene.c)
 target_include_directories(jm_synthlib PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(jm_synthlib PUBLIC jm_math OpenMP::OpenMP_C)
+target_link_libraries(jm_synthlib PUBLIC jm_specular OpenMP::OpenMP_C)
 add_executable(jm_synth tests/jm_synth.c)
 target_link_libraries(jm_synth PRIVATE jm_synthlib)
 
@@ -97,13 +97,13 @@ add_executable(bench_synth bench/bench_synth.c)
 target_link_libraries(bench_synth PRIVATE jm_synthlib)
 add_executable(bench_quadrics bench/bench_quadrics.c)
 target_include_directories(bench_quadrics PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(bench_quadrics PRIVATE jm_refine)
+target_link_libraries(bench_quadrics PRIVATE jm_specular)
 
 # Fuzz harnesses for every parser we own (make fuzz).
 if(JM_FUZZ)
   foreach(f colmap_text colmap_bin config json)
     add_executable(fuzz_${f} tests/fuzz/fuzz_${f}.c)
-    target_link_libraries(fuzz_${f} PRIVATE jm_math)
+    target_link_libraries(fuzz_${f} PRIVATE jm_pipeline)
     target_link_options(fuzz_${f} PRIVATE -fsanitize=fuzzer)
   endforeach()
 endif()
@@ -112,41 +112,41 @@ endif()
 enable_testing()
 function(jm_test name lib)
   add_executable(${name} tests/${name}.c ${ARGN})
-  target_link_libraries(${name} PRIVATE ${lib} PkgConfig::CMOCKA)
+  target_link_libraries(${name} PRIVATE ${lib} PkgConfig::CMOCKA PkgConfig::XXHASH)
   target_compile_definitions(${name} PRIVATE JM_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     JM_BINARY_DIR="${CMAKE_BINARY_DIR}")
   add_test(NAME ${name} COMMAND ${name})
 endfunction()
-jm_test(test_fs jm_base)
-jm_test(test_config jm_base)
-jm_test(test_runner jm_base)
-jm_test(test_cli jm_base)
-jm_test(test_conic jm_math)
-jm_test(test_quadric jm_math)
-jm_test(test_camera jm_math)
-jm_test(test_plane jm_math)
-jm_test(test_colmap_model jm_math)
-jm_test(test_tracks jm_math)
-jm_test(test_refine jm_refine)
+add_test(NAME layers COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh)
+jm_test(test_fs jm_io)
+jm_test(test_config jm_pipeline)
+jm_test(test_runner jm_pipeline)
+jm_test(test_cli jm_pipeline)
+jm_test(test_conic jm_specular)
+jm_test(test_quadric jm_specular)
+jm_test(test_camera jm_sfm)
+jm_test(test_plane jm_sfm)
+jm_test(test_colmap_model jm_sfm)
+jm_test(test_tracks jm_specular)
+jm_test(test_refine jm_specular)
 jm_test(test_detect jm_pipeline)
 jm_test(test_eval jm_pipeline)
-jm_test(test_exr jm_exr)
-jm_test(test_image jm_cv)
-jm_test(test_e2e "jm_synthlib;jm_exr;jm_cv")
+jm_test(test_exr jm_io)
+jm_test(test_image jm_io_cv)
+jm_test(test_e2e jm_synthlib)
 add_dependencies(test_e2e jolimas)
 set_tests_properties(test_e2e PROPERTIES TIMEOUT 900)
-jm_test(test_badinput jm_cv)
+jm_test(test_badinput jm_io_cv)
 add_dependencies(test_badinput jolimas)
-jm_test(test_synth "jm_synthlib;jm_cv")
+jm_test(test_synth jm_synthlib)
 jm_test(test_resume jm_synthlib)
 add_dependencies(test_resume jolimas)
-add_dependencies(test_badinput jolimas)
-jm_test(test_colmap_masks "jm_synthlib;jm_cv;PkgConfig::SQLITE3")
+jm_test(test_colmap_masks "jm_synthlib;PkgConfig::SQLITE3")
 add_dependencies(test_colmap_masks jolimas)
 jm_test(test_workspace jm_synthlib)
 add_dependencies(test_workspace jolimas)
 set_tests_properties(test_workspace PROPERTIES TIMEOUT 600)
-jm_test(test_devdata "jm_pipeline;jm_exr")
+jm_test(test_devdata jm_pipeline)
 add_dependencies(test_devdata jolimas)
 set_tests_properties(test_devdata PROPERTIES TIMEOUT 1800)
 add_dependencies(test_cli jolimas)

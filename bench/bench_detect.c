@@ -2,8 +2,8 @@
  * with one highlight and clutter. Usage: bench_detect [repeats]. */
 #include "io/cv.h"
 #include "io/fs.h"
-#include "pipeline/log.h"
-#include "pipeline/status.h"
+#include "core/log.h"
+#include "core/status.h"
 #include "specular/detect.h"
 #include "tests/synth_scene.h"
 

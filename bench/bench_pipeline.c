@@ -5,7 +5,7 @@
  * Usage: bench_pipeline [--quick]. Not part of the tests. */
 #include "io/fs.h"
 #include "io/json.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 #include "tests/synth_scene.h"
 
 #include <stdio.h>

@@ -1,7 +1,7 @@
 /* Reconstruct (linear), refine (Ceres) and predict (one conic per frame) 4 lights over 600 frames
  * of a synthetic walk, single-threaded. Usage: bench_quadrics [frames] [lights]. */
-#include "pipeline/log.h"
-#include "pipeline/rng.h"
+#include "core/log.h"
+#include "core/rng.h"
 #include "specular/conic.h"
 #include "specular/predict.h"
 #include "specular/quadric.h"

@@ -2,7 +2,7 @@
  * masks (the CI target is 1 s on 2 threads), for each kind of scene, on 1 and 2 threads; the best
  * of `repeats` runs (default 3). Usage: bench_synth [repeats]. */
 #include "io/fs.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 #include "tests/synth_scene.h"
 
 #include <omp.h>

@@ -3,7 +3,7 @@
 
 extern "C" {
 #include "../io/fs.h"
-#include "../pipeline/status.h"
+#include "../core/status.h"
 }
 
 #include <opencv2/core.hpp>

@@ -1,6 +1,6 @@
 #include "exr.h"
 
-#include "../pipeline/status.h"
+#include "../core/status.h"
 
 #include <openexr.h>
 #include <stdio.h>

@@ -1,6 +1,6 @@
 #include "fs.h"
 
-#include "../pipeline/status.h"
+#include "../core/status.h"
 
 #include <ctype.h>
 #include <limits.h>

@@ -1,6 +1,6 @@
 #include "image.h"
 
-#include "../pipeline/status.h"
+#include "../core/status.h"
 
 #include <png.h>
 #include <stdlib.h>

@@ -1,6 +1,6 @@
 #include "json.h"
 
-#include "../pipeline/status.h"
+#include "../core/status.h"
 #include "fs.h"
 
 #include <math.h>

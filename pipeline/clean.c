@@ -6,9 +6,10 @@
 #include "../sfm/plane.h"
 #include "../specular/conic.h"
 #include "context.h"
-#include "log.h"
+#include "../core/log.h"
 #include "scene.h"
-#include "status.h"
+#include "../core/numeric.h"
+#include "../core/status.h"
 #include "workspace.h"
 
 #include <math.h>

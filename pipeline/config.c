@@ -1,7 +1,7 @@
 #include "config.h"
 
 #include "../io/fs.h"
-#include "status.h"
+#include "../core/status.h"
 
 #include <ini.h>
 #include <math.h>
@@ -31,7 +31,7 @@ static const key_def KEYS[] = {
     {"frames", "sharpness_window", T_INT, O(frames.sharpness_window), 0, 100, "5", NULL},
     {"frames", "min_sharpness", T_DBL, O(frames.min_sharpness), 0, 1, "0.5", NULL},
     {"frames", "duplicate_diff", T_DBL, O(frames.duplicate_diff), 0, 255, "0.5", NULL},
-    {"frames", "max_frames", T_INT, O(frames.max_frames), 3, 1000000, "5000", NULL},
+    {"frames", "max_frames", T_INT, O(frames.max_frames), 3, 10000000, "100000", NULL},
     {"frames", "max_dim", T_INT, O(frames.max_dim), 16, 65536, "8192", NULL},
 
     {"sfm", "camera_model", T_ENUM, O(sfm.camera_model), 0, 0, "SIMPLE_RADIAL",
@@ -43,7 +43,6 @@ static const key_def KEYS[] = {
     {"sfm", "min_registered", T_INT, O(sfm.min_registered), 3, 1000000, "3", NULL},
     {"sfm", "max_features", T_INT, O(sfm.max_features), 100, 100000, "8192", NULL},
     {"sfm", "single_thread", T_BOOL, O(sfm.single_thread), 0, 1, "true", NULL},
-    {"sfm", "use_masks", T_BOOL, O(sfm.use_masks), 0, 1, "false", NULL},
 
     {"plane", "ransac_iterations", T_INT, O(plane.ransac_iterations), 10, 1000000, "2000", NULL},
     {"plane", "inlier_threshold", T_DBL, O(plane.inlier_threshold), 1e-6, 1, "0.01", NULL},
@@ -246,11 +245,12 @@ static int format_value(const jm_config *c, const key_def *k, char *buf, size_t 
 int jm_config_format(const jm_config *c, const char *section, char *buf, size_t n)
 {
     size_t len = 0;
-    const char *cur = "";
+    const char *cur = "", *dot = section ? strchr(section, '.') : NULL;
+    size_t slen = section ? (dot ? (size_t)(dot - section) : strlen(section)) : 0;
     buf[0] = '\0';
     for (size_t i = 0; i < NKEYS; i++) {
         const key_def *k = &KEYS[i];
-        if (section && strcmp(k->section, section)) continue;
+        if (section && (strlen(k->section) != slen || strncmp(k->section, section, slen) || (dot && strcmp(k->key, dot + 1)))) continue;
         char val[JM_CFG_STR + 32];
         format_value(c, k, val, sizeof val);
         int w;

@@ -14,7 +14,7 @@ typedef struct {
     } frames;
     struct {
         char camera_model[JM_CFG_STR], camera_params[JM_CFG_STR], matcher[JM_CFG_STR];
-        int overlap, exhaustive_max, min_registered, max_features, single_thread, use_masks;
+        int overlap, exhaustive_max, min_registered, max_features, single_thread;
     } sfm;
     struct {
         int ransac_iterations, min_inliers;
@@ -57,8 +57,8 @@ int jm_config_load(jm_config *c, const char *path);
 /* Applies one "section.key=value" override (from --set). */
 int jm_config_set(jm_config *c, const char *assignment);
 
-/* Writes the canonical "key = value" lines of one section (or of all, section NULL, with
- * [section] headers) into buf. Returns the length, or -1 if it does not fit. */
+/* Writes the canonical "key = value" lines of one section, or of the one key "section.key" (or
+ * of all, section NULL, with [section] headers) into buf. Returns the length, or -1 if it does not fit. */
 int jm_config_format(const jm_config *c, const char *section, char *buf, size_t n);
 
 /* Writes the whole effective configuration to `path` atomically. */

@@ -1,13 +1,14 @@
 /* jolimas eval: poses, plane, lights, masks and cleaned images of a workspace against ground truth. */
 #include "eval.h"
 
+#include "../core/numeric.h"
 #include "../io/cv.h"
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "../sfm/align.h"
 #include "../sfm/camera.h"
 #include "scene.h"
-#include "status.h"
+#include "../core/status.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -20,17 +21,10 @@
 #define FOUND_AREA 200   /* a true highlight this large must be hit by the detector */
 #define CLEAN_GROW 3     /* the hole of the inpainting baseline: the predicted mask grown like cleaned/ */
 
-static int cmp_dbl(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 static json_t *median_json(double *v, int n)
 {
     if (n <= 0) return json_null();
-    qsort(v, (size_t)n, sizeof *v, cmp_dbl);
-    return json_real(n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
+    return json_real(jm_median(v, (size_t)n));
 }
 
 /* Per-frame agreement of a predicted (or detected) mask with a true one. */

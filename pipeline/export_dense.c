@@ -9,9 +9,10 @@
 #include "../sfm/colmap_run.h"
 #include "../specular/predict.h"
 #include "context.h"
-#include "log.h"
+#include "../core/log.h"
 #include "scene.h"
-#include "status.h"
+#include "../core/numeric.h"
+#include "../core/status.h"
 #include "workspace.h"
 
 #include <stdio.h>

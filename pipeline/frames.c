@@ -1,11 +1,12 @@
 #include "frames.h"
 
+#include "../core/numeric.h"
 #include "../io/cv.h"
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "context.h"
-#include "log.h"
-#include "status.h"
+#include "../core/log.h"
+#include "../core/status.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -14,12 +15,6 @@
 
 #define TW 64
 #define TH 48
-
-static int cmp_dbl(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 size_t jm_frames_select(size_t n, const double *sharp, const unsigned char *thumbs, int tw, int th,
                         const jm_frames_opts *o, unsigned char *keep)
@@ -45,8 +40,7 @@ size_t jm_frames_select(size_t n, const double *sharp, const unsigned char *thum
             for (long k = (long)c - o->sharpness_window; k <= (long)c + o->sharpness_window; k++)
                 if (k >= 0 && k < (long)nc && k != (long)c) nb[m++] = sharp[cand[k]];
             if (m) {
-                qsort(nb, m, sizeof *nb, cmp_dbl);
-                double med = m % 2 ? nb[m / 2] : 0.5 * (nb[m / 2 - 1] + nb[m / 2]);
+                double med = jm_median(nb, m);
                 if (sharp[i] < o->min_sharpness * med) continue;
             }
         }
@@ -157,9 +151,9 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
     jm_image f;
     int r = 0;
     while (sharp && thumbs && (r = jm_video_read(v, &f)) == 1) {
-        if (n == (size_t)ctx->cfg.frames.max_frames * 100) {
+        if (n == (size_t)ctx->cfg.frames.max_frames) {
             jm_image_free(&f);
-            rc = jm_fail(JM_ERR_INPUT, "%s: more than %zu video frames", ctx->input, n);
+            rc = jm_fail(JM_ERR_INPUT, "%s: more than frames.max_frames = %zu video frames", ctx->input, n);
             break;
         }
         if (n == cap) {

@@ -4,7 +4,7 @@
 #include "../specular/quadric.h"
 #include "context.h"
 #include "scene.h"
-#include "status.h"
+#include "../core/status.h"
 #include "workspace.h"
 
 #include <math.h>

@@ -2,8 +2,8 @@
 
 #include "../io/fs.h"
 #include "../io/json.h"
-#include "log.h"
-#include "status.h"
+#include "../core/log.h"
+#include "../core/status.h"
 #include "version.h"
 #include "wsguard.h"
 

@@ -10,7 +10,8 @@
 
 typedef struct {
     const char *name;
-    const char *section;        /* config sections hashed into the stage's key ("a,b"), or NULL */
+    const char *section;        /* config sections or single keys hashed into the stage's key
+                                   ("a,b,run.seed"), or NULL */
     const char *const *outputs; /* workspace-relative files/folders it writes, NULL-terminated;
                                    the first is always written, the rest may be optional */
     int (*run)(void *user);     /* returns 0 or a negative jm_status with the message set */

@@ -1,10 +1,11 @@
 #include "scene.h"
 
+#include "../core/numeric.h"
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "../sfm/colmap_model.h"
 #include "../specular/quadric.h"
-#include "status.h"
+#include "../core/status.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -21,12 +22,6 @@ void jm_scene_free(jm_scene *s)
     }
     free(s->frames);
     memset(s, 0, sizeof *s);
-}
-
-static int cmp_dbl(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
 }
 
 static int load_plane(const char *ws, jm_plane *p)
@@ -144,10 +139,7 @@ int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
         }
         json_decref(fj);
         jm_ws_path(sparse, sizeof sparse, ws, "sparse");
-        if (dist && nd) {
-            qsort(dist, nd, sizeof *dist, cmp_dbl);
-            s->scale = dist[nd / 2];
-        }
+        if (dist && nd) s->scale = jm_median(dist, nd);
         free(dist);
         if (!(s->scale > 0)) rc = jm_fail(JM_ERR_GEOMETRY, "%s: the cameras lie on the plane", sparse);
     }

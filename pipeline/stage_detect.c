@@ -5,9 +5,9 @@
 #include "../sfm/colmap_model.h"
 #include "../specular/detect.h"
 #include "context.h"
-#include "log.h"
+#include "../core/log.h"
 #include "stage_detect.h"
-#include "status.h"
+#include "../core/status.h"
 #include "workspace.h"
 #include "wsguard.h"
 

@@ -7,9 +7,9 @@
 #include "../specular/conic.h"
 #include "../specular/predict.h"
 #include "context.h"
-#include "log.h"
+#include "../core/log.h"
 #include "scene.h"
-#include "status.h"
+#include "../core/status.h"
 #include "version.h"
 #include "workspace.h"
 

@@ -8,9 +8,9 @@
 #include "../specular/refine.h"
 #include "../specular/tracks.h"
 #include "context.h"
-#include "log.h"
+#include "../core/log.h"
 #include "scene.h"
-#include "status.h"
+#include "../core/status.h"
 #include "workspace.h"
 
 #include <math.h>

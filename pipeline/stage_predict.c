@@ -5,9 +5,9 @@
 #include "../io/json.h"
 #include "../specular/predict.h"
 #include "context.h"
-#include "log.h"
+#include "../core/log.h"
 #include "scene.h"
-#include "status.h"
+#include "../core/status.h"
 #include "workspace.h"
 
 #include <math.h>

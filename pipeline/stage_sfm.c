@@ -1,12 +1,13 @@
 /* Stages sfm (COLMAP or an imported model) and plane (dominant plane of the points). */
+#include "../core/numeric.h"
 #include "../io/cv.h"
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "../sfm/colmap_run.h"
 #include "../sfm/plane.h"
 #include "context.h"
-#include "log.h"
-#include "status.h"
+#include "../core/log.h"
+#include "../core/status.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -139,9 +140,7 @@ int jm_stage_sfm(jm_ctx *ctx)
         /* auto: video frames are ordered (sequential); small unordered sets are matched exhaustively */
         int exhaustive = !strcmp(c->sfm.matcher, "exhaustive") ||
                          (!strcmp(c->sfm.matcher, "auto") && !ctx->input_is_video && n <= (size_t)c->sfm.exhaustive_max);
-        char masks[4200];
-        snprintf(masks, sizeof masks, "%s/masks", sfm);
-        jm_colmap_job job = {db, imgs, (c->sfm.use_masks && jm_is_dir(masks)) ? masks : NULL, models, log,
+        jm_colmap_job job = {db, imgs, models, log,
                              c->sfm.camera_model, c->sfm.camera_params, exhaustive, c->sfm.overlap,
                              c->sfm.max_features, c->run.threads, c->sfm.single_thread, c->run.seed, 3};
         if ((rc = jm_colmap_reconstruct(&job, &m))) goto out;
@@ -181,12 +180,6 @@ int jm_stage_sfm(jm_ctx *ctx)
 out:
     jm_free_list(names, n);
     return rc;
-}
-
-static int cmp_dbl(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
 }
 
 /* plane.given = "nx,ny,nz,d": normalised, oriented towards the cameras, with a frame at the
@@ -259,8 +252,7 @@ int jm_stage_plane(jm_ctx *ctx)
         for (int j = 0; j < 3; j++) d2 += (pts[3 * i + j] - cc[j]) * (pts[3 * i + j] - cc[j]);
         dist[i] = sqrt(d2);
     }
-    qsort(dist, m.npoints, sizeof *dist, cmp_dbl);
-    double scale = m.npoints ? dist[m.npoints / 2] : 1;
+    double scale = m.npoints ? jm_median(dist, m.npoints) : 1;
     if (!m.npoints && !ctx->cfg.plane.given[0] && !ctx->model_ws[0]) {
         rc = jm_fail(JM_ERR_GEOMETRY, "%s: the model has no 3D points to find the plane in (give plane.given = nx,ny,nz,d)", sparse);
         goto out;

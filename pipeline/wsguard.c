@@ -2,7 +2,7 @@
 
 #include "../io/fs.h"
 #include "../io/json.h"
-#include "status.h"
+#include "../core/status.h"
 
 #include <dirent.h>
 #include <errno.h>

@@ -1,6 +1,6 @@
 #include "align.h"
 
-#include "../pipeline/status.h"
+#include "../core/status.h"
 
 #include <lapacke.h>
 #include <math.h>

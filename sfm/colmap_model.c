@@ -1,7 +1,7 @@
 #include "colmap_model.h"
 
 #include "../io/fs.h"
-#include "../pipeline/status.h"
+#include "../core/status.h"
 
 #include <errno.h>
 #include <inttypes.h>

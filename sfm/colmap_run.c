@@ -2,8 +2,8 @@
 
 #include "../io/fs.h"
 #include "../io/proc.h"
-#include "../pipeline/log.h"
-#include "../pipeline/status.h"
+#include "../core/log.h"
+#include "../core/status.h"
 
 #include <errno.h>
 #include <stdarg.h>
@@ -134,10 +134,6 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
     if (job->camera_params && job->camera_params[0]) {
         arg(&a, "--ImageReader.camera_params");
         arg(&a, "%s", job->camera_params);
-    }
-    if (job->mask_path) {
-        arg(&a, "--ImageReader.mask_path");
-        arg(&a, "%s", job->mask_path);
     }
     if ((rc = run(&a, job->log_path))) return rc;
 

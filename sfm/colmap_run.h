@@ -7,7 +7,6 @@
 typedef struct {
     const char *database;     /* path of the database (deleted first: a stale one ignores new options) */
     const char *image_path;   /* folder of images */
-    const char *mask_path;    /* NULL or a folder of <name>.png masks (0 = ignore) */
     const char *models_path;  /* folder for the mapper's sub-models (created) */
     const char *log_path;     /* COLMAP's stdout and stderr are appended here */
     const char *camera_model; /* e.g. "SIMPLE_RADIAL" */

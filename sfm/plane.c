@@ -1,7 +1,8 @@
 #include "plane.h"
 
-#include "../pipeline/rng.h"
-#include "../pipeline/status.h"
+#include "../core/rng.h"
+#include "../core/numeric.h"
+#include "../core/status.h"
 
 #include <lapacke.h>
 #include <math.h>
@@ -16,14 +17,6 @@ void jm_plane_opts_init(jm_plane_opts *o)
     o->seed = 1;
 }
 
-static void cross(const double a[3], const double b[3], double c[3])
-{
-    c[0] = a[1] * b[2] - a[2] * b[1];
-    c[1] = a[2] * b[0] - a[0] * b[2];
-    c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 int jm_plane_lsq(const double *pts, size_t n, const unsigned char *mask, double nrm[3], double *d, double centroid[3],
                  double axis_u[3])
@@ -51,7 +44,7 @@ int jm_plane_lsq(const double *pts, size_t n, const unsigned char *mask, double 
         nrm[j] = A[3 * j];
         if (axis_u) axis_u[j] = A[3 * j + 2];
     }
-    *d = -dot(nrm, c);
+    *d = -jm_vec3_dot(nrm, c);
     if (centroid) memcpy(centroid, c, sizeof c);
     return JM_OK;
 }
@@ -61,7 +54,7 @@ static size_t count_inliers(const double *pts, size_t n, const double nrm[3], do
 {
     size_t k = 0;
     for (size_t i = 0; i < n; i++) {
-        int in = fabs(dot(nrm, pts + 3 * i) + d) < thr;
+        int in = fabs(jm_vec3_dot(nrm, pts + 3 * i) + d) < thr;
         if (mask) mask[i] = (unsigned char)in;
         k += (size_t)in;
     }
@@ -72,7 +65,7 @@ static int cameras_one_side(const double *centres, size_t ncams, const double nr
 {
     int pos = 0, neg = 0;
     for (size_t i = 0; i < ncams; i++) {
-        double s = dot(nrm, centres + 3 * i) + d;
+        double s = jm_vec3_dot(nrm, centres + 3 * i) + d;
         pos += s > 0, neg += s < 0;
     }
     return !(pos && neg);
@@ -93,11 +86,11 @@ int jm_plane_fit(const double *pts, size_t n, const double *centres, size_t ncam
         if (a == b || b == c || a == c) continue;
         double e1[3], e2[3], nr[3];
         for (int j = 0; j < 3; j++) e1[j] = pts[3 * b + j] - pts[3 * a + j], e2[j] = pts[3 * c + j] - pts[3 * a + j];
-        cross(e1, e2, nr);
-        double len = sqrt(dot(nr, nr));
+        jm_vec3_cross(e1, e2, nr);
+        double len = sqrt(jm_vec3_dot(nr, nr));
         if (len < 1e-12) continue;
         for (int j = 0; j < 3; j++) nr[j] /= len;
-        double d = -dot(nr, pts + 3 * a);
+        double d = -jm_vec3_dot(nr, pts + 3 * a);
         size_t k = count_inliers(pts, n, nr, d, o->threshold, NULL);
         if (k > best_any) best_any = k;
         if (k > best && cameras_one_side(centres, ncams, nr, d)) {
@@ -125,7 +118,7 @@ int jm_plane_fit(const double *pts, size_t n, const double *centres, size_t ncam
     size_t k = count_inliers(pts, n, nr, d, o->threshold, mask);
     /* orient towards the cameras */
     double side = 0;
-    for (size_t i = 0; i < ncams; i++) side += dot(nr, centres + 3 * i) + d;
+    for (size_t i = 0; i < ncams; i++) side += jm_vec3_dot(nr, centres + 3 * i) + d;
     if (side < 0) {
         for (int j = 0; j < 3; j++) nr[j] = -nr[j];
         d = -d;
@@ -133,17 +126,17 @@ int jm_plane_fit(const double *pts, size_t n, const double *centres, size_t ncam
     double ss = 0;
     for (size_t i = 0; i < n; i++)
         if (mask[i]) {
-            double e = dot(nr, pts + 3 * i) + d;
+            double e = jm_vec3_dot(nr, pts + 3 * i) + d;
             ss += e * e;
         }
     memcpy(out->n, nr, sizeof nr);
     out->d = d;
-    double dc = dot(nr, c) + d;
+    double dc = jm_vec3_dot(nr, c) + d;
     for (int j = 0; j < 3; j++) out->origin[j] = c[j] - dc * nr[j];
     /* u: main in-plane direction, sign fixed (largest component positive) for stable output */
-    double um = dot(u, nr);
+    double um = jm_vec3_dot(u, nr);
     for (int j = 0; j < 3; j++) u[j] -= um * nr[j];
-    double ul = sqrt(dot(u, u));
+    double ul = sqrt(jm_vec3_dot(u, u));
     int big = 0;
     for (int j = 0; j < 3; j++) {
         u[j] /= ul;
@@ -152,7 +145,7 @@ int jm_plane_fit(const double *pts, size_t n, const double *centres, size_t ncam
     if (u[big] < 0)
         for (int j = 0; j < 3; j++) u[j] = -u[j];
     memcpy(out->u, u, sizeof u);
-    cross(nr, u, out->v);
+    jm_vec3_cross(nr, u, out->v);
     out->inliers = k;
     out->rms = sqrt(ss / (double)k);
     out->threshold = o->threshold;
@@ -177,7 +170,7 @@ void jm_plane_reflect_point(const jm_plane *p, const double X[3], double Y[3])
     for (int j = 0; j < 3; j++) Y[j] = X[j] - 2 * s * p->n[j];
 }
 
-double jm_plane_distance(const jm_plane *p, const double X[3]) { return dot(p->n, X) + p->d; }
+double jm_plane_distance(const jm_plane *p, const double X[3]) { return jm_vec3_dot(p->n, X) + p->d; }
 
 void jm_plane_homography(const jm_plane *p, const double K[9], const double R[9], const double t[3], double H[9])
 {

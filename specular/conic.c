@@ -1,46 +1,13 @@
 #include "conic.h"
 
-#include "../pipeline/status.h"
+#include "../core/numeric.h"
+#include "../core/status.h"
 
 #include <lapacke.h>
 #include <math.h>
 #include <string.h>
 
 #define JM_PI 3.14159265358979323846
-
-void jm_mat3_mul(const double A[9], const double B[9], double out[9])
-{
-    double r[9];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) r[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
-    memcpy(out, r, sizeof r);
-}
-
-int jm_mat3_inverse(const double A[9], double out[9])
-{
-    double c[9];
-    c[0] = A[4] * A[8] - A[5] * A[7];
-    c[1] = A[2] * A[7] - A[1] * A[8];
-    c[2] = A[1] * A[5] - A[2] * A[4];
-    c[3] = A[5] * A[6] - A[3] * A[8];
-    c[4] = A[0] * A[8] - A[2] * A[6];
-    c[5] = A[2] * A[3] - A[0] * A[5];
-    c[6] = A[3] * A[7] - A[4] * A[6];
-    c[7] = A[1] * A[6] - A[0] * A[7];
-    c[8] = A[0] * A[4] - A[1] * A[3];
-    double det = A[0] * c[0] + A[1] * c[3] + A[2] * c[6];
-    double scale = 0;
-    for (int i = 0; i < 9; i++) scale = fmax(scale, fabs(A[i]));
-    if (!(fabs(det) > 1e-300) || fabs(det) < 1e-14 * scale * scale * scale) return JM_ERR_GEOMETRY;
-    for (int i = 0; i < 9; i++) out[i] = c[i] / det;
-    return JM_OK;
-}
-
-static void transpose3(const double A[9], double T[9])
-{
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) T[3 * j + i] = A[3 * i + j];
-}
 
 /* Eigen-decomposition of a symmetric 2x2 [[p, q], [q, r]]: l1 >= l2, (vx, vy) unit vector of l1. */
 static void eig2(double p, double q, double r, double *l1, double *l2, double *vx, double *vy)
@@ -136,7 +103,7 @@ int jm_point_to_ellipse(const double C[9], jm_ellipse *e)
 void jm_dual_transform(const double H[9], const double Cs[9], double out[9])
 {
     double Ht[9];
-    transpose3(H, Ht);
+    jm_mat3_transpose(H, Ht);
     jm_mat3_mul(H, Cs, out);
     jm_mat3_mul(out, Ht, out);
 }
@@ -145,7 +112,7 @@ int jm_point_transform(const double H[9], const double C[9], double out[9])
 {
     double Hi[9], Hit[9];
     if (jm_mat3_inverse(H, Hi)) return JM_ERR_GEOMETRY;
-    transpose3(Hi, Hit);
+    jm_mat3_transpose(Hi, Hit);
     jm_mat3_mul(Hit, C, out);
     jm_mat3_mul(out, Hi, out);
     return JM_OK;
@@ -244,7 +211,7 @@ int jm_ellipse_fit(const double *pts, int n, jm_ellipse *e, double *rms)
     }
     double S3i[9], T[9], S2t[9], M[9];
     if (jm_mat3_inverse(S3, S3i)) return jm_fail(JM_ERR_GEOMETRY, "ellipse fit: degenerate (collinear) points");
-    transpose3(S2, S2t);
+    jm_mat3_transpose(S2, S2t);
     jm_mat3_mul(S3i, S2t, T);
     for (int i = 0; i < 9; i++) T[i] = -T[i];
     double S2T[9];
@@ -273,7 +240,7 @@ int jm_ellipse_fit(const double *pts, int n, jm_ellipse *e, double *rms)
     /* normalised point conic, then back to pixels: C = N^T Cn N */
     double Cn[9] = {a1[0], a1[1] / 2, a2[0] / 2, a1[1] / 2, a1[2], a2[1] / 2, a2[0] / 2, a2[1] / 2, a2[2]};
     double N[9] = {1 / sc, 0, -mx / sc, 0, 1 / sc, -my / sc, 0, 0, 1}, Nt[9], C[9];
-    transpose3(N, Nt);
+    jm_mat3_transpose(N, Nt);
     jm_mat3_mul(Nt, Cn, C);
     jm_mat3_mul(C, N, C);
     if (jm_point_to_ellipse(C, e)) return jm_fail(JM_ERR_GEOMETRY, "ellipse fit: the solution is not a real ellipse");

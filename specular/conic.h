@@ -60,8 +60,4 @@ double jm_ellipse_iou(const jm_ellipse *p, const jm_ellipse *q);
  * JM_ERR_GEOMETRY with fewer than 6 points or no ellipse solution. */
 int jm_ellipse_fit(const double *pts, int n, jm_ellipse *e, double *rms);
 
-/* 3x3 helpers. */
-int jm_mat3_inverse(const double A[9], double out[9]);
-void jm_mat3_mul(const double A[9], const double B[9], double out[9]);
-
 #endif

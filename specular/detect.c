@@ -1,7 +1,7 @@
 #include "detect.h"
 
 #include "../io/srgb.h"
-#include "../pipeline/status.h"
+#include "../core/status.h"
 
 #include <math.h>
 #include <stdlib.h>

@@ -2,7 +2,7 @@
 #include "lsq.h"
 
 extern "C" {
-#include "../pipeline/status.h"
+#include "../core/status.h"
 }
 
 #include <ceres/ceres.h>

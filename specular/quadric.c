@@ -1,6 +1,6 @@
 #include "quadric.h"
 
-#include "../pipeline/status.h"
+#include "../core/status.h"
 #include "conic.h"
 
 #include <lapacke.h>

@@ -1,6 +1,7 @@
 #include "refine.h"
 
-#include "../pipeline/status.h"
+#include "../core/numeric.h"
+#include "../core/status.h"
 #include "conic.h"
 #include "quadric.h"
 

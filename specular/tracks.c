@@ -1,7 +1,8 @@
 #include "tracks.h"
 
-#include "../pipeline/rng.h"
-#include "../pipeline/status.h"
+#include "../core/rng.h"
+#include "../core/numeric.h"
+#include "../core/status.h"
 #include "conic.h"
 
 #include <math.h>

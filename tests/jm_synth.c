@@ -2,7 +2,7 @@
  * synthetic capture with ground truth (see tests/synth_scene.h). */
 #include "synth_scene.h"
 
-#include "pipeline/status.h"
+#include "core/status.h"
 
 #include <stdio.h>
 #include <stdlib.h>

@@ -4,8 +4,8 @@
 #include "io/image.h"
 #include "io/json.h"
 #include "io/srgb.h"
-#include "pipeline/rng.h"
-#include "pipeline/status.h"
+#include "core/rng.h"
+#include "core/status.h"
 #include "sfm/colmap_model.h"
 
 #include <errno.h>

@@ -4,8 +4,8 @@
 
 #include "io/cv.h"
 #include "io/fs.h"
-#include "pipeline/rng.h"
-#include "pipeline/status.h"
+#include "core/rng.h"
+#include "core/status.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -178,6 +178,9 @@ static void test_bad_images_and_videos(void **s)
     put(p, "this is not a video\n", 20);
     snprintf(a, sizeof a, "run %s -o %s", p, ws);
     expect(NULL, a, 3, p, "cannot open video", FRAMES_OUT);
+    /* 52: a video longer than frames.max_frames (the same limit as for image folders) */
+    snprintf(a, sizeof a, "run %s/samples/sample.mp4 -o %s --set frames.max_frames=10", JM_SOURCE_DIR, ws);
+    expect(NULL, a, 3, "sample.mp4: more than frames.max_frames = 10 video frames", NULL, FRAMES_OUT);
     /* 12-13: missing input, not a video: refused before the workspace is created */
     jm_remove_tree(ws);
     snprintf(a, sizeof a, "run %s/nothing -o %s", tmp, ws);

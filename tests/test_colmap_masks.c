@@ -4,7 +4,7 @@
 
 #include "io/cv.h"
 #include "io/fs.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 #include "synth_scene.h"
 
 #include <sqlite3.h>

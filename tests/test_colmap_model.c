@@ -1,7 +1,7 @@
 #include "testutil.h"
 
 #include "io/fs.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 #include "sfm/colmap_model.h"
 
 #include <unistd.h>

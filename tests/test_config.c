@@ -2,7 +2,7 @@
 
 #include "io/fs.h"
 #include "pipeline/config.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 
 static char tmp[256];
 static char path[512];
@@ -86,12 +86,12 @@ static void test_good_file_values(void **s)
     jm_config c;
     jm_config_init(&c);
     jm_test_write(path, "; comment\n# other comment\n[detect]\nmin_area = 120\nsaturation_max=70.5 ; inline\n"
-                        "[sfm]\ncamera_model = OPENCV\nuse_masks = yes\ncamera_params = 500,320,240,0\n");
+                        "[sfm]\ncamera_model = OPENCV\nsingle_thread = no\ncamera_params = 500,320,240,0\n");
     assert_int_equal(jm_config_load(&c, path), 0);
     assert_int_equal(c.detect.min_area, 120);
     assert_near(c.detect.saturation_max, 70.5, 0);
     assert_string_equal(c.sfm.camera_model, "OPENCV");
-    assert_int_equal(c.sfm.use_masks, 1);
+    assert_int_equal(c.sfm.single_thread, 0);
     assert_string_equal(c.sfm.camera_params, "500,320,240,0");
     assert_int_equal(c.plane.min_inliers, 30); /* untouched keys keep defaults */
 }
@@ -120,7 +120,7 @@ static void test_bad_files(void **s)
     expect_error("min_area = 10\n", "1: key 'min_area' outside a [section]");
     expect_error("[sfm]\ncamera_model = FISHEYE\n",
                  "2: sfm.camera_model = 'FISHEYE' is not one of SIMPLE_PINHOLE|PINHOLE|SIMPLE_RADIAL|RADIAL|OPENCV");
-    expect_error("[sfm]\nuse_masks = maybe\n", "2: sfm.use_masks = 'maybe' is not a boolean (true/false)");
+    expect_error("[sfm]\nsingle_thread = maybe\n", "2: sfm.single_thread = 'maybe' is not a boolean (true/false)");
     expect_error("[detect]\nmin_area = 10\n  20\n",
                  "3: key 'detect.min_area' given twice (an indented line continues the previous value)");
     expect_error("[detect]\nmin_area = 10\nmin_area = 11\n",

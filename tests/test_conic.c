@@ -1,7 +1,8 @@
 #include "testutil.h"
 
-#include "pipeline/rng.h"
-#include "pipeline/status.h"
+#include "core/rng.h"
+#include "core/status.h"
+#include "core/numeric.h"
 #include "specular/conic.h"
 
 #define PI 3.14159265358979323846

@@ -1,7 +1,7 @@
 #include "testutil.h"
 
 #include "io/cv.h"
-#include "pipeline/rng.h"
+#include "core/rng.h"
 #include "specular/detect.h"
 
 enum { W = 640, H = 480 };

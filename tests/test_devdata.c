@@ -6,7 +6,7 @@
 #include "io/exr.h"
 #include "io/fs.h"
 #include "io/json.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 
 #include <sys/wait.h>
 

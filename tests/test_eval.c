@@ -7,7 +7,7 @@
 #include "io/fs.h"
 #include "io/json.h"
 #include "pipeline/eval.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 #include "sfm/colmap_model.h"
 #include "specular/quadric.h"
 

@@ -2,7 +2,7 @@
 
 #include "io/exr.h"
 #include "io/fs.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 
 static char dir[256];
 

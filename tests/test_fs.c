@@ -2,7 +2,7 @@
 
 #include "io/fs.h"
 #include "io/json.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 
 #include <signal.h>
 #include <sys/stat.h>

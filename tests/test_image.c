@@ -4,7 +4,7 @@
 #include "io/cv.h"
 #include "io/fs.h"
 #include "io/image.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 
 static char tmp[64];
 

@@ -1,7 +1,7 @@
 #include "testutil.h"
 
-#include "pipeline/rng.h"
-#include "pipeline/status.h"
+#include "core/rng.h"
+#include "core/status.h"
 #include "sfm/plane.h"
 
 /* 600 points on a tilted plane (1 mm noise) + 250 on a second, smaller plane + 150 outliers. */

@@ -1,7 +1,7 @@
 #include "testutil.h"
 
-#include "pipeline/rng.h"
-#include "pipeline/status.h"
+#include "core/rng.h"
+#include "core/status.h"
 #include "sfm/plane.h"
 #include "specular/conic.h"
 #include "specular/quadric.h"

@@ -1,6 +1,6 @@
 #include "testutil.h"
 
-#include "pipeline/rng.h"
+#include "core/rng.h"
 #include "specular/conic.h"
 #include "specular/predict.h"
 #include "specular/refine.h"

@@ -4,9 +4,9 @@
 #include "testutil.h"
 
 #include "io/fs.h"
-#include "pipeline/rng.h"
-#include "pipeline/log.h"
-#include "pipeline/status.h"
+#include "core/rng.h"
+#include "core/log.h"
+#include "core/status.h"
 #include "synth_scene.h"
 
 #include <signal.h>

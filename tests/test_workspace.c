@@ -6,8 +6,8 @@
 
 #include "io/fs.h"
 #include "io/json.h"
-#include "pipeline/log.h"
-#include "pipeline/status.h"
+#include "core/log.h"
+#include "core/status.h"
 #include "synth_scene.h"
 
 #include <dirent.h>

@@ -5,7 +5,7 @@
 #include "testutil.h"
 
 #include "io/json.h"
-#include "pipeline/status.h"
+#include "core/status.h"
 
 /* jolimas eval WS GT -o dir/eval.json; fails the test unless it exits 0. The caller frees. */
 static inline json_t *jm_test_eval(const char *dir, const char *ws, const char *gt)

@@ -1,0 +1,24 @@
+/* Small numeric helpers every floor may use: 3-vectors, 3x3 matrices (row-major), the median. */
+#ifndef JM_NUMERIC_H
+#define JM_NUMERIC_H
+
+#include <stddef.h>
+
+double jm_vec3_dot(const double a[3], const double b[3]);
+void jm_vec3_cross(const double a[3], const double b[3], double c[3]);
+
+/* out = A B (out may alias A or B). */
+void jm_mat3_mul(const double A[9], const double B[9], double out[9]);
+/* out = A^T (out may alias A). */
+void jm_mat3_transpose(const double A[9], double out[9]);
+/* out = A^-1; JM_ERR_GEOMETRY (no message) if A is singular relative to its scale. */
+int jm_mat3_inverse(const double A[9], double out[9]);
+
+/* qsort comparator of doubles, ascending. */
+int jm_cmp_double(const void *a, const void *b);
+
+/* The median of v[0..n-1]: the middle value, or the mean of the two middle values when n is
+ * even; 0 for n = 0. Sorts v in place. */
+double jm_median(double *v, size_t n);
+
+#endif
