@@ -1,6 +1,8 @@
 #include "config.h"
 
 #include "../io/fs.h"
+#include "context.h"
+#include "workspace.h"
 #include "../core/status.h"
 
 #include <ini.h>
@@ -19,72 +21,105 @@ typedef struct {
     double min, max;
     const char *def;
     const char *choices; /* T_ENUM: "a|b|c" */
+    int (*check)(const char *v); /* T_STR: JM_OK, or a status with the message set */
 } key_def;
+
+/* "" or comma-separated finite numbers (COLMAP's --ImageReader.camera_params). */
+static int check_numbers(const char *v)
+{
+    for (const char *p = v; *p;) {
+        char *end;
+        double x = strtod(p, &end);
+        if (end == p || !isfinite(x) || (*end && *end != ','))
+            return jm_fail(JM_ERR_USAGE, "sfm.camera_params = '%s': expected comma-separated numbers such as 500,320,240", v);
+        p = *end ? end + 1 : end;
+    }
+    return JM_OK;
+}
+
+/* "" or "nx,ny,nz,d" with a non-zero normal. */
+static int check_plane(const char *v)
+{
+    double p[4];
+    int used = 0;
+    if (!*v) return JM_OK;
+    if (sscanf(v, "%lf,%lf,%lf,%lf%n", &p[0], &p[1], &p[2], &p[3], &used) != 4 || v[used])
+        return jm_fail(JM_ERR_USAGE, "plane.given = '%s': expected nx,ny,nz,d", v);
+    if (!(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] > 0) || !isfinite(p[3]))
+        return jm_fail(JM_ERR_USAGE, "plane.given = '%s': the normal is zero", v);
+    return JM_OK;
+}
+
+static int check_ranges(const char *v)
+{
+    unsigned char none[1];
+    return jm_parse_frame_ranges(v, 0, none);
+}
 
 #define O(f) offsetof(jm_config, f)
 static const key_def KEYS[] = {
-    {"run", "threads", T_INT, O(run.threads), 0, 256, "0", NULL},
-    {"run", "seed", T_INT, O(run.seed), 0, 2147483647, "1", NULL},
+    {"run", "threads", T_INT, O(run.threads), 0, 256, "0", NULL, NULL},
+    {"run", "seed", T_INT, O(run.seed), 0, 2147483647, "1", NULL, NULL},
 
-    {"frames", "stride", T_INT, O(frames.stride), 0, 100000, "0", NULL},
-    {"frames", "target_count", T_INT, O(frames.target_count), 3, 100000, "60", NULL},
-    {"frames", "sharpness_window", T_INT, O(frames.sharpness_window), 0, 100, "5", NULL},
-    {"frames", "min_sharpness", T_DBL, O(frames.min_sharpness), 0, 1, "0.5", NULL},
-    {"frames", "duplicate_diff", T_DBL, O(frames.duplicate_diff), 0, 255, "0.5", NULL},
-    {"frames", "max_frames", T_INT, O(frames.max_frames), 3, 10000000, "100000", NULL},
-    {"frames", "max_dim", T_INT, O(frames.max_dim), 16, 65536, "8192", NULL},
+    {"frames", "stride", T_INT, O(frames.stride), 0, 100000, "0", NULL, NULL},
+    {"frames", "target_count", T_INT, O(frames.target_count), 3, 100000, "60", NULL, NULL},
+    {"frames", "sharpness_window", T_INT, O(frames.sharpness_window), 0, 100, "5", NULL, NULL},
+    {"frames", "min_sharpness", T_DBL, O(frames.min_sharpness), 0, 1, "0.5", NULL, NULL},
+    {"frames", "duplicate_diff", T_DBL, O(frames.duplicate_diff), 0, 255, "0.5", NULL, NULL},
+    {"frames", "max_frames", T_INT, O(frames.max_frames), 3, 10000000, "100000", NULL, NULL},
+    {"frames", "max_dim", T_INT, O(frames.max_dim), 16, 65536, "8192", NULL, NULL},
 
     {"sfm", "camera_model", T_ENUM, O(sfm.camera_model), 0, 0, "SIMPLE_RADIAL",
-     "SIMPLE_PINHOLE|PINHOLE|SIMPLE_RADIAL|RADIAL|OPENCV"},
-    {"sfm", "camera_params", T_STR, O(sfm.camera_params), 0, 0, "", NULL},
-    {"sfm", "matcher", T_ENUM, O(sfm.matcher), 0, 0, "auto", "auto|sequential|exhaustive"},
-    {"sfm", "overlap", T_INT, O(sfm.overlap), 1, 1000, "10", NULL},
-    {"sfm", "exhaustive_max", T_INT, O(sfm.exhaustive_max), 0, 100000, "20", NULL},
-    {"sfm", "min_registered", T_INT, O(sfm.min_registered), 3, 1000000, "3", NULL},
-    {"sfm", "max_features", T_INT, O(sfm.max_features), 100, 100000, "8192", NULL},
-    {"sfm", "single_thread", T_BOOL, O(sfm.single_thread), 0, 1, "true", NULL},
+     "SIMPLE_PINHOLE|PINHOLE|SIMPLE_RADIAL|RADIAL|OPENCV", NULL},
+    {"sfm", "camera_params", T_STR, O(sfm.camera_params), 0, 0, "", NULL, check_numbers},
+    {"sfm", "matcher", T_ENUM, O(sfm.matcher), 0, 0, "auto", "auto|sequential|exhaustive", NULL},
+    {"sfm", "overlap", T_INT, O(sfm.overlap), 1, 1000, "10", NULL, NULL},
+    {"sfm", "exhaustive_max", T_INT, O(sfm.exhaustive_max), 0, 100000, "20", NULL, NULL},
+    {"sfm", "min_registered", T_INT, O(sfm.min_registered), 3, 1000000, "3", NULL, NULL},
+    {"sfm", "max_features", T_INT, O(sfm.max_features), 100, 100000, "8192", NULL, NULL},
+    {"sfm", "single_thread", T_BOOL, O(sfm.single_thread), 0, 1, "true", NULL, NULL},
 
-    {"plane", "ransac_iterations", T_INT, O(plane.ransac_iterations), 10, 1000000, "2000", NULL},
-    {"plane", "inlier_threshold", T_DBL, O(plane.inlier_threshold), 1e-6, 1, "0.01", NULL},
-    {"plane", "min_inliers", T_INT, O(plane.min_inliers), 3, 100000000, "30", NULL},
-    {"plane", "given", T_STR, O(plane.given), 0, 0, "", NULL},
+    {"plane", "ransac_iterations", T_INT, O(plane.ransac_iterations), 10, 1000000, "2000", NULL, NULL},
+    {"plane", "inlier_threshold", T_DBL, O(plane.inlier_threshold), 1e-6, 1, "0.01", NULL, NULL},
+    {"plane", "min_inliers", T_INT, O(plane.min_inliers), 3, 100000000, "30", NULL, NULL},
+    {"plane", "given", T_STR, O(plane.given), 0, 0, "", NULL, check_plane},
 
-    {"detect", "specular_radiance", T_DBL, O(detect.specular_radiance), 0.001, 1, "0.5", NULL},
-    {"detect", "diffuse_percentile", T_DBL, O(detect.diffuse_percentile), 1, 99, "75", NULL},
-    {"detect", "value_floor", T_DBL, O(detect.value_floor), 0, 255, "150", NULL},
-    {"detect", "value_margin", T_DBL, O(detect.value_margin), 0, 255, "5", NULL},
-    {"detect", "saturation_max", T_DBL, O(detect.saturation_max), 0, 255, "90", NULL},
-    {"detect", "min_core_rise", T_DBL, O(detect.min_core_rise), 0, 255, "4", NULL},
-    {"detect", "max_edge_drop", T_DBL, O(detect.max_edge_drop), 0, 255, "24", NULL},
-    {"detect", "min_area", T_INT, O(detect.min_area), 1, 100000000, "100", NULL},
-    {"detect", "max_area_frac", T_DBL, O(detect.max_area_frac), 0, 1, "0.25", NULL},
-    {"detect", "close_px", T_INT, O(detect.close_px), 0, 50, "3", NULL},
-    {"detect", "min_fit_iou", T_DBL, O(detect.min_fit_iou), 0, 1, "0.8", NULL},
-    {"detect", "max_axis_ratio", T_DBL, O(detect.max_axis_ratio), 1, 1000, "12", NULL},
-    {"detect", "samples", T_INT, O(detect.samples), 8, 1000, "40", NULL},
+    {"detect", "specular_radiance", T_DBL, O(detect.specular_radiance), 0.001, 1, "0.5", NULL, NULL},
+    {"detect", "diffuse_percentile", T_DBL, O(detect.diffuse_percentile), 1, 99, "75", NULL, NULL},
+    {"detect", "value_floor", T_DBL, O(detect.value_floor), 0, 255, "150", NULL, NULL},
+    {"detect", "value_margin", T_DBL, O(detect.value_margin), 0, 255, "5", NULL, NULL},
+    {"detect", "saturation_max", T_DBL, O(detect.saturation_max), 0, 255, "90", NULL, NULL},
+    {"detect", "min_core_rise", T_DBL, O(detect.min_core_rise), 0, 255, "4", NULL, NULL},
+    {"detect", "max_edge_drop", T_DBL, O(detect.max_edge_drop), 0, 255, "24", NULL, NULL},
+    {"detect", "min_area", T_INT, O(detect.min_area), 1, 100000000, "100", NULL, NULL},
+    {"detect", "max_area_frac", T_DBL, O(detect.max_area_frac), 0, 1, "0.25", NULL, NULL},
+    {"detect", "close_px", T_INT, O(detect.close_px), 0, 50, "3", NULL, NULL},
+    {"detect", "min_fit_iou", T_DBL, O(detect.min_fit_iou), 0, 1, "0.8", NULL, NULL},
+    {"detect", "max_axis_ratio", T_DBL, O(detect.max_axis_ratio), 1, 1000, "12", NULL, NULL},
+    {"detect", "samples", T_INT, O(detect.samples), 8, 1000, "40", NULL, NULL},
 
-    {"tracks", "ray_tolerance", T_DBL, O(tracks.ray_tolerance), 1e-6, 10, "0.05", NULL},
-    {"tracks", "min_views", T_INT, O(tracks.min_views), 3, 1000000, "3", NULL},
-    {"tracks", "min_height", T_DBL, O(tracks.min_height), 0, 10, "0.1", NULL},
-    {"tracks", "min_spread_deg", T_DBL, O(tracks.min_spread_deg), 0, 180, "10", NULL},
-    {"tracks", "ransac_iterations", T_INT, O(tracks.ransac_iterations), 10, 10000000, "2000", NULL},
-    {"tracks", "match_coverage", T_DBL, O(tracks.match_coverage), 0, 1, "0.3", NULL},
-    {"tracks", "off_frames", T_INT, O(tracks.off_frames), 1, 1000, "2", NULL},
+    {"tracks", "ray_tolerance", T_DBL, O(tracks.ray_tolerance), 1e-6, 10, "0.05", NULL, NULL},
+    {"tracks", "min_views", T_INT, O(tracks.min_views), 3, 1000000, "3", NULL, NULL},
+    {"tracks", "min_height", T_DBL, O(tracks.min_height), 0, 10, "0.1", NULL, NULL},
+    {"tracks", "min_spread_deg", T_DBL, O(tracks.min_spread_deg), 0, 180, "10", NULL, NULL},
+    {"tracks", "ransac_iterations", T_INT, O(tracks.ransac_iterations), 10, 10000000, "2000", NULL, NULL},
+    {"tracks", "match_coverage", T_DBL, O(tracks.match_coverage), 0, 1, "0.3", NULL, NULL},
+    {"tracks", "off_frames", T_INT, O(tracks.off_frames), 1, 1000, "2", NULL, NULL},
 
-    {"quadrics", "fit_frames", T_STR, O(quadrics.fit_frames), 0, 0, "all", NULL},
-    {"quadrics", "refine", T_BOOL, O(quadrics.refine), 0, 1, "true", NULL},
-    {"quadrics", "loss", T_ENUM, O(quadrics.loss), 0, 0, "cauchy", "none|huber|cauchy"},
-    {"quadrics", "loss_scale", T_DBL, O(quadrics.loss_scale), 1e-6, 1000, "2.0", NULL},
-    {"quadrics", "max_iterations", T_INT, O(quadrics.max_iterations), 1, 10000, "100", NULL},
+    {"quadrics", "fit_frames", T_STR, O(quadrics.fit_frames), 0, 0, "all", NULL, check_ranges},
+    {"quadrics", "refine", T_BOOL, O(quadrics.refine), 0, 1, "true", NULL, NULL},
+    {"quadrics", "loss", T_ENUM, O(quadrics.loss), 0, 0, "cauchy", "none|huber|cauchy", NULL},
+    {"quadrics", "loss_scale", T_DBL, O(quadrics.loss_scale), 1e-6, 1000, "2.0", NULL, NULL},
+    {"quadrics", "max_iterations", T_INT, O(quadrics.max_iterations), 1, 10000, "100", NULL, NULL},
 
-    {"predict", "dilate_px", T_INT, O(predict.dilate_px), 0, 200, "0", NULL},
-    {"predict", "soft_falloff", T_DBL, O(predict.soft_falloff), 0.01, 10, "0.5", NULL},
-    {"predict", "masks", T_ENUM, O(predict.masks), 0, 0, "binary", "binary|soft"},
+    {"predict", "dilate_px", T_INT, O(predict.dilate_px), 0, 200, "0", NULL, NULL},
+    {"predict", "soft_falloff", T_DBL, O(predict.soft_falloff), 0.01, 10, "0.5", NULL, NULL},
+    {"predict", "masks", T_ENUM, O(predict.masks), 0, 0, "binary", "binary|soft", NULL},
 
-    {"export", "formats", T_STR, O(export_.formats), 0, 0, "colmap,nerfstudio", NULL},
-    {"export", "exr", T_BOOL, O(export_.exr), 0, 1, "true", NULL},
-    {"export", "overlays", T_BOOL, O(export_.overlays), 0, 1, "true", NULL},
-    {"export", "cleaned", T_BOOL, O(export_.cleaned), 0, 1, "true", NULL},
+    {"export", "formats", T_STR, O(export_.formats), 0, 0, "colmap,nerfstudio", NULL, jm_export_check_formats},
+    {"export", "exr", T_BOOL, O(export_.exr), 0, 1, "true", NULL, NULL},
+    {"export", "overlays", T_BOOL, O(export_.overlays), 0, 1, "true", NULL, NULL},
+    {"export", "cleaned", T_BOOL, O(export_.cleaned), 0, 1, "true", NULL, NULL},
 };
 #undef O
 #define NKEYS (sizeof KEYS / sizeof KEYS[0])
@@ -159,6 +194,7 @@ static int set_value(jm_config *c, const key_def *k, const char *v, char *err, s
     case T_STR:
         if (strlen(v) >= JM_CFG_STR)
             return snprintf(err, errn, "%s.%s: value longer than %d bytes", k->section, k->key, JM_CFG_STR - 1), -1;
+        if (k->check && k->check(v)) return snprintf(err, errn, "%s", jm_last_error()), -1;
         snprintf((char *)dst, JM_CFG_STR, "%s", v);
         return 0;
     }

@@ -232,7 +232,6 @@ static int cmd_run(int argc, char **argv, int predict)
         if ((rc = jm_config_load(&ctx.cfg, configs[i]))) return rc;
     for (int i = 0; i < nsets; i++)
         if ((rc = jm_config_set(&ctx.cfg, sets[i]))) return rc;
-    if ((rc = jm_export_check_formats(ctx.cfg.export_.formats))) return rc;
     if (optind != argc - 1) return jm_fail(JM_ERR_USAGE, "%s: expected one INPUT (see jolimas help %s)", cmd, cmd);
     if (!ws) return jm_fail(JM_ERR_USAGE, "%s: missing -o %s (see jolimas help %s)", cmd, predict ? "OUT" : "WS", cmd);
     const char *input = argv[optind];

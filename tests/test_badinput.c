@@ -298,13 +298,13 @@ static void test_bad_config_and_outputs(void **s)
     expect(NULL, a, 2, "--set detect.min_area: expected section.key=value", NULL, ALL);
     snprintf(a, sizeof a, "run %s -o %s -c %s/missing.ini", d, ws, tmp);
     expect(NULL, a, 2, "missing.ini: cannot open config file", NULL, ALL);
-    /* a malformed plane: found when its stage starts, and the stages before it keep their
-     * outputs; an unknown export format: refused before any stage runs */
+    /* a malformed plane, an unknown export format: refused when the configuration is read,
+     * before any stage runs */
     char m[512];
     snprintf(m, sizeof m, "%s/model", tmp);
     model(m, CAMS, IMGS, "");
     snprintf(a, sizeof a, "run %s --colmap %s -o %s --set plane.given=1,2", d, m, ws);
-    expect(NULL, a, 2, "plane.given = '1,2': expected nx,ny,nz,d", NULL, PLANE_OUT);
+    expect(NULL, a, 2, "plane.given = '1,2': expected nx,ny,nz,d", NULL, ALL);
     jm_remove_tree(ws);
     snprintf(a, sizeof a, "run %s --colmap %s -o %s --set plane.given=0,0,-1,2 --set export.formats=colmap,ply", d, m, ws);
     expect(NULL, a, 2, "export.formats: unknown format 'ply' (colmap, nerfstudio, undistorted)", NULL, ALL);

@@ -120,6 +120,12 @@ static void test_bad_files(void **s)
     expect_error("min_area = 10\n", "1: key 'min_area' outside a [section]");
     expect_error("[sfm]\ncamera_model = FISHEYE\n",
                  "2: sfm.camera_model = 'FISHEYE' is not one of SIMPLE_PINHOLE|PINHOLE|SIMPLE_RADIAL|RADIAL|OPENCV");
+    /* string keys are checked when read, not when their stage runs */
+    expect_error("[plane]\ngiven = 1,2\n", "2: plane.given = '1,2': expected nx,ny,nz,d");
+    expect_error("[plane]\ngiven = 0,0,0,1\n", "2: plane.given = '0,0,0,1': the normal is zero");
+    expect_error("[quadrics]\nfit_frames = 1-x\n", "2: quadrics.fit_frames = '1-x': bad range");
+    expect_error("[sfm]\ncamera_params = 500,abc\n", "2: sfm.camera_params = '500,abc': expected comma-separated numbers such as 500,320,240");
+    expect_error("[export]\nformats = colmap,ply\n", "2: export.formats: unknown format 'ply' (colmap, nerfstudio, undistorted)");
     expect_error("[sfm]\nsingle_thread = maybe\n", "2: sfm.single_thread = 'maybe' is not a boolean (true/false)");
     expect_error("[detect]\nmin_area = 10\n  20\n",
                  "3: key 'detect.min_area' given twice (an indented line continues the previous value)");
