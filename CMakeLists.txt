@@ -12,7 +12,7 @@ endif()
 
 option(JM_ASAN "Build with address and undefined-behaviour sanitizers" OFF)
 option(JM_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
-add_compile_options(-Wall -Wextra -Werror)
+add_compile_options(-Wall -Wextra -Werror $<$<COMPILE_LANGUAGE:C>:-Wmissing-prototypes>)
 if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
   add_compile_options(-Wno-format-truncation)
 endif()

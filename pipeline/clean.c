@@ -5,6 +5,7 @@
 #include "../io/fs.h"
 #include "../sfm/plane.h"
 #include "../specular/conic.h"
+#include "clean.h"
 #include "context.h"
 #include "../core/log.h"
 #include "scene.h"

@@ -8,6 +8,7 @@
 #include "../sfm/colmap_model.h"
 #include "../sfm/colmap_run.h"
 #include "../specular/predict.h"
+#include "export_dense.h"
 #include "context.h"
 #include "../core/log.h"
 #include "scene.h"
@@ -18,8 +19,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-int jm_export_dense(jm_ctx *ctx, const jm_scene *s, const jm_lights *L);
 
 /* The keep mask of frame i in an undistorted camera u: the lights' conics mapped by K_u K^-1. */
 static int dense_mask(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_camera *u, const char *path)

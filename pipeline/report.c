@@ -2,6 +2,7 @@
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "../specular/quadric.h"
+#include "report.h"
 #include "context.h"
 #include "scene.h"
 #include "../core/status.h"

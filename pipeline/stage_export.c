@@ -6,6 +6,9 @@
 #include "../io/srgb.h"
 #include "../specular/conic.h"
 #include "../specular/predict.h"
+#include "report.h"
+#include "clean.h"
+#include "export_dense.h"
 #include "context.h"
 #include "../core/log.h"
 #include "scene.h"
@@ -236,9 +239,6 @@ static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
     return rc;
 }
 
-int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const double *agree);
-int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s);
-int jm_export_dense(jm_ctx *ctx, const jm_scene *s, const jm_lights *L);
 
 int jm_stage_export(jm_ctx *ctx)
 {

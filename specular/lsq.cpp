@@ -14,7 +14,7 @@ extern "C" {
 namespace {
 class CCost : public ceres::CostFunction {
   public:
-    CCost(jm_lsq_cost fn, void *user, int nres, int np) : fn_(fn), user_(user), np_(np)
+    CCost(jm_lsq_cost fn, void *user, int nres, int np) : fn_(fn), user_(user)
     {
         set_num_residuals(nres);
         mutable_parameter_block_sizes()->push_back(np);
@@ -27,7 +27,6 @@ class CCost : public ceres::CostFunction {
   private:
     jm_lsq_cost fn_;
     void *user_;
-    int np_;
 };
 } // namespace
 

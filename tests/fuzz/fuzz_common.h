@@ -41,4 +41,7 @@ static inline void fuzz_split3(const uint8_t *d, size_t n, uint8_t sep, const ui
     p[2] = d + (a < n ? a : n), len[2] = a < n ? n - a : 0;
 }
 
+/* libFuzzer's entry point, defined by each harness. */
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
 #endif
