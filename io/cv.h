@@ -15,7 +15,7 @@ extern "C" {
  * than max_dim in either direction are rejected before decoding (0 = no limit). */
 int jm_image_read(const char *path, int channels, int max_dim, jm_image *out);
 
-/* Width and height from the file header without decoding the pixels. */
+/* Width and height: from the file header for PNG and JPEG; other formats are decoded. */
 int jm_image_size(const char *path, int *width, int *height);
 
 /* Writes JPEG for a .jpg or .jpeg path, otherwise PNG (jm_png_write, zlib level 1), atomically

@@ -38,7 +38,7 @@ json_t *jm_detection_to_json(const char *name, const jm_detection *d)
     json_t *f = json_object(), *bl = json_array();
     json_object_set_new(f, "name", json_string(name));
     json_object_set_new(f, "threshold", json_real(d->threshold));
-    json_object_set_new(f, "median_whiteness", json_real(d->median_w));
+    json_object_set_new(f, "diffuse_whiteness", json_real(d->diffuse_w));
     json_object_set_new(f, "rejected", json_integer(d->rejected));
     for (int i = 0; i < d->nblobs; i++) {
         const jm_blob *b = &d->blobs[i];

@@ -196,12 +196,12 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
     }
     for (clip = 255; clip > 0 && !hist[clip]; clip--) {}
     long acc = 0;
-    int med = 0;
-    while (med < 255 && (acc += hist[med]) < (long)((double)N * o->diffuse_percentile / 100)) med++;
-    double T = jm_linear_to_srgb(jm_srgb_to_linear(med) + o->specular_radiance);
+    int diffuse = 0; /* whiteness at diffuse_percentile */
+    while (diffuse < 255 && (acc += hist[diffuse]) < (long)((double)N * o->diffuse_percentile / 100)) diffuse++;
+    double T = jm_linear_to_srgb(jm_srgb_to_linear(diffuse) + o->specular_radiance);
     T = fmin(T, clip - o->value_margin); /* contrast adaptation for globally bright frames */
     T = fmax(T, o->value_floor);
-    out->threshold = T, out->median_w = med;
+    out->threshold = T, out->diffuse_w = diffuse;
     const int Ti = (int)ceil(T);
     for (size_t q = 0; q < N; q++) cand.data[q] = gated[q] >= Ti ? 255 : 0;
     free(gated);

@@ -43,7 +43,7 @@ typedef struct {
 typedef struct {
     int width, height;
     double threshold;   /* whiteness threshold used (0-255) */
-    double median_w;    /* the diffuse level: whiteness (min of B, G, R) at diffuse_percentile */
+    double diffuse_w;    /* the diffuse level: whiteness (min of B, G, R) at diffuse_percentile */
     int nblobs;
     jm_blob *blobs;
     int rejected;       /* candidate blobs rejected as not specular */

@@ -517,10 +517,7 @@ static void test_disk_full(void **s)
     snprintf(fs, sizeof fs, "%s/tiny", tmp);
     jm_mkdir_p(fs);
     snprintf(cmd, sizeof cmd, "mount -t tmpfs -o size=200k tmpfs %s 2> /dev/null", fs);
-    if (system(cmd) != 0) {
-        print_message("skipped: cannot mount a small tmpfs here (needs root)\n");
-        skip();
-    }
+    if (system(cmd) != 0) jm_test_skip("cannot mount a small tmpfs here (needs root)");
     snprintf(d, sizeof d, "%s/imgs", tmp);
     images(d, 3, 320, 240);
     snprintf(m, sizeof m, "%s/model", tmp);

@@ -52,7 +52,7 @@ static long keypoints_on_masked(const char *db, const char *masks, long *total)
 static void test_colmap_respects_masks(void **s)
 {
     (void)s;
-    if (sh("command -v colmap > /dev/null") != 0) skip();
+    if (sh("command -v colmap > /dev/null") != 0) jm_test_skip("colmap is not installed");
     jm_test_tmpdir(tmp, sizeof tmp);
     char cap[512], ws[512], cmd[4096];
     snprintf(cap, sizeof cap, "%s/cap", tmp);

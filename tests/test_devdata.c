@@ -14,12 +14,11 @@
 
 static char tmp[256];
 
-static int have_dev(void)
-{
-    if (jm_is_dir(DEV "/dev_bulb_slate") && jm_is_dir(DEV "/dev_pair_switch")) return 1;
-    print_message("skipped: %s not found (these tests need the development captures beside the checkout)\n", DEV);
-    return 0;
-}
+static int have_dev(void) { return jm_is_dir(DEV "/dev_bulb_slate") && jm_is_dir(DEV "/dev_pair_switch"); }
+#define NEED_DEV()                                                                                                \
+    do {                                                                                                          \
+        if (!have_dev()) jm_test_skip("%s not found (these tests need the development captures beside the checkout)", DEV); \
+    } while (0)
 
 static int run(const char *args)
 {
@@ -65,7 +64,7 @@ static const json_t *light(const json_t *r, int truth)
 static void test_bulb_slate_holdout(void **s)
 {
     (void)s;
-    if (!have_dev()) skip();
+    NEED_DEV();
     jm_test_tmpdir(tmp, sizeof tmp);
     char ws[512], args[2048];
     snprintf(ws, sizeof ws, "%s/ws", tmp);
@@ -122,7 +121,7 @@ static void test_bulb_slate_holdout(void **s)
 static void test_pair_switch(void **s)
 {
     (void)s;
-    if (!have_dev()) skip();
+    NEED_DEV();
     jm_test_tmpdir(tmp, sizeof tmp);
     char ws[512], args[2048];
     snprintf(ws, sizeof ws, "%s/ws", tmp);

@@ -438,7 +438,7 @@ static void test_no_highlight(void **s)
 static void test_real_colmap(void **s)
 {
     (void)s;
-    if (system("command -v colmap > /dev/null") != 0) skip();
+    if (system("command -v colmap > /dev/null") != 0) jm_test_skip("colmap is not installed");
     char p[1024];
     jm_synth_opts o;
     jm_synth_opts_init(&o);

@@ -58,7 +58,7 @@ static void test_write_error(void **s)
     jm_image im;
     pattern(&im, 3);
     FILE *f = fopen("/dev/full", "wb");
-    if (!f) skip();
+    if (!f) jm_test_skip("/dev/full cannot be opened");
     assert_int_equal(jm_png_write(f, "/dev/full", &im, 0), JM_ERR_IO);
     fclose(f);
     assert_non_null(strstr(jm_last_error(), "/dev/full: cannot write PNG: "));

@@ -185,7 +185,8 @@ static void test_linear_noise_preconditioning(void **s)
     assert_true(err[0][T / 2] > 10 * err[1][T / 2]);
 }
 
-/* Plane reflection matrix: symmetric, an involution, fixes the plane. */
+/* Plane reflection matrix [I - 2nn^T, -2dn; 0 0 0 1]: its 3x3 block symmetric, an involution,
+ * fixes the plane, and mirrors a point off the plane to the other side at the same distance. */
 static void test_reflection(void **s)
 {
     (void)s;
@@ -194,12 +195,25 @@ static void test_reflection(void **s)
     jm_plane_reflection(&p, S);
     for (int i = 0; i < 4; i++)
         for (int j = 0; j < 4; j++) {
-            assert_near(S[4 * i + j], S[4 * j + i], i < 3 && j < 3 ? 1e-15 : 1e9);
+            if (i < 3 && j < 3) assert_near(S[4 * i + j], S[4 * j + i], 1e-15);
             double v = 0;
             for (int k = 0; k < 4; k++) v += S[4 * i + k] * S[4 * k + j];
             SS[4 * i + j] = v;
         }
     for (int i = 0; i < 16; i++) assert_near(SS[i], i % 5 == 0 ? 1 : 0, 1e-15);
+    for (int j = 0; j < 3; j++) {
+        assert_near(S[12 + j], 0, 0);             /* last row 0 0 0 1 */
+        assert_near(S[4 * j + 3], -2 * p.d * p.n[j], 1e-15); /* last column -2 d n */
+    }
+    assert_near(S[15], 1, 0);
+    /* a point 0.5 above the plane, off its origin: 0.5 below, same foot, also through S */
+    double A[3] = {1.2 + 0.3 * 0.8 + 0.5 * 0.6, 0.7, 1.6 - 0.3 * 0.6 + 0.5 * 0.8}, B[3], Bh[4]; /* + 0.3 along (0.8, 0, -0.6) */
+    jm_plane_reflect_point(&p, A, B);
+    assert_near(jm_plane_distance(&p, A), 0.5, 1e-15);
+    assert_near(jm_plane_distance(&p, B), -0.5, 1e-15);
+    for (int i = 0; i < 3; i++) assert_near(0.5 * (A[i] + B[i]), A[i] - 0.5 * p.n[i], 1e-15);
+    for (int i = 0; i < 4; i++) Bh[i] = S[4 * i] * A[0] + S[4 * i + 1] * A[1] + S[4 * i + 2] * A[2] + S[4 * i + 3];
+    for (int i = 0; i < 3; i++) assert_near(Bh[i] / Bh[3], B[i], 1e-15);
     double X[3] = {2 * 0.6, 0, 2 * 0.8}, Y[3]; /* on the plane */
     jm_plane_reflect_point(&p, X, Y);
     for (int i = 0; i < 3; i++) assert_near(Y[i], X[i], 1e-15);

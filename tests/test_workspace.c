@@ -137,11 +137,7 @@ static int count_files(const char *dir, const char *ext)
 static void test_interrupt_lock_and_odd_paths(void **s)
 {
     (void)s;
-    if (system("command -v colmap > /dev/null") != 0) {
-        if (getenv("CI") && !strcmp(getenv("CI"), "true")) fail_msg("colmap is not installed (CI=true needs it)");
-        print_message("skipped: colmap is not installed\n");
-        skip();
-    }
+    if (system("command -v colmap > /dev/null") != 0) jm_test_skip("colmap is not installed");
     jm_test_tmpdir(tmp, sizeof tmp);
     char root[1024], cap[1200], ws[1200], err1[1200], err2[1200], err3[1200], p[1500], st[64];
     snprintf(root, sizeof root, "%s/%s", tmp, ODD);

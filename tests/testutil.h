@@ -20,6 +20,17 @@
         if (!(fabs(a_ - b_) <= t_)) fail_msg("%s = %.12g, expected %.12g (tol %g)", #a, a_, b_, t_); \
     } while (0)
 
+/* Skips the current test saying why; under CI=true (where every component is present) a skip is
+ * a failure instead. */
+#define jm_test_skip(...)                                                                    \
+    do {                                                                                     \
+        const char *ci_ = getenv("CI");                                                      \
+        if (ci_ && !strcmp(ci_, "true")) fail_msg("not skipped under CI=true: " __VA_ARGS__); \
+        print_message("skipped: " __VA_ARGS__);                                              \
+        print_message("\n");                                                                 \
+        skip();                                                                              \
+    } while (0)
+
 /* Creates a fresh temporary folder; returns its path in a static buffer per call slot. */
 static inline const char *jm_test_tmpdir(char *buf, size_t n)
 {
