@@ -4,6 +4,7 @@
 
 #include "context.h"
 #include "scene.h"
+#include "lightsfile.h"
 #include "workspace.h"
 
 /* Writes into ctx->ws; 0 or a jm_status with the message set. */

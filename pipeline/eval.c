@@ -7,8 +7,10 @@
 #include "../io/json.h"
 #include "../sfm/align.h"
 #include "../sfm/camera.h"
+#include "../specular/quadric.h"
 #include "scene.h"
 #include "../core/status.h"
+#include "lightsfile.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -236,15 +238,15 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
     snprintf(gdir, sizeof gdir, "%s/gt", gt);
     snprintf(p, sizeof p, "%s/scene.json", gdir);
     if (!jm_is_file(p)) snprintf(gdir, sizeof gdir, "%s", gt), snprintf(p, sizeof p, "%s/scene.json", gdir);
-    json_t *gs = NULL, *wf = NULL, *lj = NULL, *r = NULL;
+    json_t *gs = NULL, *wf = NULL, *r = NULL;
     jm_scene s;
     int rc = jm_json_load(p, &gs);
     if (rc) return rc;
     json_t *gframes = json_object_get(gs, "frames"), *glights = json_object_get(gs, "lights");
     const int ngl = (int)json_array_size(glights);
-    if (!json_is_array(gframes) || !json_array_size(gframes) || ngl > 16) {
+    if (!json_is_array(gframes) || !json_array_size(gframes) || ngl > JM_MAX_LIGHTS) {
         json_decref(gs);
-        return jm_fail(JM_ERR_INPUT, "%s: no frames, or more than 16 lights", p);
+        return jm_fail(JM_ERR_INPUT, "%s: no frames, or more than %d lights", p, JM_MAX_LIGHTS);
     }
     if ((rc = jm_scene_load(ws, 0, &s))) { json_decref(gs); return rc; }
     const int W = s.width, H = s.height;
@@ -253,14 +255,14 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
     double *A = malloc(6 * (n ? n : 1) * sizeof(double)), *B = A ? A + 3 * n : NULL, *ce = malloc(2 * (n ? n : 1) * sizeof(double));
     double *re = ce ? ce + n : NULL;
     jm_lights L = {0};
-    unsigned char *gl[16] = {0}, *sp[16] = {0}, *uni = malloc(N), *pu = NULL, *base = malloc(N);
-    mstats ms_det = {0}, ms_pu = {0}, ms_base = {0}, ms_l[16][2];
+    unsigned char *gl[JM_MAX_LIGHTS] = {0}, *sp[JM_MAX_LIGHTS] = {0}, *uni = malloc(N), *pu = NULL, *base = malloc(N);
+    mstats ms_det = {0}, ms_pu = {0}, ms_base = {0}, ms_l[JM_MAX_LIGHTS][2];
     memset(ms_l, 0, sizeof ms_l);
     if (!gi || !A || !ce || !uni || !base) { rc = jm_fail(JM_ERR_NOMEM, "eval: out of memory"); goto out; }
     jm_ws_path(p, sizeof p, ws, "frames.json");
     if ((rc = jm_json_load(p, &wf))) goto out;
     jm_ws_path(p, sizeof p, ws, "lights.json");
-    if ((rc = jm_lights_load(p, n, &L)) || (rc = jm_json_load(p, &lj))) goto out;
+    if ((rc = jm_lights_load(p, n, &L))) goto out;
     r = json_object();
 
     /* poses: similarity from the COLMAP camera centres to the true ones */
@@ -325,9 +327,8 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
     json_object_set_new(r, "plane_normal_error_deg", json_real(acos(fmax(-1, fmin(1, dot))) * 180 / M_PI));
 
     /* lights: each true light takes the nearest free reconstructed one (closest pairs first) */
-    json_t *wl = json_object_get(lj, "lights");
-    int match[16], taken[64] = {0};
-    double err[16];
+    int match[JM_MAX_LIGHTS], taken[JM_MAX_LIGHTS] = {0};
+    double err[JM_MAX_LIGHTS];
     for (int l = 0; l < ngl; l++) match[l] = -1, err[l] = INFINITY;
     for (int round = 0; round < ngl; round++) {
         double best = INFINITY;
@@ -339,10 +340,11 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
                 rc = jm_fail(JM_ERR_INPUT, "%s/scene.json: light %d: no position", gdir, l);
                 goto out;
             }
-            for (int k = 0; k < L.n && k < 64; k++) {
-                double c[3], y[3];
-                if (taken[k] || jm_json_get_darray(json_object_get(json_array_get(wl, (size_t)k), "center"), c, 3)) continue;
-                jm_similarity_apply(sc, Ra, ta, c, y);
+            for (int k = 0; k < L.n; k++) {
+                double y[3];
+                jm_ellipsoid el;
+                if (taken[k] || jm_dual_to_ellipsoid(L.Q + 16 * k, &el)) continue;
+                jm_similarity_apply(sc, Ra, ta, el.center, y);
                 double e = sqrt(pow(y[0] - tl[0], 2) + pow(y[1] - tl[1], 2) + pow(y[2] - tl[2], 2));
                 if (e < best) best = e, bl = l, bk = k;
             }
@@ -355,7 +357,7 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
     if ((rc = ms_init(&ms_det, n)) || (rc = ms_init(&ms_pu, n)) || (rc = ms_init(&ms_base, n))) goto out;
     for (int l = 0; l < ngl; l++)
         if ((rc = ms_init(&ms_l[l][0], n)) || (rc = ms_init(&ms_l[l][1], n))) goto out;
-    int state_ok[16] = {0}, state_n[16] = {0}, nclean = 0;
+    int state_ok[JM_MAX_LIGHTS] = {0}, state_n[JM_MAX_LIGHTS] = {0}, nclean = 0;
     psnr_t ps = {{0}, 0};
     for (size_t i = 0; i < n && !rc; i++) {
         if (gi[i] < 0) continue;
@@ -377,16 +379,10 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
             snprintf(p, sizeof p, "%s/masks/light_%d/%s.png", ws, k, stem);
             unsigned char *pm = load_mask(p, W, H, 1, &rc);
             if (!pm) break;
-            int fit = 0;
-            json_t *ff = json_object_get(json_array_get(wl, (size_t)k), "fit_frames");
-            for (size_t q = 0; q < json_array_size(ff) && !fit; q++) {
-                const char *fn = json_string_value(json_array_get(ff, q));
-                fit = fn && !strcmp(fn, name);
-            }
-            ms_add(&ms_l[l][fit ? 0 : 1], pm, gl[l], sp[l], N);
+            ms_add(&ms_l[l][isnan(L.fit_iou[k][i]) ? 1 : 0], pm, gl[l], sp[l], N);
             free(pm);
             int truth = on ? json_is_true(json_array_get(on, (size_t)l)) : 1;
-            state_ok[l] += truth == (L.state[k][i] == 1), state_n[l]++;
+            state_ok[l] += truth == (L.state[k][i] == JM_LIGHT_ON), state_n[l]++;
         }
         if (rc) break;
         jm_image im = {0};
@@ -442,11 +438,11 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
     json_object_set_new(r, "cleaned", cl);
 out:
     free(ms_det.iou), free(ms_pu.iou), free(ms_base.iou);
-    for (int l = 0; l < 16; l++) free(ms_l[l][0].iou), free(ms_l[l][1].iou);
-    for (int l = 0; l < 16; l++) free(gl[l]), free(sp[l]);
+    for (int l = 0; l < JM_MAX_LIGHTS; l++) free(ms_l[l][0].iou), free(ms_l[l][1].iou);
+    for (int l = 0; l < JM_MAX_LIGHTS; l++) free(gl[l]), free(sp[l]);
     free(uni), free(pu), free(base), free(gi), free(A), free(ce);
     jm_lights_free(&L);
-    json_decref(lj), json_decref(wf), json_decref(gs);
+    json_decref(wf), json_decref(gs);
     jm_scene_free(&s);
     if (rc) json_decref(r);
     else *out = r;

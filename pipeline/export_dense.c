@@ -14,6 +14,7 @@
 #include "scene.h"
 #include "../core/numeric.h"
 #include "../core/status.h"
+#include "lightsfile.h"
 #include "workspace.h"
 
 #include <stdio.h>
@@ -35,7 +36,7 @@ static int dense_mask(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t
     for (int l = 0; l < L->n; l++) {
         jm_ellipse e, eu;
         double C[9], Cu[9];
-        if (!f->registered || L->state[l][i] != 1 || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, C)) continue;
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, C)) continue;
         if (jm_point_transform(Hm, C, Cu) || jm_point_to_ellipse(Cu, &eu)) continue;
         jm_ellipse_raster(&eu, m.data, m.width, m.height, m.stride, 255);
     }

@@ -6,6 +6,7 @@
 #include "context.h"
 #include "scene.h"
 #include "../core/status.h"
+#include "lightsfile.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -66,7 +67,6 @@ static void plane_uv(const jm_scene *s, const double X[3], double *u, double *v)
 int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const double *agree)
 {
     static const char *const col[6] = {"#2a2", "#28f", "#d2d", "#cc0", "#0cc", "#f80"};
-    static const char *const sname[3] = {"out", "on", "off"};
     json_t *rep = json_object(), *lights = json_array(), *frames = json_array(), *timing = json_object();
     char path[4096];
     json_t *man = NULL;
@@ -93,7 +93,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
         json_object_set_new(f, "detections", json_integer((json_int_t)json_array_size(bl)));
         json_object_set_new(f, "detect_predict_iou", agree[i] >= 0 ? json_real(agree[i]) : json_null());
         json_t *st = json_array();
-        for (int l = 0; l < L->n; l++) json_array_append_new(st, json_string(sname[L->state[l][i]]));
+        for (int l = 0; l < L->n; l++) json_array_append_new(st, json_string(jm_light_state_names[L->state[l][i]]));
         json_object_set_new(f, "states", st);
         json_array_append_new(frames, f);
         if (!s->frames[i].registered) continue;
@@ -112,7 +112,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
             umin = fmin(umin, luv[l][0]), umax = fmax(umax, luv[l][0]), vmin = fmin(vmin, luv[l][1]), vmax = fmax(vmax, luv[l][1]);
         }
         int on = 0, off = 0, out = 0;
-        for (size_t i = 0; i < s->n; i++) on += L->state[l][i] == 1, off += L->state[l][i] == 2, out += L->state[l][i] == 0;
+        for (size_t i = 0; i < s->n; i++) on += L->state[l][i] == JM_LIGHT_ON, off += L->state[l][i] == JM_LIGHT_OFF, out += L->state[l][i] == JM_LIGHT_OUT;
         json_object_set_new(o, "frames_on", json_integer(on));
         json_object_set_new(o, "frames_off", json_integer(off));
         json_object_set_new(o, "frames_out", json_integer(out));
@@ -149,9 +149,9 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
     for (int l = 0; l < L->n; l++) {
         put(&h, "<text x=\"2\" y=\"%d\">light %d</text>", 22 + 24 * l, l);
         for (size_t i = 0; i < s->n; i++) {
-            const char *c = L->state[l][i] == 1 ? col[l % 6] : L->state[l][i] == 2 ? "#333" : "#ddd";
+            const char *c = L->state[l][i] == JM_LIGHT_ON ? col[l % 6] : L->state[l][i] == JM_LIGHT_OFF ? "#333" : "#ddd";
             put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s</title></rect>", 90 + cw * (double)i,
-                8 + 24 * l, cw - 1, c, html(eb, sizeof eb, s->frames[i].name), sname[L->state[l][i]]);
+                8 + 24 * l, cw - 1, c, html(eb, sizeof eb, s->frames[i].name), jm_light_state_names[L->state[l][i]]);
         }
     }
     put(&h, "<text x=\"2\" y=\"%d\">detections</text>", 22 + 24 * L->n);

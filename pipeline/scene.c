@@ -6,6 +6,7 @@
 #include "../sfm/colmap_model.h"
 #include "../specular/quadric.h"
 #include "../core/status.h"
+#include "planefile.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -22,22 +23,6 @@ void jm_scene_free(jm_scene *s)
     }
     free(s->frames);
     memset(s, 0, sizeof *s);
-}
-
-static int load_plane(const char *ws, jm_plane *p)
-{
-    char path[4096];
-    json_t *j;
-    int rc = jm_ws_path(path, sizeof path, ws, "plane.json");
-    if (rc || (rc = jm_json_load(path, &j))) return rc;
-    memset(p, 0, sizeof *p);
-    if (jm_json_get_darray(json_object_get(j, "normal"), p->n, 3) || !json_is_number(json_object_get(j, "d")) ||
-        jm_json_get_darray(json_object_get(j, "origin"), p->origin, 3) ||
-        jm_json_get_darray(json_object_get(j, "axis_u"), p->u, 3) || jm_json_get_darray(json_object_get(j, "axis_v"), p->v, 3))
-        rc = jm_fail(JM_ERR_INPUT, "%s: missing or bad normal/d/origin/axis", path);
-    p->d = json_number_value(json_object_get(j, "d"));
-    json_decref(j);
-    return rc;
 }
 
 static int load_detections(const char *ws, jm_scene *s)
@@ -94,7 +79,7 @@ static int load_detections(const char *ws, jm_scene *s)
 int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
 {
     memset(s, 0, sizeof *s);
-    char **names, sparse[4096];
+    char **names, sparse[4096], path[4096];
     size_t n;
     int rc = jm_ws_frames(ws, &names, &n);
     if (rc) return rc;
@@ -107,7 +92,7 @@ int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
     if (!m.ncameras) rc = jm_fail(JM_ERR_INPUT, "%s: no camera", sparse);
     s->frames = calloc(n ? n : 1, sizeof(jm_frame));
     if (!rc && !s->frames) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
-    if (!rc) rc = load_plane(ws, &s->plane);
+    if (!rc && !(rc = jm_ws_path(path, sizeof path, ws, "plane.json"))) rc = jm_plane_file_load(path, &s->plane);
     if (!rc) {
         s->n = n;
         s->cam = m.cameras[0];

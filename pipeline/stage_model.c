@@ -11,6 +11,7 @@
 #include "../core/log.h"
 #include "scene.h"
 #include "../core/status.h"
+#include "lightsfile.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -70,7 +71,7 @@ int jm_stage_tracks(jm_ctx *ctx)
     }
     double tol = ctx->cfg.tracks.ray_tolerance * s.scale;
     jm_tracks_opts o = {tol, ctx->cfg.tracks.min_views, ctx->cfg.tracks.min_spread_deg, ctx->cfg.tracks.ransac_iterations,
-                        (unsigned long long)ctx->cfg.run.seed, 16};
+                        (unsigned long long)ctx->cfg.run.seed, JM_MAX_LIGHTS};
     if ((rc = jm_tracks_find(rays, nr, &o, in_front_of_plane, &s.plane, assign, &lights, &nl))) goto out;
     json_t *root = json_object(), *jl = json_array(), *jo = json_array();
     json_object_set_new(root, "tolerance", json_real(tol));
@@ -117,8 +118,6 @@ out:
 
 /* ---------- quadrics ---------- */
 
-enum { ST_OUT = 0, ST_ON = 1, ST_OFF = 2 };
-static const char *const STATE_NAME[] = {"out", "on", "off"};
 
 typedef struct {
     int id;
@@ -261,7 +260,7 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
     int rc = JM_OK;
     for (size_t i = 0; i < s->n && !rc; i++) {
         const jm_frame *f = &s->frames[i];
-        for (int l = 0; l < nl; l++) L[l].state[i] = ST_OUT, L[l].fit[i] = -1;
+        for (int l = 0; l < nl; l++) L[l].state[i] = JM_LIGHT_OUT, L[l].fit[i] = -1;
         if (!f->registered) continue;
         char path[4096];
         jm_image dm;
@@ -284,7 +283,7 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
             for (size_t p = 0; p < (size_t)W * H; p++) hit += pred[p] && dm.data[p];
             double cover = (double)hit / (double)np;
             miss[l][i] = cover < ctx->cfg.tracks.match_coverage;
-            L[l].state[i] = ST_ON;
+            L[l].state[i] = JM_LIGHT_ON;
             for (int k = 0; k < f->ndet; k++)
                 if (f->dets[k].fit_ok) score[l * f->ndet + k] = jm_ellipse_iou(&e, &f->dets[k].e);
         }
@@ -298,14 +297,14 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
     for (int l = 0; l < nl && !rc; l++) {
         size_t i = 0;
         while (i < s->n) {
-            if (!(L[l].state[i] == ST_ON && miss[l][i])) { i++; continue; }
+            if (!(L[l].state[i] == JM_LIGHT_ON && miss[l][i])) { i++; continue; }
             size_t j = i;
-            while (j < s->n && ((L[l].state[j] == ST_ON && miss[l][j]) || L[l].state[j] == ST_OUT)) j++;
+            while (j < s->n && ((L[l].state[j] == JM_LIGHT_ON && miss[l][j]) || L[l].state[j] == JM_LIGHT_OUT)) j++;
             size_t cnt = 0;
-            for (size_t k = i; k < j; k++) cnt += L[l].state[k] == ST_ON;
+            for (size_t k = i; k < j; k++) cnt += L[l].state[k] == JM_LIGHT_ON;
             if (cnt >= (size_t)ctx->cfg.tracks.off_frames)
                 for (size_t k = i; k < j; k++)
-                    if (L[l].state[k] == ST_ON) L[l].state[k] = ST_OFF, L[l].fit[k] = -1;
+                    if (L[l].state[k] == JM_LIGHT_ON) L[l].state[k] = JM_LIGHT_OFF, L[l].fit[k] = -1;
             i = j;
         }
     }
@@ -315,64 +314,43 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
     return rc;
 }
 
-static json_t *mat_json(const double *m, int rows, int cols)
-{
-    json_t *a = json_array();
-    for (int r = 0; r < rows; r++) json_array_append_new(a, jm_json_darray(m + cols * r, cols));
-    return a;
-}
-
-/* lights.json */
+/* lights.json: the lights that were reconstructed as ellipsoids, renumbered from 0. */
 static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
 {
-    char path[4096];
-    json_t *root = json_object(), *frames = json_array(), *lights = json_array();
-    json_object_set_new(root, "version", json_integer(1));
-    for (size_t i = 0; i < s->n; i++) json_array_append_new(frames, json_string(s->frames[i].name));
-    json_object_set_new(root, "frames", frames);
-    json_t *pl = json_object();
-    json_object_set_new(pl, "normal", jm_json_darray(s->plane.n, 3));
-    json_object_set_new(pl, "d", json_real(s->plane.d));
-    json_object_set_new(root, "plane", pl);
     int good = 0;
-    for (int l = 0; l < nl; l++) {
-        if (!L[l].ok) continue;
-        jm_ellipsoid e;
-        if (jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
-        json_t *o = json_object(), *st = json_array(), *ff = json_array(), *fi = json_array();
-        json_object_set_new(o, "id", json_integer(good));
-        json_object_set_new(o, "center", jm_json_darray(e.center, 3));
-        json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
-        json_object_set_new(o, "rotation", mat_json(e.R, 3, 3));
-        json_object_set_new(o, "dual_quadric", mat_json(L[l].Q, 4, 4));
-        json_object_set_new(o, "dual_quadric_linear", mat_json(L[l].Q_linear, 4, 4));
-        for (size_t i = 0; i < s->n; i++) {
-            json_array_append_new(st, json_string(STATE_NAME[L[l].state[i]]));
-            if (L[l].fit[i] < 0) continue;
-            json_array_append_new(ff, json_string(s->frames[i].name));
-            jm_ellipse pe;
-            double iou = jm_predict_conic(s->frames[i].Pm, L[l].Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s->frames[i].dets[L[l].fit[i]].e) : 0;
-            json_array_append_new(fi, json_real(iou));
-        }
-        json_object_set_new(o, "state", st);
-        json_object_set_new(o, "fit_frames", ff);
-        json_object_set_new(o, "fit_iou", fi);
-        json_t *rms = json_object();
-        json_object_set_new(rms, "linear", json_real(L[l].rms_linear));
-        json_object_set_new(rms, "refined", json_real(L[l].rms_refined));
-        json_object_set_new(o, "rms_px", rms);
-        json_object_set_new(o, "refinement", json_string(L[l].summary.brief));
-        json_array_append_new(lights, o);
-        jm_info("quadrics: light %d at (%.3f, %.3f, %.3f), axes %.3g %.3g %.3g, %d views, RMS %.2f px linear, %.2f refined",
-                good, e.center[0], e.center[1], e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear,
-                L[l].rms_refined);
-        good++;
+    jm_ellipsoid e;
+    for (int l = 0; l < nl; l++) good += L[l].ok && !jm_dual_to_ellipsoid(L[l].Q, &e);
+    jm_lights out;
+    char **names = malloc((s->n ? s->n : 1) * sizeof *names);
+    int rc = names ? jm_lights_alloc(&out, good, s->n) : jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (rc) {
+        free(names);
+        return rc;
     }
-    json_object_set_new(root, "lights", lights);
+    for (size_t i = 0; i < s->n; i++) names[i] = s->frames[i].name;
+    for (int l = 0, k = 0; l < nl; l++) {
+        if (!L[l].ok || jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
+        memcpy(out.Q + 16 * k, L[l].Q, sizeof L[l].Q);
+        memcpy(out.Q_linear + 16 * k, L[l].Q_linear, sizeof L[l].Q_linear);
+        memcpy(out.state[k], L[l].state, s->n);
+        for (size_t i = 0; i < s->n; i++) {
+            if (L[l].fit[i] < 0) continue;
+            jm_ellipse pe;
+            out.fit_iou[k][i] = jm_predict_conic(s->frames[i].Pm, L[l].Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s->frames[i].dets[L[l].fit[i]].e) : 0;
+        }
+        out.rms_linear[k] = L[l].rms_linear;
+        out.rms_refined[k] = L[l].rms_refined;
+        snprintf(out.refinement[k], sizeof out.refinement[k], "%s", L[l].summary.brief);
+        jm_info("quadrics: light %d at (%.3f, %.3f, %.3f), axes %.3g %.3g %.3g, %d views, RMS %.2f px linear, %.2f refined", k,
+                e.center[0], e.center[1], e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear, L[l].rms_refined);
+        k++;
+    }
     if (nl && !good) jm_warn("quadrics: no light could be reconstructed; masks will be empty");
-    jm_ws_path(path, sizeof path, ctx->ws, "lights.json");
-    int rc = jm_json_save(root, path);
-    json_decref(root);
+    char path[4096];
+    rc = jm_ws_path(path, sizeof path, ctx->ws, "lights.json");
+    if (!rc) rc = jm_lights_save(path, &out, names, s->plane.n, s->plane.d);
+    jm_lights_free(&out);
+    free(names);
     return rc;
 }
 
@@ -380,29 +358,23 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
 static int model_lights(jm_ctx *ctx, jm_scene *s)
 {
     char path[4096];
-    json_t *mj;
+    jm_lights ml;
     snprintf(path, sizeof path, "%s/lights.json", ctx->model_ws);
-    int rc = jm_json_load(path, &mj);
+    int rc = jm_lights_load(path, 0, &ml);
     if (rc) return rc;
-    json_t *ml = json_object_get(mj, "lights");
-    int nl = (int)json_array_size(ml);
-    if (nl > 16) nl = 16;
+    int nl = ml.n;
     light_t *L = calloc((size_t)(nl ? nl : 1), sizeof *L);
     unsigned char *allowed = calloc(s->n ? s->n : 1, 1); /* nothing is fitted */
     if (!L || !allowed) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
     for (int l = 0; l < nl && !rc; l++) {
-        json_t *o = json_array_get(ml, (size_t)l), *q = json_object_get(o, "dual_quadric"), *ql = json_object_get(o, "dual_quadric_linear");
         L[l].id = l, L[l].ok = 1;
         L[l].fit = malloc(sizeof(int) * (s->n ? s->n : 1));
         L[l].state = calloc(s->n ? s->n : 1, 1);
         if (!L[l].fit || !L[l].state) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
-        for (int r = 0; r < 4 && !rc; r++) {
-            if (jm_json_get_darray(json_array_get(q, (size_t)r), L[l].Q + 4 * r, 4))
-                rc = jm_fail(JM_ERR_INPUT, "%s: light %d: bad dual_quadric", path, l);
-            if (jm_json_get_darray(json_array_get(ql, (size_t)r), L[l].Q_linear + 4 * r, 4)) memcpy(L[l].Q_linear + 4 * r, L[l].Q + 4 * r, 4 * sizeof(double));
-        }
-        L[l].rms_linear = jm_json_num(o, "rms_px.linear");
-        L[l].rms_refined = jm_json_num(o, "rms_px.refined");
+        memcpy(L[l].Q, ml.Q + 16 * l, sizeof L[l].Q);
+        memcpy(L[l].Q_linear, ml.Q_linear + 16 * l, sizeof L[l].Q_linear);
+        L[l].rms_linear = ml.rms_linear[l];
+        L[l].rms_refined = ml.rms_refined[l];
         snprintf(L[l].summary.brief, sizeof L[l].summary.brief, "from %s", path);
     }
     if (!rc) rc = associate(ctx, s, L, nl, allowed);
@@ -410,7 +382,7 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
     for (int l = 0; L && l < nl; l++) free(L[l].fit), free(L[l].state);
     free(L);
     free(allowed);
-    json_decref(mj);
+    jm_lights_free(&ml);
     return rc;
 }
 
@@ -502,7 +474,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
     if ((rc = jm_json_load(path, &tr))) { jm_scene_free(&s); return rc; }
     json_t *jl = json_object_get(tr, "lights");
     int nl = (int)json_array_size(jl);
-    if (nl > 16) nl = 16;
+    if (nl > JM_MAX_LIGHTS) nl = JM_MAX_LIGHTS; /* tracks finds at most this many */
     light_t *L = calloc((size_t)(nl ? nl : 1), sizeof *L);
     unsigned char *allowed = malloc(s.n ? s.n : 1);
     if (!L || !allowed) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }

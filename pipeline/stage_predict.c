@@ -8,6 +8,7 @@
 #include "../core/log.h"
 #include "scene.h"
 #include "../core/status.h"
+#include "lightsfile.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -59,7 +60,7 @@ int jm_stage_predict(jm_ctx *ctx)
         for (int l = 0; l < L.n && !r; l++) {
             memset(one, 0, (size_t)W * H);
             jm_ellipse e;
-            int on = f->registered && L.state[l][i] == 1 && jm_predict_conic(f->Pm, L.Q + 16 * l, &e, NULL);
+            int on = f->registered && L.state[l][i] == JM_LIGHT_ON && jm_predict_conic(f->Pm, L.Q + 16 * l, &e, NULL);
             if (on && soft) {
                 memset(fl, 0, (size_t)W * H * sizeof *fl);
                 jm_predict_soft(&s.cam, &e, ctx->cfg.predict.soft_falloff, fl, W, H);
@@ -79,8 +80,7 @@ int jm_stage_predict(jm_ctx *ctx)
             if (!r) r = write_mask(d, f->name, one, W, H);
             json_t *o = json_object();
             json_object_set_new(o, "light", json_integer(l));
-            static const char *const names[] = {"out", "on", "off"};
-            json_object_set_new(o, "state", json_string(f->registered ? names[L.state[l][i]] : "out"));
+            json_object_set_new(o, "state", json_string(jm_light_state_names[f->registered ? L.state[l][i] : JM_LIGHT_OUT]));
             if (on) {
                 double ev[5] = {e.cx, e.cy, e.a, e.b, e.theta};
                 json_object_set_new(o, "ellipse", jm_json_darray(ev, 5));

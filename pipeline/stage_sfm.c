@@ -8,6 +8,7 @@
 #include "context.h"
 #include "../core/log.h"
 #include "../core/status.h"
+#include "planefile.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -268,14 +269,10 @@ int jm_stage_plane(jm_ctx *ctx)
     snprintf(given, sizeof given, "%s", ctx->cfg.plane.given);
     if (ctx->model_ws[0]) { /* jolimas predict: the fitted workspace's plane, in the same world */
         char mp[4200];
-        json_t *mj;
+        jm_plane mpl;
         snprintf(mp, sizeof mp, "%s/plane.json", ctx->model_ws);
-        if ((rc = jm_json_load(mp, &mj))) goto out;
-        double nd[4];
-        int bad = jm_json_get_darray(json_object_get(mj, "normal"), nd, 3) || !json_is_number(json_object_get(mj, "d"));
-        nd[3] = json_number_value(json_object_get(mj, "d"));
-        json_decref(mj);
-        if (bad) { rc = jm_fail(JM_ERR_INPUT, "%s: no normal and d", mp); goto out; }
+        if ((rc = jm_plane_file_load(mp, &mpl))) goto out;
+        double nd[4] = {mpl.n[0], mpl.n[1], mpl.n[2], mpl.d};
         snprintf(given, sizeof given, "%.17g,%.17g,%.17g,%.17g", nd[0], nd[1], nd[2], nd[3]);
     }
     if (given[0]) {
@@ -284,29 +281,7 @@ int jm_stage_plane(jm_ctx *ctx)
         rc = jm_fail(rc, "%s: %s", sparse, jm_last_error());
         goto out;
     }
-    json_t *j = json_object();
-    json_object_set_new(j, "normal", jm_json_darray(pl.n, 3));
-    json_object_set_new(j, "d", json_real(pl.d));
-    json_object_set_new(j, "origin", jm_json_darray(pl.origin, 3));
-    json_object_set_new(j, "axis_u", jm_json_darray(pl.u, 3));
-    json_object_set_new(j, "axis_v", jm_json_darray(pl.v, 3));
-    json_object_set_new(j, "inliers", json_integer((json_int_t)pl.inliers));
-    json_object_set_new(j, "points", json_integer((json_int_t)m.npoints));
-    json_object_set_new(j, "rms", json_real(pl.rms));
-    json_object_set_new(j, "threshold", json_real(pl.threshold));
-    json_object_set_new(j, "scale", json_real(scale));
-    json_t *hs = json_object();
-    for (size_t i = 0; i < m.nimages; i++) {
-        const jm_camera *c = jm_colmap_camera_by_id(&m, m.images[i].camera_id);
-        double K[9], R[9], H[9];
-        jm_camera_K(c, K);
-        jm_quat_to_R(m.images[i].q, R);
-        jm_plane_homography(&pl, K, R, m.images[i].t, H);
-        json_object_set_new(hs, m.images[i].name, jm_json_darray(H, 9));
-    }
-    json_object_set_new(j, "homographies", hs);
-    rc = jm_json_save(j, out);
-    json_decref(j);
+    rc = jm_plane_file_save(out, &pl, m.npoints, scale, &m);
     jm_info("plane: %zu of %zu points within %.3g (RMS %.3g), normal (%.4f, %.4f, %.4f)", pl.inliers, m.npoints,
             pl.threshold, pl.rms, pl.n[0], pl.n[1], pl.n[2]);
 out:

@@ -18,15 +18,4 @@ int jm_ws_stem_path(char *out, size_t n, const char *dir, const char *image_name
  * allowed[i] is set for frame i (0-based). JM_ERR_USAGE on a bad spec. */
 int jm_parse_frame_ranges(const char *spec, size_t nframes, unsigned char *allowed);
 
-/* The lights of lights.json: dual quadrics and per-frame state (0 out, 1 on, 2 off). */
-typedef struct {
-    int n;
-    double *Q;               /* n x 16 */
-    unsigned char **state;   /* n arrays of nframes */
-} jm_lights;
-
-/* Loads lights.json for a workspace of nframes frames; the caller frees with jm_lights_free. */
-int jm_lights_load(const char *path, size_t nframes, jm_lights *L);
-void jm_lights_free(jm_lights *L);
-
 #endif

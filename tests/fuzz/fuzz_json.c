@@ -1,6 +1,7 @@
 /* Our JSON files read back by later stages: frames.json and lights.json. */
 #include "fuzz_common.h"
 #include "io/fs.h"
+#include "pipeline/lightsfile.h"
 #include "pipeline/workspace.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)

@@ -1,0 +1,157 @@
+#include "lightsfile.h"
+
+#include "../core/status.h"
+#include "../io/json.h"
+#include "../specular/quadric.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+const char *const jm_light_state_names[3] = {"out", "on", "off"};
+
+void jm_lights_free(jm_lights *L)
+{
+    if (!L) return;
+    for (int l = 0; l < L->n; l++) {
+        if (L->state) free(L->state[l]);
+        if (L->fit_iou) free(L->fit_iou[l]);
+    }
+    free(L->state);
+    free(L->fit_iou);
+    free(L->Q);
+    free(L->Q_linear);
+    free(L->rms_linear);
+    free(L->rms_refined);
+    free(L->refinement);
+    memset(L, 0, sizeof *L);
+}
+
+int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
+{
+    memset(L, 0, sizeof *L);
+    size_t k = (size_t)(n > 0 ? n : 1), f = nframes ? nframes : 1;
+    L->n = n;
+    L->nframes = nframes;
+    L->Q = calloc(k, 16 * sizeof(double));
+    L->Q_linear = calloc(k, 16 * sizeof(double));
+    L->state = calloc(k, sizeof *L->state);
+    L->fit_iou = calloc(k, sizeof *L->fit_iou);
+    L->rms_linear = calloc(k, sizeof(double));
+    L->rms_refined = calloc(k, sizeof(double));
+    L->refinement = calloc(k, sizeof *L->refinement);
+    int bad = !L->Q || !L->Q_linear || !L->state || !L->fit_iou || !L->rms_linear || !L->rms_refined || !L->refinement;
+    for (int l = 0; l < n && !bad; l++) {
+        L->state[l] = calloc(f, 1);
+        L->fit_iou[l] = malloc(f * sizeof(double));
+        bad = !L->state[l] || !L->fit_iou[l];
+        for (size_t i = 0; i < nframes && !bad; i++) L->fit_iou[l][i] = NAN;
+    }
+    if (bad) {
+        jm_lights_free(L);
+        return jm_fail(JM_ERR_NOMEM, "out of memory");
+    }
+    return JM_OK;
+}
+
+static int get_mat4(const json_t *m, double *out)
+{
+    for (int r = 0; r < 4; r++)
+        if (jm_json_get_darray(json_array_get(m, (size_t)r), out + 4 * r, 4)) return -1;
+    return 0;
+}
+
+/* One light of the file into slot l. */
+static int load_light(const char *path, const json_t *o, const json_t *frames, jm_lights *L, int l)
+{
+    const json_t *st = json_object_get(o, "state"), *ff = json_object_get(o, "fit_frames"), *fi = json_object_get(o, "fit_iou");
+    if (get_mat4(json_object_get(o, "dual_quadric"), L->Q + 16 * l)) return jm_fail(JM_ERR_INPUT, "%s: light %d: bad dual_quadric", path, l);
+    if (get_mat4(json_object_get(o, "dual_quadric_linear"), L->Q_linear + 16 * l)) memcpy(L->Q_linear + 16 * l, L->Q + 16 * l, 16 * sizeof(double));
+    if (json_array_size(st) != L->nframes) return jm_fail(JM_ERR_INPUT, "%s: light %d: state needs %zu entries", path, l, L->nframes);
+    for (size_t i = 0; i < L->nframes; i++) {
+        const char *v = json_string_value(json_array_get(st, i));
+        L->state[l][i] = v && !strcmp(v, "on") ? JM_LIGHT_ON : v && !strcmp(v, "off") ? JM_LIGHT_OFF : JM_LIGHT_OUT;
+    }
+    for (size_t k = 0; k < json_array_size(ff); k++) {
+        const char *name = json_string_value(json_array_get(ff, k));
+        for (size_t i = 0; name && i < L->nframes; i++)
+            if (!strcmp(name, json_string_value(json_array_get(frames, i)) ? json_string_value(json_array_get(frames, i)) : ""))
+                L->fit_iou[l][i] = json_number_value(json_array_get(fi, k));
+    }
+    L->rms_linear[l] = jm_json_num(o, "rms_px.linear");
+    L->rms_refined[l] = jm_json_num(o, "rms_px.refined");
+    const char *ref = json_string_value(json_object_get(o, "refinement"));
+    snprintf(L->refinement[l], sizeof L->refinement[l], "%s", ref ? ref : "");
+    return JM_OK;
+}
+
+int jm_lights_load(const char *path, size_t nframes, jm_lights *L)
+{
+    memset(L, 0, sizeof *L);
+    json_t *j;
+    int rc = jm_json_load(path, &j);
+    if (rc) return rc;
+    const json_t *jl = json_object_get(j, "lights"), *frames = json_object_get(j, "frames");
+    size_t nf = json_array_size(frames), nl = json_array_size(jl);
+    if (nframes && nf != nframes) rc = jm_fail(JM_ERR_INPUT, "%s: %zu frames, the workspace has %zu", path, nf, nframes);
+    else if (nl > JM_MAX_LIGHTS) rc = jm_fail(JM_ERR_INPUT, "%s: %zu lights, more than %d", path, nl, JM_MAX_LIGHTS);
+    else rc = jm_lights_alloc(L, (int)nl, nf);
+    for (int l = 0; l < L->n && !rc; l++) rc = load_light(path, json_array_get(jl, (size_t)l), frames, L, l);
+    json_decref(j);
+    if (rc) jm_lights_free(L);
+    return rc;
+}
+
+static json_t *mat_json(const double *m, int rows, int cols)
+{
+    json_t *a = json_array();
+    for (int r = 0; r < rows; r++) json_array_append_new(a, jm_json_darray(m + cols * r, cols));
+    return a;
+}
+
+static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, const jm_ellipsoid *e)
+{
+    json_t *o = json_object(), *st = json_array(), *ff = json_array(), *fi = json_array(), *rms = json_object();
+    json_object_set_new(o, "id", json_integer(l));
+    json_object_set_new(o, "center", jm_json_darray(e->center, 3));
+    json_object_set_new(o, "axes", jm_json_darray(e->axes, 3));
+    json_object_set_new(o, "rotation", mat_json(e->R, 3, 3));
+    json_object_set_new(o, "dual_quadric", mat_json(L->Q + 16 * l, 4, 4));
+    json_object_set_new(o, "dual_quadric_linear", mat_json(L->Q_linear + 16 * l, 4, 4));
+    for (size_t i = 0; i < L->nframes; i++) {
+        json_array_append_new(st, json_string(jm_light_state_names[L->state[l][i]]));
+        if (isnan(L->fit_iou[l][i])) continue;
+        json_array_append_new(ff, json_string(frame_names[i]));
+        json_array_append_new(fi, json_real(L->fit_iou[l][i]));
+    }
+    json_object_set_new(o, "state", st);
+    json_object_set_new(o, "fit_frames", ff);
+    json_object_set_new(o, "fit_iou", fi);
+    json_object_set_new(rms, "linear", json_real(L->rms_linear[l]));
+    json_object_set_new(rms, "refined", json_real(L->rms_refined[l]));
+    json_object_set_new(o, "rms_px", rms);
+    json_object_set_new(o, "refinement", json_string(L->refinement[l]));
+    return o;
+}
+
+int jm_lights_save(const char *path, const jm_lights *L, char *const *frame_names, const double normal[3], double d)
+{
+    if (L->n > JM_MAX_LIGHTS) return jm_fail(JM_ERR_INTERNAL, "%s: %d lights, more than %d", path, L->n, JM_MAX_LIGHTS);
+    json_t *root = json_object(), *frames = json_array(), *lights = json_array(), *pl = json_object();
+    json_object_set_new(root, "version", json_integer(1));
+    for (size_t i = 0; i < L->nframes; i++) json_array_append_new(frames, json_string(frame_names[i]));
+    json_object_set_new(root, "frames", frames);
+    json_object_set_new(pl, "normal", jm_json_darray(normal, 3));
+    json_object_set_new(pl, "d", json_real(d));
+    json_object_set_new(root, "plane", pl);
+    int rc = JM_OK;
+    for (int l = 0; l < L->n && !rc; l++) {
+        jm_ellipsoid e;
+        if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e)) rc = jm_fail(JM_ERR_GEOMETRY, "%s: light %d is not an ellipsoid", path, l);
+        else json_array_append_new(lights, light_json(L, l, frame_names, &e));
+    }
+    json_object_set_new(root, "lights", lights);
+    if (!rc) rc = jm_json_save(root, path);
+    json_decref(root);
+    return rc;
+}

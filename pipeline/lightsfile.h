@@ -1,0 +1,40 @@
+/* lights.json, the fitted lights of a workspace: its one reader and its one writer. */
+#ifndef JM_LIGHTSFILE_H
+#define JM_LIGHTSFILE_H
+
+#include <stddef.h>
+
+/* The most lights a workspace holds (tracks finds at most this many). */
+#define JM_MAX_LIGHTS 16
+
+/* A light's state in one frame. */
+typedef enum { JM_LIGHT_OUT = 0, JM_LIGHT_ON = 1, JM_LIGHT_OFF = 2 } jm_light_state;
+
+/* "out", "on", "off", indexed by jm_light_state. */
+extern const char *const jm_light_state_names[3];
+
+typedef struct {
+    int n;                 /* lights, at most JM_MAX_LIGHTS */
+    size_t nframes;        /* frames of the workspace the lights were fitted in */
+    double *Q, *Q_linear;  /* n x 16: refined and linear dual quadrics */
+    unsigned char **state; /* n arrays of nframes jm_light_state */
+    double **fit_iou;      /* n arrays of nframes: IoU of prediction and detection in the frames
+                              used for fitting, NAN in the others */
+    double *rms_linear, *rms_refined; /* n: contour RMS in pixels */
+    char (*refinement)[128];          /* n: the solver's one-line summary */
+} jm_lights;
+
+/* Zeroed storage for n lights over nframes frames (states JM_LIGHT_OUT, fit_iou NAN). */
+int jm_lights_alloc(jm_lights *L, int n, size_t nframes);
+void jm_lights_free(jm_lights *L);
+
+/* Loads lights.json. nframes > 0: the workspace's frame count, which the file must match;
+ * 0: any count (another workspace's lights, for jolimas predict). The caller frees L. */
+int jm_lights_load(const char *path, size_t nframes, jm_lights *L);
+
+/* Writes lights.json atomically: the frame names, the plane (n, d), and per light its ellipsoid
+ * (centre, axes, rotation), dual quadrics, states, fit frames with their IoU, residuals and
+ * refinement summary. Lights whose quadric is not an ellipsoid are JM_ERR_GEOMETRY. */
+int jm_lights_save(const char *path, const jm_lights *L, char *const *frame_names, const double normal[3], double d);
+
+#endif
