@@ -5,13 +5,10 @@
 #include <unistd.h>
 
 static jm_log_level g_level = JM_LOG_INFO;
-static FILE *g_stream;
 
 void jm_log_set_level(jm_log_level level) { g_level = level; }
-jm_log_level jm_log_get_level(void) { return g_level; }
-void jm_log_set_stream(FILE *f) { g_stream = f; }
 
-static FILE *stream(void) { return g_stream ? g_stream : stderr; }
+static FILE *stream(void) { return stderr; }
 
 void jm_log(jm_log_level level, const char *fmt, ...)
 {

@@ -8,10 +8,6 @@ typedef enum { JM_LOG_ERROR = 0, JM_LOG_WARN = 1, JM_LOG_INFO = 2, JM_LOG_DEBUG 
 
 /* Sets the global level (default JM_LOG_INFO); messages above it are dropped. */
 void jm_log_set_level(jm_log_level level);
-jm_log_level jm_log_get_level(void);
-
-/* Sets where messages go (default stderr); the stream stays owned by the caller. */
-void jm_log_set_stream(FILE *f);
 
 void jm_log(jm_log_level level, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 #define jm_error(...) jm_log(JM_LOG_ERROR, __VA_ARGS__)

@@ -36,18 +36,3 @@ int jm_exit_code(int status)
     default: return 1;
     }
 }
-
-const char *jm_status_name(int status)
-{
-    switch (status) {
-    case JM_OK: return "ok";
-    case JM_ERR_USAGE: return "usage error";
-    case JM_ERR_INPUT: return "bad input";
-    case JM_ERR_COLMAP: return "COLMAP failure";
-    case JM_ERR_GEOMETRY: return "degenerate geometry";
-    case JM_ERR_IO: return "I/O error";
-    case JM_ERR_NOT_IMPLEMENTED: return "not implemented";
-    case JM_ERR_NOMEM: return "out of memory";
-    default: return "internal error";
-    }
-}

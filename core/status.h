@@ -28,7 +28,4 @@ void jm_clear_error(void);
 /* Process exit code documented in README.md for a status (0 for JM_OK). */
 int jm_exit_code(int status);
 
-/* Short name of a status, e.g. "bad input". Static string. */
-const char *jm_status_name(int status);
-
 #endif

@@ -227,15 +227,6 @@ int jm_cv_sharpness(const jm_image *img, double *out)
     })
 }
 
-int jm_cv_hsv(const jm_image *bgr, jm_image *hsv)
-{
-    GUARD("hsv", {
-        cv::Mat m;
-        cv::cvtColor(wrap(bgr), m, cv::COLOR_BGR2HSV);
-        return from_mat(m, hsv);
-    })
-}
-
 static int morph(jm_image *mask, int radius, int op)
 {
     if (radius <= 0) return JM_OK;

@@ -39,9 +39,6 @@ void jm_video_close(jm_video *v);
 /* Variance of the Laplacian of the grey image (sharpness). */
 int jm_cv_sharpness(const jm_image *img, double *out);
 
-/* BGR -> HSV (OpenCV ranges: H 0-179, S and V 0-255), 3 channels. */
-int jm_cv_hsv(const jm_image *bgr, jm_image *hsv);
-
 /* In-place morphological closing of a 0/255 mask with an elliptic kernel of this radius. */
 int jm_cv_close(jm_image *mask, int radius);
 /* In-place dilation of a 0/255 mask by `radius` pixels (elliptic kernel). */

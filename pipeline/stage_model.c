@@ -254,10 +254,11 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
     unsigned char *pred = malloc((size_t)W * H);
     unsigned char **miss = calloc((size_t)nl, sizeof *miss);
     if (!pred || !miss) { free(pred); free(miss); return jm_fail(JM_ERR_NOMEM, "out of memory"); }
-    for (int l = 0; l < nl; l++) miss[l] = calloc(s->n, 1);
+    int rc = JM_OK;
+    for (int l = 0; l < nl && !rc; l++)
+        if (!(miss[l] = calloc(s->n ? s->n : 1, 1))) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
     char maskdir[4096];
     jm_ws_path(maskdir, sizeof maskdir, ctx->ws, "detect");
-    int rc = JM_OK;
     for (size_t i = 0; i < s->n && !rc; i++) {
         const jm_frame *f = &s->frames[i];
         for (int l = 0; l < nl; l++) L[l].state[i] = JM_LIGHT_OUT, L[l].fit[i] = -1;
@@ -272,7 +273,7 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
         }
         /* detections to lights: the assignment with the largest total ellipse IoU (each >= 0.5) */
         double *score = calloc((size_t)nl * (size_t)(f->ndet ? f->ndet : 1), sizeof *score);
-        int match[16];
+        int match[JM_MAX_LIGHTS];
         if (!score) { jm_image_free(&dm); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); break; }
         for (int l = 0; l < nl; l++) {
             jm_ellipse e;

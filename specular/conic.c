@@ -163,7 +163,6 @@ size_t jm_ellipse_raster(const jm_ellipse *e, unsigned char *mask, int w, int h,
     return count;
 }
 
-double jm_ellipse_area(const jm_ellipse *e) { return JM_PI * e->a * e->b; }
 
 void jm_ellipse_sample(const jm_ellipse *e, int n, double *pts)
 {

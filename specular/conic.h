@@ -42,9 +42,6 @@ void jm_ellipse_bbox(const jm_ellipse *e, double *x0, double *y0, double *x1, do
  * the mask is w x h, rows `stride` bytes apart. Returns the number of pixels set. */
 size_t jm_ellipse_raster(const jm_ellipse *e, unsigned char *mask, int w, int h, size_t stride, unsigned char value);
 
-/* Area pi a b. */
-double jm_ellipse_area(const jm_ellipse *e);
-
 /* n points on the boundary, evenly spaced in angle, into pts (2n doubles). */
 void jm_ellipse_sample(const jm_ellipse *e, int n, double *pts);
 

@@ -185,8 +185,11 @@ static void build(void)
         json_array_append_new(st, json_string(state[f]));
         if (f < 4) json_array_append_new(ff, json_string(p));
     }
+    /* the unit sphere at cw: Q* = Z diag(1, 1, 1, -1) Z^T, Z = [I cw; 0 1] */
     for (int r = 0; r < 4; r++) {
-        double row[4] = {r == 0, r == 1, r == 2, -(r == 3)};
+        double row[4];
+        for (int k = 0; k < 3; k++) row[k] = r < 3 ? (r == k) - cw[r] * cw[k] : -cw[k];
+        row[3] = r < 3 ? -cw[r] : -1;
         json_array_append_new(q, jm_json_darray(row, 4));
     }
     json_object_set_new(l0, "id", json_integer(0));
