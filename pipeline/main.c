@@ -169,8 +169,15 @@ static const char **workspace_paths(void)
     return v;
 }
 
-/* jolimas run, and (predict != 0) jolimas predict, which adds --model and drops --colmap. */
-static int cmd_run(int argc, char **argv, int predict)
+/* The command line of jolimas run / predict. */
+typedef struct {
+    int predict, force, adopt, quiet, verbose, help;
+    const char *ws, *from, *until, *model, *input, *colmap;
+    const char *sets[256], *configs[64];
+    int nsets, nconfigs;
+} run_args;
+
+static int parse_run_args(int argc, char **argv, int predict, run_args *a)
 {
     static const struct option opts[] = {
         {"output", required_argument, 0, 'o'}, {"config", required_argument, 0, 'c'},
@@ -180,109 +187,139 @@ static int cmd_run(int argc, char **argv, int predict)
         {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
         {"model", required_argument, 0, 'm'},  {"adopt", no_argument, 0, 'A'},
         {0, 0, 0, 0}};
-    static jm_ctx ctx;
-    memset(&ctx, 0, sizeof ctx);
-    jm_config_init(&ctx.cfg);
-    const char *ws = NULL, *from = NULL, *until = NULL, *model = NULL, *cmd = predict ? "predict" : "run";
-    void (*usage)(FILE *) = predict ? usage_predict : usage_run;
-    int force = 0, adopt = 0, quiet = 0, verbose = 0, c, rc;
-    const char *sets[256], *configs[64];
-    int nsets = 0, nconfigs = 0;
+    const char *cmd = predict ? "predict" : "run";
+    memset(a, 0, sizeof *a);
+    a->predict = predict;
+    int c;
     optind = 1;
     while ((c = getopt_long(argc, argv, predict ? "o:c:m:qvh" : "o:c:qvh", opts, NULL)) != -1) {
         switch (c) {
-        case 'o': ws = optarg; break;
+        case 'o': a->ws = optarg; break;
         case 'c':
-            if (nconfigs == 64) return jm_fail(JM_ERR_USAGE, "too many -c options");
-            configs[nconfigs++] = optarg;
+            if (a->nconfigs == 64) return jm_fail(JM_ERR_USAGE, "too many -c options");
+            a->configs[a->nconfigs++] = optarg;
             break;
         case 's':
-            if (nsets == 256) return jm_fail(JM_ERR_USAGE, "too many --set options");
-            sets[nsets++] = optarg;
+            if (a->nsets == 256) return jm_fail(JM_ERR_USAGE, "too many --set options");
+            a->sets[a->nsets++] = optarg;
             break;
         case 'C':
             if (predict) return jm_fail(JM_ERR_USAGE, "predict: --colmap is not an option (the model gives the poses)");
-            snprintf(ctx.colmap_dir, sizeof ctx.colmap_dir, "%s", optarg);
+            a->colmap = optarg;
             break;
         case 'm':
             if (!predict) return jm_fail(JM_ERR_USAGE, "run: --model belongs to jolimas predict");
-            model = optarg;
+            a->model = optarg;
             break;
-        case 'f': from = optarg; break;
-        case 'u': until = optarg; break;
-        case 'F': force = 1; break;
-        case 'A': adopt = 1; break;
-        case 'q': quiet = 1; break;
-        case 'v': verbose = 1; break;
-        case 'h': usage(stdout); return JM_OK;
-        default: usage(stderr); return jm_fail(JM_ERR_USAGE, "%s: bad option (see jolimas help %s)", cmd, cmd);
+        case 'f': a->from = optarg; break;
+        case 'u': a->until = optarg; break;
+        case 'F': a->force = 1; break;
+        case 'A': a->adopt = 1; break;
+        case 'q': a->quiet = 1; break;
+        case 'v': a->verbose = 1; break;
+        case 'h': a->help = 1; return JM_OK;
+        default: (predict ? usage_predict : usage_run)(stderr); return jm_fail(JM_ERR_USAGE, "%s: bad option (see jolimas help %s)", cmd, cmd);
         }
     }
-    parse_level(quiet, verbose);
-    if (predict) {
+    if (optind == argc - 1) a->input = argv[optind];
+    return JM_OK;
+}
+
+/* The configuration: predict's model's, then each -c, then each --set. */
+static int load_run_config(const run_args *a, jm_ctx *ctx)
+{
+    int rc;
+    if (a->predict) {
         char p[4200];
-        if (!model) return jm_fail(JM_ERR_USAGE, "predict: missing --model WS (see jolimas help predict)");
-        snprintf(p, sizeof p, "%s/lights.json", model);
-        if (!jm_is_file(p)) return jm_fail(JM_ERR_INPUT, "%s: no lights.json: not a finished jolimas workspace", model);
-        if (!realpath(model, ctx.model_ws)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", model);
-        snprintf(p, sizeof p, "%s/config.ini", ctx.model_ws);
-        if ((rc = jm_config_load(&ctx.cfg, p))) return rc;
+        if (!a->model) return jm_fail(JM_ERR_USAGE, "predict: missing --model WS (see jolimas help predict)");
+        snprintf(p, sizeof p, "%s/lights.json", a->model);
+        if (!jm_is_file(p)) return jm_fail(JM_ERR_INPUT, "%s: no lights.json: not a finished jolimas workspace", a->model);
+        if (!realpath(a->model, ctx->model_ws)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", a->model);
+        snprintf(p, sizeof p, "%s/config.ini", ctx->model_ws);
+        if ((rc = jm_config_load(&ctx->cfg, p))) return rc;
     }
-    for (int i = 0; i < nconfigs; i++)
-        if ((rc = jm_config_load(&ctx.cfg, configs[i]))) return rc;
-    for (int i = 0; i < nsets; i++)
-        if ((rc = jm_config_set(&ctx.cfg, sets[i]))) return rc;
-    if (optind != argc - 1) return jm_fail(JM_ERR_USAGE, "%s: expected one INPUT (see jolimas help %s)", cmd, cmd);
-    if (!ws) return jm_fail(JM_ERR_USAGE, "%s: missing -o %s (see jolimas help %s)", cmd, predict ? "OUT" : "WS", cmd);
-    const char *input = argv[optind];
+    for (int i = 0; i < a->nconfigs; i++)
+        if ((rc = jm_config_load(&ctx->cfg, a->configs[i]))) return rc;
+    for (int i = 0; i < a->nsets; i++)
+        if ((rc = jm_config_set(&ctx->cfg, a->sets[i]))) return rc;
+    return JM_OK;
+}
+
+/* INPUT (video or image folder) and --colmap, checked and resolved into ctx. */
+static int resolve_inputs(const run_args *a, jm_ctx *ctx)
+{
+    const char *cmd = a->predict ? "predict" : "run", *input = a->input;
+    if (!input) return jm_fail(JM_ERR_USAGE, "%s: expected one INPUT (see jolimas help %s)", cmd, cmd);
+    if (!a->ws) return jm_fail(JM_ERR_USAGE, "%s: missing -o %s (see jolimas help %s)", cmd, a->predict ? "OUT" : "WS", cmd);
     if (jm_is_dir(input)) {
-        ctx.input_is_video = 0;
+        ctx->input_is_video = 0;
     } else if (jm_is_file(input)) {
         if (!has_video_ext(input))
             return jm_fail(JM_ERR_INPUT, "%s: not a video (.mp4 .mov .avi .mkv .m4v .webm) or an image folder", input);
-        ctx.input_is_video = 1;
+        ctx->input_is_video = 1;
     } else {
         return jm_fail(JM_ERR_INPUT, "%s: no such file or folder", input);
     }
-    if (ctx.colmap_dir[0] && !jm_is_dir(ctx.colmap_dir))
-        return jm_fail(JM_ERR_INPUT, "%s: --colmap: no such folder", ctx.colmap_dir);
-    if (ctx.colmap_dir[0] && ctx.input_is_video)
-        return jm_fail(JM_ERR_USAGE, "--colmap needs INPUT to be the model's image folder, not a video");
-    if (!realpath(input, ctx.input)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", input);
-    if (ctx.colmap_dir[0]) {
-        char tmp[4096];
-        if (!realpath(ctx.colmap_dir, tmp)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", ctx.colmap_dir);
-        memcpy(ctx.colmap_dir, tmp, sizeof tmp);
-    }
-    /* nothing jolimas rewrites may hold an input: checked before anything is written */
+    if (a->colmap && !jm_is_dir(a->colmap)) return jm_fail(JM_ERR_INPUT, "%s: --colmap: no such folder", a->colmap);
+    if (a->colmap && ctx->input_is_video) return jm_fail(JM_ERR_USAGE, "--colmap needs INPUT to be the model's image folder, not a video");
+    if (!realpath(input, ctx->input)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", input);
+    if (a->colmap && !realpath(a->colmap, ctx->colmap_dir)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", a->colmap);
+    return JM_OK;
+}
+
+/* Nothing the workspace rewrites may hold an input: checked before anything is written. */
+static int check_inputs_outside(const run_args *a, const jm_ctx *ctx, const char *const *owned)
+{
     char wsr[4096], cfgr[4096];
-    if ((rc = jm_path_resolve(ws, wsr, sizeof wsr))) return rc;
+    int rc = jm_path_resolve(a->ws, wsr, sizeof wsr);
+    if (!rc) rc = jm_ws_check_input(wsr, owned, ctx->input, "INPUT");
+    if (!rc && ctx->colmap_dir[0]) rc = jm_ws_check_input(wsr, owned, ctx->colmap_dir, "--colmap");
+    if (!rc && ctx->model_ws[0]) rc = jm_ws_check_input(wsr, owned, ctx->model_ws, "--model");
+    for (int i = 0; i < a->nconfigs && !rc; i++)
+        if (!(rc = jm_path_resolve(a->configs[i], cfgr, sizeof cfgr))) rc = jm_ws_check_input(wsr, owned, cfgr, "-c");
+    if (!rc && a->predict && !strcmp(wsr, ctx->model_ws)) rc = jm_fail(JM_ERR_USAGE, "predict: -o must not be the model's workspace");
+    return rc;
+}
+
+/* The stages over an open workspace: refused up front if they would replace what they do not
+ * own, then config.ini, then the run. */
+static int run_stages(const run_args *a, jm_ctx *ctx)
+{
+    char cfg_path[4096], *key = NULL;
+    int rc = input_key(ctx, &key);
+    jm_runner_opts ro = {ctx->ws, &ctx->cfg, key, a->from, a->until, a->force};
+    if (!rc) rc = jm_runner_check(jm_pipeline_stages, jm_pipeline_stage_count, &ro);
+    if (!rc) rc = jm_path_join(cfg_path, sizeof cfg_path, ctx->ws, "config.ini");
+    if (!rc) rc = jm_config_write(&ctx->cfg, cfg_path);
+    if (!rc) rc = jm_runner_run(jm_pipeline_stages, jm_pipeline_stage_count, &ro, ctx);
+    free(key);
+    return rc;
+}
+
+/* jolimas run, and (predict != 0) jolimas predict, which adds --model and drops --colmap. */
+static int cmd_run(int argc, char **argv, int predict)
+{
+    static jm_ctx ctx;
+    static run_args a;
+    memset(&ctx, 0, sizeof ctx);
+    jm_config_init(&ctx.cfg);
+    int rc = parse_run_args(argc, argv, predict, &a);
+    if (rc) return rc;
+    if (a.help) {
+        (predict ? usage_predict : usage_run)(stdout);
+        return JM_OK;
+    }
+    parse_level(a.quiet, a.verbose);
+    if ((rc = load_run_config(&a, &ctx)) || (rc = resolve_inputs(&a, &ctx))) return rc;
     const char **owned = workspace_paths();
     if (!owned) return jm_fail(JM_ERR_NOMEM, "out of memory");
-    rc = jm_ws_check_input(wsr, owned, ctx.input, "INPUT");
-    if (!rc && ctx.colmap_dir[0]) rc = jm_ws_check_input(wsr, owned, ctx.colmap_dir, "--colmap");
-    if (!rc && ctx.model_ws[0]) rc = jm_ws_check_input(wsr, owned, ctx.model_ws, "--model");
-    for (int i = 0; i < nconfigs && !rc; i++)
-        if (!(rc = jm_path_resolve(configs[i], cfgr, sizeof cfgr))) rc = jm_ws_check_input(wsr, owned, cfgr, "-c");
-    if (!rc && predict && !strcmp(wsr, ctx.model_ws)) rc = jm_fail(JM_ERR_USAGE, "predict: -o must not be the model's workspace");
-    jm_wsguard g;
-    if (!rc) rc = jm_ws_open(&g, ws, "run", adopt);
-    if (rc) {
-        free(owned);
-        return rc;
+    jm_wsguard g = {.lock_fd = -1};
+    if (!(rc = check_inputs_outside(&a, &ctx, owned)) && !(rc = jm_ws_open(&g, a.ws, "run", a.adopt))) {
+        snprintf(ctx.ws, sizeof ctx.ws, "%s", g.root);
+        jm_ws_remove_root_temps(ctx.ws, owned);
+        rc = run_stages(&a, &ctx);
     }
-    snprintf(ctx.ws, sizeof ctx.ws, "%s", g.root);
-    jm_ws_remove_root_temps(ctx.ws, owned);
     free(owned);
-
-    char cfg_path[4096], *key = NULL;
-    rc = input_key(&ctx, &key);
-    jm_runner_opts ro = {ctx.ws, &ctx.cfg, key, from, until, force};
-    if (!rc) rc = jm_runner_check(jm_pipeline_stages, jm_pipeline_stage_count, &ro); /* before config.ini is written */
-    if (!rc) rc = jm_path_join(cfg_path, sizeof cfg_path, ctx.ws, "config.ini");
-    if (!rc) rc = jm_config_write(&ctx.cfg, cfg_path);
-    if (!rc) rc = jm_runner_run(jm_pipeline_stages, jm_pipeline_stage_count, &ro, &ctx);
-    free(key);
     jm_ws_close(&g);
     if (rc == JM_OK) jm_info("workspace ready: %s", ctx.ws);
     return rc;

@@ -63,14 +63,14 @@ static void plane_uv(const jm_scene *s, const double X[3], double *u, double *v)
     *v = d[0] * s->plane.v[0] + d[1] * s->plane.v[1] + d[2] * s->plane.v[2];
 }
 
-/* agree[i]: IoU of frame i's detected and predicted masks, -1 when both are empty. */
-int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const double *agree)
+static const char *const COLOURS[6] = {"#2a2", "#28f", "#d2d", "#cc0", "#0cc", "#f80"};
+
+/* Seconds of every stage recorded in the manifest. */
+static json_t *stage_seconds(const char *ws)
 {
-    static const char *const col[6] = {"#2a2", "#28f", "#d2d", "#cc0", "#0cc", "#f80"};
-    json_t *rep = json_object(), *lights = json_array(), *frames = json_array(), *timing = json_object();
     char path[4096];
-    json_t *man = NULL;
-    jm_ws_path(path, sizeof path, ctx->ws, "manifest.json");
+    json_t *man = NULL, *timing = json_object();
+    jm_ws_path(path, sizeof path, ws, "manifest.json");
     if (jm_json_load(path, &man) == JM_OK) {
         const char *k;
         json_t *v;
@@ -79,27 +79,34 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
             if (sec) json_object_set(timing, k, sec);
         }
     }
-    /* detections per frame, for the agreement plot */
-    json_t *dets = NULL;
-    jm_ws_path(path, sizeof path, ctx->ws, "detections.json");
-    jm_json_load(path, &dets);
-    double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
-    double (*cuv)[2] = calloc(s->n ? s->n : 1, sizeof *cuv), (*luv)[2] = calloc((size_t)(L->n ? L->n : 1), sizeof *luv);
+    json_decref(man);
+    return timing;
+}
+
+static size_t detections_in(const json_t *dets, size_t i)
+{
+    return json_array_size(json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs"));
+}
+
+static json_t *report_frames(const jm_scene *s, const jm_lights *L, const json_t *dets, const double *agree)
+{
+    json_t *frames = json_array();
     for (size_t i = 0; i < s->n; i++) {
-        json_t *f = json_object();
+        json_t *f = json_object(), *st = json_array();
         json_object_set_new(f, "name", json_string(s->frames[i].name));
         json_object_set_new(f, "registered", json_boolean(s->frames[i].registered));
-        json_t *bl = json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs");
-        json_object_set_new(f, "detections", json_integer((json_int_t)json_array_size(bl)));
+        json_object_set_new(f, "detections", json_integer((json_int_t)detections_in(dets, i)));
         json_object_set_new(f, "detect_predict_iou", agree[i] >= 0 ? json_real(agree[i]) : json_null());
-        json_t *st = json_array();
         for (int l = 0; l < L->n; l++) json_array_append_new(st, json_string(jm_light_state_names[L->state[l][i]]));
         json_object_set_new(f, "states", st);
         json_array_append_new(frames, f);
-        if (!s->frames[i].registered) continue;
-        plane_uv(s, s->frames[i].C, &cuv[i][0], &cuv[i][1]);
-        umin = fmin(umin, cuv[i][0]), umax = fmax(umax, cuv[i][0]), vmin = fmin(vmin, cuv[i][1]), vmax = fmax(vmax, cuv[i][1]);
     }
+    return frames;
+}
+
+static json_t *report_lights(const jm_scene *s, const jm_lights *L)
+{
+    json_t *lights = json_array();
     for (int l = 0; l < L->n; l++) {
         jm_ellipsoid e;
         json_t *o = json_object();
@@ -108,86 +115,145 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
             json_object_set_new(o, "center", jm_json_darray(e.center, 3));
             json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
             json_object_set_new(o, "height_above_plane", json_real(jm_plane_distance(&s->plane, e.center)));
-            plane_uv(s, e.center, &luv[l][0], &luv[l][1]);
-            umin = fmin(umin, luv[l][0]), umax = fmax(umax, luv[l][0]), vmin = fmin(vmin, luv[l][1]), vmax = fmax(vmax, luv[l][1]);
         }
-        int on = 0, off = 0, out = 0;
-        for (size_t i = 0; i < s->n; i++) on += L->state[l][i] == JM_LIGHT_ON, off += L->state[l][i] == JM_LIGHT_OFF, out += L->state[l][i] == JM_LIGHT_OUT;
-        json_object_set_new(o, "frames_on", json_integer(on));
-        json_object_set_new(o, "frames_off", json_integer(off));
-        json_object_set_new(o, "frames_out", json_integer(out));
+        int count[3] = {0};
+        for (size_t i = 0; i < s->n; i++) count[L->state[l][i]]++;
+        json_object_set_new(o, "frames_on", json_integer(count[JM_LIGHT_ON]));
+        json_object_set_new(o, "frames_off", json_integer(count[JM_LIGHT_OFF]));
+        json_object_set_new(o, "frames_out", json_integer(count[JM_LIGHT_OUT]));
         json_array_append_new(lights, o);
     }
-    json_object_set_new(rep, "lights", lights);
-    json_object_set_new(rep, "frames", frames);
-    json_object_set_new(rep, "stage_seconds", timing);
+    return lights;
+}
+
+/* Camera and light centres in the plane's own axes, and the square that holds them all. */
+typedef struct {
+    double (*cam)[2], (*light)[2];
+    double umin, vmin, pad, scale;
+} topview;
+
+static int topview_init(const jm_scene *s, const jm_lights *L, topview *t)
+{
+    double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+    t->cam = calloc(s->n ? s->n : 1, sizeof *t->cam);
+    t->light = calloc((size_t)(L->n ? L->n : 1), sizeof *t->light);
+    if (!t->cam || !t->light) return jm_fail(JM_ERR_NOMEM, "report: out of memory");
+    for (size_t i = 0; i < s->n; i++) {
+        if (!s->frames[i].registered) continue;
+        plane_uv(s, s->frames[i].C, &t->cam[i][0], &t->cam[i][1]);
+        umin = fmin(umin, t->cam[i][0]), umax = fmax(umax, t->cam[i][0]), vmin = fmin(vmin, t->cam[i][1]), vmax = fmax(vmax, t->cam[i][1]);
+    }
+    for (int l = 0; l < L->n; l++) {
+        jm_ellipsoid e;
+        if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e)) continue;
+        plane_uv(s, e.center, &t->light[l][0], &t->light[l][1]);
+        umin = fmin(umin, t->light[l][0]), umax = fmax(umax, t->light[l][0]), vmin = fmin(vmin, t->light[l][1]), vmax = fmax(vmax, t->light[l][1]);
+    }
+    double span = fmax(umax - umin, vmax - vmin);
+    t->umin = umin, t->vmin = vmin, t->pad = 0.1 * span + 1e-9, t->scale = 380 / (span + 2 * t->pad);
+    return JM_OK;
+}
+
+static void html_topview(sbuf *h, const jm_scene *s, const jm_lights *L, const topview *t)
+{
+    char eb[8192];
+    double sc = t->scale, pad = t->pad;
+    put(h, "<h2>Lights and cameras seen from above the plane</h2><svg id=\"topview\" width=\"400\" height=\"400\">");
+    for (size_t i = 0; i < s->n; i++)
+        if (s->frames[i].registered)
+            put(h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3\" fill=\"#888\"><title>%s</title></circle>", 10 + (t->cam[i][0] - t->umin + pad) * sc,
+                390 - (t->cam[i][1] - t->vmin + pad) * sc, html(eb, sizeof eb, s->frames[i].name));
+    for (int l = 0; l < L->n; l++) {
+        double x = (t->light[l][0] - t->umin + pad) * sc, y = (t->light[l][1] - t->vmin + pad) * sc;
+        put(h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"8\" fill=\"%s\"><title>light %d</title></circle><text x=\"%.1f\" y=\"%.1f\">light %d</text>",
+            10 + x, 390 - y, COLOURS[l % 6], l, 22 + x, 394 - y, l);
+    }
+    put(h, "</svg><p>grey: camera centres; coloured: light centres (quadric centres), in the plane's own axes.</p>");
+}
+
+static void html_timeline(sbuf *h, const jm_scene *s, const jm_lights *L, const json_t *dets, double cw)
+{
+    char eb[8192];
+    put(h, "<h2>On/off timeline</h2><svg id=\"timeline\" width=\"%.0f\" height=\"%d\">", 100 + cw * (double)s->n, 30 + 24 * (L->n + 1));
+    for (int l = 0; l < L->n; l++) {
+        put(h, "<text x=\"2\" y=\"%d\">light %d</text>", 22 + 24 * l, l);
+        for (size_t i = 0; i < s->n; i++) {
+            const char *c = L->state[l][i] == JM_LIGHT_ON ? COLOURS[l % 6] : L->state[l][i] == JM_LIGHT_OFF ? "#333" : "#ddd";
+            put(h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s</title></rect>", 90 + cw * (double)i,
+                8 + 24 * l, cw - 1, c, html(eb, sizeof eb, s->frames[i].name), jm_light_state_names[L->state[l][i]]);
+        }
+    }
+    put(h, "<text x=\"2\" y=\"%d\">detections</text>", 22 + 24 * L->n);
+    for (size_t i = 0; i < s->n; i++) {
+        long nd = (long)detections_in(dets, i), bar = 6 * (nd > 3 ? 3 : nd);
+        put(h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"%ld\" fill=\"#c44\"><title>%s: %ld</title></rect>", 90 + cw * (double)i,
+            26 + 24 * L->n - (int)bar, cw - 1, bar, html(eb, sizeof eb, s->frames[i].name), nd);
+    }
+    put(h, "</svg><p>colour: on; black: off; light grey: out of view or unregistered. Red bars: detected highlights per frame.</p>");
+}
+
+static void html_agreement(sbuf *h, const jm_scene *s, const double *agree, double cw)
+{
+    char eb[8192];
+    put(h, "<h2>Detection and prediction agreement</h2><svg id=\"agreement\" width=\"%.0f\" height=\"130\">", 100 + cw * (double)s->n);
+    for (int k = 0; k <= 4; k++)
+        put(h, "<line x1=\"88\" x2=\"%.0f\" y1=\"%d\" y2=\"%d\" stroke=\"#ddd\"/><text x=\"2\" y=\"%d\">%.2f</text>", 90 + cw * (double)s->n,
+            110 - 25 * k, 110 - 25 * k, 114 - 25 * k, 0.25 * k);
+    for (size_t i = 0; i < s->n; i++) {
+        if (agree[i] < 0) continue;
+        put(h, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"#557\"><title>%s: IoU %.3f</title></rect>", 90 + cw * (double)i,
+            110 - 100 * agree[i], cw - 1, 100 * agree[i], html(eb, sizeof eb, s->frames[i].name), agree[i]);
+    }
+    put(h, "</svg><p>per frame: IoU of the detected highlights and the predicted masks (all lights); no bar where both are empty.</p>");
+}
+
+static void html_timings(sbuf *h, const json_t *timing)
+{
+    put(h, "<h2>Stage timings</h2><table><tr><th>stage</th><th>seconds</th></tr>");
+    static const char *const order[] = {"frames", "sfm", "plane", "detect", "tracks", "quadrics", "predict", NULL};
+    for (const char *const *k = order; *k; k++) {
+        json_t *v = json_object_get(timing, *k);
+        if (v) put(h, "<tr><td>%s</td><td>%.2f</td></tr>", *k, json_number_value(v));
+    }
+    put(h, "<tr><td>export</td><td>(running while this was written)</td></tr>");
+    put(h, "</table>");
+}
+
+int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const double *agree)
+{
+    char path[4096], eb[8192], eb2[8192];
+    json_t *rep = json_object(), *timing = stage_seconds(ctx->ws), *dets = NULL;
+    jm_ws_path(path, sizeof path, ctx->ws, "detections.json");
+    jm_json_load(path, &dets);
+    json_object_set_new(rep, "lights", report_lights(s, L));
+    json_object_set_new(rep, "frames", report_frames(s, L, dets, agree));
+    json_object_set(rep, "stage_seconds", timing);
     jm_ws_path(path, sizeof path, ctx->ws, "report.json");
     int rc = jm_json_save(rep, path);
 
+    topview tv = {0};
+    if (!rc) rc = topview_init(s, L, &tv);
     sbuf h = {0};
     put(&h, "<!doctype html><html><head><meta charset=\"utf-8\"><title>jolimas report</title><style>"
             "body{font-family:sans-serif;margin:2em;max-width:70em}svg{background:#fafafa;border:1px solid #ccc}"
             "td,th{padding:2px 8px;text-align:right}</style></head><body><h1>jolimas report</h1>");
-    char eb[8192], eb2[8192];
     put(&h, "<p>%zu frames, %d light(s). Input: %s. Workspace: %s</p>", s->n, L->n, html(eb, sizeof eb, ctx->input),
         html(eb2, sizeof eb2, ctx->ws));
-    /* top view */
-    double span = fmax(umax - umin, vmax - vmin), pad = 0.1 * span + 1e-9, sc = 380 / (span + 2 * pad);
-    put(&h, "<h2>Lights and cameras seen from above the plane</h2><svg id=\"topview\" width=\"400\" height=\"400\">");
-    for (size_t i = 0; i < s->n; i++)
-        if (s->frames[i].registered)
-            put(&h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3\" fill=\"#888\"><title>%s</title></circle>", 10 + (cuv[i][0] - umin + pad) * sc,
-                390 - (cuv[i][1] - vmin + pad) * sc, html(eb, sizeof eb, s->frames[i].name));
-    for (int l = 0; l < L->n; l++)
-        put(&h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"8\" fill=\"%s\"><title>light %d</title></circle><text x=\"%.1f\" y=\"%.1f\">light %d</text>",
-            10 + (luv[l][0] - umin + pad) * sc, 390 - (luv[l][1] - vmin + pad) * sc, col[l % 6], l, 22 + (luv[l][0] - umin + pad) * sc,
-            394 - (luv[l][1] - vmin + pad) * sc, l);
-    put(&h, "</svg><p>grey: camera centres; coloured: light centres (quadric centres), in the plane's own axes.</p>");
-    /* timeline */
     double cw = s->n ? fmin(20, 760.0 / (double)s->n) : 1;
-    put(&h, "<h2>On/off timeline</h2><svg id=\"timeline\" width=\"%.0f\" height=\"%d\">", 100 + cw * (double)s->n, 30 + 24 * (L->n + 1));
-    for (int l = 0; l < L->n; l++) {
-        put(&h, "<text x=\"2\" y=\"%d\">light %d</text>", 22 + 24 * l, l);
-        for (size_t i = 0; i < s->n; i++) {
-            const char *c = L->state[l][i] == JM_LIGHT_ON ? col[l % 6] : L->state[l][i] == JM_LIGHT_OFF ? "#333" : "#ddd";
-            put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s</title></rect>", 90 + cw * (double)i,
-                8 + 24 * l, cw - 1, c, html(eb, sizeof eb, s->frames[i].name), jm_light_state_names[L->state[l][i]]);
-        }
+    if (!rc) {
+        html_topview(&h, s, L, &tv);
+        html_timeline(&h, s, L, dets, cw);
+        html_agreement(&h, s, agree, cw);
+        html_timings(&h, timing);
     }
-    put(&h, "<text x=\"2\" y=\"%d\">detections</text>", 22 + 24 * L->n);
-    for (size_t i = 0; i < s->n; i++) {
-        long nd = (long)json_array_size(json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs"));
-        put(&h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"%ld\" fill=\"#c44\"><title>%s: %ld</title></rect>", 90 + cw * (double)i,
-            26 + 24 * L->n - (int)(6 * (nd > 3 ? 3 : nd)), cw - 1, 6 * (nd > 3 ? 3 : nd), html(eb, sizeof eb, s->frames[i].name), nd);
-    }
-    put(&h, "</svg><p>colour: on; black: off; light grey: out of view or unregistered. Red bars: detected highlights per frame.</p>");
-    /* agreement */
-    put(&h, "<h2>Detection and prediction agreement</h2><svg id=\"agreement\" width=\"%.0f\" height=\"130\">", 100 + cw * (double)s->n);
-    for (int k = 0; k <= 4; k++)
-        put(&h, "<line x1=\"88\" x2=\"%.0f\" y1=\"%d\" y2=\"%d\" stroke=\"#ddd\"/><text x=\"2\" y=\"%d\">%.2f</text>", 90 + cw * (double)s->n,
-            110 - 25 * k, 110 - 25 * k, 114 - 25 * k, 0.25 * k);
-    for (size_t i = 0; i < s->n; i++) {
-        if (agree[i] < 0) continue;
-        put(&h, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"#557\"><title>%s: IoU %.3f</title></rect>", 90 + cw * (double)i,
-            110 - 100 * agree[i], cw - 1, 100 * agree[i], html(eb, sizeof eb, s->frames[i].name), agree[i]);
-    }
-    put(&h, "</svg><p>per frame: IoU of the detected highlights and the predicted masks (all lights); no bar where both are empty.</p>");
-    /* timings */
-    put(&h, "<h2>Stage timings</h2><table><tr><th>stage</th><th>seconds</th></tr>");
-    static const char *const order[] = {"frames", "sfm", "plane", "detect", "tracks", "quadrics", "predict", NULL};
-    for (const char *const *k = order; *k; k++) {
-        json_t *v = json_object_get(timing, *k);
-        if (v) put(&h, "<tr><td>%s</td><td>%.2f</td></tr>", *k, json_number_value(v));
-    }
-    put(&h, "<tr><td>export</td><td>(running while this was written)</td></tr>");
-    put(&h, "</table></body></html>\n");
+    put(&h, "</body></html>\n");
     jm_ws_path(path, sizeof path, ctx->ws, "report.html");
     if (!rc) rc = h.s ? jm_write_file_atomic(path, h.s, h.n) : jm_fail(JM_ERR_NOMEM, "report: out of memory");
     free(h.s);
-    free(cuv);
-    free(luv);
+    free(tv.cam);
+    free(tv.light);
     json_decref(dets);
-    json_decref(man);
+    json_decref(timing);
     json_decref(rep);
     return rc;
 }

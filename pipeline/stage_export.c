@@ -66,15 +66,137 @@ int jm_export_check_formats(const char *spec)
     return parse_formats(spec, &f);
 }
 
-/* One frame's exports. */
+/* The consumer layouts' keep masks (0 = ignore, i.e. specular; 255 = use) of one frame. */
+static int write_keep_masks(const jm_ctx *ctx, const jm_frame *f, const jm_image *uni, const formats_t *fm)
+{
+    char dir[4096], path[4200];
+    const size_t N = (size_t)uni->width * uni->height;
+    jm_image keep;
+    int rc = jm_image_alloc(&keep, uni->width, uni->height, 1);
+    if (rc) return rc;
+    for (size_t p = 0; p < N; p++) keep.data[p] = uni->data[p] ? 0 : 255;
+    if (fm->colmap) {
+        jm_ws_path(dir, sizeof dir, ctx->ws, "colmap_masks");
+        snprintf(path, sizeof path, "%s/%s.png", dir, f->name); /* COLMAP wants the image name + .png */
+        rc = jm_image_write(path, &keep);
+    }
+    if (!rc && fm->nerfstudio) {
+        jm_ws_path(dir, sizeof dir, ctx->ws, "nerfstudio/masks");
+        if (!(rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".png"))) rc = jm_image_write(path, &keep);
+    }
+    jm_image_free(&keep);
+    return rc;
+}
+
+/* The EXR header of frame i: COLMAP cam_from_world, K, the plane, the lights, and the
+ * EXR-convention worldToCamera (camera y up: F = diag(1,-1,1); Imath row vectors, so the
+ * transpose). `plane` (256 bytes) holds the plane's JSON; returns the attribute count. */
+static int exr_attributes(const jm_scene *s, size_t i, const char *lights_json, char plane[256], jm_exr_attr at[10])
+{
+    const jm_frame *f = &s->frames[i];
+    int na = 0;
+    double M[16] = {0}, WC[16] = {0};
+    for (int r = 0; r < 3; r++) {
+        for (int c = 0; c < 3; c++) M[4 * r + c] = f->R[3 * r + c];
+        M[4 * r + 3] = f->t[r];
+    }
+    M[15] = 1;
+    for (int r = 0; r < 4; r++)
+        for (int c = 0; c < 4; c++) WC[4 * c + r] = (r == 1 ? -1 : 1) * M[4 * r + c];
+    snprintf(plane, 256, "{\"normal\": [%.17g, %.17g, %.17g], \"d\": %.17g}", s->plane.n[0], s->plane.n[1], s->plane.n[2], s->plane.d);
+    at[na++] = (jm_exr_attr){.name = "jolimas/version", .type = JM_EXR_STRING, .s = JM_VERSION};
+    at[na++] = (jm_exr_attr){.name = "jolimas/frame", .type = JM_EXR_INT, .i = (int)i};
+    at[na++] = (jm_exr_attr){.name = "jolimas/image", .type = JM_EXR_STRING, .s = f->name};
+    at[na++] = (jm_exr_attr){.name = "jolimas/sourceFrame", .type = JM_EXR_INT, .i = (int)f->source_index};
+    if (!isnan(f->time)) at[na++] = (jm_exr_attr){.name = "jolimas/time", .type = JM_EXR_DOUBLE, .m = {f->time}};
+    at[na] = (jm_exr_attr){.name = "jolimas/K", .type = JM_EXR_M33D};
+    memcpy(at[na++].m, s->K, 9 * sizeof(double));
+    at[na++] = (jm_exr_attr){.name = "jolimas/plane", .type = JM_EXR_STRING, .s = plane};
+    at[na++] = (jm_exr_attr){.name = "jolimas/lights", .type = JM_EXR_STRING, .s = lights_json};
+    if (f->registered) {
+        at[na] = (jm_exr_attr){.name = "jolimas/camFromWorld", .type = JM_EXR_M44D};
+        memcpy(at[na++].m, M, sizeof M);
+        at[na] = (jm_exr_attr){.name = "worldToCamera", .type = JM_EXR_M44F};
+        memcpy(at[na++].m, WC, sizeof WC);
+    }
+    return na;
+}
+
+/* exr/<stem>.exr of frame i: linear B, G, R, detect.Y, the soft prediction spec.Y, and each
+ * light's mask light_<k>.Y. */
+static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_image *img, const jm_image *det,
+                     const char *lights_json)
+{
+    const jm_frame *f = &s->frames[i];
+    const int W = s->width, H = s->height, np = 5 + L->n;
+    const size_t N = (size_t)W * H;
+    char dir[4096], path[4200], plane[256];
+    float *buf = calloc((size_t)np * N, sizeof(float));
+    jm_exr_plane *pl = calloc((size_t)np, sizeof *pl);
+    char (*names)[32] = calloc((size_t)np, sizeof *names);
+    int rc = buf && pl && names ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+    static const char *const fixed[5] = {"B", "G", "R", "detect.Y", "spec.Y"};
+    for (int k = 0; k < np && !rc; k++) {
+        if (k < 5) snprintf(names[k], sizeof names[k], "%s", fixed[k]);
+        else snprintf(names[k], sizeof names[k], "light_%d.Y", k - 5);
+        pl[k] = (jm_exr_plane){names[k], buf + (size_t)k * N};
+    }
+    for (size_t p = 0; p < N && !rc; p++) {
+        for (int c = 0; c < 3; c++) buf[(size_t)c * N + p] = srgb_lut[img->data[3 * p + (size_t)c]];
+        buf[3 * N + p] = det->data[p] ? 1.0f : 0.0f;
+    }
+    for (int l = 0; l < L->n && !rc; l++) {
+        jm_ellipse e;
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
+        jm_predict_soft(&s->cam, &e, ctx->cfg.predict.soft_falloff, buf + 4 * N, W, H);
+        jm_image lm;
+        char ld[4200];
+        jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
+        snprintf(ld, sizeof ld, "%s/light_%d", dir, l);
+        if (read_mask(ld, f->name, W, H, &lm) == JM_OK) {
+            for (size_t p = 0; p < N; p++) buf[(size_t)(5 + l) * N + p] = (float)lm.data[p] / 255.0f;
+            jm_image_free(&lm);
+        }
+    }
+    jm_exr_attr at[10];
+    int na = rc ? 0 : exr_attributes(s, i, lights_json, plane, at);
+    jm_ws_path(dir, sizeof dir, ctx->ws, "exr");
+    if (!rc) rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".exr");
+    if (!rc) rc = jm_exr_write(path, W, H, pl, np, at, na);
+    free(buf), free(pl), free(names);
+    return rc;
+}
+
+/* overlays/<stem>.jpg: the frame with detections tinted and each lit light's conic drawn. */
+static int write_overlay(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, jm_image *img, const jm_image *det)
+{
+    const jm_frame *f = &s->frames[i];
+    const size_t N = (size_t)s->width * s->height;
+    char dir[4096], path[4200];
+    for (size_t p = 0; p < N; p++)
+        if (det->data[p]) img->data[3 * p] = (unsigned char)(img->data[3 * p] / 2), img->data[3 * p + 2] = (unsigned char)(128 + img->data[3 * p + 2] / 2);
+    static const unsigned char col[6][3] = {{0, 255, 0}, {0, 128, 255}, {255, 0, 255}, {255, 255, 0}, {0, 255, 255}, {255, 128, 0}};
+    for (int l = 0; l < L->n; l++) {
+        jm_ellipse e;
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
+        double cx, cy;
+        jm_camera_distort_pixel(&s->cam, e.cx, e.cy, &cx, &cy);
+        jm_cv_draw_ellipse(img, cx, cy, e.a, e.b, e.theta, col[l % 6][0], col[l % 6][1], col[l % 6][2], 2);
+    }
+    jm_ws_path(dir, sizeof dir, ctx->ws, "overlays");
+    int rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".jpg");
+    return rc ? rc : jm_image_write(path, img);
+}
+
+/* One frame's exports; agree gets the IoU of its detected and predicted masks (-1 when both
+ * are empty). */
 static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const formats_t *fm, const char *lights_json,
                         double *agree)
 {
     const jm_frame *f = &s->frames[i];
     const int W = s->width, H = s->height;
-    const size_t N = (size_t)W * H;
     char dir[4096], path[4200];
-    jm_image uni, det, img;
+    jm_image uni, det, img = {0};
     int rc;
     jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
     if ((rc = read_mask(dir, f->name, W, H, &uni))) return rc;
@@ -82,112 +204,13 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
     if ((rc = read_mask(dir, f->name, W, H, &det))) { jm_image_free(&uni); return rc; }
     jm_ws_path(dir, sizeof dir, ctx->ws, "images");
     snprintf(path, sizeof path, "%s/%s", dir, f->name);
-    if ((rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &img))) goto out;
-    /* agreement of the detected and predicted masks (IoU; -1 when both are empty) */
+    rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &img);
     size_t un;
-    double iou = jm_mask_iou(uni.data, det.data, N, &un);
+    double iou = jm_mask_iou(uni.data, det.data, (size_t)W * H, &un);
     *agree = un ? iou : -1;
-    /* keep masks: 0 = ignore (specular), 255 = use */
-    jm_image keep;
-    if ((rc = jm_image_alloc(&keep, W, H, 1))) goto out;
-    for (size_t p = 0; p < N; p++) keep.data[p] = uni.data[p] ? 0 : 255;
-    if (fm->colmap) {
-        jm_ws_path(dir, sizeof dir, ctx->ws, "colmap_masks");
-        snprintf(path, sizeof path, "%s/%s.png", dir, f->name); /* COLMAP wants the image name + .png */
-        if ((rc = jm_image_write(path, &keep))) { jm_image_free(&keep); goto out; }
-    }
-    if (fm->nerfstudio) {
-        jm_ws_path(dir, sizeof dir, ctx->ws, "nerfstudio/masks");
-        if ((rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".png")) || (rc = jm_image_write(path, &keep))) {
-            jm_image_free(&keep);
-            goto out;
-        }
-    }
-    jm_image_free(&keep);
-    if (ctx->cfg.export_.exr) {
-        int np = 5 + L->n;
-        float *buf = calloc((size_t)np * N, sizeof(float));
-        jm_exr_plane *pl = calloc((size_t)np, sizeof *pl);
-        char (*names)[32] = calloc((size_t)np, sizeof *names);
-        if (!buf || !pl || !names) {
-            free(buf), free(pl), free(names);
-            rc = jm_fail(JM_ERR_NOMEM, "out of memory");
-            goto out;
-        }
-        static const char *const fixed[5] = {"B", "G", "R", "detect.Y", "spec.Y"};
-        for (int k = 0; k < np; k++) {
-            if (k < 5) snprintf(names[k], sizeof names[k], "%s", fixed[k]);
-            else snprintf(names[k], sizeof names[k], "light_%d.Y", k - 5);
-            pl[k] = (jm_exr_plane){names[k], buf + (size_t)k * N};
-        }
-        for (size_t p = 0; p < N; p++) {
-            for (int c = 0; c < 3; c++) buf[(size_t)c * N + p] = srgb_lut[img.data[3 * p + (size_t)c]];
-            buf[3 * N + p] = det.data[p] ? 1.0f : 0.0f;
-        }
-        for (int l = 0; l < L->n; l++) {
-            jm_ellipse e;
-            if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
-            jm_predict_soft(&s->cam, &e, ctx->cfg.predict.soft_falloff, buf + 4 * N, W, H);
-            jm_image lm;
-            char ld[4200];
-            jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
-            snprintf(ld, sizeof ld, "%s/light_%d", dir, l);
-            if (read_mask(ld, f->name, W, H, &lm) == JM_OK) {
-                for (size_t p = 0; p < N; p++) buf[(size_t)(5 + l) * N + p] = (float)lm.data[p] / 255.0f;
-                jm_image_free(&lm);
-            }
-        }
-        /* attributes: COLMAP cam_from_world, K, the plane, and the EXR-convention worldToCamera
-         * (camera y up: F = diag(1,-1,1); Imath row vectors, so the transpose) */
-        jm_exr_attr at[10];
-        int na = 0;
-        double M[16] = {0}, WC[16] = {0};
-        for (int r = 0; r < 3; r++) {
-            for (int c = 0; c < 3; c++) M[4 * r + c] = f->R[3 * r + c];
-            M[4 * r + 3] = f->t[r];
-        }
-        M[15] = 1;
-        for (int r = 0; r < 4; r++)
-            for (int c = 0; c < 4; c++) WC[4 * c + r] = (r == 1 ? -1 : 1) * M[4 * r + c];
-        char plane[256];
-        snprintf(plane, sizeof plane, "{\"normal\": [%.17g, %.17g, %.17g], \"d\": %.17g}", s->plane.n[0], s->plane.n[1], s->plane.n[2], s->plane.d);
-        at[na++] = (jm_exr_attr){.name = "jolimas/version", .type = JM_EXR_STRING, .s = JM_VERSION};
-        at[na++] = (jm_exr_attr){.name = "jolimas/frame", .type = JM_EXR_INT, .i = (int)i};
-        at[na++] = (jm_exr_attr){.name = "jolimas/image", .type = JM_EXR_STRING, .s = f->name};
-        at[na++] = (jm_exr_attr){.name = "jolimas/sourceFrame", .type = JM_EXR_INT, .i = (int)f->source_index};
-        if (!isnan(f->time)) at[na++] = (jm_exr_attr){.name = "jolimas/time", .type = JM_EXR_DOUBLE, .m = {f->time}};
-        at[na] = (jm_exr_attr){.name = "jolimas/K", .type = JM_EXR_M33D};
-        memcpy(at[na++].m, s->K, 9 * sizeof(double));
-        at[na++] = (jm_exr_attr){.name = "jolimas/plane", .type = JM_EXR_STRING, .s = plane};
-        at[na++] = (jm_exr_attr){.name = "jolimas/lights", .type = JM_EXR_STRING, .s = lights_json};
-        if (f->registered) {
-            at[na] = (jm_exr_attr){.name = "jolimas/camFromWorld", .type = JM_EXR_M44D};
-            memcpy(at[na++].m, M, sizeof M);
-            at[na] = (jm_exr_attr){.name = "worldToCamera", .type = JM_EXR_M44F};
-            memcpy(at[na++].m, WC, sizeof WC);
-        }
-        jm_ws_path(dir, sizeof dir, ctx->ws, "exr");
-        rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".exr");
-        if (!rc) rc = jm_exr_write(path, W, H, pl, np, at, na);
-        free(buf), free(pl), free(names);
-        if (rc) goto out;
-    }
-    if (ctx->cfg.export_.overlays) {
-        for (size_t p = 0; p < N; p++)
-            if (det.data[p]) img.data[3 * p] = (unsigned char)(img.data[3 * p] / 2), img.data[3 * p + 2] = (unsigned char)(128 + img.data[3 * p + 2] / 2);
-        static const unsigned char col[6][3] = {{0, 255, 0}, {0, 128, 255}, {255, 0, 255}, {255, 255, 0}, {0, 255, 255}, {255, 128, 0}};
-        for (int l = 0; l < L->n; l++) {
-            jm_ellipse e;
-            if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
-            double cx, cy;
-            jm_camera_distort_pixel(&s->cam, e.cx, e.cy, &cx, &cy);
-            jm_cv_draw_ellipse(&img, cx, cy, e.a, e.b, e.theta, col[l % 6][0], col[l % 6][1], col[l % 6][2], 2);
-        }
-        jm_ws_path(dir, sizeof dir, ctx->ws, "overlays");
-        rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".jpg");
-        if (!rc) rc = jm_image_write(path, &img);
-    }
-out:
+    if (!rc) rc = write_keep_masks(ctx, f, &uni, fm);
+    if (!rc && ctx->cfg.export_.exr) rc = write_exr(ctx, s, L, i, &img, &det, lights_json);
+    if (!rc && ctx->cfg.export_.overlays) rc = write_overlay(ctx, s, L, i, &img, &det);
     jm_image_free(&uni);
     jm_image_free(&det);
     jm_image_free(&img);
