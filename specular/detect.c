@@ -153,34 +153,16 @@ static int cmp_blob(const void *a, const void *b)
     return (x->x0 > y->x0) - (x->x0 < y->x0);
 }
 
-int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, jm_detection *out)
+/* Whiteness min(B, G, R) of every pixel into white, and the candidates (whiteness above the
+ * frame's threshold where the HSV saturation is low enough: 255 (max - min) <= saturation_max
+ * max, in integers) into cand; the threshold and diffuse level into out, the clip level into
+ * *clip. */
+static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, unsigned char *white, unsigned char *gated, jm_image *cand,
+                            jm_detection *out, int *clip)
 {
-    memset(out, 0, sizeof *out);
-    if (bgr->channels != 3) return jm_fail(JM_ERR_INTERNAL, "detect: need a BGR image");
     const int W = bgr->width, H = bgr->height;
     const size_t N = (size_t)W * H;
-    out->width = W, out->height = H;
-    unsigned char *white = malloc(N);
-    jm_image cand;
-    int rc = jm_image_alloc(&cand, W, H, 1);
-    out->mask = calloc(N, 1);
-    if (!white || rc || !out->mask) {
-        free(white);
-        jm_image_free(&cand);
-        jm_detection_free(out);
-        return rc ? rc : jm_fail(JM_ERR_NOMEM, "detect: out of memory");
-    }
-    /* whiteness = min(B, G, R); `gated` keeps it only where the HSV saturation is low enough
-     * (255 (max - min) <= saturation_max * max, in integers) */
-    unsigned char *gated = malloc(N);
-    if (!gated) {
-        free(white);
-        jm_image_free(&cand);
-        jm_detection_free(out);
-        return jm_fail(JM_ERR_NOMEM, "detect: out of memory");
-    }
     long hist[256] = {0};
-    int clip = 0;
     const int smax = (int)o->saturation_max;
     for (int y = 0; y < H; y++) {
         const unsigned char *p = bgr->data + (size_t)y * bgr->stride;
@@ -194,32 +176,36 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
             hist[mn]++;
         }
     }
-    for (clip = 255; clip > 0 && !hist[clip]; clip--) {}
+    int c;
+    for (c = 255; c > 0 && !hist[c]; c--) {}
+    *clip = c;
     long acc = 0;
     int diffuse = 0; /* whiteness at diffuse_percentile */
     while (diffuse < 255 && (acc += hist[diffuse]) < (long)((double)N * o->diffuse_percentile / 100)) diffuse++;
     double T = jm_linear_to_srgb(jm_srgb_to_linear(diffuse) + o->specular_radiance);
-    T = fmin(T, clip - o->value_margin); /* contrast adaptation for globally bright frames */
+    T = fmin(T, c - o->value_margin); /* contrast adaptation for globally bright frames */
     T = fmax(T, o->value_floor);
     out->threshold = T, out->diffuse_w = diffuse;
     const int Ti = (int)ceil(T);
-    for (size_t q = 0; q < N; q++) cand.data[q] = gated[q] >= Ti ? 255 : 0;
-    free(gated);
-    int *labels = NULL, nl = 0;
-    if ((rc = jm_cv_close(&cand, o->close_px)) || (rc = jm_cv_components(&cand, &labels, &nl))) goto fail;
-    /* per-label stats, over each label's box only */
-    typedef struct { long area, sv; int x0, y0, x1, y1, maxv; } st_t;
-    st_t *st = calloc((size_t)nl, sizeof *st);
-    out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));
-    int next_label = nl;
-    if (!st || !out->blobs) { free(st); rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory"); goto fail; }
+    for (size_t q = 0; q < N; q++) cand->data[q] = gated[q] >= Ti ? 255 : 0;
+}
+
+/* Per-label area, box, whiteness sum and maximum (the latter two for labels of a usable size). */
+typedef struct {
+    long area, sv;
+    int x0, y0, x1, y1, maxv;
+} label_stats;
+
+static void label_stats_compute(const int *labels, int nl, const unsigned char *white, int W, int H, const jm_detect_opts *o, label_stats *st)
+{
+    const size_t N = (size_t)W * H;
     for (int l = 0; l < nl; l++) st[l].x0 = W, st[l].y0 = H, st[l].x1 = -1, st[l].y1 = -1;
     for (int y = 0; y < H; y++) {
         const int *lr = labels + (size_t)y * W;
         for (int x = 0; x < W; x++) {
             int l = lr[x];
             if (!l) continue;
-            st_t *s = &st[l];
+            label_stats *s = &st[l];
             s->area++;
             if (x < s->x0) s->x0 = x;
             if (x > s->x1) s->x1 = x;
@@ -228,7 +214,7 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
         }
     }
     for (int l = 1; l < nl; l++) {
-        st_t *s = &st[l];
+        label_stats *s = &st[l];
         if (s->area < o->min_area || s->area > o->max_area_frac * (double)N) continue;
         for (int y = s->y0; y <= s->y1; y++)
             for (int x = s->x0; x <= s->x1; x++) {
@@ -238,59 +224,88 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
                 if (v > s->maxv) s->maxv = v;
             }
     }
-    for (int l = 1; l < nl; l++) {
-        st_t *s = &st[l];
-        if (s->area < o->min_area || s->area > o->max_area_frac * (double)N) continue;
-        if (s->maxv - T < o->min_core_rise) { out->rejected++; continue; }
-        /* edge test: mean whiteness in a 3-pixel ring outside the blob */
-        int m = 3, rx0 = s->x0 - m < 0 ? 0 : s->x0 - m, ry0 = s->y0 - m < 0 ? 0 : s->y0 - m;
-        int rx1 = s->x1 + m >= W ? W - 1 : s->x1 + m, ry1 = s->y1 + m >= H ? H - 1 : s->y1 + m;
-        jm_image sub;
-        if ((rc = jm_image_alloc(&sub, rx1 - rx0 + 1, ry1 - ry0 + 1, 1))) { free(st); goto fail; }
-        for (int y = ry0; y <= ry1; y++)
-            for (int x = rx0; x <= rx1; x++)
-                sub.data[(size_t)(y - ry0) * sub.stride + (x - rx0)] = labels[(size_t)y * W + x] == l ? 255 : 0;
-        jm_cv_dilate(&sub, m);
-        double rs = 0;
-        long rn = 0;
-        for (int y = ry0; y <= ry1; y++)
-            for (int x = rx0; x <= rx1; x++)
-                if (sub.data[(size_t)(y - ry0) * sub.stride + (x - rx0)] && labels[(size_t)y * W + x] != l)
-                    rs += white[(size_t)y * W + x], rn++;
-        jm_image_free(&sub);
-        double drop = rn ? T - rs / (double)rn : 0;
-        if (drop > o->max_edge_drop) { out->rejected++; continue; }
+}
 
-        /* merged highlights (two lights, or a highlight and a reflection) are split at concavities */
-        int nparts = 1;
-        if ((rc = jm_cv_split_concave(labels, W, H, l, s->x0, s->y0, s->x1 - s->x0 + 1, s->y1 - s->y0 + 1,
-                                      fmax(8.0, 0.15 * sqrt((double)s->area)), o->min_area, 3, next_label, &nparts))) {
-            free(st);
-            goto fail;
-        }
-        int first = out->nblobs;
-        for (int part = 0; part < nparts; part++) {
-            int pl = part == 0 ? l : next_label + part - 1;
-            if ((rc = build_blob(out, labels, white, W, H, pl, s->x0, s->y0, s->x1, s->y1, clip, drop, cam, o))) {
-                free(st);
-                goto fail;
-            }
-        }
-        /* a sliver cut off a merged blob is no highlight's outline */
-        for (int k = first; nparts > 1 && k < out->nblobs; k++)
-            if (out->blobs[k].area < o->min_part_frac * (double)s->area) out->blobs[k].fit_ok = 0;
-        next_label += nparts - 1;
+/* Edge test: how far the mean whiteness in a 3-pixel ring outside label l lies below T. */
+static int edge_drop(const int *labels, const unsigned char *white, int W, int H, int l, const label_stats *s, double T, double *drop)
+{
+    int m = 3, rx0 = s->x0 - m < 0 ? 0 : s->x0 - m, ry0 = s->y0 - m < 0 ? 0 : s->y0 - m;
+    int rx1 = s->x1 + m >= W ? W - 1 : s->x1 + m, ry1 = s->y1 + m >= H ? H - 1 : s->y1 + m;
+    jm_image sub;
+    int rc = jm_image_alloc(&sub, rx1 - rx0 + 1, ry1 - ry0 + 1, 1);
+    if (rc) return rc;
+    for (int y = ry0; y <= ry1; y++)
+        for (int x = rx0; x <= rx1; x++)
+            sub.data[(size_t)(y - ry0) * sub.stride + (x - rx0)] = labels[(size_t)y * W + x] == l ? 255 : 0;
+    jm_cv_dilate(&sub, m);
+    double rs = 0;
+    long rn = 0;
+    for (int y = ry0; y <= ry1; y++)
+        for (int x = rx0; x <= rx1; x++)
+            if (sub.data[(size_t)(y - ry0) * sub.stride + (x - rx0)] && labels[(size_t)y * W + x] != l) rs += white[(size_t)y * W + x], rn++;
+    jm_image_free(&sub);
+    *drop = rn ? T - rs / (double)rn : 0;
+    return JM_OK;
+}
+
+/* Label l of a usable size: rejected (flat top, or a sharp edge), or split at concavities into
+ * parts that each become a blob. *next_label is the first label free for split parts. */
+static int detect_label(jm_detection *out, int *labels, const unsigned char *white, int W, int H, int l, const label_stats *s, int clip,
+                        int *next_label, const jm_camera *cam, const jm_detect_opts *o)
+{
+    const double T = out->threshold;
+    if (s->maxv - T < o->min_core_rise) return out->rejected++, JM_OK;
+    double drop;
+    int rc = edge_drop(labels, white, W, H, l, s, T, &drop);
+    if (rc) return rc;
+    if (drop > o->max_edge_drop) return out->rejected++, JM_OK;
+    /* merged highlights (two lights, or a highlight and a reflection) are split at concavities */
+    int nparts = 1;
+    if ((rc = jm_cv_split_concave(labels, W, H, l, s->x0, s->y0, s->x1 - s->x0 + 1, s->y1 - s->y0 + 1, fmax(8.0, 0.15 * sqrt((double)s->area)),
+                                  o->min_area, 3, *next_label, &nparts)))
+        return rc;
+    int first = out->nblobs;
+    for (int part = 0; part < nparts && !rc; part++) {
+        int pl = part == 0 ? l : *next_label + part - 1;
+        rc = build_blob(out, labels, white, W, H, pl, s->x0, s->y0, s->x1, s->y1, clip, drop, cam, o);
     }
+    /* a sliver cut off a merged blob is no highlight's outline */
+    for (int k = first; nparts > 1 && k < out->nblobs; k++)
+        if (out->blobs[k].area < o->min_part_frac * (double)s->area) out->blobs[k].fit_ok = 0;
+    *next_label += nparts - 1;
+    return rc;
+}
+
+int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, jm_detection *out)
+{
+    memset(out, 0, sizeof *out);
+    if (bgr->channels != 3) return jm_fail(JM_ERR_INTERNAL, "detect: need a BGR image");
+    const int W = bgr->width, H = bgr->height;
+    const size_t N = (size_t)W * H;
+    out->width = W, out->height = H;
+    unsigned char *white = malloc(N), *gated = malloc(N);
+    jm_image cand;
+    int rc = jm_image_alloc(&cand, W, H, 1), *labels = NULL, nl = 0, clip;
+    label_stats *st = NULL;
+    out->mask = calloc(N, 1);
+    if (!rc && (!white || !gated || !out->mask)) rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory");
+    if (!rc) threshold_frame(bgr, o, white, gated, &cand, out, &clip);
+    if (!rc && !(rc = jm_cv_close(&cand, o->close_px)) && !(rc = jm_cv_components(&cand, &labels, &nl))) {
+        st = calloc((size_t)nl, sizeof *st);
+        out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));
+        if (!st || !out->blobs) rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory");
+    }
+    if (!rc) label_stats_compute(labels, nl, white, W, H, o, st);
+    int next_label = nl;
+    for (int l = 1; l < nl && !rc; l++)
+        if (st[l].area >= o->min_area && st[l].area <= o->max_area_frac * (double)N)
+            rc = detect_label(out, labels, white, W, H, l, &st[l], clip, &next_label, cam, o);
     free(st);
     free(labels);
     free(white);
+    free(gated);
     jm_image_free(&cand);
-    qsort(out->blobs, (size_t)out->nblobs, sizeof(jm_blob), cmp_blob); /* stable order: largest first */
-    return JM_OK;
-fail:
-    free(labels);
-    free(white);
-    jm_image_free(&cand);
-    jm_detection_free(out);
+    if (rc) jm_detection_free(out);
+    else qsort(out->blobs, (size_t)out->nblobs, sizeof(jm_blob), cmp_blob); /* stable order: largest first */
     return rc;
 }
