@@ -294,8 +294,9 @@ static int read_points_txt(const char *path, jm_colmap_model *m)
 /* ---------- binary ---------- */
 
 typedef struct {
-    const unsigned char *p, *end;
+    const unsigned char *start, *p, *end;
     const char *path;
+    char msg[512];
 } bin_in;
 
 static int rd(bin_in *b, void *dst, size_t n)
@@ -306,32 +307,34 @@ static int rd(bin_in *b, void *dst, size_t n)
     return 0;
 }
 
-#define BFAIL(b, ...) (jm_fail(JM_ERR_INPUT, "%s: %s", (b)->path, (snprintf(msg, sizeof msg, __VA_ARGS__), msg)))
-#define TRUNC(b, what) BFAIL(b, "truncated (%s at byte %zu)", what, (size_t)((b)->p - start))
+#define BFAIL(b, ...) (jm_fail(JM_ERR_INPUT, "%s: %s", (b)->path, (snprintf((b)->msg, sizeof (b)->msg, __VA_ARGS__), (b)->msg)))
+#define TRUNC(b, what) BFAIL(b, "truncated (%s at byte %zu)", what, (size_t)((b)->p - (b)->start))
 
-static int open_bin(bin_in *b, const char *path, char **buf)
+/* Opens a binary model file and reads its count of `what` records: each takes at least min_size
+ * bytes, so the count must fit the file. *recs gets n zeroed records of elem bytes. On failure
+ * *buf is freed. */
+static int open_bin(bin_in *b, const char *path, char **buf, const char *what, size_t min_size, size_t elem, void **recs, uint64_t *n)
 {
     size_t len;
     int rc = jm_read_file(path, buf, &len);
     if (rc) return rc;
-    b->p = (const unsigned char *)*buf;
+    b->start = b->p = (const unsigned char *)*buf;
     b->end = b->p + len;
     b->path = path;
-    return JM_OK;
+    if (rd(b, n, 8)) rc = BFAIL(b, "truncated (%s count at byte 0)", what);
+    else if (*n > (uint64_t)(b->end - b->p) / min_size) rc = BFAIL(b, "%s count %" PRIu64 " exceeds the file size", what, *n);
+    else if (!(*recs = calloc(*n ? *n : 1, elem))) rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path);
+    if (rc) free(*buf);
+    return rc;
 }
 
 static int read_cameras_bin(const char *path, jm_colmap_model *m)
 {
     bin_in b;
-    char *buf, msg[512];
-    int rc = open_bin(&b, path, &buf);
-    if (rc) return rc;
-    const unsigned char *start = b.p;
+    char *buf;
     uint64_t n;
-    if (rd(&b, &n, 8)) { rc = TRUNC(&b, "camera count"); goto out; }
-    if (n > (uint64_t)(b.end - b.p) / 24) { rc = BFAIL(&b, "camera count %" PRIu64 " exceeds the file size", n); goto out; }
-    m->cameras = calloc(n ? n : 1, sizeof(jm_camera));
-    if (!m->cameras) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); goto out; }
+    int rc = open_bin(&b, path, &buf, "camera", 24, sizeof(jm_camera), (void **)&m->cameras, &n);
+    if (rc) return rc;
     for (uint64_t i = 0; i < n; i++) {
         jm_camera *c = &m->cameras[i];
         uint32_t id;
@@ -354,15 +357,10 @@ out:
 static int read_images_bin(const char *path, jm_colmap_model *m)
 {
     bin_in b;
-    char *buf, msg[512];
-    int rc = open_bin(&b, path, &buf);
-    if (rc) return rc;
-    const unsigned char *start = b.p;
+    char *buf;
     uint64_t n;
-    if (rd(&b, &n, 8)) { rc = TRUNC(&b, "image count"); goto out; }
-    if (n > (uint64_t)(b.end - b.p) / 73) { rc = BFAIL(&b, "image count %" PRIu64 " exceeds the file size", n); goto out; }
-    m->images = calloc(n ? n : 1, sizeof(jm_colmap_image));
-    if (!m->images) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); goto out; }
+    int rc = open_bin(&b, path, &buf, "image", 73, sizeof(jm_colmap_image), (void **)&m->images, &n);
+    if (rc) return rc;
     for (uint64_t i = 0; i < n; i++) {
         jm_colmap_image *im = &m->images[i];
         uint32_t id, cam;
@@ -404,15 +402,10 @@ out:
 static int read_points_bin(const char *path, jm_colmap_model *m)
 {
     bin_in b;
-    char *buf, msg[512];
-    int rc = open_bin(&b, path, &buf);
-    if (rc) return rc;
-    const unsigned char *start = b.p;
+    char *buf;
     uint64_t n;
-    if (rd(&b, &n, 8)) { rc = TRUNC(&b, "point count"); goto out; }
-    if (n > (uint64_t)(b.end - b.p) / 51) { rc = BFAIL(&b, "point count %" PRIu64 " exceeds the file size", n); goto out; }
-    m->points = calloc(n ? n : 1, sizeof(jm_colmap_point));
-    if (!m->points) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); goto out; }
+    int rc = open_bin(&b, path, &buf, "point", 51, sizeof(jm_colmap_point), (void **)&m->points, &n);
+    if (rc) return rc;
     for (uint64_t i = 0; i < n; i++) {
         jm_colmap_point *p = &m->points[i];
         uint64_t id, tl;
