@@ -70,7 +70,7 @@ target_link_libraries(jm_specular PUBLIC jm_sfm jm_io_cv Ceres::ceres)
 
 # pipeline: configuration, stage runner, workspaces, stages, report, eval.
 add_library(jm_pipeline STATIC
-  pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c
+  pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c pipeline/parallel.c
   pipeline/stages.c pipeline/frames.c pipeline/stage_sfm.c pipeline/stage_detect.c pipeline/scene.c
   pipeline/stage_tracks.c pipeline/stage_quadrics.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/clean.c
   pipeline/eval.c pipeline/eval_masks.c pipeline/export_dense.c)

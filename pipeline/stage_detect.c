@@ -8,10 +8,10 @@
 #include "../core/log.h"
 #include "stage_detect.h"
 #include "../core/status.h"
+#include "parallel.h"
 #include "workspace.h"
 #include "wsguard.h"
 
-#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -71,49 +71,41 @@ json_t *jm_detection_to_json(const char *name, const jm_detection *d)
 
 /* Detects in every named image of `dir`, writing masks into `maskdir`. results[i] is NULL
  * where nothing was done; the first error (in frame order) is returned. */
+typedef struct {
+    char **names;
+    const char *dir, *maskdir;
+    const jm_camera *cam;
+    const jm_detect_opts *o;
+    int max_dim;
+    json_t **results;
+} detect_job;
+
+/* Image i: its mask into maskdir, its detections into results[i]. */
+static int detect_one(void *user, size_t i)
+{
+    const detect_job *j = user;
+    char path[4096], mpath[4096];
+    jm_image img;
+    jm_detection d;
+    int rc = jm_path_join(path, sizeof path, j->dir, j->names[i]);
+    if (!rc) rc = jm_image_read(path, 3, j->max_dim, &img);
+    if (rc) return rc;
+    rc = jm_detect_frame(&img, j->cam, j->o, &d);
+    jm_image_free(&img);
+    if (rc) return rc;
+    jm_image m = {d.width, d.height, 1, (size_t)d.width, d.mask};
+    rc = jm_ws_stem_path(mpath, sizeof mpath, j->maskdir, j->names[i], ".png");
+    if (!rc) rc = jm_image_write(mpath, &m);
+    j->results[i] = jm_detection_to_json(j->names[i], &d);
+    jm_detection_free(&d);
+    return rc;
+}
+
 static int detect_all(char **names, size_t n, const char *dir, const char *maskdir, const jm_camera *cam,
                       const jm_detect_opts *o, int max_dim, int threads, json_t **results)
 {
-    int *rcs = calloc(n, sizeof *rcs);
-    char (*msgs)[512] = calloc(n, sizeof *msgs);
-    if (!rcs || !msgs) {
-        free(rcs);
-        free(msgs);
-        return jm_fail(JM_ERR_NOMEM, "detect: out of memory");
-    }
-    jm_progress pr;
-    jm_progress_begin(&pr, "detect", (long)n);
-    if (threads > 0) omp_set_num_threads(threads);
-#pragma omp parallel for schedule(dynamic, 1)
-    for (long i = 0; i < (long)n; i++) {
-        char path[4096], mpath[4096];
-        jm_image img;
-        jm_detection d;
-        int rc = jm_path_join(path, sizeof path, dir, names[i]);
-        if (!rc) rc = jm_image_read(path, 3, max_dim, &img);
-        if (!rc) {
-            rc = jm_detect_frame(&img, cam, o, &d);
-            jm_image_free(&img);
-            if (!rc) {
-                jm_image m = {d.width, d.height, 1, (size_t)d.width, d.mask};
-                rc = jm_ws_stem_path(mpath, sizeof mpath, maskdir, names[i], ".png");
-                if (!rc) rc = jm_image_write(mpath, &m);
-                results[i] = jm_detection_to_json(names[i], &d);
-                jm_detection_free(&d);
-            }
-        }
-        if (rc) snprintf(msgs[i], sizeof msgs[i], "%s", jm_last_error());
-        rcs[i] = rc;
-#pragma omp critical
-        jm_progress_step(&pr);
-    }
-    jm_progress_end(&pr);
-    int rc = JM_OK;
-    for (size_t i = 0; i < n && !rc; i++)
-        if (rcs[i]) rc = jm_fail(rcs[i], "frame %zu: %s", i + 1, msgs[i]);
-    free(rcs);
-    free(msgs);
-    return rc;
+    detect_job job = {names, dir, maskdir, cam, o, max_dim, results};
+    return jm_parallel_frames("detect", n, threads, detect_one, &job);
 }
 
 int jm_stage_detect(jm_ctx *ctx)

@@ -15,10 +15,10 @@
 #include "../core/status.h"
 #include "version.h"
 #include "lightsfile.h"
+#include "parallel.h"
 #include "workspace.h"
 
 #include <math.h>
-#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -217,6 +217,21 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
     return rc;
 }
 
+typedef struct {
+    jm_ctx *ctx;
+    const jm_scene *s;
+    const jm_lights *L;
+    const formats_t *fm;
+    const char *lights_json;
+    double *agree;
+} export_job;
+
+static int export_one(void *user, size_t i)
+{
+    export_job *j = user;
+    return export_frame(j->ctx, j->s, j->L, i, j->fm, j->lights_json, &j->agree[i]);
+}
+
 static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
 {
     json_t *t = json_object(), *frames = json_array();
@@ -287,25 +302,10 @@ int jm_stage_export(jm_ctx *ctx)
         if (!rc && k == 0) jm_remove_temp_files(d); /* leftovers of a killed EXR write */
     }
     if (rc) goto out;
-    int *rcs = calloc(s.n ? s.n : 1, sizeof *rcs);
     double *agree = calloc(s.n ? s.n : 1, sizeof *agree);
-    char (*msgs)[512] = calloc(s.n ? s.n : 1, sizeof *msgs);
-    if (!rcs || !msgs || !agree) { free(rcs); free(msgs); free(agree); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
-    jm_progress pr;
-    jm_progress_begin(&pr, "export", (long)s.n);
-    if (ctx->cfg.run.threads > 0) omp_set_num_threads(ctx->cfg.run.threads);
-#pragma omp parallel for schedule(dynamic, 1)
-    for (long i = 0; i < (long)s.n; i++) {
-        rcs[i] = export_frame(ctx, &s, &L, (size_t)i, &fm, lights_json, &agree[i]);
-        if (rcs[i]) snprintf(msgs[i], sizeof msgs[i], "%s", jm_last_error());
-#pragma omp critical
-        jm_progress_step(&pr);
-    }
-    jm_progress_end(&pr);
-    for (size_t i = 0; i < s.n && !rc; i++)
-        if (rcs[i]) rc = jm_fail(rcs[i], "frame %zu: %s", i + 1, msgs[i]);
-    free(rcs);
-    free(msgs);
+    if (!agree) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    export_job job = {ctx, &s, &L, &fm, lights_json, agree};
+    rc = jm_parallel_frames("export", s.n, ctx->cfg.run.threads, export_one, &job);
     if (!rc && fm.nerfstudio) rc = write_transforms(ctx, &s);
     if (!rc && ctx->cfg.export_.cleaned) rc = jm_export_cleaned(ctx, &s);
     if (!rc && fm.undistorted) rc = jm_export_dense(ctx, &s, &L);

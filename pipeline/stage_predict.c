@@ -9,10 +9,10 @@
 #include "scene.h"
 #include "../core/status.h"
 #include "lightsfile.h"
+#include "parallel.h"
 #include "workspace.h"
 
 #include <math.h>
-#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -22,6 +22,67 @@ static int write_mask(const char *dir, const char *name, const unsigned char *m,
     int rc = jm_ws_stem_path(path, sizeof path, dir, name, ".png");
     jm_image img = {w, h, 1, (size_t)w, (unsigned char *)m};
     return rc ? rc : jm_image_write(path, &img);
+}
+
+typedef struct {
+    const jm_ctx *ctx;
+    const jm_scene *s;
+    const jm_lights *L;
+    const char *masks;
+    json_t **pf; /* per frame: its predictions.json entry */
+} predict_job;
+
+/* Frame i: each light's mask (empty unless on and in front of the camera) and the union. */
+static int predict_one(void *user, size_t i)
+{
+    const predict_job *j = user;
+    const jm_scene *s = j->s;
+    const jm_lights *L = j->L;
+    const jm_config *cfg = &j->ctx->cfg;
+    const jm_frame *f = &s->frames[i];
+    const int W = s->width, H = s->height, soft = !strcmp(cfg->predict.masks, "soft");
+    unsigned char *uni = calloc((size_t)W * H, 1), *one = malloc((size_t)W * H);
+    float *fl = soft ? malloc((size_t)W * H * sizeof *fl) : NULL;
+    json_t *fr = json_object(), *pl = json_array();
+    json_object_set_new(fr, "name", json_string(f->name));
+    int r = uni && one && (fl || !soft) ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+    for (int l = 0; l < L->n && !r; l++) {
+        memset(one, 0, (size_t)W * H);
+        jm_ellipse e;
+        int on = f->registered && L->state[l][i] == JM_LIGHT_ON && jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL);
+        if (on && soft) {
+            memset(fl, 0, (size_t)W * H * sizeof *fl);
+            jm_predict_soft(&s->cam, &e, cfg->predict.soft_falloff, fl, W, H);
+            for (size_t p = 0; p < (size_t)W * H; p++) one[p] = (unsigned char)lrintf(255.0f * fl[p]);
+        } else if (on) {
+            jm_predict_raster(&s->cam, &e, one, W, H, 255);
+        }
+        if (on) {
+            if (cfg->predict.dilate_px > 0) {
+                jm_image im = {W, H, 1, (size_t)W, one};
+                r = jm_cv_dilate(&im, cfg->predict.dilate_px);
+            }
+            for (size_t p = 0; p < (size_t)W * H; p++) uni[p] = one[p] > uni[p] ? one[p] : uni[p];
+        }
+        char d[4200];
+        snprintf(d, sizeof d, "%s/light_%d", j->masks, l);
+        if (!r) r = write_mask(d, f->name, one, W, H);
+        json_t *o = json_object();
+        json_object_set_new(o, "light", json_integer(l));
+        json_object_set_new(o, "state", json_string(jm_light_state_names[f->registered ? L->state[l][i] : JM_LIGHT_OUT]));
+        if (on) {
+            double ev[5] = {e.cx, e.cy, e.a, e.b, e.theta};
+            json_object_set_new(o, "ellipse", jm_json_darray(ev, 5));
+        }
+        json_array_append_new(pl, o);
+    }
+    if (!r) r = write_mask(j->masks, f->name, uni, W, H);
+    json_object_set_new(fr, "lights", pl);
+    j->pf[i] = fr;
+    free(uni);
+    free(one);
+    free(fl);
+    return r;
 }
 
 int jm_stage_predict(jm_ctx *ctx)
@@ -41,66 +102,10 @@ int jm_stage_predict(jm_ctx *ctx)
         rc = jm_mkdir_p(d);
     }
     if (rc) goto out;
-    const int W = s.width, H = s.height, soft = !strcmp(ctx->cfg.predict.masks, "soft");
     json_t **pf = calloc(s.n ? s.n : 1, sizeof *pf);
-    int *rcs = calloc(s.n ? s.n : 1, sizeof *rcs);
-    char (*msgs)[512] = calloc(s.n ? s.n : 1, sizeof *msgs);
-    if (!pf || !rcs || !msgs) { free(pf); free(rcs); free(msgs); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
-    jm_progress pr;
-    jm_progress_begin(&pr, "predict", (long)s.n);
-    if (ctx->cfg.run.threads > 0) omp_set_num_threads(ctx->cfg.run.threads);
-#pragma omp parallel for schedule(dynamic, 1)
-    for (long i = 0; i < (long)s.n; i++) {
-        const jm_frame *f = &s.frames[i];
-        unsigned char *uni = calloc((size_t)W * H, 1), *one = malloc((size_t)W * H);
-        float *fl = soft ? malloc((size_t)W * H * sizeof *fl) : NULL;
-        json_t *fr = json_object(), *pl = json_array();
-        json_object_set_new(fr, "name", json_string(f->name));
-        int r = uni && one && (fl || !soft) ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
-        for (int l = 0; l < L.n && !r; l++) {
-            memset(one, 0, (size_t)W * H);
-            jm_ellipse e;
-            int on = f->registered && L.state[l][i] == JM_LIGHT_ON && jm_predict_conic(f->Pm, L.Q + 16 * l, &e, NULL);
-            if (on && soft) {
-                memset(fl, 0, (size_t)W * H * sizeof *fl);
-                jm_predict_soft(&s.cam, &e, ctx->cfg.predict.soft_falloff, fl, W, H);
-                for (size_t p = 0; p < (size_t)W * H; p++) one[p] = (unsigned char)lrintf(255.0f * fl[p]);
-            } else if (on) {
-                jm_predict_raster(&s.cam, &e, one, W, H, 255);
-            }
-            if (on) {
-                if (ctx->cfg.predict.dilate_px > 0) {
-                    jm_image im = {W, H, 1, (size_t)W, one};
-                    r = jm_cv_dilate(&im, ctx->cfg.predict.dilate_px);
-                }
-                for (size_t p = 0; p < (size_t)W * H; p++) uni[p] = one[p] > uni[p] ? one[p] : uni[p];
-            }
-            char d[4200];
-            snprintf(d, sizeof d, "%s/light_%d", masks, l);
-            if (!r) r = write_mask(d, f->name, one, W, H);
-            json_t *o = json_object();
-            json_object_set_new(o, "light", json_integer(l));
-            json_object_set_new(o, "state", json_string(jm_light_state_names[f->registered ? L.state[l][i] : JM_LIGHT_OUT]));
-            if (on) {
-                double ev[5] = {e.cx, e.cy, e.a, e.b, e.theta};
-                json_object_set_new(o, "ellipse", jm_json_darray(ev, 5));
-            }
-            json_array_append_new(pl, o);
-        }
-        if (!r) r = write_mask(masks, f->name, uni, W, H);
-        json_object_set_new(fr, "lights", pl);
-        pf[i] = fr;
-        if (r) snprintf(msgs[i], sizeof msgs[i], "%s", jm_last_error());
-        rcs[i] = r;
-        free(uni);
-        free(one);
-        free(fl);
-#pragma omp critical
-        jm_progress_step(&pr);
-    }
-    jm_progress_end(&pr);
-    for (size_t i = 0; i < s.n && !rc; i++)
-        if (rcs[i]) rc = jm_fail(rcs[i], "frame %zu: %s", i + 1, msgs[i]);
+    if (!pf) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    predict_job job = {ctx, &s, &L, masks, pf};
+    rc = jm_parallel_frames("predict", s.n, ctx->cfg.run.threads, predict_one, &job);
     json_t *root = json_object(), *frames = json_array();
     for (size_t i = 0; i < s.n; i++)
         if (pf[i]) json_array_append_new(frames, pf[i]);
@@ -110,8 +115,6 @@ int jm_stage_predict(jm_ctx *ctx)
     if (!rc) rc = jm_json_save(root, path);
     json_decref(root);
     free(pf);
-    free(rcs);
-    free(msgs);
     if (!rc && L.n == 0) jm_warn("predict: no light reconstructed; every mask is empty");
 out:
     jm_lights_free(&L);
