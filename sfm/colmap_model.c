@@ -107,7 +107,14 @@ typedef struct {
     char *buf, *p;
     long line;
     const char *path;
+    char msg[512];
 } text_in;
+
+static int is_skip(const char *s)
+{
+    while (*s == ' ' || *s == '\t') s++;
+    return *s == '#' || *s == '\0';
+}
 
 /* Next line (NUL-terminated in place), or NULL at the end. */
 static char *next_line(text_in *t)
@@ -126,10 +133,13 @@ static char *next_line(text_in *t)
     return s;
 }
 
-static int is_skip(const char *s)
+/* Next line that is neither blank nor a comment, or NULL at the end. */
+static char *next_record(text_in *t)
 {
-    while (*s == ' ' || *s == '\t') s++;
-    return *s == '#' || *s == '\0';
+    char *s;
+    while ((s = next_line(t)) && is_skip(s)) {
+    }
+    return s;
 }
 
 static int open_text(text_in *t, const char *path)
@@ -141,7 +151,7 @@ static int open_text(text_in *t, const char *path)
     return rc;
 }
 
-#define TFAIL(t, ...) (jm_fail(JM_ERR_INPUT, "%s:%ld: %s", (t)->path, (t)->line, (snprintf(msg, sizeof msg, __VA_ARGS__), msg)))
+#define TFAIL(t, ...) (jm_fail(JM_ERR_INPUT, "%s:%ld: %s", (t)->path, (t)->line, (snprintf((t)->msg, sizeof (t)->msg, __VA_ARGS__), (t)->msg)))
 
 static int grow(void **v, size_t *cap, size_t n, size_t elem)
 {
@@ -158,13 +168,10 @@ static int grow(void **v, size_t *cap, size_t n, size_t elem)
 static int read_cameras_txt(const char *path, jm_colmap_model *m)
 {
     text_in t;
-    char msg[512];
     int rc = open_text(&t, path);
     if (rc) return rc;
     size_t cap = 0;
-    char *s;
-    while ((s = next_line(&t))) {
-        if (is_skip(s)) continue;
+    for (char *s; (s = next_record(&t));) {
         if (grow((void **)&m->cameras, &cap, m->ncameras, sizeof(jm_camera))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); break; }
         jm_camera *c = &m->cameras[m->ncameras];
         char model[64];
@@ -196,13 +203,10 @@ static int read_cameras_txt(const char *path, jm_colmap_model *m)
 static int read_images_txt(const char *path, jm_colmap_model *m)
 {
     text_in t;
-    char msg[512];
     int rc = open_text(&t, path);
     if (rc) return rc;
     size_t cap = 0;
-    char *s;
-    while ((s = next_line(&t))) {
-        if (is_skip(s)) continue;
+    for (char *s; (s = next_record(&t));) {
         if (grow((void **)&m->images, &cap, m->nimages, sizeof(jm_colmap_image))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); break; }
         jm_colmap_image *im = &m->images[m->nimages];
         char name[4096];
@@ -252,13 +256,10 @@ static int read_images_txt(const char *path, jm_colmap_model *m)
 static int read_points_txt(const char *path, jm_colmap_model *m)
 {
     text_in t;
-    char msg[512];
     int rc = open_text(&t, path);
     if (rc) return rc;
     size_t cap = 0;
-    char *s;
-    while ((s = next_line(&t))) {
-        if (is_skip(s)) continue;
+    for (char *s; (s = next_record(&t));) {
         if (grow((void **)&m->points, &cap, m->npoints, sizeof(jm_colmap_point))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); break; }
         jm_colmap_point *p = &m->points[m->npoints];
         unsigned r, g, b;
