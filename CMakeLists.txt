@@ -71,7 +71,7 @@ target_link_libraries(jm_specular PUBLIC jm_sfm jm_io_cv Ceres::ceres)
 # pipeline: configuration, stage runner, workspaces, stages, report, eval.
 add_library(jm_pipeline STATIC
   pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c pipeline/parallel.c
-  pipeline/stages.c pipeline/frames.c pipeline/stage_sfm.c pipeline/stage_detect.c pipeline/scene.c
+  pipeline/stages.c pipeline/frames.c pipeline/frames_select.c pipeline/stage_sfm.c pipeline/stage_detect.c pipeline/scene.c
   pipeline/stage_tracks.c pipeline/stage_quadrics.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/clean.c
   pipeline/eval.c pipeline/eval_masks.c pipeline/export_dense.c)
 target_link_libraries(jm_pipeline PUBLIC jm_specular PkgConfig::INIH PkgConfig::XXHASH OpenMP::OpenMP_C)
@@ -119,6 +119,7 @@ function(jm_test name lib)
 endfunction()
 add_test(NAME layers COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_layers.sh)
 jm_test(test_fs jm_io)
+jm_test(test_modules jm_pipeline)
 jm_test(test_config jm_pipeline)
 jm_test(test_runner jm_pipeline)
 jm_test(test_cli jm_pipeline)

@@ -1,0 +1,304 @@
+/* Unit tests of modules that had none: core/numeric, io/json, sfm/align, specular/predict,
+ * pipeline/frames (selection), pipeline/workspace (frame ranges), pipeline/lightsfile,
+ * pipeline/planefile, pipeline/parallel. OpenCV-free (runs under valgrind). */
+#include "testutil.h"
+
+#include "core/numeric.h"
+#include "core/status.h"
+#include "io/fs.h"
+#include "io/json.h"
+#include "pipeline/frames.h"
+#include "pipeline/lightsfile.h"
+#include "pipeline/parallel.h"
+#include "pipeline/planefile.h"
+#include "pipeline/workspace.h"
+#include "sfm/align.h"
+#include "specular/predict.h"
+#include "specular/quadric.h"
+
+static char tmp[256];
+
+static void test_numeric(void **s)
+{
+    (void)s;
+    double odd[5] = {5, 1, 4, 2, 3}, even[4] = {4, 1, 3, 2};
+    assert_near(jm_median(odd, 5), 3, 0);
+    assert_near(jm_median(even, 4), 2.5, 0); /* the mean of the middle two */
+    assert_near(jm_median(odd, 0), 0, 0);
+    double A[9] = {2, 1, 0, 0, 1, 3, 1, 0, 1}, Ai[9], I[9];
+    assert_int_equal(jm_mat3_inverse(A, Ai), JM_OK);
+    jm_mat3_mul(A, Ai, I);
+    for (int i = 0; i < 9; i++) assert_near(I[i], i % 4 == 0 ? 1 : 0, 1e-15);
+    double S[9] = {1, 2, 3, 2, 4, 6, 0, 1, 1}; /* rows 1 and 2 dependent */
+    assert_int_equal(jm_mat3_inverse(S, Ai), JM_ERR_GEOMETRY);
+    double T[9];
+    jm_mat3_transpose(A, T);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) assert_near(T[3 * i + j], A[3 * j + i], 0);
+    double x[3] = {1, 0, 0}, y[3] = {0, 1, 0}, z[3];
+    jm_vec3_cross(x, y, z);
+    assert_near(z[2], 1, 0);
+    assert_near(jm_vec3_dot(x, z), 0, 0);
+}
+
+static void test_json(void **s)
+{
+    (void)s;
+    char p[512];
+    snprintf(p, sizeof p, "%s/a.json", tmp);
+    double v[3] = {0.1, -2.5e-300, 1e300};
+    json_t *o = json_object(), *inner = json_array();
+    json_object_set_new(o, "z", jm_json_darray(v, 3));
+    json_array_append_new(inner, json_pack("{s:f}", "e", 0.25));
+    json_object_set_new(o, "a", inner);
+    assert_int_equal(jm_json_save(o, p), 0);
+    json_decref(o);
+    /* keys sorted, every double back bit for bit */
+    char *text;
+    assert_int_equal(jm_read_file(p, &text, NULL), 0);
+    assert_true(strstr(text, "\"a\"") < strstr(text, "\"z\""));
+    free(text);
+    json_t *j;
+    assert_int_equal(jm_json_load(p, &j), 0);
+    double w[3];
+    assert_int_equal(jm_json_get_darray(json_object_get(j, "z"), w, 3), 0);
+    for (int i = 0; i < 3; i++) assert_true(w[i] == v[i]);
+    assert_int_equal(jm_json_get_darray(json_object_get(j, "z"), w, 2), -1); /* exactly n */
+    assert_near(jm_json_num(j, "a.0.e"), 0.25, 0);
+    assert_true(isnan(jm_json_num(j, "a.1.e")));
+    assert_true(isnan(jm_json_num(j, "missing")));
+    json_decref(j);
+    jm_test_write(p, "{\n  \"a\": [1,\n  ]\n}\n");
+    assert_int_equal(jm_json_load(p, &j), JM_ERR_INPUT);
+    char want[700];
+    snprintf(want, sizeof want, "%s:3:", p);
+    assert_non_null(strstr(jm_last_error(), want));
+    snprintf(p, sizeof p, "%s/none.json", tmp);
+    assert_int_equal(jm_json_load(p, &j), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: cannot read: no such file", p);
+    assert_string_equal(jm_last_error(), want);
+}
+
+static void test_align(void **s)
+{
+    (void)s;
+    /* b = 2.5 R a + t exactly, R a rotation of 30 degrees about (1, 1, 1)/sqrt(3) */
+    double w[3] = {0.5235987755982988 / sqrt(3), 0.5235987755982988 / sqrt(3), 0.5235987755982988 / sqrt(3)}, R[9], t[3] = {1, -2, 0.5};
+    jm_rodrigues(w, R);
+    double a[18] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 1, 2, 3, -1, 0.5, 2}, b[18];
+    for (int i = 0; i < 6; i++) jm_similarity_apply(2.5, R, t, a + 3 * i, b + 3 * i);
+    double sc, Rr[9], tr[3];
+    assert_int_equal(jm_similarity_align(a, b, 6, &sc, Rr, tr), 0);
+    assert_near(sc, 2.5, 1e-12);
+    for (int i = 0; i < 9; i++) assert_near(Rr[i], R[i], 1e-12);
+    for (int i = 0; i < 3; i++) assert_near(tr[i], t[i], 1e-12);
+    /* a mirror image is not a rotation: the result is still a proper rotation (det +1) */
+    double m[18];
+    for (int i = 0; i < 18; i++) m[i] = i % 3 == 0 ? -b[i] : b[i];
+    assert_int_equal(jm_similarity_align(a, m, 6, &sc, Rr, tr), 0);
+    double det = Rr[0] * (Rr[4] * Rr[8] - Rr[5] * Rr[7]) - Rr[1] * (Rr[3] * Rr[8] - Rr[5] * Rr[6]) + Rr[2] * (Rr[3] * Rr[7] - Rr[4] * Rr[6]);
+    assert_near(det, 1, 1e-12);
+}
+
+/* A sphere of radius 0.1 at (0, 0, 1) seen by a camera at the origin looking down +z: its
+ * outline is the circle of radius f r / sqrt(d^2 - r^2) about the principal point. */
+static void test_predict(void **s)
+{
+    (void)s;
+    const double f = 500, r = 0.1, d = 1;
+    double P[12] = {f, 0, 320, 0, 0, f, 240, 0, 0, 0, 1, 0}, Q[16];
+    jm_ellipsoid e = {{0, 0, d}, {r, r, r}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    jm_ellipsoid_to_dual(&e, Q);
+    jm_ellipse el;
+    double C[9];
+    assert_int_equal(jm_predict_conic(P, Q, &el, C), 1);
+    double rad = f * r / sqrt(d * d - r * r);
+    assert_near(el.cx, 320, 1e-9);
+    assert_near(el.cy, 240, 1e-9);
+    assert_near(el.a, rad, 1e-9);
+    assert_near(el.b, rad, 1e-9);
+    /* raster: exactly the pixel centres inside the circle */
+    unsigned char *mask = calloc(640 * 480, 1);
+    size_t n = jm_predict_raster(NULL, &el, mask, 640, 480, 255), count = 0, wrong = 0;
+    for (int y = 0; y < 480; y++)
+        for (int x = 0; x < 640; x++) {
+            double dx = x + 0.5 - 320, dy = y + 0.5 - 240;
+            int in = dx * dx + dy * dy < rad * rad;
+            count += in;
+            wrong += in != (mask[y * 640 + x] == 255);
+        }
+    assert_int_equal(n, count);
+    assert_int_equal(wrong, 0);
+    free(mask);
+    assert_true(jm_predict_in_view(&el, 640, 480));
+    jm_ellipse far = el;
+    far.cx = -1000;
+    assert_false(jm_predict_in_view(&far, 640, 480));
+    /* behind the camera: no prediction */
+    jm_ellipsoid b = {{0, 0, -d}, {r, r, r}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    jm_ellipsoid_to_dual(&b, Q);
+    assert_int_equal(jm_predict_conic(P, Q, &el, C), 0);
+}
+
+static void test_frames_select(void **s)
+{
+    (void)s;
+    enum { N = 12, TW = 4, TH = 4 };
+    double sharp[N];
+    unsigned char thumbs[N * TW * TH];
+    for (int i = 0; i < N; i++) {
+        sharp[i] = 100 + i % 3; /* the last of each window of 3 is the sharpest */
+        memset(thumbs + i * TW * TH, 20 * i, TW * TH);
+    }
+    sharp[8] = 5;                                /* frame 9 is blurred, and so is its window's best */
+    sharp[6] = sharp[7] = 4;
+    memset(thumbs + 11 * TW * TH, 20 * 5, TW * TH); /* frame 12 repeats frame 6's picture */
+    jm_frames_opts o = {3, 0, 2, 0.5, 1.0};
+    unsigned char keep[N];
+    size_t k = jm_frames_select(N, sharp, thumbs, TW, TH, &o, keep);
+    unsigned char want[N] = {0, 0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0};
+    /* windows [0-2] [3-5] [6-8] [9-11] pick 2, 5, 8 (blurred: dropped), 11 (a duplicate of 5: dropped) */
+    for (int i = 0; i < N; i++) assert_int_equal(keep[i], want[i]);
+    assert_int_equal(k, 2);
+    /* target_count instead of a stride, no blur test, no duplicate test */
+    jm_frames_opts all = {0, 12, 0, 0.5, 0};
+    assert_int_equal(jm_frames_select(N, sharp, thumbs, TW, TH, &all, keep), 12);
+}
+
+static void test_frame_ranges(void **s)
+{
+    (void)s;
+    unsigned char a[10];
+    assert_int_equal(jm_parse_frame_ranges("1-3,7,9-20", 10, a), 0);
+    unsigned char want[10] = {1, 1, 1, 0, 0, 0, 1, 0, 1, 1};
+    assert_memory_equal(a, want, 10);
+    assert_int_equal(jm_parse_frame_ranges("all", 10, a), 0);
+    for (int i = 0; i < 10; i++) assert_int_equal(a[i], 1);
+    assert_int_equal(jm_parse_frame_ranges("0-3", 10, a), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "quadrics.fit_frames = '0-3': expected ranges like 1-21,25");
+    assert_int_equal(jm_parse_frame_ranges("5-2", 10, a), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "quadrics.fit_frames = '5-2': bad range");
+}
+
+static void test_lights_file(void **s)
+{
+    (void)s;
+    char p[512];
+    snprintf(p, sizeof p, "%s/lights.json", tmp);
+    jm_lights L, R;
+    assert_int_equal(jm_lights_alloc(&L, 2, 3), 0);
+    for (int l = 0; l < 2; l++) {
+        jm_ellipsoid e = {{0.1 * l, 0.2, 1.5}, {0.05, 0.04, 0.03}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+        jm_ellipsoid_to_dual(&e, L.Q + 16 * l);
+        memcpy(L.Q_linear + 16 * l, L.Q + 16 * l, 16 * sizeof(double));
+        L.Q_linear[16 * l] += 1e-3;
+        L.state[l][0] = JM_LIGHT_ON, L.state[l][1] = JM_LIGHT_OFF, L.state[l][2] = JM_LIGHT_OUT;
+        L.fit_iou[l][0] = 0.875;
+        L.rms_linear[l] = 1.5, L.rms_refined[l] = 0.75;
+        snprintf(L.refinement[l], sizeof L.refinement[l], "converged in %d", l + 3);
+    }
+    char *names[3] = {"a.png", "b.png", "c.png"};
+    double n[3] = {0, 0, 1};
+    assert_int_equal(jm_lights_save(p, &L, names, n, -0.5), 0);
+    assert_int_equal(jm_lights_load(p, 3, &R), 0);
+    assert_int_equal(R.n, 2);
+    for (int l = 0; l < 2; l++) {
+        assert_memory_equal(R.Q + 16 * l, L.Q + 16 * l, 16 * sizeof(double));
+        assert_memory_equal(R.Q_linear + 16 * l, L.Q_linear + 16 * l, 16 * sizeof(double));
+        assert_memory_equal(R.state[l], L.state[l], 3);
+        assert_near(R.fit_iou[l][0], 0.875, 0);
+        assert_true(isnan(R.fit_iou[l][1]) && isnan(R.fit_iou[l][2]));
+        assert_near(R.rms_refined[l], 0.75, 0);
+        assert_string_equal(R.refinement[l], L.refinement[l]);
+    }
+    jm_lights_free(&R);
+    /* the frame count is checked; 0 accepts any */
+    char want[700];
+    assert_int_equal(jm_lights_load(p, 4, &R), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: 3 frames, the workspace has 4", p);
+    assert_string_equal(jm_last_error(), want);
+    assert_int_equal(jm_lights_load(p, 0, &R), 0);
+    assert_int_equal(R.nframes, 3);
+    jm_lights_free(&R);
+    /* more than JM_MAX_LIGHTS lights is an error, not a silent cut */
+    json_t *j;
+    assert_int_equal(jm_json_load(p, &j), 0);
+    json_t *ls = json_object_get(j, "lights");
+    while (json_array_size(ls) <= JM_MAX_LIGHTS) json_array_append(ls, json_array_get(ls, 0));
+    assert_int_equal(jm_json_save(j, p), 0);
+    json_decref(j);
+    assert_int_equal(jm_lights_load(p, 3, &R), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: %d lights, more than %d", p, JM_MAX_LIGHTS + 1, JM_MAX_LIGHTS);
+    assert_string_equal(jm_last_error(), want);
+    jm_lights_free(&L);
+}
+
+static void test_plane_file(void **s)
+{
+    (void)s;
+    char p[512];
+    snprintf(p, sizeof p, "%s/plane.json", tmp);
+    jm_plane pl = {{0, 0.6, 0.8}, -1.25, {0.1, 0.2, 0.3}, {1, 0, 0}, {0, 0.8, -0.6}, 1234, 0.003, 0.01};
+    jm_colmap_model m;
+    memset(&m, 0, sizeof m);
+    assert_int_equal(jm_plane_file_save(p, &pl, 2000, 1.5, &m), 0);
+    jm_plane r;
+    assert_int_equal(jm_plane_file_load(p, &r), 0);
+    assert_memory_equal(r.n, pl.n, sizeof pl.n);
+    assert_true(r.d == pl.d && r.inliers == pl.inliers && r.rms == pl.rms && r.threshold == pl.threshold);
+    assert_memory_equal(r.origin, pl.origin, sizeof pl.origin);
+    assert_memory_equal(r.u, pl.u, sizeof pl.u);
+    assert_memory_equal(r.v, pl.v, sizeof pl.v);
+    jm_test_write(p, "{\"normal\": [0, 0, 1], \"d\": 0}");
+    assert_int_equal(jm_plane_file_load(p, &r), JM_ERR_INPUT);
+    char want[700];
+    snprintf(want, sizeof want, "%s: missing or bad normal/d/origin/axis", p);
+    assert_string_equal(jm_last_error(), want);
+}
+
+static int square_or_fail(void *user, size_t i)
+{
+    int *v = user;
+    if (i == 7 || i == 3) return jm_fail(JM_ERR_INPUT, "item %zu is bad", i);
+    v[i] = (int)(i * i);
+    return JM_OK;
+}
+
+static void test_parallel(void **s)
+{
+    (void)s;
+    int v[20] = {0};
+    assert_int_equal(jm_parallel_frames("test", 20, 2, square_or_fail, v), JM_ERR_INPUT);
+    assert_string_equal(jm_last_error(), "frame 4: item 3 is bad"); /* the first failure in frame order */
+    for (int i = 0; i < 20; i++) assert_int_equal(v[i], i == 7 || i == 3 ? 0 : i * i); /* every frame ran */
+}
+
+static int setup(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(tmp, sizeof tmp);
+    return 0;
+}
+
+static int teardown(void **s)
+{
+    (void)s;
+    jm_remove_tree(tmp);
+    return 0;
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_numeric),
+        cmocka_unit_test_setup_teardown(test_json, setup, teardown),
+        cmocka_unit_test(test_align),
+        cmocka_unit_test(test_predict),
+        cmocka_unit_test(test_frames_select),
+        cmocka_unit_test(test_frame_ranges),
+        cmocka_unit_test_setup_teardown(test_lights_file, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_plane_file, setup, teardown),
+        cmocka_unit_test(test_parallel),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
