@@ -30,7 +30,7 @@ demo: build
 	@bash scripts/demo.sh $(BUILD)
 
 # OpenCV-free tests (OpenCV-linked binaries cannot load under valgrind here: use ASAN=1 for those)
-MEMCHECK_TESTS = test_fs test_modules test_config test_runner test_conic test_quadric test_camera test_plane \
+MEMCHECK_TESTS = test_fs test_modules test_colmap_run test_config test_runner test_conic test_quadric test_camera test_plane \
                  test_colmap_model test_tracks test_refine test_exr
 valgrind: build
 	@cd $(BUILD) && for t in $(MEMCHECK_TESTS); do \
