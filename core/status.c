@@ -23,6 +23,11 @@ const char *jm_last_error(void) { return jm_errbuf; }
 
 void jm_clear_error(void) { jm_errbuf[0] = '\0'; }
 
+int jm_nomem(const char *where)
+{
+    return where ? jm_fail(JM_ERR_NOMEM, "%s: out of memory", where) : jm_fail(JM_ERR_NOMEM, "out of memory");
+}
+
 int jm_exit_code(int status)
 {
     switch (status) {

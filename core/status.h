@@ -19,6 +19,10 @@ typedef enum {
  * `return jm_fail(JM_ERR_INPUT, "%s: frame %d: ...", path, i);`. */
 int jm_fail(int status, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/* JM_ERR_NOMEM with the one spelling of its message: "<where>: out of memory", or "out of memory"
+ * when where is NULL. */
+int jm_nomem(const char *where);
+
 /* The last message set on this thread (never NULL; empty when none). Owned by the library. */
 const char *jm_last_error(void);
 

@@ -25,7 +25,7 @@ extern "C" {
     } catch (const cv::Exception &e) {                                                \
         return jm_fail(JM_ERR_INPUT, "%s: OpenCV: %s", what, e.err.c_str());          \
     } catch (const std::bad_alloc &) {                                                \
-        return jm_fail(JM_ERR_NOMEM, "%s: out of memory", what);                      \
+        return jm_nomem(what);                      \
     } catch (...) {                                                                   \
         return jm_fail(JM_ERR_INTERNAL, "%s: unexpected C++ exception", what);        \
     }
@@ -245,7 +245,7 @@ int jm_cv_components(const jm_image *mask, int **labels, int *count)
 {
     *labels = nullptr;
     int *out = (int *)malloc((size_t)mask->width * mask->height * sizeof(int));
-    if (!out) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!out) return jm_nomem(NULL);
     GUARD("components", {
         cv::Mat lab(mask->height, mask->width, CV_32S, out); /* OpenCV writes straight into our buffer */
         /* plain labelling: WithStats is 8x slower here */
@@ -284,7 +284,7 @@ int jm_cv_outer_contour(const int *labels, int width, int height, int label, int
             c = hc;
         }
         double *out = (double *)malloc(2 * c.size() * sizeof(double));
-        if (!out) return jm_fail(JM_ERR_NOMEM, "out of memory");
+        if (!out) return jm_nomem(NULL);
         for (size_t i = 0; i < c.size(); i++) {
             out[2 * i] = c[i].x - 1 + x0 + 0.5;
             out[2 * i + 1] = c[i].y - 1 + y0 + 0.5;

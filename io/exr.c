@@ -157,7 +157,7 @@ int jm_exr_read(const char *path, int max_dim, jm_exr_image *img)
         snprintf(img->names[c], sizeof img->names[c], "%s", chl->entries[c].name.str);
         img->data[c] = malloc(sizeof(float) * (size_t)W * (size_t)H);
         img->nchannels = c + 1;
-        if (!img->data[c]) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); goto done; }
+        if (!img->data[c]) { rc = jm_nomem(path); goto done; }
     }
     int32_t spc;
     CHECK(exr_get_scanlines_per_chunk(ctx, 0, &spc), "chunk size");

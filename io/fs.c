@@ -86,7 +86,7 @@ int jm_read_file(const char *path, char **data, size_t *len)
     }
     int bad = ferror(f);
     fclose(f);
-    if (!buf) return jm_fail(JM_ERR_NOMEM, "%s: out of memory", path);
+    if (!buf) return jm_nomem(path);
     if (bad) {
         free(buf);
         return jm_fail(JM_ERR_INPUT, "%s: read error", path);

@@ -51,7 +51,7 @@ int jm_png_write(FILE *f, const char *path, const jm_image *img, int level)
     png_infop info = png ? png_create_info_struct(png) : NULL;
     if (!info) {
         png_destroy_write_struct(&png, NULL);
-        return jm_fail(JM_ERR_NOMEM, "%s: out of memory for the PNG encoder", path);
+        return jm_nomem(path);
     }
     if (setjmp(png_jmpbuf(png))) {
         png_destroy_write_struct(&png, &info);

@@ -112,7 +112,7 @@ static int clean_frame(cache_t *c, long i, long *filled, long *inpainted)
     memcpy(out.data, me->img.data, (size_t)W * H * 3);
     /* mask of this frame, copied: the cache may evict it while we load the candidates */
     unsigned char *mask = malloc((size_t)W * H);
-    if (!mask) { jm_image_free(&out), jm_image_free(&hole); return jm_fail(JM_ERR_NOMEM, "out of memory"); }
+    if (!mask) { jm_image_free(&out), jm_image_free(&hole); return jm_nomem(NULL); }
     memcpy(mask, me->mask.data, (size_t)W * H);
     long nm = 0;
     for (size_t q = 0; q < (size_t)W * H; q++) nm += mask[q] != 0;
@@ -204,7 +204,7 @@ int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s)
      * a frame's output depends on the inputs only, so the thread count changes nothing */
     const int nth = omp_get_max_threads();
     cache_t *caches = calloc((size_t)nth, sizeof *caches);
-    if (!caches) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!caches) return jm_nomem(NULL);
     long filled = 0, inpainted = 0, bad = -1;
     char err[1024] = "";
     jm_progress pr;

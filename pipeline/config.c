@@ -308,7 +308,7 @@ int jm_config_write(const jm_config *c, const char *path)
     static const char head[] = "; effective jolimas configuration of this workspace (written by jolimas run)\n";
     size_t cap = 65536;
     char *buf = malloc(cap);
-    if (!buf) return jm_fail(JM_ERR_NOMEM, "%s: out of memory", path);
+    if (!buf) return jm_nomem(path);
     memcpy(buf, head, sizeof head - 1);
     int n = jm_config_format(c, NULL, buf + sizeof head - 1, cap - sizeof head);
     int rc = n < 0 ? jm_fail(JM_ERR_INTERNAL, "%s: configuration too large", path)

@@ -87,7 +87,7 @@ static int eval_open(eval_t *e, const char *ws, const char *gt)
     e->W = e->s.width, e->H = e->s.height, e->N = (size_t)e->W * e->H, e->n = e->s.n;
     e->gi = malloc((e->n ? e->n : 1) * sizeof *e->gi);
     e->B = malloc(3 * (e->n ? e->n : 1) * sizeof(double));
-    if (!e->gi || !e->B) return jm_fail(JM_ERR_NOMEM, "eval: out of memory");
+    if (!e->gi || !e->B) return jm_nomem("eval");
     jm_ws_path(p, sizeof p, ws, "frames.json");
     if ((rc = jm_json_load(p, &e->wf))) return rc;
     jm_ws_path(p, sizeof p, ws, "lights.json");
@@ -101,7 +101,7 @@ static int eval_poses(eval_t *e)
     size_t n = e->n, nmatched = 0, m = 0;
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     double *A = malloc(3 * (n ? n : 1) * sizeof(double)), *ce = malloc(2 * (n ? n : 1) * sizeof(double)), *re = ce ? ce + n : NULL;
-    int rc = A && ce ? JM_OK : jm_fail(JM_ERR_NOMEM, "eval: out of memory");
+    int rc = A && ce ? JM_OK : jm_nomem("eval");
     for (size_t i = 0; i < n && !rc; i++) {
         e->gi[i] = gt_frame(e->gframes, json_array_get(json_object_get(e->wf, "frames"), i), e->s.frames[i].name);
         if (e->gi[i] < 0) continue;
@@ -211,7 +211,7 @@ static int acc_init(const eval_t *e, eval_acc *a)
 {
     memset(a, 0, sizeof *a);
     a->uni = malloc(e->N), a->base_mask = malloc(e->N);
-    int rc = a->uni && a->base_mask ? JM_OK : jm_fail(JM_ERR_NOMEM, "eval: out of memory");
+    int rc = a->uni && a->base_mask ? JM_OK : jm_nomem("eval");
     if (!rc && !(rc = jm_mstats_init(&a->det, e->n)) && !(rc = jm_mstats_init(&a->pu, e->n))) rc = jm_mstats_init(&a->base, e->n);
     for (int l = 0; l < e->ngl && !rc; l++)
         if (!(rc = jm_mstats_init(&a->light[l][0], e->n))) rc = jm_mstats_init(&a->light[l][1], e->n);
@@ -314,7 +314,7 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
     eval_t e;
     eval_acc a;
     int rc = eval_open(&e, ws, gt);
-    if (!rc && !(e.r = json_object())) rc = jm_fail(JM_ERR_NOMEM, "eval: out of memory");
+    if (!rc && !(e.r = json_object())) rc = jm_nomem("eval");
     if (!rc) rc = eval_poses(&e);
     if (!rc) eval_plane(&e);
     if (!rc) rc = eval_match_lights(&e);

@@ -20,7 +20,7 @@ int jm_mstats_init(jm_mstats *m, size_t n)
 {
     memset(m, 0, sizeof *m);
     m->iou = malloc(4 * (n ? n : 1) * sizeof(double));
-    if (!m->iou) return jm_fail(JM_ERR_NOMEM, "eval: out of memory");
+    if (!m->iou) return jm_nomem("eval");
     m->prec = m->iou + n, m->rec = m->prec + n, m->cov = m->rec + n;
     return JM_OK;
 }
@@ -72,7 +72,7 @@ int jm_mstats_add_blobs(jm_mstats *m, const jm_image *pred, unsigned char *const
     int *lab, nlab, rc = jm_cv_components(pred, &lab, &nlab);
     if (rc) return rc;
     unsigned char *hits = calloc((size_t)nlab + 1, 1);
-    if (!hits) { free(lab); return jm_fail(JM_ERR_NOMEM, "eval: out of memory"); }
+    if (!hits) { free(lab); return jm_nomem("eval"); }
     for (size_t q = 0; q < N; q++)
         if (lab[q] && uni[q]) hits[lab[q]] = 1;
     int outside = 0;
@@ -100,7 +100,7 @@ int jm_baseline_mask(const unsigned char *bgr, int width, int height, size_t str
     if (!rc) rc = jm_cv_components(&m, &lab, &n);
     if (rc) return rc;
     long *area = calloc((size_t)n + 1, sizeof *area);
-    if (!area) { free(lab); return jm_fail(JM_ERR_NOMEM, "eval: out of memory"); }
+    if (!area) { free(lab); return jm_nomem("eval"); }
     size_t N = (size_t)width * height;
     for (size_t q = 0; q < N; q++) area[lab[q]]++;
     for (size_t q = 0; q < N; q++) mask[q] = lab[q] && area[lab[q]] >= min_area ? 255 : 0;
@@ -113,7 +113,7 @@ int jm_baseline_mask(const unsigned char *bgr, int width, int height, size_t str
 unsigned char *jm_eval_load_mask(const char *path, int W, int H, int required, int *rc)
 {
     unsigned char *m = calloc((size_t)W * H, 1);
-    if (!m) { *rc = jm_fail(JM_ERR_NOMEM, "eval: out of memory"); return NULL; }
+    if (!m) { *rc = jm_nomem("eval"); return NULL; }
     if (!jm_is_file(path)) {
         if (required) { free(m); m = NULL, *rc = jm_fail(JM_ERR_INPUT, "%s: missing", path); }
         return m;

@@ -118,7 +118,7 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
             unsigned char *nt = realloc(thumbs, cap * TW * TH);
             if (ns) sharp = ns;
             if (nt) thumbs = nt;
-            if (!ns || !nt) { jm_image_free(&f); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); break; }
+            if (!ns || !nt) { jm_image_free(&f); rc = jm_nomem(NULL); break; }
         }
         jm_cv_sharpness(&f, &sharp[n]);
         thumbnail(&f, thumbs + n * TW * TH);
@@ -130,7 +130,7 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
     jm_video_close(v);
     if (!rc && n < 3) rc = jm_fail(JM_ERR_INPUT, "%s: the video has %zu decodable frames, jolimas needs at least 3", ctx->input, n);
     unsigned char *keep = rc ? NULL : malloc(n);
-    if (!rc && !keep) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!rc && !keep) rc = jm_nomem(NULL);
     size_t kept = 0;
     if (!rc) {
         jm_frames_opts o = {ctx->cfg.frames.stride, ctx->cfg.frames.target_count, ctx->cfg.frames.sharpness_window,

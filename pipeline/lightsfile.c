@@ -49,7 +49,7 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     }
     if (bad) {
         jm_lights_free(L);
-        return jm_fail(JM_ERR_NOMEM, "out of memory");
+        return jm_nomem(NULL);
     }
     return JM_OK;
 }

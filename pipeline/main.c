@@ -85,14 +85,14 @@ static int input_key(const jm_ctx *ctx, char **out)
 {
     size_t cap = 4096, len = 0;
     char *k = malloc(cap);
-    if (!k) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!k) return jm_nomem(NULL);
     k[0] = '\0';
 #define ADD(...)                                                               \
     do {                                                                       \
         int w_ = snprintf(k + len, cap - len, __VA_ARGS__);                    \
         while (w_ >= 0 && (size_t)w_ >= cap - len) {                           \
             char *nk_ = realloc(k, cap *= 2);                                  \
-            if (!nk_) { free(k); return jm_fail(JM_ERR_NOMEM, "out of memory"); } \
+            if (!nk_) { free(k); return jm_nomem(NULL); } \
             k = nk_;                                                           \
             w_ = snprintf(k + len, cap - len, __VA_ARGS__);                    \
         }                                                                      \
@@ -312,7 +312,7 @@ static int cmd_run(int argc, char **argv, int predict)
     parse_level(a.quiet, a.verbose);
     if ((rc = load_run_config(&a, &ctx)) || (rc = resolve_inputs(&a, &ctx))) return rc;
     const char **owned = workspace_paths();
-    if (!owned) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!owned) return jm_nomem(NULL);
     jm_wsguard g = {.lock_fd = -1};
     if (!(rc = check_inputs_outside(&a, &ctx, owned)) && !(rc = jm_ws_open(&g, a.ws, "run", a.adopt))) {
         snprintf(ctx.ws, sizeof ctx.ws, "%s", g.root);

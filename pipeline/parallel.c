@@ -14,7 +14,7 @@ int jm_parallel_frames(const char *label, size_t n, int threads, int (*fn)(void 
     if (!rcs || !msgs) {
         free(rcs);
         free(msgs);
-        return jm_fail(JM_ERR_NOMEM, "%s: out of memory", label);
+        return jm_nomem(label);
     }
     jm_progress pr;
     jm_progress_begin(&pr, label, (long)n);

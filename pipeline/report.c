@@ -137,7 +137,7 @@ static int topview_init(const jm_scene *s, const jm_lights *L, topview *t)
     double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
     t->cam = calloc(s->n ? s->n : 1, sizeof *t->cam);
     t->light = calloc((size_t)(L->n ? L->n : 1), sizeof *t->light);
-    if (!t->cam || !t->light) return jm_fail(JM_ERR_NOMEM, "report: out of memory");
+    if (!t->cam || !t->light) return jm_nomem("report");
     for (size_t i = 0; i < s->n; i++) {
         if (!s->frames[i].registered) continue;
         plane_uv(s, s->frames[i].C, &t->cam[i][0], &t->cam[i][1]);
@@ -248,7 +248,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
     }
     put(&h, "</body></html>\n");
     jm_ws_path(path, sizeof path, ctx->ws, "report.html");
-    if (!rc) rc = h.s ? jm_write_file_atomic(path, h.s, h.n) : jm_fail(JM_ERR_NOMEM, "report: out of memory");
+    if (!rc) rc = h.s ? jm_write_file_atomic(path, h.s, h.n) : jm_nomem("report");
     free(h.s);
     free(tv.cam);
     free(tv.light);

@@ -76,7 +76,7 @@ static int owned_paths(const char *ws, const jm_stage *s, const json_t *rec, jso
     }
     if (rec) return jm_ws_scan(ws, s->outputs, owned);
     *owned = json_array();
-    return *owned ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+    return *owned ? JM_OK : jm_nomem(NULL);
 }
 
 /* Removes what the stage owns, and only that. */
@@ -161,7 +161,7 @@ static int prepare(const jm_stage *stages, size_t n, const jm_runner_opts *o, pl
     if (from < 0) return jm_fail(JM_ERR_USAGE, "--from %s: unknown stage", o->from);
     if (p->until < 0) return jm_fail(JM_ERR_USAGE, "--until %s: unknown stage", o->until);
     if (p->until < from) return jm_fail(JM_ERR_USAGE, "--until %s comes before --from %s", o->until, o->from);
-    if (!(p->keys = malloc(n * sizeof *p->keys))) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!(p->keys = malloc(n * sizeof *p->keys))) return jm_nomem(NULL);
     jm_runner_keys(stages, n, o, p->keys);
     int rc = jm_ws_manifest_load(o->workspace, &p->m);
     if (rc) {

@@ -41,7 +41,7 @@ static int load_detections(const char *ws, jm_scene *s)
         jm_frame *f = &s->frames[i];
         f->ndet = (int)json_array_size(bl);
         f->dets = calloc((size_t)(f->ndet ? f->ndet : 1), sizeof(jm_det));
-        if (!f->dets) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); break; }
+        if (!f->dets) { rc = jm_nomem(NULL); break; }
         for (int k = 0; k < f->ndet; k++) {
             json_t *b = json_array_get(bl, (size_t)k);
             jm_det *d = &f->dets[k];
@@ -91,7 +91,7 @@ int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
     }
     if (!m.ncameras) rc = jm_fail(JM_ERR_INPUT, "%s: no camera", sparse);
     s->frames = calloc(n ? n : 1, sizeof(jm_frame));
-    if (!rc && !s->frames) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!rc && !s->frames) rc = jm_nomem(NULL);
     if (!rc && !(rc = jm_ws_path(path, sizeof path, ws, "plane.json"))) rc = jm_plane_file_load(path, &s->plane);
     if (!rc) {
         s->n = n;

@@ -128,7 +128,7 @@ int jm_stage_detect(jm_ctx *ctx)
     jm_detect_opts o;
     jm_detect_opts_from_config(&ctx->cfg, &o);
     json_t **res = calloc(n, sizeof *res);
-    if (!res) rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory");
+    if (!res) rc = jm_nomem("detect");
     if (!rc) rc = jm_mkdir_p(maskdir);
     if (!rc) rc = detect_all(names, n, imgs, maskdir, cam, &o, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, res);
     json_t *root = json_object(), *frames = json_array();
@@ -162,7 +162,7 @@ static int detect_outputs(int nimages, char **images, char ***out)
 {
     size_t n = 2 * (size_t)nimages + 1;
     char **v = calloc(n + 1, sizeof *v);
-    if (!v) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!v) return jm_nomem(NULL);
     int rc = JM_OK;
     for (int i = 0; i < nimages && !rc; i++) {
         char stem[1024], name[1100];

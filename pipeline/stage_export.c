@@ -134,7 +134,7 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     float *buf = calloc((size_t)np * N, sizeof(float));
     jm_exr_plane *pl = calloc((size_t)np, sizeof *pl);
     char (*names)[32] = calloc((size_t)np, sizeof *names);
-    int rc = buf && pl && names ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+    int rc = buf && pl && names ? JM_OK : jm_nomem(NULL);
     static const char *const fixed[5] = {"B", "G", "R", "detect.Y", "spec.Y"};
     for (int k = 0; k < np && !rc; k++) {
         if (k < 5) snprintf(names[k], sizeof names[k], "%s", fixed[k]);
@@ -303,7 +303,7 @@ int jm_stage_export(jm_ctx *ctx)
     }
     if (rc) goto out;
     double *agree = calloc(s.n ? s.n : 1, sizeof *agree);
-    if (!agree) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    if (!agree) { rc = jm_nomem(NULL); goto out; }
     export_job job = {ctx, &s, &L, &fm, lights_json, agree};
     rc = jm_parallel_frames("export", s.n, ctx->cfg.run.threads, export_one, &job);
     if (!rc && fm.nerfstudio) rc = write_transforms(ctx, &s);

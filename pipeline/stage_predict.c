@@ -45,7 +45,7 @@ static int predict_one(void *user, size_t i)
     float *fl = soft ? malloc((size_t)W * H * sizeof *fl) : NULL;
     json_t *fr = json_object(), *pl = json_array();
     json_object_set_new(fr, "name", json_string(f->name));
-    int r = uni && one && (fl || !soft) ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+    int r = uni && one && (fl || !soft) ? JM_OK : jm_nomem(NULL);
     for (int l = 0; l < L->n && !r; l++) {
         memset(one, 0, (size_t)W * H);
         jm_ellipse e;
@@ -103,7 +103,7 @@ int jm_stage_predict(jm_ctx *ctx)
     }
     if (rc) goto out;
     json_t **pf = calloc(s.n ? s.n : 1, sizeof *pf);
-    if (!pf) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    if (!pf) { rc = jm_nomem(NULL); goto out; }
     predict_job job = {ctx, &s, &L, masks, pf};
     rc = jm_parallel_frames("predict", s.n, ctx->cfg.run.threads, predict_one, &job);
     json_t *root = json_object(), *frames = json_array();

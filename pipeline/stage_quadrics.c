@@ -39,7 +39,7 @@ static int fit_linear(const jm_scene *s, light_t *L)
 {
     int n = 0;
     double *Ps = malloc(sizeof(double) * 12 * s->n), *Cs = malloc(sizeof(double) * 9 * s->n);
-    if (!Ps || !Cs) { free(Ps); free(Cs); return jm_fail(JM_ERR_NOMEM, "out of memory"); }
+    if (!Ps || !Cs) { free(Ps); free(Cs); return jm_nomem(NULL); }
     for (size_t i = 0; i < s->n; i++) {
         if (L->fit[i] < 0 || !linear_ok(&s->frames[i].dets[L->fit[i]])) continue;
         memcpy(Ps + 12 * n, s->frames[i].Pm, 12 * sizeof(double));
@@ -49,7 +49,7 @@ static int fit_linear(const jm_scene *s, light_t *L)
     /* alpha-sign check: a view whose scale is not positive, or that has the centre behind it,
      * sees a crossing quadric or is an outlier: drop such views and solve again */
     double *alpha = malloc(sizeof(double) * (s->n ? s->n : 1));
-    int rc = alpha ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+    int rc = alpha ? JM_OK : jm_nomem(NULL);
     for (int round = 0; round < 2 && !rc; round++) {
         if ((rc = jm_quadric_linear(Ps, Cs, n, 1, L->Q, alpha))) break;
         jm_ellipsoid e;
@@ -110,7 +110,7 @@ static int refine_views(const jm_scene *s, light_t *L, const jm_config *c, const
     const double **Pv = malloc(sizeof *Pv * s->n), **Sv = malloc(sizeof *Sv * s->n);
     int *ns = malloc(sizeof *ns * s->n);
     if (!Pv || !Sv || !ns) {
-        rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+        rc = jm_nomem(NULL);
     } else {
         for (size_t i = 0; i < s->n; i++) {
             if (L->fit[i] < 0) continue;
@@ -151,10 +151,10 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
     const int W = s->width, H = s->height;
     unsigned char *pred = malloc((size_t)W * H);
     unsigned char **miss = calloc((size_t)nl, sizeof *miss);
-    if (!pred || !miss) { free(pred); free(miss); return jm_fail(JM_ERR_NOMEM, "out of memory"); }
+    if (!pred || !miss) { free(pred); free(miss); return jm_nomem(NULL); }
     int rc = JM_OK;
     for (int l = 0; l < nl && !rc; l++)
-        if (!(miss[l] = calloc(s->n ? s->n : 1, 1))) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+        if (!(miss[l] = calloc(s->n ? s->n : 1, 1))) rc = jm_nomem(NULL);
     char maskdir[4096];
     jm_ws_path(maskdir, sizeof maskdir, ctx->ws, "detect");
     for (size_t i = 0; i < s->n && !rc; i++) {
@@ -172,7 +172,7 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
         /* detections to lights: the assignment with the largest total ellipse IoU (each >= 0.5) */
         double *score = calloc((size_t)nl * (size_t)(f->ndet ? f->ndet : 1), sizeof *score);
         int match[JM_MAX_LIGHTS];
-        if (!score) { jm_image_free(&dm); rc = jm_fail(JM_ERR_NOMEM, "out of memory"); break; }
+        if (!score) { jm_image_free(&dm); rc = jm_nomem(NULL); break; }
         for (int l = 0; l < nl; l++) {
             jm_ellipse e;
             if (!L[l].ok || !jm_predict_conic(f->Pm, L[l].Q, &e, NULL) || !jm_predict_in_view(&e, W, H)) continue;
@@ -221,7 +221,7 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
     for (int l = 0; l < nl; l++) good += L[l].ok && !jm_dual_to_ellipsoid(L[l].Q, &e);
     jm_lights out;
     char **names = malloc((s->n ? s->n : 1) * sizeof *names);
-    int rc = names ? jm_lights_alloc(&out, good, s->n) : jm_fail(JM_ERR_NOMEM, "out of memory");
+    int rc = names ? jm_lights_alloc(&out, good, s->n) : jm_nomem(NULL);
     if (rc) {
         free(names);
         return rc;
@@ -264,12 +264,12 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
     int nl = ml.n;
     light_t *L = calloc((size_t)(nl ? nl : 1), sizeof *L);
     unsigned char *allowed = calloc(s->n ? s->n : 1, 1); /* nothing is fitted */
-    if (!L || !allowed) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!L || !allowed) rc = jm_nomem(NULL);
     for (int l = 0; l < nl && !rc; l++) {
         L[l].id = l, L[l].ok = 1;
         L[l].fit = malloc(sizeof(int) * (s->n ? s->n : 1));
         L[l].state = calloc(s->n ? s->n : 1, 1);
-        if (!L[l].fit || !L[l].state) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+        if (!L[l].fit || !L[l].state) rc = jm_nomem(NULL);
         memcpy(L[l].Q, ml.Q + 16 * l, sizeof L[l].Q);
         memcpy(L[l].Q_linear, ml.Q_linear + 16 * l, sizeof L[l].Q_linear);
         L[l].rms_linear = ml.rms_linear[l];
@@ -376,13 +376,13 @@ int jm_stage_quadrics(jm_ctx *ctx)
     if (nl > JM_MAX_LIGHTS) nl = JM_MAX_LIGHTS; /* tracks finds at most this many */
     light_t *L = calloc((size_t)(nl ? nl : 1), sizeof *L);
     unsigned char *allowed = malloc(s.n ? s.n : 1);
-    if (!L || !allowed) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    if (!L || !allowed) { rc = jm_nomem(NULL); goto out; }
     if ((rc = jm_parse_frame_ranges(ctx->cfg.quadrics.fit_frames, s.n, allowed))) goto out;
     for (int l = 0; l < nl; l++) {
         L[l].id = l;
         L[l].fit = malloc(sizeof(int) * s.n);
         L[l].state = calloc(s.n, 1);
-        if (!L[l].fit || !L[l].state) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+        if (!L[l].fit || !L[l].state) { rc = jm_nomem(NULL); goto out; }
         for (size_t i = 0; i < s.n; i++) L[l].fit[i] = -1;
         json_t *dets = json_object_get(json_array_get(jl, (size_t)l), "detections");
         for (size_t k = 0; k < json_array_size(dets); k++) {

@@ -239,7 +239,7 @@ int jm_stage_plane(jm_ctx *ctx)
     double *cams = malloc((m.nimages ? m.nimages : 1) * 3 * sizeof(double));
     double *dist = malloc((m.npoints ? m.npoints : 1) * sizeof(double));
     if (!pts || !cams || !dist) {
-        rc = jm_fail(JM_ERR_NOMEM, "plane: out of memory");
+        rc = jm_nomem("plane");
         goto out;
     }
     for (size_t i = 0; i < m.npoints; i++) memcpy(pts + 3 * i, m.points[i].xyz, 3 * sizeof(double));

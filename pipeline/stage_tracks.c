@@ -47,13 +47,13 @@ int jm_stage_tracks(jm_ctx *ctx)
     jm_ray *rays = NULL;
     int *assign = NULL, nr = 0, nl = 0;
     jm_light_hyp *lights = NULL;
-    if (!allowed) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    if (!allowed) { rc = jm_nomem(NULL); goto out; }
     if ((rc = jm_parse_frame_ranges(ctx->cfg.quadrics.fit_frames, s.n, allowed))) goto out;
     int total = 0;
     for (size_t i = 0; i < s.n; i++) total += s.frames[i].ndet;
     rays = malloc(sizeof *rays * (size_t)(total ? total : 1));
     assign = malloc(sizeof *assign * (size_t)(total ? total : 1));
-    if (!rays || !assign) { rc = jm_fail(JM_ERR_NOMEM, "out of memory"); goto out; }
+    if (!rays || !assign) { rc = jm_nomem(NULL); goto out; }
     for (size_t i = 0; i < s.n; i++) {
         const jm_frame *f = &s.frames[i];
         if (!f->registered || !allowed[i]) continue;

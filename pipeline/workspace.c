@@ -32,7 +32,7 @@ int jm_ws_frames(const char *ws, char ***names, size_t *count)
     json_t *fr = json_object_get(j, "frames");
     size_t n = json_array_size(fr);
     char **v = calloc(n ? n : 1, sizeof *v);
-    if (!v) { json_decref(j); return jm_fail(JM_ERR_NOMEM, "out of memory"); }
+    if (!v) { json_decref(j); return jm_nomem(NULL); }
     for (size_t i = 0; i < n; i++) {
         const char *s = json_string_value(json_object_get(json_array_get(fr, i), "name"));
         if (!s || !(v[i] = strdup(s))) {

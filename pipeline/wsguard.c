@@ -48,7 +48,7 @@ int jm_ws_manifest_load(const char *ws, json_t **m)
     if (rc) return rc;
     if (!jm_is_file(path)) {
         *m = json_object();
-        return *m ? JM_OK : jm_fail(JM_ERR_NOMEM, "out of memory");
+        return *m ? JM_OK : jm_nomem(NULL);
     }
     json_t *j = NULL;
     if (jm_json_load(path, &j) != JM_OK || !json_is_object(j)) {
@@ -171,10 +171,10 @@ static int add(strlist *l, const char *s)
     if (l->n == l->cap) {
         size_t cap = l->cap ? 2 * l->cap : 256;
         char **nv = realloc(l->v, cap * sizeof *nv);
-        if (!nv) return jm_fail(JM_ERR_NOMEM, "out of memory");
+        if (!nv) return jm_nomem(NULL);
         l->v = nv, l->cap = cap;
     }
-    if (!(l->v[l->n] = strdup(s))) return jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!(l->v[l->n] = strdup(s))) return jm_nomem(NULL);
     l->n++;
     return JM_OK;
 }
@@ -226,7 +226,7 @@ int jm_ws_scan(const char *ws, const char *const *rels, json_t **out)
     *out = NULL;
     int rc = scan(ws, rels, &l);
     json_t *a = rc ? NULL : json_array();
-    if (!rc && !a) rc = jm_fail(JM_ERR_NOMEM, "out of memory");
+    if (!rc && !a) rc = jm_nomem(NULL);
     for (size_t i = 0; !rc && i < l.n; i++)
         if (json_array_append_new(a, json_string(l.v[i]))) rc = jm_fail(JM_ERR_INPUT, "%s/%s: the name is not UTF-8", ws, l.v[i]);
     if (!rc) *out = a;

@@ -172,7 +172,7 @@ static int read_cameras_txt(const char *path, jm_colmap_model *m)
     if (rc) return rc;
     size_t cap = 0;
     for (char *s; (s = next_record(&t));) {
-        if (grow((void **)&m->cameras, &cap, m->ncameras, sizeof(jm_camera))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); break; }
+        if (grow((void **)&m->cameras, &cap, m->ncameras, sizeof(jm_camera))) { rc = jm_nomem(path); break; }
         jm_camera *c = &m->cameras[m->ncameras];
         char model[64];
         int used;
@@ -207,7 +207,7 @@ static int read_images_txt(const char *path, jm_colmap_model *m)
     if (rc) return rc;
     size_t cap = 0;
     for (char *s; (s = next_record(&t));) {
-        if (grow((void **)&m->images, &cap, m->nimages, sizeof(jm_colmap_image))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); break; }
+        if (grow((void **)&m->images, &cap, m->nimages, sizeof(jm_colmap_image))) { rc = jm_nomem(path); break; }
         jm_colmap_image *im = &m->images[m->nimages];
         char name[4096];
         int used = 0;
@@ -219,7 +219,7 @@ static int read_images_txt(const char *path, jm_colmap_model *m)
         const char *rest = s + used;
         while (*rest == ' ') rest++;
         if (*rest) { rc = TFAIL(&t, "image %u: name with spaces or extra fields ('%s ...')", im->id, name); break; }
-        if (!(im->name = strdup(name))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); break; }
+        if (!(im->name = strdup(name))) { rc = jm_nomem(path); break; }
         m->nimages++;
         int finite = 1;
         for (int i = 0; i < 4; i++) finite &= isfinite(im->q[i]);
@@ -242,7 +242,7 @@ static int read_images_txt(const char *path, jm_colmap_model *m)
             long long pid = strtoll(q, &end, 10);
             if (end == q) { rc = TFAIL(&t, "image %u: incomplete 2D point", im->id); break; }
             q = end;
-            if (grow((void **)&im->points2d, &pcap, im->npoints2d, sizeof(jm_point2d))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); break; }
+            if (grow((void **)&im->points2d, &pcap, im->npoints2d, sizeof(jm_point2d))) { rc = jm_nomem(path); break; }
             im->points2d[im->npoints2d++] = (jm_point2d){x, y, pid < 0 ? -1 : pid};
         }
         if (rc) break;
@@ -260,7 +260,7 @@ static int read_points_txt(const char *path, jm_colmap_model *m)
     if (rc) return rc;
     size_t cap = 0;
     for (char *s; (s = next_record(&t));) {
-        if (grow((void **)&m->points, &cap, m->npoints, sizeof(jm_colmap_point))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); break; }
+        if (grow((void **)&m->points, &cap, m->npoints, sizeof(jm_colmap_point))) { rc = jm_nomem(path); break; }
         jm_colmap_point *p = &m->points[m->npoints];
         unsigned r, g, b;
         int used;
@@ -281,7 +281,7 @@ static int read_points_txt(const char *path, jm_colmap_model *m)
             unsigned long c = strtoul(q, &end, 10);
             if (end == q) { rc = TFAIL(&t, "point %lld: incomplete track element", p->id); break; }
             q = end;
-            if (grow((void **)&p->track, &tcap, p->track_len, 2 * sizeof(unsigned))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); break; }
+            if (grow((void **)&p->track, &tcap, p->track_len, 2 * sizeof(unsigned))) { rc = jm_nomem(path); break; }
             p->track[2 * p->track_len] = (unsigned)a;
             p->track[2 * p->track_len + 1] = (unsigned)c;
             p->track_len++;
@@ -324,7 +324,7 @@ static int open_bin(bin_in *b, const char *path, char **buf, const char *what, s
     b->path = path;
     if (rd(b, n, 8)) rc = BFAIL(b, "truncated (%s count at byte 0)", what);
     else if (*n > (uint64_t)(b->end - b->p) / min_size) rc = BFAIL(b, "%s count %" PRIu64 " exceeds the file size", what, *n);
-    else if (!(*recs = calloc(*n ? *n : 1, elem))) rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path);
+    else if (!(*recs = calloc(*n ? *n : 1, elem))) rc = jm_nomem(path);
     if (rc) free(*buf);
     return rc;
 }
@@ -369,7 +369,7 @@ static int read_images_bin(const char *path, jm_colmap_model *m)
         im->id = id, im->camera_id = cam;
         const unsigned char *nul = memchr(b.p, 0, (size_t)(b.end - b.p));
         if (!nul) { rc = TRUNC(&b, "image name"); goto out; }
-        if (!(im->name = strdup((const char *)b.p))) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); goto out; }
+        if (!(im->name = strdup((const char *)b.p))) { rc = jm_nomem(path); goto out; }
         b.p = nul + 1;
         m->nimages++;
         int finite = 1;
@@ -385,7 +385,7 @@ static int read_images_bin(const char *path, jm_colmap_model *m)
         if (n2 > (uint64_t)(b.end - b.p) / 24) { rc = BFAIL(&b, "image %u: 2D point count %" PRIu64 " exceeds the file size", id, n2); goto out; }
         im->npoints2d = (size_t)n2;
         im->points2d = malloc((n2 ? n2 : 1) * sizeof(jm_point2d));
-        if (!im->points2d) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); goto out; }
+        if (!im->points2d) { rc = jm_nomem(path); goto out; }
         for (uint64_t k = 0; k < n2; k++) {
             uint64_t pid = 0;
             rd(&b, &im->points2d[k].x, 8);
@@ -420,7 +420,7 @@ static int read_points_bin(const char *path, jm_colmap_model *m)
         if (tl > (uint64_t)(b.end - b.p) / 8) { rc = BFAIL(&b, "point %lld: track length %" PRIu64 " exceeds the file size", p->id, tl); goto out; }
         p->track_len = (size_t)tl;
         p->track = malloc((tl ? tl : 1) * 2 * sizeof(unsigned));
-        if (!p->track) { rc = jm_fail(JM_ERR_NOMEM, "%s: out of memory", path); goto out; }
+        if (!p->track) { rc = jm_nomem(path); goto out; }
         for (uint64_t k = 0; k < tl; k++) {
             uint32_t a = 0, c = 0;
             rd(&b, &a, 4);

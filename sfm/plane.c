@@ -106,7 +106,7 @@ int jm_plane_fit(const double *pts, size_t n, const double *centres, size_t ncam
                        best_any, n, o->threshold, o->min_inliers);
     }
     unsigned char *mask = malloc(n);
-    if (!mask) return jm_fail(JM_ERR_NOMEM, "plane: out of memory");
+    if (!mask) return jm_nomem("plane");
     double nr[3], d = best_d, c[3], u[3];
     memcpy(nr, best_n, sizeof nr);
     int rc = JM_OK;

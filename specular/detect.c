@@ -288,12 +288,12 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
     int rc = jm_image_alloc(&cand, W, H, 1), *labels = NULL, nl = 0, clip;
     label_stats *st = NULL;
     out->mask = calloc(N, 1);
-    if (!rc && (!white || !gated || !out->mask)) rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory");
+    if (!rc && (!white || !gated || !out->mask)) rc = jm_nomem("detect");
     if (!rc) threshold_frame(bgr, o, white, gated, &cand, out, &clip);
     if (!rc && !(rc = jm_cv_close(&cand, o->close_px)) && !(rc = jm_cv_components(&cand, &labels, &nl))) {
         st = calloc((size_t)nl, sizeof *st);
         out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));
-        if (!st || !out->blobs) rc = jm_fail(JM_ERR_NOMEM, "detect: out of memory");
+        if (!st || !out->blobs) rc = jm_nomem("detect");
     }
     if (!rc) label_stats_compute(labels, nl, white, W, H, o, st);
     int next_label = nl;

@@ -56,7 +56,7 @@ jm_lsq *jm_lsq_create(double *params, int nparams)
         p->np = nparams;
         return p;
     } catch (...) {
-        jm_fail(JM_ERR_NOMEM, "lsq: out of memory");
+        jm_nomem("lsq");
         return nullptr;
     }
 }

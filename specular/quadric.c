@@ -110,7 +110,7 @@ int jm_quadric_linear(const double *Ps, const double *Cs, int n, int preconditio
     if (!Bs || !cs) {
         free(Bs);
         free(cs);
-        return jm_fail(JM_ERR_NOMEM, "quadric: out of memory");
+        return jm_nomem("quadric");
     }
     int rc = JM_OK;
     for (int v = 0; v < n && rc == JM_OK; v++) {

@@ -95,7 +95,7 @@ int jm_refine_quadric(const double *const *Pm, const double *const *samples, con
     if (!v || !p) {
         free(v);
         jm_lsq_destroy(p);
-        return jm_fail(JM_ERR_NOMEM, "refine: out of memory");
+        return jm_nomem("refine");
     }
     int blocks = 0;
     for (int i = 0; i < n && !rc; i++) {

@@ -105,7 +105,7 @@ int jm_tracks_find(const jm_ray *rays, int n, const jm_tracks_opts *o, int (*val
     jm_light_hyp *out = calloc((size_t)(o->max_lights > 0 ? o->max_lights : 1), sizeof *out);
     if (!pick || !best_pick || !sel || !out) {
         free(pick), free(best_pick), free(sel), free(out);
-        return jm_fail(JM_ERR_NOMEM, "tracks: out of memory");
+        return jm_nomem("tracks");
     }
     jm_rng rng;
     jm_rng_seed(&rng, o->seed);
@@ -182,7 +182,7 @@ int jm_assign_max(const double *score, int rows, int cols, double min_score, int
     double *u = calloc((size_t)n + 1, sizeof *u), *v = calloc((size_t)n + 1, sizeof *v), *minv = malloc(((size_t)n + 1) * sizeof *minv);
     int *p = calloc((size_t)n + 1, sizeof *p), *way = calloc((size_t)n + 1, sizeof *way);
     unsigned char *used = malloc((size_t)n + 1);
-    int rc = u && v && minv && p && way && used ? JM_OK : jm_fail(JM_ERR_NOMEM, "assignment: out of memory");
+    int rc = u && v && minv && p && way && used ? JM_OK : jm_nomem("assignment");
 #define COST(i, j) ((i) <= rows && (j) <= cols && score[((i) - 1) * cols + (j) - 1] >= min_score ? -score[((i) - 1) * cols + (j) - 1] : 0.0)
     for (int i = 1; i <= n && !rc; i++) {
         p[0] = i;
