@@ -65,7 +65,7 @@ target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE)
 # specular: conics, quadrics, tracks, prediction, detection, refinement (the only code that sees Ceres).
 find_package(Ceres 2.1 REQUIRED)
 add_library(jm_specular STATIC specular/conic.c specular/quadric.c specular/tracks.c specular/predict.c
-  specular/detect.c specular/lsq.cpp specular/refine.c)
+  specular/detect.c specular/split.c specular/lsq.cpp specular/refine.c)
 target_link_libraries(jm_specular PUBLIC jm_sfm jm_io_cv Ceres::ceres)
 
 # pipeline: configuration, stage runner, workspaces, stages, report, eval.

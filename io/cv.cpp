@@ -241,7 +241,7 @@ static int morph(jm_image *mask, int radius, int op)
 int jm_cv_close(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_CLOSE); }
 int jm_cv_dilate(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_DILATE); }
 
-int jm_cv_components(const jm_image *mask, int **labels, int *count)
+int jm_cv_components(const jm_image *mask, int connectivity, int **labels, int *count)
 {
     *labels = nullptr;
     int *out = (int *)malloc((size_t)mask->width * mask->height * sizeof(int));
@@ -249,7 +249,7 @@ int jm_cv_components(const jm_image *mask, int **labels, int *count)
     GUARD("components", {
         cv::Mat lab(mask->height, mask->width, CV_32S, out); /* OpenCV writes straight into our buffer */
         /* plain labelling: WithStats is 8x slower here */
-        int n = cv::connectedComponents(wrap(mask), lab, 8, CV_32S);
+        int n = cv::connectedComponents(wrap(mask), lab, connectivity, CV_32S);
         if (lab.data != (uchar *)out) {
             free(out);
             return jm_fail(JM_ERR_INTERNAL, "components: OpenCV reallocated the label image");
@@ -295,99 +295,58 @@ int jm_cv_outer_contour(const int *labels, int width, int height, int label, int
     })
 }
 
-/* One cut of a binary part: returns true and the chord end points if a defect is deep enough. */
-static bool find_cut(const cv::Mat &part, double min_depth, cv::Point &p, cv::Point &q)
+int jm_cv_concavity(const jm_image *mask, int **contour, int *n, int deepest[2], double *depth)
 {
-    std::vector<std::vector<cv::Point>> cs;
-    cv::Mat tmp = part.clone();
-    cv::findContours(tmp, cs, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-    if (cs.empty()) return false;
-    size_t best = 0;
-    for (size_t i = 1; i < cs.size(); i++)
-        if (cs[i].size() > cs[best].size()) best = i;
-    /* a simplified contour avoids the self-intersections convexityDefects rejects */
-    std::vector<cv::Point> c;
-    cv::approxPolyDP(cs[best], c, 1.0, true);
-    if (c.size() < 8) return false;
-    std::vector<int> hull;
-    cv::convexHull(c, hull, false, false);
-    if (hull.size() < 3) return false;
-    std::vector<cv::Vec4i> defects;
-    try {
-        cv::convexityDefects(c, hull, defects);
-    } catch (const cv::Exception &) {
-        return false; /* a degenerate contour: leave the part whole */
-    }
-    int deepest = -1;
-    double depth = 0;
-    for (size_t i = 0; i < defects.size(); i++)
-        if (defects[i][3] / 256.0 > depth) depth = defects[i][3] / 256.0, deepest = defects[i][2];
-    if (deepest < 0 || depth < min_depth) return false;
-    /* on the full contour: the defect's point, then the shortest chord to a point at least an
-     * eighth of the perimeter away on both sides */
-    cv::Point pd = c[deepest];
-    const std::vector<cv::Point> &full = cs[best];
-    int n = (int)full.size(), gap = n / 8, di0 = 0;
-    for (int k = 1; k < n; k++)
-        if (cv::norm(full[k] - pd) < cv::norm(full[di0] - pd)) di0 = k;
-    double bestd = 1e300;
-    int bq = -1;
-    for (int k = 0; k < n; k++) {
-        int di = std::abs(k - di0);
-        di = std::min(di, n - di);
-        if (di < gap) continue;
-        double d = cv::norm(full[k] - full[di0]);
-        if (d < bestd) bestd = d, bq = k;
-    }
-    if (bq < 0) return false;
-    p = full[di0];
-    q = full[bq];
-    return true;
+    *contour = nullptr, *n = 0, *depth = -1;
+    GUARD("concavity", {
+        std::vector<std::vector<cv::Point>> cs;
+        cv::Mat tmp = wrap(mask).clone();
+        cv::findContours(tmp, cs, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+        if (cs.empty()) return JM_OK;
+        size_t best = 0;
+        for (size_t i = 1; i < cs.size(); i++)
+            if (cs[i].size() > cs[best].size()) best = i;
+        const std::vector<cv::Point> &full = cs[best];
+        int *out = (int *)malloc(2 * full.size() * sizeof(int));
+        if (!out) return jm_nomem("concavity");
+        for (size_t k = 0; k < full.size(); k++) out[2 * k] = full[k].x, out[2 * k + 1] = full[k].y;
+        *contour = out, *n = (int)full.size();
+        /* a simplified contour avoids the self-intersections convexityDefects rejects */
+        std::vector<cv::Point> c;
+        cv::approxPolyDP(full, c, 1.0, true);
+        if (c.size() < 8) return JM_OK;
+        std::vector<int> hull;
+        cv::convexHull(c, hull, false, false);
+        if (hull.size() < 3) return JM_OK;
+        std::vector<cv::Vec4i> defects;
+        try {
+            cv::convexityDefects(c, hull, defects);
+        } catch (const cv::Exception &) {
+            return JM_OK; /* a degenerate contour: no defect */
+        }
+        double d = 0;
+        for (size_t i = 0; i < defects.size(); i++)
+            if (defects[i][3] / 256.0 > d) d = defects[i][3] / 256.0, deepest[0] = c[defects[i][2]].x, deepest[1] = c[defects[i][2]].y;
+        if (d > 0) *depth = d;
+        return JM_OK;
+    })
 }
 
-int jm_cv_split_concave(int *labels, int width, int height, int label, int x0, int y0, int w, int h, double min_depth,
-                        int min_area, int max_parts, int next_label, int *nparts)
+int jm_cv_draw_line(jm_image *mask, int x0, int y0, int x1, int y1, unsigned char value, int thickness)
 {
-    *nparts = 1;
-    (void)height;
-    GUARD("split", {
-        /* parts as 8-bit masks in a padded box */
-        std::vector<cv::Mat> parts;
-        cv::Mat m(h + 2, w + 2, CV_8U, cv::Scalar(0));
-        for (int y = 0; y < h; y++)
-            for (int x = 0; x < w; x++)
-                if (labels[(size_t)(y0 + y) * width + x0 + x] == label) m.at<uchar>(y + 1, x + 1) = 255;
-        parts.push_back(m);
-        for (size_t i = 0; i < parts.size() && (int)parts.size() < max_parts;) {
-            cv::Point p, q;
-            if (!find_cut(parts[i], min_depth, p, q)) { i++; continue; }
-            cv::Mat cut = parts[i].clone();
-            cv::line(cut, p, q, cv::Scalar(0), 2, cv::LINE_8);
-            cv::Mat lab, stats, cen;
-            int k = cv::connectedComponentsWithStats(cut, lab, stats, cen, 4, CV_32S);
-            /* the two largest pieces; smaller crumbs and the cut line join the nearest */
-            int a = -1, b = -1;
-            for (int j = 1; j < k; j++) {
-                int ar = stats.at<int>(j, cv::CC_STAT_AREA);
-                if (a < 0 || ar > stats.at<int>(a, cv::CC_STAT_AREA)) b = a, a = j;
-                else if (b < 0 || ar > stats.at<int>(b, cv::CC_STAT_AREA)) b = j;
-            }
-            if (b < 0 || stats.at<int>(b, cv::CC_STAT_AREA) < min_area) { i++; continue; }
-            cv::Mat ma = (lab == a), mb = (lab == b), da, db;
-            cv::distanceTransform(~ma, da, cv::DIST_L2, 3);
-            cv::distanceTransform(~mb, db, cv::DIST_L2, 3);
-            cv::Mat pa(parts[i].size(), CV_8U, cv::Scalar(0)), pb = pa.clone();
-            for (int y = 0; y < pa.rows; y++)
-                for (int x = 0; x < pa.cols; x++)
-                    if (parts[i].at<uchar>(y, x)) (da.at<float>(y, x) <= db.at<float>(y, x) ? pa : pb).at<uchar>(y, x) = 255;
-            parts[i] = pa;
-            parts.push_back(pb);
-        }
-        for (size_t i = 1; i < parts.size(); i++)
-            for (int y = 0; y < h; y++)
-                for (int x = 0; x < w; x++)
-                    if (parts[i].at<uchar>(y + 1, x + 1)) labels[(size_t)(y0 + y) * width + x0 + x] = next_label + (int)i - 1;
-        *nparts = (int)parts.size();
+    GUARD("line", {
+        cv::Mat m = wrap(mask);
+        cv::line(m, cv::Point(x0, y0), cv::Point(x1, y1), cv::Scalar(value), thickness, cv::LINE_8);
+        return JM_OK;
+    })
+}
+
+int jm_cv_distance_to(const jm_image *set, float *dist)
+{
+    GUARD("distance", {
+        cv::Mat d(set->height, set->width, CV_32F, dist);
+        cv::distanceTransform(~wrap(set), d, cv::DIST_L2, 3);
+        if (d.data != (uchar *)dist) return jm_fail(JM_ERR_INTERNAL, "distance: OpenCV reallocated the output");
         return JM_OK;
     })
 }

@@ -44,9 +44,10 @@ int jm_cv_close(jm_image *mask, int radius);
 /* In-place dilation of a 0/255 mask by `radius` pixels (elliptic kernel). */
 int jm_cv_dilate(jm_image *mask, int radius);
 
-/* 8-connected components of a 0/255 mask: labels (int32 per pixel, 0 = background, row-major
- * width*height, malloc'ed) and the number of labels including background. */
-int jm_cv_components(const jm_image *mask, int **labels, int *count);
+/* 4- or 8-connected components of a 0/255 mask: labels (int32 per pixel, 0 = background,
+ * row-major width*height, malloc'ed; numbered in raster order of first appearance) and the
+ * number of labels including background. */
+int jm_cv_components(const jm_image *mask, int connectivity, int **labels, int *count);
 
 /* Outer boundary of the pixels with label `label` in `labels` (bounding box x0,y0,w,h), as
  * COLMAP-convention points (OpenCV coordinates + 0.5); with hull != 0 its convex hull.
@@ -54,13 +55,18 @@ int jm_cv_components(const jm_image *mask, int **labels, int *count);
 int jm_cv_outer_contour(const int *labels, int width, int height, int label, int x0, int y0, int w, int h,
                         int hull, double **pts, int *npts);
 
-/* Splits the pixels with label `label` (bounding box x0,y0,w,h) at concavities: while the deepest
- * convexity defect of a part is at least min_depth pixels deep, the part is cut along the
- * shortest chord from that defect to the far side of its contour (at most max_parts parts, each
- * at least min_area pixels). Parts get labels `label` and next_label, next_label+1, ... in place.
- * Returns the number of parts in *nparts (1: unchanged). */
-int jm_cv_split_concave(int *labels, int width, int height, int label, int x0, int y0, int w, int h, double min_depth,
-                        int min_area, int max_parts, int next_label, int *nparts);
+/* The largest outer contour of a 0/255 mask (every pixel on it, *n points of 2 ints into the
+ * malloc'ed *contour; none: *n = 0) and the deepest convexity defect of its simplified polygon:
+ * its point into deepest and its depth in pixels into *depth, or *depth = -1 when there is none
+ * (fewer than 8 polygon corners, a degenerate hull, or no concavity). */
+int jm_cv_concavity(const jm_image *mask, int **contour, int *n, int deepest[2], double *depth);
+
+/* Draws a straight 8-connected line of `thickness` pixels into a 1-channel image. */
+int jm_cv_draw_line(jm_image *mask, int x0, int y0, int x1, int y1, unsigned char value, int thickness);
+
+/* Per pixel, the distance (L2, 3x3 approximation) to the nearest nonzero pixel of `set`, into
+ * dist (width x height floats). */
+int jm_cv_distance_to(const jm_image *set, float *dist);
 
 /* Fills masked (nonzero) pixels of a BGR image by Telea inpainting with this radius. */
 int jm_cv_inpaint(const jm_image *bgr, const jm_image *mask, double radius, jm_image *out);

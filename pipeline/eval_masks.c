@@ -69,7 +69,7 @@ int jm_mstats_add_blobs(jm_mstats *m, const jm_image *pred, unsigned char *const
         for (size_t q = 0; q < N; q++) area += gl[l][q] != 0, hit += gl[l][q] && pred->data[q];
         if (area >= FOUND_AREA) m->total++, m->found += hit > 0;
     }
-    int *lab, nlab, rc = jm_cv_components(pred, &lab, &nlab);
+    int *lab, nlab, rc = jm_cv_components(pred, 8, &lab, &nlab);
     if (rc) return rc;
     unsigned char *hits = calloc((size_t)nlab + 1, 1);
     if (!hits) { free(lab); return jm_nomem("eval"); }
@@ -97,7 +97,7 @@ int jm_baseline_mask(const unsigned char *bgr, int width, int height, size_t str
             mask[(size_t)y * width + x] = mn >= threshold ? 255 : 0;
         }
     int *lab, n, rc = jm_cv_close(&m, close_px);
-    if (!rc) rc = jm_cv_components(&m, &lab, &n);
+    if (!rc) rc = jm_cv_components(&m, 8, &lab, &n);
     if (rc) return rc;
     long *area = calloc((size_t)n + 1, sizeof *area);
     if (!area) { free(lab); return jm_nomem("eval"); }

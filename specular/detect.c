@@ -1,4 +1,5 @@
 #include "detect.h"
+#include "split.h"
 
 #include "../io/srgb.h"
 #include "../core/status.h"
@@ -261,7 +262,7 @@ static int detect_label(jm_detection *out, int *labels, const unsigned char *whi
     if (drop > o->max_edge_drop) return out->rejected++, JM_OK;
     /* merged highlights (two lights, or a highlight and a reflection) are split at concavities */
     int nparts = 1;
-    if ((rc = jm_cv_split_concave(labels, W, H, l, s->x0, s->y0, s->x1 - s->x0 + 1, s->y1 - s->y0 + 1, fmax(8.0, 0.15 * sqrt((double)s->area)),
+    if ((rc = jm_split_concave(labels, W, l, s->x0, s->y0, s->x1 - s->x0 + 1, s->y1 - s->y0 + 1, fmax(8.0, 0.15 * sqrt((double)s->area)),
                                   o->min_area, 3, *next_label, &nparts)))
         return rc;
     int first = out->nblobs;
@@ -290,7 +291,7 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
     out->mask = calloc(N, 1);
     if (!rc && (!white || !gated || !out->mask)) rc = jm_nomem("detect");
     if (!rc) threshold_frame(bgr, o, white, gated, &cand, out, &clip);
-    if (!rc && !(rc = jm_cv_close(&cand, o->close_px)) && !(rc = jm_cv_components(&cand, &labels, &nl))) {
+    if (!rc && !(rc = jm_cv_close(&cand, o->close_px)) && !(rc = jm_cv_components(&cand, 8, &labels, &nl))) {
         st = calloc((size_t)nl, sizeof *st);
         out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));
         if (!st || !out->blobs) rc = jm_nomem("detect");
