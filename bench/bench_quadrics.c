@@ -42,7 +42,7 @@ int main(int argc, char **argv)
         int n = 0;
         for (int i = 0; i < F; i++) {
             jm_ellipse el;
-            if (!jm_predict_conic(Pm + 12 * i, Q, &el, NULL)) continue;
+            if (!jm_predict_has_conic(Pm + 12 * i, Q, &el, NULL)) continue;
             el.cx += 0.5 * jm_rng_normal(&r), el.cy += 0.5 * jm_rng_normal(&r);
             jm_ellipse_to_dual(&el, Cs + 9 * n);
             jm_ellipse_sample(&el, NS, pts + 2 * NS * n);
@@ -63,7 +63,7 @@ int main(int argc, char **argv)
         int valid = 0;
         for (int i = 0; i < F; i++) {
             jm_ellipse el;
-            valid += jm_predict_conic(Pm + 12 * i, Qr, &el, NULL);
+            valid += jm_predict_has_conic(Pm + 12 * i, Qr, &el, NULL);
         }
         double t3 = jm_now();
         jm_ellipsoid f;

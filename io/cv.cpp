@@ -199,15 +199,17 @@ int jm_video_open(const char *path, jm_video **v, jm_video_info *info)
     })
 }
 
-int jm_video_read(jm_video *v, jm_image *frame)
+int jm_video_read(jm_video *v, jm_image *frame, bool *got)
 {
     memset(frame, 0, sizeof *frame);
+    *got = false;
     GUARD(v->path, {
         cv::Mat m;
-        if (!v->cap.read(m) || m.empty()) return 0;
+        if (!v->cap.read(m) || m.empty()) return JM_OK;
         if (m.type() != CV_8UC3) return jm_fail(JM_ERR_INPUT, "%s: unsupported frame type", v->path);
         int rc = from_mat(m, frame);
-        return rc ? rc : 1;
+        *got = rc == JM_OK;
+        return rc;
     })
 }
 

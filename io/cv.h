@@ -5,6 +5,7 @@
 
 #include "image.h"
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #ifdef __cplusplus
@@ -32,8 +33,8 @@ typedef struct {
 } jm_video_info;
 
 int jm_video_open(const char *path, jm_video **v, jm_video_info *info);
-/* Reads the next frame into *frame (allocated by the shim). Returns 1 for a frame, 0 at the end. */
-int jm_video_read(jm_video *v, jm_image *frame);
+/* Reads the next frame into *frame (allocated by the shim); *got is false at the end. */
+int jm_video_read(jm_video *v, jm_image *frame, bool *got);
 void jm_video_close(jm_video *v);
 
 /* Variance of the Laplacian of the grey image (sharpness). */

@@ -156,13 +156,13 @@ int jm_remove_temp_files(const char *dir)
     return rc;
 }
 
-int jm_is_dir(const char *path)
+bool jm_is_dir(const char *path)
 {
     struct stat st;
     return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
 }
 
-int jm_is_file(const char *path)
+bool jm_is_file(const char *path)
 {
     struct stat st;
     return stat(path, &st) == 0 && S_ISREG(st.st_mode);
@@ -227,7 +227,7 @@ int jm_path_resolve(const char *path, char *out, size_t n)
     return append_lexical(out, n, abs + cut);
 }
 
-int jm_path_is_within(const char *p, const char *dir)
+bool jm_path_is_within(const char *p, const char *dir)
 {
     size_t ld = strlen(dir);
     if (ld == 1 && dir[0] == '/') return p[0] == '/';

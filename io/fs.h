@@ -2,6 +2,7 @@
 #ifndef JM_FS_H
 #define JM_FS_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdio.h>
 
@@ -34,8 +35,8 @@ int jm_remove_tree(const char *path);
 /* Removes leftover temp files (`*.tmp.*` from jm_atomic, `tmp.<pid>*` from OpenEXR) in a folder. */
 int jm_remove_temp_files(const char *dir);
 
-int jm_is_dir(const char *path);
-int jm_is_file(const char *path);
+bool jm_is_dir(const char *path);
+bool jm_is_file(const char *path);
 
 /* snprintf into out (size n) of "a/b"; returns JM_ERR_INPUT if it does not fit. */
 int jm_path_join(char *out, size_t n, const char *a, const char *b);
@@ -45,8 +46,8 @@ int jm_path_join(char *out, size_t n, const char *a, const char *b);
  * Returns JM_ERR_INPUT with a message if it does not fit or cannot be resolved. */
 int jm_path_resolve(const char *path, char *out, size_t n);
 
-/* 1 if canonical path `p` is `dir` or lies below it (both as given by jm_path_resolve). */
-int jm_path_is_within(const char *p, const char *dir);
+/* Whether canonical path `p` is `dir` or lies below it (both as given by jm_path_resolve). */
+bool jm_path_is_within(const char *p, const char *dir);
 
 /* Pointer to the last component of a path (inside `path`). */
 const char *jm_path_base(const char *path);

@@ -37,13 +37,13 @@ json_t *jm_json_darray(const double *v, int n)
 
 int jm_json_get_darray(const json_t *a, double *v, int n)
 {
-    if (!json_is_array(a) || (int)json_array_size(a) != n) return -1;
+    if (!json_is_array(a) || (int)json_array_size(a) != n) return jm_fail(JM_ERR_INPUT, "expected an array of %d numbers", n);
     for (int i = 0; i < n; i++) {
         json_t *x = json_array_get(a, (size_t)i);
-        if (!json_is_number(x)) return -1;
+        if (!json_is_number(x)) return jm_fail(JM_ERR_INPUT, "expected an array of %d numbers", n);
         v[i] = json_number_value(x);
     }
-    return 0;
+    return JM_OK;
 }
 
 double jm_json_num(const json_t *o, const char *path)

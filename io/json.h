@@ -13,7 +13,8 @@ int jm_json_load(const char *path, json_t **out);
 /* Array of n doubles (new reference). */
 json_t *jm_json_darray(const double *v, int n);
 
-/* Reads exactly n numbers from a JSON array into v; returns 0 or -1. */
+/* Reads exactly n numbers from a JSON array into v; JM_ERR_INPUT ("expected an array of n
+ * numbers") otherwise, which callers usually replace with their own message naming the file. */
 int jm_json_get_darray(const json_t *a, double *v, int n);
 
 /* The number at a dotted path of object keys and array indices ("lights.per_light.0.centre_error_m"),

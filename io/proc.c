@@ -1,5 +1,7 @@
 #include "proc.h"
 
+#include "../core/status.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -12,18 +14,20 @@
 
 static volatile sig_atomic_t child_pid = 0;
 
-int jm_proc_run(char *const argv[], const char *log_path)
+int jm_proc_run(char *const argv[], const char *log_path, int *exit_code)
 {
+    *exit_code = -1;
     int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (fd < 0) return -1;
+    if (fd < 0) return jm_fail(JM_ERR_IO, "%s: cannot open: %s", log_path, strerror(errno));
     dprintf(fd, "\n$");
     for (int i = 0; argv[i]; i++) dprintf(fd, " %s", argv[i]);
     dprintf(fd, "\n");
     pid_t parent = getpid();
     pid_t pid = fork();
     if (pid < 0) {
+        int err = errno;
         close(fd);
-        return -1;
+        return jm_fail(JM_ERR_IO, "%s: cannot start: %s", argv[0], strerror(err));
     }
     if (pid == 0) {
         /* die with jolimas, even if it is SIGKILLed */
@@ -47,9 +51,9 @@ int jm_proc_run(char *const argv[], const char *log_path)
     while ((w = waitpid(pid, &st, 0)) < 0 && errno == EINTR) {
     }
     child_pid = 0;
-    if (w < 0) return -1;
-    if (WIFEXITED(st)) return WEXITSTATUS(st);
-    return 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+    if (w < 0) return jm_fail(JM_ERR_IO, "%s: cannot wait for it: %s", argv[0], strerror(errno));
+    *exit_code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+    return JM_OK;
 }
 
 static void say(const char *s) { (void)!write(2, s, strlen(s)); }

@@ -5,9 +5,10 @@
 #define JM_PROC_H
 
 /* Runs argv[0] (looked up on PATH) with argv, stdin from /dev/null, stdout and stderr appended to
- * log_path (after a "$ argv..." line). Returns the child's exit code, 127 if it could not be
- * started, 128 + N if signal N ended it, or -1 if the log cannot be opened or fork fails. */
-int jm_proc_run(char *const argv[], const char *log_path);
+ * log_path (after a "$ argv..." line). *exit_code gets the child's exit code, 127 if it could not
+ * be started, 128 + N if signal N ended it. JM_ERR_IO with the message set if the log cannot be
+ * opened or the child cannot be created or waited for. */
+int jm_proc_run(char *const argv[], const char *log_path, int *exit_code);
 
 /* Installs handlers for SIGINT, SIGTERM and SIGHUP: the running child (if any) is sent SIGTERM
  * and reaped (SIGKILL after 5 s), a one-line note goes to stderr, and the process then dies of

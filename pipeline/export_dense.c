@@ -36,7 +36,7 @@ static int dense_mask(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t
     for (int l = 0; l < L->n; l++) {
         jm_ellipse e, eu;
         double C[9], Cu[9];
-        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, C)) continue;
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_has_conic(f->Pm, L->Q + 16 * l, &e, C)) continue;
         if (jm_point_transform(Hm, C, Cu) || jm_point_to_ellipse(Cu, &eu)) continue;
         jm_ellipse_raster(&eu, m.data, m.width, m.height, m.stride, 255);
     }
@@ -62,8 +62,9 @@ int jm_export_dense(jm_ctx *ctx, const jm_scene *s, const jm_lights *L)
     jm_info("export: colmap image_undistorter into %s", dst);
     char *argv[] = {"colmap", "image_undistorter", "--image_path", images, "--input_path", sparse, "--output_path", tmp,
                     "--output_type", "COLMAP", NULL};
-    int ec = jm_proc_run(argv, log);
-    if (ec == 127 || ec < 0) rc = jm_fail(JM_ERR_COLMAP, "colmap: not found on PATH (needed by export.formats = undistorted)");
+    int ec;
+    if ((rc = jm_proc_run(argv, log, &ec))) return rc;
+    if (ec == 127) rc = jm_fail(JM_ERR_COLMAP, "colmap: not found on PATH (needed by export.formats = undistorted)");
     else if (ec) rc = jm_fail(JM_ERR_COLMAP, "colmap image_undistorter failed (exit %d); see %s", ec, log);
     jm_colmap_model m = {0};
     snprintf(p, sizeof p, "%s/sparse", tmp);

@@ -105,8 +105,9 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
     double *sharp = malloc(cap * sizeof *sharp);
     unsigned char *thumbs = malloc(cap * TW * TH);
     jm_image f;
-    int r = 0;
-    while (sharp && thumbs && (r = jm_video_read(v, &f)) == 1) {
+    int r = JM_OK;
+    bool got = false;
+    while (sharp && thumbs && !(r = jm_video_read(v, &f, &got)) && got) {
         if (n == (size_t)ctx->cfg.frames.max_frames) {
             jm_image_free(&f);
             rc = jm_fail(JM_ERR_INPUT, "%s: more than frames.max_frames = %zu video frames", ctx->input, n);
@@ -126,7 +127,7 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
         n++;
         if (n % 100 == 0) jm_debug("frames: decoded %zu", n);
     }
-    if (!rc && r < 0) rc = r;
+    if (!rc && r) rc = r;
     jm_video_close(v);
     if (!rc && n < 3) rc = jm_fail(JM_ERR_INPUT, "%s: the video has %zu decodable frames, jolimas needs at least 3", ctx->input, n);
     unsigned char *keep = rc ? NULL : malloc(n);
@@ -145,8 +146,8 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
         jm_progress_begin(&pr, "frames", (long)kept);
         size_t out = 0;
         for (size_t i = 0; i < n && rc == JM_OK; i++) {
-            if ((r = jm_video_read(v, &f)) != 1) {
-                rc = r < 0 ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
+            if ((r = jm_video_read(v, &f, &got)) || !got) {
+                rc = r ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
                 break;
             }
             if (keep[i]) {

@@ -147,7 +147,7 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     }
     for (int l = 0; l < L->n && !rc; l++) {
         jm_ellipse e;
-        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_has_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
         jm_predict_soft(&s->cam, &e, ctx->cfg.predict.soft_falloff, buf + 4 * N, W, H);
         jm_image lm;
         char ld[4200];
@@ -178,7 +178,7 @@ static int write_overlay(const jm_ctx *ctx, const jm_scene *s, const jm_lights *
     static const unsigned char col[6][3] = {{0, 255, 0}, {0, 128, 255}, {255, 0, 255}, {255, 255, 0}, {0, 255, 255}, {255, 128, 0}};
     for (int l = 0; l < L->n; l++) {
         jm_ellipse e;
-        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_has_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
         double cx, cy;
         jm_camera_distort_pixel(&s->cam, e.cx, e.cy, &cx, &cy);
         jm_cv_draw_ellipse(img, cx, cy, e.a, e.b, e.theta, col[l % 6][0], col[l % 6][1], col[l % 6][2], 2);

@@ -49,7 +49,7 @@ static int predict_one(void *user, size_t i)
     for (int l = 0; l < L->n && !r; l++) {
         memset(one, 0, (size_t)W * H);
         jm_ellipse e;
-        int on = f->registered && L->state[l][i] == JM_LIGHT_ON && jm_predict_conic(f->Pm, L->Q + 16 * l, &e, NULL);
+        int on = f->registered && L->state[l][i] == JM_LIGHT_ON && jm_predict_has_conic(f->Pm, L->Q + 16 * l, &e, NULL);
         if (on && soft) {
             memset(fl, 0, (size_t)W * H * sizeof *fl);
             jm_predict_soft(&s->cam, &e, cfg->predict.soft_falloff, fl, W, H);

@@ -83,7 +83,7 @@ static double sampson_rms(const jm_scene *s, const light_t *L, const double Q[16
         if (L->fit[i] < 0) continue;
         jm_ellipse e;
         double C[9];
-        if (!jm_predict_conic(s->frames[i].Pm, Q, &e, C)) continue;
+        if (!jm_predict_has_conic(s->frames[i].Pm, Q, &e, C)) continue;
         const jm_det *d = &s->frames[i].dets[L->fit[i]];
         for (int k = 0; k < d->nsamples; k++) {
             double r = jm_conic_sampson(C, d->samples[2 * k], d->samples[2 * k + 1]);
@@ -175,7 +175,7 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
         if (!score) { jm_image_free(&dm); rc = jm_nomem(NULL); break; }
         for (int l = 0; l < nl; l++) {
             jm_ellipse e;
-            if (!L[l].ok || !jm_predict_conic(f->Pm, L[l].Q, &e, NULL) || !jm_predict_in_view(&e, W, H)) continue;
+            if (!L[l].ok || !jm_predict_has_conic(f->Pm, L[l].Q, &e, NULL) || !jm_predict_is_in_view(&e, W, H)) continue;
             memset(pred, 0, (size_t)W * H);
             size_t np = jm_predict_raster(&s->cam, &e, pred, W, H, 1), hit = 0;
             if (!np) continue;
@@ -235,7 +235,7 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         for (size_t i = 0; i < s->n; i++) {
             if (L[l].fit[i] < 0) continue;
             jm_ellipse pe;
-            out.fit_iou[k][i] = jm_predict_conic(s->frames[i].Pm, L[l].Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s->frames[i].dets[L[l].fit[i]].e) : 0;
+            out.fit_iou[k][i] = jm_predict_has_conic(s->frames[i].Pm, L[l].Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s->frames[i].dets[L[l].fit[i]].e) : 0;
         }
         out.rms_linear[k] = L[l].rms_linear;
         out.rms_refined[k] = L[l].rms_refined;
@@ -298,9 +298,9 @@ static int drop_bad_lights(const jm_scene *s, light_t *L, int nl)
             int n = 0;
             for (size_t i = 0; i < s->n; i++) {
                 jm_ellipse ea, eb;
-                if (!s->frames[i].registered || !jm_predict_conic(s->frames[i].Pm, L[a].Q, &ea, NULL) ||
-                    !jm_predict_conic(s->frames[i].Pm, L[b].Q, &eb, NULL) || !jm_predict_in_view(&ea, s->width, s->height) ||
-                    !jm_predict_in_view(&eb, s->width, s->height))
+                if (!s->frames[i].registered || !jm_predict_has_conic(s->frames[i].Pm, L[a].Q, &ea, NULL) ||
+                    !jm_predict_has_conic(s->frames[i].Pm, L[b].Q, &eb, NULL) || !jm_predict_is_in_view(&ea, s->width, s->height) ||
+                    !jm_predict_is_in_view(&eb, s->width, s->height))
                     continue;
                 sum += jm_ellipse_iou(&ea, &eb), n++;
             }

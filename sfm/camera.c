@@ -15,7 +15,7 @@ static const struct {
 
 int jm_camera_param_count(int model) { return model >= 0 && model < NMODELS ? MODELS[model].nparams : -1; }
 const char *jm_camera_model_name(int model) { return model >= 0 && model < NMODELS ? MODELS[model].name : NULL; }
-int jm_camera_supported(int model) { return model >= JM_CAM_SIMPLE_PINHOLE && model <= JM_CAM_OPENCV; }
+bool jm_camera_is_supported(int model) { return model >= JM_CAM_SIMPLE_PINHOLE && model <= JM_CAM_OPENCV; }
 
 int jm_camera_model_id(const char *name)
 {
@@ -67,7 +67,7 @@ static void distortion(const jm_camera *c, double u, double v, double *du, doubl
     }
 }
 
-int jm_camera_is_pinhole(const jm_camera *c)
+bool jm_camera_is_pinhole(const jm_camera *c)
 {
     for (int i = (c->model == JM_CAM_PINHOLE || c->model == JM_CAM_OPENCV) ? 4 : 3; i < c->nparams; i++)
         if (c->params[i] != 0) return 0;

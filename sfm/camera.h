@@ -2,6 +2,8 @@
 #ifndef JM_CAMERA_H
 #define JM_CAMERA_H
 
+#include <stdbool.h>
+
 enum {
     JM_CAM_SIMPLE_PINHOLE = 0,
     JM_CAM_PINHOLE = 1,
@@ -26,7 +28,7 @@ const char *jm_camera_model_name(int model);
 /* Model id of a COLMAP name, or -1. */
 int jm_camera_model_id(const char *name);
 /* Whether jolimas handles the model (SIMPLE_PINHOLE, PINHOLE, SIMPLE_RADIAL, RADIAL, OPENCV). */
-int jm_camera_supported(int model);
+bool jm_camera_is_supported(int model);
 
 /* Pinhole intrinsics K (row-major 3x3) of the undistorted geometry. */
 void jm_camera_K(const jm_camera *c, double K[9]);
@@ -40,7 +42,7 @@ void jm_camera_undistort_pixel(const jm_camera *c, double x, double y, double *x
 /* Undistorted pinhole pixel -> distorted pixel. */
 void jm_camera_distort_pixel(const jm_camera *c, double xu, double yu, double *x, double *y);
 /* True if the model has no distortion terms (or they are all zero). */
-int jm_camera_is_pinhole(const jm_camera *c);
+bool jm_camera_is_pinhole(const jm_camera *c);
 
 /* Rotation matrix (row-major) of a Hamilton unit quaternion (w, x, y, z), and back. */
 void jm_quat_to_R(const double q[4], double R[9]);

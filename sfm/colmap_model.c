@@ -59,7 +59,7 @@ static int check_camera(const char *file, long line, const jm_camera *c)
     if (line > 0) snprintf(where, sizeof where, "%s:%ld", file, line);
     else snprintf(where, sizeof where, "%s", file);
     const char *name = jm_camera_model_name(c->model);
-    if (!jm_camera_supported(c->model))
+    if (!jm_camera_is_supported(c->model))
         return jm_fail(JM_ERR_INPUT,
                        "%s: camera %u: unsupported camera model %s (jolimas handles SIMPLE_PINHOLE, PINHOLE, "
                        "SIMPLE_RADIAL, RADIAL, OPENCV)", where, c->id, name ? name : "(unknown id)");

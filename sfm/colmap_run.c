@@ -20,11 +20,12 @@ int jm_colmap_version(int *version)
     if (fd < 0) return jm_fail(JM_ERR_IO, "cannot create a temp file: %s", strerror(errno));
     close(fd);
     char *argv[] = {"colmap", "help", NULL};
-    int rc = jm_proc_run(argv, tmpl);
+    int ec, rc = jm_proc_run(argv, tmpl, &ec);
     char *text = NULL;
-    jm_read_file(tmpl, &text, NULL);
+    if (!rc) rc = jm_read_file(tmpl, &text, NULL);
     unlink(tmpl);
-    if (rc == 127 || !text) {
+    if (rc) return rc;
+    if (ec == 127) {
         free(text);
         return jm_fail(JM_ERR_COLMAP, "colmap: not found on PATH (install the Debian package 'colmap')");
     }
@@ -73,13 +74,13 @@ static void arg(argv_t *a, const char *fmt, ...)
 static int run(argv_t *a, const char *log)
 {
     jm_info("sfm: colmap %s", a->v[1]);
-    int rc = jm_proc_run(a->v, log);
-    if (rc != 0) {
+    int ec, rc = jm_proc_run(a->v, log, &ec);
+    if (!rc && ec != 0) {
         char line[512];
         last_line(log, line, sizeof line);
-        return jm_fail(JM_ERR_COLMAP, "colmap %s failed (exit %d); see %s: %s", a->v[1], rc, log, line);
+        rc = jm_fail(JM_ERR_COLMAP, "colmap %s failed (exit %d); see %s: %s", a->v[1], ec, log, line);
     }
-    return JM_OK;
+    return rc;
 }
 
 /* A fresh "colmap CMD --database_path DB". */

@@ -126,7 +126,7 @@ double jm_conic_sampson(const double C[9], double x, double y)
     return gn > 0 ? v / gn : (v < 0 ? -INFINITY : INFINITY);
 }
 
-int jm_ellipse_contains(const jm_ellipse *e, double x, double y)
+bool jm_ellipse_has_point(const jm_ellipse *e, double x, double y)
 {
     double c = cos(e->theta), s = sin(e->theta), dx = x - e->cx, dy = y - e->cy;
     double u = (c * dx + s * dy) / e->a, v = (-s * dx + c * dy) / e->b;
@@ -266,7 +266,7 @@ double jm_ellipse_iou(const jm_ellipse *p, const jm_ellipse *q)
     long inter = 0, uni = 0;
     for (double y = y0 + step / 2; y < y1; y += step)
         for (double x = x0 + step / 2; x < x1; x += step) {
-            int a = jm_ellipse_contains(p, x, y), b = jm_ellipse_contains(q, x, y);
+            int a = jm_ellipse_has_point(p, x, y), b = jm_ellipse_has_point(q, x, y);
             inter += a & b, uni += a | b;
         }
     return uni ? (double)inter / (double)uni : 0;

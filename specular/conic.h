@@ -5,6 +5,7 @@
 #ifndef JM_CONIC_H
 #define JM_CONIC_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 typedef struct {
@@ -33,7 +34,7 @@ int jm_point_transform(const double H[9], const double C[9], double out[9]);
 double jm_conic_sampson(const double C[9], double x, double y);
 
 /* Whether (x, y) lies strictly inside. */
-int jm_ellipse_contains(const jm_ellipse *e, double x, double y);
+bool jm_ellipse_has_point(const jm_ellipse *e, double x, double y);
 
 /* Exact axis-aligned bounding box. */
 void jm_ellipse_bbox(const jm_ellipse *e, double *x0, double *y0, double *x1, double *y1);

@@ -128,7 +128,7 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
         long inter = 0, uni = 0;
         for (int y = qy0; y <= qy1; y++)
             for (int x = qx0; x <= qx1; x++) {
-                int in_b = labels[(size_t)y * W + x] == l, in_e = jm_ellipse_contains(&ed, x + 0.5, y + 0.5);
+                int in_b = labels[(size_t)y * W + x] == l, in_e = jm_ellipse_has_point(&ed, x + 0.5, y + 0.5);
                 inter += in_b & in_e, uni += in_b | in_e;
             }
         b->fit_iou = uni ? (double)inter / uni : 0;

@@ -5,7 +5,7 @@
 #include <math.h>
 #include <string.h>
 
-int jm_predict_conic(const double Pm[12], const double Q[16], jm_ellipse *e, double C[9])
+bool jm_predict_has_conic(const double Pm[12], const double Q[16], jm_ellipse *e, double C[9])
 {
     double Cs[9];
     jm_quadric_project(Pm, Q, Cs);
@@ -17,7 +17,7 @@ int jm_predict_conic(const double Pm[12], const double Q[16], jm_ellipse *e, dou
     return 1;
 }
 
-int jm_predict_in_view(const jm_ellipse *e, int w, int h)
+bool jm_predict_is_in_view(const jm_ellipse *e, int w, int h)
 {
     double x0, y0, x1, y1;
     jm_ellipse_bbox(e, &x0, &y0, &x1, &y1);

@@ -5,15 +5,16 @@
 #include "../sfm/camera.h"
 #include "conic.h"
 
+#include <stdbool.h>
 #include <stddef.h>
 
-/* Conic of dual quadric Q seen by the mirrored camera Pm (undistorted pixels). Returns 1 and fills
+/* Conic of dual quadric Q seen by the mirrored camera Pm (undistorted pixels). Returns true and fills
  * e and the point conic C (x^T C x < 0 inside) when the prediction is a real ellipse in front of
- * the camera, 0 otherwise (grazing view, or the quadric behind or crossing the principal plane). */
-int jm_predict_conic(const double Pm[12], const double Q[16], jm_ellipse *e, double C[9]);
+ * the camera, false otherwise (grazing view, or the quadric behind or crossing the principal plane). */
+bool jm_predict_has_conic(const double Pm[12], const double Q[16], jm_ellipse *e, double C[9]);
 
 /* Whether the ellipse's box overlaps the w x h image. */
-int jm_predict_in_view(const jm_ellipse *e, int w, int h);
+bool jm_predict_is_in_view(const jm_ellipse *e, int w, int h);
 
 /* Sets to `value` the pixels of the original image whose undistorted centre lies inside the
  * (undistorted) ellipse e / point conic C. cam NULL or distortion-free: exact pixel-centre raster.

@@ -62,8 +62,8 @@ static void test_models_by_name(void **s)
     assert_int_equal(jm_camera_model_id("NOPE"), -1);
     assert_int_equal(jm_camera_param_count(6), 12);
     assert_int_equal(jm_camera_param_count(11), -1);
-    assert_true(jm_camera_supported(3));
-    assert_false(jm_camera_supported(5));
+    assert_true(jm_camera_is_supported(3));
+    assert_false(jm_camera_is_supported(5));
     double K[9];
     jm_camera c = cam(1);
     jm_camera_K(&c, K);

@@ -75,8 +75,8 @@ static void test_tangent_lines_and_sampson(void **s)
     jm_ellipse_to_point(&c, C);
     assert_near(jm_conic_sampson(C, 10.1, 0), 0.1, 1e-3);
     assert_near(jm_conic_sampson(C, 0, -9.9), -0.1, 1e-3);
-    assert_true(jm_ellipse_contains(&c, 0, 9.99));
-    assert_false(jm_ellipse_contains(&c, 0, 10.01));
+    assert_true(jm_ellipse_has_point(&c, 0, 9.99));
+    assert_false(jm_ellipse_has_point(&c, 0, 10.01));
 }
 
 static void test_homography_transform(void **s)
@@ -141,7 +141,7 @@ static void test_raster_pixel_centres(void **s)
         size_t want = 0;
         for (int j = 0; j < H; j++)
             for (int i = 0; i < W; i++) {
-                int in = jm_ellipse_contains(&es[t], i + 0.5, j + 0.5);
+                int in = jm_ellipse_has_point(&es[t], i + 0.5, j + 0.5);
                 want += (size_t)in;
                 if ((m[j * W + i] != 0) != in) fail_msg("ellipse %zu pixel (%d,%d): raster %d, inside %d", t, i, j, m[j * W + i], in);
             }

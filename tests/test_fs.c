@@ -153,6 +153,36 @@ static void test_path_helpers(void **s)
     assert_string_equal(out, "a.b");
 }
 
+/* Canonical paths of existing and future paths: links and ".." resolved, the rest folded. */
+static void test_path_resolve(void **s)
+{
+    (void)s;
+    char d[256], real[4096], p[1024], out[4096], want[4200];
+    jm_test_tmpdir(d, sizeof d);
+    assert_non_null(realpath(d, real));
+    snprintf(p, sizeof p, "%s/a/b", d);
+    jm_mkdir_p(p);
+    snprintf(p, sizeof p, "%s/link", d);
+    char target[1024];
+    snprintf(target, sizeof target, "%s/a/b", d);
+    assert_int_equal(symlink(target, p), 0);
+    /* through a link, then into what does not exist yet, with . and .. */
+    snprintf(p, sizeof p, "%s/link/../b/./new/x/../y", d);
+    assert_int_equal(jm_path_resolve(p, out, sizeof out), 0);
+    snprintf(want, sizeof want, "%s/a/b/new/y", real);
+    assert_string_equal(out, want);
+    snprintf(p, sizeof p, "%s/none/../a", d);
+    assert_int_equal(jm_path_resolve(p, out, sizeof out), 0);
+    snprintf(want, sizeof want, "%s/a", real);
+    assert_string_equal(out, want);
+    assert_true(jm_path_is_within("/x/ab/c", "/x/ab"));
+    assert_true(jm_path_is_within("/x/ab", "/x/ab"));
+    assert_false(jm_path_is_within("/x/abc", "/x/ab"));
+    assert_false(jm_path_is_within("/x", "/x/ab"));
+    assert_true(jm_path_is_within("/x", "/"));
+    jm_remove_tree(d);
+}
+
 static void test_json_roundtrip_exact(void **s)
 {
     (void)s;
@@ -173,7 +203,10 @@ static void test_json_roundtrip_exact(void **s)
     double w[3];
     assert_int_equal(jm_json_get_darray(json_object_get(j, "z"), w, 3), 0);
     for (int i = 0; i < 3; i++) assert_true(v[i] == w[i]); /* bit-exact */
-    assert_int_equal(jm_json_get_darray(json_object_get(j, "z"), w, 2), -1);
+    assert_int_equal(jm_json_get_darray(json_object_get(j, "z"), w, 2), JM_ERR_INPUT); /* exactly n */
+    assert_string_equal(jm_last_error(), "expected an array of 2 numbers");
+    assert_near(jm_json_num(j, "z.1"), v[1], 0);
+    assert_true(isnan(jm_json_num(j, "z.3")) && isnan(jm_json_num(j, "missing.key")));
     json_decref(j);
     jm_test_write(path, "{\n  \"a\": [1,\n}\n");
     assert_int_equal(jm_json_load(path, &j), JM_ERR_INPUT);
@@ -193,6 +226,7 @@ int main(void)
         cmocka_unit_test(test_mkdir_remove_tree),
         cmocka_unit_test(test_list_files_sorted_filtered),
         cmocka_unit_test(test_path_helpers),
+        cmocka_unit_test(test_path_resolve),
         cmocka_unit_test(test_json_roundtrip_exact),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

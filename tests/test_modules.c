@@ -1,6 +1,6 @@
-/* Unit tests of modules that had none: core/numeric, io/json, sfm/align, specular/predict,
+/* Unit tests of modules that had none: core/numeric, sfm/align, specular/predict,
  * pipeline/frames (selection), pipeline/workspace (frame ranges), pipeline/lightsfile,
- * pipeline/planefile, pipeline/parallel. OpenCV-free (runs under valgrind). */
+ * pipeline/planefile, pipeline/parallel (io/json is tested in test_fs). OpenCV-free (runs under valgrind). */
 #include "testutil.h"
 
 #include "core/numeric.h"
@@ -41,44 +41,6 @@ static void test_numeric(void **s)
     assert_near(jm_vec3_dot(x, z), 0, 0);
 }
 
-static void test_json(void **s)
-{
-    (void)s;
-    char p[512];
-    snprintf(p, sizeof p, "%s/a.json", tmp);
-    double v[3] = {0.1, -2.5e-300, 1e300};
-    json_t *o = json_object(), *inner = json_array();
-    json_object_set_new(o, "z", jm_json_darray(v, 3));
-    json_array_append_new(inner, json_pack("{s:f}", "e", 0.25));
-    json_object_set_new(o, "a", inner);
-    assert_int_equal(jm_json_save(o, p), 0);
-    json_decref(o);
-    /* keys sorted, every double back bit for bit */
-    char *text;
-    assert_int_equal(jm_read_file(p, &text, NULL), 0);
-    assert_true(strstr(text, "\"a\"") < strstr(text, "\"z\""));
-    free(text);
-    json_t *j;
-    assert_int_equal(jm_json_load(p, &j), 0);
-    double w[3];
-    assert_int_equal(jm_json_get_darray(json_object_get(j, "z"), w, 3), 0);
-    for (int i = 0; i < 3; i++) assert_true(w[i] == v[i]);
-    assert_int_equal(jm_json_get_darray(json_object_get(j, "z"), w, 2), -1); /* exactly n */
-    assert_near(jm_json_num(j, "a.0.e"), 0.25, 0);
-    assert_true(isnan(jm_json_num(j, "a.1.e")));
-    assert_true(isnan(jm_json_num(j, "missing")));
-    json_decref(j);
-    jm_test_write(p, "{\n  \"a\": [1,\n  ]\n}\n");
-    assert_int_equal(jm_json_load(p, &j), JM_ERR_INPUT);
-    char want[700];
-    snprintf(want, sizeof want, "%s:3:", p);
-    assert_non_null(strstr(jm_last_error(), want));
-    snprintf(p, sizeof p, "%s/none.json", tmp);
-    assert_int_equal(jm_json_load(p, &j), JM_ERR_INPUT);
-    snprintf(want, sizeof want, "%s: cannot read: no such file", p);
-    assert_string_equal(jm_last_error(), want);
-}
-
 static void test_align(void **s)
 {
     (void)s;
@@ -111,7 +73,7 @@ static void test_predict(void **s)
     jm_ellipsoid_to_dual(&e, Q);
     jm_ellipse el;
     double C[9];
-    assert_int_equal(jm_predict_conic(P, Q, &el, C), 1);
+    assert_int_equal(jm_predict_has_conic(P, Q, &el, C), 1);
     double rad = f * r / sqrt(d * d - r * r);
     assert_near(el.cx, 320, 1e-9);
     assert_near(el.cy, 240, 1e-9);
@@ -130,14 +92,14 @@ static void test_predict(void **s)
     assert_int_equal(n, count);
     assert_int_equal(wrong, 0);
     free(mask);
-    assert_true(jm_predict_in_view(&el, 640, 480));
+    assert_true(jm_predict_is_in_view(&el, 640, 480));
     jm_ellipse far = el;
     far.cx = -1000;
-    assert_false(jm_predict_in_view(&far, 640, 480));
+    assert_false(jm_predict_is_in_view(&far, 640, 480));
     /* behind the camera: no prediction */
     jm_ellipsoid b = {{0, 0, -d}, {r, r, r}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
     jm_ellipsoid_to_dual(&b, Q);
-    assert_int_equal(jm_predict_conic(P, Q, &el, C), 0);
+    assert_int_equal(jm_predict_has_conic(P, Q, &el, C), 0);
 }
 
 static void test_frames_select(void **s)
@@ -291,7 +253,6 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_numeric),
-        cmocka_unit_test_setup_teardown(test_json, setup, teardown),
         cmocka_unit_test(test_align),
         cmocka_unit_test(test_predict),
         cmocka_unit_test(test_frames_select),

@@ -45,7 +45,7 @@ static void test_refine_recovers(void **s)
         jm_camera_P(K, R, t, P);
         jm_mirror_camera(P, S, Pm[i]);
         jm_ellipse el;
-        assert_int_equal(jm_predict_conic(Pm[i], Q, &el, NULL), 1);
+        assert_int_equal(jm_predict_has_conic(Pm[i], Q, &el, NULL), 1);
         jm_ellipse_sample(&el, NS, clean[i]);
         for (int k = 0; k < 2 * NS; k++) pts[i][k] = clean[i][k] + 0.5 * jm_rng_normal(&r);
         Pv[i] = Pm[i], Sv[i] = pts[i], Cv[i] = clean[i], ns[i] = NS;
