@@ -4,6 +4,7 @@
 
 #include <ctype.h>
 #include <limits.h>
+#include <stdarg.h>
 #include <dirent.h>
 #include <errno.h>
 #include <stdlib.h>
@@ -166,6 +167,16 @@ bool jm_is_file(const char *path)
 {
     struct stat st;
     return stat(path, &st) == 0 && S_ISREG(st.st_mode);
+}
+
+int jm_path_fmt(char *out, size_t n, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int w = vsnprintf(out, n, fmt, ap);
+    va_end(ap);
+    if (w < 0 || (size_t)w >= n) return jm_fail(JM_ERR_INPUT, "%.200s...: path too long", out);
+    return JM_OK;
 }
 
 int jm_path_join(char *out, size_t n, const char *a, const char *b)

@@ -38,6 +38,10 @@ int jm_remove_temp_files(const char *dir);
 bool jm_is_dir(const char *path);
 bool jm_is_file(const char *path);
 
+/* snprintf into out (size n) of a path; JM_ERR_INPUT ("<the start>...: path too long") if it
+ * does not fit, never a silently cut path. */
+int jm_path_fmt(char *out, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
 /* snprintf into out (size n) of "a/b"; returns JM_ERR_INPUT if it does not fit. */
 int jm_path_join(char *out, size_t n, const char *a, const char *b);
 

@@ -52,9 +52,9 @@ static int load(cache_t *c, long f, slot_t **out)
     jm_image_free(&sl->halo);
     char dir[4096], path[4200];
     const char *name = c->s->frames[f].name;
-    jm_ws_path(dir, sizeof dir, c->ctx->ws, "images");
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    int rc = jm_image_read(path, 3, c->ctx->cfg.frames.max_dim, &sl->img);
+    int rc = jm_ws_path(dir, sizeof dir, c->ctx->ws, "images");
+    if (!rc) rc = jm_path_join(path, sizeof path, dir, name);
+    if (!rc) rc = jm_image_read(path, 3, c->ctx->cfg.frames.max_dim, &sl->img);
     jm_ws_path(dir, sizeof dir, c->ctx->ws, "masks");
     if (!rc) rc = jm_ws_stem_path(path, sizeof path, dir, name, ".png");
     if (!rc) rc = jm_image_read(path, 1, 0, &sl->mask);

@@ -74,11 +74,10 @@ static int eval_open(eval_t *e, const char *ws, const char *gt)
     char p[4200];
     memset(e, 0, sizeof *e);
     e->ws = ws;
-    snprintf(e->gdir, sizeof e->gdir, "%s/gt", gt);
-    snprintf(p, sizeof p, "%s/scene.json", e->gdir);
-    if (!jm_is_file(p)) snprintf(e->gdir, sizeof e->gdir, "%s", gt), snprintf(p, sizeof p, "%s/scene.json", e->gdir);
-    int rc = jm_json_load(p, &e->gs);
-    if (rc) return rc;
+    int rc = jm_path_join(e->gdir, sizeof e->gdir, gt, "gt");
+    if (!rc) rc = jm_path_join(p, sizeof p, e->gdir, "scene.json");
+    if (!rc && !jm_is_file(p) && !(rc = jm_path_fmt(e->gdir, sizeof e->gdir, "%s", gt))) rc = jm_path_join(p, sizeof p, e->gdir, "scene.json");
+    if (rc || (rc = jm_json_load(p, &e->gs))) return rc;
     e->gframes = json_object_get(e->gs, "frames"), e->glights = json_object_get(e->gs, "lights");
     e->ngl = (int)json_array_size(e->glights);
     if (!json_is_array(e->gframes) || !json_array_size(e->gframes) || e->ngl > JM_MAX_LIGHTS)
@@ -228,16 +227,13 @@ static int eval_frame_lights(const eval_t *e, size_t i, const char *stem, eval_a
     for (int l = 0; l < e->ngl && !rc; l++) {
         free(a->gl[l]), free(a->sp[l]);
         a->gl[l] = a->sp[l] = NULL;
-        snprintf(p, sizeof p, "%s/mask_L%d_%04d.png", e->gdir, l, g + 1);
-        if (!(a->gl[l] = jm_eval_load_mask(p, e->W, e->H, 1, &rc))) break;
-        snprintf(p, sizeof p, "%s/spec_L%d_%04d.png", e->gdir, l, g + 1);
-        if (!(a->sp[l] = jm_eval_load_mask(p, e->W, e->H, 0, &rc))) break;
+        if ((rc = jm_path_fmt(p, sizeof p, "%s/mask_L%d_%04d.png", e->gdir, l, g + 1)) || !(a->gl[l] = jm_eval_load_mask(p, e->W, e->H, 1, &rc))) break;
+        if ((rc = jm_path_fmt(p, sizeof p, "%s/spec_L%d_%04d.png", e->gdir, l, g + 1)) || !(a->sp[l] = jm_eval_load_mask(p, e->W, e->H, 0, &rc))) break;
         for (size_t q = 0; q < e->N; q++) a->uni[q] |= a->gl[l][q], a->sp[l][q] = a->sp[l][q] >= 4; /* 16-bit read as 8: >= 4 is radiance >= 1.024 */
         if (e->match[l] < 0) continue;
         int k = e->match[l];
-        snprintf(p, sizeof p, "%s/masks/light_%d/%s.png", e->ws, k, stem);
-        unsigned char *pm = jm_eval_load_mask(p, e->W, e->H, 1, &rc);
-        if (!pm) break;
+        unsigned char *pm = NULL;
+        if ((rc = jm_path_fmt(p, sizeof p, "%s/masks/light_%d/%s.png", e->ws, k, stem)) || !(pm = jm_eval_load_mask(p, e->W, e->H, 1, &rc))) break;
         jm_mstats_add(&a->light[l][isnan(e->L.fit_iou[k][i]) ? 1 : 0], pm, a->gl[l], a->sp[l], e->N);
         free(pm);
         int truth = on ? json_is_true(json_array_get(on, (size_t)l)) : 1;
@@ -253,19 +249,18 @@ static int eval_frame_unions(const eval_t *e, size_t i, const char *stem, eval_a
     char p[4200];
     const int W = e->W, H = e->H;
     int rc = JM_OK;
-    snprintf(p, sizeof p, "%s/detect/%s.png", e->ws, stem);
-    unsigned char *dm = jm_eval_load_mask(p, W, H, 1, &rc);
-    if (!dm) return rc;
+    unsigned char *dm = NULL;
+    if ((rc = jm_path_fmt(p, sizeof p, "%s/detect/%s.png", e->ws, stem)) || !(dm = jm_eval_load_mask(p, W, H, 1, &rc))) return rc;
     jm_image dim = {W, H, 1, (size_t)W, dm};
     jm_mstats_add(&a->det, dm, a->uni, NULL, e->N);
     rc = jm_mstats_add_blobs(&a->det, &dim, a->gl, e->ngl, a->uni);
     free(dm);
     free(a->pu_mask);
     a->pu_mask = NULL;
-    snprintf(p, sizeof p, "%s/masks/%s.png", e->ws, stem);
+    if (!rc) rc = jm_path_fmt(p, sizeof p, "%s/masks/%s.png", e->ws, stem);
     if (!rc && (a->pu_mask = jm_eval_load_mask(p, W, H, 1, &rc))) jm_mstats_add(&a->pu, a->pu_mask, a->uni, NULL, e->N);
     jm_image im = {0};
-    snprintf(p, sizeof p, "%s/images/%s", e->ws, e->s.frames[i].name);
+    if (!rc) rc = jm_path_fmt(p, sizeof p, "%s/images/%s", e->ws, e->s.frames[i].name);
     if (!rc) rc = jm_image_read(p, 3, 0, &im);
     if (!rc && (im.width != W || im.height != H)) rc = jm_fail(JM_ERR_INPUT, "%s: not %dx%d", p, W, H);
     if (!rc) rc = jm_baseline_mask(im.data, W, H, im.stride, BASELINE_T, BASELINE_CLOSE, BASELINE_MIN_AREA, a->base_mask);

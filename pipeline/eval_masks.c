@@ -151,18 +151,17 @@ json_t *jm_psnr_json(double sse, long n)
 /* Cleaned frames against the diffuse-only ground truth, inside the true highlight; the frame
  * itself and plain inpainting of the same hole as references. */
 int jm_eval_cleaned(const char *ws, const char *gdir, const char *name, int gi, const unsigned char *uni, const unsigned char *pred,
-                        int W, int H, jm_psnr *ps, int *nframes)
+                    int W, int H, jm_psnr *ps, int *nframes)
 {
-    char p[4200], stem[1024];
+    char p[4200], cp[4200], stem[1024];
     jm_path_stem(stem, sizeof stem, name);
-    snprintf(p, sizeof p, "%s/diffuse_%04d.png", gdir, gi + 1);
-    char cp[4200];
-    snprintf(cp, sizeof cp, "%s/cleaned/%s.png", ws, stem);
-    if (!jm_is_file(p) || !jm_is_file(cp)) return JM_OK;
+    int rc = jm_path_fmt(p, sizeof p, "%s/diffuse_%04d.png", gdir, gi + 1);
+    if (!rc) rc = jm_path_fmt(cp, sizeof cp, "%s/cleaned/%s.png", ws, stem);
+    if (rc || !jm_is_file(p) || !jm_is_file(cp)) return rc;
     jm_image dif = {0}, cl = {0}, im = {0}, ip = {0}, hole = {0};
-    int rc = jm_image_read(p, 3, 0, &dif);
+    rc = jm_image_read(p, 3, 0, &dif);
     if (!rc) rc = jm_image_read(cp, 3, 0, &cl);
-    snprintf(p, sizeof p, "%s/images/%s", ws, name);
+    if (!rc) rc = jm_path_fmt(p, sizeof p, "%s/images/%s", ws, name);
     if (!rc) rc = jm_image_read(p, 3, 0, &im);
     if (!rc && (dif.width != W || dif.height != H || cl.width != W || cl.height != H || im.width != W || im.height != H))
         rc = jm_fail(JM_ERR_INPUT, "%s: frame %d: diffuse, cleaned and frame sizes differ", gdir, gi + 1);

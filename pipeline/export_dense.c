@@ -67,10 +67,8 @@ int jm_export_dense(jm_ctx *ctx, const jm_scene *s, const jm_lights *L)
     if (ec == 127) rc = jm_fail(JM_ERR_COLMAP, "colmap: not found on PATH (needed by export.formats = undistorted)");
     else if (ec) rc = jm_fail(JM_ERR_COLMAP, "colmap image_undistorter failed (exit %d); see %s", ec, log);
     jm_colmap_model m = {0};
-    snprintf(p, sizeof p, "%s/sparse", tmp);
-    if (!rc) rc = jm_colmap_read(p, &m);
-    snprintf(p, sizeof p, "%s/masks", tmp);
-    if (!rc) rc = jm_mkdir_p(p);
+    if (!rc && !(rc = jm_path_join(p, sizeof p, tmp, "sparse"))) rc = jm_colmap_read(p, &m);
+    if (!rc && !(rc = jm_path_join(p, sizeof p, tmp, "masks"))) rc = jm_mkdir_p(p);
     size_t written = 0;
     for (size_t i = 0; i < s->n && !rc; i++) {
         const jm_colmap_image *im = jm_colmap_image_by_name(&m, s->frames[i].name);
@@ -80,8 +78,8 @@ int jm_export_dense(jm_ctx *ctx, const jm_scene *s, const jm_lights *L)
             rc = jm_fail(JM_ERR_COLMAP, "%s/sparse: image %s: the undistorted camera is not PINHOLE", tmp, im->name);
             break;
         }
-        snprintf(p, sizeof p, "%s/masks/%s.png", tmp, im->name); /* stereo fusion wants the image name + .png */
-        rc = dense_mask(ctx, s, L, i, u, p);
+        if (!(rc = jm_path_fmt(p, sizeof p, "%s/masks/%s.png", tmp, im->name))) /* stereo fusion wants the image name + .png */
+            rc = dense_mask(ctx, s, L, i, u, p);
         written++;
     }
     jm_colmap_free(&m);

@@ -105,7 +105,7 @@ static int input_key(const jm_ctx *ctx, char **out)
         static const char *const model_files[] = {"lights.json", "plane.json", "sparse/images.bin", "sfm/database.db", NULL};
         for (const char *const *mf = model_files; *mf; mf++) {
             char p[4200];
-            snprintf(p, sizeof p, "%s/%s", ctx->model_ws, *mf);
+            if (jm_path_join(p, sizeof p, ctx->model_ws, *mf)) { free(k); return JM_ERR_INPUT; }
             if (stat(p, &st) == 0)
                 ADD("%s %lld %lld.%09ld\n", p, (long long)st.st_size, (long long)st.st_mtim.tv_sec, (long)st.st_mtim.tv_nsec);
         }
@@ -116,8 +116,10 @@ static int input_key(const jm_ctx *ctx, char **out)
         for (int sub = -1; sub < 10; sub++)
             for (const char *const *mf = model_files; *mf; mf++) {
                 char p[4200];
-                if (sub < 0) snprintf(p, sizeof p, "%s/%s", ctx->colmap_dir, *mf);
-                else snprintf(p, sizeof p, "%s/%d/%s", ctx->colmap_dir, sub, *mf);
+                if (sub < 0 ? jm_path_join(p, sizeof p, ctx->colmap_dir, *mf) : jm_path_fmt(p, sizeof p, "%s/%d/%s", ctx->colmap_dir, sub, *mf)) {
+                    free(k);
+                    return JM_ERR_INPUT;
+                }
                 if (stat(p, &st) == 0)
                     ADD("%s %lld %lld.%09ld\n", p, (long long)st.st_size, (long long)st.st_mtim.tv_sec, (long)st.st_mtim.tv_nsec);
             }
@@ -232,11 +234,10 @@ static int load_run_config(const run_args *a, jm_ctx *ctx)
     if (a->predict) {
         char p[4200];
         if (!a->model) return jm_fail(JM_ERR_USAGE, "predict: missing --model WS (see jolimas help predict)");
-        snprintf(p, sizeof p, "%s/lights.json", a->model);
+        if ((rc = jm_path_join(p, sizeof p, a->model, "lights.json"))) return rc;
         if (!jm_is_file(p)) return jm_fail(JM_ERR_INPUT, "%s: no lights.json: not a finished jolimas workspace", a->model);
         if (!realpath(a->model, ctx->model_ws)) return jm_fail(JM_ERR_INPUT, "%s: cannot resolve path", a->model);
-        snprintf(p, sizeof p, "%s/config.ini", ctx->model_ws);
-        if ((rc = jm_config_load(&ctx->cfg, p))) return rc;
+        if ((rc = jm_path_join(p, sizeof p, ctx->model_ws, "config.ini")) || (rc = jm_config_load(&ctx->cfg, p))) return rc;
     }
     for (int i = 0; i < a->nconfigs; i++)
         if ((rc = jm_config_load(&ctx->cfg, a->configs[i]))) return rc;
@@ -413,7 +414,7 @@ static int cmd_eval(int argc, char **argv)
     char mp[4200], path[4200];
     if (!jm_is_dir(ws)) return jm_fail(JM_ERR_INPUT, "%s: no such workspace", ws);
     if (!jm_is_dir(gt)) return jm_fail(JM_ERR_INPUT, "%s: no such ground-truth folder", gt);
-    snprintf(mp, sizeof mp, "%s/manifest.json", ws);
+    if (jm_path_join(mp, sizeof mp, ws, "manifest.json")) return JM_ERR_INPUT;
     if (!jm_is_file(mp)) return jm_fail(JM_ERR_INPUT, "%s: not a jolimas workspace (no manifest.json)", ws);
     jm_wsguard g;
     int rc = jm_ws_open(&g, ws, "run", 0);

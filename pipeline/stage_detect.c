@@ -268,11 +268,8 @@ static int detect_images(int nimages, char **images, const char *outdir, const j
     free(res);
     json_t *root = json_object();
     json_object_set_new(root, "frames", frames);
-    if (!rc) {
-        char p[4096];
-        snprintf(p, sizeof p, "%s/detections.json", outdir);
-        rc = jm_json_save(root, p);
-    }
+    char p[4200];
+    if (!rc && !(rc = jm_path_join(p, sizeof p, outdir, "detections.json"))) rc = jm_json_save(root, p);
     json_decref(root);
     return rc;
 }

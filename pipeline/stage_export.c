@@ -77,8 +77,8 @@ static int write_keep_masks(const jm_ctx *ctx, const jm_frame *f, const jm_image
     for (size_t p = 0; p < N; p++) keep.data[p] = uni->data[p] ? 0 : 255;
     if (fm->colmap) {
         jm_ws_path(dir, sizeof dir, ctx->ws, "colmap_masks");
-        snprintf(path, sizeof path, "%s/%s.png", dir, f->name); /* COLMAP wants the image name + .png */
-        rc = jm_image_write(path, &keep);
+        if (!(rc = jm_path_fmt(path, sizeof path, "%s/%s.png", dir, f->name))) /* COLMAP wants the image name + .png */
+            rc = jm_image_write(path, &keep);
     }
     if (!rc && fm->nerfstudio) {
         jm_ws_path(dir, sizeof dir, ctx->ws, "nerfstudio/masks");
@@ -152,8 +152,7 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
         jm_image lm;
         char ld[4200];
         jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
-        snprintf(ld, sizeof ld, "%s/light_%d", dir, l);
-        if (read_mask(ld, f->name, W, H, &lm) == JM_OK) {
+        if (jm_path_fmt(ld, sizeof ld, "%s/light_%d", dir, l) == JM_OK && read_mask(ld, f->name, W, H, &lm) == JM_OK) {
             for (size_t p = 0; p < N; p++) buf[(size_t)(5 + l) * N + p] = (float)lm.data[p] / 255.0f;
             jm_image_free(&lm);
         }
@@ -203,8 +202,7 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
     jm_ws_path(dir, sizeof dir, ctx->ws, "detect");
     if ((rc = read_mask(dir, f->name, W, H, &det))) { jm_image_free(&uni); return rc; }
     jm_ws_path(dir, sizeof dir, ctx->ws, "images");
-    snprintf(path, sizeof path, "%s/%s", dir, f->name);
-    rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &img);
+    if (!(rc = jm_path_join(path, sizeof path, dir, f->name))) rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &img);
     size_t un;
     double iou = jm_mask_iou(uni.data, det.data, (size_t)W * H, &un);
     *agree = un ? iou : -1;

@@ -65,7 +65,7 @@ static int predict_one(void *user, size_t i)
             for (size_t p = 0; p < (size_t)W * H; p++) uni[p] = one[p] > uni[p] ? one[p] : uni[p];
         }
         char d[4200];
-        snprintf(d, sizeof d, "%s/light_%d", j->masks, l);
+        if (!r) r = jm_path_fmt(d, sizeof d, "%s/light_%d", j->masks, l);
         if (!r) r = write_mask(d, f->name, one, W, H);
         json_t *o = json_object();
         json_object_set_new(o, "light", json_integer(l));
@@ -98,8 +98,7 @@ int jm_stage_predict(jm_ctx *ctx)
     if ((rc = jm_mkdir_p(masks))) goto out;
     for (int l = 0; l < L.n && !rc; l++) {
         char d[4200];
-        snprintf(d, sizeof d, "%s/light_%d", masks, l);
-        rc = jm_mkdir_p(d);
+        if (!(rc = jm_path_fmt(d, sizeof d, "%s/light_%d", masks, l))) rc = jm_mkdir_p(d);
     }
     if (rc) goto out;
     json_t **pf = calloc(s.n ? s.n : 1, sizeof *pf);

@@ -258,8 +258,8 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
 {
     char path[4096];
     jm_lights ml;
-    snprintf(path, sizeof path, "%s/lights.json", ctx->model_ws);
-    int rc = jm_lights_load(path, 0, &ml);
+    int rc = jm_ws_path(path, sizeof path, ctx->model_ws, "lights.json");
+    if (!rc) rc = jm_lights_load(path, 0, &ml);
     if (rc) return rc;
     int nl = ml.n;
     light_t *L = calloc((size_t)(nl ? nl : 1), sizeof *L);

@@ -19,19 +19,18 @@
 /* An imported model folder may hold the model itself or COLMAP's numbered sub-models. */
 static int read_import(const char *dir, jm_colmap_model *m)
 {
-    char sub[4200];
-    snprintf(sub, sizeof sub, "%s/cameras.bin", dir);
-    int direct = jm_is_file(sub);
-    snprintf(sub, sizeof sub, "%s/cameras.txt", dir);
-    direct |= jm_is_file(sub);
-    if (direct) return jm_colmap_read(dir, m);
+    char bin[4200], txt[4200], sub[4200];
     memset(m, 0, sizeof *m);
+    int rc = jm_path_fmt(bin, sizeof bin, "%s/cameras.bin", dir);
+    if (!rc) rc = jm_path_fmt(txt, sizeof txt, "%s/cameras.txt", dir);
+    if (rc) return rc;
+    if (jm_is_file(bin) || jm_is_file(txt)) return jm_colmap_read(dir, m);
     int found = 0;
     for (int i = 0; i < 100; i++) {
-        snprintf(sub, sizeof sub, "%s/%d", dir, i);
+        if ((rc = jm_path_fmt(sub, sizeof sub, "%s/%d", dir, i))) { jm_colmap_free(m); return rc; }
         if (!jm_is_dir(sub)) continue;
         jm_colmap_model t;
-        int rc = jm_colmap_read(sub, &t);
+        rc = jm_colmap_read(sub, &t);
         if (rc) { jm_colmap_free(m); return rc; }
         found = 1;
         if (t.nimages > m->nimages) { jm_colmap_free(m); *m = t; }
@@ -47,21 +46,21 @@ static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm,
 {
     char mdb[4200], db[4200], dir[4200], p[4400], msparse[4200], list[4200], pairs[4200], reg[4200];
     memset(m, 0, sizeof *m);
-    snprintf(mdb, sizeof mdb, "%s/sfm/database.db", ctx->model_ws);
-    snprintf(msparse, sizeof msparse, "%s/sparse", ctx->model_ws);
+    int rc = jm_path_fmt(mdb, sizeof mdb, "%s/sfm/database.db", ctx->model_ws);
+    if (!rc) rc = jm_path_fmt(msparse, sizeof msparse, "%s/sparse", ctx->model_ws);
+    if (!rc) rc = jm_path_fmt(db, sizeof db, "%s/database.db", sfm);
+    if (!rc) rc = jm_path_fmt(dir, sizeof dir, "%s/all/new", sfm);
+    if (!rc) rc = jm_path_fmt(list, sizeof list, "%s/new_images.txt", sfm);
+    if (!rc) rc = jm_path_fmt(pairs, sizeof pairs, "%s/pairs.txt", sfm);
+    if (!rc) rc = jm_path_fmt(reg, sizeof reg, "%s/registered", sfm);
+    if (rc) return rc;
     if (!jm_is_file(mdb))
         return jm_fail(JM_ERR_INPUT, "%s: no COLMAP database (sfm/database.db): the model must come from a jolimas run that ran COLMAP, not --colmap",
                        ctx->model_ws);
     jm_colmap_model mm;
-    int rc = jm_colmap_read(msparse, &mm);
-    if (rc) return rc;
+    if ((rc = jm_colmap_read(msparse, &mm))) return rc;
     char *data = NULL;
     size_t len = 0;
-    snprintf(db, sizeof db, "%s/database.db", sfm);
-    snprintf(dir, sizeof dir, "%s/all/new", sfm);
-    snprintf(list, sizeof list, "%s/new_images.txt", sfm);
-    snprintf(pairs, sizeof pairs, "%s/pairs.txt", sfm);
-    snprintf(reg, sizeof reg, "%s/registered", sfm);
     FILE *fl = NULL, *fp = NULL;
     if (!(rc = jm_read_file(mdb, &data, &len))) rc = jm_write_file_atomic(db, data, len);
     free(data);
@@ -70,8 +69,7 @@ static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm,
     const jm_camera *cam = mm.nimages ? jm_colmap_camera_by_id(&mm, mm.images[0].camera_id) : NULL;
     for (size_t i = 0; i < n && !rc; i++) {
         char src[4096], real[4096];
-        jm_ws_path(src, sizeof src, ctx->ws, "images");
-        snprintf(p, sizeof p, "%s/%s", src, names[i]);
+        if ((rc = jm_ws_path(src, sizeof src, ctx->ws, "images")) || (rc = jm_path_join(p, sizeof p, src, names[i]))) break;
         if (!realpath(p, real)) { rc = jm_fail(JM_ERR_INPUT, "%s: cannot resolve", p); break; }
         int w, h;
         if (cam && !(rc = jm_image_size(real, &w, &h)) && (w != cam->width || h != cam->height)) {
@@ -79,7 +77,7 @@ static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm,
             break;
         }
         if (rc) break;
-        snprintf(p, sizeof p, "%s/%s", dir, names[i]);
+        if ((rc = jm_path_join(p, sizeof p, dir, names[i]))) break;
         unlink(p);
         if (symlink(real, p)) { rc = jm_fail(JM_ERR_IO, "%s: cannot link", p); break; }
         fprintf(fl, "new/%s\n", names[i]);
@@ -89,8 +87,7 @@ static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm,
     if (fl && fclose(fl) && !rc) rc = jm_fail(JM_ERR_IO, "%s: cannot write", list);
     if (fp && fclose(fp) && !rc) rc = jm_fail(JM_ERR_IO, "%s: cannot write", pairs);
     if (!rc && (!mm.nimages || !mm.ncameras)) rc = jm_fail(JM_ERR_INPUT, "%s: the model has no images", msparse);
-    if (!rc) {
-        snprintf(p, sizeof p, "%s/all", sfm);
+    if (!rc && !(rc = jm_path_fmt(p, sizeof p, "%s/all", sfm))) {
         jm_colmap_reg_job job = {db, p, list, pairs, msparse, reg, log, mm.images[0].camera_id, ctx->cfg.sfm.max_features, ctx->cfg.run.threads};
         rc = jm_colmap_register(&job, m);
     }
@@ -118,17 +115,14 @@ int jm_stage_sfm(jm_ctx *ctx)
     size_t n;
     int rc = jm_ws_frames(ctx->ws, &names, &n);
     if (rc) return rc;
-    char sfm[4096], sparse[4096], imgs[4096], db[4200], models[4200], log[4200];
-    jm_ws_path(sfm, sizeof sfm, ctx->ws, "sfm");
-    jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse");
-    jm_ws_path(imgs, sizeof imgs, ctx->ws, "images");
-    snprintf(db, sizeof db, "%s/database.db", sfm);
-    snprintf(models, sizeof models, "%s/models", sfm);
-    /* the log outlives a failed stage (whose outputs are removed): it is not in sfm/ */
-    char logs[4096];
-    jm_ws_path(logs, sizeof logs, ctx->ws, "logs");
-    snprintf(log, sizeof log, "%s/colmap.log", logs);
+    char sfm[4096], sparse[4096], imgs[4096], db[4200], models[4200], log[4200], logs[4096];
     jm_colmap_model m;
+    /* the log outlives a failed stage (whose outputs are removed): it is not in sfm/ */
+    if ((rc = jm_ws_path(sfm, sizeof sfm, ctx->ws, "sfm")) || (rc = jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse")) ||
+        (rc = jm_ws_path(imgs, sizeof imgs, ctx->ws, "images")) || (rc = jm_path_fmt(db, sizeof db, "%s/database.db", sfm)) ||
+        (rc = jm_path_fmt(models, sizeof models, "%s/models", sfm)) || (rc = jm_ws_path(logs, sizeof logs, ctx->ws, "logs")) ||
+        (rc = jm_path_fmt(log, sizeof log, "%s/colmap.log", logs)))
+        goto out;
     if ((rc = jm_mkdir_p(sfm)) || (rc = jm_mkdir_p(sparse)) || (rc = jm_mkdir_p(logs))) goto out;
     unlink(log);
     if (ctx->model_ws[0]) {
@@ -170,11 +164,8 @@ int jm_stage_sfm(jm_ctx *ctx)
     json_object_set_new(sum, "unregistered", missing);
     json_object_set_new(sum, "imported", json_string(ctx->colmap_dir));
     json_object_set_new(sum, "model", json_string(ctx->model_ws));
-    if (!rc) {
-        char p[4200];
-        snprintf(p, sizeof p, "%s/summary.json", sfm);
-        rc = jm_json_save(sum, p);
-    }
+    char p[4200];
+    if (!rc && !(rc = jm_path_fmt(p, sizeof p, "%s/summary.json", sfm))) rc = jm_json_save(sum, p);
     json_decref(sum);
     jm_info("sfm: %zu/%zu frames registered, %zu points", registered, n, m.npoints);
     jm_colmap_free(&m);
@@ -270,8 +261,7 @@ int jm_stage_plane(jm_ctx *ctx)
     if (ctx->model_ws[0]) { /* jolimas predict: the fitted workspace's plane, in the same world */
         char mp[4200];
         jm_plane mpl;
-        snprintf(mp, sizeof mp, "%s/plane.json", ctx->model_ws);
-        if ((rc = jm_plane_file_load(mp, &mpl))) goto out;
+        if ((rc = jm_path_fmt(mp, sizeof mp, "%s/plane.json", ctx->model_ws)) || (rc = jm_plane_file_load(mp, &mpl))) goto out;
         double nd[4] = {mpl.n[0], mpl.n[1], mpl.n[2], mpl.d};
         snprintf(given, sizeof given, "%.17g,%.17g,%.17g,%.17g", nd[0], nd[1], nd[2], nd[3]);
     }

@@ -439,14 +439,14 @@ int jm_colmap_read(const char *dir, jm_colmap_model *m)
     memset(m, 0, sizeof *m);
     static const char *const names[3] = {"cameras", "images", "points3D"};
     char bin[3][4200], txt[3][4200];
-    int have_bin = 1, have_txt = 1;
+    int have_bin = 1, have_txt = 1, rc;
     for (int i = 0; i < 3; i++) {
-        snprintf(bin[i], sizeof bin[i], "%s/%s.bin", dir, names[i]);
-        snprintf(txt[i], sizeof txt[i], "%s/%s.txt", dir, names[i]);
+        if ((rc = jm_path_fmt(bin[i], sizeof bin[i], "%s/%s.bin", dir, names[i])) ||
+            (rc = jm_path_fmt(txt[i], sizeof txt[i], "%s/%s.txt", dir, names[i])))
+            return rc;
         have_bin &= jm_is_file(bin[i]);
         have_txt &= jm_is_file(txt[i]);
     }
-    int rc;
     if (have_bin) {
         if (!(rc = read_cameras_bin(bin[0], m)) && !(rc = read_images_bin(bin[1], m)) &&
             !(rc = read_points_bin(bin[2], m)))
@@ -470,9 +470,9 @@ int jm_colmap_read(const char *dir, jm_colmap_model *m)
 static int write_part(const char *dir, const char *name, int (*fn)(FILE *, const jm_colmap_model *), const jm_colmap_model *m)
 {
     char path[4200];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
     jm_atomic a;
-    int rc = jm_atomic_open(&a, path);
+    int rc = jm_path_join(path, sizeof path, dir, name);
+    if (!rc) rc = jm_atomic_open(&a, path);
     if (rc) return rc;
     if (fn(a.f, m)) {
         jm_atomic_abort(&a);

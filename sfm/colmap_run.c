@@ -169,7 +169,10 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
     size_t best = 0;
     for (int i = 0; i < 100; i++) {
         char dir[4200];
-        snprintf(dir, sizeof dir, "%s/%d", job->models_path, i);
+        if ((rc = jm_path_fmt(dir, sizeof dir, "%s/%d", job->models_path, i))) {
+            jm_colmap_free(model);
+            return rc;
+        }
         if (!jm_is_dir(dir)) continue;
         jm_colmap_model m;
         if ((rc = jm_colmap_read(dir, &m))) {
