@@ -136,9 +136,9 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
     if (!rc) {
         jm_frames_opts o = {ctx->cfg.frames.stride, ctx->cfg.frames.target_count, ctx->cfg.frames.sharpness_window,
                             ctx->cfg.frames.min_sharpness, ctx->cfg.frames.duplicate_diff};
-        kept = jm_frames_select(n, sharp, thumbs, TW, TH, &o, keep);
-        jm_info("frames: %zu of %zu video frames chosen", kept, n);
-        if (kept < 3) rc = jm_fail(JM_ERR_INPUT, "%s: only %zu distinct sharp frames (need 3)", ctx->input, kept);
+        rc = jm_frames_select(n, sharp, thumbs, TW, TH, &o, keep, &kept);
+        if (!rc) jm_info("frames: %zu of %zu video frames chosen", kept, n);
+        if (!rc && kept < 3) rc = jm_fail(JM_ERR_INPUT, "%s: only %zu distinct sharp frames (need 3)", ctx->input, kept);
     }
     /* pass 2: write the chosen frames */
     if (!rc && (rc = jm_video_open(ctx->input, &v, &info)) == JM_OK) {

@@ -15,8 +15,8 @@ typedef struct {
 /* Pure selection over n decoded frames: sharpness[i] and a grey thumbnail of tw*th bytes per frame
  * (thumbs + i*tw*th). Picks the sharpest frame of each stride window, drops blurry frames
  * (sharpness below min_sharpness x the median of the neighbouring picks) and near-duplicates.
- * keep[i] = 1 for chosen frames. Returns the number kept. */
-size_t jm_frames_select(size_t n, const double *sharpness, const unsigned char *thumbs, int tw, int th,
-                        const jm_frames_opts *o, unsigned char *keep);
+ * keep[i] = 1 for chosen frames; *kept gets their number. */
+int jm_frames_select(size_t n, const double *sharpness, const unsigned char *thumbs, int tw, int th,
+                     const jm_frames_opts *o, unsigned char *keep, size_t *kept);
 
 #endif

@@ -2,26 +2,32 @@
 #include "frames.h"
 
 #include "../core/numeric.h"
+#include "../core/status.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-size_t jm_frames_select(size_t n, const double *sharp, const unsigned char *thumbs, int tw, int th,
-                        const jm_frames_opts *o, unsigned char *keep)
+int jm_frames_select(size_t n, const double *sharp, const unsigned char *thumbs, int tw, int th,
+                     const jm_frames_opts *o, unsigned char *keep, size_t *kept_out)
 {
     memset(keep, 0, n);
-    if (!n) return 0;
+    *kept_out = 0;
+    if (!n) return JM_OK;
     size_t stride = o->stride > 0 ? (size_t)o->stride : (size_t)fmax(1.0, floor((double)n / o->target_count));
     /* candidates: sharpest frame of each window */
     size_t *cand = malloc((n / stride + 1) * sizeof *cand), nc = 0;
+    double *nb = malloc((2 * (size_t)o->sharpness_window + 1) * sizeof *nb);
+    if (!cand || !nb) {
+        free(cand), free(nb);
+        return jm_nomem("frames");
+    }
     for (size_t s = 0; s < n; s += stride) {
         size_t best = s;
         for (size_t i = s; i < s + stride && i < n; i++)
             if (sharp[i] > sharp[best]) best = i;
         cand[nc++] = best;
     }
-    double *nb = malloc((2 * (size_t)o->sharpness_window + 1) * sizeof *nb);
     size_t kept = 0;
     const unsigned char *last = NULL;
     for (size_t c = 0; c < nc; c++) {
@@ -47,5 +53,6 @@ size_t jm_frames_select(size_t n, const double *sharp, const unsigned char *thum
     }
     free(nb);
     free(cand);
-    return kept;
+    *kept_out = kept;
+    return JM_OK;
 }

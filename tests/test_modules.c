@@ -3,6 +3,7 @@
  * pipeline/planefile, pipeline/parallel (io/json is tested in test_fs). OpenCV-free (runs under valgrind). */
 #include "testutil.h"
 
+#include "core/log.h"
 #include "core/numeric.h"
 #include "core/status.h"
 #include "io/fs.h"
@@ -117,14 +118,16 @@ static void test_frames_select(void **s)
     memset(thumbs + 11 * TW * TH, 20 * 5, TW * TH); /* frame 12 repeats frame 6's picture */
     jm_frames_opts o = {3, 0, 2, 0.5, 1.0};
     unsigned char keep[N];
-    size_t k = jm_frames_select(N, sharp, thumbs, TW, TH, &o, keep);
+    size_t k;
+    assert_int_equal(jm_frames_select(N, sharp, thumbs, TW, TH, &o, keep, &k), JM_OK);
     unsigned char want[N] = {0, 0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0};
     /* windows [0-2] [3-5] [6-8] [9-11] pick 2, 5, 8 (blurred: dropped), 11 (a duplicate of 5: dropped) */
     for (int i = 0; i < N; i++) assert_int_equal(keep[i], want[i]);
     assert_int_equal(k, 2);
     /* target_count instead of a stride, no blur test, no duplicate test */
     jm_frames_opts all = {0, 12, 0, 0.5, 0};
-    assert_int_equal(jm_frames_select(N, sharp, thumbs, TW, TH, &all, keep), 12);
+    assert_int_equal(jm_frames_select(N, sharp, thumbs, TW, TH, &all, keep, &k), JM_OK);
+    assert_int_equal(k, 12);
 }
 
 static void test_frame_ranges(void **s)
@@ -251,6 +254,7 @@ static int teardown(void **s)
 
 int main(void)
 {
+    jm_log_set_level(JM_LOG_WARN);
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_numeric),
         cmocka_unit_test(test_align),
