@@ -205,6 +205,7 @@ void jm_config_init(jm_config *c)
 {
     char err[256];
     memset(c, 0, sizeof *c);
+    jm_detect_opts_init(&c->detect);
     for (size_t i = 0; i < NKEYS; i++) set_value(c, &KEYS[i], KEYS[i].def, err, sizeof err);
 }
 

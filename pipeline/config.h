@@ -2,6 +2,8 @@
 #ifndef JM_CONFIG_H
 #define JM_CONFIG_H
 
+#include "../specular/detect.h"
+
 #include <stddef.h>
 
 #define JM_CFG_STR 256
@@ -21,12 +23,7 @@ typedef struct {
         double inlier_threshold;
         char given[JM_CFG_STR];
     } plane;
-    struct {
-        double specular_radiance, diffuse_percentile, value_floor, value_margin, saturation_max, min_core_rise, max_edge_drop;
-        double min_fit_iou, max_axis_ratio;
-        int min_area, close_px, samples;
-        double max_area_frac;
-    } detect;
+    jm_detect_opts detect; /* the [detect] keys, and the detector's other defaults */
     struct {
         double ray_tolerance, min_spread_deg, min_height, match_coverage;
         int min_views, off_frames, ransac_iterations;

@@ -15,24 +15,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-void jm_detect_opts_from_config(const jm_config *c, jm_detect_opts *o)
-{
-    jm_detect_opts_init(o);
-    o->specular_radiance = c->detect.specular_radiance;
-    o->diffuse_percentile = c->detect.diffuse_percentile;
-    o->value_floor = c->detect.value_floor;
-    o->value_margin = c->detect.value_margin;
-    o->saturation_max = c->detect.saturation_max;
-    o->min_core_rise = c->detect.min_core_rise;
-    o->max_edge_drop = c->detect.max_edge_drop;
-    o->min_area = c->detect.min_area;
-    o->max_area_frac = c->detect.max_area_frac;
-    o->close_px = c->detect.close_px;
-    o->min_fit_iou = c->detect.min_fit_iou;
-    o->max_axis_ratio = c->detect.max_axis_ratio;
-    o->samples = c->detect.samples;
-}
-
 json_t *jm_detection_to_json(const char *name, const jm_detection *d)
 {
     json_t *f = json_object(), *bl = json_array();
@@ -125,12 +107,10 @@ int jm_stage_detect(jm_ctx *ctx)
         return rc;
     }
     const jm_camera *cam = m.ncameras ? &m.cameras[0] : NULL; /* one shared camera */
-    jm_detect_opts o;
-    jm_detect_opts_from_config(&ctx->cfg, &o);
     json_t **res = calloc(n, sizeof *res);
     if (!res) rc = jm_nomem("detect");
     if (!rc) rc = jm_mkdir_p(maskdir);
-    if (!rc) rc = detect_all(names, n, imgs, maskdir, cam, &o, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, res);
+    if (!rc) rc = detect_all(names, n, imgs, maskdir, cam, &ctx->cfg.detect, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, res);
     json_t *root = json_object(), *frames = json_array();
     size_t nblobs = 0, empty = 0;
     for (size_t i = 0; i < n; i++) {
@@ -229,8 +209,6 @@ int jm_cmd_detect(int nimages, char **images, const char *outdir, const jm_confi
 static int detect_images(int nimages, char **images, const char *outdir, const jm_config *cfg)
 {
     int rc = JM_OK;
-    jm_detect_opts o;
-    jm_detect_opts_from_config(cfg, &o);
     json_t **res = calloc((size_t)nimages, sizeof *res);
     json_t *frames = json_array();
     for (int i = 0; i < nimages && !rc; i++) {
@@ -241,7 +219,7 @@ static int detect_images(int nimages, char **images, const char *outdir, const j
         char *base = (char *)jm_path_base(images[i]);
         if (slash) *slash = '\0';
         else snprintf(dir, sizeof dir, ".");
-        rc = detect_all(&base, 1, dir, outdir, NULL, &o, cfg->frames.max_dim, 1, &res[i]);
+        rc = detect_all(&base, 1, dir, outdir, NULL, &cfg->detect, cfg->frames.max_dim, 1, &res[i]);
         if (!rc && res[i]) {
             jm_image img;
             if (!jm_image_read(images[i], 3, cfg->frames.max_dim, &img)) {

@@ -7,7 +7,6 @@
 #include <jansson.h>
 
 /* Detector options from the [detect] section. */
-void jm_detect_opts_from_config(const jm_config *c, jm_detect_opts *o);
 
 /* One frame's detections as JSON (new reference). */
 json_t *jm_detection_to_json(const char *name, const jm_detection *d);

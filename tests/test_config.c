@@ -66,6 +66,19 @@ static void test_default_ini_matches_builtin(void **s)
     free(text);
 }
 
+/* The configuration's [detect] section is the detector's own options: its defaults (from the key
+ * table) agree with jm_detect_opts_init's, field by field. */
+static void test_detect_defaults_agree(void **s)
+{
+    (void)s;
+    jm_config c;
+    jm_config_init(&c);
+    jm_detect_opts o;
+    memset(&o, 0, sizeof o);
+    jm_detect_opts_init(&o);
+    assert_memory_equal(&c.detect, &o, sizeof o);
+}
+
 static void test_presets_load(void **s)
 {
     (void)s;
@@ -190,6 +203,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_default_ini_matches_builtin, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_detect_defaults_agree, setup, teardown),
         cmocka_unit_test_setup_teardown(test_presets_load, setup, teardown),
         cmocka_unit_test_setup_teardown(test_good_file_values, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_files, setup, teardown),
