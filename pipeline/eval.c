@@ -19,14 +19,13 @@
 #include <string.h>
 
 /* The ground truth's frame for workspace frame i: same image name, else its source index. */
-static int gt_frame(json_t *gframes, json_t *wsframe, const char *name)
+static int gt_frame(const json_t *gframes, const jm_frame *f)
 {
     for (size_t k = 0; k < json_array_size(gframes); k++) {
         const char *gn = json_string_value(json_object_get(json_array_get(gframes, k), "name"));
-        if (gn && !strcmp(gn, name)) return (int)k;
+        if (gn && !strcmp(gn, f->name)) return (int)k;
     }
-    json_t *si = json_object_get(wsframe, "source_index");
-    long v = json_is_integer(si) ? (long)json_integer_value(si) : -1;
+    long v = f->source_index;
     return v >= 0 && (size_t)v < json_array_size(gframes) ? (int)v : -1;
 }
 
@@ -47,7 +46,7 @@ static double rot_err_deg(const double Rc[9], const double A[9], const double Rg
 typedef struct {
     const char *ws;
     char gdir[4096];
-    json_t *gs, *gframes, *glights, *wf, *r;
+    json_t *gs, *gframes, *glights, *r;
     jm_scene s;
     jm_lights L;
     int ngl, W, H;
@@ -64,7 +63,7 @@ static void eval_close(eval_t *e)
 {
     free(e->gi), free(e->B);
     jm_lights_free(&e->L);
-    json_decref(e->wf), json_decref(e->gs);
+    json_decref(e->gs);
     jm_scene_free(&e->s);
 }
 
@@ -87,8 +86,6 @@ static int eval_open(eval_t *e, const char *ws, const char *gt)
     e->gi = malloc((e->n ? e->n : 1) * sizeof *e->gi);
     e->B = malloc(3 * (e->n ? e->n : 1) * sizeof(double));
     if (!e->gi || !e->B) return jm_nomem("eval");
-    jm_ws_path(p, sizeof p, ws, "frames.json");
-    if ((rc = jm_json_load(p, &e->wf))) return rc;
     jm_ws_path(p, sizeof p, ws, "lights.json");
     return jm_lights_load(p, e->n, &e->L);
 }
@@ -102,7 +99,7 @@ static int eval_poses(eval_t *e)
     double *A = malloc(3 * (n ? n : 1) * sizeof(double)), *ce = malloc(2 * (n ? n : 1) * sizeof(double)), *re = ce ? ce + n : NULL;
     int rc = A && ce ? JM_OK : jm_nomem("eval");
     for (size_t i = 0; i < n && !rc; i++) {
-        e->gi[i] = gt_frame(e->gframes, json_array_get(json_object_get(e->wf, "frames"), i), e->s.frames[i].name);
+        e->gi[i] = gt_frame(e->gframes, &e->s.frames[i]);
         if (e->gi[i] < 0) continue;
         nmatched++;
         double C[3];

@@ -79,14 +79,15 @@ static int load_detections(const char *ws, jm_scene *s)
 int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
 {
     memset(s, 0, sizeof *s);
-    char **names, sparse[4096], path[4096];
+    char sparse[4096], path[4096];
+    jm_frame_rec *fr;
     size_t n;
-    int rc = jm_ws_frames(ws, &names, &n);
+    int rc = jm_ws_frame_records(ws, &fr, &n);
     if (rc) return rc;
     jm_colmap_model m;
     jm_ws_path(sparse, sizeof sparse, ws, "sparse");
     if ((rc = jm_colmap_read(sparse, &m))) {
-        jm_free_list(names, n);
+        jm_frame_records_free(fr, n);
         return rc;
     }
     if (!m.ncameras) rc = jm_fail(JM_ERR_INPUT, "%s: no camera", sparse);
@@ -101,17 +102,12 @@ int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
         jm_plane_reflection(&s->plane, s->S);
         double *dist = malloc(n * sizeof(double));
         size_t nd = 0;
-        json_t *fj = NULL, *fa;
-        jm_ws_path(sparse, sizeof sparse, ws, "frames.json");
-        if (jm_json_load(sparse, &fj)) jm_clear_error(); /* jm_ws_frames read it a moment ago */
-        fa = json_object_get(fj, "frames");
         for (size_t i = 0; i < n; i++) {
             jm_frame *f = &s->frames[i];
-            f->name = names[i];
-            names[i] = NULL;
-            json_t *fo = json_array_get(fa, i), *si = json_object_get(fo, "source_index"), *tm = json_object_get(fo, "time");
-            f->source_index = json_is_integer(si) ? (long)json_integer_value(si) : (long)i;
-            f->time = json_is_number(tm) ? json_number_value(tm) : NAN;
+            f->name = fr[i].name;
+            fr[i].name = NULL;
+            f->source_index = fr[i].source_index;
+            f->time = fr[i].time;
             const jm_colmap_image *im = jm_colmap_image_by_name(&m, f->name);
             if (!im) continue;
             f->registered = 1;
@@ -122,7 +118,6 @@ int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
             jm_colmap_image_center(im, f->C);
             if (dist) dist[nd++] = fabs(jm_plane_distance(&s->plane, f->C));
         }
-        json_decref(fj);
         jm_ws_path(sparse, sizeof sparse, ws, "sparse");
         if (dist && nd) s->scale = jm_median(dist, nd);
         free(dist);
@@ -130,7 +125,7 @@ int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
     }
     if (!rc && with_detections) rc = load_detections(ws, s);
     jm_colmap_free(&m);
-    jm_free_list(names, n);
+    jm_frame_records_free(fr, n);
     if (rc) jm_scene_free(s);
     return rc;
 }

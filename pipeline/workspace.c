@@ -4,6 +4,7 @@
 #include "../io/json.h"
 #include "../core/status.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -21,27 +22,57 @@ int jm_ws_stem_path(char *out, size_t n, const char *dir, const char *image_name
     return jm_path_join(out, n, dir, file);
 }
 
-int jm_ws_frames(const char *ws, char ***names, size_t *count)
+void jm_frame_records_free(jm_frame_rec *r, size_t n)
+{
+    for (size_t i = 0; r && i < n; i++) free(r[i].name);
+    free(r);
+}
+
+int jm_ws_frame_records(const char *ws, jm_frame_rec **recs, size_t *count)
 {
     char p[4096];
     json_t *j;
-    *names = NULL;
+    *recs = NULL;
     *count = 0;
     int rc = jm_ws_path(p, sizeof p, ws, "frames.json");
     if (rc || (rc = jm_json_load(p, &j))) return rc;
     json_t *fr = json_object_get(j, "frames");
     size_t n = json_array_size(fr);
-    char **v = calloc(n ? n : 1, sizeof *v);
-    if (!v) { json_decref(j); return jm_nomem(NULL); }
-    for (size_t i = 0; i < n; i++) {
-        const char *s = json_string_value(json_object_get(json_array_get(fr, i), "name"));
-        if (!s || !(v[i] = strdup(s))) {
-            jm_free_list(v, i);
-            json_decref(j);
-            return jm_fail(JM_ERR_INPUT, "%s: frame %zu has no name", p, i + 1);
-        }
+    jm_frame_rec *v = calloc(n ? n : 1, sizeof *v);
+    if (!v) rc = jm_nomem(NULL);
+    for (size_t i = 0; i < n && !rc; i++) {
+        const json_t *o = json_array_get(fr, i), *si = json_object_get(o, "source_index"), *tm = json_object_get(o, "time");
+        const char *s = json_string_value(json_object_get(o, "name"));
+        if (!s) rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu has no name", p, i + 1);
+        else if (!(v[i].name = strdup(s))) rc = jm_nomem(NULL);
+        v[i].source_index = json_is_integer(si) ? (long)json_integer_value(si) : (long)i;
+        v[i].time = json_is_number(tm) ? json_number_value(tm) : NAN;
     }
     json_decref(j);
+    if (rc) {
+        jm_frame_records_free(v, n);
+        return rc;
+    }
+    *recs = v;
+    *count = n;
+    return JM_OK;
+}
+
+int jm_ws_frames(const char *ws, char ***names, size_t *count)
+{
+    jm_frame_rec *r;
+    size_t n;
+    *names = NULL;
+    *count = 0;
+    int rc = jm_ws_frame_records(ws, &r, &n);
+    if (rc) return rc;
+    char **v = calloc(n ? n : 1, sizeof *v);
+    if (!v) {
+        jm_frame_records_free(r, n);
+        return jm_nomem(NULL);
+    }
+    for (size_t i = 0; i < n; i++) v[i] = r[i].name, r[i].name = NULL;
+    jm_frame_records_free(r, n);
     *names = v;
     *count = n;
     return JM_OK;

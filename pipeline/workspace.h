@@ -4,8 +4,20 @@
 
 #include <stddef.h>
 
-/* The frames chosen by the frames stage, in order (file names inside WS/images).
- * The caller frees with jm_free_list. */
+/* A frame of frames.json: its file name inside WS/images, its index in the video or the sorted
+ * image folder, and its time in seconds (NAN for images). */
+typedef struct {
+    char *name;
+    long source_index;
+    double time;
+} jm_frame_rec;
+
+/* frames.json's one reader: the frames chosen by the frames stage, in order. The caller frees
+ * with jm_frame_records_free. */
+int jm_ws_frame_records(const char *ws, jm_frame_rec **recs, size_t *count);
+void jm_frame_records_free(jm_frame_rec *r, size_t n);
+
+/* Just the names (inside WS/images), in order. The caller frees with jm_free_list. */
 int jm_ws_frames(const char *ws, char ***names, size_t *count);
 
 /* out = ws/rel; JM_ERR_IO if too long. */
