@@ -8,19 +8,7 @@ static char err[8192];
 
 static int jm_run(const char *args) { return jm_test_jolimas(tmp, NULL, args, err, sizeof err); }
 
-static int setup(void **s)
-{
-    (void)s;
-    jm_test_tmpdir(tmp, sizeof tmp);
-    return 0;
-}
-
-static int teardown(void **s)
-{
-    (void)s;
-    jm_remove_tree(tmp);
-    return 0;
-}
+JM_TEST_TMPDIR_FIXTURES(tmp)
 
 static void test_usage_errors(void **s)
 {

@@ -238,19 +238,7 @@ static void test_parallel(void **s)
     for (int i = 0; i < 20; i++) assert_int_equal(v[i], i == 7 || i == 3 ? 0 : i * i); /* every frame ran */
 }
 
-static int setup(void **s)
-{
-    (void)s;
-    jm_test_tmpdir(tmp, sizeof tmp);
-    return 0;
-}
-
-static int teardown(void **s)
-{
-    (void)s;
-    jm_remove_tree(tmp);
-    return 0;
-}
+JM_TEST_TMPDIR_FIXTURES(tmp)
 
 int main(void)
 {

@@ -39,6 +39,22 @@ static inline const char *jm_test_tmpdir(char *buf, size_t n)
     return buf;
 }
 
+/* cmocka setup and teardown giving each test a fresh folder in `var` (a char array), removed
+ * afterwards (the test file includes io/fs.h). */
+#define JM_TEST_TMPDIR_FIXTURES(var)                                                    \
+    static int setup(void **s)                                                          \
+    {                                                                                   \
+        (void)s;                                                                        \
+        jm_test_tmpdir(var, sizeof var);                                                \
+        return 0;                                                                       \
+    }                                                                                   \
+    static int teardown(void **s)                                                       \
+    {                                                                                   \
+        (void)s;                                                                        \
+        jm_remove_tree(var);                                                            \
+        return 0;                                                                       \
+    }
+
 /* Writes a text file (test fixture). */
 static inline void jm_test_write(const char *path, const char *text)
 {
