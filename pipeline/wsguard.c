@@ -103,7 +103,11 @@ int jm_ws_open(jm_wsguard *g, const char *path, const char *command, int adopt)
     g->created = 0;
     g->root[0] = '\0';
     struct stat st;
-    int rc, existed = stat(path, &st) == 0;
+    char resolved[4096];
+    int rc = jm_path_resolve(path, resolved, sizeof resolved), existed = stat(path, &st) == 0;
+    if (rc) return rc;
+    if (strlen(resolved) > JM_WS_ROOT_MAX)
+        return jm_fail(JM_ERR_USAGE, "%.80s...: %zu bytes long; a workspace path may have at most %d", resolved, strlen(resolved), JM_WS_ROOT_MAX);
     if ((rc = jm_mkdir_p(path))) return rc;
     if (!realpath(path, g->root)) return jm_fail(JM_ERR_IO, "%s: cannot resolve path: %s", path, strerror(errno));
     char mp[4200], first[256];

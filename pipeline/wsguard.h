@@ -11,8 +11,13 @@
  * file, logs/ and eval.json. NULL-terminated. */
 extern const char *const jm_ws_root_files[];
 
+/* The longest workspace path accepted: then the path of any workspace entry with a fixed name
+ * (jm_ws_path(out, 4096, ws, "nerfstudio/transforms.json")) fits a 4096-byte buffer, and such
+ * calls cannot fail; paths with frame names go through the checked helpers. */
+#define JM_WS_ROOT_MAX 3072
+
 typedef struct {
-    char root[4096]; /* canonical path of the folder */
+    char root[4096]; /* canonical path of the folder, at most JM_WS_ROOT_MAX bytes */
     int lock_fd;     /* -1 when not held */
     int created;     /* jm_ws_open made the folder */
 } jm_wsguard;
@@ -22,7 +27,8 @@ typedef struct {
  * same command; refuses any other non-empty folder with JM_ERR_USAGE, unless `adopt` (then
  * none of jm_ws_root_files may exist in it). Then takes the folder's lock (jolimas.lock, an
  * fcntl write lock released when the process ends however it ends); a folder another process
- * holds is refused with JM_ERR_USAGE naming that process. g is valid for jm_ws_close after any
+ * holds is refused with JM_ERR_USAGE naming that process, and so is a path longer than
+ * JM_WS_ROOT_MAX. g is valid for jm_ws_close after any
  * return. */
 int jm_ws_open(jm_wsguard *g, const char *path, const char *command, int adopt);
 

@@ -238,7 +238,10 @@ static int edge_drop(const int *labels, const unsigned char *white, int W, int H
     for (int y = ry0; y <= ry1; y++)
         for (int x = rx0; x <= rx1; x++)
             sub.data[(size_t)(y - ry0) * sub.stride + (x - rx0)] = labels[(size_t)y * W + x] == l ? 255 : 0;
-    jm_cv_dilate(&sub, m);
+    if ((rc = jm_cv_dilate(&sub, m))) {
+        jm_image_free(&sub);
+        return rc;
+    }
     double rs = 0;
     long rn = 0;
     for (int y = ry0; y <= ry1; y++)

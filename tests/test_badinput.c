@@ -499,6 +499,14 @@ static void test_foreign_folders(void **s)
     snprintf(want, sizeof want, "%s: --model lies in %s/sfm, which jolimas rewrites", mdl, out);
     expect(NULL, a, 2, want, NULL, NULL);
     assert_true(jm_is_file(p));
+    /* 53: a workspace path too long for every entry's path to fit: refused, nothing created */
+    char deep[4096];
+    int k = snprintf(deep, sizeof deep, "%s", tmp);
+    while (k < 3100) k += snprintf(deep + k, sizeof deep - (size_t)k, "/%0200d", 0);
+    snprintf(a, sizeof a, "run %s -o %s", other, deep);
+    expect(NULL, a, 2, "bytes long; a workspace path may have at most 3072", NULL, NULL);
+    snprintf(p, sizeof p, "%s/%0200d", tmp, 0);
+    assert_false(jm_is_dir(p));
     /* 50: a file someone put into a finished workspace's masks/ stops a forced re-run */
     snprintf(p, sizeof p, "%s/masks/notes.txt", cap);
     put(p, "mine", 4);
