@@ -49,14 +49,12 @@ add_library(jm_core STATIC core/status.c core/log.c core/rng.c core/numeric.c)
 target_include_directories(jm_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(jm_core PUBLIC ${M_LIB})
 
-# io: files, JSON, PNG, EXR (OpenEXR Core), child processes; the OpenCV shim is its own library
-# (the only C++ that sees OpenCV).
+# io: files, JSON, PNG, EXR (OpenEXR Core), child processes, and the OpenCV shim (the only C++
+# that sees OpenCV; --as-needed keeps OpenCV out of binaries that do not call it).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio photo)
-add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/proc.c io/exr.c)
-target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore)
-add_library(jm_io_cv STATIC io/cv.cpp)
-target_include_directories(jm_io_cv PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(jm_io_cv PUBLIC jm_io ${OpenCV_LIBS})
+add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/proc.c io/exr.c io/cv.cpp)
+target_include_directories(jm_io PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore ${OpenCV_LIBS})
 
 # sfm: cameras, COLMAP models and driver, plane, alignment.
 add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c)
@@ -65,8 +63,8 @@ target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE)
 # specular: conics, quadrics, tracks, prediction, detection, refinement (the only code that sees Ceres).
 find_package(Ceres 2.1 REQUIRED)
 add_library(jm_specular STATIC specular/conic.c specular/quadric.c specular/tracks.c specular/predict.c
-  specular/detect.c specular/split.c specular/lsq.cpp specular/refine.c)
-target_link_libraries(jm_specular PUBLIC jm_sfm jm_io_cv Ceres::ceres)
+  specular/detect.c specular/detect_opts.c specular/split.c specular/lsq.cpp specular/refine.c)
+target_link_libraries(jm_specular PUBLIC jm_sfm Ceres::ceres)
 
 # pipeline: configuration, stage runner, workspaces, stages, report, eval.
 add_library(jm_pipeline STATIC
@@ -134,11 +132,11 @@ jm_test(test_refine jm_specular)
 jm_test(test_detect jm_pipeline)
 jm_test(test_eval jm_pipeline)
 jm_test(test_exr jm_io)
-jm_test(test_image jm_io_cv)
+jm_test(test_image jm_io)
 jm_test(test_e2e jm_synthlib)
 add_dependencies(test_e2e jolimas)
 set_tests_properties(test_e2e PROPERTIES TIMEOUT 900)
-jm_test(test_badinput jm_io_cv)
+jm_test(test_badinput jm_io)
 add_dependencies(test_badinput jolimas)
 jm_test(test_synth jm_synthlib)
 jm_test(test_resume jm_synthlib)

@@ -1,7 +1,6 @@
 #include "config.h"
 
 #include "../io/fs.h"
-#include "context.h"
 #include "workspace.h"
 #include "../core/status.h"
 
@@ -48,6 +47,27 @@ static int check_plane(const char *v)
     if (!(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] > 0) || !isfinite(p[3]))
         return jm_fail(JM_ERR_USAGE, "plane.given = '%s': the normal is zero", v);
     return JM_OK;
+}
+
+int jm_export_formats_parse(const char *spec, jm_export_formats *f)
+{
+    memset(f, 0, sizeof *f);
+    char buf[JM_CFG_STR];
+    snprintf(buf, sizeof buf, "%s", spec);
+    for (char *save = NULL, *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
+        while (*t == ' ') t++;
+        if (!strcmp(t, "colmap")) f->colmap = 1;
+        else if (!strcmp(t, "nerfstudio")) f->nerfstudio = 1;
+        else if (!strcmp(t, "undistorted")) f->undistorted = 1;
+        else if (*t) return jm_fail(JM_ERR_USAGE, "export.formats: unknown format '%s' (colmap, nerfstudio, undistorted)", t);
+    }
+    return JM_OK;
+}
+
+static int check_formats(const char *v)
+{
+    jm_export_formats f;
+    return jm_export_formats_parse(v, &f);
 }
 
 static int check_ranges(const char *v)
@@ -116,7 +136,7 @@ static const key_def KEYS[] = {
     {"predict", "soft_falloff", T_DBL, O(predict.soft_falloff), 0.01, 10, "0.5", NULL, NULL},
     {"predict", "masks", T_ENUM, O(predict.masks), 0, 0, "binary", "binary|soft", NULL},
 
-    {"export", "formats", T_STR, O(export_.formats), 0, 0, "colmap,nerfstudio", NULL, jm_export_check_formats},
+    {"export", "formats", T_STR, O(export_.formats), 0, 0, "colmap,nerfstudio", NULL, check_formats},
     {"export", "exr", T_BOOL, O(export_.exr), 0, 1, "true", NULL, NULL},
     {"export", "overlays", T_BOOL, O(export_.overlays), 0, 1, "true", NULL, NULL},
     {"export", "cleaned", T_BOOL, O(export_.cleaned), 0, 1, "true", NULL, NULL},

@@ -54,6 +54,12 @@ int jm_config_load(jm_config *c, const char *path);
 /* Applies one "section.key=value" override (from --set). */
 int jm_config_set(jm_config *c, const char *assignment);
 
+/* export.formats, parsed: JM_ERR_USAGE naming an unknown format. */
+typedef struct {
+    int colmap, nerfstudio, undistorted;
+} jm_export_formats;
+int jm_export_formats_parse(const char *spec, jm_export_formats *f);
+
 /* Writes the canonical "key = value" lines of one section, or of the one key "section.key" (or
  * of all, section NULL, with [section] headers) into buf. Returns the length, or -1 if it does not fit. */
 int jm_config_format(const jm_config *c, const char *section, char *buf, size_t n);

@@ -23,7 +23,4 @@ int jm_stage_quadrics(jm_ctx *ctx);
 int jm_stage_predict(jm_ctx *ctx);
 int jm_stage_export(jm_ctx *ctx);
 
-/* export.formats checked when the configuration is read, not after every other stage has run. */
-int jm_export_check_formats(const char *spec);
-
 #endif

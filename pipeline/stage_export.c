@@ -41,33 +41,8 @@ static int read_mask(const char *dir, const char *name, int W, int H, jm_image *
     return rc;
 }
 
-typedef struct {
-    int colmap, nerfstudio, undistorted;
-} formats_t;
-
-static int parse_formats(const char *spec, formats_t *f)
-{
-    memset(f, 0, sizeof *f);
-    char buf[256];
-    snprintf(buf, sizeof buf, "%s", spec);
-    for (char *save = NULL, *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
-        while (*t == ' ') t++;
-        if (!strcmp(t, "colmap")) f->colmap = 1;
-        else if (!strcmp(t, "nerfstudio")) f->nerfstudio = 1;
-        else if (!strcmp(t, "undistorted")) f->undistorted = 1;
-        else if (*t) return jm_fail(JM_ERR_USAGE, "export.formats: unknown format '%s' (colmap, nerfstudio, undistorted)", t);
-    }
-    return JM_OK;
-}
-
-int jm_export_check_formats(const char *spec)
-{
-    formats_t f;
-    return parse_formats(spec, &f);
-}
-
 /* The consumer layouts' keep masks (0 = ignore, i.e. specular; 255 = use) of one frame. */
-static int write_keep_masks(const jm_ctx *ctx, const jm_frame *f, const jm_image *uni, const formats_t *fm)
+static int write_keep_masks(const jm_ctx *ctx, const jm_frame *f, const jm_image *uni, const jm_export_formats *fm)
 {
     char dir[4096], path[4200];
     const size_t N = (size_t)uni->width * uni->height;
@@ -189,7 +164,7 @@ static int write_overlay(const jm_ctx *ctx, const jm_scene *s, const jm_lights *
 
 /* One frame's exports; agree gets the IoU of its detected and predicted masks (-1 when both
  * are empty). */
-static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const formats_t *fm, const char *lights_json,
+static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_export_formats *fm, const char *lights_json,
                         double *agree)
 {
     const jm_frame *f = &s->frames[i];
@@ -219,7 +194,7 @@ typedef struct {
     jm_ctx *ctx;
     const jm_scene *s;
     const jm_lights *L;
-    const formats_t *fm;
+    const jm_export_formats *fm;
     const char *lights_json;
     double *agree;
 } export_job;
@@ -279,8 +254,8 @@ static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
 
 int jm_stage_export(jm_ctx *ctx)
 {
-    formats_t fm;
-    int rc = parse_formats(ctx->cfg.export_.formats, &fm);
+    jm_export_formats fm;
+    int rc = jm_export_formats_parse(ctx->cfg.export_.formats, &fm);
     if (rc) return rc;
     srgb_lut_init();
     jm_scene s;

@@ -8,24 +8,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-void jm_detect_opts_init(jm_detect_opts *o)
-{
-    o->specular_radiance = 0.5;
-    o->diffuse_percentile = 75;
-    o->value_floor = 150;
-    o->value_margin = 5;
-    o->saturation_max = 90;
-    o->min_core_rise = 4;
-    o->max_edge_drop = 24;
-    o->min_area = 100;
-    o->max_area_frac = 0.25;
-    o->close_px = 3;
-    o->min_fit_iou = 0.8;
-    o->max_axis_ratio = 12;
-    o->samples = 40;
-    o->min_part_frac = 0.15;
-}
-
 void jm_detection_free(jm_detection *d)
 {
     if (!d) return;

@@ -1,6 +1,10 @@
 /* Runs the real jolimas executable: exit codes and one-line messages for usage and bad input. */
 #include "testutil.h"
 
+#include "pipeline/config.h"
+#include "pipeline/runner.h"
+#include "pipeline/stages.h"
+
 #include "io/fs.h"
 
 static char tmp[256];
@@ -110,9 +114,32 @@ static void test_predict_eval_errors(void **s)
     assert_string_equal(err, want);
 }
 
+/* The pipeline's own table: run.seed is part of the keys from sfm on (COLMAP's mapper, the plane's
+ * and the tracks' RANSAC use it), run.threads of none (outputs do not depend on it). */
+static void test_seed_in_keys_threads_not(void **s)
+{
+    (void)s;
+    size_t n = jm_pipeline_stage_count;
+    char a[16][17], b[16][17];
+    assert_true(n <= 16);
+    jm_config c1, c2;
+    jm_config_init(&c1);
+    jm_config_init(&c2);
+    jm_runner_opts o1 = {tmp, &c1, "in", NULL, NULL, 0}, o2 = {tmp, &c2, "in", NULL, NULL, 0};
+    assert_int_equal(jm_config_set(&c2, "run.threads=1"), 0);
+    jm_runner_keys(jm_pipeline_stages, n, &o1, a);
+    jm_runner_keys(jm_pipeline_stages, n, &o2, b);
+    for (size_t i = 0; i < n; i++) assert_string_equal(a[i], b[i]);
+    assert_int_equal(jm_config_set(&c2, "run.seed=7"), 0);
+    jm_runner_keys(jm_pipeline_stages, n, &o2, b);
+    assert_string_equal(a[0], b[0]); /* frames */
+    for (size_t i = 1; i < n; i++) assert_string_not_equal(a[i], b[i]);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test_setup_teardown(test_seed_in_keys_threads_not, setup, teardown),
         cmocka_unit_test_setup_teardown(test_predict_eval_errors, setup, teardown),
         cmocka_unit_test_setup_teardown(test_usage_errors, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_config_file, setup, teardown),

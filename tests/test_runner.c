@@ -3,7 +3,6 @@
 #include "io/fs.h"
 #include "io/json.h"
 #include "pipeline/runner.h"
-#include "pipeline/stages.h"
 #include "core/status.h"
 
 #include <signal.h>
@@ -301,28 +300,6 @@ static void test_paths_recorded_links_not_followed(void **s)
     jm_remove_tree(target);
 }
 
-/* The pipeline's own table: run.seed is part of the keys from sfm on (COLMAP's mapper, the plane's
- * and the tracks' RANSAC use it), run.threads of none (outputs do not depend on it). */
-static void test_seed_in_keys_threads_not(void **s)
-{
-    (void)s;
-    size_t n = jm_pipeline_stage_count;
-    char a[16][17], b[16][17];
-    assert_true(n <= 16);
-    jm_config c1, c2;
-    jm_config_init(&c1);
-    jm_config_init(&c2);
-    jm_runner_opts o1 = {ws, &c1, "in", NULL, NULL, 0}, o2 = {ws, &c2, "in", NULL, NULL, 0};
-    assert_int_equal(jm_config_set(&c2, "run.threads=1"), 0);
-    jm_runner_keys(jm_pipeline_stages, n, &o1, a);
-    jm_runner_keys(jm_pipeline_stages, n, &o2, b);
-    for (size_t i = 0; i < n; i++) assert_string_equal(a[i], b[i]);
-    assert_int_equal(jm_config_set(&c2, "run.seed=7"), 0);
-    jm_runner_keys(jm_pipeline_stages, n, &o2, b);
-    assert_string_equal(a[0], b[0]); /* frames */
-    for (size_t i = 1; i < n; i++) assert_string_not_equal(a[i], b[i]);
-}
-
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -333,7 +310,6 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_failure_removes_outputs_and_resumes, setup, teardown),
         cmocka_unit_test_setup_teardown(test_kill_mid_stage_resumes, setup, teardown),
         cmocka_unit_test_setup_teardown(test_corrupt_manifest_refused, setup, teardown),
-        cmocka_unit_test_setup_teardown(test_seed_in_keys_threads_not, setup, teardown),
         cmocka_unit_test_setup_teardown(test_foreign_files_refused, setup, teardown),
         cmocka_unit_test_setup_teardown(test_paths_recorded_links_not_followed, setup, teardown),
     };
