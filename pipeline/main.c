@@ -282,16 +282,22 @@ static int check_inputs_outside(const run_args *a, const jm_ctx *ctx, const char
     return rc;
 }
 
-/* The stages over an open workspace: refused up front if they would replace what they do not
- * own, then config.ini, then the run. */
+/* The effective configuration, written once the runner's checks have passed. */
+static int write_config(void *user)
+{
+    const jm_ctx *ctx = user;
+    char path[4096];
+    int rc = jm_path_join(path, sizeof path, ctx->ws, "config.ini");
+    return rc ? rc : jm_config_write(&ctx->cfg, path);
+}
+
+/* The stages over an open workspace (refused up front if they would replace what they do not
+ * own; config.ini is written after that check). */
 static int run_stages(const run_args *a, jm_ctx *ctx)
 {
-    char cfg_path[4096], *key = NULL;
+    char *key = NULL;
     int rc = input_key(ctx, &key);
-    jm_runner_opts ro = {ctx->ws, &ctx->cfg, key, a->from, a->until, a->force};
-    if (!rc) rc = jm_runner_check(jm_pipeline_stages, jm_pipeline_stage_count, &ro);
-    if (!rc) rc = jm_path_join(cfg_path, sizeof cfg_path, ctx->ws, "config.ini");
-    if (!rc) rc = jm_config_write(&ctx->cfg, cfg_path);
+    jm_runner_opts ro = {ctx->ws, &ctx->cfg, key, a->from, a->until, a->force, write_config};
     if (!rc) rc = jm_runner_run(jm_pipeline_stages, jm_pipeline_stage_count, &ro, ctx);
     free(key);
     return rc;

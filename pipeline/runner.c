@@ -182,19 +182,15 @@ static int prepare(const jm_stage *stages, size_t n, const jm_runner_opts *o, pl
     return rc;
 }
 
-int jm_runner_check(const jm_stage *stages, size_t n, const jm_runner_opts *o)
-{
-    plan p;
-    int rc = prepare(stages, n, o, &p);
-    if (!rc) plan_free(&p);
-    return rc;
-}
-
 int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user)
 {
     plan p;
     int rc = prepare(stages, n, o, &p);
-    if (rc) return rc;
+    if (!rc && o->before) rc = o->before(user);
+    if (rc) {
+        plan_free(&p);
+        return rc;
+    }
     json_t *recs = json_object_get(p.m, "stages");
     for (int i = 0; i <= p.until && rc == JM_OK; i++) {
         const jm_stage *s = &stages[i];

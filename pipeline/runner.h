@@ -24,6 +24,7 @@ typedef struct {
     const char *from;      /* re-run from this stage on (NULL: first out-of-date stage) */
     const char *until;     /* stop after this stage (NULL: last) */
     int force;             /* re-run every stage from `from` (or the first) on */
+    int (*before)(void *user); /* NULL, or called once the checks passed, before anything is written */
 } jm_runner_opts;
 
 /* Index of a stage by name, or -1. */
@@ -34,11 +35,9 @@ int jm_stage_index(const jm_stage *stages, size_t n, const char *name);
  * otherwise). A stage removes only what it owns before it runs, and its record then lists every
  * path it made. A failing stage has its outputs removed, is recorded as failed with its
  * message, and its status is returned. The workspace folder must exist; a manifest.json that
- * cannot be read is JM_ERR_INPUT. */
+ * cannot be read is JM_ERR_INPUT. o->before(user), if set, runs after the checks and before
+ * the first write (a failure stops the run). */
 int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user);
-
-/* The checks of jm_runner_run alone, without running or writing anything. */
-int jm_runner_check(const jm_stage *stages, size_t n, const jm_runner_opts *o);
 
 /* Computes the key of every stage into keys[i] (17 bytes each: 16 hex digits + NUL). */
 void jm_runner_keys(const jm_stage *stages, size_t n, const jm_runner_opts *o, char (*keys)[17]);

@@ -125,7 +125,7 @@ static void test_seed_in_keys_threads_not(void **s)
     jm_config c1, c2;
     jm_config_init(&c1);
     jm_config_init(&c2);
-    jm_runner_opts o1 = {tmp, &c1, "in", NULL, NULL, 0}, o2 = {tmp, &c2, "in", NULL, NULL, 0};
+    jm_runner_opts o1 = {tmp, &c1, "in", NULL, NULL, 0, NULL}, o2 = {tmp, &c2, "in", NULL, NULL, 0, NULL};
     assert_int_equal(jm_config_set(&c2, "run.threads=1"), 0);
     jm_runner_keys(jm_pipeline_stages, n, &o1, a);
     jm_runner_keys(jm_pipeline_stages, n, &o2, b);

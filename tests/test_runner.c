@@ -50,9 +50,17 @@ static const jm_stage STAGES[] = {{"a", "frames", oa, run_a}, {"b", "detect", ob
 
 static jm_config cfg;
 
+static int befores, before_rc;
+static int count_before(void *u)
+{
+    (void)u;
+    befores++;
+    return before_rc ? jm_fail(before_rc, "before failed") : JM_OK;
+}
+
 static int go(const char *from, const char *until, int force, const char *input)
 {
-    jm_runner_opts o = {ws, &cfg, input ? input : "input-v1", from, until, force};
+    jm_runner_opts o = {ws, &cfg, input ? input : "input-v1", from, until, force, count_before};
     return jm_runner_run(STAGES, 3, &o, NULL);
 }
 
@@ -84,6 +92,7 @@ static int setup(void **s)
     jm_test_tmpdir(ws, sizeof ws);
     memset(&F, 0, sizeof F);
     F.ws = ws;
+    befores = before_rc = 0;
     jm_config_init(&cfg);
     return 0;
 }
@@ -98,7 +107,13 @@ static int teardown(void **s)
 static void test_runs_then_skips(void **s)
 {
     (void)s;
+    before_rc = JM_ERR_IO; /* the caller's hook fails: nothing runs */
+    assert_int_equal(go(NULL, NULL, 0, NULL), JM_ERR_IO);
+    assert_string_equal(jm_last_error(), "before failed");
+    expect_runs(0, 0, 0);
+    before_rc = 0;
     assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    assert_int_equal(befores, 2);
     expect_runs(1, 1, 1);
     assert_string_equal(stage_field("b", "status"), "done");
     assert_int_equal(strlen(stage_field("b", "hash")), 16);
@@ -237,10 +252,12 @@ static void test_foreign_files_refused(void **s)
     expect_runs(1, 1, 1);
     snprintf(p, sizeof p, "%s/bdir/notes.txt", ws);
     jm_test_write(p, "mine");
+    befores = 0;
     assert_int_equal(go(NULL, NULL, 1, NULL), JM_ERR_USAGE);
     snprintf(want, sizeof want, "%s: jolimas did not write it and will not replace it; move it away or give -o a new folder", p);
     assert_string_equal(jm_last_error(), want);
     expect_runs(0, 0, 0);
+    assert_int_equal(befores, 0); /* refused before the caller's first write */
     assert_true(jm_is_file(p));
     /* up-to-date stages are not touched, so the file does not matter to a run that skips b */
     assert_int_equal(go("c", NULL, 0, NULL), 0);
