@@ -119,19 +119,17 @@ static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json
     iso_now(t1, sizeof t1);
     json_object_set_new(rec, "finished", json_string(t1));
     json_object_set_new(rec, "seconds", json_real(secs));
-    json_t *paths = NULL;
-    if (!rc) rc = jm_ws_scan(o->workspace, s->outputs, &paths);
+    json_t *paths;
+    rc = jm_ws_settle(o->workspace, s->outputs, rc, &paths); /* everything at its outputs is this run's */
+    json_object_set_new(rec, "paths", paths);
     if (rc) {
         char msg[2048];
         snprintf(msg, sizeof msg, "%s", jm_last_error());
-        remove_owned(o->workspace, s, rec); /* no paths yet: everything at its outputs is this run's */
         json_object_set_new(rec, "status", json_string("failed"));
         json_object_set_new(rec, "error", json_string(msg));
-        json_object_set_new(rec, "paths", json_array());
         jm_ws_manifest_save(o->workspace, m);
         return jm_fail(rc, "%s", msg);
     }
-    json_object_set_new(rec, "paths", paths);
     json_object_set_new(rec, "status", json_string("done"));
     rc = jm_ws_manifest_save(o->workspace, m);
     if (!rc) jm_info("%s: done in %.2f s", s->name, secs);

@@ -184,21 +184,17 @@ int jm_cmd_detect(int nimages, char **images, const char *outdir, const jm_confi
     if (rc || (rc = detect_outputs(nimages, images, &planned))) return rc;
     size_t nplanned = 2 * (size_t)nimages + 1;
     jm_wsguard g;
-    json_t *m = NULL, *none = json_array(), *paths = NULL;
+    json_t *m = NULL, *none = json_array(), *paths;
     if (!(rc = jm_ws_open(&g, outdir, "detect", 0)) && !(rc = jm_ws_manifest_load(g.root, &m))) {
         const json_t *old = json_is_array(json_object_get(m, "paths")) ? json_object_get(m, "paths") : none;
         if (!(rc = jm_ws_check_owned(g.root, (const char *const *)planned, old)) && !(rc = jm_ws_remove_owned(g.root, old))) {
-            rc = detect_images(nimages, images, g.root, cfg);
-            int scanned = jm_ws_scan(g.root, (const char *const *)planned, &paths);
-            if (!rc) rc = scanned;
-            if (rc && paths) jm_ws_remove_owned(g.root, paths); /* no partial output */
+            rc = jm_ws_settle(g.root, (const char *const *)planned, detect_images(nimages, images, g.root, cfg), &paths);
             json_object_set_new(m, "command", json_string("detect"));
-            json_object_set_new(m, "paths", rc || !paths ? json_array() : json_incref(paths));
+            json_object_set_new(m, "paths", paths);
             int save = jm_ws_manifest_save(g.root, m);
             if (!rc) rc = save;
         }
     }
-    json_decref(paths);
     json_decref(none);
     json_decref(m);
     jm_ws_close(&g);

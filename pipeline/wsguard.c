@@ -291,6 +291,21 @@ int jm_ws_remove_owned(const char *ws, const json_t *owned)
     return JM_OK;
 }
 
+int jm_ws_settle(const char *ws, const char *const *rels, int step_rc, json_t **paths)
+{
+    char msg[2048];
+    snprintf(msg, sizeof msg, "%s", jm_last_error()); /* the step's message outlives the clean-up */
+    int rc = jm_ws_scan(ws, rels, paths);
+    if (!step_rc && !rc) return JM_OK;
+    if (!rc) {
+        jm_ws_remove_owned(ws, *paths);
+        rc = jm_fail(step_rc, "%s", msg);
+    }
+    json_decref(*paths);
+    *paths = json_array();
+    return rc;
+}
+
 void jm_ws_remove_root_temps(const char *ws, const char *const *names)
 {
     DIR *d = opendir(ws);

@@ -60,6 +60,13 @@ int jm_ws_check_owned(const char *ws, const char *const *rels, const json_t *own
  * (a link's target is never touched), folders removed once empty; a missing path is fine. */
 int jm_ws_remove_owned(const char *ws, const json_t *owned);
 
+/* After a step that wrote at `rels` (which were clean when it started): when step_rc is JM_OK,
+ * *paths gets the sorted list of what is there now; otherwise what is there is removed (no
+ * partial output; the step's message is kept) and *paths is an empty array. Returns step_rc,
+ * or the scan's own failure (a name that is not UTF-8: then nothing is removed). The caller
+ * decrefs *paths. */
+int jm_ws_settle(const char *ws, const char *const *rels, int step_rc, json_t **paths);
+
 /* Removes temp files left by a killed atomic write (`<name>.tmp.XXXXXX`) of the root entries
  * `names` (NULL-terminated), and only those. */
 void jm_ws_remove_root_temps(const char *ws, const char *const *names);
