@@ -8,6 +8,7 @@
 #include "../core/status.h"
 #include "lightsfile.h"
 #include "workspace.h"
+#include "wsguard.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -68,10 +69,8 @@ static const char *const COLOURS[6] = {"#2a2", "#28f", "#d2d", "#cc0", "#0cc", "
 /* Seconds of every stage recorded in the manifest. */
 static json_t *stage_seconds(const char *ws)
 {
-    char path[4096];
     json_t *man = NULL, *timing = json_object();
-    jm_ws_path(path, sizeof path, ws, "manifest.json");
-    if (jm_json_load(path, &man) == JM_OK) {
+    if (jm_ws_manifest_load(ws, &man) == JM_OK) {
         const char *k;
         json_t *v;
         json_object_foreach(json_object_get(man, "stages"), k, v) {
