@@ -33,9 +33,7 @@ int jm_proc_run(char *const argv[], const char *log_path, int *exit_code)
         /* die with jolimas, even if it is SIGKILLed */
         prctl(PR_SET_PDEATHSIG, SIGTERM);
         if (getppid() != parent) _exit(128 + SIGTERM);
-        signal(SIGINT, SIG_DFL);
-        signal(SIGTERM, SIG_DFL);
-        signal(SIGHUP, SIG_DFL);
+        /* exec resets the caught signals to their default actions */
         dup2(fd, 1);
         dup2(fd, 2);
         close(fd);
