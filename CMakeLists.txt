@@ -34,7 +34,7 @@ pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
-pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)  # tests only: reads COLMAP databases
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)  # reads COLMAP databases (sfm/colmap_db.c)
 find_package(OpenMP REQUIRED)
 find_package(OpenEXR 3.1 REQUIRED CONFIG)
 find_library(M_LIB m REQUIRED)
@@ -51,14 +51,14 @@ target_link_libraries(jm_core PUBLIC ${M_LIB})
 
 # io: files, JSON, PNG, EXR (OpenEXR Core), child processes, and the OpenCV shim (the only C++
 # that sees OpenCV; --as-needed keeps OpenCV out of binaries that do not call it).
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio photo)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio photo video calib3d)
 add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/proc.c io/exr.c io/cv.cpp)
 target_include_directories(jm_io PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore ${OpenCV_LIBS})
 
 # sfm: cameras, COLMAP models and driver, plane, alignment.
-add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c)
-target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE)
+add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c sfm/klt.c sfm/guided.c sfm/colmap_db.c sfm/check.c)
+target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE PkgConfig::SQLITE3)
 
 # specular: conics, quadrics, tracks, prediction, detection, refinement (the only code that sees Ceres).
 find_package(Ceres 2.1 REQUIRED)
@@ -141,11 +141,15 @@ add_dependencies(test_badinput jolimas)
 jm_test(test_synth jm_synthlib)
 jm_test(test_resume jm_synthlib)
 add_dependencies(test_resume jolimas)
-jm_test(test_colmap_masks "jm_synthlib;PkgConfig::SQLITE3")
+jm_test(test_colmap_masks jm_synthlib)
 add_dependencies(test_colmap_masks jolimas)
 jm_test(test_workspace jm_synthlib)
 add_dependencies(test_workspace jolimas)
 set_tests_properties(test_workspace PROPERTIES TIMEOUT 600)
+jm_test(test_sfm_check jm_sfm)
+jm_test(test_periodic "jm_synthlib;jm_pipeline")
+add_dependencies(test_periodic jolimas)
+set_tests_properties(test_periodic PROPERTIES TIMEOUT 900)
 jm_test(test_devdata jm_pipeline)
 add_dependencies(test_devdata jolimas)
 set_tests_properties(test_devdata PROPERTIES TIMEOUT 1800)

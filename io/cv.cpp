@@ -10,7 +10,9 @@ extern "C" {
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/photo.hpp>
+#include <opencv2/video/tracking.hpp>
 #include <opencv2/videoio.hpp>
 
 #include <cerrno>
@@ -375,3 +377,58 @@ int jm_cv_draw_ellipse(jm_image *bgr, double cx, double cy, double a, double b, 
 }
 
 } // extern "C"
+
+int jm_cv_corners(const jm_image *gray, int max, double min_dist, float *xy, int *n)
+{
+    *n = 0;
+    GUARD("corners", {
+        if (max <= 0) return JM_OK;
+        std::vector<cv::Point2f> c;
+        cv::goodFeaturesToTrack(wrap(gray), c, max, 0.005, min_dist, cv::noArray(), 5);
+        for (size_t i = 0; i < c.size() && (int)i < max; i++) xy[2 * i] = c[i].x, xy[2 * i + 1] = c[i].y;
+        *n = (int)(c.size() < (size_t)max ? c.size() : (size_t)max);
+        return JM_OK;
+    })
+}
+
+int jm_cv_flow(const jm_image *a, const jm_image *b, const float *pa, int n, float *pb, bool guess, int levels, double fb_px,
+               unsigned char *ok)
+{
+    GUARD("flow", {
+        if (n <= 0) return JM_OK;
+        std::vector<cv::Point2f> p0(n), p1(n), back(n);
+        for (int i = 0; i < n; i++) p0[i] = cv::Point2f(pa[2 * i], pa[2 * i + 1]);
+        for (int i = 0; i < n; i++) p1[i] = guess ? cv::Point2f(pb[2 * i], pb[2 * i + 1]) : p0[i];
+        std::vector<uchar> s1, s2;
+        std::vector<float> e;
+        cv::TermCriteria tc(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 40, 0.01);
+        cv::Mat A = wrap(a), B = wrap(b);
+        cv::calcOpticalFlowPyrLK(A, B, p0, p1, s1, e, cv::Size(21, 21), levels, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
+        back = p0;
+        cv::calcOpticalFlowPyrLK(B, A, p1, back, s2, e, cv::Size(21, 21), levels, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
+        for (int i = 0; i < n; i++) {
+            double dx = back[i].x - p0[i].x, dy = back[i].y - p0[i].y;
+            ok[i] = s1[i] && s2[i] && dx * dx + dy * dy <= fb_px * fb_px && p1[i].x >= 0 && p1[i].y >= 0 &&
+                    p1[i].x <= b->width - 1 && p1[i].y <= b->height - 1;
+            pb[2 * i] = p1[i].x, pb[2 * i + 1] = p1[i].y;
+        }
+        return JM_OK;
+    })
+}
+
+int jm_cv_ransac(const float *pa, const float *pb, int n, bool fundamental, double thr_px, double H[9], unsigned char *inl)
+{
+    GUARD("ransac", {
+        if (n < (fundamental ? 8 : 4)) return jm_fail(JM_ERR_GEOMETRY, "ransac: %d point pairs are too few", n);
+        std::vector<cv::Point2f> p0(n), p1(n);
+        for (int i = 0; i < n; i++) p0[i] = cv::Point2f(pa[2 * i], pa[2 * i + 1]), p1[i] = cv::Point2f(pb[2 * i], pb[2 * i + 1]);
+        std::vector<uchar> m;
+        cv::Mat M = fundamental ? cv::findFundamentalMat(p0, p1, cv::FM_RANSAC, thr_px, 0.999, m)
+                                : cv::findHomography(p0, p1, cv::RANSAC, thr_px, m, 4000, 0.999);
+        if (M.rows != 3 || M.cols != 3) return jm_fail(JM_ERR_GEOMETRY, "ransac: no model fits the %d point pairs", n);
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) H[3 * r + c] = M.at<double>(r, c);
+        for (int i = 0; i < n; i++) inl[i] = m.empty() ? 0 : m[i];
+        return JM_OK;
+    })
+}

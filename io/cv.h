@@ -76,6 +76,22 @@ int jm_cv_inpaint(const jm_image *bgr, const jm_image *mask, double radius, jm_i
 int jm_cv_draw_ellipse(jm_image *bgr, double cx, double cy, double a, double b, double angle,
                        unsigned char r, unsigned char g, unsigned char bl, int thickness);
 
+/* Up to max corners (Shi-Tomasi) of a grey image, at least min_dist apart; xy gets 2 floats per
+ * corner (OpenCV's pixel convention: the first pixel's centre is 0, 0), *n their count. */
+int jm_cv_corners(const jm_image *gray, int max, double min_dist, float *xy, int *n);
+
+/* Pyramidal Lucas-Kanade from grey image a to b of the n points pa (2 floats each). pb holds the
+ * initial guesses in b when guess is true and gets the tracked positions; ok[i] is 1 where the
+ * point tracked both ways back to within fb_px of where it started. levels: pyramid levels above
+ * the image (0 = the image only). */
+int jm_cv_flow(const jm_image *a, const jm_image *b, const float *pa, int n, float *pb, bool guess, int levels, double fb_px,
+               unsigned char *ok);
+
+/* RANSAC over the n point pairs (pa[i], pb[i]): a homography (H row-major, maps a to b) or, with
+ * fundamental, a fundamental matrix; inl[i] = 1 for pairs within thr_px of it. JM_ERR_GEOMETRY if
+ * there are too few pairs or no model. */
+int jm_cv_ransac(const float *pa, const float *pb, int n, bool fundamental, double thr_px, double H[9], unsigned char *inl);
+
 /* Limits OpenCV's internal threads (benchmarks measure one core). */
 void jm_cv_set_threads(int n);
 

@@ -15,12 +15,13 @@ typedef struct {
         double min_sharpness, duplicate_diff;
     } frames;
     struct {
-        char camera_model[JM_CFG_STR], camera_params[JM_CFG_STR], matcher[JM_CFG_STR];
+        char camera_model[JM_CFG_STR], camera_params[JM_CFG_STR], features[JM_CFG_STR], matcher[JM_CFG_STR];
         int overlap, exhaustive_max, min_registered, max_features, single_thread;
+        double focal_recheck;
     } sfm;
     struct {
         int ransac_iterations, min_inliers;
-        double inlier_threshold;
+        double inlier_threshold, min_agreement, max_focal_disagreement;
         char given[JM_CFG_STR];
     } plane;
     jm_detect_opts detect; /* the [detect] keys, and the detector's other defaults */

@@ -49,7 +49,7 @@ typedef struct {
     json_t *gs, *gframes, *glights, *r;
     jm_scene s;
     jm_lights L;
-    int ngl, W, H;
+    int ngl, W, H, has_lights;
     size_t N, n;
     int *gi;                     /* per workspace frame: its ground-truth frame, or -1 */
     double *B;                   /* true centres of the registered frames (3 per frame) */
@@ -87,6 +87,8 @@ static int eval_open(eval_t *e, const char *ws, const char *gt)
     e->B = malloc(3 * (e->n ? e->n : 1) * sizeof(double));
     if (!e->gi || !e->B) return jm_nomem("eval");
     jm_ws_path(p, sizeof p, ws, "lights.json");
+    if (!jm_is_file(p)) return JM_OK; /* a workspace made with --until plane: poses and plane only */
+    e->has_lights = 1;
     return jm_lights_load(p, e->n, &e->L);
 }
 
@@ -158,6 +160,14 @@ static void eval_plane(eval_t *e)
     for (int row = 0; row < 3; row++) nw[row] = e->Ra[3 * row] * n[0] + e->Ra[3 * row + 1] * n[1] + e->Ra[3 * row + 2] * n[2];
     double dot = (nw[0] * gp[0] + nw[1] * gp[1] + nw[2] * gp[2]) / gn * (side < 0 ? -1 : 1);
     json_object_set_new(e->r, "plane_normal_error_deg", json_real(acos(fmax(-1, fmin(1, dot))) * 180 / M_PI));
+    /* intrinsics: the focal length against the truth's, and the largest displacement the model's
+     * distortion makes in the frame (the truth has none) */
+    double gK[3] = {0, 0, 0};
+    jm_json_get_darray(json_array_get(json_object_get(e->gs, "K"), 0), gK, 3);
+    double f = e->s.K[0], dmax = jm_camera_distortion_px(&e->s.cam);
+    json_object_set_new(e->r, "focal_px", json_real(f));
+    json_object_set_new(e->r, "focal_error_pct", json_real(gK[0] > 0 ? 100 * (f - gK[0]) / gK[0] : NAN));
+    json_object_set_new(e->r, "distortion_max_px", json_real(dmax));
 }
 
 /* Each true light takes the nearest free reconstructed one (closest pairs first). */
@@ -309,6 +319,11 @@ int jm_eval(const char *ws, const char *gt, json_t **out)
     if (!rc && !(e.r = json_object())) rc = jm_nomem("eval");
     if (!rc) rc = eval_poses(&e);
     if (!rc) eval_plane(&e);
+    if (!rc && !e.has_lights) {
+        *out = e.r;
+        eval_close(&e);
+        return JM_OK;
+    }
     if (!rc) rc = eval_match_lights(&e);
     int acc = !rc && !(rc = acc_init(&e, &a));
     for (size_t i = 0; i < e.n && !rc; i++) {
@@ -343,6 +358,9 @@ void jm_eval_print(FILE *f, const json_t *r)
             jm_json_num(r, "poses.centre_error_pct_of_extent"), jm_json_num(r, "poses.extent_m"), jm_json_num(r, "poses.rotation_error_median_deg"),
             jm_json_num(r, "poses.rotation_error_max_deg"));
     fprintf(f, "plane      normal error %.3f deg\n", jm_json_num(r, "plane_normal_error_deg"));
+    fprintf(f, "camera     focal %.1f px (%+.2f%% of the truth), distortion up to %.1f px\n", jm_json_num(r, "focal_px"),
+            jm_json_num(r, "focal_error_pct"), jm_json_num(r, "distortion_max_px"));
+    if (!json_object_get(r, "lights")) return; /* poses and plane only */
     fprintf(f, "lights     %d reconstructed, %d true\n", (int)jm_json_num(r, "lights.reconstructed"), (int)jm_json_num(r, "lights.truth"));
     const json_t *per = json_object_get(json_object_get(r, "lights"), "per_light");
     for (size_t l = 0; l < json_array_size(per); l++) {

@@ -6,7 +6,7 @@
 
 #include <string.h>
 
-int jm_plane_file_save(const char *path, const jm_plane *pl, size_t points, double scale, const jm_colmap_model *m)
+int jm_plane_file_save(const char *path, const jm_plane *pl, size_t points, double scale, const jm_colmap_model *m, const json_t *check)
 {
     json_t *j = json_object(), *hs = json_object();
     json_object_set_new(j, "normal", jm_json_darray(pl->n, 3));
@@ -28,6 +28,7 @@ int jm_plane_file_save(const char *path, const jm_plane *pl, size_t points, doub
         json_object_set_new(hs, m->images[i].name, jm_json_darray(H, 9));
     }
     json_object_set_new(j, "homographies", hs);
+    if (check) json_object_set(j, "check", (json_t *)check);
     int rc = jm_json_save(j, path);
     json_decref(j);
     return rc;

@@ -206,6 +206,26 @@ static void html_agreement(sbuf *h, const jm_scene *s, const double *agree, doub
     put(h, "</svg><p>per frame: IoU of the detected highlights and the predicted masks (all lights); no bar where both are empty.</p>");
 }
 
+/* The reconstruction check of plane.json (issue: poses on tiled floors). */
+static void html_check(sbuf *h, const json_t *chk)
+{
+    if (!chk) return;
+    put(h, "<h2>Reconstruction check</h2><table>");
+    const json_t *ag = json_object_get(chk, "agreement");
+    if (json_is_number(ag))
+        put(h, "<tr><td>verified matches that agree with the plane's homographies (within %.0f px): median pair / all</td><td>%.1f%% / %.1f%% (need %.0f%%)</td></tr>",
+            jm_json_num(chk, "tolerance_px"), 100 * jm_json_num(chk, "agreement_pair_median"), 100 * json_number_value(ag),
+            100 * jm_json_num(chk, "min_agreement"));
+    else
+        put(h, "<tr><td>verified matches against the plane's homographies</td><td>not measured (no COLMAP database)</td></tr>");
+    put(h, "<tr><td>focal length: model / implied by the plane's homographies</td><td>%.1f px / ", jm_json_num(chk, "focal_px"));
+    if (json_is_number(json_object_get(chk, "focal_from_homographies_px"))) put(h, "%.1f px", jm_json_num(chk, "focal_from_homographies_px"));
+    else put(h, "not measured");
+    put(h, "</td></tr><tr><td>largest distortion displacement</td><td>%.1f px</td></tr>"
+           "<tr><td>plane inlier RMS / median camera distance</td><td>%.4f</td></tr></table>",
+        jm_json_num(chk, "distortion_max_px"), jm_json_num(chk, "plane_rms_relative"));
+}
+
 static void html_timings(sbuf *h, const json_t *timing)
 {
     put(h, "<h2>Stage timings</h2><table><tr><th>stage</th><th>seconds</th></tr>");
@@ -221,9 +241,14 @@ static void html_timings(sbuf *h, const json_t *timing)
 int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const double *agree)
 {
     char path[4096], eb[8192], eb2[8192];
-    json_t *rep = json_object(), *timing = stage_seconds(ctx->ws), *dets = NULL;
+    json_t *rep = json_object(), *timing = stage_seconds(ctx->ws), *dets = NULL, *plane = NULL;
     jm_ws_path(path, sizeof path, ctx->ws, "detections.json");
     jm_json_load(path, &dets);
+    jm_ws_path(path, sizeof path, ctx->ws, "plane.json");
+    jm_json_load(path, &plane);
+    jm_clear_error();
+    json_t *chk = json_object_get(plane, "check");
+    if (chk) json_object_set(rep, "reconstruction_check", chk);
     json_object_set_new(rep, "lights", report_lights(s, L));
     json_object_set_new(rep, "frames", report_frames(s, L, dets, agree));
     json_object_set(rep, "stage_seconds", timing);
@@ -243,6 +268,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
         html_topview(&h, s, L, &tv);
         html_timeline(&h, s, L, dets, cw);
         html_agreement(&h, s, agree, cw);
+        html_check(&h, chk);
         html_timings(&h, timing);
     }
     put(&h, "</body></html>\n");
@@ -252,6 +278,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
     free(tv.cam);
     free(tv.light);
     json_decref(dets);
+    json_decref(plane);
     json_decref(timing);
     json_decref(rep);
     return rc;

@@ -4,6 +4,8 @@
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "../sfm/colmap_run.h"
+#include "../sfm/check.h"
+#include "../sfm/guided.h"
 #include "../sfm/plane.h"
 #include "context.h"
 #include "../core/log.h"
@@ -109,8 +111,100 @@ static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm,
     return JM_OK;
 }
 
+/* Consecutive frames whose plane homography fewer corners support do not track (sfm.features =
+ * auto: COLMAP's own matcher). */
+#define KLT_MIN_INLIERS 60
+#define KLT_CORNERS 2000
+#define GUIDE_RADIUS_PX 4
+
+typedef struct {
+    jm_klt k;
+    char **names;
+    size_t n;
+    int overlap;
+} guide_t;
+
+static int guided(void *arg, const char *database, const char *matches)
+{
+    guide_t *g = arg;
+    jm_colmap_db db;
+    size_t total;
+    int rc = jm_colmap_db_read(database, 1, &db);
+    if (!rc) rc = jm_guided_match(&db, g->names, g->n, &g->k, g->overlap, GUIDE_RADIUS_PX, matches, &total);
+    jm_colmap_db_free(&db);
+    if (!rc) jm_info("sfm: %zu SIFT matches guided by the tracked homographies", total);
+    return rc;
+}
+
+/* sfm.features: the plane's frame-to-frame homographies tracked through the frames in g->k
+ * (*use = 1), or COLMAP's own matching (*use = 0: asked for, or auto and the frames do not track). */
+static int track_frames(jm_ctx *ctx, char **names, size_t n, const char *imgs, guide_t *g, int *use)
+{
+    *use = 0;
+    const char *mode = ctx->cfg.sfm.features;
+    if (!strcmp(mode, "sift") || n < 2) return JM_OK;
+    char **paths = calloc(n, sizeof(char *));
+    if (!paths) return jm_nomem("sfm");
+    int rc = JM_OK;
+    for (size_t i = 0; i < n && !rc; i++) {
+        char p[4200];
+        if (!(rc = jm_path_join(p, sizeof p, imgs, names[i])) && !(paths[i] = strdup(p))) rc = jm_nomem("sfm");
+    }
+    if (!rc) rc = jm_klt_track(paths, n, KLT_CORNERS, &g->k);
+    jm_free_list(paths, n);
+    if (rc) return rc;
+    size_t at;
+    int weakest = jm_klt_weakest(&g->k, &at);
+    if (weakest < KLT_MIN_INLIERS) {
+        if (!strcmp(mode, "auto")) {
+            jm_info("sfm: %s and %s share only %d tracked plane corners: COLMAP's own matching", names[at], names[at + 1], weakest);
+            jm_klt_free(&g->k);
+            return JM_OK;
+        }
+        jm_warn("sfm: %s and %s share only %d tracked plane corners: matching is unguided there", names[at], names[at + 1], weakest);
+    }
+    jm_info("sfm: plane tracked through %zu frames (at least %d corners from one to the next)", n, weakest);
+    g->names = names, g->n = n, g->overlap = ctx->cfg.sfm.overlap;
+    *use = 1;
+    return JM_OK;
+}
+
+/* Planar scenes weaken self-calibration: if the focal length COLMAP estimated and the one the
+ * plane's inter-image homographies imply disagree by more than sfm.focal_recheck, COLMAP runs
+ * again with the latter held fixed (distortion still refined; camera_params written to params;
+ * *rerun_focal gets the focal, 0 if no rerun). */
+static int focal_recheck(jm_ctx *ctx, jm_colmap_job *job, jm_colmap_model *m, char *params, size_t len, double *rerun_focal)
+{
+    *rerun_focal = 0;
+    if (!m->ncameras) return JM_OK;
+    jm_colmap_db d;
+    double fh;
+    size_t refs;
+    int rc = jm_colmap_db_read(job->database, 0, &d);
+    if (!rc) rc = jm_focal_from_homographies(&d, m, &fh, &refs);
+    jm_colmap_db_free(&d);
+    const jm_camera *cam = &m->cameras[0];
+    double f = cam->params[0], K[9];
+    if (rc || !(fh > 0) || fabs(f / fh - 1) <= ctx->cfg.sfm.focal_recheck) return rc;
+    jm_camera_K(cam, K);
+    const char *model = ctx->cfg.sfm.camera_model;
+    if (!strcmp(model, "SIMPLE_PINHOLE")) snprintf(params, len, "%.3f,%.3f,%.3f", fh, K[2], K[5]);
+    else if (!strcmp(model, "PINHOLE")) snprintf(params, len, "%.3f,%.3f,%.3f,%.3f", fh, fh, K[2], K[5]);
+    else if (!strcmp(model, "SIMPLE_RADIAL")) snprintf(params, len, "%.3f,%.3f,%.3f,0", fh, K[2], K[5]);
+    else if (!strcmp(model, "RADIAL")) snprintf(params, len, "%.3f,%.3f,%.3f,0,0", fh, K[2], K[5]);
+    else snprintf(params, len, "%.3f,%.3f,%.3f,%.3f,0,0,0,0", fh, fh, K[2], K[5]);
+    jm_warn("sfm: COLMAP's focal length %.1f px and the %.1f px its plane's homographies imply (%zu reference images) differ by %.0f%%: "
+            "running COLMAP again with the focal held at %.1f px",
+            f, fh, refs, 100 * fabs(f / fh - 1), fh);
+    job->camera_params = params, job->refine_distortion = 1;
+    jm_colmap_free(m);
+    *rerun_focal = fh;
+    return jm_colmap_reconstruct(job, m);
+}
+
 int jm_stage_sfm(jm_ctx *ctx)
 {
+    double rerun_focal = 0;
     char **names;
     size_t n;
     int rc = jm_ws_frames(ctx->ws, &names, &n);
@@ -135,10 +229,21 @@ int jm_stage_sfm(jm_ctx *ctx)
         /* auto: video frames are ordered (sequential); small unordered sets are matched exhaustively */
         int exhaustive = !strcmp(c->sfm.matcher, "exhaustive") ||
                          (!strcmp(c->sfm.matcher, "auto") && !ctx->input_is_video && n <= (size_t)c->sfm.exhaustive_max);
+        char matches[4200];
+        guide_t g = {0};
+        int use;
+        if ((rc = jm_path_fmt(matches, sizeof matches, "%s/guided_matches.txt", sfm)) ||
+            (rc = track_frames(ctx, names, n, imgs, &g, &use)))
+            goto out;
         jm_colmap_job job = {db, imgs, models, log,
-                             c->sfm.camera_model, c->sfm.camera_params, exhaustive, c->sfm.overlap,
-                             c->sfm.max_features, c->run.threads, c->sfm.single_thread, c->run.seed, 3};
-        if ((rc = jm_colmap_reconstruct(&job, &m))) goto out;
+                             c->sfm.camera_model, c->sfm.camera_params, 0, exhaustive, c->sfm.overlap,
+                             c->sfm.max_features, c->run.threads, c->sfm.single_thread, c->run.seed, 3,
+                             use ? guided : NULL, &g, matches};
+        rc = jm_colmap_reconstruct(&job, &m);
+        char fixed[256];
+        if (!rc && !c->sfm.camera_params[0]) rc = focal_recheck(ctx, &job, &m, fixed, sizeof fixed, &rerun_focal);
+        jm_klt_free(&g.k);
+        if (rc) goto out;
     }
     size_t registered = 0;
     json_t *missing = json_array();
@@ -164,6 +269,7 @@ int jm_stage_sfm(jm_ctx *ctx)
     json_object_set_new(sum, "unregistered", missing);
     json_object_set_new(sum, "imported", json_string(ctx->colmap_dir));
     json_object_set_new(sum, "model", json_string(ctx->model_ws));
+    json_object_set_new(sum, "focal_rerun_px", rerun_focal > 0 ? json_real(rerun_focal) : json_null());
     char p[4200];
     if (!rc && !(rc = jm_path_fmt(p, sizeof p, "%s/summary.json", sfm))) rc = jm_json_save(sum, p);
     json_decref(sum);
@@ -215,6 +321,65 @@ static int given_plane(const char *spec, const double *pts, size_t n, const doub
     }
     pl->rms = pl->inliers ? sqrt(ss / (double)pl->inliers) : 0;
     pl->threshold = thr;
+    return JM_OK;
+}
+
+#define AGREE_PX 3.0
+
+/* The reconstruction check, before anything is built on the model: the share of COLMAP's verified
+ * matches that the fitted plane's homographies reproduce (a model built on matches slipped by a
+ * period of a tiled floor, or with a wrong focal length, fails it), the intrinsics, the plane's
+ * inlier RMS. *out gets the numbers for plane.json; JM_ERR_COLMAP (exit 4) with one line of them
+ * if the agreement is below plane.min_agreement. No database (an imported model): not measured. */
+static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl, double scale, json_t **out)
+{
+    char db[4200];
+    int rc = jm_ws_path(db, sizeof db, ctx->ws, "sfm/database.db");
+    if (rc) return rc;
+    json_t *c = *out = json_object();
+    const jm_camera *cam = m->ncameras ? &m->cameras[0] : NULL;
+    double f = cam ? cam->params[0] : 0, dist = cam ? jm_camera_distortion_px(cam) : 0;
+    json_object_set_new(c, "focal_px", json_real(f));
+    json_object_set_new(c, "distortion_max_px", json_real(dist));
+    json_object_set_new(c, "plane_rms_relative", json_real(scale > 0 ? pl->rms / scale : 0));
+    json_object_set_new(c, "tolerance_px", json_real(AGREE_PX));
+    json_object_set_new(c, "min_agreement", json_real(ctx->cfg.plane.min_agreement));
+    if (!jm_is_file(db) || ctx->colmap_dir[0] || ctx->model_ws[0]) {
+        json_object_set_new(c, "agreement", json_null());
+        return JM_OK;
+    }
+    jm_colmap_db d;
+    jm_plane_agreement a;
+    double fh;
+    size_t refs;
+    if ((rc = jm_colmap_db_read(db, 0, &d))) return rc;
+    rc = jm_plane_agreement_measure(&d, m, pl, AGREE_PX, &a);
+    if (!rc) rc = jm_focal_from_homographies(&d, m, &fh, &refs);
+    jm_colmap_db_free(&d);
+    if (rc) return rc;
+    json_object_set_new(c, "agreement", json_real(a.fraction));
+    json_object_set_new(c, "agreement_pair_median", json_real(a.pair_median));
+    json_object_set_new(c, "pairs", json_integer((json_int_t)a.pairs));
+    json_object_set_new(c, "matches", json_integer((json_int_t)a.matches));
+    json_object_set_new(c, "focal_from_homographies_px", fh > 0 ? json_real(fh) : json_null());
+    json_object_set_new(c, "focal_references", json_integer((json_int_t)refs));
+    jm_info("plane: %.1f%% of %zu verified matches agree with the plane's homographies (median over %zu pairs %.1f%%); focal %.1f px "
+            "(the homographies say %.1f px), distortion up to %.1f px",
+            100 * a.fraction, a.matches, a.pairs, 100 * a.pair_median, f, fh, dist);
+    double maxd = ctx->cfg.plane.max_focal_disagreement;
+    int agree_ok = a.pairs > 0 && a.pair_median >= ctx->cfg.plane.min_agreement, focal_ok = !(fh > 0) || fabs(f / fh - 1) <= maxd;
+    json_object_set_new(c, "passed", json_boolean(agree_ok && focal_ok));
+    if (!agree_ok)
+        return jm_fail(JM_ERR_COLMAP,
+                       "%s: the reconstruction fails its check: in the median of %zu image pairs, %.1f%% of the verified matches agree within %.0f px with the "
+                       "homography of the fitted plane (need %.0f%%; focal %.1f px, distortion up to %.1f px): the poses are wrong (periodic texture? "
+                       "try sfm.features = klt, or sfm.camera_params if the intrinsics are known)",
+                       db, a.pairs, 100 * a.pair_median, AGREE_PX, 100 * ctx->cfg.plane.min_agreement, f, dist);
+    if (!focal_ok)
+        return jm_fail(JM_ERR_COLMAP,
+                       "%s: the reconstruction fails its check: focal %.1f px, but the plane's homographies between %zu reference images and their neighbours "
+                       "say %.1f px (%+.0f%%, more than %.0f%%): give the camera's intrinsics in sfm.camera_params, or leave them free",
+                       db, f, refs, fh, 100 * (f / fh - 1), 100 * maxd);
     return JM_OK;
 }
 
@@ -271,7 +436,11 @@ int jm_stage_plane(jm_ctx *ctx)
         rc = jm_fail(rc, "%s: %s", sparse, jm_last_error());
         goto out;
     }
-    rc = jm_plane_file_save(out, &pl, m.npoints, scale, &m);
+    json_t *check = NULL;
+    rc = check_model(ctx, &m, &pl, scale, &check);
+    if (!rc) rc = jm_plane_file_save(out, &pl, m.npoints, scale, &m, check);
+    json_decref(check);
+    if (rc) goto out;
     jm_info("plane: %zu of %zu points within %.3g (RMS %.3g), normal (%.4f, %.4f, %.4f)", pl.inliers, m.npoints,
             pl.threshold, pl.rms, pl.n[0], pl.n[1], pl.n[2]);
 out:

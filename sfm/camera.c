@@ -165,3 +165,17 @@ void jm_camera_P(const double K[9], const double R[9], const double t[3], double
         P[4 * r + 3] = K[3 * r] * t[0] + K[3 * r + 1] * t[1] + K[3 * r + 2] * t[2];
     }
 }
+
+double jm_camera_distortion_px(const jm_camera *c)
+{
+    double W = (double)c->width, H = (double)c->height, dmax = 0;
+    for (int k = 0; k <= 40; k++) {
+        /* 10 points along each side */
+        double s = (k % 10) / 10.0, x = k < 10 ? s * W : k < 20 ? W : k < 30 ? (1 - s) * W : 0;
+        double y = k < 10 ? 0 : k < 20 ? s * H : k < 30 ? H : (1 - s) * H, xu, yu;
+        jm_camera_undistort_pixel(c, x, y, &xu, &yu);
+        double d = hypot(xu - x, yu - y);
+        if (d > dmax) dmax = d;
+    }
+    return dmax;
+}

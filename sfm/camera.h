@@ -41,6 +41,9 @@ void jm_camera_to_normalized(const jm_camera *c, double x, double y, double *u, 
 void jm_camera_undistort_pixel(const jm_camera *c, double x, double y, double *xu, double *yu);
 /* Undistorted pinhole pixel -> distorted pixel. */
 void jm_camera_distort_pixel(const jm_camera *c, double xu, double yu, double *x, double *y);
+/* The largest displacement (px) the distortion makes along the frame's border (where it is
+ * largest for radial models): 0 for a pinhole. */
+double jm_camera_distortion_px(const jm_camera *c);
 /* True if the model has no distortion terms (or they are all zero). */
 bool jm_camera_is_pinhole(const jm_camera *c);
 

@@ -138,11 +138,21 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
     }
     if ((rc = run(&a, job->log_path))) return rc;
 
-    start(&a, job->exhaustive ? "exhaustive_matcher" : "sequential_matcher", job->database);
-    cpu_only(&a, fm, job->threads);
-    if (!job->exhaustive) {
-        arg(&a, "--SequentialMatching.overlap");
-        arg(&a, "%d", job->overlap);
+    if (job->match) {
+        if ((rc = job->match(job->match_arg, job->database, job->import_matches))) return rc;
+        start(&a, "matches_importer", job->database);
+        cpu_only(&a, fm, job->threads);
+        arg(&a, "--match_list_path");
+        arg(&a, "%s", job->import_matches);
+        arg(&a, "--match_type");
+        arg(&a, "raw");
+    } else {
+        start(&a, job->exhaustive ? "exhaustive_matcher" : "sequential_matcher", job->database);
+        cpu_only(&a, fm, job->threads);
+        if (!job->exhaustive) {
+            arg(&a, "--SequentialMatching.overlap");
+            arg(&a, "%d", job->overlap);
+        }
     }
     if ((rc = run(&a, job->log_path))) return rc;
 
@@ -159,7 +169,7 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
         arg(&a, "--Mapper.ba_refine_focal_length");
         arg(&a, "0");
         arg(&a, "--Mapper.ba_refine_extra_params");
-        arg(&a, "0");
+        arg(&a, "%d", job->refine_distortion ? 1 : 0);
     }
     arg(&a, "--Mapper.num_threads");
     arg(&a, "%d", job->single_thread ? 1 : (job->threads > 0 ? job->threads : -1));

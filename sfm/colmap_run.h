@@ -10,7 +10,8 @@ typedef struct {
     const char *models_path;  /* folder for the mapper's sub-models (created) */
     const char *log_path;     /* COLMAP's stdout and stderr are appended here */
     const char *camera_model; /* e.g. "SIMPLE_RADIAL" */
-    const char *camera_params;/* "" to estimate */
+    const char *camera_params;/* "" to estimate; else held fixed in bundle adjustment... */
+    int refine_distortion;    /* ... except the distortion terms, if set */
     int exhaustive;           /* exhaustive matcher instead of sequential */
     int overlap;              /* sequential overlap */
     int max_features;
@@ -18,13 +19,18 @@ typedef struct {
     int single_thread;        /* mapper with one thread (reproducible models) */
     int seed;
     int min_model_size;
+    /* non-NULL: instead of COLMAP's matcher, match(match_arg, database) writes raw matches to
+     * import_matches after feature extraction, and matches_importer verifies them */
+    int (*match)(void *match_arg, const char *database, const char *import_matches);
+    void *match_arg;
+    const char *import_matches;
 } jm_colmap_job;
 
 /* Version of the colmap on PATH as major*100+minor (3.8 -> 308). JM_ERR_COLMAP if colmap is
  * missing or its version cannot be read. */
 int jm_colmap_version(int *version);
 
-/* feature_extractor -> matcher -> mapper; then reads the sub-model with the most registered
+/* feature_extractor -> matcher (or job->match and matches_importer) -> mapper; then reads the sub-model with the most registered
  * images into *model (caller frees). Errors name the failing command and the log. */
 int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model);
 

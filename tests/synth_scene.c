@@ -144,14 +144,9 @@ static void texture_free(texture_t *t)
     free(t->v);
 }
 
-/* Diffuse albedo of the table at (x, y), linear RGB: the tabulated grey level, or a white patch. */
-static void albedo(const jm_synth_opts *o, const texture_t *t, double x, double y, const double (*patch)[3], double rgb[3])
+/* The granite's grey level at (x, y), bilinear in the table. */
+static double granite(const texture_t *t, double x, double y)
 {
-    for (int p = 0; p < o->white_patches; p++)
-        if (fabs(x - patch[p][0]) < patch[p][2] && fabs(y - patch[p][1]) < patch[p][2]) {
-            rgb[0] = rgb[1] = rgb[2] = 0.85;
-            return;
-        }
     const double inv = 1 / TEX_STEP;
     double u = (x + TABLE) * inv, v = (y + TABLE) * inv;
     int i = (int)u, j = (int)v;
@@ -159,8 +154,69 @@ static void albedo(const jm_synth_opts *o, const texture_t *t, double x, double 
     double fx = u - i, fy = v - j;
     const uint16_t *r = t->v + (size_t)j * TEX_N + i;
     double top = r[0] + ((double)r[1] - r[0]) * fx, bot = r[TEX_N] + ((double)r[TEX_N + 1] - r[TEX_N]) * fx;
-    double base = (top + (bot - top) * fy) * (1 / 65535.0);
+    return (top + (bot - top) * fy) * (1 / 65535.0);
+}
+
+#define BRICK_W 0.14
+#define BRICK_H 0.07
+#define GROUT 0.008
+
+/* Brick tile: running bond (every other row shifted by half a brick), grout lines, each brick a
+ * faint tint of its own and the granite's fine grain at a tenth of its contrast. */
+static double brick(const texture_t *t, double x, double y)
+{
+    double fy = y / BRICK_H, row = floor(fy);
+    double fx = x / BRICK_W + 0.5 * fmod(fabs(row), 2), col = floor(fx);
+    double u = (fx - col) * BRICK_W, v = (fy - row) * BRICK_H;
+    if (u < GROUT || v < GROUT) return 0.42;
+    return 0.20 + 0.02 * hash2((int)col, (int)row, 77) + 0.1 * (granite(t, x, y) - 0.2);
+}
+
+/* Diffuse albedo of the table at (x, y), linear RGB: granite or brick, or a white patch. */
+static void albedo(const jm_synth_opts *o, const texture_t *t, double x, double y, const double (*patch)[3], double rgb[3])
+{
+    for (int p = 0; p < o->white_patches; p++)
+        if (fabs(x - patch[p][0]) < patch[p][2] && fabs(y - patch[p][1]) < patch[p][2]) {
+            rgb[0] = rgb[1] = rgb[2] = 0.85;
+            return;
+        }
+    double base = o->bricks ? brick(t, x, y) : granite(t, x, y);
     rgb[0] = base * 1.05, rgb[1] = base, rgb[2] = base * 0.92;
+}
+
+/* A box standing on the table: centre (x, y), half sizes, height. */
+typedef struct {
+    double c[2], half[2], h;
+} box_t;
+
+/* The nearest box the ray C + s d meets at s < *s_max: its linear colour (cardboard printed with
+ * the granite at twice its contrast, each face shaded by its orientation); *s_max becomes the
+ * hit. 0 if none. */
+static int box_hit(const box_t *b, int n, const texture_t *t, const double C[3], const double d[3], double *s_max, double rgb[3])
+{
+    int hit = 0;
+    for (int k = 0; k < n; k++) {
+        double lo[3] = {b[k].c[0] - b[k].half[0], b[k].c[1] - b[k].half[1], 0}, hi[3] = {b[k].c[0] + b[k].half[0], b[k].c[1] + b[k].half[1], b[k].h};
+        double s0 = 0, s1 = *s_max;
+        int axis = -1;
+        for (int j = 0; j < 3 && s0 <= s1; j++) {
+            if (fabs(d[j]) < 1e-12) {
+                if (C[j] < lo[j] || C[j] > hi[j]) s0 = s1 + 1;
+                continue;
+            }
+            double a = (lo[j] - C[j]) / d[j], c = (hi[j] - C[j]) / d[j];
+            if (a > c) { double tmp = a; a = c; c = tmp; }
+            if (a > s0) s0 = a, axis = j;
+            if (c < s1) s1 = c;
+        }
+        if (s0 > s1 || axis < 0 || s0 <= 0) continue;
+        double X[3] = {C[0] + s0 * d[0], C[1] + s0 * d[1], C[2] + s0 * d[2]};
+        double g = axis == 2 ? granite(t, X[0], X[1]) : axis == 0 ? granite(t, X[1], X[2] + 1.1) : granite(t, X[0], X[2] - 1.1);
+        double shade = axis == 2 ? 1.0 : axis == 0 ? 0.72 : 0.55, base = (0.1 + 2 * g) * shade;
+        rgb[0] = 0.9 * base, rgb[1] = 0.72 * base, rgb[2] = 0.5 * base;
+        *s_max = s0, hit = 1;
+    }
+    return hit;
 }
 
 void jm_synth_pose(const jm_synth_opts *o, int i, double R[9], double t[3])
@@ -253,8 +309,8 @@ typedef struct {
 } light_t;
 
 /* Frame f into img and the lights' masks (zeroed first). */
-static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, const double (*patch)[3], const lobe_t *lobe, jm_image *img,
-                         jm_image *mask)
+static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, const double (*patch)[3], const box_t *boxes,
+                         const lobe_t *lobe, jm_image *img, jm_image *mask)
 {
     const int W = o->width, H = o->height;
     double R[9], t[3], C[3];
@@ -283,8 +339,10 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
             double d[3];
             for (int j = 0; j < 3; j++) d[j] = d0[j] + x * dx[j] + y * dy[j];
             double lin[3] = {0.35, 0.37, 0.40}; /* background wall */
-            if (d[2] < 0) {
-                double s = -C[2] / d[2], X[3] = {C[0] + s * d[0], C[1] + s * d[1], 0};
+            double s = d[2] < 0 ? -C[2] / d[2] : 1e9;
+            int on_box = o->boxes && box_hit(boxes, o->boxes, tex, C, d, &s, lin);
+            if (!on_box && d[2] < 0) {
+                double X[3] = {C[0] + s * d[0], C[1] + s * d[1], 0};
                 if (fabs(X[0]) < TABLE && fabs(X[1]) < TABLE) {
                     double a[3];
                     albedo(o, tex, X[0], X[1], patch, a);
@@ -385,6 +443,13 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
         double a = 2 * PI * jm_rng_uniform(&pr), rad = 0.35 + 0.3 * jm_rng_uniform(&pr);
         patch[k][0] = rad * cos(a), patch[k][1] = rad * sin(a), patch[k][2] = 0.03 + 0.02 * jm_rng_uniform(&pr);
     }
+    /* boxes on a ring around the table centre, clear of the highlights' middle */
+    box_t boxes[8];
+    for (int k = 0; k < o->boxes && k < 8; k++) {
+        double a = 2 * PI * (k + 0.3 * jm_rng_uniform(&pr)) / o->boxes, rad = 0.3 + 0.15 * jm_rng_uniform(&pr);
+        boxes[k] = (box_t){{rad * cos(a), rad * sin(a)}, {0.03 + 0.03 * jm_rng_uniform(&pr), 0.03 + 0.03 * jm_rng_uniform(&pr)},
+                           0.05 + 0.07 * jm_rng_uniform(&pr)};
+    }
     encode_init();
     gauss_init(o->seed + 11, o->noise);
     texture_t tex;
@@ -410,7 +475,7 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
             char fp[4200];
             int frc = trc;
             if (!frc) {
-                render_frame(o, &tex, f, (const double(*)[3])patch, lobe, &img, mask);
+                render_frame(o, &tex, f, (const double(*)[3])patch, boxes, lobe, &img, mask);
                 snprintf(fp, sizeof fp, "%s/images/frame_%04d.png", dir, f + 1);
                 frc = write_png(fp, &img, 0);
             }

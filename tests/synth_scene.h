@@ -27,6 +27,9 @@ typedef struct {
     double blur_px;    /* horizontal motion blur (box, pixels) of frames blur_from..blur_to (1-based) */
     int blur_from, blur_to;
     int white_patches; /* clutter: flat white squares on the table */
+    int bricks;        /* the table is a periodic brick-pattern tile (14 x 7 cm bricks, light grout, a
+                          faint per-brick tint) instead of granite: SfM's matches slip by a period */
+    int boxes;         /* clutter off the plane: this many textured boxes standing on the table */
     unsigned long long seed;
 } jm_synth_opts;
 

@@ -5,9 +5,9 @@
 #include "io/cv.h"
 #include "io/fs.h"
 #include "core/status.h"
+#include "sfm/colmap_db.h"
 #include "synth_scene.h"
 
-#include <sqlite3.h>
 #include <sys/wait.h>
 
 static char tmp[256];
@@ -21,31 +21,24 @@ static int sh(const char *cmd)
 /* Keypoints of every image in db that fall on a 0 pixel of its mask (masks/<name>.png). */
 static long keypoints_on_masked(const char *db, const char *masks, long *total)
 {
-    sqlite3 *h;
-    sqlite3_stmt *q;
-    if (sqlite3_open(db, &h) != SQLITE_OK) fail_msg("%s: %s", db, sqlite3_errmsg(h));
-    if (sqlite3_prepare_v2(h, "SELECT images.name, keypoints.rows, keypoints.cols, keypoints.data FROM keypoints JOIN images "
-                              "ON keypoints.image_id = images.image_id", -1, &q, NULL) != SQLITE_OK)
-        fail_msg("%s", sqlite3_errmsg(h));
+    jm_colmap_db d;
+    if (jm_colmap_db_read(db, 0, &d)) fail_msg("%s", jm_last_error());
     long bad = 0;
     *total = 0;
-    while (sqlite3_step(q) == SQLITE_ROW) {
-        const char *name = (const char *)sqlite3_column_text(q, 0);
-        int rows = sqlite3_column_int(q, 1), cols = sqlite3_column_int(q, 2);
-        const float *kp = sqlite3_column_blob(q, 3);
+    for (size_t i = 0; i < d.nimages; i++) {
+        const jm_db_image *im = &d.images[i];
         char p[1024];
-        snprintf(p, sizeof p, "%s/%s.png", masks, name);
+        snprintf(p, sizeof p, "%s/%s.png", masks, im->name);
         jm_image m;
         if (jm_image_read(p, 1, 0, &m)) fail_msg("%s", jm_last_error());
-        for (int r = 0; r < rows; r++) {
-            int x = (int)floor(kp[r * cols]), y = (int)floor(kp[r * cols + 1]);
+        for (size_t r = 0; r < im->nkp; r++) {
+            int x = (int)floor(im->xy[2 * r]), y = (int)floor(im->xy[2 * r + 1]);
             if (x >= 0 && y >= 0 && x < m.width && y < m.height && m.data[(size_t)y * m.width + x] == 0) bad++;
         }
-        *total += rows;
+        *total += (long)im->nkp;
         jm_image_free(&m);
     }
-    sqlite3_finalize(q);
-    sqlite3_close(h);
+    jm_colmap_db_free(&d);
     return bad;
 }
 

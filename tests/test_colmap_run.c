@@ -72,7 +72,7 @@ static void job_in(jm_colmap_job *j, char *db, char *imgs, char *models, char *l
     sprintf(imgs, "%s/-images $(x)", tmp);
     sprintf(models, "%s/models", tmp);
     sprintf(log, "%s/colmap.log", tmp);
-    *j = (jm_colmap_job){db, imgs, models, log, "SIMPLE_RADIAL", "", 0, 10, 8192, 2, 1, 7, 3};
+    *j = (jm_colmap_job){db, imgs, models, log, "SIMPLE_RADIAL", "", 0, 0, 10, 8192, 2, 1, 7, 3, NULL, NULL, NULL};
 }
 
 static void test_reconstruct_commands(void **s)
@@ -120,6 +120,45 @@ static void test_reconstruct_known_intrinsics(void **s)
     free(got);
 }
 
+/* Guided matching: the hook runs between extraction and matches_importer (raw: COLMAP verifies
+ * them), which replaces the sequential matcher; a failing hook stops before the importer. */
+static int hook_calls;
+static int hook(void *arg, const char *database, const char *matches)
+{
+    hook_calls++;
+    assert_string_equal(database, (const char *)arg);
+    assert_string_equal(matches, "/x/m.txt");
+    char *t = recorded(); /* only the extractor ran so far */
+    assert_non_null(strstr(t, "feature_extractor\n"));
+    assert_null(strstr(t, "matches_importer"));
+    free(t);
+    return hook_calls > 1 ? jm_fail(JM_ERR_IO, "hook failed") : JM_OK;
+}
+
+static void test_guided_matching_hook(void **s)
+{
+    (void)s;
+    stand_in("3.8");
+    char db[600], imgs[600], models[600], log[600];
+    jm_colmap_job j;
+    job_in(&j, db, imgs, models, log);
+    j.match = hook, j.match_arg = db, j.import_matches = "/x/m.txt";
+    jm_colmap_model m;
+    hook_calls = 0;
+    assert_int_equal(jm_colmap_reconstruct(&j, &m), JM_OK);
+    jm_colmap_free(&m);
+    assert_int_equal(hook_calls, 1);
+    char *got = recorded(), want[2048];
+    snprintf(want, sizeof want, "--\nmatches_importer\n--database_path\n%s\n--SiftMatching.use_gpu\n0\n--SiftMatching.num_threads\n2\n"
+             "--match_list_path\n/x/m.txt\n--match_type\nraw\n--\nmapper\n", db);
+    assert_non_null(strstr(got, want));
+    assert_null(strstr(got, "sequential_matcher"));
+    free(got);
+    unlink(calls);
+    assert_int_equal(jm_colmap_reconstruct(&j, &m), JM_ERR_IO);
+    assert_string_equal(jm_last_error(), "hook failed");
+}
+
 static void test_versions_and_failures(void **s)
 {
     (void)s;
@@ -164,6 +203,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_reconstruct_commands, setup, teardown),
         cmocka_unit_test_setup_teardown(test_reconstruct_known_intrinsics, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_guided_matching_hook, setup, teardown),
         cmocka_unit_test_setup_teardown(test_versions_and_failures, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

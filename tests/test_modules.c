@@ -206,7 +206,7 @@ static void test_plane_file(void **s)
     jm_plane pl = {{0, 0.6, 0.8}, -1.25, {0.1, 0.2, 0.3}, {1, 0, 0}, {0, 0.8, -0.6}, 1234, 0.003, 0.01};
     jm_colmap_model m;
     memset(&m, 0, sizeof m);
-    assert_int_equal(jm_plane_file_save(p, &pl, 2000, 1.5, &m), 0);
+    assert_int_equal(jm_plane_file_save(p, &pl, 2000, 1.5, &m, NULL), 0);
     jm_plane r;
     assert_int_equal(jm_plane_file_load(p, &r), 0);
     assert_memory_equal(r.n, pl.n, sizeof pl.n);

@@ -1,0 +1,35 @@
+/* Checks of a reconstruction before anything is built on it. */
+#ifndef JM_CHECK_H
+#define JM_CHECK_H
+
+#include "colmap_db.h"
+#include "colmap_model.h"
+#include "plane.h"
+
+typedef struct {
+    size_t pairs;          /* verified pairs whose two images are in the model */
+    size_t matches, agree; /* their matches, and those the plane's homography transfers within tol_px */
+    double pair_median;    /* median over the pairs of each pair's agreeing fraction */
+    double fraction;       /* agree / matches */
+} jm_plane_agreement;
+
+/* How many of the database's verified matches agree with the homography that plane pl and the
+ * model's poses induce between the two images (distortion removed; transfer error in the second
+ * image, both ways, the larger below tol_px). Objects off the plane disagree, as do matches that
+ * slipped by a period of a repetitive texture. */
+int jm_plane_agreement_measure(const jm_colmap_db *db, const jm_colmap_model *m, const jm_plane *pl, double tol_px,
+                               jm_plane_agreement *out);
+
+
+/* The focal length the plane's inter-image homographies imply (Malis and Cipolla's constraint,
+ * the same normal in every view): with K right, each H between images a and b normalised as
+ * K^-1 H K = R + t n^T / d has its middle right singular vector orthogonal to a's plane normal n,
+ * so those of all of a's pairs are coplanar. The focal (principal point and distortion from the
+ * model's camera) minimising their spread out of a plane, over every reference image with at
+ * least 3 pairs, searched from 0.25 to 4 times the model's. Homographies are fitted (RANSAC) to
+ * the verified matches of the pairs they dominate. *f = 0 if fewer than 3 references qualify.
+ * Cameras that only turn about the plane's normal (a walk on a level circle, always looking at its
+ * centre) leave the focal length unobservable this way; on the dev captures and the generator's
+ * scenes the estimate is within 2 % of the truth. */
+int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m, double *f, size_t *refs);
+#endif
