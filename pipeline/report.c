@@ -222,7 +222,7 @@ static void html_check(sbuf *h, const json_t *chk)
     if (json_is_number(json_object_get(chk, "focal_from_homographies_px"))) put(h, "%.1f px", jm_json_num(chk, "focal_from_homographies_px"));
     else put(h, "not measured");
     put(h, "</td></tr><tr><td>largest distortion displacement</td><td>%.1f px</td></tr>"
-           "<tr><td>plane inlier RMS / median camera distance</td><td>%.4f</td></tr></table>",
+           "<tr><td>plane inlier RMS / median camera-to-point distance</td><td>%.4f</td></tr></table>",
         jm_json_num(chk, "distortion_max_px"), jm_json_num(chk, "plane_rms_relative"));
 }
 

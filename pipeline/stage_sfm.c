@@ -178,14 +178,14 @@ static int focal_recheck(jm_ctx *ctx, jm_colmap_job *job, jm_colmap_model *m, ch
     *rerun_focal = 0;
     if (!m->ncameras) return JM_OK;
     jm_colmap_db d;
-    double fh;
+    double fh, se;
     size_t refs;
     int rc = jm_colmap_db_read(job->database, 0, &d);
-    if (!rc) rc = jm_focal_from_homographies(&d, m, &fh, &refs);
+    if (!rc) rc = jm_focal_from_homographies(&d, m, &fh, &se, &refs);
     jm_colmap_db_free(&d);
     const jm_camera *cam = &m->cameras[0];
     double f = cam->params[0], K[9];
-    if (rc || !(fh > 0) || fabs(f / fh - 1) <= ctx->cfg.sfm.focal_recheck) return rc;
+    if (rc || !jm_focal_disagrees(f, fh, se, ctx->cfg.sfm.focal_recheck)) return rc;
     jm_camera_K(cam, K);
     const char *model = ctx->cfg.sfm.camera_model;
     if (!strcmp(model, "SIMPLE_PINHOLE")) snprintf(params, len, "%.3f,%.3f,%.3f", fh, K[2], K[5]);
@@ -193,9 +193,9 @@ static int focal_recheck(jm_ctx *ctx, jm_colmap_job *job, jm_colmap_model *m, ch
     else if (!strcmp(model, "SIMPLE_RADIAL")) snprintf(params, len, "%.3f,%.3f,%.3f,0", fh, K[2], K[5]);
     else if (!strcmp(model, "RADIAL")) snprintf(params, len, "%.3f,%.3f,%.3f,0,0", fh, K[2], K[5]);
     else snprintf(params, len, "%.3f,%.3f,%.3f,%.3f,0,0,0,0", fh, fh, K[2], K[5]);
-    jm_warn("sfm: COLMAP's focal length %.1f px and the %.1f px its plane's homographies imply (%zu reference images) differ by %.0f%%: "
+    jm_warn("sfm: COLMAP's focal length %.1f px and the %.1f +- %.1f px its plane's homographies imply (%zu reference images) differ by %.0f%%: "
             "running COLMAP again with the focal held at %.1f px",
-            f, fh, refs, 100 * fabs(f / fh - 1), fh);
+            f, fh, se, refs, 100 * fabs(f / fh - 1), fh);
     job->camera_params = params, job->refine_distortion = 1;
     jm_colmap_free(m);
     *rerun_focal = fh;
@@ -350,11 +350,11 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     }
     jm_colmap_db d;
     jm_plane_agreement a;
-    double fh;
+    double fh, se;
     size_t refs;
     if ((rc = jm_colmap_db_read(db, 0, &d))) return rc;
     rc = jm_plane_agreement_measure(&d, m, pl, AGREE_PX, &a);
-    if (!rc) rc = jm_focal_from_homographies(&d, m, &fh, &refs);
+    if (!rc) rc = jm_focal_from_homographies(&d, m, &fh, &se, &refs);
     jm_colmap_db_free(&d);
     if (rc) return rc;
     json_object_set_new(c, "agreement", json_real(a.fraction));
@@ -362,12 +362,13 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     json_object_set_new(c, "pairs", json_integer((json_int_t)a.pairs));
     json_object_set_new(c, "matches", json_integer((json_int_t)a.matches));
     json_object_set_new(c, "focal_from_homographies_px", fh > 0 ? json_real(fh) : json_null());
+    json_object_set_new(c, "focal_from_homographies_se_px", fh > 0 ? json_real(se) : json_null());
     json_object_set_new(c, "focal_references", json_integer((json_int_t)refs));
     jm_info("plane: %.1f%% of %zu verified matches agree with the plane's homographies (median over %zu pairs %.1f%%); focal %.1f px "
             "(the homographies say %.1f px), distortion up to %.1f px",
             100 * a.fraction, a.matches, a.pairs, 100 * a.pair_median, f, fh, dist);
     double maxd = ctx->cfg.plane.max_focal_disagreement;
-    int agree_ok = a.pairs > 0 && a.pair_median >= ctx->cfg.plane.min_agreement, focal_ok = !(fh > 0) || fabs(f / fh - 1) <= maxd;
+    int agree_ok = a.pairs > 0 && a.pair_median >= ctx->cfg.plane.min_agreement, focal_ok = !jm_focal_disagrees(f, fh, se, maxd);
     json_object_set_new(c, "passed", json_boolean(agree_ok && focal_ok));
     if (!agree_ok)
         return jm_fail(JM_ERR_COLMAP,
@@ -378,8 +379,8 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     if (!focal_ok)
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: focal %.1f px, but the plane's homographies between %zu reference images and their neighbours "
-                       "say %.1f px (%+.0f%%, more than %.0f%%): give the camera's intrinsics in sfm.camera_params, or leave them free",
-                       db, f, refs, fh, 100 * (f / fh - 1), 100 * maxd);
+                       "say %.1f +- %.1f px (%+.0f%%, more than %.0f%%): give the camera's intrinsics in sfm.camera_params, or leave them free",
+                       db, f, refs, fh, se, 100 * (f / fh - 1), 100 * maxd);
     return JM_OK;
 }
 

@@ -101,9 +101,27 @@ static double focal_cost(const ref_t *r, size_t nr, double f, double cx, double 
     return cost;
 }
 
-int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m, double *f, size_t *refs)
+/* The focal minimising the references' cost: a log-spaced scan from f0 / 4 to 4 f0, then a
+ * golden-section refinement around the best sample. */
+static double focal_search(const ref_t *r, size_t nr, double f0, double cx, double cy)
 {
-    *f = 0, *refs = 0;
+    double lo = log(0.25 * f0), hi = log(4 * f0), best = lo, bc = INFINITY;
+    for (int s = 0; s <= 80; s++) {
+        double lf = lo + (hi - lo) * s / 80, c = focal_cost(r, nr, exp(lf), cx, cy);
+        if (c < bc) bc = c, best = lf;
+    }
+    double a = best - (hi - lo) / 80, b = best + (hi - lo) / 80, g = 0.5 * (sqrt(5) - 1);
+    for (int it = 0; it < 40; it++) {
+        double x1 = b - g * (b - a), x2 = a + g * (b - a);
+        if (focal_cost(r, nr, exp(x1), cx, cy) < focal_cost(r, nr, exp(x2), cx, cy)) b = x2;
+        else a = x1;
+    }
+    return exp(0.5 * (a + b));
+}
+
+int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m, double *f, double *se, size_t *refs)
+{
+    *f = 0, *se = 0, *refs = 0;
     const jm_camera *cam = m->ncameras ? &m->cameras[0] : NULL;
     if (!cam) return JM_OK;
     double K0[9];
@@ -146,21 +164,22 @@ int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m,
     size_t use = 0;
     for (size_t k = 0; k < nr; k++)
         if (r[k].n >= 3) r[use++] = r[k];
-    if (!rc && use >= 3) {
-        /* a log-spaced scan, then golden-section refinement around the best sample */
-        double lo = log(0.25 * K0[0]), hi = log(4 * K0[0]), best = lo, bc = INFINITY;
-        for (int s = 0; s <= 80; s++) {
-            double lf = lo + (hi - lo) * s / 80, c = focal_cost(r, use, exp(lf), K0[2], K0[5]);
-            if (c < bc) bc = c, best = lf;
-        }
-        double a = best - (hi - lo) / 80, b = best + (hi - lo) / 80, g = 0.5 * (sqrt(5) - 1);
-        for (int it = 0; it < 40; it++) {
-            double x1 = b - g * (b - a), x2 = a + g * (b - a);
-            if (focal_cost(r, use, exp(x1), K0[2], K0[5]) < focal_cost(r, use, exp(x2), K0[2], K0[5])) b = x2;
-            else a = x1;
-        }
-        *f = exp(0.5 * (a + b)), *refs = use;
+    double *fk = !rc && use >= 3 ? malloc(2 * use * sizeof(double)) : NULL;
+    if (!rc && use >= 3 && !fk) rc = jm_nomem("check");
+    if (fk) {
+        /* one estimate per reference image, then their median: a few references with a poorly
+         * conditioned set of pairs do not drag it; their spread says how far to trust it */
+        for (size_t k = 0; k < use; k++) fk[k] = focal_search(&r[k], 1, K0[0], K0[2], K0[5]);
+        *f = jm_median(fk, use), *refs = use;
+        for (size_t k = 0; k < use; k++) fk[use + k] = fabs(fk[k] - *f);
+        *se = 1.2533 * 1.4826 * jm_median(fk + use, use) / sqrt((double)use);
+        free(fk);
     }
     free(r), free(pa), free(inl);
     return rc;
+}
+
+int jm_focal_disagrees(double f, double fh, double se, double tol)
+{
+    return fh > 0 && fabs(f / fh - 1) > tol && fabs(f - fh) > 3 * se;
 }

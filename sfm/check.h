@@ -24,12 +24,17 @@ int jm_plane_agreement_measure(const jm_colmap_db *db, const jm_colmap_model *m,
 /* The focal length the plane's inter-image homographies imply (Malis and Cipolla's constraint,
  * the same normal in every view): with K right, each H between images a and b normalised as
  * K^-1 H K = R + t n^T / d has its middle right singular vector orthogonal to a's plane normal n,
- * so those of all of a's pairs are coplanar. The focal (principal point and distortion from the
- * model's camera) minimising their spread out of a plane, over every reference image with at
- * least 3 pairs, searched from 0.25 to 4 times the model's. Homographies are fitted (RANSAC) to
+ * so those of all of a's pairs are coplanar. For every reference image with at least 3 pairs, the
+ * focal (principal point and distortion from the model's camera) minimising their spread out of a
+ * plane, searched from 0.25 to 4 times the model's; *f is the median over the references and *se
+ * its standard error (from their median absolute deviation). Homographies are fitted (RANSAC) to
  * the verified matches of the pairs they dominate. *f = 0 if fewer than 3 references qualify.
  * Cameras that only turn about the plane's normal (a walk on a level circle, always looking at its
  * centre) leave the focal length unobservable this way; on the dev captures and the generator's
  * scenes the estimate is within 2 % of the truth. */
-int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m, double *f, size_t *refs);
+int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m, double *f, double *se, size_t *refs);
+
+/* Whether a focal length f disagrees with the homographies' estimate fh (standard error se) by
+ * more than the fraction tol, beyond three standard errors. */
+int jm_focal_disagrees(double f, double fh, double se, double tol);
 #endif

@@ -64,7 +64,7 @@ static int keypoint_row(sqlite3_stmt *q, jm_colmap_db *db)
     jm_db_image *im = image_mut(db, (unsigned)sqlite3_column_int64(q, 0));
     size_t rows = (size_t)sqlite3_column_int64(q, 1), cols = (size_t)sqlite3_column_int64(q, 2);
     const float *kp = blob(q, 3, rows, cols, sizeof(float));
-    if (!im || cols < 2 || (rows && !kp)) return jm_fail(JM_ERR_COLMAP, "colmap database: malformed keypoints");
+    if (!im || (rows && (cols < 2 || !kp))) return jm_fail(JM_ERR_COLMAP, "colmap database: malformed keypoints");
     if (!(im->xy = malloc(2 * sizeof(float) * (rows ? rows : 1)))) return jm_nomem("colmap database");
     for (size_t r = 0; r < rows; r++) im->xy[2 * r] = kp[r * cols], im->xy[2 * r + 1] = kp[r * cols + 1];
     im->nkp = rows;
@@ -76,7 +76,7 @@ static int descriptor_row(sqlite3_stmt *q, jm_colmap_db *db)
     jm_db_image *im = image_mut(db, (unsigned)sqlite3_column_int64(q, 0));
     size_t rows = (size_t)sqlite3_column_int64(q, 1), cols = (size_t)sqlite3_column_int64(q, 2);
     const unsigned char *d = blob(q, 3, rows, cols, 1);
-    if (!im || cols != 128 || rows != im->nkp || (rows && !d)) return jm_fail(JM_ERR_COLMAP, "colmap database: malformed descriptors");
+    if (!im || (rows && cols != 128) || rows != im->nkp || (rows && !d)) return jm_fail(JM_ERR_COLMAP, "colmap database: malformed descriptors");
     if (!(im->desc = malloc(128 * (rows ? rows : 1)))) return jm_nomem("colmap database");
     if (rows) memcpy(im->desc, d, 128 * rows);
     return JM_OK;

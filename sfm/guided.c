@@ -89,7 +89,8 @@ int jm_guided_match(const jm_colmap_db *db, char *const *names, size_t n, const 
     for (size_t f = 0; f < n && !rc; f++) {
         for (size_t i = 0; i < db->nimages && !im[f]; i++)
             if (!strcmp(db->images[i].name, names[f])) im[f] = &db->images[i];
-        if (!im[f] || !im[f]->desc) rc = jm_fail(JM_ERR_COLMAP, "%s: no keypoints or descriptors in the COLMAP database", names[f]);
+        /* an image without features (a black frame) matches nothing, as with COLMAP's matcher */
+        if (!im[f] || (im[f]->nkp && !im[f]->desc)) rc = jm_fail(JM_ERR_COLMAP, "%s: not in the COLMAP database, or without descriptors", names[f]);
         else if (im[f]->nkp > maxkp) maxkp = im[f]->nkp;
     }
     long *best = malloc(maxkp * sizeof(long));

@@ -134,8 +134,8 @@ static void test_focal_recheck_reruns(void **s)
     assert_int_equal(jm_eval(ws, cap, &r), 0);
     double rot = jm_json_num(r, "poses.rotation_error_median_deg"), fe = jm_json_num(r, "focal_error_pct");
     print_message("focal from the homographies %.1f px (truth 500); model focal %+.2f%%, rotation median %.3f deg\n", fr, fe, rot);
-    /* the estimate is good to about 2 % on these scenes (508.1 px here, 496.8 px with 4 boxes):
-     * hence sfm.focal_recheck = 5 %, and no claim on the poses of a forced rerun */
+    /* the estimate is a check, not a refinement (hence sfm.focal_recheck = 5 %): no claim on the
+     * poses of a forced rerun */
     assert_true(fabs(fr / 500 - 1) <= 0.02);
     assert_near(fe, 100 * (fr / 500 - 1), 0.01); /* held fixed */
     json_decref(r);

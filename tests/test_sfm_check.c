@@ -9,7 +9,7 @@
 #include "sfm/check.h"
 #include "synth.h"
 
-#define NV 8    /* views */
+#define NV 12   /* views */
 #define NP 300  /* plane points */
 #define F0 600.0
 
@@ -27,7 +27,7 @@ static void make_model(jm_colmap_model *m, double f)
     m->images = calloc(NV, sizeof(jm_colmap_image));
     for (int i = 0; i < NV; i++) {
         double R[9], t[3], target[3] = {0.1 * sin(i), 0.08 * cos(1.7 * i), 0};
-        jm_synth_camera(i, NV, 90, 1.0 + 0.1 * cos(2.0 * i), 0.8 + 0.15 * sin(1.3 * i), target, R, t);
+        jm_synth_camera(i, NV, 110, 1.0 + 0.1 * cos(2.0 * i), 0.8 + 0.15 * sin(1.3 * i), target, R, t);
         char name[32];
         snprintf(name, sizeof name, "v%d.png", i);
         m->images[i] = (jm_colmap_image){.id = (unsigned)i + 1, .camera_id = 1, .name = strdup(name)};
@@ -48,7 +48,7 @@ static void project(const jm_colmap_model *truth, int v, const double X[3], floa
 }
 
 /* Keypoints of the NP plane points in every view (pixel noise sigma) and matches of every pair
- * at most 3 views apart; in the pairs of view 0 the matches of the first `slipped` points go to
+ * at most 5 views apart; in the pairs of view 0 the matches of the first `slipped` points go to
  * the keypoint of the next point instead (5 cm away, some 25 px: a slip by a period). */
 static void make_db(jm_colmap_db *db, const jm_colmap_model *truth, double sigma, int slipped)
 {
@@ -69,7 +69,7 @@ static void make_db(jm_colmap_db *db, const jm_colmap_model *truth, double sigma
     }
     db->pairs = calloc(NV * NV, sizeof(jm_db_pair));
     for (int a = 0; a < NV; a++)
-        for (int b = a + 1; b < NV && b <= a + 3; b++) {
+        for (int b = a + 1; b < NV && b <= a + 5; b++) {
             jm_db_pair *p = &db->pairs[db->npairs++];
             p->a = (unsigned)a + 1, p->b = (unsigned)b + 1, p->n = NP, p->idx = malloc(2 * NP * sizeof(uint32_t));
             for (int k = 0; k < NP; k++) p->idx[2 * k] = (uint32_t)k, p->idx[2 * k + 1] = (uint32_t)(a == 0 && k < slipped ? k + 1 : k);
@@ -86,10 +86,10 @@ static void test_agreement_counts_slipped_matches(void **s)
     jm_plane z0 = {{0, 0, 1}, 0, {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0, 0, 0};
     jm_plane_agreement a;
     assert_int_equal(jm_plane_agreement_measure(&db, &m, &z0, 3, &a), JM_OK);
-    /* 3 pairs of view 0 have 60 slipped matches each; 18 pairs in all */
-    assert_int_equal(a.pairs, 18);
-    assert_int_equal(a.matches, 18 * NP);
-    assert_int_equal(a.agree, 18 * NP - 3 * 60);
+    /* the 5 pairs of view 0 have 60 slipped matches each; 45 pairs in all */
+    assert_int_equal(a.pairs, 45);
+    assert_int_equal(a.matches, 45 * NP);
+    assert_int_equal(a.agree, 45 * NP - 5 * 60);
     assert_near(a.pair_median, 1.0, 1e-12);
     /* a model whose plane is 5 cm off: most matches disagree */
     z0.d = -0.05, z0.origin[2] = 0.05;
@@ -108,11 +108,14 @@ static void test_focal_from_homographies(void **s)
     make_model(&truth, F0);
     make_db(&db, &truth, 0.3, 0);
     make_model(&wrong, 0.7 * F0); /* the estimate must not depend on the model's focal */
-    double f;
+    double f, se;
     size_t refs;
-    assert_int_equal(jm_focal_from_homographies(&db, &wrong, &f, &refs), JM_OK);
-    print_message("focal %.2f px from %zu reference views (truth %.0f)\n", f, refs, F0);
-    assert_int_equal(refs, NV - 3); /* views with 3 later partners */
+    assert_int_equal(jm_focal_from_homographies(&db, &wrong, &f, &se, &refs), JM_OK);
+    print_message("focal %.2f +- %.2f px from %zu reference views (truth %.0f)\n", f, se, refs, F0);
+    assert_true(se > 0 && se < 0.01 * F0);
+    assert_true(jm_focal_disagrees(0.7 * F0, f, se, 0.1));
+    assert_false(jm_focal_disagrees(F0, f, se, 0.1));
+    assert_int_equal(refs, NV - 3); /* views with at least 3 later partners */
     assert_near(f / F0, 1, 0.01);
     jm_colmap_db_free(&db);
     jm_colmap_free(&truth);
