@@ -181,5 +181,6 @@ int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m,
 
 int jm_focal_disagrees(double f, double fh, double se, double tol)
 {
-    return fh > 0 && fabs(f / fh - 1) > tol && fabs(f - fh) > 3 * se;
+    if (!(fh > 0)) return 0;
+    return tol <= 0 || (fabs(f / fh - 1) > tol && fabs(f - fh) > 3 * se);
 }

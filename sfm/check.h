@@ -35,6 +35,7 @@ int jm_plane_agreement_measure(const jm_colmap_db *db, const jm_colmap_model *m,
 int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m, double *f, double *se, size_t *refs);
 
 /* Whether a focal length f disagrees with the homographies' estimate fh (standard error se) by
- * more than the fraction tol, beyond three standard errors. */
+ * more than the fraction tol, beyond three standard errors; with tol <= 0, whenever there is an
+ * estimate. */
 int jm_focal_disagrees(double f, double fh, double se, double tol);
 #endif

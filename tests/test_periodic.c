@@ -6,8 +6,8 @@
  *   matches agree with the true homography, rotations within 0.2 deg, focal within 2 %;
  * - a wrong focal length imposed through sfm.camera_params: the check rejects the model;
  * - the focal recheck: the focal length the plane's homographies imply is within 2 % of the truth,
- *   and COLMAP runs again with it held fixed (the recheck's threshold lowered to 0.1 % so that
- *   the rerun does not depend on how far COLMAP's own estimate drifts in this run). */
+ *   and COLMAP runs again with it held fixed (sfm.focal_recheck = 0: always, so that the rerun
+ *   does not depend on how far COLMAP's own estimate drifts in this run). */
 #include "testutil.h"
 
 #include "core/status.h"
@@ -122,7 +122,7 @@ static void test_focal_recheck_reruns(void **s)
     if (!tmp[0]) jm_test_skip("colmap is not installed");
     char ws[600], err[4096], args[2048], p[700];
     snprintf(ws, sizeof ws, "%s/ws_recheck", tmp);
-    snprintf(args, sizeof args, "run %s/images -o %s --until plane --set sfm.focal_recheck=0.001 -q", cap, ws);
+    snprintf(args, sizeof args, "run %s/images -o %s --until plane --set sfm.focal_recheck=0 -q", cap, ws);
     int ec = jm_test_jolimas(tmp, NULL, args, err, sizeof err);
     if (ec != 0) fail_msg("exit %d: %s", ec, err);
     if (!strstr(err, "running COLMAP again with the focal held at")) fail_msg("no rerun: %s", err);

@@ -115,6 +115,8 @@ static void test_focal_from_homographies(void **s)
     assert_true(se > 0 && se < 0.01 * F0);
     assert_true(jm_focal_disagrees(0.7 * F0, f, se, 0.1));
     assert_false(jm_focal_disagrees(F0, f, se, 0.1));
+    assert_true(jm_focal_disagrees(F0, f, se, 0)); /* 0: always */
+    assert_false(jm_focal_disagrees(F0, 0, se, 0)); /* no estimate */
     assert_int_equal(refs, NV - 3); /* views with at least 3 later partners */
     assert_near(f / F0, 1, 0.01);
     jm_colmap_db_free(&db);
