@@ -184,15 +184,9 @@ static int focal_recheck(jm_ctx *ctx, jm_colmap_job *job, jm_colmap_model *m, ch
     if (!rc) rc = jm_focal_from_homographies(&d, m, &fh, &se, &refs);
     jm_colmap_db_free(&d);
     const jm_camera *cam = &m->cameras[0];
-    double f = cam->params[0], K[9];
+    double f = cam->params[0];
     if (rc || !jm_focal_disagrees(f, fh, se, ctx->cfg.sfm.focal_recheck)) return rc;
-    jm_camera_K(cam, K);
-    const char *model = ctx->cfg.sfm.camera_model;
-    if (!strcmp(model, "SIMPLE_PINHOLE")) snprintf(params, len, "%.3f,%.3f,%.3f", fh, K[2], K[5]);
-    else if (!strcmp(model, "PINHOLE")) snprintf(params, len, "%.3f,%.3f,%.3f,%.3f", fh, fh, K[2], K[5]);
-    else if (!strcmp(model, "SIMPLE_RADIAL")) snprintf(params, len, "%.3f,%.3f,%.3f,0", fh, K[2], K[5]);
-    else if (!strcmp(model, "RADIAL")) snprintf(params, len, "%.3f,%.3f,%.3f,0,0", fh, K[2], K[5]);
-    else snprintf(params, len, "%.3f,%.3f,%.3f,%.3f,0,0,0,0", fh, fh, K[2], K[5]);
+    if (jm_camera_params_with_focal(cam, fh, params, len)) return jm_fail(JM_ERR_INTERNAL, "sfm: camera parameters too long");
     jm_warn("sfm: COLMAP's focal length %.1f px and the %.1f +- %.1f px its plane's homographies imply (%zu reference images) differ by %.0f%%: "
             "running COLMAP again with the focal held at %.1f px",
             f, fh, se, refs, 100 * fabs(f / fh - 1), fh);

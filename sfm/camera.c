@@ -1,6 +1,7 @@
 #include "camera.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 static const struct {
@@ -67,11 +68,26 @@ static void distortion(const jm_camera *c, double u, double v, double *du, doubl
     }
 }
 
+/* Index of the first distortion parameter: after f, cx, cy (or fx, fy, cx, cy). */
+static int first_extra(const jm_camera *c) { return c->model == JM_CAM_PINHOLE || c->model == JM_CAM_OPENCV ? 4 : 3; }
+
 bool jm_camera_is_pinhole(const jm_camera *c)
 {
-    for (int i = (c->model == JM_CAM_PINHOLE || c->model == JM_CAM_OPENCV) ? 4 : 3; i < c->nparams; i++)
+    for (int i = first_extra(c); i < c->nparams; i++)
         if (c->params[i] != 0) return 0;
     return 1;
+}
+
+int jm_camera_params_with_focal(const jm_camera *c, double f, char *out, size_t n)
+{
+    size_t len = 0;
+    int two = first_extra(c) == 4;
+    for (int i = 0; i < c->nparams; i++) {
+        double v = i < (two ? 2 : 1) ? f : i < first_extra(c) ? c->params[i] : 0;
+        int w = snprintf(out + len, len < n ? n - len : 0, "%s%.3f", i ? "," : "", v);
+        if (w < 0 || (len += (size_t)w) >= n) return -1;
+    }
+    return 0;
 }
 
 void jm_camera_from_normalized(const jm_camera *c, double u, double v, double *x, double *y)

@@ -3,6 +3,7 @@
 #define JM_CAMERA_H
 
 #include <stdbool.h>
+#include <stddef.h>
 
 enum {
     JM_CAM_SIMPLE_PINHOLE = 0,
@@ -44,6 +45,9 @@ void jm_camera_distort_pixel(const jm_camera *c, double xu, double yu, double *x
 /* The largest displacement (px) the distortion makes along the frame's border (where it is
  * largest for radial models): 0 for a pinhole. */
 double jm_camera_distortion_px(const jm_camera *c);
+/* COLMAP's comma list of c's parameters (its model's order) with the focal length(s) set to f, the
+ * principal point kept and the distortion zero; -1 if it does not fit in n bytes. */
+int jm_camera_params_with_focal(const jm_camera *c, double f, char *out, size_t n);
 /* True if the model has no distortion terms (or they are all zero). */
 bool jm_camera_is_pinhole(const jm_camera *c);
 

@@ -97,6 +97,23 @@ static void test_quaternion(void **s)
     assert_near(R[0], 0, 1e-15);
 }
 
+/* The focal recheck's camera_params: focal(s) replaced, principal point kept, distortion zero. */
+static void test_params_with_focal(void **s)
+{
+    (void)s;
+    char b[128];
+    jm_camera sr = {1, JM_CAM_SIMPLE_RADIAL, 640, 480, 4, {498.3, 320, 240, -0.02}};
+    assert_int_equal(jm_camera_params_with_focal(&sr, 512.25, b, sizeof b), 0);
+    assert_string_equal(b, "512.250,320.000,240.000,0.000");
+    jm_camera cv = {1, JM_CAM_OPENCV, 640, 480, 8, {500, 501, 321.5, 239, 0.1, 0.01, 0.001, 0.002}};
+    assert_int_equal(jm_camera_params_with_focal(&cv, 490, b, sizeof b), 0);
+    assert_string_equal(b, "490.000,490.000,321.500,239.000,0.000,0.000,0.000,0.000");
+    jm_camera sp = {1, JM_CAM_SIMPLE_PINHOLE, 640, 480, 3, {500, 320, 240}};
+    assert_int_equal(jm_camera_params_with_focal(&sp, 480, b, sizeof b), 0);
+    assert_string_equal(b, "480.000,320.000,240.000");
+    assert_int_equal(jm_camera_params_with_focal(&cv, 490, b, 20), -1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -104,6 +121,7 @@ int main(void)
         cmocka_unit_test(test_distortion_values),
         cmocka_unit_test(test_models_by_name),
         cmocka_unit_test(test_quaternion),
+        cmocka_unit_test(test_params_with_focal),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
