@@ -2,6 +2,7 @@
 
 #include "../io/fs.h"
 #include "workspace.h"
+#include "../core/log.h"
 #include "../core/status.h"
 
 #include <ini.h>
@@ -128,7 +129,9 @@ static const key_def KEYS[] = {
     {"tracks", "min_spread_deg", T_DBL, O(tracks.min_spread_deg), 0, 180, "10", NULL, NULL},
     {"tracks", "ransac_iterations", T_INT, O(tracks.ransac_iterations), 10, 10000000, "2000", NULL, NULL},
     {"tracks", "match_coverage", T_DBL, O(tracks.match_coverage), 0, 1, "0.3", NULL, NULL},
-    {"tracks", "off_frames", T_INT, O(tracks.off_frames), 1, 1000, "2", NULL, NULL},
+    {"tracks", "switch_cost", T_DBL, O(tracks.switch_cost), 0, 1000, "1", NULL, NULL},
+    {"tracks", "absent_weight", T_DBL, O(tracks.absent_weight), 0, 1, "0.6", NULL, NULL},
+    {"tracks", "evidence_scale", T_DBL, O(tracks.evidence_scale), 1e-6, 10, "0.2", NULL, NULL},
 
     {"quadrics", "fit_frames", T_STR, O(quadrics.fit_frames), 0, 0, "all", NULL, check_ranges},
     {"quadrics", "refine", T_BOOL, O(quadrics.refine), 0, 1, "true", NULL, NULL},
@@ -233,6 +236,19 @@ void jm_config_init(jm_config *c)
     for (size_t i = 0; i < NKEYS; i++) set_value(c, &KEYS[i], KEYS[i].def, err, sizeof err);
 }
 
+/* Keys of earlier versions that no longer exist: a config file (a workspace's config.ini among
+ * them) that sets one still loads, with a warning saying what replaced it. */
+static const char *const RETIRED[][3] = {
+    {"tracks", "off_frames", "each light's state now weighs every frame's evidence over the sequence (tracks.switch_cost, tracks.absent_weight)"},
+};
+
+static const char *retired_key(const char *section, const char *name)
+{
+    for (size_t i = 0; i < sizeof RETIRED / sizeof RETIRED[0]; i++)
+        if (!strcmp(section, RETIRED[i][0]) && !strcmp(name, RETIRED[i][1])) return RETIRED[i][2];
+    return NULL;
+}
+
 typedef struct {
     jm_config *c;
     unsigned char seen[NKEYS];
@@ -247,6 +263,8 @@ static int on_ini(void *user, const char *section, const char *name, const char 
     int known;
     const key_def *k = find_key(section, name, &known);
     if (!known) return snprintf(ps->err, sizeof ps->err, "unknown section [%s]", section), 0;
+    const char *why = k ? NULL : retired_key(section, name);
+    if (why) return jm_warn("config: key '%s.%s' is retired and ignored: %s", section, name, why), 1;
     if (!k) return snprintf(ps->err, sizeof ps->err, "unknown key '%s.%s'", section, name), 0;
     size_t idx = (size_t)(k - KEYS);
     if (ps->seen[idx])
@@ -286,6 +304,8 @@ int jm_config_set(jm_config *c, const char *assignment)
     key[lk] = '\0';
     int known;
     const key_def *k = find_key(section, key, &known);
+    const char *why = k ? NULL : retired_key(section, key);
+    if (why) return jm_fail(JM_ERR_USAGE, "--set %s: retired key: %s", assignment, why);
     if (!k) return jm_fail(JM_ERR_USAGE, "--set %s: unknown key '%s.%s'", assignment, section, key);
     char err[512];
     if (set_value(c, k, eq + 1, err, sizeof err)) return jm_fail(JM_ERR_USAGE, "--set %s: %s", assignment, err);

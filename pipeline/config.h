@@ -27,7 +27,8 @@ typedef struct {
     jm_detect_opts detect; /* the [detect] keys, and the detector's other defaults */
     struct {
         double ray_tolerance, min_spread_deg, min_height, match_coverage;
-        int min_views, off_frames, ransac_iterations;
+        double switch_cost, absent_weight, evidence_scale;
+        int min_views, ransac_iterations;
     } tracks;
     struct {
         char fit_frames[JM_CFG_STR], loss[JM_CFG_STR];

@@ -202,6 +202,7 @@ static int eval_match_lights(eval_t *e)
 typedef struct {
     jm_mstats det, pu, base, light[JM_MAX_LIGHTS][2]; /* per true light: [0] fit frames, [1] the others */
     int state_ok[JM_MAX_LIGHTS], state_n[JM_MAX_LIGHTS], nclean;
+    int core_n[JM_MAX_LIGHTS], core_missed[JM_MAX_LIGHTS]; /* lit frames with a core; those less than half covered */
     jm_psnr ps;
     unsigned char *gl[JM_MAX_LIGHTS], *sp[JM_MAX_LIGHTS], *uni, *pu_mask, *base_mask;
 } eval_acc;
@@ -249,6 +250,21 @@ static int eval_frame_lights(const eval_t *e, size_t i, const char *stem, eval_a
     return rc;
 }
 
+/* Each lit true light's highlight core (radiance >= 1) of at least 50 pixels in frame i: is at
+ * least half of it in the union mask? */
+static void eval_cores(const eval_t *e, size_t i, eval_acc *a)
+{
+    const json_t *on = json_object_get(json_array_get(e->gframes, (size_t)e->gi[i]), "lights_on");
+    for (int l = 0; l < e->ngl; l++) {
+        size_t core = 0, hit = 0;
+        if (on && !json_is_true(json_array_get(on, (size_t)l))) continue;
+        for (size_t q = 0; q < e->N; q++) core += a->sp[l][q], hit += a->sp[l][q] && a->pu_mask[q];
+        if (core < 50) continue;
+        a->core_n[l]++;
+        a->core_missed[l] += 2 * hit < core;
+    }
+}
+
 /* Frame i's union masks: detected, predicted and the baseline's against the true union; and the
  * cleaned frame. */
 static int eval_frame_unions(const eval_t *e, size_t i, const char *stem, eval_acc *a)
@@ -265,7 +281,10 @@ static int eval_frame_unions(const eval_t *e, size_t i, const char *stem, eval_a
     free(a->pu_mask);
     a->pu_mask = NULL;
     if (!rc) rc = jm_path_fmt(p, sizeof p, "%s/masks/%s.png", e->ws, stem);
-    if (!rc && (a->pu_mask = jm_eval_load_mask(p, W, H, 1, &rc))) jm_mstats_add(&a->pu, a->pu_mask, a->uni, NULL, e->N);
+    if (!rc && (a->pu_mask = jm_eval_load_mask(p, W, H, 1, &rc))) {
+        jm_mstats_add(&a->pu, a->pu_mask, a->uni, NULL, e->N);
+        eval_cores(e, i, a);
+    }
     jm_image im = {0};
     if (!rc) rc = jm_path_fmt(p, sizeof p, "%s/images/%s", e->ws, e->s.frames[i].name);
     if (!rc) rc = jm_image_read(p, 3, 0, &im);
@@ -294,6 +313,8 @@ static void eval_results(eval_t *e, eval_acc *a)
         json_object_set_new(o, "centre_error_m", e->match[l] >= 0 ? json_real(e->err[l]) : json_null());
         json_object_set_new(o, "state_correct", json_integer(a->state_ok[l]));
         json_object_set_new(o, "state_frames", json_integer(a->state_n[l]));
+        json_object_set_new(o, "core_frames", json_integer(a->core_n[l]));
+        json_object_set_new(o, "core_half_missed_frames", json_integer(a->core_missed[l]));
         json_object_set_new(o, "fit", jm_mstats_json(&a->light[l][0], 0));
         json_object_set_new(o, "unfitted", jm_mstats_json(&a->light[l][1], 0));
         json_array_append_new(per, o);
@@ -366,12 +387,15 @@ void jm_eval_print(FILE *f, const json_t *r)
     for (size_t l = 0; l < json_array_size(per); l++) {
         const json_t *o = json_array_get(per, l);
         const char *kind = json_string_value(json_object_get(o, "kind"));
+        char core[128];
+        snprintf(core, sizeof core, "; lit frames whose core (radiance >= 1) is less than half masked: %d/%d", (int)jm_json_num(o, "core_half_missed_frames"),
+                 (int)jm_json_num(o, "core_frames"));
         if (json_is_null(json_object_get(o, "light"))) {
-            fprintf(f, "  true light %zu (%s): not reconstructed\n", l, kind ? kind : "?");
+            fprintf(f, "  true light %zu (%s): not reconstructed%s\n", l, kind ? kind : "?", core);
             continue;
         }
-        fprintf(f, "  true light %zu (%s) = light %d: centre error %.1f cm, state %d/%d\n", l, kind ? kind : "?", (int)jm_json_num(o, "light"),
-                100 * jm_json_num(o, "centre_error_m"), (int)jm_json_num(o, "state_correct"), (int)jm_json_num(o, "state_frames"));
+        fprintf(f, "  true light %zu (%s) = light %d: centre error %.1f cm, state %d/%d%s\n", l, kind ? kind : "?", (int)jm_json_num(o, "light"),
+                100 * jm_json_num(o, "centre_error_m"), (int)jm_json_num(o, "state_correct"), (int)jm_json_num(o, "state_frames"), core);
         if (jm_json_num(o, "fit.frames") > 0) print_masks(f, "predicted, fitted", json_object_get(o, "fit"));
         if (jm_json_num(o, "unfitted.frames") > 0) print_masks(f, "predicted, not fitted", json_object_get(o, "unfitted"));
     }

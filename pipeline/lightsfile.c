@@ -16,11 +16,15 @@ void jm_lights_free(jm_lights *L)
     for (int l = 0; l < L->n; l++) {
         if (L->state) free(L->state[l]);
         if (L->fit_iou) free(L->fit_iou[l]);
+        if (L->evidence) free(L->evidence[l]);
     }
     free(L->state);
     free(L->fit_iou);
+    free(L->evidence);
     free(L->Q);
     free(L->Q_linear);
+    free(L->profile);
+    free(L->evidence_threshold);
     free(L->rms_linear);
     free(L->rms_refined);
     free(L->refinement);
@@ -37,15 +41,21 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     L->Q_linear = calloc(k, 16 * sizeof(double));
     L->state = calloc(k, sizeof *L->state);
     L->fit_iou = calloc(k, sizeof *L->fit_iou);
+    L->evidence = calloc(k, sizeof *L->evidence);
+    L->profile = calloc(k, sizeof *L->profile);
+    L->evidence_threshold = calloc(k, sizeof(double));
     L->rms_linear = calloc(k, sizeof(double));
     L->rms_refined = calloc(k, sizeof(double));
     L->refinement = calloc(k, sizeof *L->refinement);
-    int bad = !L->Q || !L->Q_linear || !L->state || !L->fit_iou || !L->rms_linear || !L->rms_refined || !L->refinement;
+    int bad = !L->Q || !L->Q_linear || !L->state || !L->fit_iou || !L->evidence || !L->profile || !L->evidence_threshold || !L->rms_linear ||
+              !L->rms_refined || !L->refinement;
+    for (int l = 0; l < n && !bad; l++) L->evidence_threshold[l] = NAN;
     for (int l = 0; l < n && !bad; l++) {
         L->state[l] = calloc(f, 1);
         L->fit_iou[l] = malloc(f * sizeof(double));
-        bad = !L->state[l] || !L->fit_iou[l];
-        for (size_t i = 0; i < nframes && !bad; i++) L->fit_iou[l][i] = NAN;
+        L->evidence[l] = malloc(f * sizeof(double));
+        bad = !L->state[l] || !L->fit_iou[l] || !L->evidence[l];
+        for (size_t i = 0; i < nframes && !bad; i++) L->fit_iou[l][i] = L->evidence[l][i] = NAN;
     }
     if (bad) {
         jm_lights_free(L);
@@ -65,12 +75,15 @@ static int get_mat4(const json_t *m, double *out)
 static int load_light(const char *path, const json_t *o, const json_t *frames, jm_lights *L, int l)
 {
     const json_t *st = json_object_get(o, "state"), *ff = json_object_get(o, "fit_frames"), *fi = json_object_get(o, "fit_iou");
+    const json_t *ev = json_object_get(o, "evidence");
     if (get_mat4(json_object_get(o, "dual_quadric"), L->Q + 16 * l)) return jm_fail(JM_ERR_INPUT, "%s: light %d: bad dual_quadric", path, l);
     if (get_mat4(json_object_get(o, "dual_quadric_linear"), L->Q_linear + 16 * l)) memcpy(L->Q_linear + 16 * l, L->Q + 16 * l, 16 * sizeof(double));
     if (json_array_size(st) != L->nframes) return jm_fail(JM_ERR_INPUT, "%s: light %d: state needs %zu entries", path, l, L->nframes);
     for (size_t i = 0; i < L->nframes; i++) {
         const char *v = json_string_value(json_array_get(st, i));
         L->state[l][i] = v && !strcmp(v, "on") ? JM_LIGHT_ON : v && !strcmp(v, "off") ? JM_LIGHT_OFF : JM_LIGHT_OUT;
+        const json_t *x = json_array_get(ev, i);
+        L->evidence[l][i] = json_is_number(x) ? json_number_value(x) : NAN;
     }
     for (size_t k = 0; k < json_array_size(ff); k++) {
         const char *name = json_string_value(json_array_get(ff, k));
@@ -78,6 +91,8 @@ static int load_light(const char *path, const json_t *o, const json_t *frames, j
             if (!strcmp(name, json_string_value(json_array_get(frames, i)) ? json_string_value(json_array_get(frames, i)) : ""))
                 L->fit_iou[l][i] = json_number_value(json_array_get(fi, k));
     }
+    if (jm_json_get_darray(json_object_get(o, "state_profile"), L->profile[l], JM_STATE_RINGS)) L->evidence_threshold[l] = NAN;
+    else L->evidence_threshold[l] = jm_json_num(o, "evidence_threshold");
     L->rms_linear[l] = jm_json_num(o, "rms_px.linear");
     L->rms_refined[l] = jm_json_num(o, "rms_px.refined");
     const char *ref = json_string_value(json_object_get(o, "refinement"));
@@ -111,7 +126,7 @@ static json_t *mat_json(const double *m, int rows, int cols)
 
 static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, const jm_ellipsoid *e)
 {
-    json_t *o = json_object(), *st = json_array(), *ff = json_array(), *fi = json_array(), *rms = json_object();
+    json_t *o = json_object(), *st = json_array(), *ev = json_array(), *ff = json_array(), *fi = json_array(), *rms = json_object();
     json_object_set_new(o, "id", json_integer(l));
     json_object_set_new(o, "center", jm_json_darray(e->center, 3));
     json_object_set_new(o, "axes", jm_json_darray(e->axes, 3));
@@ -120,11 +135,17 @@ static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, c
     json_object_set_new(o, "dual_quadric_linear", mat_json(L->Q_linear + 16 * l, 4, 4));
     for (size_t i = 0; i < L->nframes; i++) {
         json_array_append_new(st, json_string(jm_light_state_names[L->state[l][i]]));
+        json_array_append_new(ev, isnan(L->evidence[l][i]) ? json_null() : json_real(round(1000 * L->evidence[l][i]) / 1000));
         if (isnan(L->fit_iou[l][i])) continue;
         json_array_append_new(ff, json_string(frame_names[i]));
         json_array_append_new(fi, json_real(L->fit_iou[l][i]));
     }
     json_object_set_new(o, "state", st);
+    json_object_set_new(o, "evidence", ev);
+    if (!isnan(L->evidence_threshold[l])) {
+        json_object_set_new(o, "evidence_threshold", json_real(L->evidence_threshold[l]));
+        json_object_set_new(o, "state_profile", jm_json_darray(L->profile[l], JM_STATE_RINGS));
+    }
     json_object_set_new(o, "fit_frames", ff);
     json_object_set_new(o, "fit_iou", fi);
     json_object_set_new(rms, "linear", json_real(L->rms_linear[l]));

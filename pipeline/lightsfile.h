@@ -2,6 +2,8 @@
 #ifndef JM_LIGHTSFILE_H
 #define JM_LIGHTSFILE_H
 
+#include "../specular/state.h"
+
 #include <stddef.h>
 
 /* The most lights a workspace holds (tracks finds at most this many). */
@@ -20,11 +22,15 @@ typedef struct {
     unsigned char **state; /* n arrays of nframes jm_light_state */
     double **fit_iou;      /* n arrays of nframes: IoU of prediction and detection in the frames
                               used for fitting, NAN in the others */
+    double **evidence;     /* n arrays of nframes: how well the frame shows the light's highlight
+                              (jm_profile_evidence), NAN where not measured */
+    double (*profile)[JM_STATE_RINGS]; /* n: the highlight's profile where detected (jm_profile_template) */
+    double *evidence_threshold;        /* n: evidence above which a frame speaks for ON; NAN: none */
     double *rms_linear, *rms_refined; /* n: contour RMS in pixels */
     char (*refinement)[128];          /* n: the solver's one-line summary */
 } jm_lights;
 
-/* Zeroed storage for n lights over nframes frames (states JM_LIGHT_OUT, fit_iou NAN). */
+/* Zeroed storage for n lights over nframes frames (states JM_LIGHT_OUT, fit_iou and evidence NAN). */
 int jm_lights_alloc(jm_lights *L, int n, size_t nframes);
 void jm_lights_free(jm_lights *L);
 
@@ -33,8 +39,8 @@ void jm_lights_free(jm_lights *L);
 int jm_lights_load(const char *path, size_t nframes, jm_lights *L);
 
 /* Writes lights.json atomically: the frame names, the plane (n, d), and per light its ellipsoid
- * (centre, axes, rotation), dual quadrics, states, fit frames with their IoU, residuals and
- * refinement summary. Lights whose quadric is not an ellipsoid are JM_ERR_GEOMETRY. */
+ * (centre, axes, rotation), dual quadrics, states with their evidence (and the profile and
+ * threshold it was measured against), fit frames with their IoU, residuals and refinement summary. Lights whose quadric is not an ellipsoid are JM_ERR_GEOMETRY. */
 int jm_lights_save(const char *path, const jm_lights *L, char *const *frame_names, const double normal[3], double d);
 
 #endif

@@ -91,13 +91,17 @@ static json_t *report_frames(const jm_scene *s, const jm_lights *L, const json_t
 {
     json_t *frames = json_array();
     for (size_t i = 0; i < s->n; i++) {
-        json_t *f = json_object(), *st = json_array();
+        json_t *f = json_object(), *st = json_array(), *ev = json_array();
         json_object_set_new(f, "name", json_string(s->frames[i].name));
         json_object_set_new(f, "registered", json_boolean(s->frames[i].registered));
         json_object_set_new(f, "detections", json_integer((json_int_t)detections_in(dets, i)));
         json_object_set_new(f, "detect_predict_iou", agree[i] >= 0 ? json_real(agree[i]) : json_null());
-        for (int l = 0; l < L->n; l++) json_array_append_new(st, json_string(jm_light_state_names[L->state[l][i]]));
+        for (int l = 0; l < L->n; l++) {
+            json_array_append_new(st, json_string(jm_light_state_names[L->state[l][i]]));
+            json_array_append_new(ev, isnan(L->evidence[l][i]) ? json_null() : json_real(L->evidence[l][i]));
+        }
         json_object_set_new(f, "states", st);
+        json_object_set_new(f, "evidence", ev);
         json_array_append_new(frames, f);
     }
     return frames;
@@ -178,9 +182,20 @@ static void html_timeline(sbuf *h, const jm_scene *s, const jm_lights *L, const 
         put(h, "<text x=\"2\" y=\"%d\">light %d</text>", 22 + 24 * l, l);
         for (size_t i = 0; i < s->n; i++) {
             const char *c = L->state[l][i] == JM_LIGHT_ON ? COLOURS[l % 6] : L->state[l][i] == JM_LIGHT_OFF ? "#333" : "#ddd";
-            put(h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s</title></rect>", 90 + cw * (double)i,
-                8 + 24 * l, cw - 1, c, html(eb, sizeof eb, s->frames[i].name), jm_light_state_names[L->state[l][i]]);
+            char evs[64] = "";
+            if (!isnan(L->evidence[l][i])) snprintf(evs, sizeof evs, ", evidence %.2f (threshold %.2f)", L->evidence[l][i], L->evidence_threshold[l]);
+            put(h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s%s</title></rect>", 90 + cw * (double)i,
+                8 + 24 * l, cw - 1, c, html(eb, sizeof eb, s->frames[i].name), jm_light_state_names[L->state[l][i]], evs);
         }
+        /* the evidence, 0 at the row's foot and 1 at its head, and the light's threshold dashed */
+        put(h, "<polyline fill=\"none\" stroke=\"#fff\" stroke-width=\"1.5\" points=\"");
+        for (size_t i = 0; i < s->n; i++)
+            if (!isnan(L->evidence[l][i]))
+                put(h, "%.1f,%.1f ", 90 + cw * ((double)i + 0.5), 26 + 24 * l - 18 * fmax(0, fmin(1, L->evidence[l][i])));
+        put(h, "\"/>");
+        if (!isnan(L->evidence_threshold[l]))
+            put(h, "<line x1=\"90\" x2=\"%.1f\" y1=\"%.1f\" y2=\"%.1f\" stroke=\"#fff\" stroke-dasharray=\"3 3\"/>", 90 + cw * (double)s->n,
+                26 + 24 * l - 18 * L->evidence_threshold[l], 26 + 24 * l - 18 * L->evidence_threshold[l]);
     }
     put(h, "<text x=\"2\" y=\"%d\">detections</text>", 22 + 24 * L->n);
     for (size_t i = 0; i < s->n; i++) {
@@ -188,7 +203,7 @@ static void html_timeline(sbuf *h, const jm_scene *s, const jm_lights *L, const 
         put(h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"%ld\" fill=\"#c44\"><title>%s: %ld</title></rect>", 90 + cw * (double)i,
             26 + 24 * L->n - (int)bar, cw - 1, bar, html(eb, sizeof eb, s->frames[i].name), nd);
     }
-    put(h, "</svg><p>colour: on; black: off; light grey: out of view or unregistered. Red bars: detected highlights per frame.</p>");
+    put(h, "</svg><p>colour: on; black: off; light grey: out of view or unregistered. White line: how well the frame shows the light's highlight in and around its predicted outline (0 at the foot of the row, 1 at its head; dashed: the light's threshold); the state weighs it over the whole sequence. Red bars: detected highlights per frame.</p>");
 }
 
 static void html_agreement(sbuf *h, const jm_scene *s, const double *agree, double cw)

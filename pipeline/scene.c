@@ -37,8 +37,9 @@ static int load_detections(const char *ws, jm_scene *s)
         return jm_fail(JM_ERR_INPUT, "%s: %zu frames, frames.json has %zu", path, json_array_size(frames), s->n);
     }
     for (size_t i = 0; i < s->n && !rc; i++) {
-        json_t *bl = json_object_get(json_array_get(frames, i), "blobs");
+        json_t *fr = json_array_get(frames, i), *bl = json_object_get(fr, "blobs");
         jm_frame *f = &s->frames[i];
+        f->threshold = jm_json_num(fr, "threshold"), f->diffuse_w = jm_json_num(fr, "diffuse_whiteness");
         f->ndet = (int)json_array_size(bl);
         f->dets = calloc((size_t)(f->ndet ? f->ndet : 1), sizeof(jm_det));
         if (!f->dets) { rc = jm_nomem(NULL); break; }

@@ -29,6 +29,7 @@ typedef struct {
     double C[3];
     int ndet;
     jm_det *dets;
+    double threshold, diffuse_w; /* the detector's whiteness threshold and diffuse level (0-255) */
 } jm_frame;
 
 typedef struct {

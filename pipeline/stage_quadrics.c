@@ -1,10 +1,15 @@
 /* Stage quadrics: one dual quadric per light (linear solution, Ceres refinement), the
  * association of every frame's detections with the lights, and their on/off states. */
+#include "../core/numeric.h"
 #include "../io/cv.h"
+#include "../io/fs.h"
 #include "../io/json.h"
+#include "../io/srgb.h"
+#include "../specular/detect.h"
 #include "../specular/predict.h"
 #include "../specular/quadric.h"
 #include "../specular/refine.h"
+#include "../specular/state.h"
 #include "../specular/tracks.h"
 #include "context.h"
 #include "../core/log.h"
@@ -24,10 +29,28 @@ typedef struct {
     double Q[16], Q_linear[16];
     int nfit;
     int *fit;          /* per frame: detection used for fitting, or -1 */
-    unsigned char *state;
+    unsigned char *state, *detected; /* per frame: jm_light_state; its highlight detected there */
+    double *evidence;  /* per frame: jm_profile_evidence, NAN where not measured */
+    double profile[JM_STATE_RINGS], tau; /* its highlight's profile and evidence threshold (tau NAN: none yet) */
     double rms_linear, rms_refined;
     jm_lsq_summary summary;
 } light_t;
+
+/* Per-frame storage of a light over n frames: no fit view, OUT, nothing measured. */
+static int light_alloc(light_t *L, size_t n)
+{
+    size_t k = n ? n : 1;
+    L->fit = malloc(sizeof(int) * k);
+    L->state = calloc(k, 1);
+    L->detected = calloc(k, 1);
+    L->evidence = malloc(sizeof(double) * k);
+    L->tau = NAN;
+    if (!L->fit || !L->state || !L->detected || !L->evidence) return jm_nomem(NULL);
+    for (size_t i = 0; i < n; i++) L->fit[i] = -1, L->evidence[i] = NAN;
+    return JM_OK;
+}
+
+static void light_free(light_t *L) { free(L->fit), free(L->state), free(L->detected), free(L->evidence); }
 
 /* A detection whose conic can enter the linear solution: a good ellipse, mostly real edges.
  * Other fitted detections (cut by the border or by a split) still give the refinement their
@@ -145,21 +168,19 @@ static int sphere_start(const jm_scene *s, light_t *L, jm_ctx *ctx)
     return refine_views(s, L, &ctx->cfg, Q0, L->Q);
 }
 
-/* Association of every frame: state (on/off/out) and the detection to fit with. */
+/* Association of every frame: whether each light is in view (ON, decided later) or OUT,
+ * whether its highlight is detected there, and the detection to fit with. */
 static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed)
 {
     const int W = s->width, H = s->height;
     unsigned char *pred = malloc((size_t)W * H);
-    unsigned char **miss = calloc((size_t)nl, sizeof *miss);
-    if (!pred || !miss) { free(pred); free(miss); return jm_nomem(NULL); }
+    if (!pred) return jm_nomem(NULL);
     int rc = JM_OK;
-    for (int l = 0; l < nl && !rc; l++)
-        if (!(miss[l] = calloc(s->n ? s->n : 1, 1))) rc = jm_nomem(NULL);
     char maskdir[4096];
     jm_ws_path(maskdir, sizeof maskdir, ctx->ws, "detect");
     for (size_t i = 0; i < s->n && !rc; i++) {
         const jm_frame *f = &s->frames[i];
-        for (int l = 0; l < nl; l++) L[l].state[i] = JM_LIGHT_OUT, L[l].fit[i] = -1;
+        for (int l = 0; l < nl; l++) L[l].state[i] = JM_LIGHT_OUT, L[l].fit[i] = -1, L[l].detected[i] = 0;
         if (!f->registered) continue;
         char path[4096];
         jm_image dm;
@@ -180,8 +201,7 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
             size_t np = jm_predict_raster(&s->cam, &e, pred, W, H, 1), hit = 0;
             if (!np) continue;
             for (size_t p = 0; p < (size_t)W * H; p++) hit += pred[p] && dm.data[p];
-            double cover = (double)hit / (double)np;
-            miss[l][i] = cover < ctx->cfg.tracks.match_coverage;
+            L[l].detected[i] = (double)hit / (double)np >= ctx->cfg.tracks.match_coverage;
             L[l].state[i] = JM_LIGHT_ON;
             for (int k = 0; k < f->ndet; k++)
                 if (f->dets[k].fit_ok) score[l * f->ndet + k] = jm_ellipse_iou(&e, &f->dets[k].e);
@@ -190,26 +210,81 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
         rc = jm_assign_max(score, nl, f->ndet, 0.5, match);
         free(score);
         for (int l = 0; l < nl && !rc; l++)
-            if (match[l] >= 0 && allowed[i] && !miss[l][i]) L[l].fit[i] = match[l];
+            if (match[l] >= 0 && allowed[i] && L[l].detected[i]) L[l].fit[i] = match[l];
     }
-    /* a run of at least off_frames in-view misses is OFF; shorter gaps stay ON (predicted) */
-    for (int l = 0; l < nl && !rc; l++) {
-        size_t i = 0;
-        while (i < s->n) {
-            if (!(L[l].state[i] == JM_LIGHT_ON && miss[l][i])) { i++; continue; }
-            size_t j = i;
-            while (j < s->n && ((L[l].state[j] == JM_LIGHT_ON && miss[l][j]) || L[l].state[j] == JM_LIGHT_OUT)) j++;
-            size_t cnt = 0;
-            for (size_t k = i; k < j; k++) cnt += L[l].state[k] == JM_LIGHT_ON;
-            if (cnt >= (size_t)ctx->cfg.tracks.off_frames)
-                for (size_t k = i; k < j; k++)
-                    if (L[l].state[k] == JM_LIGHT_ON) L[l].state[k] = JM_LIGHT_OFF, L[l].fit[k] = -1;
-            i = j;
+    free(pred);
+    return rc;
+}
+
+/* Each light's on/off state in the frames where it is in view (issue 15): the profile of the
+ * frame around its predicted conic against the profile it shows where its highlight is detected
+ * (jm_profile_evidence), a detection matching the prediction counting at least half for ON,
+ * decided over the whole sequence (jm_state_decide). The frames' images are read once. */
+static int decide_states(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
+{
+    const int W = s->width, H = s->height;
+    const size_t n = s->n ? s->n : 1;
+    jm_profile *prof = calloc(n * (size_t)(nl ? nl : 1), sizeof *prof); /* no pixel: no evidence */
+    unsigned char *white = malloc((size_t)W * H);
+    double *llr = malloc(sizeof *llr * n);
+    unsigned char *on = malloc(n);
+    int rc = prof && white && llr && on ? JM_OK : jm_nomem(NULL);
+    char dir[4096];
+    jm_ws_path(dir, sizeof dir, ctx->ws, "images");
+    for (size_t i = 0; i < s->n && !rc; i++) {
+        int any = 0;
+        for (int l = 0; l < nl; l++) any |= L[l].ok && L[l].state[i] == JM_LIGHT_ON;
+        if (!any) continue;
+        char path[4096];
+        jm_image im;
+        if ((rc = jm_path_join(path, sizeof path, dir, s->frames[i].name)) || (rc = jm_image_read(path, 3, 0, &im))) break;
+        if (im.width != W || im.height != H) {
+            rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu: image is %dx%d, the camera %dx%d", path, i + 1, im.width, im.height, W, H);
+            jm_image_free(&im);
+            break;
+        }
+        jm_whiteness(&im, white);
+        jm_image_free(&im);
+        double base = jm_srgb_to_linear(s->frames[i].diffuse_w);
+        for (int l = 0; l < nl; l++) {
+            jm_ellipse e;
+            if (L[l].ok && L[l].state[i] == JM_LIGHT_ON && jm_predict_has_conic(s->frames[i].Pm, L[l].Q, &e, NULL))
+                jm_profile_measure(&s->cam, &e, white, NULL, W, H, base, &prof[(size_t)l * n + i]);
         }
     }
-    for (int l = 0; l < nl; l++) free(miss[l]);
-    free(miss);
-    free(pred);
+    jm_profile *det = malloc(sizeof *det * n);
+    double *ev = malloc(sizeof *ev * n);
+    if (!rc && (!det || !ev)) rc = jm_nomem(NULL);
+    for (int l = 0; l < nl && !rc; l++) {
+        if (!L[l].ok) continue;
+        /* the light's own calibration (or the fitted model's, for jolimas predict): the profile
+         * where its highlight is detected, and half its median evidence there */
+        int nd = 0, ne = 0, calibrate = isnan(L[l].tau);
+        for (size_t i = 0; i < s->n; i++)
+            if (L[l].state[i] == JM_LIGHT_ON && L[l].detected[i]) det[nd++] = prof[(size_t)l * n + i];
+        int have_t = !calibrate || jm_profile_template(det, nd, L[l].profile);
+        for (size_t i = 0; i < s->n && have_t; i++) {
+            L[l].evidence[i] = L[l].state[i] == JM_LIGHT_ON ? jm_profile_evidence(&prof[(size_t)l * n + i], L[l].profile) : NAN;
+            if (L[l].state[i] == JM_LIGHT_ON && L[l].detected[i] && !isnan(L[l].evidence[i])) ev[ne++] = L[l].evidence[i];
+        }
+        if (calibrate && have_t) L[l].tau = 0.5 * (ne ? jm_median(ev, ne) : 1);
+        const double tau = L[l].tau;
+        size_t m = 0;
+        for (size_t i = 0; i < s->n; i++) {
+            if (L[l].state[i] != JM_LIGHT_ON) continue;
+            double x = have_t ? L[l].evidence[i] : NAN;
+            double r = isnan(x) ? NAN : fmax(-ctx->cfg.tracks.absent_weight, fmin(1, (x - tau) / ctx->cfg.tracks.evidence_scale));
+            llr[m++] = L[l].detected[i] ? (isnan(r) ? 1 : fmax(r, 0.5)) : r; /* a detection speaks for ON */
+            jm_debug("state: light %d frame %zu: %s evidence %.3f (threshold %.3f)", l, i + 1, L[l].detected[i] ? "detected" : "not detected", x, tau);
+        }
+        if ((rc = jm_state_decide(llr, m, ctx->cfg.tracks.switch_cost, on))) break;
+        m = 0;
+        for (size_t i = 0; i < s->n; i++) {
+            if (L[l].state[i] != JM_LIGHT_ON) continue;
+            if (!on[m++]) L[l].state[i] = JM_LIGHT_OFF, L[l].fit[i] = -1;
+        }
+    }
+    free(det), free(ev), free(prof), free(white), free(llr), free(on);
     return rc;
 }
 
@@ -232,6 +307,9 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         memcpy(out.Q + 16 * k, L[l].Q, sizeof L[l].Q);
         memcpy(out.Q_linear + 16 * k, L[l].Q_linear, sizeof L[l].Q_linear);
         memcpy(out.state[k], L[l].state, s->n);
+        memcpy(out.evidence[k], L[l].evidence, s->n * sizeof(double));
+        memcpy(out.profile[k], L[l].profile, sizeof L[l].profile);
+        out.evidence_threshold[k] = L[l].tau;
         for (size_t i = 0; i < s->n; i++) {
             if (L[l].fit[i] < 0) continue;
             jm_ellipse pe;
@@ -267,18 +345,19 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
     if (!L || !allowed) rc = jm_nomem(NULL);
     for (int l = 0; l < nl && !rc; l++) {
         L[l].id = l, L[l].ok = 1;
-        L[l].fit = malloc(sizeof(int) * (s->n ? s->n : 1));
-        L[l].state = calloc(s->n ? s->n : 1, 1);
-        if (!L[l].fit || !L[l].state) rc = jm_nomem(NULL);
+        if ((rc = light_alloc(&L[l], s->n))) break;
         memcpy(L[l].Q, ml.Q + 16 * l, sizeof L[l].Q);
         memcpy(L[l].Q_linear, ml.Q_linear + 16 * l, sizeof L[l].Q_linear);
         L[l].rms_linear = ml.rms_linear[l];
+        memcpy(L[l].profile, ml.profile[l], sizeof L[l].profile);
+        L[l].tau = ml.evidence_threshold[l];
         L[l].rms_refined = ml.rms_refined[l];
         snprintf(L[l].summary.brief, sizeof L[l].summary.brief, "from %s", path);
     }
     if (!rc) rc = associate(ctx, s, L, nl, allowed);
+    if (!rc) rc = decide_states(ctx, s, L, nl);
     if (!rc) rc = write_lights(ctx, s, L, nl);
-    for (int l = 0; L && l < nl; l++) free(L[l].fit), free(L[l].state);
+    for (int l = 0; L && l < nl; l++) light_free(&L[l]);
     free(L);
     free(allowed);
     jm_lights_free(&ml);
@@ -314,6 +393,43 @@ static int drop_bad_lights(const jm_scene *s, light_t *L, int nl)
     return dropped;
 }
 
+/* A fit view whose detection the light's prediction matches far worse than it matches the others
+ * (IoU more than 0.25 below their median) is a merged or cut blob that matched by chance: while
+ * more than 4 views remain, the worst such view is dropped and the light solved again. (On
+ * dev_pair_switch, fitted on 1-21, one such view of the bulb's 6 put it 11 cm off in some COLMAP
+ * runs.) */
+static void drop_outlier_views(const jm_scene *s, light_t *L, const jm_config *cfg)
+{
+    double *iou = malloc(sizeof *iou * (s->n ? s->n : 1)), *sorted = malloc(sizeof *sorted * (s->n ? s->n : 1));
+    for (int round = 0; iou && sorted && round < 3; round++) {
+        int nv = 0;
+        size_t worst = 0;
+        for (size_t i = 0; i < s->n; i++) {
+            jm_ellipse pe;
+            iou[i] = 1;
+            if (L->fit[i] < 0) continue;
+            iou[i] = jm_predict_has_conic(s->frames[i].Pm, L->Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s->frames[i].dets[L->fit[i]].e) : 0;
+            sorted[nv++] = iou[i];
+            if (iou[i] < iou[worst]) worst = i;
+        }
+        jm_debug("quadrics: track %d: %d views, worst IoU %.3f (frame %zu), median %.3f", L->id, nv, iou[worst], worst + 1, nv ? jm_median(sorted, (size_t)nv) : 0);
+        if (nv <= 4 || !(iou[worst] < jm_median(sorted, (size_t)nv) - 0.25)) break;
+        double keep[16];
+        int kept_fit = L->fit[worst], kept_n = L->nfit;
+        memcpy(keep, L->Q, sizeof keep);
+        L->fit[worst] = -1;
+        if (fit_linear(s, L) && refine_views(s, L, cfg, keep, L->Q)) { /* no solution without it: keep it */
+            jm_debug("quadrics: track %d: no solution without frame %zu (%s)", L->id, worst + 1, jm_last_error());
+            memcpy(L->Q, keep, sizeof keep);
+            L->fit[worst] = kept_fit, L->nfit = kept_n;
+            break;
+        }
+        jm_info("quadrics: track %d: frame %zu's detection matches the prediction with IoU %.2f only: solved without it", L->id, worst + 1,
+                iou[worst]);
+    }
+    free(iou), free(sorted);
+}
+
 /* Associates detections with the lights and refits them twice, then refines each. */
 static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsigned char *allowed)
 {
@@ -339,6 +455,7 @@ static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsign
     }
     for (int l = 0; l < nl && !rc; l++) {
         if (!L[l].ok) continue;
+        drop_outlier_views(s, &L[l], &ctx->cfg);
         memcpy(L[l].Q_linear, L[l].Q, sizeof L[l].Q);
         L[l].rms_linear = sampson_rms(s, &L[l], L[l].Q);
         L[l].rms_refined = L[l].rms_linear;
@@ -380,10 +497,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
     if ((rc = jm_parse_frame_ranges(ctx->cfg.quadrics.fit_frames, s.n, allowed))) goto out;
     for (int l = 0; l < nl; l++) {
         L[l].id = l;
-        L[l].fit = malloc(sizeof(int) * s.n);
-        L[l].state = calloc(s.n, 1);
-        if (!L[l].fit || !L[l].state) { rc = jm_nomem(NULL); goto out; }
-        for (size_t i = 0; i < s.n; i++) L[l].fit[i] = -1;
+        if ((rc = light_alloc(&L[l], s.n))) goto out;
         json_t *dets = json_object_get(json_array_get(jl, (size_t)l), "detections");
         for (size_t k = 0; k < json_array_size(dets); k++) {
             json_t *p = json_array_get(dets, k);
@@ -406,10 +520,10 @@ int jm_stage_quadrics(jm_ctx *ctx)
      * duplicate had taken */
     for (int round = 0; round < 2 && !rc; round++)
         if ((rc = fit_lights(ctx, &s, L, nl, allowed)) || !drop_bad_lights(&s, L, nl)) break;
-    if (rc) goto out;
-    rc = write_lights(ctx, &s, L, nl);
+    if (!rc) rc = decide_states(ctx, &s, L, nl);
+    if (!rc) rc = write_lights(ctx, &s, L, nl);
 out:
-    for (int l = 0; L && l < nl; l++) free(L[l].fit), free(L[l].state);
+    for (int l = 0; L && l < nl; l++) light_free(&L[l]);
     free(L);
     free(allowed);
     json_decref(tr);

@@ -136,6 +136,18 @@ static int cmp_blob(const void *a, const void *b)
     return (x->x0 > y->x0) - (x->x0 < y->x0);
 }
 
+void jm_whiteness(const jm_image *bgr, unsigned char *white)
+{
+    for (int y = 0; y < bgr->height; y++) {
+        const unsigned char *p = bgr->data + (size_t)y * bgr->stride;
+        unsigned char *wr = white + (size_t)y * bgr->width;
+        for (int x = 0; x < bgr->width; x++, p += 3) {
+            unsigned char mn = p[0] < p[1] ? p[0] : p[1];
+            wr[x] = p[2] < mn ? p[2] : mn;
+        }
+    }
+}
+
 /* Whiteness min(B, G, R) of every pixel into white, and the candidates (whiteness above the
  * frame's threshold where the HSV saturation is low enough: 255 (max - min) <= saturation_max
  * max, in integers) into cand; the threshold and diffuse level into out, the clip level into
@@ -147,14 +159,14 @@ static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, unsign
     const size_t N = (size_t)W * H;
     long hist[256] = {0};
     const int smax = (int)o->saturation_max;
+    jm_whiteness(bgr, white);
     for (int y = 0; y < H; y++) {
         const unsigned char *p = bgr->data + (size_t)y * bgr->stride;
-        unsigned char *wr = white + (size_t)y * W, *gr = gated + (size_t)y * W;
+        const unsigned char *wr = white + (size_t)y * W;
+        unsigned char *gr = gated + (size_t)y * W;
         for (int x = 0; x < W; x++, p += 3) {
-            int mn = p[0] < p[1] ? p[0] : p[1], mx = p[0] > p[1] ? p[0] : p[1];
-            if (p[2] < mn) mn = p[2];
+            int mn = wr[x], mx = p[0] > p[1] ? p[0] : p[1];
             if (p[2] > mx) mx = p[2];
-            wr[x] = (unsigned char)mn;
             gr[x] = 255 * (mx - mn) <= smax * mx ? (unsigned char)mn : 0;
             hist[mn]++;
         }

@@ -56,4 +56,7 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
 
 void jm_detection_free(jm_detection *d);
 
+/* Whiteness min(B, G, R) of every pixel of a BGR image into white (width x height, packed). */
+void jm_whiteness(const jm_image *bgr, unsigned char *white);
+
 #endif

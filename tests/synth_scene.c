@@ -30,6 +30,7 @@ void jm_synth_opts_init(jm_synth_opts *o)
     o->shininess = 200, o->ks = 1.0;
     o->noise = 1.0;
     o->white_patches = 3;
+    o->occluder_side = 0.05, o->white_sheet_half = 0.05;
     o->seed = 1;
 }
 
@@ -172,22 +173,29 @@ static double brick(const texture_t *t, double x, double y)
     return 0.20 + 0.02 * hash2((int)col, (int)row, 77) + 0.1 * (granite(t, x, y) - 0.2);
 }
 
+/* A box standing on the table: centre (x, y), half sizes, height. */
+typedef struct {
+    double c[2], half[2], h;
+} box_t;
+
+/* What stands or lies on the table: flat white squares (centre x, y and half size) and boxes. */
+typedef struct {
+    int npatch, nbox;
+    double patch[9][3];
+    box_t box[9];
+} clutter_t;
+
 /* Diffuse albedo of the table at (x, y), linear RGB: granite or brick, or a white patch. */
-static void albedo(const jm_synth_opts *o, const texture_t *t, double x, double y, const double (*patch)[3], double rgb[3])
+static void albedo(const jm_synth_opts *o, const texture_t *t, double x, double y, const clutter_t *cl, double rgb[3])
 {
-    for (int p = 0; p < o->white_patches; p++)
-        if (fabs(x - patch[p][0]) < patch[p][2] && fabs(y - patch[p][1]) < patch[p][2]) {
+    for (int p = 0; p < cl->npatch; p++)
+        if (fabs(x - cl->patch[p][0]) < cl->patch[p][2] && fabs(y - cl->patch[p][1]) < cl->patch[p][2]) {
             rgb[0] = rgb[1] = rgb[2] = 0.85;
             return;
         }
     double base = o->bricks ? brick(t, x, y) : granite(t, x, y);
     rgb[0] = base * 1.05, rgb[1] = base, rgb[2] = base * 0.92;
 }
-
-/* A box standing on the table: centre (x, y), half sizes, height. */
-typedef struct {
-    double c[2], half[2], h;
-} box_t;
 
 /* The nearest box the ray C + s d meets at s < *s_max: its linear colour (cardboard printed with
  * the granite at twice its contrast, each face shaded by its orientation); *s_max becomes the
@@ -217,6 +225,47 @@ static int box_hit(const box_t *b, int n, const texture_t *t, const double C[3],
         *s_max = s0, hit = 1;
     }
     return hit;
+}
+
+/* The centre of frame f's camera (0-based). */
+static void camera_centre(const jm_synth_opts *o, int f, double C[3])
+{
+    double R[9], t[3];
+    jm_synth_pose(o, f, R, t);
+    for (int j = 0; j < 3; j++) C[j] = -(R[j] * t[0] + R[3 + j] * t[1] + R[6 + j] * t[2]);
+}
+
+/* Where point light l's highlight lies on the table seen from frame f (0-based): the mirror point. */
+static void highlight_point(const jm_synth_opts *o, int l, int f, double P[2])
+{
+    double C[3];
+    camera_centre(o, f, C);
+    const double *L = o->light[l];
+    double k = L[2] / (L[2] + C[2]);
+    P[0] = L[0] + k * (C[0] - L[0]), P[1] = L[1] + k * (C[1] - L[1]);
+}
+
+/* The occluder (a box just in front of light 0's highlight, on the camera's side and shifted
+ * sideways so that its edge runs through the highlight) and the white sheet (lying where the
+ * switched-off light's highlight would be in the middle of its off range). */
+static void place_props(const jm_synth_opts *o, clutter_t *cl)
+{
+    if (o->occluder > 0 && o->occluder <= o->frames) {
+        double C[3], P[2];
+        camera_centre(o, o->occluder - 1, C);
+        highlight_point(o, 0, o->occluder - 1, P);
+        double u[2] = {C[0] - P[0], C[1] - P[1]}, un = hypot(u[0], u[1]);
+        u[0] /= un, u[1] /= un;
+        const double along = 0.06, side = o->occluder_side;
+        cl->box[cl->nbox++] = (box_t){{P[0] + along * u[0] - side * u[1], P[1] + along * u[1] + side * u[0]}, {0.06, 0.035}, 0.14};
+    }
+    int l = o->white_sheet - 1;
+    if (l >= 0 && l < o->nlights && o->off_from[l] > 0) {
+        double P[2];
+        highlight_point(o, l, (o->off_from[l] + o->off_to[l]) / 2 - 1, P);
+        cl->patch[cl->npatch][0] = P[0], cl->patch[cl->npatch][1] = P[1], cl->patch[cl->npatch][2] = o->white_sheet_half;
+        cl->npatch++;
+    }
 }
 
 void jm_synth_pose(const jm_synth_opts *o, int i, double R[9], double t[3])
@@ -309,7 +358,7 @@ typedef struct {
 } light_t;
 
 /* Frame f into img and the lights' masks (zeroed first). */
-static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, const double (*patch)[3], const box_t *boxes,
+static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, const clutter_t *cl,
                          const lobe_t *lobe, jm_image *img, jm_image *mask)
 {
     const int W = o->width, H = o->height;
@@ -340,12 +389,12 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
             for (int j = 0; j < 3; j++) d[j] = d0[j] + x * dx[j] + y * dy[j];
             double lin[3] = {0.35, 0.37, 0.40}; /* background wall */
             double s = d[2] < 0 ? -C[2] / d[2] : 1e9;
-            int on_box = o->boxes && box_hit(boxes, o->boxes, tex, C, d, &s, lin);
+            int on_box = cl->nbox && box_hit(cl->box, cl->nbox, tex, C, d, &s, lin);
             if (!on_box && d[2] < 0) {
                 double X[3] = {C[0] + s * d[0], C[1] + s * d[1], 0};
                 if (fabs(X[0]) < TABLE && fabs(X[1]) < TABLE) {
                     double a[3];
-                    albedo(o, tex, X[0], X[1], patch, a);
+                    albedo(o, tex, X[0], X[1], cl, a);
                     double diff = 0.25, spec_total = 0;
                     /* towards the camera: X - C is along d */
                     double idn = -1 / sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]), v[3] = {d[0] * idn, d[1] * idn, d[2] * idn};
@@ -436,20 +485,20 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
     snprintf(p, sizeof p, "%s/gt", dir);
     if ((rc = jm_mkdir_p(p))) return rc;
     const int W = o->width, H = o->height;
-    double patch[8][3];
+    clutter_t cl = {0};
     jm_rng pr;
     jm_rng_seed(&pr, o->seed + 5);
-    for (int k = 0; k < o->white_patches && k < 8; k++) {
+    for (int k = 0; k < o->white_patches && k < 8; k++, cl.npatch++) {
         double a = 2 * PI * jm_rng_uniform(&pr), rad = 0.35 + 0.3 * jm_rng_uniform(&pr);
-        patch[k][0] = rad * cos(a), patch[k][1] = rad * sin(a), patch[k][2] = 0.03 + 0.02 * jm_rng_uniform(&pr);
+        cl.patch[k][0] = rad * cos(a), cl.patch[k][1] = rad * sin(a), cl.patch[k][2] = 0.03 + 0.02 * jm_rng_uniform(&pr);
     }
     /* boxes on a ring around the table centre, clear of the highlights' middle */
-    box_t boxes[8];
-    for (int k = 0; k < o->boxes && k < 8; k++) {
+    for (int k = 0; k < o->boxes && k < 8; k++, cl.nbox++) {
         double a = 2 * PI * (k + 0.3 * jm_rng_uniform(&pr)) / o->boxes, rad = 0.3 + 0.15 * jm_rng_uniform(&pr);
-        boxes[k] = (box_t){{rad * cos(a), rad * sin(a)}, {0.03 + 0.03 * jm_rng_uniform(&pr), 0.03 + 0.03 * jm_rng_uniform(&pr)},
-                           0.05 + 0.07 * jm_rng_uniform(&pr)};
+        cl.box[k] = (box_t){{rad * cos(a), rad * sin(a)}, {0.03 + 0.03 * jm_rng_uniform(&pr), 0.03 + 0.03 * jm_rng_uniform(&pr)},
+                            0.05 + 0.07 * jm_rng_uniform(&pr)};
     }
+    place_props(o, &cl);
     encode_init();
     gauss_init(o->seed + 11, o->noise);
     texture_t tex;
@@ -475,7 +524,7 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
             char fp[4200];
             int frc = trc;
             if (!frc) {
-                render_frame(o, &tex, f, (const double(*)[3])patch, boxes, lobe, &img, mask);
+                render_frame(o, &tex, f, &cl, lobe, &img, mask);
                 snprintf(fp, sizeof fp, "%s/images/frame_%04d.png", dir, f + 1);
                 frc = write_png(fp, &img, 0);
             }

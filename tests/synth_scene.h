@@ -30,6 +30,13 @@ typedef struct {
     int bricks;        /* the table is a periodic brick-pattern tile (14 x 7 cm bricks, light grout, a
                           faint per-brick tint) instead of granite: SfM's matches slip by a period */
     int boxes;         /* clutter off the plane: this many textured boxes standing on the table */
+    int occluder;      /* > 0: a 7 x 7 x 14 cm box stands just in front of light 0's highlight as seen
+                          from this 1-based frame, shifted sideways by occluder_side (m) so that it
+                          hides part of the highlight for several frames */
+    double occluder_side;
+    int white_sheet;   /* > 0: a flat white square sheet (half size white_sheet_half, m) lies where
+                          light white_sheet - 1's highlight would be in the middle of its off range */
+    double white_sheet_half;
     unsigned long long seed;
 } jm_synth_opts;
 

@@ -107,6 +107,11 @@ static void test_good_file_values(void **s)
     assert_int_equal(c.sfm.single_thread, 0);
     assert_string_equal(c.sfm.camera_params, "500,320,240,0");
     assert_int_equal(c.plane.min_inliers, 30); /* untouched keys keep defaults */
+    /* a retired key (a workspace's config.ini from an earlier version) loads, with a warning */
+    jm_config_init(&c);
+    jm_test_write(path, "[tracks]\noff_frames = 3\nswitch_cost = 2\n");
+    assert_int_equal(jm_config_load(&c, path), 0);
+    assert_near(c.tracks.switch_cost, 2, 0);
 }
 
 /* Each bad file gives JM_ERR_USAGE and exactly "FILE:LINE: reason". */
@@ -174,6 +179,9 @@ static void test_set_overrides(void **s)
     assert_string_equal(jm_last_error(), "--set min_views=5: expected section.key=value");
     assert_int_equal(jm_config_set(&c, "tracks.min_views=2"), JM_ERR_USAGE);
     assert_string_equal(jm_last_error(), "--set tracks.min_views=2: tracks.min_views = 2 is out of range [3, 1000000]");
+    assert_int_equal(jm_config_set(&c, "tracks.off_frames=2"), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "--set tracks.off_frames=2: retired key: each light's state now weighs every frame's evidence over "
+                                         "the sequence (tracks.switch_cost, tracks.absent_weight)");
 }
 
 /* The effective config written to a workspace reads back to the same configuration. */

@@ -14,7 +14,10 @@
 
 static char tmp[256];
 
-static int have_dev(void) { return jm_is_dir(DEV "/dev_bulb_slate") && jm_is_dir(DEV "/dev_pair_switch"); }
+static int have_dev(void)
+{
+    return jm_is_dir(DEV "/dev_bulb_slate") && jm_is_dir(DEV "/dev_pair_switch") && jm_is_dir(DEV "/dev_tube_laminate");
+}
 #define NEED_DEV()                                                                                                \
     do {                                                                                                          \
         if (!have_dev()) jm_test_skip("%s not found (these tests need the development captures beside the checkout)", DEV); \
@@ -35,8 +38,8 @@ static double num(const json_t *o, const char *path)
     return v;
 }
 
-/* Poses (all registered, median rotation / centre error, plane normal) and detection. */
-static void check_poses_detection(const char *cap, const json_t *r)
+/* Poses: all registered, median rotation / centre error, plane normal. */
+static void check_poses(const char *cap, const json_t *r)
 {
     double mc = num(r, "poses.centre_error_median_m"), ext = num(r, "poses.extent_m"), mr = num(r, "poses.rotation_error_median_deg");
     double nerr = num(r, "plane_normal_error_deg");
@@ -46,6 +49,12 @@ static void check_poses_detection(const char *cap, const json_t *r)
     assert_true(mr <= 0.2);
     assert_true(mc <= 0.01 * ext);
     assert_true(nerr <= 0.5);
+}
+
+/* Poses, and detection: blob IoU, highlights found, false blobs. */
+static void check_poses_detection(const char *cap, const json_t *r)
+{
+    check_poses(cap, r);
     double mi = num(r, "detect.iou_median"), found = num(r, "detect.highlights_found"), total = num(r, "detect.highlights_total");
     double falsef = num(r, "detect.frames_with_false_blob"), n = num(r, "detect.frames");
     print_message("%s: detection median IoU %.3f, highlights >= 200 px found %.0f/%.0f, frames with a false blob %.0f/%.0f "
@@ -61,17 +70,35 @@ static const json_t *light(const json_t *r, int truth)
     return json_array_get(json_object_get(json_object_get(r, "lights"), "per_light"), (size_t)truth);
 }
 
+/* Issue 15: the light's on/off state right in every frame, and (a bulb) no lit frame whose
+ * highlight core (radiance >= 1, >= 50 px) is less than half in the union mask. */
+static void check_states(const char *what, const json_t *l, int bulb)
+{
+    int ok = (int)num(l, "state_correct"), n = (int)num(l, "state_frames"), missed = (int)num(l, "core_half_missed_frames");
+    print_message("%s: state %d/%d, lit frames whose core is less than half masked %d/%.0f\n", what, ok, n, missed, num(l, "core_frames"));
+    assert_int_equal(ok, n);
+    if (bulb) assert_int_equal(missed, 0);
+}
+
+/* jolimas run on capture cap's `input` (images or capture.mp4), fitted on frames 1-21, into
+ * tmp/ws (ws gets the path), then jolimas eval: its report (the caller frees it). */
+static json_t *run_capture(const char *cap, const char *input, const char *extra, char ws[512])
+{
+    char args[2048];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(ws, 512, "%s/ws", tmp);
+    snprintf(args, sizeof args, "run %s/%s -o %s --set quadrics.fit_frames=1-21 %s", cap, input, ws, extra);
+    assert_int_equal(run(args), 0);
+    return jm_test_eval(tmp, ws, cap);
+}
+
 static void test_bulb_slate_holdout(void **s)
 {
     (void)s;
     NEED_DEV();
-    jm_test_tmpdir(tmp, sizeof tmp);
-    char ws[512], args[2048];
-    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    char ws[512];
     const char *cap = DEV "/dev_bulb_slate";
-    snprintf(args, sizeof args, "run %s/capture.mp4 -o %s --set quadrics.fit_frames=1-21 --set export.formats=colmap,nerfstudio,undistorted", cap, ws);
-    assert_int_equal(run(args), 0);
-    json_t *r = jm_test_eval(tmp, ws, cap);
+    json_t *r = run_capture(cap, "capture.mp4", "--set export.formats=colmap,nerfstudio,undistorted", ws);
     check_poses_detection(cap, r);
     /* held-out frames 22-30: IoU with the true mask, coverage of radiance >= 1 */
     const json_t *l = light(r, 0);
@@ -85,7 +112,7 @@ static void test_bulb_slate_holdout(void **s)
     assert_int_equal((int)num(l, "unfitted.frames"), 9);
     assert_true(mi >= 0.75);
     assert_true(mc >= 0.95);
-    assert_true(ok >= 0.95 * n);
+    check_states("dev_bulb_slate bulb", l, 1);
     assert_true(num(r, "cleaned.psnr_cleaned_db") > num(r, "cleaned.psnr_inpaint_db"));
     json_decref(r);
     /* the EXR of video frame 25 (index 24 at 10 fps) carries its source frame and time */
@@ -122,13 +149,9 @@ static void test_pair_switch(void **s)
 {
     (void)s;
     NEED_DEV();
-    jm_test_tmpdir(tmp, sizeof tmp);
-    char ws[512], args[2048];
-    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    char ws[512];
     const char *cap = DEV "/dev_pair_switch";
-    snprintf(args, sizeof args, "run %s/images -o %s --set quadrics.fit_frames=1-21", cap, ws);
-    assert_int_equal(run(args), 0);
-    json_t *r = jm_test_eval(tmp, ws, cap);
+    json_t *r = run_capture(cap, "images", "", ws);
     check_poses_detection(cap, r);
     assert_int_equal((int)num(r, "lights.reconstructed"), 2);
     static const char *const names[] = {"bulb", "tube"};
@@ -142,7 +165,7 @@ static void test_pair_switch(void **s)
         assert_true(err <= 0.05);
         assert_true(mi >= 0.75);
         assert_true(mc >= 0.95);
-        assert_true(ok >= 0.95 * n);
+        check_states(names[k], l, k == 0);
     }
     print_message("dev_pair_switch: cleaned PSNR %.1f dB (plain inpainting %.1f dB)\n", num(r, "cleaned.psnr_cleaned_db"),
                   num(r, "cleaned.psnr_inpaint_db"));
@@ -151,9 +174,33 @@ static void test_pair_switch(void **s)
     jm_remove_tree(tmp);
 }
 
+/* Issue 15's capture, fitted on 1-21: a box hides the bulb's highlight in frames 14-16 (entirely
+ * in 15), where the bulb used to be declared off. The 1.2 m tube is issue 17's (not detected yet). */
+static void test_tube_laminate(void **s)
+{
+    (void)s;
+    NEED_DEV();
+    char ws[512];
+    const char *cap = DEV "/dev_tube_laminate";
+    json_t *r = run_capture(cap, "images", "", ws);
+    check_poses(cap, r);
+    const json_t *bulb = light(r, 1), *tube = light(r, 0);
+    print_message("dev_tube_laminate: tube %s\n", json_is_null(json_object_get(tube, "light")) ? "not reconstructed (issue 17)" : "reconstructed");
+    assert_false(json_is_null(json_object_get(bulb, "light")));
+    double err = num(bulb, "centre_error_m"), mi = num(bulb, "unfitted.iou_median");
+    print_message("dev_tube_laminate, fit 1-21: bulb error %.1f cm, IoU median %.3f fitted / %.3f on %.0f other frames\n", 100 * err,
+                  num(bulb, "fit.iou_median"), mi, num(bulb, "unfitted.frames"));
+    assert_true(err <= 0.05);
+    assert_true(mi >= 0.9);
+    check_states("dev_tube_laminate bulb", bulb, 1);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
 int main(void)
 {
     jm_cv_quiet();
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_bulb_slate_holdout), cmocka_unit_test(test_pair_switch)};
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_bulb_slate_holdout), cmocka_unit_test(test_pair_switch),
+                                       cmocka_unit_test(test_tube_laminate)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -354,6 +354,108 @@ static void test_two_lights(void **s)
     jm_remove_tree(tmp);
 }
 
+/* lights.json's state of light k as a string of 1 (on), 0 (off) and . (out), and its evidence. */
+static void light_states(json_t *lj, int k, char *out, double *ev, double *threshold)
+{
+    json_t *l = json_array_get(json_object_get(lj, "lights"), (size_t)k), *st = json_object_get(l, "state");
+    json_t *e = json_object_get(l, "evidence");
+    for (size_t i = 0; i < json_array_size(st); i++) {
+        const char *v = json_string_value(json_array_get(st, i));
+        out[i] = !strcmp(v, "on") ? '1' : !strcmp(v, "off") ? '0' : '.';
+        ev[i] = json_is_number(json_array_get(e, i)) ? json_number_value(json_array_get(e, i)) : NAN;
+    }
+    out[json_array_size(st)] = 0;
+    *threshold = jm_json_num(l, "evidence_threshold");
+}
+
+/* Issue 15: a box on the table hides part of the highlight of an always-on light for several
+ * frames (most of it in frame 16). The detector rejects the cut blobs there, and the light used
+ * to go OFF for 5-6 frames with empty masks; it stays ON, and its predicted masks cover the
+ * highlight's visible part. */
+static void test_occluder(void **s)
+{
+    (void)s;
+    char p[1024], states[64];
+    double ev[64], thr;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.occluder = 15;
+    assert_int_equal(render_and_run(&o, 1, ""), 0);
+    json_t *lj = load_lights(ws);
+    assert_int_equal(json_array_size(json_object_get(lj, "lights")), 1);
+    light_states(lj, 0, states, ev, &thr);
+    print_message("occluder: states %s, evidence in frames 14-18: %.2f %.2f %.2f %.2f %.2f (threshold %.2f)\n", states, ev[13], ev[14], ev[15],
+                  ev[16], ev[17], thr);
+    assert_string_equal(states, "111111111111111111111111111111");
+    /* the frames the detector could not use: not fitted */
+    json_t *ff = json_object_get(json_array_get(json_object_get(lj, "lights"), 0), "fit_frames");
+    int unfitted = 5;
+    for (size_t k = 0; k < json_array_size(ff); k++) {
+        int f = atoi(json_string_value(json_array_get(ff, k)) + 6);
+        unfitted -= f >= 14 && f <= 18;
+    }
+    print_message("occluder: %d of frames 14-18 without a usable detection\n", unfitted);
+    assert_true(unfitted >= 2);
+    for (int f = 14; f <= 18; f++) {
+        jm_image pm, gm;
+        snprintf(p, sizeof p, "%s/masks/light_0/frame_%04d.png", ws, f);
+        read_mask(p, &pm);
+        snprintf(p, sizeof p, "%s/gt/mask_L0_%04d.png", cap, f);
+        read_mask(p, &gm);
+        size_t vis = 0, hit = 0;
+        for (size_t q = 0; q < (size_t)pm.width * pm.height; q++) vis += gm.data[q] != 0, hit += gm.data[q] && pm.data[q];
+        print_message("occluder: frame %d: %zu visible highlight pixels, %.3f of them masked\n", f, vis, (double)hit / (double)vis);
+        assert_true(hit >= 0.8 * vis);
+        jm_image_free(&pm), jm_image_free(&gm);
+    }
+    json_decref(lj);
+    jm_remove_tree(tmp);
+}
+
+/* Issue 15: two lights, the first off in frames 12-19, and a flat white sheet lying where its
+ * highlight would be in the middle of that range (and near the second light's highlight in some
+ * frames). Every state of both lights is right, the evidence of the off frames stays below the
+ * light's threshold, and its masks there are empty. */
+static void test_white_sheet(void **s)
+{
+    (void)s;
+    char p[1024], states[64];
+    double ev[64], thr;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.nlights = 2;
+    o.light[1][0] = 0.5, o.light[1][1] = 0.35, o.light[1][2] = 1.5, o.intensity[1] = 1.8;
+    o.off_from[0] = 12, o.off_to[0] = 19;
+    o.white_sheet = 1;
+    assert_int_equal(render_and_run(&o, 1, ""), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap);
+    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 2);
+    for (int l = 0; l < 2; l++) {
+        char key[128];
+        snprintf(key, sizeof key, "lights.per_light.%d.state_correct", l);
+        int st = (int)jm_json_num(r, key);
+        print_message("white sheet: true light %d: on/off correct in %d of 30 frames\n", l, st);
+        assert_int_equal(st, 30);
+    }
+    int k = (int)jm_json_num(r, "lights.per_light.0.light");
+    json_decref(r);
+    json_t *lj = load_lights(ws);
+    light_states(lj, k, states, ev, &thr);
+    json_decref(lj);
+    double worst = -1;
+    for (int f = 12; f <= 19; f++) worst = fmax(worst, ev[f - 1]);
+    print_message("white sheet: light %d states %s, highest evidence while off %.2f (threshold %.2f)\n", k, states, worst, thr);
+    assert_true(worst < thr);
+    for (int f = 12; f <= 19; f++) {
+        jm_image m;
+        snprintf(p, sizeof p, "%s/masks/light_%d/frame_%04d.png", ws, k, f);
+        read_mask(p, &m);
+        for (size_t q = 0; q < (size_t)m.width * m.height; q++) assert_int_equal(m.data[q], 0);
+        jm_image_free(&m);
+    }
+    jm_remove_tree(tmp);
+}
+
 /* One light found as two tracks (its detections split between them by frame parity, as the two
  * halves of split blobs can be): one light comes out, fitted on all the detections again. */
 static void test_duplicate_light(void **s)
@@ -583,6 +685,8 @@ int main(void)
         cmocka_unit_test(test_tube_light),
         cmocka_unit_test(test_ellipsoid_light),
         cmocka_unit_test(test_two_lights),
+        cmocka_unit_test(test_occluder),
+        cmocka_unit_test(test_white_sheet),
         cmocka_unit_test(test_duplicate_light),
         cmocka_unit_test(test_no_highlight),
         cmocka_unit_test(test_real_colmap),
