@@ -63,12 +63,12 @@ target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE PkgConfig::SQLITE3)
 # specular: conics, quadrics, tracks, prediction, detection, refinement (the only code that sees Ceres).
 find_package(Ceres 2.1 REQUIRED)
 add_library(jm_specular STATIC specular/conic.c specular/quadric.c specular/tracks.c specular/predict.c
-  specular/detect.c specular/detect_opts.c specular/split.c specular/lsq.cpp specular/refine.c specular/state.c)
+  specular/detect.c specular/detect_opts.c specular/split.c specular/lsq.cpp specular/refine.c specular/state.c specular/diffuse.c)
 target_link_libraries(jm_specular PUBLIC jm_sfm Ceres::ceres)
 
 # pipeline: configuration, stage runner, workspaces, stages, report, eval.
 add_library(jm_pipeline STATIC
-  pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c pipeline/parallel.c
+  pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c pipeline/diffusefile.c pipeline/parallel.c
   pipeline/stages.c pipeline/frames.c pipeline/frames_select.c pipeline/stage_sfm.c pipeline/stage_detect.c pipeline/scene.c
   pipeline/stage_tracks.c pipeline/stage_quadrics.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/clean.c
   pipeline/eval.c pipeline/eval_masks.c pipeline/export_dense.c)
@@ -93,6 +93,9 @@ target_compile_definitions(bench_pipeline PRIVATE JM_BINARY_DIR="${CMAKE_BINARY_
 add_dependencies(bench_pipeline jolimas)
 add_executable(bench_synth bench/bench_synth.c)
 target_link_libraries(bench_synth PRIVATE jm_synthlib)
+add_executable(bench_diffuse bench/bench_diffuse.c)
+target_include_directories(bench_diffuse PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(bench_diffuse PRIVATE jm_specular)
 add_executable(bench_quadrics bench/bench_quadrics.c)
 target_include_directories(bench_quadrics PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(bench_quadrics PRIVATE jm_specular)
@@ -129,6 +132,7 @@ jm_test(test_plane jm_sfm)
 jm_test(test_colmap_model jm_sfm)
 jm_test(test_tracks jm_specular)
 jm_test(test_state jm_specular)
+jm_test(test_diffuse jm_specular)
 jm_test(test_refine jm_specular)
 jm_test(test_detect jm_pipeline)
 jm_test(test_eval jm_pipeline)

@@ -218,6 +218,10 @@ int jm_exr_read_attr_num(const char *path, const char *name, int type, double *v
         for (int k = 0; k < 16; k++) v[k] = a.m[k];
     } else if (type == JM_EXR_DOUBLE) {
         CHECK(exr_attr_get_double(ctx, 0, name, v), name);
+    } else if (type == JM_EXR_V3D) {
+        exr_attr_v3d_t a;
+        CHECK(exr_attr_get_v3d(ctx, 0, name, &a), name);
+        v[0] = a.x, v[1] = a.y, v[2] = a.z;
     } else {
         int32_t i;
         CHECK(exr_attr_get_int(ctx, 0, name, &i), name);

@@ -11,6 +11,8 @@
 #include "scene.h"
 #include "../core/numeric.h"
 #include "../core/status.h"
+#include "../io/srgb.h"
+#include "diffusefile.h"
 #include "workspace.h"
 
 #include <math.h>
@@ -31,6 +33,7 @@ typedef struct {
 typedef struct {
     const jm_ctx *ctx;
     const jm_scene *s;
+    const jm_diffuse_map *map; /* NULL: none */
     slot_t slot[CACHE];
     unsigned long clock;
 } cache_t;
@@ -98,6 +101,23 @@ static void sample(const jm_image *im, double x, double y, unsigned char out[3])
     }
 }
 
+/* A colour taken from view j for the plane point of view i's undistorted pixel (u, v): where the
+ * diffuse map is well observed, less j's specular residual there (the glow of a highlight, which
+ * is white) and brought to i's exposure. */
+static void to_this_view(const cache_t *c, long i, long j, const double Hinv[9], double u, double v, unsigned char rgb[3])
+{
+    const jm_detect_opts *o = &c->ctx->cfg.detect;
+    double w = Hinv[6] * u + Hinv[7] * v + Hinv[8], gi = c->map->gain[i], gj = c->map->gain[j];
+    if (!(fabs(w) > 1e-12) || !(gi > 0) || !(gj > 0)) return;
+    double d = jm_diffuse_at(c->map, (Hinv[0] * u + Hinv[1] * v + Hinv[2]) / w, (Hinv[3] * u + Hinv[4] * v + Hinv[5]) / w, o->map_min_views,
+                             o->map_max_spread);
+    if (!isfinite(d)) return;
+    double lin[3], mn = INFINITY;
+    for (int k = 0; k < 3; k++) lin[k] = jm_srgb_to_linear(rgb[k]), mn = fmin(mn, lin[k]);
+    double spec = fmax(0, mn - gj * d);
+    for (int k = 0; k < 3; k++) rgb[k] = (unsigned char)(jm_linear_to_srgb((lin[k] - spec) * gi / gj) + 0.5);
+}
+
 static int clean_frame(cache_t *c, long i, long *filled, long *inpainted)
 {
     const jm_scene *s = c->s;
@@ -157,6 +177,7 @@ static int clean_frame(cache_t *c, long i, long *filled, long *inpainted)
                     if (xj < 1 || yj < 1 || xj >= W - 1 || yj >= H - 1) continue;
                     if (src->halo.data[(size_t)yj * W + (size_t)xj]) continue; /* a highlight (or its glow) there too */
                     sample(&src->img, xj, yj, out.data + 3 * q);
+                    if (c->map) to_this_view(c, i, cand[k], Hinv, u, v, out.data + 3 * q);
                     done[q] = 1;
                 }
         }
@@ -205,6 +226,15 @@ int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s)
     const int nth = omp_get_max_threads();
     cache_t *caches = calloc((size_t)nth, sizeof *caches);
     if (!caches) return jm_nomem(NULL);
+    /* the plane's diffuse map, when the detect stage made one */
+    jm_diffuse_map map;
+    char mpath[4096];
+    jm_ws_path(mpath, sizeof mpath, ctx->ws, "plane_diffuse.exr");
+    int have_map = jm_is_file(mpath) && !(rc = jm_diffuse_file_load(mpath, s, &map));
+    if (rc) {
+        free(caches);
+        return rc;
+    }
     long filled = 0, inpainted = 0, bad = -1;
     char err[1024] = "";
     jm_progress pr;
@@ -212,7 +242,7 @@ int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s)
 #pragma omp parallel num_threads(nth) reduction(+ : filled, inpainted)
     {
         cache_t *c = &caches[omp_get_thread_num()];
-        c->ctx = ctx, c->s = s;
+        c->ctx = ctx, c->s = s, c->map = have_map ? &map : NULL;
         for (int k = 0; k < CACHE; k++) c->slot[k].frame = -1;
 #pragma omp for schedule(static)
         for (long i = 0; i < (long)s->n; i++) {
@@ -227,6 +257,7 @@ int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s)
     }
     jm_progress_end(&pr);
     free(caches);
+    if (have_map) jm_diffuse_free(&map);
     if (rc) return jm_fail(rc, "frame %ld: %s", bad + 1, err);
     jm_info("cleaned: %ld highlight pixels filled from other views, %ld inpainted", filled, inpainted);
     return JM_OK;

@@ -366,6 +366,7 @@ static void print_masks(FILE *f, const char *label, const json_t *o)
     fprintf(f, "  %-22s IoU %.3f  precision %.3f  recall %.3f  (%d frames, %d both empty)", label, jm_json_num(o, "iou_median"), jm_json_num(o, "precision_median"),
             jm_json_num(o, "recall_median"), (int)jm_json_num(o, "frames"), (int)jm_json_num(o, "frames_both_empty"));
     if (json_object_get(o, "coverage_radiance1_median")) fprintf(f, "  coverage(radiance>=1) %.3f", jm_json_num(o, "coverage_radiance1_median"));
+    if (json_is_number(json_object_get(o, "area_ratio_median"))) fprintf(f, "  area/true %.2f", jm_json_num(o, "area_ratio_median"));
     if (json_object_get(o, "highlights_total"))
         fprintf(f, "  found %d/%d  frames with a false blob %d", (int)jm_json_num(o, "highlights_found"), (int)jm_json_num(o, "highlights_total"),
                 (int)jm_json_num(o, "frames_with_false_blob"));

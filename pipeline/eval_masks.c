@@ -19,9 +19,9 @@ json_t *jm_median_json(double *v, int n)
 int jm_mstats_init(jm_mstats *m, size_t n)
 {
     memset(m, 0, sizeof *m);
-    m->iou = malloc(4 * (n ? n : 1) * sizeof(double));
+    m->iou = malloc(5 * (n ? n : 1) * sizeof(double));
     if (!m->iou) return jm_nomem("eval");
-    m->prec = m->iou + n, m->rec = m->prec + n, m->cov = m->rec + n;
+    m->prec = m->iou + n, m->rec = m->prec + n, m->cov = m->rec + n, m->area = m->cov + n;
     return JM_OK;
 }
 
@@ -39,6 +39,7 @@ void jm_mstats_add(jm_mstats *m, const unsigned char *p, const unsigned char *g,
     if (np) m->prec[m->nprec++] = (double)tp / (double)np;
     if (ng) m->rec[m->nrec++] = (double)tp / (double)ng;
     if (ns) m->cov[m->ncov++] = (double)hs / (double)ns;
+    if (ng >= 50) m->area[m->narea++] = (double)np / (double)ng;
 }
 
 json_t *jm_mstats_json(jm_mstats *m, int detector)
@@ -49,6 +50,7 @@ json_t *jm_mstats_json(jm_mstats *m, int detector)
     json_object_set_new(o, "iou_median", jm_median_json(m->iou, m->niou));
     json_object_set_new(o, "precision_median", jm_median_json(m->prec, m->nprec));
     json_object_set_new(o, "recall_median", jm_median_json(m->rec, m->nrec));
+    json_object_set_new(o, "area_ratio_median", jm_median_json(m->area, m->narea));
     if (m->ncov) json_object_set_new(o, "coverage_radiance1_median", jm_median_json(m->cov, m->ncov));
     if (detector) {
         json_object_set_new(o, "highlights_found", json_integer(m->found));

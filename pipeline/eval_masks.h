@@ -16,8 +16,8 @@
 
 /* Per-frame agreement of a predicted (or detected) mask with a true one. */
 typedef struct {
-    double *iou, *prec, *rec, *cov;
-    int niou, nprec, nrec, ncov, frames, empty_agree;
+    double *iou, *prec, *rec, *cov, *area; /* area: predicted over true pixels, where the truth has >= 50 */
+    int niou, nprec, nrec, ncov, narea, frames, empty_agree;
     int found, total, false_frames; /* detector-style counts (union masks only) */
 } jm_mstats;
 

@@ -50,6 +50,7 @@ static int load_detections(const char *ws, jm_scene *s)
             d->fit_ok = json_is_true(json_object_get(b, "fit_ok"));
             d->border = json_is_true(json_object_get(b, "border"));
             d->free_frac = json_number_value(json_object_get(b, "free_frac"));
+            d->clip_frac = json_number_value(json_object_get(b, "clip_frac")); /* 0 when absent */
             d->area = (int)json_integer_value(json_object_get(b, "area"));
             jm_json_get_darray(json_object_get(b, "bbox"), d->bbox, 4);
             if (jm_json_get_darray(json_object_get(b, "centroid"), c, 2)) {

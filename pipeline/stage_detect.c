@@ -4,6 +4,9 @@
 #include "../io/json.h"
 #include "../sfm/colmap_model.h"
 #include "../specular/detect.h"
+#include "../specular/diffuse.h"
+#include "diffusefile.h"
+#include "scene.h"
 #include "context.h"
 #include "../core/log.h"
 #include "stage_detect.h"
@@ -12,6 +15,7 @@
 #include "workspace.h"
 #include "wsguard.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -35,6 +39,7 @@ json_t *jm_detection_to_json(const char *name, const jm_detection *d)
         json_object_set_new(o, "border", json_boolean(b->border));
         json_object_set_new(o, "cut", json_boolean(b->cut));
         json_object_set_new(o, "free_frac", json_real(b->free_frac));
+        json_object_set_new(o, "clip_frac", json_real(b->clip_frac));
         if (b->fit_ok) {
             jm_ellipse_to_dual(&b->ellipse, Cs);
             json_object_set_new(o, "ellipse", jm_json_darray(e, 5));
@@ -60,6 +65,8 @@ typedef struct {
     const jm_detect_opts *o;
     int max_dim;
     json_t **results;
+    const jm_diffuse_map *map; /* NULL: each frame's own diffuse level */
+    const jm_scene *scene;     /* with map: the frames' homographies (frame i = scene frame i) */
 } detect_job;
 
 /* Image i: its mask into maskdir, its detections into results[i]. */
@@ -72,7 +79,20 @@ static int detect_one(void *user, size_t i)
     int rc = jm_path_join(path, sizeof path, j->dir, j->names[i]);
     if (!rc) rc = jm_image_read(path, 3, j->max_dim, &img);
     if (rc) return rc;
-    rc = jm_detect_frame(&img, j->cam, j->o, &d);
+    float *diffuse = NULL;
+    const jm_frame *f = j->map ? &j->scene->frames[i] : NULL;
+    if (f && f->registered && img.width == j->scene->width && img.height == j->scene->height) {
+        double H[9];
+        if (!(diffuse = malloc(sizeof *diffuse * (size_t)img.width * img.height))) {
+            jm_image_free(&img);
+            return jm_nomem("detect");
+        }
+        jm_plane_homography(&j->scene->plane, j->scene->K, f->R, f->t, H);
+        jm_diffuse_render(j->map, H, j->map->gain[i], j->cam, img.width, img.height, j->o->map_min_views, j->o->map_max_spread, diffuse);
+    }
+    double gain = j->map && j->o->map_exposure && isfinite(j->map->gain[i]) ? j->map->gain[i] : 1;
+    rc = jm_detect_frame_diffuse(&img, j->cam, j->o, diffuse, gain, &d);
+    free(diffuse);
     jm_image_free(&img);
     if (rc) return rc;
     jm_image m = {d.width, d.height, 1, (size_t)d.width, d.mask};
@@ -83,11 +103,53 @@ static int detect_one(void *user, size_t i)
     return rc;
 }
 
-static int detect_all(char **names, size_t n, const char *dir, const char *maskdir, const jm_camera *cam,
-                      const jm_detect_opts *o, int max_dim, int threads, json_t **results)
+static int detect_all(char **names, size_t n, const char *dir, const char *maskdir, const jm_camera *cam, const jm_detect_opts *o,
+                      int max_dim, int threads, const jm_diffuse_map *map, const jm_scene *scene, json_t **results)
 {
-    detect_job job = {names, dir, maskdir, cam, o, max_dim, results};
+    detect_job job = {names, dir, maskdir, cam, o, max_dim, results, map, scene};
     return jm_parallel_frames("detect", n, threads, detect_one, &job);
+}
+
+/* The plane's diffuse map from every registered frame (unregistered ones see a blank view), or
+ * *ok = 0 when there is no plane or too few registered frames to build one. */
+static int build_map(jm_ctx *ctx, const jm_scene *s, char **names, const char *imgs, jm_diffuse_map *m, int *ok)
+{
+    *ok = 0;
+    size_t nreg = 0;
+    for (size_t i = 0; i < s->n; i++) nreg += s->frames[i].registered;
+    if (nreg < (size_t)ctx->cfg.detect.map_min_views) {
+        jm_warn("detect: %zu registered frames, fewer than detect.map_min_views = %d: no diffuse map; each frame's own level is used", nreg,
+                ctx->cfg.detect.map_min_views);
+        return JM_OK;
+    }
+    const int W = s->width, H = s->height;
+    jm_diffuse_view *v = calloc(s->n, sizeof *v);
+    unsigned char *whites = calloc(s->n, (size_t)W * H);
+    int rc = v && whites ? JM_OK : jm_nomem("detect");
+    for (size_t i = 0; i < s->n && !rc; i++) {
+        v[i].white = whites + i * (size_t)W * H;
+        v[i].H[8] = 1e-30; /* unregistered: never in front (the map samples nothing) */
+        if (!s->frames[i].registered) continue;
+        char path[4096];
+        jm_image im;
+        if ((rc = jm_path_join(path, sizeof path, imgs, names[i])) || (rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &im))) break;
+        if (im.width != W || im.height != H) rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu: %dx%d, the camera %dx%d", path, i + 1, im.width, im.height, W, H);
+        else jm_whiteness(&im, whites + i * (size_t)W * H);
+        jm_image_free(&im);
+        jm_plane_homography(&s->plane, s->K, s->frames[i].R, s->frames[i].t, v[i].H);
+    }
+    if (!rc) rc = jm_diffuse_build(v, s->n, &s->cam, W, H, ctx->cfg.detect.map_percentile, 1u << 20, m);
+    free(v), free(whites);
+    if (rc) return rc;
+    size_t seen = 0, nc = (size_t)m->w * m->h;
+    for (size_t c = 0; c < nc; c++) seen += m->count[c] >= (unsigned)ctx->cfg.detect.map_min_views;
+    jm_info("detect: diffuse map %d x %d cells of %.3g, %.0f%% seen by at least %d views", m->w, m->h, m->cell, 100.0 * (double)seen / (double)nc,
+            ctx->cfg.detect.map_min_views);
+    char path[4096];
+    jm_ws_path(path, sizeof path, ctx->ws, "plane_diffuse.exr");
+    if ((rc = jm_diffuse_file_save(path, m, s))) jm_diffuse_free(m);
+    else *ok = 1;
+    return rc;
 }
 
 int jm_stage_detect(jm_ctx *ctx)
@@ -109,8 +171,19 @@ int jm_stage_detect(jm_ctx *ctx)
     const jm_camera *cam = m.ncameras ? &m.cameras[0] : NULL; /* one shared camera */
     json_t **res = calloc(n, sizeof *res);
     if (!res) rc = jm_nomem("detect");
+    jm_scene s = {0};
+    jm_diffuse_map map = {0};
+    int have_map = 0;
+    if (!rc && ctx->cfg.detect.diffuse_map && !(rc = jm_scene_load(ctx->ws, 0, &s))) {
+        if (s.n != n) rc = jm_fail(JM_ERR_INPUT, "%s: %zu frames, the scene %zu", ctx->ws, n, s.n);
+        else rc = build_map(ctx, &s, names, imgs, &map, &have_map);
+    }
     if (!rc) rc = jm_mkdir_p(maskdir);
-    if (!rc) rc = detect_all(names, n, imgs, maskdir, cam, &ctx->cfg.detect, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, res);
+    if (!rc)
+        rc = detect_all(names, n, imgs, maskdir, cam, &ctx->cfg.detect, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, have_map ? &map : NULL,
+                        &s, res);
+    jm_diffuse_free(&map);
+    jm_scene_free(&s);
     json_t *root = json_object(), *frames = json_array();
     size_t nblobs = 0, empty = 0;
     for (size_t i = 0; i < n; i++) {
@@ -215,7 +288,7 @@ static int detect_images(int nimages, char **images, const char *outdir, const j
         char *base = (char *)jm_path_base(images[i]);
         if (slash) *slash = '\0';
         else snprintf(dir, sizeof dir, ".");
-        rc = detect_all(&base, 1, dir, outdir, NULL, &cfg->detect, cfg->frames.max_dim, 1, &res[i]);
+        rc = detect_all(&base, 1, dir, outdir, NULL, &cfg->detect, cfg->frames.max_dim, 1, NULL, NULL, &res[i]);
         if (!rc && res[i]) {
             jm_image img;
             if (!jm_image_read(images[i], 3, cfg->frames.max_dim, &img)) {

@@ -52,10 +52,11 @@ static int light_alloc(light_t *L, size_t n)
 
 static void light_free(light_t *L) { free(L->fit), free(L->state), free(L->detected), free(L->evidence); }
 
-/* A detection whose conic can enter the linear solution: a good ellipse, mostly real edges.
- * Other fitted detections (cut by the border or by a split) still give the refinement their
- * real edge samples. */
-static int linear_ok(const jm_det *d) { return d->fit_ok && d->free_frac >= 0.75; }
+/* A detection whose conic can enter the linear solution: a good ellipse, mostly real edges (or
+ * clipped parts, which leave its measured edge unbiased), at least 40 % of it measured. Other
+ * fitted detections (cut by the border or by a split) still give the refinement their real edge
+ * samples. */
+static int linear_ok(const jm_det *d) { return d->fit_ok && d->free_frac + d->clip_frac >= 0.75 && d->free_frac >= 0.4; }
 
 /* Collects the fit views of a light and solves linearly. */
 static int fit_linear(const jm_scene *s, light_t *L)

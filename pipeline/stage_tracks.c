@@ -58,7 +58,9 @@ int jm_stage_tracks(jm_ctx *ctx)
         const jm_frame *f = &s.frames[i];
         if (!f->registered || !allowed[i]) continue;
         for (int k = 0; k < f->ndet; k++) {
-            if (jm_ray_from_pixel(f->Pm, f->dets[k].u, f->dets[k].v, &rays[nr])) continue;
+            /* only fitted detections: the quadrics fit nothing else, and the centroid of a blob cut by
+             * the border or a split lies off its highlight's centre */
+            if (!f->dets[k].fit_ok || jm_ray_from_pixel(f->Pm, f->dets[k].u, f->dets[k].v, &rays[nr])) continue;
             rays[nr].frame = (int)i;
             rays[nr].det = k;
             nr++;

@@ -48,17 +48,108 @@ static int resample(const double *poly, int np, int n, int W, int H, double *out
     return k;
 }
 
-/* Measures, fits and records one blob (the pixels labelled `l` inside the box), and adds it to the mask. */
-static int build_blob(jm_detection *out, const int *labels, const unsigned char *white, int W, int H, int l, int bx0, int by0,
-                      int bx1, int by1, int clip, double drop, const jm_camera *cam, const jm_detect_opts *o)
+/* The measured edge of blob l whose threshold is capped in places: the crossings of the
+ * threshold between two uncapped neighbours (a candidate and a non-candidate pixel) in and around
+ * the blob's box, veins of darker diffuse inside a clipped highlight among them. One per angular
+ * bin around (cx, cy), the one at the bin's median radius; *empty receives the bins without one.
+ * Returns the count written to out (2 per point, COLMAP pixel convention). */
+static int crossing_samples(const int *labels, const unsigned char *white, const float *Tp, const unsigned char *capped, int W, int H, int l,
+                            int bx0, int by0, int bx1, int by1, double cx, double cy, int nbins, double *out, int *empty)
 {
-    long area = 0, sx = 0, sy = 0, sv = 0, nsat = 0;
+    int m = 2, x0 = bx0 - m < 0 ? 0 : bx0 - m, y0 = by0 - m < 0 ? 0 : by0 - m, x1 = bx1 + m >= W ? W - 1 : bx1 + m, y1 = by1 + m >= H ? H - 1 : by1 + m;
+    size_t cap = 0, n = 0;
+    double *pts = NULL;
+    for (int pass = 0; pass < 2; pass++) {
+        for (int y = y0; y <= y1; y++)
+            for (int x = x0; x <= x1; x++) {
+                size_t q = (size_t)y * W + x;
+                if (labels[q] != l || capped[q] || white[q] < ceil(Tp[q])) continue;
+                const int nx[4] = {x + 1, x - 1, x, x}, ny[4] = {y, y, y + 1, y - 1};
+                for (int k = 0; k < 4; k++) {
+                    if (nx[k] < 0 || ny[k] < 0 || nx[k] >= W || ny[k] >= H) continue;
+                    size_t r = (size_t)ny[k] * W + nx[k];
+                    if (capped[r] || white[r] >= ceil(Tp[r]) || (labels[r] && labels[r] != l)) continue;
+                    if (pass) pts[2 * n] = 0.5 * (x + nx[k]) + 0.5, pts[2 * n + 1] = 0.5 * (y + ny[k]) + 0.5;
+                    n++;
+                }
+            }
+        if (pass || !n) break;
+        cap = n, n = 0;
+        if (!(pts = malloc(sizeof *pts * 2 * cap))) return 0;
+    }
+    int got = 0;
+    *empty = nbins;
+    double *r = malloc(sizeof *r * (n ? n : 1));
+    size_t *idx = malloc(sizeof *idx * (n ? n : 1));
+    for (int bin = 0; r && idx && bin < nbins; bin++) {
+        size_t k = 0;
+        for (size_t i = 0; i < n; i++) {
+            double a = atan2(pts[2 * i + 1] - cy, pts[2 * i] - cx);
+            int bi = (int)floor((a + M_PI) / (2 * M_PI) * nbins);
+            if (bi >= nbins) bi = nbins - 1;
+            if (bi == bin) r[k] = hypot(pts[2 * i] - cx, pts[2 * i + 1] - cy), idx[k++] = i;
+        }
+        if (!k) continue;
+        /* the median radius's point */
+        for (size_t i = 1; i < k; i++)
+            for (size_t j = i; j > 0 && r[j - 1] > r[j]; j--) {
+                double t = r[j]; r[j] = r[j - 1], r[j - 1] = t;
+                size_t u = idx[j]; idx[j] = idx[j - 1], idx[j - 1] = u;
+            }
+        out[2 * got] = pts[2 * idx[k / 2]], out[2 * got + 1] = pts[2 * idx[k / 2] + 1];
+        got++, (*empty)--;
+    }
+    free(r), free(idx), free(pts);
+    return got;
+}
+
+/* Blob l's pixels in the w x h box at (x0, y0) into mask, less its clipped pixels (capped 1) outside
+ * ellipse e, and less what that leaves unconnected to the part inside e. */
+static int trimmed_mask(unsigned char *mask, const int *labels, const unsigned char *capped, int W, int l, int x0, int y0, int w, int h,
+                        const jm_ellipse *e)
+{
+    const size_t n = (size_t)w * h;
+    unsigned char *keep = calloc(n, 1);
+    int *stack = malloc(sizeof *stack * n);
+    if (!keep || !stack) {
+        free(keep), free(stack);
+        return jm_nomem("detect");
+    }
+    size_t top = 0;
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            size_t q = (size_t)(y0 + y) * W + x0 + x;
+            if (labels[q] != l) continue;
+            int in_e = jm_ellipse_has_point(e, x0 + x + 0.5, y0 + y + 0.5);
+            if (capped[q] == 1 && !in_e) continue;
+            keep[(size_t)y * w + x] = 1;
+            if (in_e) keep[(size_t)y * w + x] = 2, stack[top++] = y * w + x;
+        }
+    while (top) { /* reach from the part inside the ellipse */
+        int p = stack[--top], x = p % w, y = p / w;
+        const int nx[4] = {x + 1, x - 1, x, x}, ny[4] = {y, y, y + 1, y - 1};
+        for (int k = 0; k < 4; k++)
+            if (nx[k] >= 0 && ny[k] >= 0 && nx[k] < w && ny[k] < h && keep[(size_t)ny[k] * w + nx[k]] == 1)
+                keep[(size_t)ny[k] * w + nx[k]] = 2, stack[top++] = ny[k] * w + nx[k];
+    }
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++)
+            if (keep[(size_t)y * w + x] == 2) mask[(size_t)(y0 + y) * W + x0 + x] = 255;
+    free(keep), free(stack);
+    return JM_OK;
+}
+
+/* Measures, fits and records one blob (the pixels labelled `l` inside the box), and adds it to the mask. */
+static int build_blob(jm_detection *out, const int *labels, const unsigned char *white, const float *Tp, const unsigned char *capped, int W,
+                      int H, int l, int bx0, int by0, int bx1, int by1, int clip, double drop, const jm_camera *cam, const jm_detect_opts *o)
+{
+    long area = 0, sx = 0, sy = 0, sv = 0, nsat = 0, ncapped = 0;
     int x0 = W, y0 = H, x1 = -1, y1 = -1, maxv = 0;
     for (int y = by0; y <= by1; y++)
         for (int x = bx0; x <= bx1; x++) {
             if (labels[(size_t)y * W + x] != l) continue;
             int v = white[(size_t)y * W + x];
-            area++, sx += x, sy += y, sv += v;
+            area++, sx += x, sy += y, sv += v, ncapped += capped[(size_t)y * W + x] != 0;
             if (v > maxv) maxv = v;
             if (v >= clip - 1) nsat++;
             if (x < x0) x0 = x;
@@ -83,6 +174,17 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
     b->samples = malloc(2 * sizeof(double) * (size_t)(o->samples > 6 ? o->samples : 6));
     b->nsamples = (hull && b->samples) ? resample(hull, nh, o->samples, W, H, b->samples) : 0;
     free(hull);
+    int nclip = 0;
+    if (ncapped && b->samples) { /* its measured edge instead: the hull runs through clipped parts */
+        b->nsamples = crossing_samples(labels, white, Tp, capped, W, H, l, b->x0, b->y0, b->x0 + b->w - 1, b->y0 + b->h - 1, b->cx, b->cy,
+                                       o->samples, b->samples, &nclip);
+        if (b->nsamples < 3) { /* no measured edge: clipped texture in a glow, not a highlight's outline */
+            free(b->samples);
+            memset(b, 0, sizeof *b);
+            out->rejected++;
+            return JM_OK;
+        }
+    }
     /* samples on a cut between split parts are not highlight edges either */
     int kept = 0;
     for (int k = 0; k < b->nsamples; k++) {
@@ -99,8 +201,11 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
     }
     b->nsamples = kept;
     b->free_frac = (double)kept / o->samples;
+    b->clip_frac = (double)nclip / o->samples;
     jm_ellipse ed;
-    b->fit_ok = b->nsamples >= 6 && b->free_frac >= 0.5 && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
+    /* a blob whose edge is partly clipped is fitted to its measured part when enough of it is */
+    b->fit_ok = b->nsamples >= 6 && b->free_frac >= (nclip ? 0.25 : 0.5) && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
+    const int trim = b->fit_ok && ncapped; /* then its clipped pixels outside that ellipse are not specular */
     if (b->fit_ok) {
         /* blob vs ellipse IoU within the blob's box grown by the ellipse's */
         double ex0, ey0, ex1, ey1;
@@ -110,7 +215,8 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
         long inter = 0, uni = 0;
         for (int y = qy0; y <= qy1; y++)
             for (int x = qx0; x <= qx1; x++) {
-                int in_b = labels[(size_t)y * W + x] == l, in_e = jm_ellipse_has_point(&ed, x + 0.5, y + 0.5);
+                size_t q = (size_t)y * W + x;
+                int in_e = jm_ellipse_has_point(&ed, x + 0.5, y + 0.5), in_b = labels[q] == l && !(trim && capped[q] == 1 && !in_e);
                 inter += in_b & in_e, uni += in_b | in_e;
             }
         b->fit_iou = uni ? (double)inter / uni : 0;
@@ -121,9 +227,16 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
         b->fit_ok = jm_ellipse_fit(b->samples, b->nsamples, &b->ellipse, NULL) == JM_OK && b->fit_iou >= o->min_fit_iou &&
                     b->ellipse.a <= o->max_axis_ratio * b->ellipse.b;
     }
-    for (int y = b->y0; y < b->y0 + b->h; y++)
-        for (int x = b->x0; x < b->x0 + b->w; x++)
-            if (labels[(size_t)y * W + x] == l) out->mask[(size_t)y * W + x] = 255;
+    /* the mask; a trimmed blob loses its clipped pixels outside the ellipse (unless clipped far
+     * above the specular level: another highlight merged into it), and what that cuts off it */
+    if (trim && b->fit_ok) {
+        int rc2 = trimmed_mask(out->mask, labels, capped, W, l, b->x0, b->y0, b->w, b->h, &ed);
+        if (rc2) return rc2;
+    } else {
+        for (int y = b->y0; y < b->y0 + b->h; y++)
+            for (int x = b->x0; x < b->x0 + b->w; x++)
+                if (labels[(size_t)y * W + x] == l) out->mask[(size_t)y * W + x] = 255;
+    }
     out->nblobs++;
     return JM_OK;
 }
@@ -148,12 +261,14 @@ void jm_whiteness(const jm_image *bgr, unsigned char *white)
     }
 }
 
-/* Whiteness min(B, G, R) of every pixel into white, and the candidates (whiteness above the
- * frame's threshold where the HSV saturation is low enough: 255 (max - min) <= saturation_max
- * max, in integers) into cand; the threshold and diffuse level into out, the clip level into
- * *clip. */
-static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, unsigned char *white, unsigned char *gated, jm_image *cand,
-                            jm_detection *out, int *clip)
+/* Whiteness min(B, G, R) of every pixel into white, each pixel's threshold into Tp, and the
+ * candidates (whiteness at or above it where the HSV saturation is low enough: 255 (max - min)
+ * <= saturation_max max, in integers) into cand; the frame's threshold and diffuse level into
+ * out, the clip level into *clip. With diffuse_lin (NAN where unknown) a pixel's threshold is
+ * its diffuse level plus gain x specular_radiance, capped like the frame's; capped[p] says the cap
+ * applied (1; 2 where even the lower bound nearly reaches the level). */
+static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const float *diffuse_lin, double gain, unsigned char *white,
+                            unsigned char *gated, jm_image *cand, float *Tp, unsigned char *capped, jm_detection *out, int *clip)
 {
     const int W = bgr->width, H = bgr->height;
     const size_t N = (size_t)W * H;
@@ -181,20 +296,36 @@ static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, unsign
     T = fmin(T, c - o->value_margin); /* contrast adaptation for globally bright frames */
     T = fmax(T, o->value_floor);
     out->threshold = T, out->diffuse_w = diffuse;
-    const int Ti = (int)ceil(T);
-    for (size_t q = 0; q < N; q++) cand->data[q] = gated[q] >= Ti ? 255 : 0;
+    const double cap = c - o->value_margin;
+    double lin[256];
+    for (int k = 0; k < 256; k++) lin[k] = jm_srgb_to_linear(k);
+    for (size_t q = 0; q < N; q++) {
+        double t = T;
+        capped[q] = 0;
+        if (diffuse_lin && isfinite(diffuse_lin[q])) {
+            t = jm_linear_to_srgb(diffuse_lin[q] + gain * o->specular_radiance);
+            /* capped: 2 where even the lower bound of the residual nearly reaches the level */
+            if (t > cap) t = cap, capped[q] = white[q] >= t && lin[white[q]] - diffuse_lin[q] >= 0.9 * gain * o->specular_radiance ? 2 : 1;
+            t = fmax(t, o->value_floor);
+        }
+        Tp[q] = (float)t;
+        cand->data[q] = gated[q] >= ceil(t) ? 255 : 0;
+    }
 }
 
 /* Per-label area, box, whiteness sum and maximum (the latter two for labels of a usable size). */
 typedef struct {
     long area, sv;
     int x0, y0, x1, y1, maxv;
+    double rise; /* the most a pixel rises above its threshold */
+    long ncapped, measured; /* pixels whose threshold is capped; uncapped ones at or above it */
 } label_stats;
 
-static void label_stats_compute(const int *labels, int nl, const unsigned char *white, int W, int H, const jm_detect_opts *o, label_stats *st)
+static void label_stats_compute(const int *labels, int nl, const unsigned char *white, const float *Tp, const unsigned char *capped, int W, int H,
+                                const jm_detect_opts *o, label_stats *st)
 {
     const size_t N = (size_t)W * H;
-    for (int l = 0; l < nl; l++) st[l].x0 = W, st[l].y0 = H, st[l].x1 = -1, st[l].y1 = -1;
+    for (int l = 0; l < nl; l++) st[l].x0 = W, st[l].y0 = H, st[l].x1 = -1, st[l].y1 = -1, st[l].rise = -INFINITY;
     for (int y = 0; y < H; y++) {
         const int *lr = labels + (size_t)y * W;
         for (int x = 0; x < W; x++) {
@@ -217,12 +348,15 @@ static void label_stats_compute(const int *labels, int nl, const unsigned char *
                 int v = white[(size_t)y * W + x];
                 s->sv += v;
                 if (v > s->maxv) s->maxv = v;
+                if (v - Tp[(size_t)y * W + x] > s->rise) s->rise = v - Tp[(size_t)y * W + x];
+                if (capped[(size_t)y * W + x]) s->ncapped++;
+                else s->measured += v >= ceil(Tp[(size_t)y * W + x]);
             }
     }
 }
 
-/* Edge test: how far the mean whiteness in a 3-pixel ring outside label l lies below T. */
-static int edge_drop(const int *labels, const unsigned char *white, int W, int H, int l, const label_stats *s, double T, double *drop)
+/* Edge test: how far the whiteness in a 3-pixel ring outside label l lies below its threshold, on average. */
+static int edge_drop(const int *labels, const unsigned char *white, int W, int H, int l, const label_stats *s, const float *Tp, double *drop)
 {
     int m = 3, rx0 = s->x0 - m < 0 ? 0 : s->x0 - m, ry0 = s->y0 - m < 0 ? 0 : s->y0 - m;
     int rx1 = s->x1 + m >= W ? W - 1 : s->x1 + m, ry1 = s->y1 + m >= H ? H - 1 : s->y1 + m;
@@ -240,21 +374,24 @@ static int edge_drop(const int *labels, const unsigned char *white, int W, int H
     long rn = 0;
     for (int y = ry0; y <= ry1; y++)
         for (int x = rx0; x <= rx1; x++)
-            if (sub.data[(size_t)(y - ry0) * sub.stride + (x - rx0)] && labels[(size_t)y * W + x] != l) rs += white[(size_t)y * W + x], rn++;
+            if (sub.data[(size_t)(y - ry0) * sub.stride + (x - rx0)] && labels[(size_t)y * W + x] != l)
+                rs += Tp[(size_t)y * W + x] - white[(size_t)y * W + x], rn++;
     jm_image_free(&sub);
-    *drop = rn ? T - rs / (double)rn : 0;
+    *drop = rn ? rs / (double)rn : 0;
     return JM_OK;
 }
 
 /* Label l of a usable size: rejected (flat top, or a sharp edge), or split at concavities into
  * parts that each become a blob. *next_label is the first label free for split parts. */
-static int detect_label(jm_detection *out, int *labels, const unsigned char *white, int W, int H, int l, const label_stats *s, int clip,
-                        int *next_label, const jm_camera *cam, const jm_detect_opts *o)
+static int detect_label(jm_detection *out, int *labels, const unsigned char *white, const float *Tp, const unsigned char *capped, int W, int H,
+                        int l, const label_stats *s, int clip, int *next_label, const jm_camera *cam, const jm_detect_opts *o)
 {
-    const double T = out->threshold;
-    if (s->maxv - T < o->min_core_rise) return out->rejected++, JM_OK;
+    if (s->rise < o->min_core_rise) return out->rejected++, JM_OK;
+    /* clipped where the specular level is not measurable, and nowhere measured above it: only a
+     * lower bound below the specular level (bright texture clipping in a highlight's glow) */
+    if (s->ncapped && s->measured < 10 && s->measured < 0.02 * (double)s->area) return out->rejected++, JM_OK;
     double drop;
-    int rc = edge_drop(labels, white, W, H, l, s, T, &drop);
+    int rc = edge_drop(labels, white, W, H, l, s, Tp, &drop);
     if (rc) return rc;
     if (drop > o->max_edge_drop) return out->rejected++, JM_OK;
     /* merged highlights (two lights, or a highlight and a reflection) are split at concavities */
@@ -265,7 +402,7 @@ static int detect_label(jm_detection *out, int *labels, const unsigned char *whi
     int first = out->nblobs;
     for (int part = 0; part < nparts && !rc; part++) {
         int pl = part == 0 ? l : *next_label + part - 1;
-        rc = build_blob(out, labels, white, W, H, pl, s->x0, s->y0, s->x1, s->y1, clip, drop, cam, o);
+        rc = build_blob(out, labels, white, Tp, capped, W, H, pl, s->x0, s->y0, s->x1, s->y1, clip, drop, cam, o);
     }
     /* a sliver cut off a merged blob is no highlight's outline */
     for (int k = first; nparts > 1 && k < out->nblobs; k++)
@@ -276,31 +413,40 @@ static int detect_label(jm_detection *out, int *labels, const unsigned char *whi
 
 int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, jm_detection *out)
 {
+    return jm_detect_frame_diffuse(bgr, cam, o, NULL, 1, out);
+}
+
+int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, const float *diffuse, double gain,
+                            jm_detection *out)
+{
     memset(out, 0, sizeof *out);
     if (bgr->channels != 3) return jm_fail(JM_ERR_INTERNAL, "detect: need a BGR image");
     const int W = bgr->width, H = bgr->height;
     const size_t N = (size_t)W * H;
     out->width = W, out->height = H;
-    unsigned char *white = malloc(N), *gated = malloc(N);
+    unsigned char *white = malloc(N), *gated = malloc(N), *capped = malloc(N);
+    float *Tp = malloc(sizeof *Tp * N);
     jm_image cand;
     int rc = jm_image_alloc(&cand, W, H, 1), *labels = NULL, nl = 0, clip;
     label_stats *st = NULL;
     out->mask = calloc(N, 1);
-    if (!rc && (!white || !gated || !out->mask)) rc = jm_nomem("detect");
-    if (!rc) threshold_frame(bgr, o, white, gated, &cand, out, &clip);
+    if (!rc && (!white || !gated || !capped || !Tp || !out->mask)) rc = jm_nomem("detect");
+    if (!rc) threshold_frame(bgr, o, diffuse, gain, white, gated, &cand, Tp, capped, out, &clip);
     if (!rc && !(rc = jm_cv_close(&cand, o->close_px)) && !(rc = jm_cv_components(&cand, 8, &labels, &nl))) {
         st = calloc((size_t)nl, sizeof *st);
         out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));
         if (!st || !out->blobs) rc = jm_nomem("detect");
     }
-    if (!rc) label_stats_compute(labels, nl, white, W, H, o, st);
+    if (!rc) label_stats_compute(labels, nl, white, Tp, capped, W, H, o, st);
     int next_label = nl;
     for (int l = 1; l < nl && !rc; l++)
         if (st[l].area >= o->min_area && st[l].area <= o->max_area_frac * (double)N)
-            rc = detect_label(out, labels, white, W, H, l, &st[l], clip, &next_label, cam, o);
+            rc = detect_label(out, labels, white, Tp, capped, W, H, l, &st[l], clip, &next_label, cam, o);
     free(st);
     free(labels);
     free(white);
+    free(capped);
+    free(Tp);
     free(gated);
     jm_image_free(&cand);
     if (rc) jm_detection_free(out);

@@ -21,6 +21,11 @@ typedef struct {
     double max_axis_ratio;
     int samples;              /* boundary samples kept per blob */
     double min_part_frac;     /* a part split off a merged blob smaller than this fraction of it is not fitted */
+    int diffuse_map;          /* in a workspace: measure against the plane's multi-view diffuse map */
+    double map_percentile;    /* the map's statistic over the views of a plane point */
+    int map_min_views;        /* a plane point seen by fewer views falls back to the frame's level */
+    double map_max_spread;    /* so does one whose views disagree more than this (relative MAD): an object on the plane */
+    int map_exposure;         /* the frames' gains against the map are exposure (they scale the highlights too) */
 } jm_detect_opts;
 
 /* Defaults documented in configs/default.ini. */
@@ -35,6 +40,8 @@ typedef struct {
     int border;                /* touches the image border (fitted to the free boundary only) */
     int cut;                   /* split from a merged blob (the cut is not a highlight edge) */
     double free_frac;          /* fraction of boundary samples that are real highlight edges */
+    double clip_frac;          /* fraction of boundary samples left out because the threshold there was capped
+                                  below the specular level (the edge is only a lower bound) */
     double mean_v, max_v, saturated_frac, edge_drop;
     int nsamples;
     double *samples;           /* undistorted boundary samples, 2 per point (owned by the result) */
@@ -53,6 +60,16 @@ typedef struct {
 /* Detects highlights in a BGR frame. `cam` (may be NULL: identity) undistorts the fitted
  * geometry. The caller releases *out with jm_detection_free. */
 int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, jm_detection *out);
+
+/* The same with the frame's diffuse level known per pixel (linear whiteness, w x h; NAN where
+ * unknown, which falls back to the frame's level): a pixel is a candidate where its specular
+ * residual reaches gain x specular_radiance (gain: the frame's exposure when it is known to
+ * scale its highlights too, else 1). Where the threshold is capped below that (bright diffuse
+ * under a clipped highlight) the blob's edge is only a lower bound: it is left out of the
+ * samples, and a blob fitted to its measured edge keeps only the capped pixels inside its
+ * ellipse. diffuse NULL: jm_detect_frame. */
+int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, const float *diffuse, double gain,
+                            jm_detection *out);
 
 void jm_detection_free(jm_detection *d);
 

@@ -293,6 +293,11 @@ void jm_synth_pose(const jm_synth_opts *o, int i, double R[9], double t[3])
     for (int j = 0; j < 3; j++) t[j] = -(R[3 * j] * C[0] + R[3 * j + 1] * C[1] + R[3 * j + 2] * C[2]);
 }
 
+double jm_synth_exposure(const jm_synth_opts *o, int f)
+{
+    return 1 + o->exposure_drift * (o->frames > 1 ? 2.0 * f / (o->frames - 1) - 1 : 0);
+}
+
 static int light_on(const jm_synth_opts *o, int l, int frame1)
 {
     return !(o->off_from[l] && frame1 >= o->off_from[l] && frame1 <= o->off_to[l]);
@@ -371,6 +376,7 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
         dx[j] = R[j] / o->focal, dy[j] = R[3 + j] / o->focal;
         d0[j] = (0.5 - W / 2.0) * dx[j] + (0.5 - H / 2.0) * dy[j] + R[6 + j];
     }
+    const double exposure = jm_synth_exposure(o, f);
     light_t lt[JM_SYNTH_MAX_LIGHTS];
     for (int l = 0; l < o->nlights; l++) {
         light_t *q = &lt[l];
@@ -442,7 +448,7 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
             unsigned char *px = img->data + (size_t)y * img->stride + 3 * (size_t)x;
             uint64_t hn = hash64(x, y + H * f, o->seed + 11); /* three picks of the noise table */
             for (int j = 0; j < 3; j++) {
-                int v8 = encode(lin[2 - j]) + gauss[(hn >> (16 * j)) & (NGAUSS - 1)];
+                int v8 = encode(exposure * lin[2 - j]) + gauss[(hn >> (16 * j)) & (NGAUSS - 1)];
                 px[j] = (unsigned char)(v8 < 0 ? 0 : v8 > 255 ? 255 : v8);
             }
         }
@@ -569,6 +575,7 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
         json_object_set_new(jf, "t", jm_json_darray(t, 3));
         json_object_set_new(jf, "C", jm_json_darray(C, 3));
         json_object_set_new(jf, "lights_on", on);
+        json_object_set_new(jf, "exposure", json_real(jm_synth_exposure(o, f)));
         json_array_append_new(jframes, jf);
     }
     /* points on the table for the plane stage of imported models */

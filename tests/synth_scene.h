@@ -37,6 +37,8 @@ typedef struct {
     int white_sheet;   /* > 0: a flat white square sheet (half size white_sheet_half, m) lies where
                           light white_sheet - 1's highlight would be in the middle of its off range */
     double white_sheet_half;
+    double exposure_drift; /* auto-exposure drift: frame f's image is (1 + d (2 f / (frames - 1) - 1)) times
+                              the scene's radiance (from 1 - d to 1 + d along the walk); the masks stay the scene's */
     unsigned long long seed;
 } jm_synth_opts;
 
@@ -46,6 +48,9 @@ void jm_synth_opts_init(jm_synth_opts *o);
 /* Renders into dir: images/frame_0001.png..., gt/scene.json, gt/cameras.txt, gt/images.txt,
  * gt/points3D.txt (points on the table), gt/mask_L<i>_<f>.png (specular radiance >= 0.5). */
 int jm_synth_render(const jm_synth_opts *o, const char *dir);
+
+/* Frame f's (0-based) exposure: its image's radiance over the scene's. */
+double jm_synth_exposure(const jm_synth_opts *o, int f);
 
 /* Pose of frame i (0-based): world->camera R, t. */
 void jm_synth_pose(const jm_synth_opts *o, int i, double R[9], double t[3]);

@@ -1,6 +1,7 @@
 #include "testutil.h"
 
 #include "io/cv.h"
+#include "io/srgb.h"
 #include "core/rng.h"
 #include "specular/detect.h"
 
@@ -143,6 +144,63 @@ static void test_nothing_to_detect(void **s)
     jm_image_free(&img);
 }
 
+/* Issue 16: a highlight on a bright veined surface, clipped well beyond where its specular
+ * radiance reaches 0.5. Against the frame's own level the clipped area is the detection; with
+ * the surface's diffuse level known per pixel (what the plane's map gives), the outline comes
+ * from the veins, where the 0.5 crossing is measurable: the fitted ellipse is the true one, and
+ * the clipped pixels outside it go (the stripes of bright stone between veins inside it are split
+ * off as parts, so the mask is not the ellipse itself). */
+static void test_clipped_on_bright_surface(void **s)
+{
+    (void)s;
+    jm_image img;
+    jm_image_alloc(&img, W, H, 3);
+    static float diffuse[W * H];
+    static unsigned char truth[W * H];
+    const jm_ellipse e = {320, 240, 60, 40, 0.3};
+    long nt = 0;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            double u = x + 0.5, v = y + 0.5, c = cos(e.theta), sn = sin(e.theta);
+            double du = ((u - e.cx) * c + (v - e.cy) * sn) / e.a, dv = (-(u - e.cx) * sn + (v - e.cy) * c) / e.b, r2 = du * du + dv * dv;
+            double spec = 0.5 * pow(2.0, 1 - r2); /* 0.5 on the ellipse, 1 at its centre */
+            double d = fmod(x * 0.7 + y * 0.4, 20) < 8 ? 0.2 : 0.75; /* bright stone, dark veins wider than the closing */
+            size_t q = (size_t)y * W + x;
+            diffuse[q] = (float)d;
+            truth[q] = spec >= 0.5, nt += truth[q];
+            unsigned char g = (unsigned char)(jm_linear_to_srgb(fmin(1, d + spec)) + 0.5);
+            unsigned char *p = img.data + (size_t)y * img.stride + 3 * (size_t)x;
+            p[0] = p[1] = p[2] = g;
+        }
+    jm_detect_opts o;
+    jm_detect_opts_init(&o);
+    double iou[2];
+    for (int k = 0; k < 2; k++) {
+        jm_detection d;
+        assert_int_equal(jm_detect_frame_diffuse(&img, NULL, &o, k ? diffuse : NULL, 1, &d), 0);
+        long tp = 0, np = 0;
+        for (size_t q = 0; q < (size_t)W * H; q++) tp += d.mask[q] && truth[q], np += d.mask[q] != 0;
+        iou[k] = (double)tp / (double)(np + nt - tp);
+        if (k) {
+            assert_true(d.nblobs >= 1);
+            const jm_blob *b = &d.blobs[0];
+            print_message("with the diffuse level: blob %d px, %.2f of its edge measured, %.2f clipped, fitted %d, ellipse (%.1f, %.1f) %.1f x %.1f\n",
+                          b->area, b->free_frac, b->clip_frac, b->fit_ok, b->ellipse.cx, b->ellipse.cy, b->ellipse.a, b->ellipse.b);
+            assert_true(b->fit_ok);
+            assert_true(b->clip_frac > 0.2);
+            assert_near(b->ellipse.cx, e.cx, 3);
+            assert_near(b->ellipse.cy, e.cy, 3);
+            assert_near(b->ellipse.a, e.a, 0.08 * e.a);
+            assert_near(b->ellipse.b, e.b, 0.08 * e.b);
+        }
+        jm_detection_free(&d);
+    }
+    print_message("IoU with the true region: the frame's own level %.3f, the diffuse level %.3f\n", iou[0], iou[1]);
+    assert_true(iou[0] < 0.7);
+    assert_true(iou[1] > 0.75 && iou[1] > iou[0] + 0.5);
+    jm_image_free(&img);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -150,6 +208,7 @@ int main(void)
         cmocka_unit_test(test_two_merged_highlights_split),
         cmocka_unit_test(test_split_sliver_not_fitted),
         cmocka_unit_test(test_nothing_to_detect),
+        cmocka_unit_test(test_clipped_on_bright_surface),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -16,7 +16,8 @@ static char tmp[256];
 
 static int have_dev(void)
 {
-    return jm_is_dir(DEV "/dev_bulb_slate") && jm_is_dir(DEV "/dev_pair_switch") && jm_is_dir(DEV "/dev_tube_laminate");
+    return jm_is_dir(DEV "/dev_bulb_slate") && jm_is_dir(DEV "/dev_pair_switch") && jm_is_dir(DEV "/dev_tube_laminate") &&
+           jm_is_dir(DEV "/dev_bulbs_marble");
 }
 #define NEED_DEV()                                                                                                \
     do {                                                                                                          \
@@ -197,10 +198,44 @@ static void test_tube_laminate(void **s)
     jm_remove_tree(tmp);
 }
 
+/* Issue 16's capture with the plane's diffuse map (detect.diffuse_map = true), fitted on 1-21: a
+ * bright veined stone whose highlights clip far beyond their 0.5 outline; bulb 0 is off in 10-16.
+ * Against each frame's own level only bulb 1 is found (5 cm off, held-out IoU 0.80) and 13 frames
+ * have a false blob. */
+static void test_bulbs_marble_map(void **s)
+{
+    (void)s;
+    NEED_DEV();
+    char ws[512];
+    const char *cap = DEV "/dev_bulbs_marble";
+    json_t *r = run_capture(cap, "images", "--set detect.diffuse_map=true", ws);
+    check_poses(cap, r);
+    double di = num(r, "detect.iou_median"), fb = num(r, "detect.frames_with_false_blob");
+    print_message("dev_bulbs_marble with the diffuse map: %.0f lights, detected IoU %.3f, frames with a false blob %.0f, cleaned PSNR %.1f dB "
+                  "(plain inpainting %.1f dB)\n",
+                  num(r, "lights.reconstructed"), di, fb, num(r, "cleaned.psnr_cleaned_db"), num(r, "cleaned.psnr_inpaint_db"));
+    assert_int_equal((int)num(r, "lights.reconstructed"), 2);
+    assert_true(di >= 0.85);
+    assert_true(fb <= 1);
+    for (int k = 0; k < 2; k++) {
+        const json_t *l = light(r, k);
+        double mi = num(l, "unfitted.iou_median"), ar = num(l, "unfitted.area_ratio_median");
+        print_message("dev_bulbs_marble bulb %d: centre error %.1f cm, IoU on frames not fitted %.3f, area over the truth's %.2f\n", k,
+                      100 * num(l, "centre_error_m"), mi, ar);
+        assert_true(num(l, "centre_error_m") <= 0.05);
+        assert_true(mi >= 0.85);
+        assert_true(ar >= 0.9 && ar <= 1.1);
+        check_states(k ? "dev_bulbs_marble bulb 1" : "dev_bulbs_marble bulb 0", l, 1);
+    }
+    assert_true(num(r, "cleaned.psnr_cleaned_db") > num(r, "cleaned.psnr_inpaint_db"));
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
 int main(void)
 {
     jm_cv_quiet();
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_bulb_slate_holdout), cmocka_unit_test(test_pair_switch),
-                                       cmocka_unit_test(test_tube_laminate)};
+                                       cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_bulbs_marble_map)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

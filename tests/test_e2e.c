@@ -456,6 +456,69 @@ static void test_white_sheet(void **s)
     jm_remove_tree(tmp);
 }
 
+/* Issue 16: auto-exposure drifting from 0.7 to 1.3 along the walk. The plane's diffuse map
+ * (detect.diffuse_map = true, detect.map_exposure = true) absorbs
+ * it through each frame's gain: detection and held-out IoU stay within 0.02 of the same capture
+ * without drift (each frame's own level does not: its threshold follows the exposure). The map
+ * is in plane_diffuse.exr, with the gains, read back through OpenEXR. */
+static double holdout_iou(const char *w, const char *c, double *detected)
+{
+    json_t *r = jm_test_eval(tmp, w, c);
+    double v = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
+    *detected = jm_json_num(r, "detect.iou_median");
+    json_decref(r);
+    return v;
+}
+
+static void test_exposure_drift(void **s)
+{
+    (void)s;
+    char p[1024], keep[512];
+    double det[3], hold[3];
+    jm_synth_opts o;
+    for (int k = 0; k < 2; k++) {
+        jm_synth_opts_init(&o);
+        o.exposure_drift = k ? 0.3 : 0;
+        assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21 --set detect.diffuse_map=true --set detect.map_exposure=true"), 0);
+        hold[k] = holdout_iou(ws, cap, &det[k]);
+        if (k) break;
+        jm_remove_tree(tmp);
+    }
+    /* the map: its channels, and the gains recovering the drift (1.3 / 0.7 from first to last frame) */
+    jm_exr_image ex;
+    snprintf(p, sizeof p, "%s/plane_diffuse.exr", ws);
+    assert_int_equal(jm_exr_read(p, 0, &ex), 0);
+    assert_non_null(jm_exr_channel(&ex, "Y"));
+    assert_non_null(jm_exr_channel(&ex, "count"));
+    assert_non_null(jm_exr_channel(&ex, "spread"));
+    const float *cnt = jm_exr_channel(&ex, "count");
+    float most = 0;
+    for (size_t q = 0; q < (size_t)ex.width * ex.height; q++) most = fmaxf(most, cnt[q]);
+    assert_true(most <= 30 && most >= 20);
+    jm_exr_free(&ex);
+    char gs[8192];
+    assert_int_equal(jm_exr_read_attr_string(p, "jolimas/gains", gs, sizeof gs), 0);
+    json_t *g = json_loads(gs, 0, NULL);
+    assert_non_null(g);
+    double ratio = json_number_value(json_object_get(g, "frame_0030.png")) / json_number_value(json_object_get(g, "frame_0001.png"));
+    json_decref(g);
+    /* each frame's own level instead (the default), on the drifting capture */
+    snprintf(keep, sizeof keep, "%s", ws);
+    snprintf(p, sizeof p, "run %s/images --colmap %s/gt -o %s/ws_own --set quadrics.fit_frames=1-21 --set detect.diffuse_map=false", cap, cap, tmp);
+    assert_int_equal(run(p), 0);
+    snprintf(p, sizeof p, "%s/ws_own", tmp);
+    hold[2] = holdout_iou(p, cap, &det[2]);
+    print_message("exposure drift: detected IoU %.3f without drift, %.3f with (%.3f with each frame's own level); held-out %.3f, %.3f (%.3f); "
+                  "gain of frame 30 over frame 1 %.3f (true %.3f)\n",
+                  det[0], det[1], det[2], hold[0], hold[1], hold[2], ratio, 1.3 / 0.7);
+    assert_true(fabs(det[1] - det[0]) <= 0.02);
+    assert_true(fabs(hold[1] - hold[0]) <= 0.02);
+    assert_true(hold[0] >= 0.9);
+    assert_true(hold[2] < hold[1] - 0.1);
+    assert_near(ratio, 1.3 / 0.7, 0.03 * 1.3 / 0.7);
+    jm_remove_tree(tmp);
+}
+
 /* One light found as two tracks (its detections split between them by frame parity, as the two
  * halves of split blobs can be): one light comes out, fitted on all the detections again. */
 static void test_duplicate_light(void **s)
@@ -687,6 +750,7 @@ int main(void)
         cmocka_unit_test(test_two_lights),
         cmocka_unit_test(test_occluder),
         cmocka_unit_test(test_white_sheet),
+        cmocka_unit_test(test_exposure_drift),
         cmocka_unit_test(test_duplicate_light),
         cmocka_unit_test(test_no_highlight),
         cmocka_unit_test(test_real_colmap),
