@@ -253,6 +253,18 @@ static void html_timings(sbuf *h, const json_t *timing)
     put(h, "</table>");
 }
 
+/* The plane's diffuse map, when the detect stage built one (detect.diffuse_map). */
+static void html_diffuse(sbuf *h, const char *ws)
+{
+    char path[4096];
+    jm_ws_path(path, sizeof path, ws, "plane_diffuse.png");
+    if (!jm_is_file(path)) return;
+    put(h, "<h2>The plane's diffuse map</h2><img src=\"plane_diffuse.png\" alt=\"diffuse map\" style=\"max-width:100%%;image-rendering:pixelated\">"
+           "<p>Every registered frame warped onto the plane, the median of each plane point's views (linear whiteness, shown in "
+           "sRGB; black: seen by too few views). Highlights are measured against it. The map, its view counts and spreads, and "
+           "each frame's gain are in plane_diffuse.exr.</p>");
+}
+
 int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const double *agree)
 {
     char path[4096], eb[8192], eb2[8192];
@@ -284,6 +296,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
         html_timeline(&h, s, L, dets, cw);
         html_agreement(&h, s, agree, cw);
         html_check(&h, chk);
+        html_diffuse(&h, ctx->ws);
         html_timings(&h, timing);
     }
     put(&h, "</body></html>\n");

@@ -2,6 +2,7 @@
 #include "../io/cv.h"
 #include "../io/fs.h"
 #include "../io/json.h"
+#include "../io/srgb.h"
 #include "../sfm/colmap_model.h"
 #include "../specular/detect.h"
 #include "../specular/diffuse.h"
@@ -147,7 +148,21 @@ static int build_map(jm_ctx *ctx, const jm_scene *s, char **names, const char *i
             ctx->cfg.detect.map_min_views);
     char path[4096];
     jm_ws_path(path, sizeof path, ctx->ws, "plane_diffuse.exr");
-    if ((rc = jm_diffuse_file_save(path, m, s))) jm_diffuse_free(m);
+    rc = jm_diffuse_file_save(path, m, s);
+    /* a preview for the report: sRGB, black where fewer than map_min_views views see the plane */
+    jm_image pv;
+    if (!rc && !(rc = jm_image_alloc(&pv, m->w, m->h, 1))) {
+        for (int b = 0; b < m->h; b++)
+            for (int a = 0; a < m->w; a++) {
+                size_t c = (size_t)b * m->w + a;
+                pv.data[(size_t)b * pv.stride + a] =
+                    m->count[c] >= (unsigned)ctx->cfg.detect.map_min_views ? (unsigned char)(jm_linear_to_srgb(m->lin[c]) + 0.5) : 0;
+            }
+        jm_ws_path(path, sizeof path, ctx->ws, "plane_diffuse.png");
+        rc = jm_image_write(path, &pv);
+        jm_image_free(&pv);
+    }
+    if (rc) jm_diffuse_free(m);
     else *ok = 1;
     return rc;
 }

@@ -15,7 +15,7 @@ ADAPT(export)
 static const char *const out_frames[] = {"images", "frames.json", NULL};
 static const char *const out_sfm[] = {"sparse", "sfm", NULL};
 static const char *const out_plane[] = {"plane.json", NULL};
-static const char *const out_detect[] = {"detections.json", "detect", "plane_diffuse.exr", NULL};
+static const char *const out_detect[] = {"detections.json", "detect", "plane_diffuse.exr", "plane_diffuse.png", NULL};
 static const char *const out_tracks[] = {"tracks.json", NULL};
 static const char *const out_quadrics[] = {"lights.json", NULL};
 static const char *const out_predict[] = {"predictions.json", "masks", NULL};

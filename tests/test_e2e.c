@@ -495,7 +495,21 @@ static void test_exposure_drift(void **s)
     float most = 0;
     for (size_t q = 0; q < (size_t)ex.width * ex.height; q++) most = fmaxf(most, cnt[q]);
     assert_true(most <= 30 && most >= 20);
+    /* its preview, the map's size, shown by the report */
+    jm_image pv;
+    snprintf(p, sizeof p, "%s/plane_diffuse.png", ws);
+    read_mask(p, &pv);
+    assert_int_equal(pv.width, ex.width);
+    assert_int_equal(pv.height, ex.height);
+    jm_image_free(&pv);
     jm_exr_free(&ex);
+    char *html = NULL;
+    size_t hn = 0;
+    snprintf(p, sizeof p, "%s/report.html", ws);
+    assert_int_equal(jm_read_file(p, &html, &hn), 0);
+    assert_non_null(strstr(html, "<img src=\"plane_diffuse.png\""));
+    free(html);
+    snprintf(p, sizeof p, "%s/plane_diffuse.exr", ws);
     char gs[8192];
     assert_int_equal(jm_exr_read_attr_string(p, "jolimas/gains", gs, sizeof gs), 0);
     json_t *g = json_loads(gs, 0, NULL);
