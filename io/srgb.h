@@ -10,6 +10,12 @@ static inline double jm_srgb_to_linear(double code)
     return v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
 }
 
+/* t[c] = the linear radiance of code c, for every 8-bit code. */
+static inline void jm_srgb_to_linear_table(double t[256])
+{
+    for (int c = 0; c < 256; c++) t[c] = jm_srgb_to_linear(c);
+}
+
 /* Clamped to the 0-255 range. */
 static inline double jm_linear_to_srgb(double l)
 {

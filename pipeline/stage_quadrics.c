@@ -149,6 +149,17 @@ static int refine_views(const jm_scene *s, light_t *L, const jm_config *c, const
     return rc;
 }
 
+/* Solves L again on its current fit views: linearly, else by refining its current quadric. On
+ * failure its quadric stays as it was and the error is returned (its message set). */
+static int resolve(const jm_scene *s, light_t *L, const jm_config *c)
+{
+    double keep[16];
+    memcpy(keep, L->Q, sizeof keep);
+    int rc = fit_linear(s, L);
+    if (rc && (rc = refine_views(s, L, c, keep, L->Q))) memcpy(L->Q, keep, sizeof keep);
+    return rc;
+}
+
 /* Fallback start when the linear solution is no ellipsoid: a sphere at the rays' meeting point,
  * its radius from the highlight sizes (a ~ f r / depth), refined on the contour samples. */
 static int sphere_start(const jm_scene *s, light_t *L, jm_ctx *ctx)
@@ -415,13 +426,10 @@ static void drop_outlier_views(const jm_scene *s, light_t *L, const jm_config *c
         }
         jm_debug("quadrics: track %d: %d views, worst IoU %.3f (frame %zu), median %.3f", L->id, nv, iou[worst], worst + 1, nv ? jm_median(sorted, (size_t)nv) : 0);
         if (nv <= 4 || !(iou[worst] < jm_median(sorted, (size_t)nv) - 0.25)) break;
-        double keep[16];
         int kept_fit = L->fit[worst], kept_n = L->nfit;
-        memcpy(keep, L->Q, sizeof keep);
         L->fit[worst] = -1;
-        if (fit_linear(s, L) && refine_views(s, L, cfg, keep, L->Q)) { /* no solution without it: keep it */
+        if (resolve(s, L, cfg)) { /* no solution without it: keep it */
             jm_debug("quadrics: track %d: no solution without frame %zu (%s)", L->id, worst + 1, jm_last_error());
-            memcpy(L->Q, keep, sizeof keep);
             L->fit[worst] = kept_fit, L->nfit = kept_n;
             break;
         }
@@ -446,12 +454,8 @@ static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsign
                 L[l].ok = 0;
                 continue;
             }
-            double keep[16];
-            memcpy(keep, L[l].Q, sizeof keep);
-            if (fit_linear(s, &L[l]) && refine_views(s, &L[l], &ctx->cfg, keep, L[l].Q)) {
+            if (resolve(s, &L[l], &ctx->cfg))
                 jm_debug("quadrics: track %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
-                memcpy(L[l].Q, keep, sizeof keep);
-            }
         }
     }
     for (int l = 0; l < nl && !rc; l++) {

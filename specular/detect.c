@@ -298,7 +298,7 @@ static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const 
     out->threshold = T, out->diffuse_w = diffuse;
     const double cap = c - o->value_margin;
     double lin[256];
-    for (int k = 0; k < 256; k++) lin[k] = jm_srgb_to_linear(k);
+    jm_srgb_to_linear_table(lin);
     for (size_t q = 0; q < N; q++) {
         double t = T;
         capped[q] = 0;

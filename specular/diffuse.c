@@ -19,17 +19,11 @@ void jm_diffuse_free(jm_diffuse_map *m)
     memset(m, 0, sizeof *m);
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Ascending; insertion sort (a plane point's views are a few dozen), qsort beyond. */
 static void sort_small(double *v, size_t n)
 {
     if (n > 64) {
-        qsort(v, n, sizeof *v, cmp_double);
+        qsort(v, n, sizeof *v, jm_cmp_double);
         return;
     }
     for (size_t i = 1; i < n; i++) {
@@ -69,8 +63,8 @@ static int grid_of(const jm_diffuse_view *v, size_t n, int w, int h, size_t max_
     if (!rc && (!nf || np < 4)) rc = jm_fail(JM_ERR_GEOMETRY, "diffuse map: no view sees the plane");
     if (!rc) {
         m->cell = jm_median(fp, nf);
-        qsort(ss, np, sizeof *ss, cmp_double);
-        qsort(ts, np, sizeof *ts, cmp_double);
+        qsort(ss, np, sizeof *ss, jm_cmp_double);
+        qsort(ts, np, sizeof *ts, jm_cmp_double);
         double s0 = ss[np / 50], s1 = ss[np - 1 - np / 50], t0 = ts[np / 50], t1 = ts[np - 1 - np / 50];
         double cells = (s1 - s0) * (t1 - t0) / (m->cell * m->cell);
         if (cells > (double)max_cells) m->cell *= sqrt(cells / (double)max_cells);
@@ -108,7 +102,7 @@ int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, i
     m->lin = malloc(sizeof *m->lin * nc), m->count = calloc(nc, sizeof *m->count), m->spread = malloc(sizeof *m->spread * nc);
     m->gain = malloc(sizeof *m->gain * n), m->nframes = n;
     if (!smp || !buf || !m->lin || !m->count || !m->spread || !m->gain) rc = jm_nomem("diffuse map");
-    for (int k = 0; k < 256; k++) lut[k] = jm_srgb_to_linear(k);
+    jm_srgb_to_linear_table(lut);
     /* every view's sample of every cell centre it sees (within the cells its image's corners and
      * edge midpoints map to, when they all meet the plane) */
     for (size_t i = 0; i < n && !rc; i++) {

@@ -1,5 +1,6 @@
 #include "state.h"
 
+#include "../core/numeric.h"
 #include "../core/status.h"
 #include "../io/srgb.h"
 
@@ -12,12 +13,8 @@ static const double RING_EDGE[JM_STATE_RINGS + 1] = {0, 0.5, 0.8, 1.0, 1.2, 1.5,
 void jm_profile_measure(const jm_camera *cam, const jm_ellipse *e, const unsigned char *white, const unsigned char *skip, int w, int h,
                         double base, jm_profile *p)
 {
-    static double lin[256];
-    static int lin_ready;
-    if (!lin_ready) {
-        for (int v = 0; v < 256; v++) lin[v] = jm_srgb_to_linear(v);
-        lin_ready = 1;
-    }
+    double lin[256];
+    jm_srgb_to_linear_table(lin);
     double sum[JM_STATE_SECTORS][JM_STATE_RINGS] = {{0}};
     memset(p, 0, sizeof *p);
     const double rmax = RING_EDGE[JM_STATE_RINGS];
@@ -59,12 +56,6 @@ void jm_profile_measure(const jm_camera *cam, const jm_ellipse *e, const unsigne
         for (int r = 0; r < JM_STATE_RINGS; r++) p->v[k][r] = p->n[k][r] ? (float)(sum[k][r] / p->n[k][r]) : 0;
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 int jm_profile_template(const jm_profile *p, int n, double t[JM_STATE_RINGS])
 {
     if (n < 1) return 0;
@@ -82,8 +73,7 @@ int jm_profile_template(const jm_profile *p, int n, double t[JM_STATE_RINGS])
             free(m);
             return 0;
         }
-        qsort(m, (size_t)k, sizeof *m, cmp_double);
-        t[r] = k % 2 ? m[k / 2] : 0.5 * (m[k / 2 - 1] + m[k / 2]);
+        t[r] = jm_median(m, (size_t)k);
     }
     free(m);
     return 1;
@@ -124,7 +114,7 @@ double jm_profile_evidence(const jm_profile *p, const double t[JM_STATE_RINGS])
     for (int k = 0; k < JM_STATE_SECTORS; k++)
         if (sector_seen(p, k) && !isnan(sc[ns] = sector_score(p, k, t))) ns++;
     if (ns < 2) return NAN;
-    qsort(sc, (size_t)ns, sizeof *sc, cmp_double);
+    qsort(sc, (size_t)ns, sizeof *sc, jm_cmp_double);
     int best = ns / 4 > 2 ? ns / 4 : 2;
     double sum = 0;
     for (int k = ns - best; k < ns; k++) sum += sc[k];
