@@ -62,3 +62,10 @@ double jm_median(double *v, size_t n)
     qsort(v, n, sizeof *v, jm_cmp_double);
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
+
+double jm_homography_apply(const double H[9], double x, double y, double *u, double *v)
+{
+    double w = H[6] * x + H[7] * y + H[8];
+    *u = (H[0] * x + H[1] * y + H[2]) / w, *v = (H[3] * x + H[4] * y + H[5]) / w;
+    return w;
+}

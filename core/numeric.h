@@ -14,6 +14,10 @@ void jm_mat3_transpose(const double A[9], double out[9]);
 /* out = A^-1; JM_ERR_GEOMETRY (no message) if A is singular relative to its scale. */
 int jm_mat3_inverse(const double A[9], double out[9]);
 
+/* The point H (x, y, 1) dehomogenised into (*u, *v); returns its scale w, which the caller tests
+ * (0 or negative: at infinity, or behind). */
+double jm_homography_apply(const double H[9], double x, double y, double *u, double *v);
+
 /* qsort comparator of doubles, ascending. */
 int jm_cmp_double(const void *a, const void *b);
 

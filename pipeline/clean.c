@@ -107,10 +107,9 @@ static void sample(const jm_image *im, double x, double y, unsigned char out[3])
 static void to_this_view(const cache_t *c, long i, long j, const double Hinv[9], double u, double v, unsigned char rgb[3])
 {
     const jm_detect_opts *o = &c->ctx->cfg.detect;
-    double w = Hinv[6] * u + Hinv[7] * v + Hinv[8], gi = c->map->gain[i], gj = c->map->gain[j];
-    if (!(fabs(w) > 1e-12) || !(gi > 0) || !(gj > 0)) return;
-    double d = jm_diffuse_at(c->map, (Hinv[0] * u + Hinv[1] * v + Hinv[2]) / w, (Hinv[3] * u + Hinv[4] * v + Hinv[5]) / w, o->map_min_views,
-                             o->map_max_spread);
+    double ps, pt, gi = c->map->gain[i], gj = c->map->gain[j];
+    if (!(fabs(jm_homography_apply(Hinv, u, v, &ps, &pt)) > 1e-12) || !(gi > 0) || !(gj > 0)) return;
+    double d = jm_diffuse_at(c->map, ps, pt, o->map_min_views, o->map_max_spread);
     if (!isfinite(d)) return;
     double lin[3], mn = INFINITY;
     for (int k = 0; k < 3; k++) lin[k] = jm_srgb_to_linear(rgb[k]), mn = fmin(mn, lin[k]);
@@ -170,9 +169,8 @@ static int clean_frame(cache_t *c, long i, long *filled, long *inpainted)
                     if (!mask[q] || done[q]) continue;
                     double u, v;
                     jm_camera_undistort_pixel(&s->cam, x + 0.5, y + 0.5, &u, &v);
-                    double w = M[6] * u + M[7] * v + M[8];
-                    if (!(w > 0)) continue;
-                    double uj = (M[0] * u + M[1] * v + M[2]) / w, vj = (M[3] * u + M[4] * v + M[5]) / w, xj, yj;
+                    double uj, vj, xj, yj;
+                    if (!(jm_homography_apply(M, u, v, &uj, &vj) > 0)) continue;
                     jm_camera_distort_pixel(&s->cam, uj, vj, &xj, &yj);
                     if (xj < 1 || yj < 1 || xj >= W - 1 || yj >= H - 1) continue;
                     if (src->halo.data[(size_t)yj * W + (size_t)xj]) continue; /* a highlight (or its glow) there too */

@@ -13,9 +13,9 @@
 /* Transfer error of x (undistorted pixel) through H against y. */
 static double transfer(const double H[9], const double x[2], const double y[2])
 {
-    double w = H[6] * x[0] + H[7] * x[1] + H[8];
-    if (!(fabs(w) > 1e-12)) return INFINITY;
-    return hypot((H[0] * x[0] + H[1] * x[1] + H[2]) / w - y[0], (H[3] * x[0] + H[4] * x[1] + H[5]) / w - y[1]);
+    double u, v;
+    if (!(fabs(jm_homography_apply(H, x[0], x[1], &u, &v)) > 1e-12)) return INFINITY;
+    return hypot(u - y[0], v - y[1]);
 }
 
 /* The image's camera and plane homography (plane frame -> undistorted pixels), or 0. */

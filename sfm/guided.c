@@ -1,5 +1,6 @@
 #include "guided.h"
 
+#include "../core/numeric.h"
 #include "../core/status.h"
 
 #include <errno.h>
@@ -56,9 +57,8 @@ static void match_pair(const jm_db_image *a, const jm_db_image *b, const grid_t 
 {
     for (size_t i = 0; i < a->nkp; i++) {
         best[i] = -1;
-        double x = a->xy[2 * i], y = a->xy[2 * i + 1], w = H[6] * x + H[7] * y + H[8];
-        if (!(w > 1e-12)) continue;
-        double px = (H[0] * x + H[1] * y + H[2]) / w, py = (H[3] * x + H[4] * y + H[5]) / w;
+        double px, py;
+        if (!(jm_homography_apply(H, a->xy[2 * i], a->xy[2 * i + 1], &px, &py) > 1e-12)) continue;
         int c0 = (int)floor((px - radius) / g->cell), c1 = (int)floor((px + radius) / g->cell);
         int r0 = (int)floor((py - radius) / g->cell), r1 = (int)floor((py + radius) / g->cell);
         int d1 = 1 << 30, d2 = 1 << 30;

@@ -41,8 +41,9 @@ static int step(const jm_image *a, const jm_image *b, const float *pa, int n, do
     int rc = jm_cv_flow(a, b, pa, n, pb, false, 4, 1.0, ok), m = rc ? 0 : gather(pa, pb, n, ok, qa, qb);
     if (!rc && m >= 8 && !jm_cv_ransac(qa, qb, m, false, 3.0, H, inl)) {
         for (int i = 0; i < n; i++) {
-            double x = pa[2 * i], y = pa[2 * i + 1], w = H[6] * x + H[7] * y + H[8];
-            pb[2 * i] = (float)((H[0] * x + H[1] * y + H[2]) / w), pb[2 * i + 1] = (float)((H[3] * x + H[4] * y + H[5]) / w);
+            double u, v;
+            jm_homography_apply(H, pa[2 * i], pa[2 * i + 1], &u, &v);
+            pb[2 * i] = (float)u, pb[2 * i + 1] = (float)v;
         }
         if (!(rc = jm_cv_flow(a, b, pa, n, pb, true, 1, 0.5, ok))) {
             m = gather(pa, pb, n, ok, qa, qb);

@@ -34,12 +34,12 @@ static void sort_small(double *v, size_t n)
     }
 }
 
-/* Plane point (s, t) of undistorted pixel (u, v) through Hinv; 0 when behind the camera. */
+/* Plane point (s, t) of undistorted pixel (u, v) through Hinv; 0 when it has none. */
 static int to_plane(const double Hi[9], double u, double v, double *s, double *t)
 {
-    double w = Hi[6] * u + Hi[7] * v + Hi[8];
-    if (!(fabs(w) > 1e-12)) return 0;
-    *s = (Hi[0] * u + Hi[1] * v + Hi[2]) / w, *t = (Hi[3] * u + Hi[4] * v + Hi[5]) / w;
+    double ps, pt;
+    if (!(fabs(jm_homography_apply(Hi, u, v, &ps, &pt)) > 1e-12)) return 0;
+    *s = ps, *t = pt;
     return 1;
 }
 
@@ -115,7 +115,7 @@ int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, i
         int all = !jm_mat3_inverse(H, Hi);
         for (int k = 0; k < 9 && all; k++) {
             double u = w * (k % 3) / 2.0, vv = h * (k / 3) / 2.0;
-            all = to_plane(Hi, u, vv, &ps, &pt) && Hi[6] * u + Hi[7] * vv + Hi[8] > 0;
+            all = jm_homography_apply(Hi, u, vv, &ps, &pt) > 1e-12;
             lo_s = fmin(lo_s, ps), hi_s = fmax(hi_s, ps), lo_t = fmin(lo_t, pt), hi_t = fmax(hi_t, pt);
         }
         if (all) {
@@ -124,9 +124,8 @@ int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, i
         }
         for (int b = b0; b <= b1; b++)
             for (int a = a0; a <= a1; a++) {
-                double s = m->s0 + (a + 0.5) * m->cell, t = m->t0 + (b + 0.5) * m->cell, q = H[6] * s + H[7] * t + H[8], x, y, val = -1;
-                if (q > 0) {
-                    x = (H[0] * s + H[1] * t + H[2]) / q, y = (H[3] * s + H[4] * t + H[5]) / q;
+                double x, y, val = -1;
+                if (jm_homography_apply(H, m->s0 + (a + 0.5) * m->cell, m->t0 + (b + 0.5) * m->cell, &x, &y) > 0) {
                     if (cam) jm_camera_distort_pixel(cam, x, y, &x, &y);
                     val = sample_lin(v[i].white, w, h, lut, x, y);
                 }
