@@ -40,7 +40,8 @@ int main(int argc, char **argv)
     double t0 = jm_now();
     if (jm_diffuse_build(v, (size_t)n, NULL, w, h, 50, 1u << 20, &m)) return 1;
     double t1 = jm_now();
-    for (int i = 0; i < n; i++) jm_diffuse_render(&m, v[i].H, m.gain[i], NULL, w, h, 5, 0.25, out);
+    if (jm_diffuse_gate(&m, 5, 0.25)) return 1;
+    for (int i = 0; i < n; i++) jm_diffuse_render(&m, v[i].H, m.gain[i], NULL, w, h, out);
     double t2 = jm_now();
     printf("diffuse map: %d frames of %dx%d, %d x %d cells; build %.1f ms per frame, render %.1f ms per frame, together %.1f ms per frame "
            "(one core)\n",

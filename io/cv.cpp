@@ -245,6 +245,17 @@ static int morph(jm_image *mask, int radius, int op)
 int jm_cv_close(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_CLOSE); }
 int jm_cv_dilate(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_DILATE); }
 
+int jm_cv_open(jm_image *mask, int radius)
+{
+    if (radius <= 0) return JM_OK;
+    GUARD("morphology", {
+        cv::Mat k = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
+        cv::Mat m = wrap(mask);
+        cv::morphologyEx(m, m, cv::MORPH_OPEN, k); /* OpenCV's default border: the frame's edge erodes nothing */
+        return JM_OK;
+    })
+}
+
 int jm_cv_components(const jm_image *mask, int connectivity, int **labels, int *count)
 {
     *labels = nullptr;

@@ -44,6 +44,9 @@ int jm_cv_sharpness(const jm_image *img, double *out);
 int jm_cv_close(jm_image *mask, int radius);
 /* In-place dilation of a 0/255 mask by `radius` pixels (elliptic kernel). */
 int jm_cv_dilate(jm_image *mask, int radius);
+/* In-place opening of a 0/255 mask (elliptic kernel of this radius): parts thinner than the kernel
+ * go; the frame's edge does not erode. */
+int jm_cv_open(jm_image *mask, int radius);
 
 /* 4- or 8-connected components of a 0/255 mask: labels (int32 per pixel, 0 = background,
  * row-major width*height, malloc'ed; numbered in raster order of first appearance) and the

@@ -106,10 +106,9 @@ static void sample(const jm_image *im, double x, double y, unsigned char out[3])
  * is white) and brought to i's exposure. */
 static void to_this_view(const cache_t *c, long i, long j, const double Hinv[9], double u, double v, unsigned char rgb[3])
 {
-    const jm_detect_opts *o = &c->ctx->cfg.detect;
     double ps, pt, gi = c->map->gain[i], gj = c->map->gain[j];
     if (!(fabs(jm_homography_apply(Hinv, u, v, &ps, &pt)) > 1e-12) || !(gi > 0) || !(gj > 0)) return;
-    double d = jm_diffuse_at(c->map, ps, pt, o->map_min_views, o->map_max_spread);
+    double d = jm_diffuse_at(c->map, ps, pt);
     if (!isfinite(d)) return;
     double lin[3], mn = INFINITY;
     for (int k = 0; k < 3; k++) lin[k] = jm_srgb_to_linear(rgb[k]), mn = fmin(mn, lin[k]);
@@ -228,7 +227,9 @@ int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s)
     jm_diffuse_map map;
     char mpath[4096];
     jm_ws_path(mpath, sizeof mpath, ctx->ws, "plane_diffuse.exr");
-    int have_map = jm_is_file(mpath) && !(rc = jm_diffuse_file_load(mpath, s, &map));
+    int have_map = jm_is_file(mpath) && !(rc = jm_diffuse_file_load(mpath, s, &map)) &&
+                   !(rc = jm_diffuse_gate(&map, ctx->cfg.detect.map_min_views, ctx->cfg.detect.map_max_spread));
+    if (rc && have_map) jm_diffuse_free(&map);
     if (rc) {
         free(caches);
         return rc;

@@ -111,11 +111,11 @@ static const key_def KEYS[] = {
 
     {"detect", "specular_radiance", T_DBL, O(detect.specular_radiance), 0.001, 1, "0.5", NULL, NULL},
     {"detect", "diffuse_percentile", T_DBL, O(detect.diffuse_percentile), 1, 99, "75", NULL, NULL},
-    {"detect", "diffuse_map", T_BOOL, O(detect.diffuse_map), 0, 1, "false", NULL, NULL},
+    {"detect", "diffuse_map", T_BOOL, O(detect.diffuse_map), 0, 1, "true", NULL, NULL},
     {"detect", "map_percentile", T_DBL, O(detect.map_percentile), 1, 99, "50", NULL, NULL},
     {"detect", "map_min_views", T_INT, O(detect.map_min_views), 1, 10000, "5", NULL, NULL},
     {"detect", "map_max_spread", T_DBL, O(detect.map_max_spread), 0, 100, "0.25", NULL, NULL},
-    {"detect", "map_exposure", T_BOOL, O(detect.map_exposure), 0, 1, "false", NULL, NULL},
+    {"detect", "map_exposure_spread", T_DBL, O(detect.map_exposure_spread), 0, 1e9, "0.04", NULL, NULL},
     {"detect", "value_floor", T_DBL, O(detect.value_floor), 0, 255, "150", NULL, NULL},
     {"detect", "value_margin", T_DBL, O(detect.value_margin), 0, 255, "5", NULL, NULL},
     {"detect", "saturation_max", T_DBL, O(detect.saturation_max), 0, 255, "90", NULL, NULL},
@@ -245,6 +245,7 @@ void jm_config_init(jm_config *c)
  * them) that sets one still loads, with a warning saying what replaced it. */
 static const char *const RETIRED[][3] = {
     {"tracks", "off_frames", "each light's state now weighs every frame's evidence over the sequence (tracks.switch_cost, tracks.absent_weight)"},
+    {"detect", "map_exposure", "a frame's gain is now read as exposure when it is uniform over the plane (detect.map_exposure_spread)"},
 };
 
 static const char *retired_key(const char *section, const char *name)

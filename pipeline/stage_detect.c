@@ -67,6 +67,7 @@ typedef struct {
     int max_dim;
     json_t **results;
     const jm_diffuse_map *map; /* NULL: each frame's own diffuse level */
+    const float *undist;       /* with map: the camera's undistortion table (NULL: pinhole) */
     const jm_scene *scene;     /* with map: the frames' homographies (frame i = scene frame i) */
 } detect_job;
 
@@ -89,9 +90,9 @@ static int detect_one(void *user, size_t i)
             return jm_nomem("detect");
         }
         jm_plane_homography(&j->scene->plane, j->scene->K, f->R, f->t, H);
-        jm_diffuse_render(j->map, H, j->map->gain[i], j->cam, img.width, img.height, j->o->map_min_views, j->o->map_max_spread, diffuse);
+        jm_diffuse_render(j->map, H, j->map->gain[i], j->undist, img.width, img.height, diffuse);
     }
-    double gain = j->map && j->o->map_exposure && isfinite(j->map->gain[i]) ? j->map->gain[i] : 1;
+    double gain = j->map ? jm_diffuse_exposure(j->map, i, j->o->map_exposure_spread) : 1;
     rc = jm_detect_frame_diffuse(&img, j->cam, j->o, diffuse, gain, &d);
     free(diffuse);
     jm_image_free(&img);
@@ -100,6 +101,10 @@ static int detect_one(void *user, size_t i)
     rc = jm_ws_stem_path(mpath, sizeof mpath, j->maskdir, j->names[i], ".png");
     if (!rc) rc = jm_image_write(mpath, &m);
     j->results[i] = jm_detection_to_json(j->names[i], &d);
+    if (j->results[i] && j->map) { /* the frame's gain against the map, and the part of it read as exposure */
+        json_object_set_new(j->results[i], "map_gain", isfinite(j->map->gain[i]) ? json_real(j->map->gain[i]) : json_null());
+        json_object_set_new(j->results[i], "exposure", json_real(gain));
+    }
     jm_detection_free(&d);
     return rc;
 }
@@ -107,8 +112,12 @@ static int detect_one(void *user, size_t i)
 static int detect_all(char **names, size_t n, const char *dir, const char *maskdir, const jm_camera *cam, const jm_detect_opts *o,
                       int max_dim, int threads, const jm_diffuse_map *map, const jm_scene *scene, json_t **results)
 {
-    detect_job job = {names, dir, maskdir, cam, o, max_dim, results, map, scene};
-    return jm_parallel_frames("detect", n, threads, detect_one, &job);
+    float *undist = NULL;
+    int rc = map ? jm_camera_undistort_table(cam, (int)scene->width, (int)scene->height, &undist) : JM_OK;
+    detect_job job = {names, dir, maskdir, cam, o, max_dim, results, map, undist, scene};
+    if (!rc) rc = jm_parallel_frames("detect", n, threads, detect_one, &job);
+    free(undist);
+    return rc;
 }
 
 /* The plane's diffuse map from every registered frame (unregistered ones see a blank view), or
@@ -140,6 +149,7 @@ static int build_map(jm_ctx *ctx, const jm_scene *s, char **names, const char *i
         jm_plane_homography(&s->plane, s->K, s->frames[i].R, s->frames[i].t, v[i].H);
     }
     if (!rc) rc = jm_diffuse_build(v, s->n, &s->cam, W, H, ctx->cfg.detect.map_percentile, 1u << 20, m);
+    if (!rc) rc = jm_diffuse_gate(m, ctx->cfg.detect.map_min_views, ctx->cfg.detect.map_max_spread);
     free(v), free(whites);
     if (rc) return rc;
     size_t seen = 0, nc = (size_t)m->w * m->h;

@@ -1,7 +1,10 @@
 #include "camera.h"
 
+#include "../core/status.h"
+
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static const struct {
@@ -180,6 +183,22 @@ void jm_camera_P(const double K[9], const double R[9], const double t[3], double
         for (int c = 0; c < 3; c++) P[4 * r + c] = K[3 * r] * R[c] + K[3 * r + 1] * R[3 + c] + K[3 * r + 2] * R[6 + c];
         P[4 * r + 3] = K[3 * r] * t[0] + K[3 * r + 1] * t[1] + K[3 * r + 2] * t[2];
     }
+}
+
+int jm_camera_undistort_table(const jm_camera *c, int w, int h, float **out)
+{
+    *out = NULL;
+    if (!c || jm_camera_is_pinhole(c)) return JM_OK;
+    float *t = malloc(sizeof *t * 2 * (size_t)w * (size_t)h);
+    if (!t) return jm_nomem("undistortion table");
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            double u, v;
+            jm_camera_undistort_pixel(c, x + 0.5, y + 0.5, &u, &v);
+            t[2 * ((size_t)y * w + x)] = (float)u, t[2 * ((size_t)y * w + x) + 1] = (float)v;
+        }
+    *out = t;
+    return JM_OK;
 }
 
 double jm_camera_distortion_px(const jm_camera *c)

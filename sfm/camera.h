@@ -42,6 +42,9 @@ void jm_camera_to_normalized(const jm_camera *c, double x, double y, double *u, 
 void jm_camera_undistort_pixel(const jm_camera *c, double x, double y, double *xu, double *yu);
 /* Undistorted pinhole pixel -> distorted pixel. */
 void jm_camera_distort_pixel(const jm_camera *c, double xu, double yu, double *x, double *y);
+/* The undistorted position of every pixel centre (x + 0.5, y + 0.5) of a w x h image, 2 floats
+ * per pixel, row by row; *out = NULL for a pinhole (or no) camera. The caller frees *out. */
+int jm_camera_undistort_table(const jm_camera *c, int w, int h, float **out);
 /* The largest displacement (px) the distortion makes along the frame's border (where it is
  * largest for radial models): 0 for a pinhole. */
 double jm_camera_distortion_px(const jm_camera *c);

@@ -1,5 +1,9 @@
 #include "detect.h"
+#include "glow.h"
 #include "split.h"
+
+#define STREAK_RATIO 3 /* a blob this elongated is a streak (issue 17: compact highlights are within 3) */
+#define GLOW_PASSES 3 /* detect, raise by the others' tails, detect again: three times */
 
 #include "../io/srgb.h"
 #include "../core/status.h"
@@ -139,17 +143,36 @@ static int trimmed_mask(unsigned char *mask, const int *labels, const unsigned c
     return JM_OK;
 }
 
+/* Blob l's pixels in the w x h box at (x0, y0) into mask, less its parts thinner than 2 radius + 1
+ * (an opening): clipped bright texture that runs out of a highlight along veins. */
+static int opened_mask(unsigned char *mask, const int *labels, int W, int l, int x0, int y0, int w, int h, int radius)
+{
+    jm_image sub;
+    int rc = jm_image_alloc(&sub, w, h, 1);
+    if (rc) return rc;
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) sub.data[(size_t)y * sub.stride + x] = labels[(size_t)(y0 + y) * W + x0 + x] == l ? 255 : 0;
+    if (!(rc = jm_cv_open(&sub, radius)))
+        for (int y = 0; y < h; y++)
+            for (int x = 0; x < w; x++)
+                if (sub.data[(size_t)y * sub.stride + x]) mask[(size_t)(y0 + y) * W + x0 + x] = 255;
+    jm_image_free(&sub);
+    return rc;
+}
+
 /* Measures, fits and records one blob (the pixels labelled `l` inside the box), and adds it to the mask. */
 static int build_blob(jm_detection *out, const int *labels, const unsigned char *white, const float *Tp, const unsigned char *capped, int W,
                       int H, int l, int bx0, int by0, int bx1, int by1, int clip, double drop, const jm_camera *cam, const jm_detect_opts *o)
 {
     long area = 0, sx = 0, sy = 0, sv = 0, nsat = 0, ncapped = 0;
+    double sxx = 0, syy = 0, sxy = 0;
     int x0 = W, y0 = H, x1 = -1, y1 = -1, maxv = 0;
     for (int y = by0; y <= by1; y++)
         for (int x = bx0; x <= bx1; x++) {
             if (labels[(size_t)y * W + x] != l) continue;
             int v = white[(size_t)y * W + x];
             area++, sx += x, sy += y, sv += v, ncapped += capped[(size_t)y * W + x] != 0;
+            sxx += (double)x * x, syy += (double)y * y, sxy += (double)x * y;
             if (v > maxv) maxv = v;
             if (v >= clip - 1) nsat++;
             if (x < x0) x0 = x;
@@ -231,6 +254,13 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
      * above the specular level: another highlight merged into it), and what that cuts off it */
     if (trim && b->fit_ok) {
         int rc2 = trimmed_mask(out->mask, labels, capped, W, l, b->x0, b->y0, b->w, b->h, &ed);
+        if (rc2) return rc2;
+    } else if (ncapped) {
+        /* clipped, and too little of its edge measured to fit: its runs thinner than its minor semi-axis
+         * (of its moments) go: an opening by a disc of half that keeps an ellipse whole */
+        double mx = (double)sx / area, my = (double)sy / area, cxx = sxx / area - mx * mx, cyy = syy / area - my * my, cxy = sxy / area - mx * my;
+        double lmin = 0.5 * (cxx + cyy) - sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy);
+        int rc2 = opened_mask(out->mask, labels, W, l, b->x0, b->y0, b->w, b->h, (int)lround(0.5 * 2 * sqrt(fmax(0, lmin))));
         if (rc2) return rc2;
     } else {
         for (int y = b->y0; y < b->y0 + b->h; y++)
@@ -319,10 +349,11 @@ typedef struct {
     int x0, y0, x1, y1, maxv;
     double rise; /* the most a pixel rises above its threshold */
     long ncapped, measured; /* pixels whose threshold is capped; uncapped ones at or above it */
+    long mapped;            /* pixels measured against the plane's diffuse map */
 } label_stats;
 
-static void label_stats_compute(const int *labels, int nl, const unsigned char *white, const float *Tp, const unsigned char *capped, int W, int H,
-                                const jm_detect_opts *o, label_stats *st)
+static void label_stats_compute(const int *labels, int nl, const unsigned char *white, const float *Tp, const unsigned char *capped,
+                                const float *diffuse, int W, int H, const jm_detect_opts *o, label_stats *st)
 {
     const size_t N = (size_t)W * H;
     for (int l = 0; l < nl; l++) st[l].x0 = W, st[l].y0 = H, st[l].x1 = -1, st[l].y1 = -1, st[l].rise = -INFINITY;
@@ -349,6 +380,7 @@ static void label_stats_compute(const int *labels, int nl, const unsigned char *
                 s->sv += v;
                 if (v > s->maxv) s->maxv = v;
                 if (v - Tp[(size_t)y * W + x] > s->rise) s->rise = v - Tp[(size_t)y * W + x];
+                if (diffuse && isfinite(diffuse[(size_t)y * W + x])) s->mapped++;
                 if (capped[(size_t)y * W + x]) s->ncapped++;
                 else s->measured += v >= ceil(Tp[(size_t)y * W + x]);
             }
@@ -381,6 +413,19 @@ static int edge_drop(const int *labels, const unsigned char *white, int W, int H
     return JM_OK;
 }
 
+/* The axis ratio of label l's pixels (square root of its moments' eigenvalue ratio). */
+static double axis_ratio(const int *labels, int W, int l, const label_stats *s)
+{
+    double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    for (int y = s->y0; y <= s->y1; y++)
+        for (int x = s->x0; x <= s->x1; x++)
+            if (labels[(size_t)y * W + x] == l) n++, sx += x, sy += y, sxx += (double)x * x, syy += (double)y * y, sxy += (double)x * y;
+    if (n < 2) return 1;
+    double mx = sx / n, my = sy / n, cxx = sxx / n - mx * mx, cyy = syy / n - my * my, cxy = sxy / n - mx * my;
+    double h = sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy), lmax = 0.5 * (cxx + cyy) + h, lmin = 0.5 * (cxx + cyy) - h;
+    return lmin > 0 ? sqrt(lmax / lmin) : INFINITY;
+}
+
 /* Label l of a usable size: rejected (flat top, or a sharp edge), or split at concavities into
  * parts that each become a blob. *next_label is the first label free for split parts. */
 static int detect_label(jm_detection *out, int *labels, const unsigned char *white, const float *Tp, const unsigned char *capped, int W, int H,
@@ -393,7 +438,12 @@ static int detect_label(jm_detection *out, int *labels, const unsigned char *whi
     double drop;
     int rc = edge_drop(labels, white, W, H, l, s, Tp, &drop);
     if (rc) return rc;
-    if (drop > o->max_edge_drop) return out->rejected++, JM_OK;
+    /* a sharp edge is a white object's, unless the blob is a streak measured against the plane's
+     * diffuse map: what is painted on the plane is in the map (no residual), and a sharp tube's
+     * highlight on a glossy surface is as sharp; a compact sharp blob is still taken for the top
+     * of an object standing on the plane */
+    if (drop > o->max_edge_drop && !(s->mapped >= 0.9 * (double)s->area && axis_ratio(labels, W, l, s) >= STREAK_RATIO))
+        return out->rejected++, JM_OK;
     /* merged highlights (two lights, or a highlight and a reflection) are split at concavities */
     int nparts = 1;
     if ((rc = jm_split_concave(labels, W, l, s->x0, s->y0, s->x1 - s->x0 + 1, s->y1 - s->y0 + 1, fmax(8.0, 0.15 * sqrt((double)s->area)),
@@ -416,8 +466,7 @@ int jm_detect_frame(const jm_image *bgr, const jm_camera *cam, const jm_detect_o
     return jm_detect_frame_diffuse(bgr, cam, o, NULL, 1, out);
 }
 
-int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, const float *diffuse, double gain,
-                            jm_detection *out)
+static int detect_pass(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, const float *diffuse, double gain, jm_detection *out)
 {
     memset(out, 0, sizeof *out);
     if (bgr->channels != 3) return jm_fail(JM_ERR_INTERNAL, "detect: need a BGR image");
@@ -437,7 +486,7 @@ int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_
         out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));
         if (!st || !out->blobs) rc = jm_nomem("detect");
     }
-    if (!rc) label_stats_compute(labels, nl, white, Tp, capped, W, H, o, st);
+    if (!rc) label_stats_compute(labels, nl, white, Tp, capped, diffuse, W, H, o, st);
     int next_label = nl;
     for (int l = 1; l < nl && !rc; l++)
         if (st[l].area >= o->min_area && st[l].area <= o->max_area_frac * (double)N)
@@ -451,5 +500,53 @@ int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_
     jm_image_free(&cand);
     if (rc) jm_detection_free(out);
     else qsort(out->blobs, (size_t)out->nblobs, sizeof(jm_blob), cmp_blob); /* stable order: largest first */
+    return rc;
+}
+
+/* Blob b's fitted ellipse in the frame's pixels (fitted in the undistorted image, centred back
+ * through the distortion). */
+static jm_ellipse frame_ellipse(const jm_blob *b, const jm_camera *cam)
+{
+    jm_ellipse e = b->ellipse;
+    if (cam) jm_camera_distort_pixel(cam, e.cx, e.cy, &e.cx, &e.cy);
+    return e;
+}
+
+int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, const float *diffuse, double gain,
+                            jm_detection *out)
+{
+    int rc = detect_pass(bgr, cam, o, diffuse, gain, out);
+    int ne = 0;
+    for (int k = 0; !rc && k < out->nblobs; k++) ne += out->blobs[k].fit_ok;
+    if (rc || !diffuse || ne < 2) return rc;
+    /* two or more fitted highlights against the map: every pixel's threshold raised by the glows
+     * of the highlights it does not belong to, and detected again; the outlines then fitted give
+     * the next pass its tails (a highlight that a pass loses keeps its last outline). Blobs that
+     * are not fitted (slivers, clipped texture) are not taken as sources of glow. */
+    const size_t N = (size_t)bgr->width * bgr->height;
+    float *raised = malloc(sizeof *raised * N);
+    unsigned char *white = malloc(N);
+    jm_ellipse *e = malloc(sizeof *e * (size_t)ne);
+    if (!raised || !white || !e) rc = jm_nomem("detect");
+    if (!rc) {
+        jm_whiteness(bgr, white);
+        for (int k = 0, j = 0; k < out->nblobs; k++)
+            if (out->blobs[k].fit_ok) e[j++] = frame_ellipse(&out->blobs[k], cam);
+    }
+    for (int pass = 0; pass < GLOW_PASSES && !rc; pass++) {
+        memcpy(raised, diffuse, sizeof *raised * N);
+        if (!jm_glow_correct(white, bgr->width, bgr->height, e, ne, raised)) break;
+        jm_detection_free(out);
+        if ((rc = detect_pass(bgr, cam, o, raised, gain, out))) break;
+        for (int k = 0; k < ne; k++) {
+            int best = -1;
+            for (int j = 0; j < out->nblobs; j++)
+                if (out->blobs[j].fit_ok && jm_ellipse_has_point(&e[k], out->blobs[j].cx, out->blobs[j].cy) &&
+                    (best < 0 || out->blobs[j].area > out->blobs[best].area))
+                    best = j;
+            if (best >= 0) e[k] = frame_ellipse(&out->blobs[best], cam);
+        }
+    }
+    free(raised), free(white), free(e);
     return rc;
 }

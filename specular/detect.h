@@ -25,7 +25,7 @@ typedef struct {
     double map_percentile;    /* the map's statistic over the views of a plane point */
     int map_min_views;        /* a plane point seen by fewer views falls back to the frame's level */
     double map_max_spread;    /* so does one whose views disagree more than this (relative MAD): an object on the plane */
-    int map_exposure;         /* the frames' gains against the map are exposure (they scale the highlights too) */
+    double map_exposure_spread; /* a frame's gain this uniform over the plane is exposure (it scales the highlights too) */
 } jm_detect_opts;
 
 /* Defaults documented in configs/default.ini. */

@@ -17,9 +17,9 @@ void jm_detect_opts_init(jm_detect_opts *o)
     o->max_axis_ratio = 12;
     o->samples = 40;
     o->min_part_frac = 0.15;
-    o->diffuse_map = 0;
+    o->diffuse_map = 1;
     o->map_percentile = 50;
     o->map_min_views = 5;
     o->map_max_spread = 0.25;
-    o->map_exposure = 0;
+    o->map_exposure_spread = 0.04;
 }

@@ -11,27 +11,47 @@
 
 #define MISSING 0xffff
 #define SCALE 65534.0 /* linear [0, 1] stored in 16 bits */
+#define GAIN_BLOCKS 6  /* blocks per side of the map for the uniformity of a gain */
 
 void jm_diffuse_free(jm_diffuse_map *m)
 {
     if (!m) return;
-    free(m->lin), free(m->count), free(m->spread), free(m->gain);
+    free(m->lin), free(m->count), free(m->spread), free(m->gain), free(m->gated), free(m->gain_spread);
     memset(m, 0, sizeof *m);
 }
 
-/* Ascending; insertion sort (a plane point's views are a few dozen), qsort beyond. */
-static void sort_small(double *v, size_t n)
+/* The k-th smallest of v[0..n-1] (Hoare's selection; reorders v): v[0..k-1] <= v[k] <= v[k+1..]. */
+static float select_k(float *v, size_t n, size_t k)
 {
-    if (n > 64) {
-        qsort(v, n, sizeof *v, jm_cmp_double);
-        return;
+    ptrdiff_t l = 0, r = (ptrdiff_t)n - 1, kk = (ptrdiff_t)k;
+    while (l < r) {
+        float x = v[kk];
+        ptrdiff_t i = l, j = r;
+        do {
+            while (v[i] < x) i++;
+            while (x < v[j]) j--;
+            if (i <= j) {
+                float t = v[i];
+                v[i] = v[j], v[j] = t;
+                i++, j--;
+            }
+        } while (i <= j);
+        if (j < kk) l = i;
+        if (kk < i) r = j;
     }
-    for (size_t i = 1; i < n; i++) {
-        double x = v[i];
-        size_t j = i;
-        for (; j > 0 && v[j - 1] > x; j--) v[j] = v[j - 1];
-        v[j] = x;
-    }
+    return v[kk];
+}
+
+/* The q-quantile of v[0..n-1] (n >= 1; linear between order statistics; reorders v). */
+static float quantile(float *v, size_t n, double q)
+{
+    double pos = q * (double)(n - 1);
+    size_t lo = (size_t)pos;
+    float a = select_k(v, n, lo);
+    if (lo + 1 >= n || pos == (double)lo) return a;
+    float b = v[lo + 1];
+    for (size_t j = lo + 2; j < n; j++) b = v[j] < b ? v[j] : b;
+    return (float)((1 - (pos - (double)lo)) * a + (pos - (double)lo) * b);
 }
 
 /* Plane point (s, t) of undistorted pixel (u, v) through Hinv; 0 when it has none. */
@@ -98,13 +118,15 @@ int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, i
     if (rc) return rc;
     const size_t nc = (size_t)m->w * m->h;
     uint16_t *smp = malloc(sizeof *smp * nc * n);
-    double *buf = malloc(sizeof *buf * (n + 1)), lut[256];
+    float *buf = malloc(sizeof *buf * (n + 1)), *ratio = malloc(sizeof *ratio * nc);
+    double lut[256];
     m->lin = malloc(sizeof *m->lin * nc), m->count = calloc(nc, sizeof *m->count), m->spread = malloc(sizeof *m->spread * nc);
     m->gain = malloc(sizeof *m->gain * n), m->nframes = n;
-    if (!smp || !buf || !m->lin || !m->count || !m->spread || !m->gain) rc = jm_nomem("diffuse map");
+    if (!smp || !buf || !ratio || !m->lin || !m->count || !m->spread || !m->gain) rc = jm_nomem("diffuse map");
     jm_srgb_to_linear_table(lut);
     /* every view's sample of every cell centre it sees (within the cells its image's corners and
-     * edge midpoints map to, when they all meet the plane) */
+     * edge midpoints map to, when they all meet the plane); along a row of cells the homography's
+     * numerators and denominator are linear */
     for (size_t i = 0; i < n && !rc; i++) {
         const double *H = v[i].H;
         uint16_t *out = smp + i * nc;
@@ -122,90 +144,148 @@ int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, i
             a0 = (int)fmax(0, floor((lo_s - m->s0) / m->cell) - 1), a1 = (int)fmin(m->w - 1, ceil((hi_s - m->s0) / m->cell) + 1);
             b0 = (int)fmax(0, floor((lo_t - m->t0) / m->cell) - 1), b1 = (int)fmin(m->h - 1, ceil((hi_t - m->t0) / m->cell) + 1);
         }
-        for (int b = b0; b <= b1; b++)
-            for (int a = a0; a <= a1; a++) {
-                double x, y, val = -1;
-                if (jm_homography_apply(H, m->s0 + (a + 0.5) * m->cell, m->t0 + (b + 0.5) * m->cell, &x, &y) > 0) {
-                    if (cam) jm_camera_distort_pixel(cam, x, y, &x, &y);
-                    val = sample_lin(v[i].white, w, h, lut, x, y);
-                }
-                out[(size_t)b * m->w + a] = val < 0 ? MISSING : (uint16_t)(val * SCALE + 0.5);
+        const double s_a0 = m->s0 + (a0 + 0.5) * m->cell;
+        for (int b = b0; b <= b1; b++) {
+            const double t = m->t0 + (b + 0.5) * m->cell;
+            double X = H[0] * s_a0 + H[1] * t + H[2], Y = H[3] * s_a0 + H[4] * t + H[5], Z = H[6] * s_a0 + H[7] * t + H[8];
+            const double dX = H[0] * m->cell, dY = H[3] * m->cell, dZ = H[6] * m->cell;
+            uint16_t *row = out + (size_t)b * m->w;
+            for (int a = a0; a <= a1; a++, X += dX, Y += dY, Z += dZ) {
+                if (!(Z > 0)) continue;
+                double x = X / Z, y = Y / Z;
+                if (cam) jm_camera_distort_pixel(cam, x, y, &x, &y);
+                double val = sample_lin(v[i].white, w, h, lut, x, y);
+                if (val >= 0) row[a] = (uint16_t)(val * SCALE + 0.5);
             }
+        }
     }
     /* the statistic over the gain-corrected samples, then each view's gain against it (the median
      * ratio over the cells seen by at least five views), three times; gains keep a median of 1 */
-    double *ratio = rc ? NULL : malloc(sizeof *ratio * nc);
-    if (!rc && !ratio) rc = jm_nomem("diffuse map");
+    float *inv_gain = rc ? NULL : malloc(sizeof *inv_gain * n);
+    if (!rc && !inv_gain) rc = jm_nomem("diffuse map");
     for (int round = 0; round < 3 && !rc; round++) {
         const int step = round < 2 ? 4 : 1; /* the gains from every 4th cell of every 4th row */
-        for (size_t c = 0; c < nc; c++) {
-            if (step > 1 && ((c % (size_t)m->w) % step || (c / (size_t)m->w) % step)) {
-                m->count[c] = 0;
-                continue;
+        for (size_t i = 0; i < n; i++) inv_gain[i] = (float)(1 / (SCALE * m->gain[i]));
+        for (int b = 0; b < m->h; b++)
+            for (int a = 0; a < m->w; a++) {
+                const size_t c = (size_t)b * m->w + a;
+                if (step > 1 && (a % step || b % step)) {
+                    m->count[c] = 0;
+                    continue;
+                }
+                size_t k = 0;
+                for (size_t i = 0; i < n; i++)
+                    if (smp[i * nc + c] != MISSING) buf[k++] = smp[i * nc + c] * inv_gain[i];
+                m->count[c] = (unsigned short)(k < 65535 ? k : 65535);
+                if (!k) {
+                    m->lin[c] = NAN, m->spread[c] = NAN;
+                    continue;
+                }
+                const float val = quantile(buf, k, percentile / 100);
+                m->lin[c] = val;
+                if (step > 1) continue;
+                for (size_t j = 0; j < k; j++) buf[j] = fabsf(buf[j] - val);
+                m->spread[c] = val > 0 ? quantile(buf, k, 0.5) / val : INFINITY;
             }
-            size_t k = 0;
-            for (size_t i = 0; i < n; i++)
-                if (smp[i * nc + c] != MISSING) buf[k++] = smp[i * nc + c] / SCALE / m->gain[i];
-            m->count[c] = (unsigned short)(k < 65535 ? k : 65535);
-            if (!k) {
-                m->lin[c] = NAN, m->spread[c] = NAN;
-                continue;
-            }
-            sort_small(buf, k);
-            double pos = percentile / 100 * (double)(k - 1), f = pos - floor(pos);
-            size_t lo = (size_t)floor(pos), hi = lo + 1 < k ? lo + 1 : lo;
-            double val = (1 - f) * buf[lo] + f * buf[hi];
-            m->lin[c] = (float)val;
-            if (step > 1) continue;
-            for (size_t j = 0; j < k; j++) buf[j] = fabs(buf[j] - val);
-            sort_small(buf, k);
-            m->spread[c] = (float)(val > 0 ? (k % 2 ? buf[k / 2] : 0.5 * (buf[k / 2 - 1] + buf[k / 2])) / val : INFINITY);
-        }
         if (round == 2) break;
         for (size_t i = 0; i < n; i++) {
             size_t k = 0;
             for (int b = 0; b < m->h; b += step)
                 for (int a = 0; a < m->w; a += step) {
                     size_t c = (size_t)b * m->w + a;
-                    if (smp[i * nc + c] != MISSING && m->count[c] >= 5 && m->lin[c] > 0.01) ratio[k++] = smp[i * nc + c] / SCALE / m->lin[c];
+                    if (smp[i * nc + c] != MISSING && m->count[c] >= 5 && m->lin[c] > 0.01f)
+                        ratio[k++] = (float)(smp[i * nc + c] / SCALE / m->lin[c]);
                 }
-            if (k) m->gain[i] = jm_median(ratio, k); /* the samples already carry the view's gain */
+            if (k) m->gain[i] = quantile(ratio, k, 0.5); /* the samples already carry the view's gain */
         }
-        for (size_t i = 0; i < n; i++) buf[i] = m->gain[i];
-        double med = jm_median(buf, n);
+        for (size_t i = 0; i < n; i++) buf[i] = (float)m->gain[i];
+        double med = quantile(buf, n, 0.5);
         for (size_t i = 0; i < n && med > 0; i++) m->gain[i] /= med;
     }
-    free(ratio), free(smp), free(buf);
+    /* how uniform each view's gain is over the plane: the relative spread of its median ratio in
+     * blocks of the map (an exposure change scales every block alike; a light switched on or off
+     * changes the blocks near it most) */
+    if (!rc && !(m->gain_spread = malloc(sizeof *m->gain_spread * n))) rc = jm_nomem("diffuse map");
+    for (size_t i = 0; i < n && !rc; i++) {
+        float med[GAIN_BLOCKS * GAIN_BLOCKS];
+        int nb = 0;
+        for (int bb = 0; bb < GAIN_BLOCKS; bb++)
+            for (int ba = 0; ba < GAIN_BLOCKS; ba++) {
+                size_t k = 0;
+                for (int b = bb * m->h / GAIN_BLOCKS; b < (bb + 1) * m->h / GAIN_BLOCKS; b += 2)
+                    for (int a = ba * m->w / GAIN_BLOCKS; a < (ba + 1) * m->w / GAIN_BLOCKS; a += 2) {
+                        size_t c = (size_t)b * m->w + a;
+                        if (smp[i * nc + c] != MISSING && m->count[c] >= 5 && m->lin[c] > 0.01f)
+                            ratio[k++] = (float)(smp[i * nc + c] / SCALE / m->lin[c]);
+                    }
+                if (k >= 50) med[nb++] = quantile(ratio, k, 0.5);
+            }
+        m->gain_spread[i] = NAN;
+        if (nb < 4) continue;
+        float centre = quantile(med, (size_t)nb, 0.5);
+        for (int k = 0; k < nb; k++) med[k] = fabsf(med[k] - centre);
+        m->gain_spread[i] = centre > 0 ? 1.4826 * quantile(med, (size_t)nb, 0.5) / centre : NAN;
+    }
+    free(ratio), free(smp), free(buf), free(inv_gain);
     if (rc) jm_diffuse_free(m);
     return rc;
 }
 
-double jm_diffuse_at(const jm_diffuse_map *m, double s, double t, int min_views, double max_spread)
+double jm_diffuse_exposure(const jm_diffuse_map *m, size_t i, double max_spread)
 {
-    double a = (s - m->s0) / m->cell - 0.5, b = (t - m->t0) / m->cell - 0.5;
-    if (!(a >= 0 && b >= 0 && a <= m->w - 1 && b <= m->h - 1)) return NAN;
-    int a0 = (int)a, b0 = (int)b, a1 = a0 + 1 < m->w ? a0 + 1 : a0, b1 = b0 + 1 < m->h ? b0 + 1 : b0;
-    double fa = a - a0, fb = b - b0, acc = 0;
-    const int ca[4] = {a0, a1, a0, a1}, cb[4] = {b0, b0, b1, b1};
-    const double wt[4] = {(1 - fa) * (1 - fb), fa * (1 - fb), (1 - fa) * fb, fa * fb};
-    for (int k = 0; k < 4; k++) {
-        size_t c = (size_t)cb[k] * m->w + ca[k];
-        if (!(m->count[c] >= min_views && m->spread[c] <= max_spread)) return NAN;
-        acc += wt[k] * m->lin[c];
-    }
-    return acc;
+    if (i >= m->nframes || !m->gain_spread || !isfinite(m->gain[i]) || !(m->gain[i] > 0)) return 1;
+    return m->gain_spread[i] <= max_spread ? m->gain[i] : 1;
 }
 
-void jm_diffuse_render(const jm_diffuse_map *m, const double H[9], double gain, const jm_camera *cam, int w, int h, int min_views,
-                       double max_spread, float *out)
+int jm_diffuse_gate(jm_diffuse_map *m, int min_views, double max_spread)
+{
+    const size_t nc = (size_t)m->w * m->h;
+    free(m->gated);
+    if (!(m->gated = malloc(sizeof *m->gated * (nc ? nc : 1)))) return jm_nomem("diffuse map");
+    for (size_t c = 0; c < nc; c++) m->gated[c] = m->count[c] >= min_views && m->spread[c] <= max_spread ? m->lin[c] : NAN;
+    return JM_OK;
+}
+
+/* The gated map at cell coordinates (a, b) (cell centres at integers), bilinear; NAN outside or
+ * where a cell involved is not trusted. */
+static inline float gated_at(const jm_diffuse_map *m, double a, double b)
+{
+    if (!(a >= 0 && b >= 0 && a <= m->w - 1 && b <= m->h - 1)) return NAN;
+    int a0 = (int)a, b0 = (int)b;
+    int da = a0 + 1 < m->w, db = b0 + 1 < m->h;
+    float fa = (float)(a - a0), fb = (float)(b - b0);
+    const float *p = m->gated + (size_t)b0 * m->w + a0, *q = db ? p + m->w : p;
+    return (1 - fb) * ((1 - fa) * p[0] + fa * p[da]) + fb * ((1 - fa) * q[0] + fa * q[da]);
+}
+
+double jm_diffuse_at(const jm_diffuse_map *m, double s, double t)
+{
+    return m->gated ? gated_at(m, (s - m->s0) / m->cell - 0.5, (t - m->t0) / m->cell - 0.5) : NAN;
+}
+
+void jm_diffuse_render(const jm_diffuse_map *m, const double H[9], double gain, const float *undist, int w, int h, float *out)
 {
     double Hi[9];
-    if (cam && jm_camera_is_pinhole(cam)) cam = NULL;
-    int inv = jm_mat3_inverse(H, Hi) == 0;
-    for (int y = 0; y < h; y++)
+    if (!m->gated || jm_mat3_inverse(H, Hi)) {
+        for (size_t p = 0; p < (size_t)w * h; p++) out[p] = NAN;
+        return;
+    }
+    /* plane point -> cell coordinates folded into the inverse homography */
+    const double ic = 1 / m->cell;
+    double G[9];
+    for (int k = 0; k < 3; k++) {
+        G[k] = (Hi[k] - m->s0 * Hi[6 + k]) * ic - 0.5 * Hi[6 + k];
+        G[3 + k] = (Hi[3 + k] - m->t0 * Hi[6 + k]) * ic - 0.5 * Hi[6 + k];
+        G[6 + k] = Hi[6 + k];
+    }
+    const float g = (float)gain;
+    for (int y = 0; y < h; y++) {
+        float *o = out + (size_t)y * w;
+        const float *uv = undist ? undist + 2 * (size_t)y * w : NULL;
         for (int x = 0; x < w; x++) {
-            double u = x + 0.5, v = y + 0.5, s, t;
-            if (cam) jm_camera_undistort_pixel(cam, u, v, &u, &v);
-            out[(size_t)y * w + x] = inv && to_plane(Hi, u, v, &s, &t) ? (float)(gain * jm_diffuse_at(m, s, t, min_views, max_spread)) : NAN;
+            double u = uv ? uv[2 * x] : x + 0.5, v = uv ? uv[2 * x + 1] : y + 0.5;
+            double Z = G[6] * u + G[7] * v + G[8];
+            o[x] = fabs(Z) > 1e-12 ? g * gated_at(m, (G[0] * u + G[1] * v + G[2]) / Z, (G[3] * u + G[4] * v + G[5]) / Z) : NAN;
         }
+    }
 }

@@ -17,6 +17,8 @@ typedef struct {
     float *spread;         /* w*h: median absolute deviation of the views over the value (relative) */
     size_t nframes;
     double *gain;          /* per frame: its exposure against the map (1: as the map) */
+    double *gain_spread;   /* per frame: relative spread of its gain over blocks of the plane (NAN: too few seen) */
+    float *gated;          /* w*h: lin where trusted (jm_diffuse_gate), NAN elsewhere; NULL before */
 } jm_diffuse_map;
 
 /* One registered frame: its whiteness (8-bit min of B, G, R, width x height) and the homography
@@ -33,13 +35,23 @@ int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, i
                      jm_diffuse_map *m);
 void jm_diffuse_free(jm_diffuse_map *m);
 
-/* The map at plane point (s, t) (bilinear), or NAN where a cell involved has fewer than min_views
- * views or a spread above max_spread, or lies outside the map. */
-double jm_diffuse_at(const jm_diffuse_map *m, double s, double t, int min_views, double max_spread);
+/* Frame i's exposure against the map: its gain where that is uniform over the plane (relative
+ * spread over blocks at most max_spread: auto-exposure or white balance, which scale its
+ * highlights too), 1 where not (a light switched on or off, which changes the diffuse near it and
+ * leaves the other lights' highlights as they are) or unknown. */
+double jm_diffuse_exposure(const jm_diffuse_map *m, size_t i, double max_spread);
 
-/* The diffuse linear whiteness the map predicts at each pixel of a view (gain applied; NAN where
- * the map has fewer than min_views views or a spread above max_spread). out: w x h. */
-void jm_diffuse_render(const jm_diffuse_map *m, const double H[9], double gain, const jm_camera *cam, int w, int h, int min_views,
-                       double max_spread, float *out);
+/* Marks the cells to trust: seen by at least min_views views, with a spread of at most
+ * max_spread (m->gated). jm_diffuse_at and jm_diffuse_render read only those. */
+int jm_diffuse_gate(jm_diffuse_map *m, int min_views, double max_spread);
+
+/* The gated map at plane point (s, t) (bilinear), or NAN where a cell involved is not trusted,
+ * or outside the map, or before jm_diffuse_gate. */
+double jm_diffuse_at(const jm_diffuse_map *m, double s, double t);
+
+/* The diffuse linear whiteness the gated map predicts at each pixel of a view, gain applied (NAN
+ * where it has none). undist: the undistorted position of every pixel centre (2 floats per pixel,
+ * jm_camera_undistort_table), NULL for a pinhole camera. out: w x h. */
+void jm_diffuse_render(const jm_diffuse_map *m, const double H[9], double gain, const float *undist, int w, int h, float *out);
 
 #endif

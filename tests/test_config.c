@@ -109,9 +109,10 @@ static void test_good_file_values(void **s)
     assert_int_equal(c.plane.min_inliers, 30); /* untouched keys keep defaults */
     /* a retired key (a workspace's config.ini from an earlier version) loads, with a warning */
     jm_config_init(&c);
-    jm_test_write(path, "[tracks]\noff_frames = 3\nswitch_cost = 2\n");
+    jm_test_write(path, "[tracks]\noff_frames = 3\nswitch_cost = 2\n[detect]\nmap_exposure = true\n");
     assert_int_equal(jm_config_load(&c, path), 0);
     assert_near(c.tracks.switch_cost, 2, 0);
+    assert_near(c.detect.map_exposure_spread, 0.04, 0);
 }
 
 /* Each bad file gives JM_ERR_USAGE and exactly "FILE:LINE: reason". */
@@ -182,6 +183,9 @@ static void test_set_overrides(void **s)
     assert_int_equal(jm_config_set(&c, "tracks.off_frames=2"), JM_ERR_USAGE);
     assert_string_equal(jm_last_error(), "--set tracks.off_frames=2: retired key: each light's state now weighs every frame's evidence over "
                                          "the sequence (tracks.switch_cost, tracks.absent_weight)");
+    assert_int_equal(jm_config_set(&c, "detect.map_exposure=true"), JM_ERR_USAGE);
+    assert_string_equal(jm_last_error(), "--set detect.map_exposure=true: retired key: a frame's gain is now read as exposure when it is "
+                                         "uniform over the plane (detect.map_exposure_spread)");
 }
 
 /* The effective config written to a workspace reads back to the same configuration. */

@@ -201,6 +201,59 @@ static void test_clipped_on_bright_surface(void **s)
     jm_image_free(&img);
 }
 
+/* Issue 17: a sharp tube's highlight on a glossy surface is a streak with an edge as steep as a
+ * white object's. Against the frame's own level it is rejected like one; measured against the
+ * plane's diffuse map (where what is painted on the plane has no residual) the streak is kept,
+ * while a compact sharp white square beside it is still taken for the top of an object. */
+static void test_sharp_streak_on_map(void **s)
+{
+    (void)s;
+    jm_image img;
+    jm_image_alloc(&img, W, H, 3);
+    static float diffuse[W * H];
+    const double c = cos(0.4), sn = sin(0.4);
+    long streak = 0;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            double u = x + 0.5 - 300, v = y + 0.5 - 220, along = u * c + v * sn, across = -u * sn + v * c;
+            /* a capsule 200 x 14 px, its edge falling over 1.5 px */
+            double d = fmax(fabs(along) - 93, 0), r = hypot(d, across), spec = 2.0 / (1 + exp((r - 7) / 0.5));
+            double dif = 0.18 + 0.04 * sin(0.3 * x) * cos(0.2 * y);
+            int square = x >= 480 && x < 500 && y >= 100 && y < 120; /* a white box top, 20 x 20 px */
+            size_t q = (size_t)y * W + x;
+            diffuse[q] = (float)dif;
+            double lin = square ? 0.9 : dif + spec;
+            streak += spec >= 0.5;
+            unsigned char g = (unsigned char)(jm_linear_to_srgb(fmin(1, lin)) + 0.5);
+            unsigned char *p = img.data + (size_t)y * img.stride + 3 * (size_t)x;
+            p[0] = p[1] = p[2] = g;
+        }
+    jm_detect_opts o;
+    jm_detect_opts_init(&o);
+    for (int k = 0; k < 2; k++) {
+        jm_detection d;
+        assert_int_equal(jm_detect_frame_diffuse(&img, NULL, &o, k ? diffuse : NULL, 1, &d), 0);
+        long in_streak = 0, in_square = 0;
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++) {
+                if (!d.mask[(size_t)y * W + x]) continue;
+                if (x >= 480 && x < 500 && y >= 100 && y < 120) in_square++;
+                else in_streak++;
+            }
+        print_message("%s: %d blobs, %d rejected; %ld of the streak's %ld px masked, %ld of the square's\n", k ? "against the map" : "own level",
+                      d.nblobs, d.rejected, in_streak, streak, in_square);
+        assert_int_equal(in_square, 0);
+        if (k) {
+            assert_int_equal(d.nblobs, 1);
+            assert_true(in_streak >= 0.9 * streak && in_streak <= 1.1 * streak);
+        } else {
+            assert_int_equal(d.nblobs, 0);
+        }
+        jm_detection_free(&d);
+    }
+    jm_image_free(&img);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -209,6 +262,7 @@ int main(void)
         cmocka_unit_test(test_split_sliver_not_fitted),
         cmocka_unit_test(test_nothing_to_detect),
         cmocka_unit_test(test_clipped_on_bright_surface),
+        cmocka_unit_test(test_sharp_streak_on_map),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

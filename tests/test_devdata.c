@@ -9,6 +9,7 @@
 #include "core/status.h"
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #define DEV JM_SOURCE_DIR "/../shared/dev-data"
 
@@ -81,6 +82,44 @@ static void check_states(const char *what, const json_t *l, int bulb)
     if (bulb) assert_int_equal(missed, 0);
 }
 
+/* A hash of the source floors (every file's path and content). */
+static unsigned long long source_hash(void)
+{
+    static const char *const floors[] = {"core", "io", "sfm", "specular", "pipeline"};
+    unsigned long long h = 0;
+    for (size_t i = 0; i < sizeof floors / sizeof *floors; i++) {
+        char dir[1024];
+        snprintf(dir, sizeof dir, "%s/%s", JM_SOURCE_DIR, floors[i]);
+        char *t = jm_test_tree_state(dir);
+        h = XXH64(t, strlen(t), h);
+        free(t);
+    }
+    return h;
+}
+
+/* ws as `jolimas run` on cap's input leaves it after the plane stage. COLMAP's part is computed
+ * once per input and source tree and kept under $JM_TEST_CACHE (default /tmp/jolimas-test-cache),
+ * so CI's sanitizer and plain passes share one COLMAP run per capture; the test gets a copy, and
+ * its `jolimas run` re-runs every stage whose inputs or parameters differ. */
+static void until_plane(const char *cap, const char *input, const char *ws)
+{
+    const char *root = getenv("JM_TEST_CACHE") ? getenv("JM_TEST_CACHE") : "/tmp/jolimas-test-cache";
+    char key[1024], part[1100], cmd[4096];
+    snprintf(key, sizeof key, "%s/%s_%s_%016llx", root, strrchr(cap, '/') + 1, input, source_hash());
+    if (!jm_is_dir(key)) {
+        snprintf(cmd, sizeof cmd, "run %s/%s -o %s --until plane", cap, input, ws);
+        assert_int_equal(run(cmd), 0);
+        snprintf(part, sizeof part, "%s.part%d", key, (int)getpid());
+        snprintf(cmd, sizeof cmd, "mkdir -p '%s' && cp -a '%s' '%s' && mv -T '%s' '%s' 2>/dev/null || rm -rf '%s'", root, ws, part, part, key, part);
+        assert_int_equal(system(cmd), 0);
+        print_message("COLMAP's part of %s/%s kept in %s\n", strrchr(cap, '/') + 1, input, key);
+        return;
+    }
+    snprintf(cmd, sizeof cmd, "cp -a '%s' '%s'", key, ws);
+    assert_int_equal(system(cmd), 0);
+    print_message("COLMAP's part of %s/%s from %s\n", strrchr(cap, '/') + 1, input, key);
+}
+
 /* jolimas run on capture cap's `input` (images or capture.mp4), fitted on frames 1-21, into
  * tmp/ws (ws gets the path), then jolimas eval: its report (the caller frees it). */
 static json_t *run_capture(const char *cap, const char *input, const char *extra, char ws[512])
@@ -88,6 +127,7 @@ static json_t *run_capture(const char *cap, const char *input, const char *extra
     char args[2048];
     jm_test_tmpdir(tmp, sizeof tmp);
     snprintf(ws, 512, "%s/ws", tmp);
+    until_plane(cap, input, ws);
     snprintf(args, sizeof args, "run %s/%s -o %s --set quadrics.fit_frames=1-21 %s", cap, input, ws, extra);
     assert_int_equal(run(args), 0);
     return jm_test_eval(tmp, ws, cap);
@@ -111,10 +151,10 @@ static void test_bulb_slate_holdout(void **s)
     assert_int_equal((int)num(r, "lights.reconstructed"), 1);
     assert_true(err <= 0.05);
     assert_int_equal((int)num(l, "unfitted.frames"), 9);
-    assert_true(mi >= 0.75);
+    assert_true(mi >= 0.95); /* 0.929 against each frame's own level, 0.989 against the diffuse map */
     assert_true(mc >= 0.95);
     check_states("dev_bulb_slate bulb", l, 1);
-    assert_true(num(r, "cleaned.psnr_cleaned_db") > num(r, "cleaned.psnr_inpaint_db"));
+    assert_true(num(r, "cleaned.psnr_cleaned_db") >= 25.8); /* issue 16: no worse than before the map */
     json_decref(r);
     /* the EXR of video frame 25 (index 24 at 10 fps) carries its source frame and time */
     char p[1024];
@@ -164,19 +204,21 @@ static void test_pair_switch(void **s)
                       "radiance >= 1 median %.3f, state %.0f/%.0f\n",
                       names[k], 100 * err, num(l, "fit.iou_median"), mi, num(l, "unfitted.frames"), mc, ok, n);
         assert_true(err <= 0.05);
-        assert_true(mi >= 0.75);
+        assert_true(mi >= 0.85); /* bulb 0.831 and tube 0.904 before the diffuse map; 0.904 and 0.901 with it */
         assert_true(mc >= 0.95);
         check_states(names[k], l, k == 0);
     }
     print_message("dev_pair_switch: cleaned PSNR %.1f dB (plain inpainting %.1f dB)\n", num(r, "cleaned.psnr_cleaned_db"),
                   num(r, "cleaned.psnr_inpaint_db"));
-    assert_true(num(r, "cleaned.psnr_cleaned_db") > num(r, "cleaned.psnr_inpaint_db"));
+    assert_true(num(r, "cleaned.psnr_cleaned_db") >= 16.3);
     json_decref(r);
     jm_remove_tree(tmp);
 }
 
 /* Issue 15's capture, fitted on 1-21: a box hides the bulb's highlight in frames 14-16 (entirely
- * in 15), where the bulb used to be declared off. The 1.2 m tube is issue 17's (not detected yet). */
+ * in 15), where the bulb used to be declared off. The 1.2 m sharp tube (issue 17) was never
+ * detected (its edge is as steep as a white object's); measured against the plane's diffuse map its
+ * streak is kept: detected union IoU 0.232 -> 0.88, and the tube is fitted (as a quadric). */
 static void test_tube_laminate(void **s)
 {
     (void)s;
@@ -186,32 +228,38 @@ static void test_tube_laminate(void **s)
     json_t *r = run_capture(cap, "images", "", ws);
     check_poses(cap, r);
     const json_t *bulb = light(r, 1), *tube = light(r, 0);
-    print_message("dev_tube_laminate: tube %s\n", json_is_null(json_object_get(tube, "light")) ? "not reconstructed (issue 17)" : "reconstructed");
+    assert_false(json_is_null(json_object_get(tube, "light")));
     assert_false(json_is_null(json_object_get(bulb, "light")));
+    print_message("dev_tube_laminate: tube centre error %.1f cm, IoU on frames not fitted %.3f; detected union IoU %.3f\n",
+                  100 * num(tube, "centre_error_m"), num(tube, "unfitted.iou_median"), num(r, "detect.iou_median"));
+    assert_true(num(r, "detect.iou_median") >= 0.85);
     double err = num(bulb, "centre_error_m"), mi = num(bulb, "unfitted.iou_median");
     print_message("dev_tube_laminate, fit 1-21: bulb error %.1f cm, IoU median %.3f fitted / %.3f on %.0f other frames\n", 100 * err,
                   num(bulb, "fit.iou_median"), mi, num(bulb, "unfitted.frames"));
     assert_true(err <= 0.05);
-    assert_true(mi >= 0.9);
+    assert_true(mi >= 0.93); /* 0.955, and 0.968 against the diffuse map */
     check_states("dev_tube_laminate bulb", bulb, 1);
+    print_message("dev_tube_laminate: cleaned PSNR %.1f dB (plain inpainting %.1f dB)\n", num(r, "cleaned.psnr_cleaned_db"),
+                  num(r, "cleaned.psnr_inpaint_db"));
+    assert_true(num(r, "cleaned.psnr_cleaned_db") >= num(r, "cleaned.psnr_inpaint_db") + 3); /* issue 17 */
     json_decref(r);
     jm_remove_tree(tmp);
 }
 
-/* Issue 16's capture with the plane's diffuse map (detect.diffuse_map = true), fitted on 1-21: a
- * bright veined stone whose highlights clip far beyond their 0.5 outline; bulb 0 is off in 10-16.
- * Against each frame's own level only bulb 1 is found (5 cm off, held-out IoU 0.80) and 13 frames
- * have a false blob. */
-static void test_bulbs_marble_map(void **s)
+/* Issue 16's capture, fitted on 1-21: a bright veined stone whose highlights clip far beyond their
+ * 0.5 outline; bulb 0 is off in 10-16. Against each frame's own level (detect.diffuse_map = false)
+ * only bulb 1 is found (1.6 cm off, held-out IoU 0.84), the detected masks are 1.5 times the truth
+ * and 13 frames have a false blob. */
+static void test_bulbs_marble(void **s)
 {
     (void)s;
     NEED_DEV();
     char ws[512];
     const char *cap = DEV "/dev_bulbs_marble";
-    json_t *r = run_capture(cap, "images", "--set detect.diffuse_map=true", ws);
+    json_t *r = run_capture(cap, "images", "", ws);
     check_poses(cap, r);
     double di = num(r, "detect.iou_median"), fb = num(r, "detect.frames_with_false_blob");
-    print_message("dev_bulbs_marble with the diffuse map: %.0f lights, detected IoU %.3f, frames with a false blob %.0f, cleaned PSNR %.1f dB "
+    print_message("dev_bulbs_marble: %.0f lights, detected IoU %.3f, frames with a false blob %.0f, cleaned PSNR %.1f dB "
                   "(plain inpainting %.1f dB)\n",
                   num(r, "lights.reconstructed"), di, fb, num(r, "cleaned.psnr_cleaned_db"), num(r, "cleaned.psnr_inpaint_db"));
     assert_int_equal((int)num(r, "lights.reconstructed"), 2);
@@ -227,7 +275,7 @@ static void test_bulbs_marble_map(void **s)
         assert_true(ar >= 0.9 && ar <= 1.1);
         check_states(k ? "dev_bulbs_marble bulb 1" : "dev_bulbs_marble bulb 0", l, 1);
     }
-    assert_true(num(r, "cleaned.psnr_cleaned_db") > num(r, "cleaned.psnr_inpaint_db"));
+    assert_true(num(r, "cleaned.psnr_cleaned_db") >= 16.8);
     json_decref(r);
     jm_remove_tree(tmp);
 }
@@ -236,6 +284,6 @@ int main(void)
 {
     jm_cv_quiet();
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_bulb_slate_holdout), cmocka_unit_test(test_pair_switch),
-                                       cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_bulbs_marble_map)};
+                                       cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_bulbs_marble)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -5,6 +5,7 @@
 #include "core/numeric.h"
 #include "core/status.h"
 #include "io/srgb.h"
+#include "sfm/camera.h"
 #include "sfm/plane.h"
 #include "specular/diffuse.h"
 #include "synth.h"
@@ -103,7 +104,8 @@ static void test_map_and_gains(void **s)
     assert_true(obj_cells > 5 && obj_flagged == obj_cells);
     /* rendered into view 0: its diffuse, gain included; NAN on the object and off the map */
     static float out[IW * IH];
-    jm_diffuse_render(&m, sc.v[0].H, m.gain[0], NULL, IW, IH, 5, 0.25, out);
+    assert_int_equal(jm_diffuse_gate(&m, 5, 0.25), 0);
+    jm_diffuse_render(&m, sc.v[0].H, m.gain[0], NULL, IW, IH, out);
     int nan_obj = 0, nobj = 0, nfinite = 0;
     for (size_t q = 0; q < (size_t)IW * IH; q++) {
         if (sc.object[q]) nobj++, nan_obj += isnan(out[q]);
@@ -113,7 +115,42 @@ static void test_map_and_gains(void **s)
     print_message("view 0: %d pixels rendered, %d/%d object pixels left out\n", nfinite, nan_obj, nobj);
     assert_true(nfinite > IW * IH / 2);
     assert_true(nobj > 0 && nan_obj >= nobj * 9 / 10);
-    assert_true(isnan(jm_diffuse_at(&m, m.s0 - 1, m.t0, 1, 1e9)));
+    assert_true(isnan(jm_diffuse_at(&m, m.s0 - 1, m.t0)));
+    /* every rendered pixel is the map at its plane point, the gain applied (to float precision),
+     * and through a distorting camera's undistortion table at the pixel's undistorted position */
+    jm_camera cam = {0};
+    cam.model = jm_camera_model_id("SIMPLE_RADIAL"), cam.width = IW, cam.height = IH, cam.nparams = 4;
+    cam.params[0] = K[0], cam.params[1] = K[2], cam.params[2] = K[5], cam.params[3] = -0.08;
+    float *undist = NULL;
+    assert_int_equal(jm_camera_undistort_table(&cam, IW, IH, &undist), 0);
+    assert_non_null(undist);
+    static float out2[IW * IH];
+    jm_diffuse_render(&m, sc.v[0].H, m.gain[0], undist, IW, IH, out2);
+    double Hi[9], worst1 = 0, worst2 = 0;
+    assert_int_equal(jm_mat3_inverse(sc.v[0].H, Hi), 0);
+    int both = 0;
+    for (int y = 0; y < IH; y++)
+        for (int x = 0; x < IW; x++) {
+            size_t q = (size_t)y * IW + x;
+            double u, v, ps, pt, xu, yu;
+            jm_homography_apply(Hi, x + 0.5, y + 0.5, &ps, &pt);
+            double want = m.gain[0] * jm_diffuse_at(&m, ps, pt);
+            assert_true(isnan(want) == isnan(out[q]));
+            if (!isnan(want)) worst1 = fmax(worst1, fabs(out[q] - want));
+            jm_camera_undistort_pixel(&cam, x + 0.5, y + 0.5, &xu, &yu);
+            jm_homography_apply(Hi, xu, yu, &u, &v);
+            want = m.gain[0] * jm_diffuse_at(&m, u, v);
+            assert_true(isnan(want) == isnan(out2[q]));
+            if (!isnan(want)) worst2 = fmax(worst2, fabs(out2[q] - want)), both++;
+        }
+    print_message("render against the map at each pixel's plane point: worst difference %.2g (pinhole), %.2g (distorting, %d pixels)\n",
+                  worst1, worst2, both);
+    assert_true(worst1 < 1e-5 && worst2 < 1e-4 && both > IW * IH / 2);
+    /* a pinhole camera has no table */
+    cam.params[3] = 0;
+    free(undist);
+    assert_int_equal(jm_camera_undistort_table(&cam, IW, IH, &undist), 0);
+    assert_null(undist);
     jm_diffuse_free(&m);
 }
 

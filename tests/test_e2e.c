@@ -326,6 +326,22 @@ static void test_switch_off(void **s)
 /* Two lights, the first off in frames 12-17, ground-truth cameras: exactly two lights come out.
  * Bright texture flecks that the second highlight's glow joins are split off as blobs fixed to the
  * plane; they once made two more "lights" (a disc lying on the plane, and one fitted on 3 views). */
+/* detections.json's per-frame gain against the diffuse map and the part of it read as exposure. */
+static void frame_gains(const char *w, double gain[30], double expo[30])
+{
+    char p[1024];
+    json_t *d;
+    snprintf(p, sizeof p, "%s/detections.json", w);
+    if (jm_json_load(p, &d)) fail_msg("%s", jm_last_error());
+    json_t *fr = json_object_get(d, "frames");
+    assert_int_equal(json_array_size(fr), 30);
+    for (size_t i = 0; i < 30; i++) {
+        gain[i] = json_number_value(json_object_get(json_array_get(fr, i), "map_gain"));
+        expo[i] = json_number_value(json_object_get(json_array_get(fr, i), "exposure"));
+    }
+    json_decref(d);
+}
+
 static void test_two_lights(void **s)
 {
     (void)s;
@@ -351,6 +367,14 @@ static void test_two_lights(void **s)
     }
     assert_true(jm_json_num(r, "predict.iou_median") > 0.8);
     json_decref(r);
+    /* with light 0 off (12-17) the plane darkens unevenly: that gain is not exposure, and light
+     * 1's highlight keeps its level */
+    double gain[30], expo[30];
+    frame_gains(ws, gain, expo);
+    for (int f = 0; f < 30; f++) {
+        int off = f + 1 >= 12 && f + 1 <= 17;
+        assert_true(off ? gain[f] < 0.8 && expo[f] == 1 : fabs(gain[f] - 1) < 0.02 && expo[f] == gain[f]);
+    }
     jm_remove_tree(tmp);
 }
 
@@ -456,11 +480,11 @@ static void test_white_sheet(void **s)
     jm_remove_tree(tmp);
 }
 
-/* Issue 16: auto-exposure drifting from 0.7 to 1.3 along the walk. The plane's diffuse map
- * (detect.diffuse_map = true, detect.map_exposure = true) absorbs
- * it through each frame's gain: detection and held-out IoU stay within 0.02 of the same capture
- * without drift (each frame's own level does not: its threshold follows the exposure). The map
- * is in plane_diffuse.exr, with the gains, read back through OpenEXR. */
+/* Issue 16: auto-exposure drifting from 0.7 to 1.3 along the walk. The plane's diffuse map (the
+ * default) absorbs it through each frame's gain, uniform over the plane and so read as exposure:
+ * detection and held-out IoU stay within 0.02 of the same capture without drift (each frame's own
+ * level, detect.diffuse_map = false, does not: its threshold follows the exposure). The map is in
+ * plane_diffuse.exr, with the gains, read back through OpenEXR. */
 static double holdout_iou(const char *w, const char *c, double *detected)
 {
     json_t *r = jm_test_eval(tmp, w, c);
@@ -479,7 +503,7 @@ static void test_exposure_drift(void **s)
     for (int k = 0; k < 2; k++) {
         jm_synth_opts_init(&o);
         o.exposure_drift = k ? 0.3 : 0;
-        assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21 --set detect.diffuse_map=true --set detect.map_exposure=true"), 0);
+        assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
         hold[k] = holdout_iou(ws, cap, &det[k]);
         if (k) break;
         jm_remove_tree(tmp);
@@ -516,6 +540,10 @@ static void test_exposure_drift(void **s)
     assert_non_null(g);
     double ratio = json_number_value(json_object_get(g, "frame_0030.png")) / json_number_value(json_object_get(g, "frame_0001.png"));
     json_decref(g);
+    /* every frame's gain was read as its exposure */
+    double gain[30], expo[30];
+    frame_gains(ws, gain, expo);
+    for (int f = 0; f < 30; f++) assert_true(expo[f] == gain[f]);
     /* each frame's own level instead (the default), on the drifting capture */
     snprintf(keep, sizeof keep, "%s", ws);
     snprintf(p, sizeof p, "run %s/images --colmap %s/gt -o %s/ws_own --set quadrics.fit_frames=1-21 --set detect.diffuse_map=false", cap, cap, tmp);
