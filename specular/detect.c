@@ -2,15 +2,23 @@
 #include "glow.h"
 #include "split.h"
 
-#define STREAK_RATIO 3 /* a blob this elongated is a streak (issue 17: compact highlights are within 3) */
-#define GLOW_PASSES 3 /* detect, raise by the others' tails, detect again: three times */
-
 #include "../io/srgb.h"
 #include "../core/status.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+
+#define STREAK_RATIO 3 /* a blob this elongated is a streak (issue 17: compact highlights are within 3) */
+#define GLOW_PASSES 3  /* detect, raise by the others' tails, detect again: three times */
+
+/* The smaller and larger eigenvalues of the second moments of n points with these sums. */
+static void moment_axes(double n, double sx, double sy, double sxx, double syy, double sxy, double *lmin, double *lmax)
+{
+    double mx = sx / n, my = sy / n, cxx = sxx / n - mx * mx, cyy = syy / n - my * my, cxy = sxy / n - mx * my;
+    double h = sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy);
+    *lmin = 0.5 * (cxx + cyy) - h, *lmax = 0.5 * (cxx + cyy) + h;
+}
 
 void jm_detection_free(jm_detection *d)
 {
@@ -143,19 +151,22 @@ static int trimmed_mask(unsigned char *mask, const int *labels, const unsigned c
     return JM_OK;
 }
 
-/* Blob l's pixels in the w x h box at (x0, y0) into mask, less its parts thinner than 2 radius + 1
- * (an opening): clipped bright texture that runs out of a highlight along veins. */
-static int opened_mask(unsigned char *mask, const int *labels, int W, int l, int x0, int y0, int w, int h, int radius)
+/* Blob l's pixels (its box x0, y0, w, h) into mask, less its parts thinner than 2 radius + 1 (an
+ * opening, over the box grown by the radius so that only the frame's edge does not erode): clipped
+ * bright texture that runs out of a highlight along veins. */
+static int opened_mask(unsigned char *mask, const int *labels, int W, int H, int l, int x0, int y0, int w, int h, int radius)
 {
+    int ax = x0 - radius - 1 < 0 ? 0 : x0 - radius - 1, ay = y0 - radius - 1 < 0 ? 0 : y0 - radius - 1;
+    int bx = x0 + w + radius + 1 > W ? W : x0 + w + radius + 1, by = y0 + h + radius + 1 > H ? H : y0 + h + radius + 1;
     jm_image sub;
-    int rc = jm_image_alloc(&sub, w, h, 1);
+    int rc = jm_image_alloc(&sub, bx - ax, by - ay, 1);
     if (rc) return rc;
-    for (int y = 0; y < h; y++)
-        for (int x = 0; x < w; x++) sub.data[(size_t)y * sub.stride + x] = labels[(size_t)(y0 + y) * W + x0 + x] == l ? 255 : 0;
+    for (int y = ay; y < by; y++)
+        for (int x = ax; x < bx; x++) sub.data[(size_t)(y - ay) * sub.stride + x - ax] = labels[(size_t)y * W + x] == l ? 255 : 0;
     if (!(rc = jm_cv_open(&sub, radius)))
-        for (int y = 0; y < h; y++)
-            for (int x = 0; x < w; x++)
-                if (sub.data[(size_t)y * sub.stride + x]) mask[(size_t)(y0 + y) * W + x0 + x] = 255;
+        for (int y = ay; y < by; y++)
+            for (int x = ax; x < bx; x++)
+                if (sub.data[(size_t)(y - ay) * sub.stride + x - ax] && labels[(size_t)y * W + x] == l) mask[(size_t)y * W + x] = 255;
     jm_image_free(&sub);
     return rc;
 }
@@ -256,11 +267,12 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
         int rc2 = trimmed_mask(out->mask, labels, capped, W, l, b->x0, b->y0, b->w, b->h, &ed);
         if (rc2) return rc2;
     } else if (ncapped) {
-        /* clipped, and too little of its edge measured to fit: its runs thinner than its minor semi-axis
-         * (of its moments) go: an opening by a disc of half that keeps an ellipse whole */
-        double mx = (double)sx / area, my = (double)sy / area, cxx = sxx / area - mx * mx, cyy = syy / area - my * my, cxy = sxy / area - mx * my;
-        double lmin = 0.5 * (cxx + cyy) - sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy);
-        int rc2 = opened_mask(out->mask, labels, W, l, b->x0, b->y0, b->w, b->h, (int)lround(0.5 * 2 * sqrt(fmax(0, lmin))));
+        /* clipped, and too little of its edge measured to fit: its runs thinner than its minor
+         * semi-axis (of its moments, 2 sqrt(lmin)) go; an opening by a disc of half that keeps an
+         * ellipse whole */
+        double lmin, lmax;
+        moment_axes((double)area, (double)sx, (double)sy, sxx, syy, sxy, &lmin, &lmax);
+        int rc2 = opened_mask(out->mask, labels, W, H, l, b->x0, b->y0, b->w, b->h, (int)lround(sqrt(fmax(0, lmin))));
         if (rc2) return rc2;
     } else {
         for (int y = b->y0; y < b->y0 + b->h; y++)
@@ -421,8 +433,8 @@ static double axis_ratio(const int *labels, int W, int l, const label_stats *s)
         for (int x = s->x0; x <= s->x1; x++)
             if (labels[(size_t)y * W + x] == l) n++, sx += x, sy += y, sxx += (double)x * x, syy += (double)y * y, sxy += (double)x * y;
     if (n < 2) return 1;
-    double mx = sx / n, my = sy / n, cxx = sxx / n - mx * mx, cyy = syy / n - my * my, cxy = sxy / n - mx * my;
-    double h = sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy), lmax = 0.5 * (cxx + cyy) + h, lmin = 0.5 * (cxx + cyy) - h;
+    double lmin, lmax;
+    moment_axes(n, sx, sy, sxx, syy, sxy, &lmin, &lmax);
     return lmin > 0 ? sqrt(lmax / lmin) : INFINITY;
 }
 
@@ -548,5 +560,6 @@ int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_
         }
     }
     free(raised), free(white), free(e);
+    if (rc) jm_detection_free(out);
     return rc;
 }
