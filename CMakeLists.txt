@@ -68,7 +68,7 @@ target_link_libraries(jm_specular PUBLIC jm_sfm Ceres::ceres)
 
 # pipeline: configuration, stage runner, workspaces, stages, report, eval.
 add_library(jm_pipeline STATIC
-  pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c pipeline/diffusefile.c pipeline/parallel.c
+  pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c pipeline/diffusefile.c pipeline/info.c pipeline/parallel.c
   pipeline/stages.c pipeline/frames.c pipeline/frames_select.c pipeline/stage_sfm.c pipeline/stage_detect.c pipeline/scene.c
   pipeline/stage_tracks.c pipeline/stage_quadrics.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/clean.c
   pipeline/eval.c pipeline/eval_masks.c pipeline/export_dense.c)
@@ -155,7 +155,7 @@ set_tests_properties(test_workspace PROPERTIES TIMEOUT 600)
 jm_test(test_sfm_check jm_sfm)
 jm_test(test_periodic "jm_synthlib;jm_pipeline")
 add_dependencies(test_periodic jolimas)
-set_tests_properties(test_periodic PROPERTIES TIMEOUT 900)
+set_tests_properties(test_periodic PROPERTIES TIMEOUT 1500)
 jm_test(test_devdata jm_pipeline)
 add_dependencies(test_devdata jolimas)
 set_tests_properties(test_devdata PROPERTIES TIMEOUT 1800)

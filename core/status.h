@@ -10,7 +10,6 @@ typedef enum {
     JM_ERR_COLMAP = -3,      /* colmap missing, failed, or produced no usable model */
     JM_ERR_GEOMETRY = -4,    /* degenerate geometry: no plane, no light, no ellipse */
     JM_ERR_IO = -5,          /* cannot write the workspace */
-    JM_ERR_NOT_IMPLEMENTED = -6,
     JM_ERR_NOMEM = -7,
     JM_ERR_INTERNAL = -8
 } jm_status;

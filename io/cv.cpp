@@ -245,6 +245,18 @@ static int morph(jm_image *mask, int radius, int op)
 int jm_cv_close(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_CLOSE); }
 int jm_cv_dilate(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_DILATE); }
 
+int jm_cv_downscale(const jm_image *src, int factor, int nearest, jm_image *out)
+{
+    int w = (src->width + factor - 1) / factor, h = (src->height + factor - 1) / factor; /* as ns-process-data: ceil */
+    int rc = jm_image_alloc(out, w, h, src->channels);
+    if (rc) return rc;
+    GUARD("resize", {
+        cv::Mat d = wrap(out);
+        cv::resize(wrap(src), d, cv::Size(w, h), 0, 0, nearest ? cv::INTER_NEAREST : cv::INTER_AREA);
+        return JM_OK;
+    })
+}
+
 int jm_cv_open(jm_image *mask, int radius)
 {
     if (radius <= 0) return JM_OK;

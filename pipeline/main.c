@@ -4,6 +4,8 @@
 #include "../io/json.h"
 #include "context.h"
 #include "eval.h"
+#include "info.h"
+#include "runner.h"
 #include "../core/log.h"
 #include "stage_detect.h"
 #include "stages.h"
@@ -31,11 +33,11 @@ static void usage_main(FILE *f)
             "  detect IMAGE... -o D detect highlights in single images (for tuning)\n"
             "  predict --model WS IMAGES -o OUT  apply a fitted workspace to new images\n"
             "  eval WS GT           a finished workspace against ground truth (dev-data layout)\n"
-            "  info WS              summary of a workspace\n"
-            "  export WS            re-run the export stage of a workspace\n"
+            "  info WS [--json]     summary of a workspace\n"
+            "  export WS            re-run the export stage of a workspace with new export.* settings\n"
             "  help [COMMAND]       this text, or a command's options\n\n"
             "Exit codes: 0 ok, 1 internal error, 2 usage, 3 bad input, 4 COLMAP failure,\n"
-            "5 degenerate geometry, 6 I/O error, 7 not implemented.\n");
+            "5 degenerate geometry, 6 I/O error.\n");
 }
 
 static void usage_run(FILE *f)
@@ -438,12 +440,136 @@ static int cmd_eval(int argc, char **argv)
     return rc;
 }
 
+static void usage_info(FILE *f)
+{
+    fprintf(f, "usage: jolimas info WS [--json]\n\n"
+               "A workspace in a few lines: its input, frames and registered frames, the plane and its\n"
+               "reconstruction check, each light (kind, centre, frames on / off / out of view, frames fitted),\n"
+               "the output layouts present (with their file counts), and every stage's status and time from\n"
+               "the manifest. --json prints the same as JSON.\n");
+}
+
+static int cmd_info(int argc, char **argv)
+{
+    static const struct option opts[] = {{"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    int c, as_json = 0;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
+        switch (c) {
+        case 'j': as_json = 1; break;
+        case 'h': usage_info(stdout); return JM_OK;
+        default: usage_info(stderr); return jm_fail(JM_ERR_USAGE, "info: bad option (see jolimas help info)");
+        }
+    }
+    if (argc - optind != 1) return jm_fail(JM_ERR_USAGE, "info: expected one workspace");
+    const char *ws = argv[optind];
+    if (!jm_is_dir(ws)) return jm_fail(JM_ERR_INPUT, "%s: no such workspace", ws);
+    json_t *o;
+    int rc = jm_info_build(ws, &o);
+    if (rc) return rc;
+    if (as_json) {
+        char *s = json_dumps(o, JSON_INDENT(2) | JSON_SORT_KEYS);
+        if (s) printf("%s\n", s);
+        free(s);
+    } else {
+        jm_info_print(stdout, o);
+    }
+    json_decref(o);
+    return JM_OK;
+}
+
+static void usage_export(FILE *f)
+{
+    fprintf(f, "usage: jolimas export WS [-c FILE] [--set export.K=V]... [-q|-v]\n\n"
+               "Re-runs only the export stage of a finished workspace, with its effective configuration\n"
+               "(WS/config.ini) changed by -c and --set in the [export] section only (e.g. --set\n"
+               "export.formats=colmap,nerfstudio,undistorted); every earlier stage must be done. The new\n"
+               "settings are written to WS/config.ini, so a later jolimas run finds the export up to date.\n");
+}
+
+/* The configuration as INI text without its [export] section. */
+static int without_export(const jm_config *c, char *buf, size_t n)
+{
+    int len = jm_config_format(c, NULL, buf, n);
+    if (len < 0 || (size_t)len >= n) return jm_fail(JM_ERR_INTERNAL, "config: too long");
+    char *a = strstr(buf, "[export]");
+    if (a) {
+        char *b = strstr(a + 1, "\n[");
+        if (b) memmove(a, b + 1, strlen(b + 1) + 1);
+        else *a = '\0';
+    }
+    return JM_OK;
+}
+
+static int cmd_export(int argc, char **argv)
+{
+    static const struct option opts[] = {{"config", required_argument, 0, 'c'}, {"set", required_argument, 0, 's'},
+                                         {"quiet", no_argument, 0, 'q'},        {"verbose", no_argument, 0, 'v'},
+                                         {"help", no_argument, 0, 'h'},         {0, 0, 0, 0}};
+    static jm_ctx ctx;
+    static jm_config base;
+    static char b0[1 << 16], b1[1 << 16];
+    const char *configs[16], *sets[64];
+    int nc = 0, ns = 0, c, quiet = 0, verbose = 0;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "c:qvh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'c':
+            if (nc == 16) return jm_fail(JM_ERR_USAGE, "export: at most 16 -c files");
+            configs[nc++] = optarg;
+            break;
+        case 's':
+            if (ns == 64) return jm_fail(JM_ERR_USAGE, "export: at most 64 --set");
+            sets[ns++] = optarg;
+            break;
+        case 'q': quiet = 1; break;
+        case 'v': verbose = 1; break;
+        case 'h': usage_export(stdout); return JM_OK;
+        default: usage_export(stderr); return jm_fail(JM_ERR_USAGE, "export: bad option (see jolimas help export)");
+        }
+    }
+    if (argc - optind != 1) return jm_fail(JM_ERR_USAGE, "export: expected one workspace");
+    parse_level(quiet, verbose);
+    const char *ws = argv[optind];
+    char p[4200];
+    if (!jm_is_dir(ws)) return jm_fail(JM_ERR_INPUT, "%s: no such workspace", ws);
+    if (jm_path_join(p, sizeof p, ws, "manifest.json") || !jm_is_file(p)) return jm_fail(JM_ERR_INPUT, "%s: not a jolimas workspace (no manifest.json)", ws);
+    memset(&ctx, 0, sizeof ctx);
+    jm_config_init(&ctx.cfg);
+    int rc = jm_path_join(p, sizeof p, ws, "config.ini");
+    if (!rc) rc = jm_config_load(&ctx.cfg, p);
+    base = ctx.cfg;
+    for (int i = 0; i < nc && !rc; i++) rc = jm_config_load(&ctx.cfg, configs[i]);
+    for (int i = 0; i < ns && !rc; i++) rc = jm_config_set(&ctx.cfg, sets[i]);
+    if (!rc && !(rc = without_export(&base, b0, sizeof b0)) && !(rc = without_export(&ctx.cfg, b1, sizeof b1)) && strcmp(b0, b1))
+        rc = jm_fail(JM_ERR_USAGE, "export: -c and --set may change only [export] keys here (use jolimas run --from STAGE for the others)");
+    /* the input, for the report: as the frames stage recorded it */
+    json_t *fr = NULL;
+    if (!rc && !(rc = jm_path_join(p, sizeof p, ws, "frames.json")) && jm_is_file(p) && !(rc = jm_json_load(p, &fr))) {
+        const char *src = json_string_value(json_object_get(fr, "source")), *kind = json_string_value(json_object_get(fr, "kind"));
+        snprintf(ctx.input, sizeof ctx.input, "%s", src ? src : "");
+        ctx.input_is_video = kind && !strcmp(kind, "video");
+    }
+    json_decref(fr);
+    jm_wsguard g = {.lock_fd = -1};
+    if (!rc && !(rc = jm_ws_open(&g, ws, "run", 0))) {
+        snprintf(ctx.ws, sizeof ctx.ws, "%s", g.root);
+        jm_runner_opts ro = {ctx.ws, &ctx.cfg, NULL, NULL, NULL, 0, write_config};
+        rc = jm_runner_run_last(jm_pipeline_stages, jm_pipeline_stage_count, &ro, &ctx);
+    }
+    jm_ws_close(&g);
+    if (rc == JM_OK) jm_info("exported: %s", ctx.ws);
+    return rc;
+}
+
 static int cmd_help(int argc, char **argv)
 {
     if (argc > 1 && !strcmp(argv[1], "run")) usage_run(stdout);
     else if (argc > 1 && !strcmp(argv[1], "detect")) usage_detect(stdout);
     else if (argc > 1 && !strcmp(argv[1], "eval")) usage_eval(stdout);
     else if (argc > 1 && !strcmp(argv[1], "predict")) usage_predict(stdout);
+    else if (argc > 1 && !strcmp(argv[1], "info")) usage_info(stdout);
+    else if (argc > 1 && !strcmp(argv[1], "export")) usage_export(stdout);
     else usage_main(stdout);
     return JM_OK;
 }
@@ -470,8 +596,8 @@ int main(int argc, char **argv)
     else if (!strcmp(cmd, "--version")) {
         printf("jolimas %s\n", JM_VERSION);
         rc = JM_OK;
-    } else if (!strcmp(cmd, "info") || !strcmp(cmd, "export"))
-        rc = jm_fail(JM_ERR_NOT_IMPLEMENTED, "%s: command not implemented yet", cmd);
+    } else if (!strcmp(cmd, "info")) rc = cmd_info(argc - 1, argv + 1);
+    else if (!strcmp(cmd, "export")) rc = cmd_export(argc - 1, argv + 1);
     else {
         usage_main(stderr);
         rc = jm_fail(JM_ERR_USAGE, "unknown command '%s'", cmd);

@@ -20,32 +20,34 @@ int jm_stage_index(const jm_stage *stages, size_t n, const char *name)
     return -1;
 }
 
+/* Stage s's key after the previous stage's key prev ("" for the first, which hashes the inputs). */
+static void stage_key(const jm_stage *s, const jm_runner_opts *o, const char *prev, int first, char key[17])
+{
+    char *sect = malloc(65536);
+    XXH3_state_t *st = XXH3_createState();
+    XXH3_64bits_reset(st);
+    XXH3_64bits_update(st, JM_VERSION, strlen(JM_VERSION) + 1);
+    XXH3_64bits_update(st, prev, strlen(prev) + 1);
+    XXH3_64bits_update(st, s->name, strlen(s->name) + 1);
+    /* the stage's config sections, comma separated */
+    for (const char *p = s->section; p && *p && sect;) {
+        const char *comma = strchr(p, ',');
+        size_t len = comma ? (size_t)(comma - p) : strlen(p);
+        char name[64];
+        snprintf(name, sizeof name, "%.*s", (int)len, p);
+        int tl = jm_config_format(o->config, name, sect, 65536);
+        if (tl > 0) XXH3_64bits_update(st, sect, (size_t)tl);
+        p = comma ? comma + 1 : p + len;
+    }
+    if (first && o->input_key) XXH3_64bits_update(st, o->input_key, strlen(o->input_key));
+    snprintf(key, 17, "%016llx", (unsigned long long)XXH3_64bits_digest(st));
+    XXH3_freeState(st);
+    free(sect);
+}
+
 void jm_runner_keys(const jm_stage *stages, size_t n, const jm_runner_opts *o, char (*keys)[17])
 {
-    char prev[17] = "";
-    char *sect = malloc(65536);
-    for (size_t i = 0; i < n; i++) {
-        XXH3_state_t *st = XXH3_createState();
-        XXH3_64bits_reset(st);
-        XXH3_64bits_update(st, JM_VERSION, strlen(JM_VERSION) + 1);
-        XXH3_64bits_update(st, prev, strlen(prev) + 1);
-        XXH3_64bits_update(st, stages[i].name, strlen(stages[i].name) + 1);
-        /* the stage's config sections, comma separated */
-        for (const char *p = stages[i].section; p && *p && sect;) {
-            const char *comma = strchr(p, ',');
-            size_t len = comma ? (size_t)(comma - p) : strlen(p);
-            char name[64];
-            snprintf(name, sizeof name, "%.*s", (int)len, p);
-            int tl = jm_config_format(o->config, name, sect, 65536);
-            if (tl > 0) XXH3_64bits_update(st, sect, (size_t)tl);
-            p = comma ? comma + 1 : p + len;
-        }
-        if (i == 0 && o->input_key) XXH3_64bits_update(st, o->input_key, strlen(o->input_key));
-        snprintf(keys[i], 17, "%016llx", (unsigned long long)XXH3_64bits_digest(st));
-        XXH3_freeState(st);
-        memcpy(prev, keys[i], 17);
-    }
-    free(sect);
+    for (size_t i = 0; i < n; i++) stage_key(&stages[i], o, i ? keys[i - 1] : "", i == 0, keys[i]);
 }
 
 static void iso_now(char *buf, size_t n)
@@ -208,5 +210,43 @@ int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, voi
         json_decref(rec);
     }
     plan_free(&p);
+    return rc;
+}
+
+int jm_runner_run_last(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user)
+{
+    json_t *m = NULL;
+    int rc = jm_ws_manifest_load(o->workspace, &m);
+    if (rc) return rc;
+    json_t *recs = json_object_get(m, "stages");
+    const jm_stage *s = &stages[n - 1];
+    for (size_t i = 0; i + 1 < n && !rc; i++) {
+        const json_t *r = json_object_get(recs, stages[i].name);
+        const char *st = json_string_value(json_object_get(r, "status"));
+        const char *why = !st ? "has not run" : strcmp(st, "done") ? st : !outputs_exist(o->workspace, &stages[i]) ? "has lost its outputs" : NULL;
+        if (why) rc = jm_fail(JM_ERR_INPUT, "%s: stage %s %s%s: finish the workspace with jolimas run first", o->workspace, stages[i].name,
+                              st && strcmp(st, "done") ? "is " : "", why);
+    }
+    char key[17];
+    if (!rc) {
+        /* chained on the key the previous stage was recorded with, as jm_runner_keys would */
+        const char *prev = n > 1 ? json_string_value(json_object_get(json_object_get(recs, stages[n - 2].name), "hash")) : "";
+        stage_key(s, o, prev ? prev : "", n == 1, key);
+        rc = check_owned(o->workspace, s, json_object_get(recs, s->name));
+    }
+    if (!rc && o->before) rc = o->before(user);
+    if (!rc) rc = remove_owned(o->workspace, s, json_object_get(recs, s->name));
+    if (!rc) {
+        char t0[32];
+        iso_now(t0, sizeof t0);
+        json_t *rec = json_object();
+        json_object_set_new(rec, "status", json_string("running"));
+        json_object_set_new(rec, "hash", json_string(key));
+        json_object_set_new(rec, "started", json_string(t0));
+        json_object_set(recs, s->name, rec);
+        if (!(rc = jm_ws_manifest_save(o->workspace, m))) rc = run_stage(o, s, m, rec, user);
+        json_decref(rec);
+    }
+    json_decref(m);
     return rc;
 }

@@ -39,6 +39,12 @@ int jm_stage_index(const jm_stage *stages, size_t n, const char *name);
  * the first write (a failure stops the run). */
 int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user);
 
+/* Runs only the last of the n stages (jolimas export): every earlier one must be done with its
+ * outputs present (JM_ERR_INPUT naming the first that is not), and the last one must own what lies
+ * at its outputs, as in jm_runner_run; its key chains on the key the stage before it was recorded
+ * with, so a later jm_runner_run with the same configuration finds it up to date. */
+int jm_runner_run_last(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user);
+
 /* Computes the key of every stage into keys[i] (17 bytes each: 16 hex digits + NUL). */
 void jm_runner_keys(const jm_stage *stages, size_t n, const jm_runner_opts *o, char (*keys)[17]);
 

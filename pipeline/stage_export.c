@@ -4,6 +4,7 @@
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "../io/srgb.h"
+#include "../sfm/colmap_model.h"
 #include "../specular/conic.h"
 #include "../specular/predict.h"
 #include "report.h"
@@ -18,9 +19,11 @@
 #include "parallel.h"
 #include "workspace.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 /* sRGB 8-bit -> linear, one table for every pixel */
 static float srgb_lut[256];
@@ -37,6 +40,25 @@ static int read_mask(const char *dir, const char *name, int W, int H, jm_image *
     if (!rc && (m->width != W || m->height != H)) {
         jm_image_free(m);
         rc = jm_fail(JM_ERR_INPUT, "%s: mask is not %dx%d", path, W, H);
+    }
+    return rc;
+}
+
+/* nerfstudio/<kind>_2, _4 and _8 of one frame's image or mask (nearest != 0: a mask, never
+ * interpolated), as ns-process-data lays them out; the file keeps its name, or its stem + ext. */
+static int write_downscales(const jm_ctx *ctx, const char *kind, const char *name, const char *ext, const jm_image *img, int nearest)
+{
+    int rc = JM_OK;
+    for (int k = 2; k <= 8 && !rc; k *= 2) {
+        char dir[4096], rel[64], path[4200];
+        jm_image d;
+        snprintf(rel, sizeof rel, "nerfstudio/%s_%d", kind, k);
+        jm_ws_path(dir, sizeof dir, ctx->ws, rel);
+        if ((rc = ext ? jm_ws_stem_path(path, sizeof path, dir, name, ext) : jm_path_join(path, sizeof path, dir, name))) break;
+        if (!(rc = jm_cv_downscale(img, k, nearest, &d))) {
+            rc = jm_image_write(path, &d);
+            jm_image_free(&d);
+        }
     }
     return rc;
 }
@@ -58,6 +80,7 @@ static int write_keep_masks(const jm_ctx *ctx, const jm_frame *f, const jm_image
     if (!rc && fm->nerfstudio) {
         jm_ws_path(dir, sizeof dir, ctx->ws, "nerfstudio/masks");
         if (!(rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".png"))) rc = jm_image_write(path, &keep);
+        rc = rc ? rc : write_downscales(ctx, "masks", f->name, ".png", &keep, 1);
     }
     jm_image_free(&keep);
     return rc;
@@ -182,6 +205,14 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
     double iou = jm_mask_iou(uni.data, det.data, (size_t)W * H, &un);
     *agree = un ? iou : -1;
     if (!rc) rc = write_keep_masks(ctx, f, &uni, fm);
+    if (!rc && fm->nerfstudio) { /* the image at full size is a link to the workspace's */
+        char link[4200], target[4200];
+        jm_ws_path(dir, sizeof dir, ctx->ws, "nerfstudio/images");
+        if (!(rc = jm_path_join(link, sizeof link, dir, f->name)) && !(rc = jm_path_fmt(target, sizeof target, "../../images/%s", f->name)) &&
+            symlink(target, link) != 0)
+            rc = jm_fail(JM_ERR_IO, "%s: cannot link: %s", link, strerror(errno));
+        if (!rc) rc = write_downscales(ctx, "images", f->name, NULL, &img, 0);
+    }
     if (!rc && ctx->cfg.export_.exr) rc = write_exr(ctx, s, L, i, &img, &det, lights_json);
     if (!rc && ctx->cfg.export_.overlays) rc = write_overlay(ctx, s, L, i, &img, &det);
     jm_image_free(&uni);
@@ -234,7 +265,7 @@ static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
         }
         c2w[15] = 1;
         char fp[1200], mp[1200];
-        snprintf(fp, sizeof fp, "../images/%s", f->name);
+        snprintf(fp, sizeof fp, "images/%s", f->name);
         jm_ws_stem_path(mp, sizeof mp, "masks", f->name, ".png");
         json_t *o = json_object(), *mat = json_array();
         for (int r = 0; r < 4; r++) json_array_append_new(mat, jm_json_darray(c2w + 4 * r, 4));
@@ -244,6 +275,7 @@ static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
         json_array_append_new(frames, o);
     }
     json_object_set_new(t, "frames", frames);
+    json_object_set_new(t, "ply_file_path", json_string("sparse_pc.ply"));
     char path[4096];
     jm_ws_path(path, sizeof path, ctx->ws, "nerfstudio/transforms.json");
     int rc = jm_json_save(t, path);
@@ -251,6 +283,39 @@ static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
     return rc;
 }
 
+/* nerfstudio/sparse_pc.ply: COLMAP's points (x, y, z in COLMAP's world, as transforms.json's
+ * cameras; their colours), binary little-endian, for splatfacto's initialisation. */
+static int write_sparse_ply(const jm_ctx *ctx)
+{
+    char sparse[4096], path[4096], head[256];
+    jm_colmap_model m;
+    jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse");
+    int rc = jm_colmap_read(sparse, &m);
+    if (rc) return rc;
+    int hl = snprintf(head, sizeof head,
+                      "ply\nformat binary_little_endian 1.0\nelement vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
+                      "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n",
+                      m.npoints);
+    size_t n = (size_t)hl + 15 * m.npoints;
+    unsigned char *buf = malloc(n);
+    if (!buf) rc = jm_nomem(NULL);
+    for (size_t i = 0; i < m.npoints && !rc; i++) {
+        unsigned char *q = buf + hl + 15 * i;
+        for (int k = 0; k < 3; k++) {
+            float v = (float)m.points[i].xyz[k];
+            memcpy(q + 4 * k, &v, 4); /* x86 and ARM: little-endian */
+        }
+        memcpy(q + 12, m.points[i].rgb, 3);
+    }
+    if (!rc) {
+        memcpy(buf, head, (size_t)hl);
+        jm_ws_path(path, sizeof path, ctx->ws, "nerfstudio/sparse_pc.ply");
+        rc = jm_write_file_atomic(path, buf, n);
+    }
+    free(buf);
+    jm_colmap_free(&m);
+    return rc;
+}
 
 int jm_stage_export(jm_ctx *ctx)
 {
@@ -265,9 +330,10 @@ int jm_stage_export(jm_ctx *ctx)
     jm_ws_path(path, sizeof path, ctx->ws, "lights.json");
     if ((rc = jm_lights_load(path, s.n, &L))) { jm_scene_free(&s); return rc; }
     if ((rc = jm_read_file(path, &lights_json, NULL))) goto out;
-    static const char *const dirs[] = {"exr", "colmap_masks", "nerfstudio/masks", "overlays"};
-    for (int k = 0; k < 4 && !rc; k++) {
-        if ((k == 0 && !ctx->cfg.export_.exr) || (k == 1 && !fm.colmap) || (k == 2 && !fm.nerfstudio) || (k == 3 && !ctx->cfg.export_.overlays))
+    static const char *const dirs[] = {"exr",      "colmap_masks", "overlays",   "nerfstudio/masks", "nerfstudio/images", "nerfstudio/images_2",
+                                       "nerfstudio/images_4", "nerfstudio/images_8", "nerfstudio/masks_2", "nerfstudio/masks_4", "nerfstudio/masks_8"};
+    for (int k = 0; k < 11 && !rc; k++) {
+        if ((k == 0 && !ctx->cfg.export_.exr) || (k == 1 && !fm.colmap) || (k == 2 && !ctx->cfg.export_.overlays) || (k >= 3 && !fm.nerfstudio))
             continue;
         char d[4096];
         jm_ws_path(d, sizeof d, ctx->ws, dirs[k]);
@@ -280,6 +346,7 @@ int jm_stage_export(jm_ctx *ctx)
     export_job job = {ctx, &s, &L, &fm, lights_json, agree};
     rc = jm_parallel_frames("export", s.n, ctx->cfg.run.threads, export_one, &job);
     if (!rc && fm.nerfstudio) rc = write_transforms(ctx, &s);
+    if (!rc && fm.nerfstudio) rc = write_sparse_ply(ctx);
     if (!rc && ctx->cfg.export_.cleaned) rc = jm_export_cleaned(ctx, &s);
     if (!rc && fm.undistorted) rc = jm_export_dense(ctx, &s, &L);
     if (!rc) rc = jm_export_report(ctx, &s, &L, agree);

@@ -312,13 +312,17 @@ void jm_ws_remove_root_temps(const char *ws, const char *const *names)
     if (!d) return;
     struct dirent *e;
     while ((e = readdir(d))) {
-        const char *t = strstr(e->d_name, ".tmp.");
-        if (!t || strlen(t) != 11) continue; /* ".tmp." + mkstemp's six characters */
+        /* NAME.tmp.XXXXXX (ours: mkstemp's six characters), or tmp.PIDNAME (OpenEXR's temp file) */
+        const char *t = strstr(e->d_name, ".tmp."), *x = NULL;
+        if (!strncmp(e->d_name, "tmp.", 4)) {
+            for (x = e->d_name + 4; *x >= '0' && *x <= '9'; x++) {}
+            if (x == e->d_name + 4) x = NULL;
+        }
+        if (!x && (!t || strlen(t) != 11)) continue;
         for (const char *const *n = names; *n; n++) {
             char p[4200];
-            if (strlen(*n) == (size_t)(t - e->d_name) && !strncmp(e->d_name, *n, strlen(*n)) &&
-                !jm_path_join(p, sizeof p, ws, e->d_name) && jm_is_file(p))
-                unlink(p);
+            int ours = t && strlen(t) == 11 && strlen(*n) == (size_t)(t - e->d_name) && !strncmp(e->d_name, *n, strlen(*n));
+            if ((ours || (x && !strcmp(x, *n))) && !jm_path_join(p, sizeof p, ws, e->d_name) && jm_is_file(p)) unlink(p);
         }
     }
     closedir(d);

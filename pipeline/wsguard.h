@@ -67,8 +67,8 @@ int jm_ws_remove_owned(const char *ws, const json_t *owned);
  * decrefs *paths. */
 int jm_ws_settle(const char *ws, const char *const *rels, int step_rc, json_t **paths);
 
-/* Removes temp files left by a killed atomic write (`<name>.tmp.XXXXXX`) of the root entries
- * `names` (NULL-terminated), and only those. */
+/* Removes temp files left by a killed write of the root entries `names` (NULL-terminated), and only
+ * those: ours (`<name>.tmp.XXXXXX`) and OpenEXR's (`tmp.<pid><name>`). */
 void jm_ws_remove_root_temps(const char *ws, const char *const *names);
 
 #endif

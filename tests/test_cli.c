@@ -4,8 +4,13 @@
 #include "pipeline/config.h"
 #include "pipeline/runner.h"
 #include "pipeline/stages.h"
+#include "pipeline/wsguard.h"
 
 #include "io/fs.h"
+
+#include <jansson.h>
+#include <stdlib.h>
+#include <sys/wait.h>
 
 static char tmp[256];
 static char err[8192];
@@ -136,12 +141,127 @@ static void test_seed_in_keys_threads_not(void **s)
     for (size_t i = 1; i < n; i++) assert_string_not_equal(a[i], b[i]);
 }
 
+/* What a killed write leaves in the workspace root: ours (NAME.tmp.XXXXXX) and OpenEXR's
+ * (tmp.PIDNAME) temp files of the root's own outputs go, and nothing else. */
+static void test_root_temps(void **s)
+{
+    (void)s;
+    static const char *const files[] = {"tmp.24862plane_diffuse.exr", "plane.json.tmp.a1b2c3", "tmp.77notes.txt", "lights.json.tmp.ab",
+                                        "tmp.plane.json", "plane_diffuse.exr"};
+    static const int stays[] = {0, 0, 1, 1, 1, 1};
+    char p[1024];
+    for (int k = 0; k < 6; k++) {
+        snprintf(p, sizeof p, "%s/%s", tmp, files[k]);
+        jm_test_write(p, "x");
+    }
+    static const char *const names[] = {"plane_diffuse.exr", "plane.json", "lights.json", NULL};
+    jm_ws_remove_root_temps(tmp, names);
+    for (int k = 0; k < 6; k++) {
+        snprintf(p, sizeof p, "%s/%s", tmp, files[k]);
+        if (jm_is_file(p) != stays[k]) fail_msg("%s: %s", files[k], stays[k] ? "removed" : "left");
+    }
+}
+
+/* jolimas info on a workspace built by hand: the exact text, the same as JSON, and its errors. */
+static void test_info(void **s)
+{
+    (void)s;
+    char ws[512], p[1024], a[1024], out[8192], want[4096];
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    static const char *const dirs[] = {"masks", "images", "sparse"};
+    for (int k = 0; k < 3; k++) {
+        snprintf(p, sizeof p, "%s/%s", ws, dirs[k]);
+        jm_mkdir_p(p);
+    }
+    for (int f = 1; f <= 3; f++) {
+        snprintf(p, sizeof p, "%s/masks/frame_%04d.png", ws, f);
+        jm_test_write(p, "png");
+    }
+    snprintf(p, sizeof p, "%s/report.html", ws);
+    jm_test_write(p, "<html></html>");
+    snprintf(p, sizeof p, "%s/manifest.json", ws);
+    jm_test_write(p, "{\"command\": \"run\", \"jolimas\": \"0.1.0\", \"version\": 1, \"stages\": {"
+                     "\"frames\": {\"status\": \"done\", \"seconds\": 0.25}, \"sfm\": {\"status\": \"done\", \"seconds\": 41.04},"
+                     "\"plane\": {\"status\": \"done\", \"seconds\": 1.5}, \"detect\": {\"status\": \"failed\", \"seconds\": 0.1,"
+                     " \"error\": \"frame 2: unreadable\"}}}");
+    snprintf(p, sizeof p, "%s/frames.json", ws);
+    jm_test_write(p, "{\"kind\": \"video\", \"source\": \"/data/cap.mp4\", \"frames\": [{\"name\": \"a.png\"}, {\"name\": \"b.png\"}, {\"name\": \"c.png\"}]}");
+    snprintf(p, sizeof p, "%s/plane.json", ws);
+    jm_test_write(p, "{\"normal\": [0, 0.6, -0.8], \"inliers\": 900, \"points\": 1000, \"homographies\": {\"a.png\": [], \"c.png\": []},"
+                     " \"check\": {\"passed\": true, \"agreement_pair_median\": 0.9875, \"focal_px\": 500.04, \"focal_from_homographies_px\": 498.26}}");
+    snprintf(p, sizeof p, "%s/lights.json", ws);
+    jm_test_write(p, "{\"lights\": [{\"id\": 0, \"center\": [0.1, -0.25, 1.5], \"state\": [\"on\", \"off\", \"out\"], \"fit_frames\": [\"a.png\"]}]}");
+    snprintf(a, sizeof a, "%s/jolimas info %s > %s/out.txt 2> %s/err.txt", JM_BINARY_DIR, ws, tmp, tmp);
+    assert_int_equal(WEXITSTATUS(system(a)), 0);
+    snprintf(p, sizeof p, "%s/out.txt", tmp);
+    FILE *f = fopen(p, "r");
+    size_t got = fread(out, 1, sizeof out - 1, f);
+    out[got] = '\0';
+    fclose(f);
+    snprintf(want, sizeof want,
+             "workspace  %s (jolimas 0.1.0)\n"
+             "input      /data/cap.mp4 (video)\n"
+             "frames     3, 2 registered\n"
+             "plane      normal (0.000, 0.600, -0.800), 900 of 1000 points; check passed: 98.8 %% of matches agree, focal 500.0 px (498.3 from the homographies)\n"
+             "lights     1\n"
+             "  light 0  quadric at (0.100, -0.250, 1.500) (COLMAP frame); on in 1 frames, off in 1, out of view in 1; fitted on 1\n"
+             "outputs    masks/ (3), report.html\n"
+             "stages     frames    done 0.2 s\n"
+             "           sfm       done 41.0 s\n"
+             "           plane     done 1.5 s\n"
+             "           detect    failed 0.1 s: frame 2: unreadable\n"
+             "           tracks    not run\n"
+             "           quadrics  not run\n"
+             "           predict   not run\n"
+             "           export    not run\n",
+             ws);
+    assert_string_equal(out, want);
+    /* --json: the same numbers */
+    snprintf(a, sizeof a, "%s/jolimas info --json %s > %s/out.txt", JM_BINARY_DIR, ws, tmp);
+    assert_int_equal(WEXITSTATUS(system(a)), 0);
+    json_error_t je;
+    json_t *j = json_load_file(p, 0, &je);
+    assert_non_null(j);
+    assert_int_equal(json_integer_value(json_object_get(j, "registered")), 2);
+    assert_int_equal(json_integer_value(json_object_get(json_object_get(j, "outputs"), "masks")), 3);
+    json_t *l = json_array_get(json_object_get(j, "lights"), 0);
+    assert_int_equal(json_integer_value(json_object_get(l, "frames_off")), 1);
+    assert_string_equal(json_string_value(json_object_get(json_array_get(json_object_get(j, "stages"), 3), "status")), "failed");
+    json_decref(j);
+    /* errors: not a workspace, a missing one, a bad option */
+    snprintf(a, sizeof a, "info %s/masks", ws);
+    assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s/masks: not a jolimas workspace (no manifest.json)\n", ws);
+    assert_string_equal(err, want);
+    snprintf(a, sizeof a, "info %s/none", tmp);
+    assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s/none: no such workspace\n", tmp);
+    assert_string_equal(err, want);
+    snprintf(a, sizeof a, "info --bogus %s", ws);
+    assert_int_equal(jm_run(a), 2);
+    assert_non_null(strstr(err, "jolimas: error: info: bad option (see jolimas help info)\n"));
+    /* export refuses a workspace whose stages are not all done, and keys outside [export] */
+    snprintf(p, sizeof p, "%s/config.ini", ws);
+    jm_test_write(p, "[export]\noverlays = true\n");
+    snprintf(a, sizeof a, "export %s --set export.overlays=false", ws);
+    assert_int_equal(jm_run(a), 3);
+    char root[1024];
+    assert_non_null(realpath(ws, root));
+    snprintf(want, sizeof want, "jolimas: error: %s: stage detect is failed: finish the workspace with jolimas run first\n", root);
+    assert_string_equal(err, want);
+    snprintf(a, sizeof a, "export %s --set detect.min_area=50", ws);
+    assert_int_equal(jm_run(a), 2);
+    assert_string_equal(err, "jolimas: error: export: -c and --set may change only [export] keys here (use jolimas run --from STAGE for the others)\n");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_seed_in_keys_threads_not, setup, teardown),
         cmocka_unit_test_setup_teardown(test_predict_eval_errors, setup, teardown),
         cmocka_unit_test_setup_teardown(test_usage_errors, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_info, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_root_temps, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_config_file, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_input_leaves_no_workspace, setup, teardown),
     };

@@ -13,6 +13,7 @@
 #include "synth_scene.h"
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 static char tmp[256];
 
@@ -213,8 +214,55 @@ static void test_synthetic_gt_cameras(void **s)
             assert_near(row[3], C[r], 1e-9);
             assert_near(row[0], Rw[r], 1e-12); /* camera x axis, unchanged in the OpenGL convention */
         }
+        /* issue 19: every path resolves, as ns-process-data lays them out: images/ (links to the
+         * workspace's frames), masks/, and images_2/4/8 and masks_2/4/8 at ceil(size / k), the
+         * masks decimated (the nearest pixel, never interpolated) */
+        const char *fp = json_string_value(json_object_get(f, "file_path")), *mp = json_string_value(json_object_get(f, "mask_path"));
+        jm_image im, mk;
+        snprintf(p, sizeof p, "%s/nerfstudio/%s", ws, fp);
+        assert_int_equal(jm_image_read(p, 3, 0, &im), 0);
+        snprintf(p, sizeof p, "%s/nerfstudio/%s", ws, mp);
+        read_mask(p, &mk);
+        assert_int_equal(mk.width, im.width);
+        for (int d = 2; d <= 8; d *= 2) {
+            jm_image di, dm;
+            snprintf(p, sizeof p, "%s/nerfstudio/images_%d/%s", ws, d, strrchr(fp, '/') + 1);
+            assert_int_equal(jm_image_read(p, 3, 0, &di), 0);
+            assert_int_equal(di.width, (im.width + d - 1) / d);
+            assert_int_equal(di.height, (im.height + d - 1) / d);
+            snprintf(p, sizeof p, "%s/nerfstudio/masks_%d/%s", ws, d, strrchr(mp, '/') + 1);
+            read_mask(p, &dm);
+            assert_int_equal(dm.width, di.width);
+            assert_int_equal(dm.height, di.height);
+            for (int y = 0; y < dm.height; y++)
+                for (int x = 0; x < dm.width; x++)
+                    assert_int_equal(dm.data[(size_t)y * dm.stride + x], mk.data[(size_t)(y * d) * mk.stride + (size_t)(x * d)]);
+            jm_image_free(&di), jm_image_free(&dm);
+        }
+        jm_image_free(&im), jm_image_free(&mk);
     }
+    /* sparse_pc.ply: every COLMAP point */
+    assert_string_equal(json_string_value(json_object_get(tj, "ply_file_path")), "sparse_pc.ply");
     json_decref(tj);
+    jm_colmap_model cm;
+    snprintf(p, sizeof p, "%s/sparse", ws);
+    assert_int_equal(jm_colmap_read(p, &cm), 0);
+    char *ply;
+    size_t pn;
+    snprintf(p, sizeof p, "%s/nerfstudio/sparse_pc.ply", ws);
+    assert_int_equal(jm_read_file(p, &ply, &pn), 0);
+    char vline[128];
+    snprintf(vline, sizeof vline, "element vertex %zu\n", cm.npoints);
+    assert_non_null(strstr(ply, vline));
+    const char *end = strstr(ply, "end_header\n");
+    assert_non_null(end);
+    assert_int_equal(pn - (size_t)(end + 11 - ply), 15 * cm.npoints);
+    assert_true(cm.npoints > 0);
+    float x0;
+    memcpy(&x0, end + 11, 4);
+    assert_near(x0, cm.points[0].xyz[0], 1e-5 * fmax(1, fabs(cm.points[0].xyz[0])));
+    free(ply);
+    jm_colmap_free(&cm);
 
     /* a re-run is up to date, and a forced re-run gives byte-identical outputs */
     char *a, *b;
@@ -326,6 +374,59 @@ static void test_switch_off(void **s)
 /* Two lights, the first off in frames 12-17, ground-truth cameras: exactly two lights come out.
  * Bright texture flecks that the second highlight's glow joins are split off as blobs fixed to the
  * plane; they once made two more "lights" (a disc lying on the plane, and one fitted on 3 views). */
+/* manifest.json's record of a stage: its hash and start time into h and t. */
+static void stage_record(const char *w, const char *stage, char h[32], char t[64])
+{
+    char p[1024];
+    json_t *m;
+    snprintf(p, sizeof p, "%s/manifest.json", w);
+    if (jm_json_load(p, &m)) fail_msg("%s", jm_last_error());
+    json_t *r = json_object_get(json_object_get(m, "stages"), stage);
+    snprintf(h, 32, "%s", json_string_value(json_object_get(r, "hash")) ? json_string_value(json_object_get(r, "hash")) : "");
+    snprintf(t, 64, "%s", json_string_value(json_object_get(r, "started")) ? json_string_value(json_object_get(r, "started")) : "");
+    json_decref(m);
+}
+
+/* Issue 19: jolimas export re-runs only the export stage with new export settings; they are kept in
+ * config.ini, and a later jolimas run finds every stage up to date. */
+static void test_export(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.frames = 12;
+    assert_int_equal(render_and_run(&o, 1, ""), 0);
+    static const char *const stages[] = {"frames", "sfm", "plane", "detect", "tracks", "quadrics", "predict", "export"};
+    char h0[8][32], t0[8][64], h1[8][32], t1[8][64], p[1024], a[2048];
+    for (int i = 0; i < 8; i++) stage_record(ws, stages[i], h0[i], t0[i]);
+    snprintf(p, sizeof p, "%s/overlays", ws);
+    assert_true(jm_is_dir(p));
+    sleep(1); /* a re-run stage gets a later start time */
+    snprintf(a, sizeof a, "export %s --set export.overlays=false", ws);
+    assert_int_equal(run(a), 0);
+    assert_false(jm_is_dir(p));
+    for (int i = 0; i < 8; i++) {
+        stage_record(ws, stages[i], h1[i], t1[i]);
+        if (i < 7) assert_string_equal(t1[i], t0[i]); /* not re-run */
+    }
+    assert_string_not_equal(h1[7], h0[7]);
+    assert_string_not_equal(t1[7], t0[7]);
+    char *ini = NULL;
+    size_t n = 0;
+    snprintf(p, sizeof p, "%s/config.ini", ws);
+    assert_int_equal(jm_read_file(p, &ini, &n), 0);
+    assert_non_null(strstr(ini, "overlays = false"));
+    free(ini);
+    /* the same configuration through jolimas run: nothing to do */
+    snprintf(a, sizeof a, "run %s/images --colmap %s/gt -o %s --set export.overlays=false", cap, cap, ws);
+    assert_int_equal(run(a), 0);
+    char h2[32], t2[64];
+    stage_record(ws, "export", h2, t2);
+    assert_string_equal(h2, h1[7]);
+    assert_string_equal(t2, t1[7]);
+    jm_remove_tree(tmp);
+}
+
 /* detections.json's per-frame gain against the diffuse map and the part of it read as exposure. */
 static void frame_gains(const char *w, double gain[30], double expo[30])
 {
@@ -790,6 +891,7 @@ int main(void)
         cmocka_unit_test(test_tube_light),
         cmocka_unit_test(test_ellipsoid_light),
         cmocka_unit_test(test_two_lights),
+        cmocka_unit_test(test_export),
         cmocka_unit_test(test_occluder),
         cmocka_unit_test(test_white_sheet),
         cmocka_unit_test(test_exposure_drift),

@@ -26,7 +26,9 @@ static pid_t start(const char *ws, const char *threads)
         snprintf(img, sizeof img, "%s/images", cap);
         snprintf(gt, sizeof gt, "%s/gt", cap);
         snprintf(th, sizeof th, "run.threads=%s", threads);
-        int fd = open("/dev/null", 1);
+        char log[600];
+        snprintf(log, sizeof log, "%s.log", ws); /* the last run's messages, shown when it fails */
+        int fd = open(log, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         dup2(fd, 1), dup2(fd, 2);
         execl(exe, exe, "run", img, "--colmap", gt, "-o", ws, "--set", th, "-q", (char *)NULL);
         _exit(127);
@@ -46,7 +48,7 @@ static int finish(pid_t pid)
 static int same_outputs(const char *a, const char *b)
 {
     char cmd[2048];
-    snprintf(cmd, sizeof cmd, "diff -r -q -x manifest.json -x report.json -x report.html -x config.ini -x logs %s %s > /dev/null", a, b);
+    snprintf(cmd, sizeof cmd, "diff -r -q -x manifest.json -x report.json -x report.html -x config.ini -x logs %s %s >&2", a, b); /* names what differs */
     return system(cmd) == 0;
 }
 
@@ -93,7 +95,13 @@ static void test_kill_resume_and_threads(void **s)
         waitpid(pid, &st, 0);
         if (WIFSIGNALED(st)) killed++;
         else span *= 0.8;
-        assert_int_equal(finish(start(ws, "2")), 0);
+        int rc = finish(start(ws, "2"));
+        if (rc) {
+            char cmd[1200];
+            snprintf(cmd, sizeof cmd, "cat %s.log >&2", ws);
+            if (system(cmd)) {}
+            fail_msg("run %d killed after %.2f s of %.2f s: the resumed run exited with %d", tries, wait, T, rc);
+        }
         if (!same_outputs(ref, ws)) fail_msg("run %d killed after %.2f s of %.2f s: outputs differ", tries, wait, T);
         assert_true(no_temp_files(ws));
         jm_remove_tree(ws);
