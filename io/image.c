@@ -4,6 +4,7 @@
 
 #include <png.h>
 #include <stdlib.h>
+#include <errno.h>
 #include <string.h>
 
 int jm_image_alloc(jm_image *img, int width, int height, int channels)
@@ -35,7 +36,9 @@ typedef struct {
 static void on_error(png_structp png, png_const_charp msg)
 {
     png_err *e = png_get_error_ptr(png);
-    snprintf(e->msg, sizeof e->msg, "%s", msg);
+    int errnum = errno; /* libpng's "Write Error" comes from fwrite: say why */
+    if (errnum) snprintf(e->msg, sizeof e->msg, "%s: %s", msg, strerror(errnum));
+    else snprintf(e->msg, sizeof e->msg, "%s", msg);
     png_longjmp(png, 1);
 }
 
@@ -57,6 +60,7 @@ int jm_png_write(FILE *f, const char *path, const jm_image *img, int level)
         png_destroy_write_struct(&png, &info);
         return jm_fail(JM_ERR_IO, "%s: cannot write PNG: %s", path, err.msg[0] ? err.msg : "write failed");
     }
+    errno = 0;
     png_init_io(png, f);
     png_set_IHDR(png, info, (png_uint_32)img->width, (png_uint_32)img->height, 8, img->channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
@@ -67,6 +71,6 @@ int jm_png_write(FILE *f, const char *path, const jm_image *img, int level)
     for (int y = 0; y < img->height; y++) png_write_row(png, img->data + (size_t)y * img->stride);
     png_write_end(png, info);
     png_destroy_write_struct(&png, &info);
-    if (fflush(f) || ferror(f)) return jm_fail(JM_ERR_IO, "%s: cannot write PNG: write failed", path);
+    if (fflush(f) || ferror(f)) return jm_fail(JM_ERR_IO, "%s: cannot write PNG: %s", path, errno ? strerror(errno) : "write failed");
     return JM_OK;
 }

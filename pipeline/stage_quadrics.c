@@ -517,8 +517,8 @@ int jm_stage_quadrics(jm_ctx *ctx)
             char why[512];
             snprintf(why, sizeof why, "%s", jm_last_error());
             L[l].ok = sphere_start(&s, &L[l], ctx) == JM_OK;
-            jm_warn("quadrics: track %d: linear solution failed (%s)%s", l, why,
-                    L[l].ok ? "; refined from a sphere at the rays' meeting point instead" : "");
+            if (L[l].ok) jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
+            else jm_warn("quadrics: track %d: linear solution failed (%s), and the refinement from a sphere too (%s): dropped", l, why, jm_last_error());
         }
     }
     /* all once more when a duplicate light is dropped, so the survivor gets the detections the

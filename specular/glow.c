@@ -27,6 +27,17 @@ static void box_of(const jm_ellipse *e, double r, int W, int H, int *x0, int *y0
     *y0 = (int)fmax(0, floor(e->cy - hy)), *y1 = (int)fmin(H - 1, ceil(e->cy + hy));
 }
 
+/* The box of every pixel within a tail of one of the n ellipses. */
+static void tails_box(const jm_ellipse *blobs, int n, int W, int H, int *x0, int *y0, int *x1, int *y1)
+{
+    *x0 = W, *y0 = H, *x1 = -1, *y1 = -1;
+    for (int l = 0; l < n; l++) {
+        int a0, b0, a1, b1;
+        box_of(&blobs[l], edges[JM_GLOW_NRINGS], W, H, &a0, &b0, &a1, &b1);
+        *x0 = a0 < *x0 ? a0 : *x0, *y0 = b0 < *y0 ? b0 : *y0, *x1 = a1 > *x1 ? a1 : *x1, *y1 = b1 > *y1 ? b1 : *y1;
+    }
+}
+
 /* The piecewise-linear hat weights of normalised radius rho over the nodes: node j gets w[0] and
  * node j + 1 gets w[1]; -1 when rho is outside [edges[0], edges[last]) (the last node is 0). */
 static int hat(double rho, double w[2])
@@ -50,12 +61,8 @@ int jm_glow_fit(const unsigned char *white, const float *diffuse, int W, int H, 
         return jm_nomem("glow");
     }
     jm_srgb_to_linear_table(lut);
-    int x0 = W, y0 = H, x1 = -1, y1 = -1;
-    for (int l = 0; l < n; l++) {
-        int a0, b0, a1, b1;
-        box_of(&blobs[l], edges[JM_GLOW_NRINGS], W, H, &a0, &b0, &a1, &b1);
-        x0 = a0 < x0 ? a0 : x0, y0 = b0 < y0 ? b0 : y0, x1 = a1 > x1 ? a1 : x1, y1 = b1 > y1 ? b1 : y1;
-    }
+    int x0, y0, x1, y1;
+    tails_box(blobs, n, W, H, &x0, &y0, &x1, &y1);
     /* every other pixel (in both directions) outside all the highlights and within a tail, not
      * clipped: its residual is the sum of the tails there */
     for (int y = y0; y <= y1; y += 2)
@@ -118,12 +125,8 @@ long jm_glow_correct(const unsigned char *white, int W, int H, const jm_ellipse 
         free(g);
         return 0;
     }
-    int x0 = W, y0 = H, x1 = -1, y1 = -1;
-    for (int l = 0; l < n; l++) {
-        int a0, b0, a1, b1;
-        box_of(&blobs[l], edges[JM_GLOW_NRINGS], W, H, &a0, &b0, &a1, &b1);
-        x0 = a0 < x0 ? a0 : x0, y0 = b0 < y0 ? b0 : y0, x1 = a1 > x1 ? a1 : x1, y1 = b1 > y1 ? b1 : y1;
-    }
+    int x0, y0, x1, y1;
+    tails_box(blobs, n, W, H, &x0, &y0, &x1, &y1);
     for (int y = y0; y <= y1; y++)
         for (int x = x0; x <= x1; x++) {
             size_t q = (size_t)y * W + x;

@@ -87,6 +87,10 @@ int jm_lsq_solve(jm_lsq *p, const jm_lsq_opts *o, jm_lsq_summary *s)
         opt.linear_solver_type = o->dense_qr ? ceres::DENSE_QR : ceres::DENSE_NORMAL_CHOLESKY;
         opt.logging_type = ceres::SILENT;
         opt.minimizer_progress_to_stdout = false;
+        /* Ceres logs some terminations through glog whatever logging_type says ("Terminating:
+         * Residual and Jacobian evaluation failed", after "Logging before InitGoogleLogging()"):
+         * the caller reports the outcome from the summary instead */
+        FLAGS_minloglevel = google::GLOG_FATAL;
         ceres::Solver::Summary sum;
         ceres::Solve(opt, &p->problem, &sum);
         s->initial_cost = sum.initial_cost;
