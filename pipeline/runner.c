@@ -186,7 +186,9 @@ int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, voi
 {
     plan p;
     int rc = prepare(stages, n, o, &p);
-    if (!rc && o->before) rc = o->before(user);
+    /* the manifest first: a run killed right after o->before's first write still leaves a
+     * folder that reads as a workspace */
+    if (!rc && o->before && !(rc = jm_ws_manifest_save(o->workspace, p.m))) rc = o->before(user);
     if (rc) {
         plan_free(&p);
         return rc;

@@ -24,7 +24,7 @@ typedef struct {
     const char *from;      /* re-run from this stage on (NULL: first out-of-date stage) */
     const char *until;     /* stop after this stage (NULL: last) */
     int force;             /* re-run every stage from `from` (or the first) on */
-    int (*before)(void *user); /* NULL, or called once the checks passed, before anything is written */
+    int (*before)(void *user); /* NULL, or called once the checks passed and the manifest is saved, before any stage */
 } jm_runner_opts;
 
 /* Index of a stage by name, or -1. */
@@ -35,8 +35,8 @@ int jm_stage_index(const jm_stage *stages, size_t n, const char *name);
  * otherwise). A stage removes only what it owns before it runs, and its record then lists every
  * path it made. A failing stage has its outputs removed, is recorded as failed with its
  * message, and its status is returned. The workspace folder must exist; a manifest.json that
- * cannot be read is JM_ERR_INPUT. o->before(user), if set, runs after the checks and before
- * the first write (a failure stops the run). */
+ * cannot be read is JM_ERR_INPUT. o->before(user), if set, runs after the checks and the
+ * manifest's first save, before any stage (a failure stops the run). */
 int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user);
 
 /* Runs only the last of the n stages (jolimas export): every earlier one must be done with its

@@ -33,11 +33,12 @@ static int first_entry(const char *dir, int (*skip)(const char *), char *first, 
     return found;
 }
 
-/* A folder holding only a lock file (and temp files of its manifest) is a workspace another
- * run is creating right now: the lock decides. */
+/* A folder holding only a lock file (and temp files of its manifest or its config.ini) is a
+ * workspace another run is creating right now, or one killed then: the lock decides. */
 static int is_lock_or_temp(const char *name)
 {
-    return !strcmp(name, LOCK_NAME) || !strncmp(name, "manifest.json.tmp.", 18);
+    return !strcmp(name, LOCK_NAME) || (!strncmp(name, "manifest.json.tmp.", 18) && strlen(name) == 24) ||
+           (!strncmp(name, "config.ini.tmp.", 15) && strlen(name) == 21);
 }
 
 int jm_ws_manifest_load(const char *ws, json_t **m)
