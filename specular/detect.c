@@ -171,6 +171,44 @@ static int opened_mask(unsigned char *mask, const int *labels, int W, int H, int
     return rc;
 }
 
+/* Drops blob l's contour samples that lie within 2 px of another label (on a cut between split
+ * parts: not highlight edges); flags the blob as cut if it had any. */
+static void drop_cut_samples(jm_blob *b, const int *labels, int W, int H, int l)
+{
+    int kept = 0;
+    for (int k = 0; k < b->nsamples; k++) {
+        int px = (int)b->samples[2 * k], py = (int)b->samples[2 * k + 1], cut = 0;
+        for (int dy = -2; dy <= 2 && !cut; dy++)
+            for (int dx = -2; dx <= 2 && !cut; dx++) {
+                int x = px + dx, y = py + dy;
+                if (x < 0 || y < 0 || x >= W || y >= H) continue;
+                int lab = labels[(size_t)y * W + x];
+                cut = lab != 0 && lab != l;
+            }
+        if (!cut) b->samples[2 * kept] = b->samples[2 * k], b->samples[2 * kept + 1] = b->samples[2 * k + 1], kept++;
+        else b->cut = 1;
+    }
+    b->nsamples = kept;
+}
+
+/* IoU of blob l (less its clipped pixels outside e when trimmed) and ellipse e, within the blob's
+ * box grown by the ellipse's. */
+static double ellipse_iou(const jm_blob *b, const jm_ellipse *e, const int *labels, const unsigned char *capped, int W, int H, int l, int trim)
+{
+    double ex0, ey0, ex1, ey1;
+    jm_ellipse_bbox(e, &ex0, &ey0, &ex1, &ey1);
+    int qx0 = (int)fmax(0, fmin(b->x0, floor(ex0))), qy0 = (int)fmax(0, fmin(b->y0, floor(ey0)));
+    int qx1 = (int)fmin(W - 1, fmax(b->x0 + b->w - 1, ceil(ex1))), qy1 = (int)fmin(H - 1, fmax(b->y0 + b->h - 1, ceil(ey1)));
+    long inter = 0, uni = 0;
+    for (int y = qy0; y <= qy1; y++)
+        for (int x = qx0; x <= qx1; x++) {
+            size_t q = (size_t)y * W + x;
+            int in_e = jm_ellipse_has_point(e, x + 0.5, y + 0.5), in_b = labels[q] == l && !(trim && capped[q] == 1 && !in_e);
+            inter += in_b & in_e, uni += in_b | in_e;
+        }
+    return uni ? (double)inter / uni : 0;
+}
+
 /* Measures, fits and records one blob (the pixels labelled `l` inside the box), and adds it to the mask. */
 static int build_blob(jm_detection *out, const int *labels, const unsigned char *white, const float *Tp, const unsigned char *capped, int W,
                       int H, int l, int bx0, int by0, int bx1, int by1, int clip, double drop, const jm_camera *cam, const jm_detect_opts *o)
@@ -219,41 +257,15 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
             return JM_OK;
         }
     }
-    /* samples on a cut between split parts are not highlight edges either */
-    int kept = 0;
-    for (int k = 0; k < b->nsamples; k++) {
-        int px = (int)b->samples[2 * k], py = (int)b->samples[2 * k + 1], cut = 0;
-        for (int dy = -2; dy <= 2 && !cut; dy++)
-            for (int dx = -2; dx <= 2 && !cut; dx++) {
-                int x = px + dx, y = py + dy;
-                if (x < 0 || y < 0 || x >= W || y >= H) continue;
-                int lab = labels[(size_t)y * W + x];
-                cut = lab != 0 && lab != l;
-            }
-        if (!cut) b->samples[2 * kept] = b->samples[2 * k], b->samples[2 * kept + 1] = b->samples[2 * k + 1], kept++;
-        else b->cut = 1;
-    }
-    b->nsamples = kept;
-    b->free_frac = (double)kept / o->samples;
+    drop_cut_samples(b, labels, W, H, l);
+    b->free_frac = (double)b->nsamples / o->samples;
     b->clip_frac = (double)nclip / o->samples;
     jm_ellipse ed;
     /* a blob whose edge is partly clipped is fitted to its measured part when enough of it is */
     b->fit_ok = b->nsamples >= 6 && b->free_frac >= (nclip ? 0.25 : 0.5) && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
     const int trim = b->fit_ok && ncapped; /* then its clipped pixels outside that ellipse are not specular */
     if (b->fit_ok) {
-        /* blob vs ellipse IoU within the blob's box grown by the ellipse's */
-        double ex0, ey0, ex1, ey1;
-        jm_ellipse_bbox(&ed, &ex0, &ey0, &ex1, &ey1);
-        int qx0 = (int)fmax(0, fmin(b->x0, floor(ex0))), qy0 = (int)fmax(0, fmin(b->y0, floor(ey0)));
-        int qx1 = (int)fmin(W - 1, fmax(b->x0 + b->w - 1, ceil(ex1))), qy1 = (int)fmin(H - 1, fmax(b->y0 + b->h - 1, ceil(ey1)));
-        long inter = 0, uni = 0;
-        for (int y = qy0; y <= qy1; y++)
-            for (int x = qx0; x <= qx1; x++) {
-                size_t q = (size_t)y * W + x;
-                int in_e = jm_ellipse_has_point(&ed, x + 0.5, y + 0.5), in_b = labels[q] == l && !(trim && capped[q] == 1 && !in_e);
-                inter += in_b & in_e, uni += in_b | in_e;
-            }
-        b->fit_iou = uni ? (double)inter / uni : 0;
+        b->fit_iou = ellipse_iou(b, &ed, labels, capped, W, H, l, trim);
         /* the model's geometry: undistorted samples and their ellipse */
         if (cam)
             for (int k = 0; k < b->nsamples; k++)

@@ -109,6 +109,100 @@ static double sample_lin(const unsigned char *white, int w, int h, const double 
     return (1 - fy) * ((1 - fx) * lut[r0[x0]] + fx * lut[r0[x1]]) + fy * ((1 - fx) * lut[r1[x0]] + fx * lut[r1[x1]]);
 }
 
+/* View v's sample of every cell centre it sees into out (MISSING elsewhere): within the cells its
+ * image's corners and edge midpoints map to, when they all meet the plane; along a row of cells
+ * the homography's numerators and denominator are linear. */
+static void sample_view(const jm_diffuse_view *v, const jm_camera *cam, int w, int h, const double lut[256], const jm_diffuse_map *m,
+                        uint16_t *out)
+{
+    const double *H = v->H;
+    for (size_t c = 0; c < (size_t)m->w * m->h; c++) out[c] = MISSING;
+    int a0 = 0, b0 = 0, a1 = m->w - 1, b1 = m->h - 1;
+    double Hi[9], ps, pt, lo_s = INFINITY, hi_s = -INFINITY, lo_t = INFINITY, hi_t = -INFINITY;
+    int all = !jm_mat3_inverse(H, Hi);
+    for (int k = 0; k < 9 && all; k++) {
+        all = jm_homography_apply(Hi, w * (k % 3) / 2.0, h * (k / 3) / 2.0, &ps, &pt) > 1e-12;
+        lo_s = fmin(lo_s, ps), hi_s = fmax(hi_s, ps), lo_t = fmin(lo_t, pt), hi_t = fmax(hi_t, pt);
+    }
+    if (all) {
+        a0 = (int)fmax(0, floor((lo_s - m->s0) / m->cell) - 1), a1 = (int)fmin(m->w - 1, ceil((hi_s - m->s0) / m->cell) + 1);
+        b0 = (int)fmax(0, floor((lo_t - m->t0) / m->cell) - 1), b1 = (int)fmin(m->h - 1, ceil((hi_t - m->t0) / m->cell) + 1);
+    }
+    const double s_a0 = m->s0 + (a0 + 0.5) * m->cell, dX = H[0] * m->cell, dY = H[3] * m->cell, dZ = H[6] * m->cell;
+    for (int b = b0; b <= b1; b++) {
+        const double t = m->t0 + (b + 0.5) * m->cell;
+        double X = H[0] * s_a0 + H[1] * t + H[2], Y = H[3] * s_a0 + H[4] * t + H[5], Z = H[6] * s_a0 + H[7] * t + H[8];
+        uint16_t *row = out + (size_t)b * m->w;
+        for (int a = a0; a <= a1; a++, X += dX, Y += dY, Z += dZ) {
+            if (!(Z > 0)) continue;
+            double x = X / Z, y = Y / Z;
+            if (cam) jm_camera_distort_pixel(cam, x, y, &x, &y);
+            double val = sample_lin(v->white, w, h, lut, x, y);
+            if (val >= 0) row[a] = (uint16_t)(val * SCALE + 0.5);
+        }
+    }
+}
+
+/* The statistic (and, at step 1, its spread) of every step-th cell of every step-th row over the
+ * n views' gain-corrected samples; the other cells get a count of 0. buf: n floats. */
+static void cell_statistics(const uint16_t *smp, size_t n, double percentile, int step, const float *inv_gain, float *buf, jm_diffuse_map *m)
+{
+    const size_t nc = (size_t)m->w * m->h;
+    for (int b = 0; b < m->h; b++)
+        for (int a = 0; a < m->w; a++) {
+            const size_t c = (size_t)b * m->w + a;
+            if (step > 1 && (a % step || b % step)) {
+                m->count[c] = 0;
+                continue;
+            }
+            size_t k = 0;
+            for (size_t i = 0; i < n; i++)
+                if (smp[i * nc + c] != MISSING) buf[k++] = smp[i * nc + c] * inv_gain[i];
+            m->count[c] = (unsigned short)(k < 65535 ? k : 65535);
+            if (!k) {
+                m->lin[c] = NAN, m->spread[c] = NAN;
+                continue;
+            }
+            const float val = quantile(buf, k, percentile / 100);
+            m->lin[c] = val;
+            if (step > 1) continue;
+            for (size_t j = 0; j < k; j++) buf[j] = fabsf(buf[j] - val);
+            m->spread[c] = val > 0 ? quantile(buf, k, 0.5) / val : INFINITY;
+        }
+}
+
+/* One view's ratios sample / map over the cells [a0, a1) x [b0, b1), every step-th, seen by at
+ * least five views and not black; returns their number. */
+static size_t view_ratios(const uint16_t *out, const jm_diffuse_map *m, int a0, int a1, int b0, int b1, int step, float *ratio)
+{
+    size_t k = 0;
+    for (int b = b0; b < b1; b += step)
+        for (int a = a0; a < a1; a += step) {
+            size_t c = (size_t)b * m->w + a;
+            if (out[c] != MISSING && m->count[c] >= 5 && m->lin[c] > 0.01f) ratio[k++] = (float)(out[c] / SCALE / m->lin[c]);
+        }
+    return k;
+}
+
+/* How uniform view i's gain is over the plane: the relative spread of its median ratio in blocks
+ * of the map (an exposure change scales every block alike; a light switched on or off changes
+ * the blocks near it most); NAN when fewer than 4 blocks hold 50 samples. */
+static double gain_spread(const uint16_t *out, const jm_diffuse_map *m, float *ratio)
+{
+    float med[GAIN_BLOCKS * GAIN_BLOCKS];
+    int nb = 0;
+    for (int bb = 0; bb < GAIN_BLOCKS; bb++)
+        for (int ba = 0; ba < GAIN_BLOCKS; ba++) {
+            size_t k = view_ratios(out, m, ba * m->w / GAIN_BLOCKS, (ba + 1) * m->w / GAIN_BLOCKS, bb * m->h / GAIN_BLOCKS,
+                                   (bb + 1) * m->h / GAIN_BLOCKS, 2, ratio);
+            if (k >= 50) med[nb++] = quantile(ratio, k, 0.5);
+        }
+    if (nb < 4) return NAN;
+    float centre = quantile(med, (size_t)nb, 0.5);
+    for (int k = 0; k < nb; k++) med[k] = fabsf(med[k] - centre);
+    return centre > 0 ? 1.4826 * quantile(med, (size_t)nb, 0.5) / centre : NAN;
+}
+
 int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, int w, int h, double percentile, size_t max_cells,
                      jm_diffuse_map *m)
 {
@@ -118,114 +212,29 @@ int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, i
     if (rc) return rc;
     const size_t nc = (size_t)m->w * m->h;
     uint16_t *smp = malloc(sizeof *smp * nc * n);
-    float *buf = malloc(sizeof *buf * (n + 1)), *ratio = malloc(sizeof *ratio * nc);
+    float *buf = malloc(sizeof *buf * (n + 1)), *ratio = malloc(sizeof *ratio * nc), *inv_gain = malloc(sizeof *inv_gain * n);
     double lut[256];
     m->lin = malloc(sizeof *m->lin * nc), m->count = calloc(nc, sizeof *m->count), m->spread = malloc(sizeof *m->spread * nc);
-    m->gain = malloc(sizeof *m->gain * n), m->nframes = n;
-    if (!smp || !buf || !ratio || !m->lin || !m->count || !m->spread || !m->gain) rc = jm_nomem("diffuse map");
+    m->gain = malloc(sizeof *m->gain * n), m->gain_spread = malloc(sizeof *m->gain_spread * n), m->nframes = n;
+    if (!smp || !buf || !ratio || !inv_gain || !m->lin || !m->count || !m->spread || !m->gain || !m->gain_spread) rc = jm_nomem("diffuse map");
     jm_srgb_to_linear_table(lut);
-    /* every view's sample of every cell centre it sees (within the cells its image's corners and
-     * edge midpoints map to, when they all meet the plane); along a row of cells the homography's
-     * numerators and denominator are linear */
-    for (size_t i = 0; i < n && !rc; i++) {
-        const double *H = v[i].H;
-        uint16_t *out = smp + i * nc;
-        m->gain[i] = 1;
-        for (size_t c = 0; c < nc; c++) out[c] = MISSING;
-        int a0 = 0, b0 = 0, a1 = m->w - 1, b1 = m->h - 1;
-        double Hi[9], ps, pt, lo_s = INFINITY, hi_s = -INFINITY, lo_t = INFINITY, hi_t = -INFINITY;
-        int all = !jm_mat3_inverse(H, Hi);
-        for (int k = 0; k < 9 && all; k++) {
-            double u = w * (k % 3) / 2.0, vv = h * (k / 3) / 2.0;
-            all = jm_homography_apply(Hi, u, vv, &ps, &pt) > 1e-12;
-            lo_s = fmin(lo_s, ps), hi_s = fmax(hi_s, ps), lo_t = fmin(lo_t, pt), hi_t = fmax(hi_t, pt);
-        }
-        if (all) {
-            a0 = (int)fmax(0, floor((lo_s - m->s0) / m->cell) - 1), a1 = (int)fmin(m->w - 1, ceil((hi_s - m->s0) / m->cell) + 1);
-            b0 = (int)fmax(0, floor((lo_t - m->t0) / m->cell) - 1), b1 = (int)fmin(m->h - 1, ceil((hi_t - m->t0) / m->cell) + 1);
-        }
-        const double s_a0 = m->s0 + (a0 + 0.5) * m->cell;
-        for (int b = b0; b <= b1; b++) {
-            const double t = m->t0 + (b + 0.5) * m->cell;
-            double X = H[0] * s_a0 + H[1] * t + H[2], Y = H[3] * s_a0 + H[4] * t + H[5], Z = H[6] * s_a0 + H[7] * t + H[8];
-            const double dX = H[0] * m->cell, dY = H[3] * m->cell, dZ = H[6] * m->cell;
-            uint16_t *row = out + (size_t)b * m->w;
-            for (int a = a0; a <= a1; a++, X += dX, Y += dY, Z += dZ) {
-                if (!(Z > 0)) continue;
-                double x = X / Z, y = Y / Z;
-                if (cam) jm_camera_distort_pixel(cam, x, y, &x, &y);
-                double val = sample_lin(v[i].white, w, h, lut, x, y);
-                if (val >= 0) row[a] = (uint16_t)(val * SCALE + 0.5);
-            }
-        }
-    }
+    for (size_t i = 0; i < n && !rc; i++) sample_view(&v[i], cam, w, h, lut, m, smp + i * nc), m->gain[i] = 1;
     /* the statistic over the gain-corrected samples, then each view's gain against it (the median
-     * ratio over the cells seen by at least five views), three times; gains keep a median of 1 */
-    float *inv_gain = rc ? NULL : malloc(sizeof *inv_gain * n);
-    if (!rc && !inv_gain) rc = jm_nomem("diffuse map");
+     * ratio, from every 4th cell of every 4th row), three times; gains keep a median of 1 */
     for (int round = 0; round < 3 && !rc; round++) {
-        const int step = round < 2 ? 4 : 1; /* the gains from every 4th cell of every 4th row */
+        const int step = round < 2 ? 4 : 1;
         for (size_t i = 0; i < n; i++) inv_gain[i] = (float)(1 / (SCALE * m->gain[i]));
-        for (int b = 0; b < m->h; b++)
-            for (int a = 0; a < m->w; a++) {
-                const size_t c = (size_t)b * m->w + a;
-                if (step > 1 && (a % step || b % step)) {
-                    m->count[c] = 0;
-                    continue;
-                }
-                size_t k = 0;
-                for (size_t i = 0; i < n; i++)
-                    if (smp[i * nc + c] != MISSING) buf[k++] = smp[i * nc + c] * inv_gain[i];
-                m->count[c] = (unsigned short)(k < 65535 ? k : 65535);
-                if (!k) {
-                    m->lin[c] = NAN, m->spread[c] = NAN;
-                    continue;
-                }
-                const float val = quantile(buf, k, percentile / 100);
-                m->lin[c] = val;
-                if (step > 1) continue;
-                for (size_t j = 0; j < k; j++) buf[j] = fabsf(buf[j] - val);
-                m->spread[c] = val > 0 ? quantile(buf, k, 0.5) / val : INFINITY;
-            }
+        cell_statistics(smp, n, percentile, step, inv_gain, buf, m);
         if (round == 2) break;
         for (size_t i = 0; i < n; i++) {
-            size_t k = 0;
-            for (int b = 0; b < m->h; b += step)
-                for (int a = 0; a < m->w; a += step) {
-                    size_t c = (size_t)b * m->w + a;
-                    if (smp[i * nc + c] != MISSING && m->count[c] >= 5 && m->lin[c] > 0.01f)
-                        ratio[k++] = (float)(smp[i * nc + c] / SCALE / m->lin[c]);
-                }
+            size_t k = view_ratios(smp + i * nc, m, 0, m->w, 0, m->h, step, ratio);
             if (k) m->gain[i] = quantile(ratio, k, 0.5); /* the samples already carry the view's gain */
         }
         for (size_t i = 0; i < n; i++) buf[i] = (float)m->gain[i];
         double med = quantile(buf, n, 0.5);
         for (size_t i = 0; i < n && med > 0; i++) m->gain[i] /= med;
     }
-    /* how uniform each view's gain is over the plane: the relative spread of its median ratio in
-     * blocks of the map (an exposure change scales every block alike; a light switched on or off
-     * changes the blocks near it most) */
-    if (!rc && !(m->gain_spread = malloc(sizeof *m->gain_spread * n))) rc = jm_nomem("diffuse map");
-    for (size_t i = 0; i < n && !rc; i++) {
-        float med[GAIN_BLOCKS * GAIN_BLOCKS];
-        int nb = 0;
-        for (int bb = 0; bb < GAIN_BLOCKS; bb++)
-            for (int ba = 0; ba < GAIN_BLOCKS; ba++) {
-                size_t k = 0;
-                for (int b = bb * m->h / GAIN_BLOCKS; b < (bb + 1) * m->h / GAIN_BLOCKS; b += 2)
-                    for (int a = ba * m->w / GAIN_BLOCKS; a < (ba + 1) * m->w / GAIN_BLOCKS; a += 2) {
-                        size_t c = (size_t)b * m->w + a;
-                        if (smp[i * nc + c] != MISSING && m->count[c] >= 5 && m->lin[c] > 0.01f)
-                            ratio[k++] = (float)(smp[i * nc + c] / SCALE / m->lin[c]);
-                    }
-                if (k >= 50) med[nb++] = quantile(ratio, k, 0.5);
-            }
-        m->gain_spread[i] = NAN;
-        if (nb < 4) continue;
-        float centre = quantile(med, (size_t)nb, 0.5);
-        for (int k = 0; k < nb; k++) med[k] = fabsf(med[k] - centre);
-        m->gain_spread[i] = centre > 0 ? 1.4826 * quantile(med, (size_t)nb, 0.5) / centre : NAN;
-    }
+    for (size_t i = 0; i < n && !rc; i++) m->gain_spread[i] = gain_spread(smp + i * nc, m, ratio);
     free(ratio), free(smp), free(buf), free(inv_gain);
     if (rc) jm_diffuse_free(m);
     return rc;
