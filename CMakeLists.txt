@@ -63,7 +63,7 @@ target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE PkgConfig::SQLITE3)
 # specular: conics, quadrics, tracks, prediction, detection, refinement (the only code that sees Ceres).
 find_package(Ceres 2.1 REQUIRED)
 add_library(jm_specular STATIC specular/conic.c specular/quadric.c specular/tracks.c specular/predict.c
-  specular/detect.c specular/detect_opts.c specular/split.c specular/lsq.cpp specular/refine.c specular/state.c specular/diffuse.c specular/glow.c)
+  specular/detect.c specular/detect_opts.c specular/split.c specular/lsq.cpp specular/refine.c specular/state.c specular/diffuse.c specular/glow.c specular/segment.c)
 target_link_libraries(jm_specular PUBLIC jm_sfm Ceres::ceres)
 
 # pipeline: configuration, stage runner, workspaces, stages, report, eval.
@@ -135,6 +135,7 @@ jm_test(test_state jm_specular)
 jm_test(test_diffuse jm_specular)
 jm_test(test_glow jm_specular)
 jm_test(test_refine jm_specular)
+jm_test(test_segment jm_specular)
 jm_test(test_detect jm_pipeline)
 jm_test(test_eval jm_pipeline)
 jm_test(test_exr jm_io)

@@ -31,7 +31,7 @@ demo: build
 
 # OpenCV-free tests (OpenCV-linked binaries cannot load under valgrind here: use ASAN=1 for those)
 MEMCHECK_TESTS = test_fs test_modules test_colmap_run test_config test_runner test_conic test_quadric test_camera test_plane \
-                 test_colmap_model test_tracks test_state test_diffuse test_glow test_refine test_exr
+                 test_colmap_model test_tracks test_state test_diffuse test_glow test_refine test_segment test_exr
 valgrind: build
 	@cd $(BUILD) && for t in $(MEMCHECK_TESTS); do \
 	  valgrind -q --error-exitcode=9 --leak-check=full --errors-for-leak-kinds=definite,indirect ./$$t > $$t.valgrind.log 2>&1 \

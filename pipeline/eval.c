@@ -300,6 +300,33 @@ static int eval_frame_unions(const eval_t *e, size_t i, const char *stem, eval_a
     return rc;
 }
 
+/* A segment light's end points against a true tube's (position +- length/2 along rotation_z),
+ * taken in either order: the larger of the two distances; NAN when either is not a segment. */
+static double ends_error(const eval_t *e, int l)
+{
+    const json_t *g = json_array_get(e->glights, (size_t)l);
+    const char *kind = json_string_value(json_object_get(g, "kind"));
+    jm_segment sg;
+    double pos[3], ta[3], tb[3], a[3], b[3], ya[3], yb[3];
+    if (e->match[l] < 0 || !kind || strcmp(kind, "tube") || jm_json_get_darray(json_object_get(g, "position"), pos, 3)) return NAN;
+    jm_lights_segment(&e->L, e->match[l], &sg);
+    if (jm_segment_is_compact(&sg)) return NAN;
+    double len = json_number_value(json_array_get(json_object_get(g, "size"), 0)), rz = jm_json_num(g, "rotation_z");
+    for (int i = 0; i < 3; i++) {
+        double u = i == 0 ? cos(rz) : i == 1 ? sin(rz) : 0;
+        ta[i] = pos[i] - 0.5 * len * u, tb[i] = pos[i] + 0.5 * len * u;
+    }
+    jm_segment_ends(&sg, NULL, a, b);
+    jm_similarity_apply(e->sc, e->Ra, e->ta, a, ya);
+    jm_similarity_apply(e->sc, e->Ra, e->ta, b, yb);
+    double d[4] = {0, 0, 0, 0};
+    for (int i = 0; i < 3; i++) {
+        d[0] += pow(ya[i] - ta[i], 2), d[1] += pow(yb[i] - tb[i], 2);
+        d[2] += pow(ya[i] - tb[i], 2), d[3] += pow(yb[i] - ta[i], 2);
+    }
+    return sqrt(fmin(fmax(d[0], d[1]), fmax(d[2], d[3])));
+}
+
 static void eval_results(eval_t *e, eval_acc *a)
 {
     json_t *lo = json_object(), *per = json_array(), *cl = json_object();
@@ -311,6 +338,8 @@ static void eval_results(eval_t *e, eval_acc *a)
         json_object_set_new(o, "kind", json_copy(json_object_get(json_array_get(e->glights, (size_t)l), "kind")));
         json_object_set_new(o, "light", e->match[l] >= 0 ? json_integer(e->match[l]) : json_null());
         json_object_set_new(o, "centre_error_m", e->match[l] >= 0 ? json_real(e->err[l]) : json_null());
+        double ee = ends_error(e, l);
+        if (!isnan(ee)) json_object_set_new(o, "ends_error_m", json_real(ee));
         json_object_set_new(o, "state_correct", json_integer(a->state_ok[l]));
         json_object_set_new(o, "state_frames", json_integer(a->state_n[l]));
         json_object_set_new(o, "core_frames", json_integer(a->core_n[l]));
@@ -395,8 +424,10 @@ void jm_eval_print(FILE *f, const json_t *r)
             fprintf(f, "  true light %zu (%s): not reconstructed%s\n", l, kind ? kind : "?", core);
             continue;
         }
-        fprintf(f, "  true light %zu (%s) = light %d: centre error %.1f cm, state %d/%d%s\n", l, kind ? kind : "?", (int)jm_json_num(o, "light"),
-                100 * jm_json_num(o, "centre_error_m"), (int)jm_json_num(o, "state_correct"), (int)jm_json_num(o, "state_frames"), core);
+        char ends[64] = "";
+        if (json_is_number(json_object_get(o, "ends_error_m"))) snprintf(ends, sizeof ends, " (a segment: ends %.1f cm)", 100 * jm_json_num(o, "ends_error_m"));
+        fprintf(f, "  true light %zu (%s) = light %d: centre error %.1f cm%s, state %d/%d%s\n", l, kind ? kind : "?", (int)jm_json_num(o, "light"),
+                100 * jm_json_num(o, "centre_error_m"), ends, (int)jm_json_num(o, "state_correct"), (int)jm_json_num(o, "state_frames"), core);
         if (jm_json_num(o, "fit.frames") > 0) print_masks(f, "predicted, fitted", json_object_get(o, "fit"));
         if (jm_json_num(o, "unfitted.frames") > 0) print_masks(f, "predicted, not fitted", json_object_get(o, "unfitted"));
     }

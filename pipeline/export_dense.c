@@ -34,11 +34,15 @@ static int dense_mask(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t
     if (rc) return rc;
     memset(m.data, 0, m.stride * (size_t)m.height);
     for (int l = 0; l < L->n; l++) {
-        jm_ellipse e, eu;
-        double C[9], Cu[9];
-        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_has_conic(f->Pm, L->Q + 16 * l, &e, C)) continue;
-        if (jm_point_transform(Hm, C, Cu) || jm_point_to_ellipse(Cu, &eu)) continue;
-        jm_ellipse_raster(&eu, m.data, m.width, m.height, m.stride, 255);
+        jm_shape sh;
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_lights_shape(L, l, f->Pm, &sh)) continue;
+        for (int k = 0; k < sh.n; k++) { /* each conic of its shape into the undistorted camera */
+            jm_ellipse eu;
+            double C[9], Cu[9];
+            jm_ellipse_to_point(&sh.e[k], C);
+            if (jm_point_transform(Hm, C, Cu) || jm_point_to_ellipse(Cu, &eu)) continue;
+            jm_ellipse_raster(&eu, m.data, m.width, m.height, m.stride, 255);
+        }
     }
     if (ctx->cfg.predict.dilate_px > 0) rc = jm_cv_dilate(&m, ctx->cfg.predict.dilate_px);
     for (size_t p = 0; p < m.stride * (size_t)m.height; p++) m.data[p] = m.data[p] ? 0 : 255;

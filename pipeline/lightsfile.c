@@ -23,6 +23,7 @@ void jm_lights_free(jm_lights *L)
     free(L->evidence);
     free(L->Q);
     free(L->Q_linear);
+    free(L->half);
     free(L->profile);
     free(L->evidence_threshold);
     free(L->rms_linear);
@@ -39,6 +40,7 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     L->nframes = nframes;
     L->Q = calloc(k, 16 * sizeof(double));
     L->Q_linear = calloc(k, 16 * sizeof(double));
+    L->half = calloc(k, 3 * sizeof(double));
     L->state = calloc(k, sizeof *L->state);
     L->fit_iou = calloc(k, sizeof *L->fit_iou);
     L->evidence = calloc(k, sizeof *L->evidence);
@@ -47,7 +49,7 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     L->rms_linear = calloc(k, sizeof(double));
     L->rms_refined = calloc(k, sizeof(double));
     L->refinement = calloc(k, sizeof *L->refinement);
-    int bad = !L->Q || !L->Q_linear || !L->state || !L->fit_iou || !L->evidence || !L->profile || !L->evidence_threshold || !L->rms_linear ||
+    int bad = !L->Q || !L->Q_linear || !L->half || !L->state || !L->fit_iou || !L->evidence || !L->profile || !L->evidence_threshold || !L->rms_linear ||
               !L->rms_refined || !L->refinement;
     for (int l = 0; l < n && !bad; l++) L->evidence_threshold[l] = NAN;
     for (int l = 0; l < n && !bad; l++) {
@@ -64,6 +66,19 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     return JM_OK;
 }
 
+void jm_lights_segment(const jm_lights *L, int l, jm_segment *s)
+{
+    memcpy(s->Q, L->Q + 16 * l, sizeof s->Q);
+    memcpy(s->h, L->half + 3 * l, sizeof s->h);
+}
+
+bool jm_lights_shape(const jm_lights *L, int l, const double Pm[12], jm_shape *sh)
+{
+    jm_segment s;
+    jm_lights_segment(L, l, &s);
+    return jm_segment_shape(Pm, &s, 0, sh);
+}
+
 static int get_mat4(const json_t *m, double *out)
 {
     for (int r = 0; r < 4; r++)
@@ -78,6 +93,13 @@ static int load_light(const char *path, const json_t *o, const json_t *frames, j
     const json_t *ev = json_object_get(o, "evidence");
     if (get_mat4(json_object_get(o, "dual_quadric"), L->Q + 16 * l)) return jm_fail(JM_ERR_INPUT, "%s: light %d: bad dual_quadric", path, l);
     if (get_mat4(json_object_get(o, "dual_quadric_linear"), L->Q_linear + 16 * l)) memcpy(L->Q_linear + 16 * l, L->Q + 16 * l, 16 * sizeof(double));
+    const char *kind = json_string_value(json_object_get(o, "kind"));
+    if (kind && !strcmp(kind, "segment")) {
+        if (jm_json_get_darray(json_object_get(o, "half_segment"), L->half + 3 * l, 3))
+            return jm_fail(JM_ERR_INPUT, "%s: light %d: a segment needs half_segment (3 numbers)", path, l);
+    } else if (kind && strcmp(kind, "quadric")) {
+        return jm_fail(JM_ERR_INPUT, "%s: light %d: unknown kind \"%s\" (quadric or segment)", path, l, kind);
+    }
     if (json_array_size(st) != L->nframes) return jm_fail(JM_ERR_INPUT, "%s: light %d: state needs %zu entries", path, l, L->nframes);
     for (size_t i = 0; i < L->nframes; i++) {
         const char *v = json_string_value(json_array_get(st, i));
@@ -131,6 +153,17 @@ static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, c
     json_object_set_new(o, "center", jm_json_darray(e->center, 3));
     json_object_set_new(o, "axes", jm_json_darray(e->axes, 3));
     json_object_set_new(o, "rotation", mat_json(e->R, 3, 3));
+    jm_segment sg;
+    jm_lights_segment(L, l, &sg);
+    json_object_set_new(o, "kind", json_string(jm_segment_is_compact(&sg) ? "quadric" : "segment"));
+    if (!jm_segment_is_compact(&sg)) {
+        double a[3], b[3], ends[6];
+        jm_segment_ends(&sg, NULL, a, b);
+        memcpy(ends, a, sizeof a), memcpy(ends + 3, b, sizeof b);
+        json_object_set_new(o, "half_segment", jm_json_darray(sg.h, 3));
+        json_object_set_new(o, "ends", mat_json(ends, 2, 3));
+        json_object_set_new(o, "length", json_real(2 * sqrt(sg.h[0] * sg.h[0] + sg.h[1] * sg.h[1] + sg.h[2] * sg.h[2])));
+    }
     json_object_set_new(o, "dual_quadric", mat_json(L->Q + 16 * l, 4, 4));
     json_object_set_new(o, "dual_quadric_linear", mat_json(L->Q_linear + 16 * l, 4, 4));
     for (size_t i = 0; i < L->nframes; i++) {

@@ -2,6 +2,7 @@
 #ifndef JM_LIGHTSFILE_H
 #define JM_LIGHTSFILE_H
 
+#include "../specular/segment.h"
 #include "../specular/state.h"
 
 #include <stddef.h>
@@ -18,7 +19,8 @@ extern const char *const jm_light_state_names[3];
 typedef struct {
     int n;                 /* lights, at most JM_MAX_LIGHTS */
     size_t nframes;        /* frames of the workspace the lights were fitted in */
-    double *Q, *Q_linear;  /* n x 16: refined and linear dual quadrics */
+    double *Q, *Q_linear;  /* n x 16: refined and linear dual quadrics (a segment's: its bead) */
+    double *half;          /* n x 3: half the segment a "segment" light's bead is swept along; 0 for a "quadric" */
     unsigned char **state; /* n arrays of nframes jm_light_state */
     double **fit_iou;      /* n arrays of nframes: IoU of prediction and detection in the frames
                               used for fitting, NAN in the others */
@@ -34,12 +36,18 @@ typedef struct {
 int jm_lights_alloc(jm_lights *L, int n, size_t nframes);
 void jm_lights_free(jm_lights *L);
 
+/* Light l as a jm_segment (h = 0 for a compact light), and its shape in the view Pm (false: not
+ * predictable there, see jm_segment_shape). */
+void jm_lights_segment(const jm_lights *L, int l, jm_segment *s);
+bool jm_lights_shape(const jm_lights *L, int l, const double Pm[12], jm_shape *sh);
+
 /* Loads lights.json. nframes > 0: the workspace's frame count, which the file must match;
  * 0: any count (another workspace's lights, for jolimas predict). The caller frees L. */
 int jm_lights_load(const char *path, size_t nframes, jm_lights *L);
 
 /* Writes lights.json atomically: the frame names, the plane (n, d), and per light its ellipsoid
- * (centre, axes, rotation), dual quadrics, states with their evidence (and the profile and
+ * (centre, axes, rotation), its kind ("quadric", or "segment" with its half vector, ends and
+ * length), dual quadrics, states with their evidence (and the profile and
  * threshold it was measured against), fit frames with their IoU, residuals and refinement summary. Lights whose quadric is not an ellipsoid are JM_ERR_GEOMETRY. */
 int jm_lights_save(const char *path, const jm_lights *L, char *const *frame_names, const double normal[3], double d);
 

@@ -49,6 +49,7 @@ static int load_detections(const char *ws, jm_scene *s)
             double c[2], e[5];
             d->fit_ok = json_is_true(json_object_get(b, "fit_ok"));
             d->border = json_is_true(json_object_get(b, "border"));
+            d->cut = json_is_true(json_object_get(b, "cut"));
             d->free_frac = json_number_value(json_object_get(b, "free_frac"));
             d->clip_frac = json_number_value(json_object_get(b, "clip_frac")); /* 0 when absent */
             d->area = (int)json_integer_value(json_object_get(b, "area"));

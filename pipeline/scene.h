@@ -11,7 +11,7 @@
 
 typedef struct {
     double u, v;          /* undistorted centre (ellipse centre if fit_ok, else centroid) */
-    int fit_ok, border, area;
+    int fit_ok, border, cut, area; /* cut: split from a merged blob */
     double free_frac;     /* share of its contour that is a real highlight edge */
     double clip_frac;     /* share of it left out because it is clipped (its edge only a lower bound) */
     double bbox[4];

@@ -144,9 +144,9 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
         buf[3 * N + p] = det->data[p] ? 1.0f : 0.0f;
     }
     for (int l = 0; l < L->n && !rc; l++) {
-        jm_ellipse e;
-        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_has_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
-        jm_predict_soft(&s->cam, &e, ctx->cfg.predict.soft_falloff, buf + 4 * N, W, H);
+        jm_shape sh;
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_lights_shape(L, l, f->Pm, &sh)) continue;
+        jm_predict_shape_soft(&s->cam, &sh, ctx->cfg.predict.soft_falloff, buf + 4 * N, W, H);
         jm_image lm;
         char ld[4200];
         jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
@@ -164,6 +164,27 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     return rc;
 }
 
+/* A shape's outline, 2 px wide, in colour col (BGR): its raster's pixels with a neighbour outside. */
+static void draw_outline(const jm_scene *s, const jm_shape *sh, jm_image *img, const unsigned char col[3])
+{
+    const int W = s->width, H = s->height;
+    unsigned char *m = calloc((size_t)W * H, 1);
+    if (!m) return; /* an overlay without this outline */
+    jm_predict_shape_raster(&s->cam, sh, m, W, H, 1);
+    for (int j = 0; j < H; j++)
+        for (int i = 0; i < W; i++) {
+            if (!m[(size_t)j * W + i]) continue;
+            int edge = 0;
+            for (int dj = -2; dj <= 2 && !edge; dj++)
+                for (int di = -2; di <= 2 && !edge; di++) {
+                    int x = i + di, y = j + dj;
+                    edge = x < 0 || y < 0 || x >= W || y >= H || !m[(size_t)y * W + x];
+                }
+            if (edge) memcpy(img->data + 3 * ((size_t)j * W + i), col, 3);
+        }
+    free(m);
+}
+
 /* overlays/<stem>.jpg: the frame with detections tinted and each lit light's conic drawn. */
 static int write_overlay(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, jm_image *img, const jm_image *det)
 {
@@ -174,8 +195,13 @@ static int write_overlay(const jm_ctx *ctx, const jm_scene *s, const jm_lights *
         if (det->data[p]) img->data[3 * p] = (unsigned char)(img->data[3 * p] / 2), img->data[3 * p + 2] = (unsigned char)(128 + img->data[3 * p + 2] / 2);
     static const unsigned char col[6][3] = {{0, 255, 0}, {0, 128, 255}, {255, 0, 255}, {255, 255, 0}, {0, 255, 255}, {255, 128, 0}};
     for (int l = 0; l < L->n; l++) {
-        jm_ellipse e;
-        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_predict_has_conic(f->Pm, L->Q + 16 * l, &e, NULL)) continue;
+        jm_shape sh;
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_lights_shape(L, l, f->Pm, &sh)) continue;
+        if (sh.n > 1) { /* a segment: the outline of its conics' union */
+            draw_outline(s, &sh, img, col[l % 6]);
+            continue;
+        }
+        const jm_ellipse e = sh.e[0];
         double cx, cy;
         jm_camera_distort_pixel(&s->cam, e.cx, e.cy, &cx, &cy);
         jm_cv_draw_ellipse(img, cx, cy, e.a, e.b, e.theta, col[l % 6][0], col[l % 6][1], col[l % 6][2], 2);

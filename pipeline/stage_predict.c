@@ -48,14 +48,14 @@ static int predict_one(void *user, size_t i)
     int r = uni && one && (fl || !soft) ? JM_OK : jm_nomem(NULL);
     for (int l = 0; l < L->n && !r; l++) {
         memset(one, 0, (size_t)W * H);
-        jm_ellipse e;
-        int on = f->registered && L->state[l][i] == JM_LIGHT_ON && jm_predict_has_conic(f->Pm, L->Q + 16 * l, &e, NULL);
+        jm_shape sh;
+        int on = f->registered && L->state[l][i] == JM_LIGHT_ON && jm_lights_shape(L, l, f->Pm, &sh);
         if (on && soft) {
             memset(fl, 0, (size_t)W * H * sizeof *fl);
-            jm_predict_soft(&s->cam, &e, cfg->predict.soft_falloff, fl, W, H);
+            jm_predict_shape_soft(&s->cam, &sh, cfg->predict.soft_falloff, fl, W, H);
             for (size_t p = 0; p < (size_t)W * H; p++) one[p] = (unsigned char)lrintf(255.0f * fl[p]);
         } else if (on) {
-            jm_predict_raster(&s->cam, &e, one, W, H, 255);
+            jm_predict_shape_raster(&s->cam, &sh, one, W, H, 255);
         }
         if (on) {
             if (cfg->predict.dilate_px > 0) {
@@ -71,7 +71,8 @@ static int predict_one(void *user, size_t i)
         json_object_set_new(o, "light", json_integer(l));
         json_object_set_new(o, "state", json_string(jm_light_state_names[f->registered ? L->state[l][i] : JM_LIGHT_OUT]));
         if (on) {
-            double ev[5] = {e.cx, e.cy, e.a, e.b, e.theta};
+            const jm_ellipse *e = &sh.equiv;
+            double ev[5] = {e->cx, e->cy, e->a, e->b, e->theta};
             json_object_set_new(o, "ellipse", jm_json_darray(ev, 5));
         }
         json_array_append_new(pl, o);

@@ -27,6 +27,7 @@ typedef struct {
     int ok, from_sphere;
     double X[3]; /* where its mirrored rays meet (tracks) */
     double Q[16], Q_linear[16];
+    double h[3];       /* a segment light's half segment (issue 17); 0: the paper's compact quadric */
     int nfit;
     int *fit;          /* per frame: detection used for fitting, or -1 */
     unsigned char *state, *detected; /* per frame: jm_light_state; its highlight detected there */
@@ -51,6 +52,15 @@ static int light_alloc(light_t *L, size_t n)
 }
 
 static void light_free(light_t *L) { free(L->fit), free(L->state), free(L->detected), free(L->evidence); }
+
+/* The light's predicted shape in view Pm (false: not predictable there). */
+static bool light_shape(const double Pm[12], const light_t *L, jm_shape *sh)
+{
+    jm_segment sg;
+    memcpy(sg.Q, L->Q, sizeof sg.Q);
+    memcpy(sg.h, L->h, sizeof sg.h);
+    return jm_segment_shape(Pm, &sg, 0, sh);
+}
 
 /* A detection whose conic can enter the linear solution: a good ellipse, mostly real edges (or
  * clipped parts, which leave its measured edge unbiased), at least 40 % of it measured. Other
@@ -103,15 +113,20 @@ static double sampson_rms(const jm_scene *s, const light_t *L, const double Q[16
 {
     double ss = 0;
     long cnt = 0;
+    jm_segment sg;
+    memcpy(sg.Q, Q, sizeof sg.Q);
+    memcpy(sg.h, L->h, sizeof sg.h);
     for (size_t i = 0; i < s->n; i++) {
         if (L->fit[i] < 0) continue;
         jm_ellipse e;
         double C[9];
-        if (!jm_predict_has_conic(s->frames[i].Pm, Q, &e, C)) continue;
+        const int seg = !jm_segment_is_compact(&sg);
+        if (!seg && !jm_predict_has_conic(s->frames[i].Pm, Q, &e, C)) continue;
         const jm_det *d = &s->frames[i].dets[L->fit[i]];
         for (int k = 0; k < d->nsamples; k++) {
-            double r = jm_conic_sampson(C, d->samples[2 * k], d->samples[2 * k + 1]);
-            ss += r * r, cnt++;
+            double r = seg ? jm_segment_distance(s->frames[i].Pm, &sg, d->samples[2 * k], d->samples[2 * k + 1], NULL)
+                           : jm_conic_sampson(C, d->samples[2 * k], d->samples[2 * k + 1]);
+            if (isfinite(r)) ss += r * r, cnt++;
         }
     }
     return cnt ? sqrt(ss / cnt) : NAN;
@@ -207,10 +222,11 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
         int match[JM_MAX_LIGHTS];
         if (!score) { jm_image_free(&dm); rc = jm_nomem(NULL); break; }
         for (int l = 0; l < nl; l++) {
-            jm_ellipse e;
-            if (!L[l].ok || !jm_predict_has_conic(f->Pm, L[l].Q, &e, NULL) || !jm_predict_is_in_view(&e, W, H)) continue;
+            jm_shape sh;
+            if (!L[l].ok || !light_shape(f->Pm, &L[l], &sh) || !jm_predict_is_in_view(&sh.equiv, W, H)) continue;
+            const jm_ellipse e = sh.equiv;
             memset(pred, 0, (size_t)W * H);
-            size_t np = jm_predict_raster(&s->cam, &e, pred, W, H, 1), hit = 0;
+            size_t np = jm_predict_shape_raster(&s->cam, &sh, pred, W, H, 1), hit = 0;
             if (!np) continue;
             for (size_t p = 0; p < (size_t)W * H; p++) hit += pred[p] && dm.data[p];
             L[l].detected[i] = (double)hit / (double)np >= ctx->cfg.tracks.match_coverage;
@@ -259,9 +275,9 @@ static int decide_states(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         jm_image_free(&im);
         double base = jm_srgb_to_linear(s->frames[i].diffuse_w);
         for (int l = 0; l < nl; l++) {
-            jm_ellipse e;
-            if (L[l].ok && L[l].state[i] == JM_LIGHT_ON && jm_predict_has_conic(s->frames[i].Pm, L[l].Q, &e, NULL))
-                jm_profile_measure(&s->cam, &e, white, NULL, W, H, base, &prof[(size_t)l * n + i]);
+            jm_shape sh;
+            if (L[l].ok && L[l].state[i] == JM_LIGHT_ON && light_shape(s->frames[i].Pm, &L[l], &sh))
+                jm_profile_measure(&s->cam, &sh.equiv, white, NULL, W, H, base, &prof[(size_t)l * n + i]);
         }
     }
     jm_profile *det = malloc(sizeof *det * n);
@@ -318,20 +334,26 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         if (!L[l].ok || jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
         memcpy(out.Q + 16 * k, L[l].Q, sizeof L[l].Q);
         memcpy(out.Q_linear + 16 * k, L[l].Q_linear, sizeof L[l].Q_linear);
+        memcpy(out.half + 3 * k, L[l].h, sizeof L[l].h);
         memcpy(out.state[k], L[l].state, s->n);
         memcpy(out.evidence[k], L[l].evidence, s->n * sizeof(double));
         memcpy(out.profile[k], L[l].profile, sizeof L[l].profile);
         out.evidence_threshold[k] = L[l].tau;
         for (size_t i = 0; i < s->n; i++) {
             if (L[l].fit[i] < 0) continue;
-            jm_ellipse pe;
-            out.fit_iou[k][i] = jm_predict_has_conic(s->frames[i].Pm, L[l].Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s->frames[i].dets[L[l].fit[i]].e) : 0;
+            jm_shape sh;
+            out.fit_iou[k][i] = light_shape(s->frames[i].Pm, &L[l], &sh) ? jm_ellipse_iou(&sh.equiv, &s->frames[i].dets[L[l].fit[i]].e) : 0;
         }
         out.rms_linear[k] = L[l].rms_linear;
         out.rms_refined[k] = L[l].rms_refined;
         snprintf(out.refinement[k], sizeof out.refinement[k], "%s", L[l].summary.brief);
-        jm_info("quadrics: light %d at (%.3f, %.3f, %.3f), axes %.3g %.3g %.3g, %d views, RMS %.2f px linear, %.2f refined", k,
-                e.center[0], e.center[1], e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear, L[l].rms_refined);
+        if (L[l].h[0] || L[l].h[1] || L[l].h[2])
+            jm_info("quadrics: light %d, a segment of length %.3g centred at (%.3f, %.3f, %.3f), bead %.3g %.3g %.3g, %d views, RMS %.2f px as a quadric, "
+                    "%.2f as a segment", k, 2 * sqrt(L[l].h[0] * L[l].h[0] + L[l].h[1] * L[l].h[1] + L[l].h[2] * L[l].h[2]), e.center[0], e.center[1],
+                    e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear, L[l].rms_refined);
+        else
+            jm_info("quadrics: light %d at (%.3f, %.3f, %.3f), axes %.3g %.3g %.3g, %d views, RMS %.2f px linear, %.2f refined", k,
+                    e.center[0], e.center[1], e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear, L[l].rms_refined);
         k++;
     }
     if (nl && !good) jm_warn("quadrics: no light could be reconstructed; masks will be empty");
@@ -360,6 +382,7 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
         if ((rc = light_alloc(&L[l], s->n))) break;
         memcpy(L[l].Q, ml.Q + 16 * l, sizeof L[l].Q);
         memcpy(L[l].Q_linear, ml.Q_linear + 16 * l, sizeof L[l].Q_linear);
+        memcpy(L[l].h, ml.half + 3 * l, sizeof L[l].h);
         L[l].rms_linear = ml.rms_linear[l];
         memcpy(L[l].profile, ml.profile[l], sizeof L[l].profile);
         L[l].tau = ml.evidence_threshold[l];
@@ -388,12 +411,11 @@ static int drop_bad_lights(const jm_scene *s, light_t *L, int nl)
             double sum = 0;
             int n = 0;
             for (size_t i = 0; i < s->n; i++) {
-                jm_ellipse ea, eb;
-                if (!s->frames[i].registered || !jm_predict_has_conic(s->frames[i].Pm, L[a].Q, &ea, NULL) ||
-                    !jm_predict_has_conic(s->frames[i].Pm, L[b].Q, &eb, NULL) || !jm_predict_is_in_view(&ea, s->width, s->height) ||
-                    !jm_predict_is_in_view(&eb, s->width, s->height))
+                jm_shape sa, sb;
+                if (!s->frames[i].registered || !light_shape(s->frames[i].Pm, &L[a], &sa) || !light_shape(s->frames[i].Pm, &L[b], &sb) ||
+                    !jm_predict_is_in_view(&sa.equiv, s->width, s->height) || !jm_predict_is_in_view(&sb.equiv, s->width, s->height))
                     continue;
-                sum += jm_ellipse_iou(&ea, &eb), n++;
+                sum += jm_ellipse_iou(&sa.equiv, &sb.equiv), n++;
             }
             if (!n || sum / n <= 0.5) continue;
             /* keep the one fitted on more views (then the smaller residual) */
@@ -417,10 +439,10 @@ static void drop_outlier_views(const jm_scene *s, light_t *L, const jm_config *c
         int nv = 0;
         size_t worst = 0;
         for (size_t i = 0; i < s->n; i++) {
-            jm_ellipse pe;
+            jm_shape sh;
             iou[i] = 1;
             if (L->fit[i] < 0) continue;
-            iou[i] = jm_predict_has_conic(s->frames[i].Pm, L->Q, &pe, NULL) ? jm_ellipse_iou(&pe, &s->frames[i].dets[L->fit[i]].e) : 0;
+            iou[i] = light_shape(s->frames[i].Pm, L, &sh) ? jm_ellipse_iou(&sh.equiv, &s->frames[i].dets[L->fit[i]].e) : 0;
             sorted[nv++] = iou[i];
             if (iou[i] < iou[worst]) worst = i;
         }
@@ -479,6 +501,86 @@ static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsign
     return rc;
 }
 
+/* An elongated light (median axis ratio of its fit views' highlights at least SEGMENT_RATIO, as
+ * the detector's streaks) is tried as a segment (issue 17): started from its highlights' axes,
+ * refined on their contour samples, and kept when it explains them better than the quadric. */
+#define SEGMENT_RATIO 3.0
+
+/* The segment fit of L on its current fit views into *sg; its contour RMS, NAN when it fails. */
+static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *c, int from_current, jm_segment *sg)
+{
+    const double **Pv = malloc(sizeof *Pv * s->n), **Sv = malloc(sizeof *Sv * s->n);
+    int *ns = malloc(sizeof *ns * s->n), nv = 0;
+    jm_ellipse *ev = malloc(sizeof *ev * s->n);
+    unsigned char *ends = malloc(s->n);
+    double rms = NAN;
+    if (Pv && Sv && ns && ev && ends) {
+        for (size_t i = 0; i < s->n; i++) {
+            if (L->fit[i] < 0) continue;
+            const jm_det *d = &s->frames[i].dets[L->fit[i]];
+            Pv[nv] = s->frames[i].Pm, Sv[nv] = d->samples, ns[nv] = d->nsamples, ev[nv] = d->e;
+            ends[nv] = !d->border && !d->cut;
+            nv++;
+        }
+        jm_segment s0;
+        jm_refine_opts ro;
+        refine_opts_from_config(c, &ro);
+        memcpy(s0.Q, L->Q, sizeof s0.Q), memcpy(s0.h, L->h, sizeof s0.h);
+        jm_lsq_summary sum;
+        if ((from_current || jm_segment_init(Pv, ev, Sv, ns, ends, nv, s->K[0], &s0) == JM_OK) &&
+            jm_segment_refine(Pv, Sv, ns, nv, &s0, ro.max_iterations, ro.loss, ro.loss_scale, sg, &sum) == JM_OK)
+            rms = jm_segment_rms(Pv, Sv, ns, nv, sg);
+        else
+            jm_debug("quadrics: track %d: no segment (%s)", L->id, jm_last_error());
+    }
+    free(Pv), free(Sv), free(ns), free(ev), free(ends);
+    return rms;
+}
+
+static double elongation(const jm_scene *s, const light_t *L)
+{
+    double *r = malloc(sizeof *r * (s->n ? s->n : 1)), m = 0;
+    size_t n = 0;
+    for (size_t i = 0; r && i < s->n; i++)
+        if (L->fit[i] >= 0) r[n++] = s->frames[i].dets[L->fit[i]].e.a / s->frames[i].dets[L->fit[i]].e.b;
+    if (r) m = jm_median(r, n);
+    free(r);
+    return m;
+}
+
+static int choose_segments(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed)
+{
+    int changed = 0;
+    for (int l = 0; l < nl; l++) {
+        double ratio = L[l].ok ? elongation(s, &L[l]) : 0;
+        if (ratio < SEGMENT_RATIO) continue;
+        jm_segment sg;
+        double rms = fit_segment(s, &L[l], &ctx->cfg, 0, &sg);
+        jm_debug("quadrics: track %d: elongated (axis ratio %.1f): RMS %.2f px as a quadric, %.2f as a segment", l, ratio, L[l].rms_refined, rms);
+        if (!(rms < L[l].rms_refined)) continue;
+        memcpy(L[l].Q, sg.Q, sizeof sg.Q), memcpy(L[l].h, sg.h, sizeof sg.h);
+        L[l].rms_linear = L[l].rms_refined; /* a segment's "linear" RMS is the quadric's it replaced */
+        L[l].rms_refined = rms;
+        changed = 1;
+    }
+    if (!changed) return JM_OK;
+    /* the new shapes take their detections: associate again and refine each segment on them */
+    int rc = associate(ctx, s, L, nl, allowed);
+    for (int l = 0; l < nl && !rc; l++) {
+        if (!L[l].ok || !(L[l].h[0] || L[l].h[1] || L[l].h[2])) continue;
+        jm_segment sg;
+        double rms = fit_segment(s, &L[l], &ctx->cfg, 1, &sg);
+        if (rms < sampson_rms(s, &L[l], L[l].Q)) memcpy(L[l].Q, sg.Q, sizeof sg.Q), memcpy(L[l].h, sg.h, sizeof sg.h), L[l].rms_refined = rms;
+        else L[l].rms_refined = sampson_rms(s, &L[l], L[l].Q);
+        int nf = 0;
+        for (size_t i = 0; i < s->n; i++) nf += L[l].fit[i] >= 0;
+        L[l].nfit = nf;
+        jm_info("quadrics: track %d is elongated: a segment fits its highlights with RMS %.2f px, the quadric with %.2f", l, L[l].rms_refined,
+                L[l].rms_linear);
+    }
+    return rc;
+}
+
 int jm_stage_quadrics(jm_ctx *ctx)
 {
     jm_scene s;
@@ -525,6 +627,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
      * duplicate had taken */
     for (int round = 0; round < 2 && !rc; round++)
         if ((rc = fit_lights(ctx, &s, L, nl, allowed)) || !drop_bad_lights(&s, L, nl)) break;
+    if (!rc) rc = choose_segments(ctx, &s, L, nl, allowed);
     if (!rc) rc = decide_states(ctx, &s, L, nl);
     if (!rc) rc = write_lights(ctx, &s, L, nl);
 out:

@@ -3,6 +3,7 @@
 #include "quadric.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 bool jm_predict_has_conic(const double Pm[12], const double Q[16], jm_ellipse *e, double C[9])
@@ -28,6 +29,11 @@ bool jm_predict_is_in_view(const jm_ellipse *e, int w, int h)
 static void distorted_box(const jm_camera *cam, const jm_ellipse *e, int w, int h, int *i0, int *j0, int *i1, int *j1)
 {
     double pts[2 * 72], x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    if (!cam || jm_camera_is_pinhole(cam)) { /* the exact box */
+        jm_ellipse_bbox(e, &x0, &y0, &x1, &y1);
+        *i0 = (int)fmax(0, floor(x0)), *j0 = (int)fmax(0, floor(y0)), *i1 = (int)fmin(w - 1, ceil(x1)), *j1 = (int)fmin(h - 1, ceil(y1));
+        return;
+    }
     jm_ellipse_sample(e, 72, pts);
     for (int k = 0; k < 72; k++) {
         double x, y;
@@ -64,13 +70,7 @@ void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, 
     double C[9];
     jm_ellipse_to_point(e, C);
     int i0, j0, i1, j1;
-    if (cam) {
-        distorted_box(cam, &big, w, h, &i0, &j0, &i1, &j1);
-    } else {
-        double x0, y0, x1, y1;
-        jm_ellipse_bbox(&big, &x0, &y0, &x1, &y1);
-        i0 = (int)fmax(0, floor(x0)), j0 = (int)fmax(0, floor(y0)), i1 = (int)fmin(w - 1, ceil(x1)), j1 = (int)fmin(h - 1, ceil(y1));
-    }
+    distorted_box(cam, &big, w, h, &i0, &j0, &i1, &j1);
     for (int j = j0; j <= j1; j++)
         for (int i = i0; i <= i1; i++) {
             double u = i + 0.5, v = j + 0.5;
@@ -80,4 +80,56 @@ void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, 
             double val = rho <= 1 ? 1 : 1 - (rho - 1) / falloff;
             if (val > 0 && val > img[(size_t)j * w + i]) img[(size_t)j * w + i] = (float)val;
         }
+}
+
+size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigned char *mask, int w, int h, unsigned char value)
+{
+    if (sh->n == 1) return jm_predict_raster(cam, &sh->e[0], mask, w, h, value);
+    /* the conics overlap: raster them into a scratch box, then count each pixel once */
+    int i0 = w, j0 = h, i1 = -1, j1 = -1;
+    for (int k = 0; k < sh->n; k++) {
+        int a0, b0, a1, b1;
+        distorted_box(cam, &sh->e[k], w, h, &a0, &b0, &a1, &b1);
+        if (a0 < i0) i0 = a0;
+        if (b0 < j0) j0 = b0;
+        if (a1 > i1) i1 = a1;
+        if (b1 > j1) j1 = b1;
+    }
+    if (i1 < i0 || j1 < j0) return 0;
+    const int bw = i1 - i0 + 1, bh = j1 - j0 + 1;
+    unsigned char *box = calloc((size_t)bw * bh, 1);
+    if (!box) { /* no scratch: straight into the mask, the count may repeat pixels */
+        size_t n = 0;
+        for (int k = 0; k < sh->n; k++) n += jm_predict_raster(cam, &sh->e[k], mask, w, h, value);
+        return n;
+    }
+    for (int k = 0; k < sh->n; k++) {
+        jm_ellipse e = sh->e[k];
+        e.cx -= i0, e.cy -= j0;
+        if (!cam || jm_camera_is_pinhole(cam)) {
+            jm_ellipse_raster(&e, box, bw, bh, (size_t)bw, 1);
+            continue;
+        }
+        double C[9];
+        int a0, b0, a1, b1;
+        jm_ellipse_to_point(&sh->e[k], C);
+        distorted_box(cam, &sh->e[k], w, h, &a0, &b0, &a1, &b1);
+        for (int j = b0; j <= b1; j++)
+            for (int i = a0; i <= a1; i++) {
+                double u, v;
+                jm_camera_undistort_pixel(cam, i + 0.5, j + 0.5, &u, &v);
+                if (C[0] * u * u + 2 * C[1] * u * v + C[4] * v * v + 2 * C[2] * u + 2 * C[5] * v + C[8] < 0) box[(size_t)(j - j0) * bw + (i - i0)] = 1;
+            }
+    }
+    size_t n = 0;
+    for (int j = 0; j < bh; j++)
+        for (int i = 0; i < bw; i++)
+            if (box[(size_t)j * bw + i]) mask[(size_t)(j + j0) * w + i + i0] = value, n++;
+    free(box);
+    return n;
+}
+
+void jm_predict_shape_soft(const jm_camera *cam, const jm_shape *sh, double falloff, float *img, int w, int h)
+{
+    for (int k = 0; k < sh->n; k++) jm_predict_soft(cam, &sh->e[k], falloff, img, w, h);
 }

@@ -4,6 +4,7 @@
 
 #include "../sfm/camera.h"
 #include "conic.h"
+#include "segment.h"
 
 #include <stdbool.h>
 #include <stddef.h>
@@ -24,5 +25,11 @@ size_t jm_predict_raster(const jm_camera *cam, const jm_ellipse *e, unsigned cha
 /* Soft prediction in [0, 1]: 1 inside, falling linearly to 0 at normalised radius 1 + falloff.
  * Writes max(existing, value) into a float image w x h. */
 void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, float *img, int w, int h);
+
+/* The same for a light's whole shape (the union of its conics, jm_segment_shape). Returns the
+ * number of pixels set (each counted once). */
+size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigned char *mask, int w, int h, unsigned char value);
+/* jm_predict_soft over the shape: the largest of its conics' soft values. */
+void jm_predict_shape_soft(const jm_camera *cam, const jm_shape *sh, double falloff, float *img, int w, int h);
 
 #endif

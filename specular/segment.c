@@ -1,0 +1,414 @@
+#include "segment.h"
+
+#include "../core/numeric.h"
+#include "../core/status.h"
+#include "quadric.h"
+#include "refine.h"
+
+#include <lapacke.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+bool jm_segment_is_compact(const jm_segment *s) { return s->h[0] == 0 && s->h[1] == 0 && s->h[2] == 0; }
+
+void jm_segment_ends(const jm_segment *s, double c[3], double a[3], double b[3])
+{
+    double cc[3] = {s->Q[3] / s->Q[15], s->Q[7] / s->Q[15], s->Q[11] / s->Q[15]};
+    for (int i = 0; i < 3; i++) {
+        if (c) c[i] = cc[i];
+        if (a) a[i] = cc[i] - s->h[i];
+        if (b) b[i] = cc[i] + s->h[i];
+    }
+}
+
+/* The bead's dual conic along the sweep, C*(t) = A + t B + t^2 D: the camera that sees the bead
+ * moved by t h is Pm + t (Pm3 h) e4^T, Pm3 its left 3x3 block. */
+typedef struct {
+    double A[9], B[9], D[9];
+} sweep_t;
+
+static bool sweep_init(const double Pm[12], const jm_segment *s, sweep_t *w)
+{
+    double u[3], m[3], c[3], a[3], b[3];
+    jm_quadric_project(Pm, s->Q, w->A);
+    for (int i = 0; i < 3; i++) {
+        u[i] = Pm[4 * i] * s->h[0] + Pm[4 * i + 1] * s->h[1] + Pm[4 * i + 2] * s->h[2];
+        m[i] = 0;
+        for (int k = 0; k < 4; k++) m[i] += Pm[4 * i + k] * s->Q[4 * k + 3];
+    }
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) w->B[3 * i + j] = u[i] * m[j] + m[i] * u[j], w->D[3 * i + j] = s->Q[15] * u[i] * u[j];
+    jm_segment_ends(s, c, a, b);
+    return jm_camera_depth(Pm, a) > 0 && jm_camera_depth(Pm, b) > 0;
+}
+
+static void sweep_dual(const sweep_t *w, double t, double Cs[9])
+{
+    for (int i = 0; i < 9; i++) Cs[i] = w->A[i] + t * (w->B[i] + t * w->D[i]);
+}
+
+/* Sampson distance of (x, y) to the conic at t (NAN: no ellipse there, the principal plane
+ * meets the bead). Scaled as jm_refine_quadric's residuals. */
+static double sweep_sampson(const sweep_t *w, double t, double x, double y)
+{
+    double Cs[9], C[9];
+    sweep_dual(w, t, Cs);
+    if (!(Cs[8] < 0) || jm_dual_normalize(Cs) || jm_mat3_inverse(Cs, C)) return NAN;
+    return jm_conic_sampson(C, x, y);
+}
+
+bool jm_segment_shape(const double Pm[12], const jm_segment *s, double spacing, jm_shape *out)
+{
+    sweep_t w;
+    out->n = 0;
+    if (!sweep_init(Pm, s, &w)) return false;
+    if (spacing <= 0) spacing = 0.5;
+    double Cs[9];
+    jm_ellipse e0, e1;
+    sweep_dual(&w, -1, Cs);
+    if (!(Cs[8] < 0) || jm_dual_to_ellipse(Cs, &e0)) return false;
+    int n = 1;
+    if (!jm_segment_is_compact(s)) {
+        sweep_dual(&w, 1, Cs);
+        if (!(Cs[8] < 0) || jm_dual_to_ellipse(Cs, &e1)) return false;
+        double len = hypot(e1.cx - e0.cx, e1.cy - e0.cy), step = spacing * fmin(e0.b, e1.b);
+        n = 2 + (int)fmin(JM_CHAIN_MAX - 2, ceil(len / fmax(step, 1e-9)));
+    }
+    /* moments of the union: each conic weighs the strip it adds along the chain (its width by
+     * its spacing to its neighbours); their mean shape plus the spread of their centres */
+    for (int k = 0; k < n; k++) {
+        double t = n == 1 ? 0 : -1 + 2.0 * k / (n - 1);
+        sweep_dual(&w, t, Cs);
+        if (!(Cs[8] < 0) || jm_dual_to_ellipse(Cs, &out->e[k])) return false; /* the ends are, so this is rare */
+    }
+    double S[3] = {0, 0, 0}, mx = 0, my = 0, mxx = 0, mxy = 0, myy = 0, W = 0;
+    for (int k = 0; k < n; k++) {
+        const jm_ellipse *e = &out->e[k], *p = &out->e[k > 0 ? k - 1 : k], *q = &out->e[k < n - 1 ? k + 1 : k];
+        double c = cos(e->theta), sn = sin(e->theta), a2 = e->a * e->a, b2 = e->b * e->b;
+        double wk = n == 1 ? 1 : e->b * hypot(q->cx - p->cx, q->cy - p->cy), M[3] = {a2 * c * c + b2 * sn * sn, (a2 - b2) * c * sn, a2 * sn * sn + b2 * c * c};
+        if (n > 1) { /* across the chain the union is a strip, not an ellipse: variance r^2/3, not r^2/4 */
+            double ux = q->cx - p->cx, uy = q->cy - p->cy, ul = hypot(ux, uy);
+            double px = ul > 0 ? -uy / ul : 0, py = ul > 0 ? ux / ul : 0, r2 = M[0] * px * px + 2 * M[1] * px * py + M[2] * py * py;
+            M[0] += r2 / 3 * px * px, M[1] += r2 / 3 * px * py, M[2] += r2 / 3 * py * py;
+        }
+        S[0] += wk * M[0], S[1] += wk * M[1], S[2] += wk * M[2];
+        mx += wk * e->cx, my += wk * e->cy, mxx += wk * e->cx * e->cx, mxy += wk * e->cx * e->cy, myy += wk * e->cy * e->cy, W += wk;
+    }
+    if (n > 1) { /* the end caps beyond the chain: half of each end conic */
+        double dx = out->e[n - 1].cx - out->e[0].cx, dy = out->e[n - 1].cy - out->e[0].cy, dl = hypot(dx, dy);
+        dx /= dl > 0 ? dl : 1, dy /= dl > 0 ? dl : 1;
+        for (int end = 0; end < 2; end++) {
+            const jm_ellipse *e = &out->e[end ? n - 1 : 0];
+            double sg = end ? 1 : -1, c = cos(e->theta), sn = sin(e->theta), a2 = e->a * e->a, b2 = e->b * e->b;
+            double M[3] = {a2 * c * c + b2 * sn * sn, (a2 - b2) * c * sn, a2 * sn * sn + b2 * c * c};
+            double rax = sqrt(M[0] * dx * dx + 2 * M[1] * dx * dy + M[2] * dy * dy), rp = sqrt(M[0] * dy * dy - 2 * M[1] * dx * dy + M[2] * dx * dx);
+            double wk = 0.5 * M_PI * rax * rp, off = 4 * rax / (3 * M_PI), x = e->cx + sg * off * dx, y = e->cy + sg * off * dy;
+            S[0] += wk * M[0], S[1] += wk * M[1], S[2] += wk * M[2];
+            mx += wk * x, my += wk * y, mxx += wk * x * x, mxy += wk * x * y, myy += wk * y * y, W += wk;
+        }
+    }
+    if (!(W > 0)) return false;
+    for (int i = 0; i < 3; i++) S[i] /= W;
+    mx /= W, my /= W;
+    out->n = n;
+    double cov[3] = {4 * (mxx / W - mx * mx), 4 * (mxy / W - mx * my), 4 * (myy / W - my * my)};
+    double D[9] = {S[0] + cov[0] - mx * mx, S[1] + cov[1] - mx * my, -mx, S[1] + cov[1] - mx * my, S[2] + cov[2] - my * my, -my, -mx, -my, -1};
+    if (n == 1) out->equiv = out->e[0];
+    else if (jm_dual_to_ellipse(D, &out->equiv)) return false;
+    return true;
+}
+
+/* The sweep parameter where (x, y) is nearest the outline: a scan, then golden section. */
+static double sweep_nearest(const sweep_t *w, double x, double y, double *t_out)
+{
+    enum { SCAN = 17 };
+    double best = INFINITY, bt = 0;
+    for (int k = 0; k < SCAN; k++) {
+        double t = -1 + 2.0 * k / (SCAN - 1), d = sweep_sampson(w, t, x, y);
+        if (isnan(d)) return NAN;
+        if (d < best) best = d, bt = t;
+    }
+    const double g = 0.5 * (sqrt(5.0) - 1);
+    double lo = fmax(-1, bt - 2.0 / (SCAN - 1)), hi = fmin(1, bt + 2.0 / (SCAN - 1));
+    double t1 = hi - g * (hi - lo), t2 = lo + g * (hi - lo);
+    double f1 = sweep_sampson(w, t1, x, y), f2 = sweep_sampson(w, t2, x, y);
+    for (int it = 0; it < 40 && hi - lo > 1e-12; it++) {
+        if (f1 < f2) hi = t2, t2 = t1, f2 = f1, t1 = hi - g * (hi - lo), f1 = sweep_sampson(w, t1, x, y);
+        else lo = t1, t1 = t2, f1 = f2, t2 = lo + g * (hi - lo), f2 = sweep_sampson(w, t2, x, y);
+    }
+    double t = 0.5 * (lo + hi), d = sweep_sampson(w, t, x, y);
+    if (d < best) best = d, bt = t;
+    if (t_out) *t_out = bt;
+    return best;
+}
+
+double jm_segment_distance(const double Pm[12], const jm_segment *s, double x, double y, double *t)
+{
+    sweep_t w;
+    if (!sweep_init(Pm, s, &w)) return NAN;
+    if (jm_segment_is_compact(s)) {
+        if (t) *t = 0;
+        return sweep_sampson(&w, 0, x, y);
+    }
+    return sweep_nearest(&w, x, y, t);
+}
+
+double jm_segment_rms(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s)
+{
+    double ss = 0;
+    long cnt = 0;
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < ns[i]; k++) {
+            double d = jm_segment_distance(Pm[i], s, samples[i][2 * k], samples[i][2 * k + 1], NULL);
+            if (isfinite(d)) ss += d * d, cnt++;
+        }
+    return cnt ? sqrt(ss / (double)cnt) : NAN;
+}
+
+/* ---- the starting segment ---- */
+
+/* The line where the planes pi (n x 4, each a view's axis back-projected) meet: a point p and a
+ * unit direction d, from the two smallest right singular vectors. */
+static int planes_line(const double *pi, int n, double p[3], double d[3])
+{
+    double *A = malloc(sizeof *A * 4 * (size_t)n), S[4], Vt[16], U[1], sup[3];
+    if (!A) return jm_nomem("segment");
+    memcpy(A, pi, sizeof *A * 4 * (size_t)n);
+    int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', n, 4, A, 4, S, U, 1, Vt, 4, sup);
+    free(A);
+    if (info) return jm_fail(JM_ERR_GEOMETRY, "segment: SVD of the axis planes failed");
+    /* a line needs two planes that differ: the third singular value well above the fourth's zero */
+    if (!(S[1] > 1e-3 * S[0])) return jm_fail(JM_ERR_GEOMETRY, "segment: the views' axis planes are all alike");
+    const double *v3 = Vt + 8, *v4 = Vt + 12;
+    const double *pt = fabs(v3[3]) > fabs(v4[3]) ? v3 : v4;
+    if (!(fabs(pt[3]) > 1e-12)) return jm_fail(JM_ERR_GEOMETRY, "segment: the axis line is at infinity");
+    double len = 0;
+    for (int i = 0; i < 3; i++) p[i] = pt[i] / pt[3], d[i] = v4[3] * v3[i] - v3[3] * v4[i], len += d[i] * d[i];
+    len = sqrt(len);
+    if (!(len > 1e-12)) return jm_fail(JM_ERR_GEOMETRY, "segment: no axis direction");
+    for (int i = 0; i < 3; i++) d[i] /= len;
+    return JM_OK;
+}
+
+/* Where the ray of pixel (x, y) of Pm passes nearest the line p + s d: s. The ray's points are
+ * the X with Pm X ~ (x, y, 1): the line's points that project there satisfy two linear equations
+ * in s; least squares. */
+static double ray_line_param(const double Pm[12], double x, double y, const double p[3], const double d[3])
+{
+    double r[2][2]; /* (value at p, slope along d) of x*P3 - P1 and y*P3 - P2 */
+    for (int k = 0; k < 2; k++) {
+        const double *Pk = Pm + 4 * k, *P3 = Pm + 8, u = k ? y : x;
+        double v0 = u * P3[3] - Pk[3], v1 = 0;
+        for (int i = 0; i < 3; i++) v0 += (u * P3[i] - Pk[i]) * p[i], v1 += (u * P3[i] - Pk[i]) * d[i];
+        r[k][0] = v0, r[k][1] = v1;
+    }
+    double den = r[0][1] * r[0][1] + r[1][1] * r[1][1];
+    return den > 0 ? -(r[0][0] * r[0][1] + r[1][0] * r[1][1]) / den : NAN;
+}
+
+int jm_segment_init(const double *const *Pm, const jm_ellipse *e, const double *const *samples, const int *ns, const unsigned char *ends_ok,
+                    int n, double focal, jm_segment *out)
+{
+    if (n < 2) return jm_fail(JM_ERR_GEOMETRY, "segment: %d views, need at least 2", n);
+    double *pi = malloc(sizeof *pi * 4 * (size_t)n), *lo = malloc(sizeof *lo * 3 * (size_t)n), *hi = lo + n, *wid = lo + 2 * (size_t)n;
+    if (!pi || !lo) { free(pi); free(lo); return jm_nomem("segment"); }
+    for (int i = 0; i < n; i++) {
+        double c = cos(e[i].theta), s = sin(e[i].theta);
+        double l[3] = {-s, c, s * e[i].cx - c * e[i].cy}, nn = 0; /* the axis line */
+        for (int k = 0; k < 4; k++) {
+            pi[4 * i + k] = l[0] * Pm[i][k] + l[1] * Pm[i][4 + k] + l[2] * Pm[i][8 + k];
+            if (k < 3) nn += pi[4 * i + k] * pi[4 * i + k];
+        }
+        for (int k = 0; k < 4; k++) pi[4 * i + k] /= sqrt(nn);
+    }
+    double p[3], d[3];
+    int rc = planes_line(pi, n, p, d), nends = 0, nw = 0;
+    for (int i = 0; i < n && !rc; i++) {
+        /* the end caps' centres: the samples' extremes along the axis, a half-width inside */
+        double c = cos(e[i].theta), s = sin(e[i].theta), lo_i = 0, hi_i = 0;
+        for (int k = 0; k < ns[i]; k++) {
+            double u = (samples[i][2 * k] - e[i].cx) * c + (samples[i][2 * k + 1] - e[i].cy) * s;
+            lo_i = fmin(lo_i, u), hi_i = fmax(hi_i, u);
+        }
+        lo_i = fmin(0, lo_i + e[i].b), hi_i = fmax(0, hi_i - e[i].b);
+        double s0 = ray_line_param(Pm[i], e[i].cx + lo_i * c, e[i].cy + lo_i * s, p, d);
+        double s1 = ray_line_param(Pm[i], e[i].cx + hi_i * c, e[i].cy + hi_i * s, p, d);
+        double X[3] = {p[0] + 0.5 * (s0 + s1) * d[0], p[1] + 0.5 * (s0 + s1) * d[1], p[2] + 0.5 * (s0 + s1) * d[2]};
+        double depth = jm_camera_depth(Pm[i], X);
+        if (depth > 0 && isfinite(depth)) wid[nw++] = e[i].b * depth / focal;
+        if ((ends_ok && !ends_ok[i]) || !isfinite(s0) || !isfinite(s1)) continue;
+        lo[nends] = fmin(s0, s1), hi[nends] = fmax(s0, s1), nends++;
+    }
+    if (!rc && (nends < 1 || nw < 1)) rc = jm_fail(JM_ERR_GEOMETRY, "segment: no view shows both ends of the highlight");
+    if (!rc) {
+        double a = jm_median(lo, (size_t)nends), b = jm_median(hi, (size_t)nends), r = jm_median(wid, (size_t)nw);
+        jm_ellipsoid bead = {{0}, {r, r, r}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+        for (int i = 0; i < 3; i++) bead.center[i] = p[i] + 0.5 * (a + b) * d[i], out->h[i] = 0.5 * (b - a) * d[i];
+        jm_ellipsoid_to_dual(&bead, out->Q);
+    }
+    free(pi), free(lo);
+    return rc;
+}
+
+/* ---- refinement ---- */
+
+/* Parameters: the bead's (centre, axis-angle, log semi-axes: jm_refine_params_to_dual) and h;
+ * the first stage keeps the bead a sphere (centre, log radius, h). */
+enum { NP = 12, NP_SPHERE = 7 };
+
+static void params_to_segment(const double *th, int np, jm_segment *s)
+{
+    if (np == NP) {
+        jm_refine_params_to_dual(th, s->Q);
+        memcpy(s->h, th + 9, sizeof s->h);
+        return;
+    }
+    double full[9] = {th[0], th[1], th[2], 0, 0, 0, th[3], th[3], th[3]};
+    jm_refine_params_to_dual(full, s->Q);
+    memcpy(s->h, th + 4, sizeof s->h);
+}
+
+typedef struct {
+    const double *P, *pts;
+    int n, np;
+    double *t; /* per sample: where it is nearest the sweep, kept for the jacobian */
+} view_t;
+
+static int cost(void *user, const double *th, double *res, double *jac)
+{
+    view_t *v = user;
+    jm_segment s;
+    sweep_t w;
+    params_to_segment(th, v->np, &s);
+    if (!sweep_init(v->P, &s, &w)) return 0;
+    for (int k = 0; k < v->n; k++) {
+        res[k] = sweep_nearest(&w, v->pts[2 * k], v->pts[2 * k + 1], &v->t[k]);
+        if (!isfinite(res[k])) return 0;
+    }
+    if (!jac) return 1;
+    /* at the nearest sweep parameter the distance is stationary in t (or t is at an end), so the
+     * derivative is the one at fixed t */
+    for (int j = 0; j < v->np; j++) {
+        double tp[NP], h = 1e-6 * fmax(1, fabs(th[j]));
+        sweep_t wp, wm;
+        memcpy(tp, th, sizeof *tp * (size_t)v->np);
+        tp[j] = th[j] + h;
+        params_to_segment(tp, v->np, &s);
+        int ok = sweep_init(v->P, &s, &wp);
+        tp[j] = th[j] - h;
+        params_to_segment(tp, v->np, &s);
+        ok = ok && sweep_init(v->P, &s, &wm);
+        if (!ok) return 0;
+        for (int k = 0; k < v->n; k++) {
+            double x = v->pts[2 * k], y = v->pts[2 * k + 1];
+            double dp = sweep_sampson(&wp, v->t[k], x, y), dm = sweep_sampson(&wm, v->t[k], x, y);
+            if (!isfinite(dp) || !isfinite(dm)) return 0;
+            jac[v->np * k + j] = (dp - dm) / (2 * h);
+        }
+    }
+    return 1;
+}
+
+/* Mean Cauchy cost (scale 2 px) of the samples' outline distances: robust to cut and merged parts,
+ * yet sensitive to the few samples at the ends (a median is not). */
+static double robust_cost(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s)
+{
+    double sum = 0;
+    long m = 0;
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < ns[i]; k += 2) { /* every other sample is plenty for a start */
+            double d = jm_segment_distance(Pm[i], s, samples[i][2 * k], samples[i][2 * k + 1], NULL);
+            sum += isfinite(d) ? log1p(0.25 * d * d) : 100, m++;
+        }
+    return m ? sum / (double)m : INFINITY;
+}
+
+/* The start's length and bead size scaled to the samples: a coarse search over both factors,
+ * then a finer one around the best (the start's ends come from fitted ellipses, which overshoot a
+ * capsule's). */
+static void scale_start(const double *const *Pm, const double *const *samples, const int *ns, int n, jm_segment *s)
+{
+    jm_segment base = *s, best = *s, t;
+    double bestd = robust_cost(Pm, samples, ns, n, s), kl0 = 1, kr0 = 1;
+    for (int round = 0; round < 2; round++) {
+        double step = round ? 0.04 : 0.15, kl1 = kl0, kr1 = kr0;
+        for (int a = -3; a <= 3; a++)
+            for (int b = -3; b <= 3; b++) {
+                double kl = kl0 + a * step, kr = kr0 * exp(b * 2 * step);
+                if (kl <= 0.05) continue;
+                t = base;
+                for (int i = 0; i < 3; i++) t.h[i] *= kl;
+                double c[3];
+                jm_segment_ends(&base, c, NULL, NULL);
+                for (int i = 0; i < 3; i++)
+                    for (int j = 0; j < 3; j++) t.Q[4 * i + j] = (base.Q[4 * i + j] + c[i] * c[j]) * kr * kr - c[i] * c[j];
+                double d = robust_cost(Pm, samples, ns, n, &t);
+                if (d < bestd) bestd = d, best = t, kl1 = kl, kr1 = kr;
+            }
+        kl0 = kl1, kr0 = kr1;
+    }
+    *s = best;
+}
+
+static int solve_stage(const double *const *Pm, const double *const *samples, const int *ns, int n, double *th, int np, int max_iterations,
+                       int loss, double loss_scale, double *ts, jm_lsq_summary *sum)
+{
+    view_t *v = calloc((size_t)n, sizeof *v);
+    jm_lsq *p = jm_lsq_create(th, np);
+    int rc = v && p ? JM_OK : jm_nomem("segment"), blocks = 0;
+    size_t off = 0;
+    for (int i = 0; i < n && !rc; i++) {
+        if (ns[i] < 1) continue;
+        v[i] = (view_t){Pm[i], samples[i], ns[i], np, ts + off};
+        off += (size_t)ns[i];
+        rc = jm_lsq_add(p, cost, &v[i], ns[i], loss, loss_scale);
+        blocks++;
+    }
+    if (!rc && blocks < 3) rc = jm_fail(JM_ERR_GEOMETRY, "segment: %d views with samples, need 3", blocks);
+    if (!rc) {
+        jm_lsq_opts lo;
+        jm_lsq_opts_init(&lo);
+        lo.max_iterations = max_iterations;
+        rc = jm_lsq_solve(p, &lo, sum);
+    }
+    jm_lsq_destroy(p);
+    free(v);
+    return rc;
+}
+
+int jm_segment_refine(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s0, int max_iterations,
+                      int loss, double loss_scale, jm_segment *s, jm_lsq_summary *sum)
+{
+    jm_lsq_summary tmp;
+    if (!sum) sum = &tmp;
+    memset(sum, 0, sizeof *sum);
+    if (n < 1) return jm_fail(JM_ERR_GEOMETRY, "segment: no views");
+    size_t total = 0;
+    for (int i = 0; i < n; i++) total += ns[i] > 0 ? (size_t)ns[i] : 0;
+    double *ts = malloc(sizeof *ts * (total ? total : 1)), th[NP], sph[NP_SPHERE];
+    if (!ts) return jm_nomem("segment");
+    jm_segment start = *s0;
+    scale_start(Pm, samples, ns, n, &start);
+    jm_ellipsoid e;
+    int rc = jm_dual_to_ellipsoid(start.Q, &e);
+    if (!rc) { /* first a sphere of the bead's mean size, then the bead's own shape */
+        memcpy(sph, e.center, sizeof e.center);
+        sph[3] = log(e.axes[0] * e.axes[1] * e.axes[2]) / 3;
+        memcpy(sph + 4, start.h, sizeof start.h);
+        rc = solve_stage(Pm, samples, ns, n, sph, NP_SPHERE, max_iterations, loss, loss_scale, ts, sum);
+    }
+    if (!rc) {
+        params_to_segment(sph, NP_SPHERE, &start);
+        rc = jm_refine_dual_to_params(start.Q, th);
+        memcpy(th + 9, start.h, sizeof start.h);
+    }
+    if (!rc) rc = solve_stage(Pm, samples, ns, n, th, NP, max_iterations, loss, loss_scale, ts, sum);
+    if (!rc) {
+        double top = fmax(th[6], fmax(th[7], th[8])); /* as jm_refine_quadric: no degenerate bead */
+        for (int i = 6; i < 9; i++) th[i] = fmax(th[i], top - log(1000.0));
+        params_to_segment(th, NP, s);
+    }
+    free(ts);
+    return rc;
+}

@@ -1,0 +1,259 @@
+/* The extended-light model (issue 17): a bead quadric swept along a segment, its shape, its
+ * outline distance, its starting point from the highlights' axes and its refinement. */
+#include "testutil.h"
+
+#include "core/rng.h"
+#include "core/status.h"
+#include "sfm/camera.h"
+#include "specular/conic.h"
+#include "specular/predict.h"
+#include "specular/quadric.h"
+#include "specular/segment.h"
+#include "synth.h"
+
+static const double K[9] = {500, 0, 320, 0, 500, 240, 0, 0, 1};
+
+enum { V = 12, NS = 64 };
+
+/* A 1.0 m tube 1.5 m above the plane z = 0: the bead an ellipsoid (5 x 3 x 2 cm), turned. */
+static void truth(jm_segment *s)
+{
+    jm_ellipsoid e = {{0.1, 0.0, 1.5}, {0.05, 0.03, 0.02}, {0}};
+    double w[3] = {0.3, -0.2, 0.5};
+    jm_rodrigues(w, e.R);
+    jm_ellipsoid_to_dual(&e, s->Q);
+    s->h[0] = 0.5 * cos(0.12), s->h[1] = 0.5 * sin(0.12), s->h[2] = 0;
+}
+
+static void views(double Pm[V][12])
+{
+    double S[16];
+    jm_synth_S_z0(S);
+    for (int i = 0; i < V; i++) {
+        /* around the tube, each looking at where its centre's highlight is */
+        double R[9], t[3], P[12], ang = (-0.5 + (double)i / (V - 1)) * 140 * M_PI / 180 - M_PI / 2, h = 1.0 + 0.25 * sin(1.7 * i);
+        double C[3] = {0.1 + 0.9 * cos(ang), 0.9 * sin(ang), h}, L[3] = {0.1, 0.0, -1.5}, s = h / (h - L[2]);
+        double target[3] = {C[0] + s * (L[0] - C[0]), C[1] + s * (L[1] - C[1]), 0};
+        jm_synth_camera(i, V, 140, 0.9, h, target, R, t);
+        for (int k = 0; k < 3; k++) t[k] = -(R[3 * k] * C[0] + R[3 * k + 1] * C[1] + R[3 * k + 2] * C[2]);
+        jm_camera_P(K, R, t, P);
+        jm_mirror_camera(P, S, Pm[i]);
+    }
+}
+
+/* Bisection from (x, y), inside, along (dx, dy) to the outline (distance 0 to 1e-12). */
+static void to_outline(const double Pm[12], const jm_segment *s, double x, double y, double dx, double dy, double far, double *pt)
+{
+    double lo = 0, hi = far;
+    assert_true(jm_segment_distance(Pm, s, x, y, NULL) < 0);
+    assert_true(jm_segment_distance(Pm, s, x + hi * dx, y + hi * dy, NULL) > 0);
+    for (int it = 0; it < 60; it++) {
+        double mid = 0.5 * (lo + hi);
+        if (jm_segment_distance(Pm, s, x + mid * dx, y + mid * dy, NULL) < 0) lo = mid;
+        else hi = mid;
+    }
+    pt[0] = x + lo * dx, pt[1] = y + lo * dy;
+}
+
+/* NS points exactly on the outline, spread along it as a detector's contour samples are: 24 on
+ * each side (rays across the axis between the end conics' centres) and 8 round each end cap. */
+static void outline(const double Pm[12], const jm_segment *s, double *pts)
+{
+    jm_shape sh;
+    assert_true(jm_segment_shape(Pm, s, 0, &sh));
+    const jm_ellipse *c0 = &sh.e[0], *c1 = &sh.e[sh.n - 1];
+    double ax = c1->cx - c0->cx, ay = c1->cy - c0->cy, len = hypot(ax, ay), far = 4 * fmax(c0->a, c1->a);
+    ax /= len, ay /= len;
+    int k = 0;
+    for (int side = -1; side <= 1; side += 2)
+        for (int j = 0; j < 24; j++, k++) {
+            double u = (j + 0.5) / 24;
+            to_outline(Pm, s, c0->cx + u * len * ax, c0->cy + u * len * ay, -side * ay, side * ax, far, pts + 2 * k);
+        }
+    for (int end = 0; end < 2; end++)
+        for (int j = 0; j < 8; j++, k++) {
+            const jm_ellipse *c = end ? c1 : c0;
+            double a = -M_PI / 2 + M_PI * (j + 0.5) / 8, ox = end ? ax : -ax, oy = end ? ay : -ay;
+            to_outline(Pm, s, c->cx, c->cy, ox * cos(a) - oy * sin(a), ox * sin(a) + oy * cos(a), far, pts + 2 * k);
+        }
+    assert_int_equal(k, NS);
+}
+
+/* Larger of the two end-point errors, the ends taken in either order (h and -h are one model). */
+static double ends_error(const jm_segment *a, const jm_segment *b)
+{
+    double a0[3], a1[3], b0[3], b1[3], same = 0, swap = 0;
+    jm_segment_ends(a, NULL, a0, a1);
+    jm_segment_ends(b, NULL, b0, b1);
+    double d00 = 0, d11 = 0, d01 = 0, d10 = 0;
+    for (int i = 0; i < 3; i++) {
+        d00 += pow(a0[i] - b0[i], 2), d11 += pow(a1[i] - b1[i], 2);
+        d01 += pow(a0[i] - b1[i], 2), d10 += pow(a1[i] - b0[i], 2);
+    }
+    same = fmax(sqrt(d00), sqrt(d11)), swap = fmax(sqrt(d01), sqrt(d10));
+    return fmin(same, swap);
+}
+
+/* A zero segment is the paper's quadric: one conic, the same ellipse, Sampson distance. */
+static void test_compact_is_the_quadric(void **st)
+{
+    (void)st;
+    double Pm[V][12];
+    views(Pm);
+    jm_segment s;
+    truth(&s);
+    s.h[0] = s.h[1] = s.h[2] = 0;
+    jm_shape sh;
+    jm_ellipse e;
+    double C[9];
+    assert_true(jm_segment_shape(Pm[3], &s, 0, &sh));
+    assert_true(jm_predict_has_conic(Pm[3], s.Q, &e, C));
+    assert_int_equal(sh.n, 1);
+    assert_near(sh.e[0].cx, e.cx, 1e-9);
+    assert_near(sh.e[0].a, e.a, 1e-9);
+    assert_near(sh.equiv.b, e.b, 1e-9);
+    double x = e.cx + 1.3 * e.a * cos(e.theta), y = e.cy + 1.3 * e.a * sin(e.theta);
+    assert_true(jm_segment_distance(Pm[3], &s, x, y, NULL) > 0);
+}
+
+/* The shape's raster (the conics' union) is the set where the outline distance is negative,
+ * but for pixels within half a pixel of the outline; the union's moments are the equivalent
+ * ellipse's. */
+static void test_shape_matches_distance(void **st)
+{
+    (void)st;
+    double Pm[V][12];
+    views(Pm);
+    jm_segment s;
+    truth(&s);
+    const int W = 640, H = 480;
+    unsigned char *m = calloc((size_t)W * H, 1);
+    for (int v = 0; v < V; v += 3) {
+        jm_shape sh;
+        assert_true(jm_segment_shape(Pm[v], &s, 0, &sh));
+        assert_true(sh.n > 20);
+        memset(m, 0, (size_t)W * H);
+        size_t n = jm_predict_shape_raster(NULL, &sh, m, W, H, 255), cnt = 0, wrong = 0;
+        double sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+        double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9; /* outside the conics' boxes nothing is set */
+        for (int k = 0; k < sh.n; k++) {
+            double a0, b0, a1, b1;
+            jm_ellipse_bbox(&sh.e[k], &a0, &b0, &a1, &b1);
+            x0 = fmin(x0, a0), y0 = fmin(y0, b0), x1 = fmax(x1, a1), y1 = fmax(y1, b1);
+        }
+        for (int j = (int)fmax(0, y0 - 3); j < (int)fmin(H, y1 + 3); j++)
+            for (int i = (int)fmax(0, x0 - 3); i < (int)fmin(W, x1 + 3); i++) {
+                double x = i + 0.5, y = j + 0.5, d = jm_segment_distance(Pm[v], &s, x, y, NULL);
+                int in = m[(size_t)j * W + i] != 0;
+                if (in) cnt++, sx += x, sy += y, sxx += x * x, sxy += x * y, syy += y * y;
+                if (fabs(d) > 0.5 && in != (d < 0)) wrong++;
+            }
+        assert_int_equal(cnt, n);
+        assert_int_equal(wrong, 0);
+        /* moments: centre within a pixel, the covariance's eigen-axes within 3 % */
+        sx /= cnt, sy /= cnt;
+        double cxx = sxx / cnt - sx * sx, cxy = sxy / cnt - sx * sy, cyy = syy / cnt - sy * sy;
+        double tr = cxx + cyy, det = cxx * cyy - cxy * cxy, l1 = 0.5 * tr + sqrt(0.25 * tr * tr - det), l2 = tr - l1;
+        assert_near(sh.equiv.cx, sx, 0.02 * sh.equiv.a);
+        assert_near(sh.equiv.cy, sy, 0.02 * sh.equiv.a);
+        assert_near(sh.equiv.a, 2 * sqrt(l1), 0.03 * sh.equiv.a);
+        assert_near(sh.equiv.b, 2 * sqrt(l2), 0.05 * sh.equiv.b);
+    }
+    free(m);
+}
+
+/* Exact outlines: from the start built on the outlines' fitted ellipses, the refinement recovers
+ * the tube's end points to 1e-6 m and its outline distance to 1e-6 px. */
+static void test_recovers_exact(void **st)
+{
+    (void)st;
+    static double Pm[V][12], pts[V][2 * NS];
+    const double *Pv[V], *Sv[V];
+    int ns[V];
+    jm_ellipse e[V];
+    views(Pm);
+    jm_segment s, s0, r;
+    truth(&s);
+    for (int i = 0; i < V; i++) {
+        outline(Pm[i], &s, pts[i]);
+        assert_int_equal(jm_ellipse_fit(pts[i], NS, &e[i], NULL), 0);
+        Pv[i] = Pm[i], Sv[i] = pts[i], ns[i] = NS;
+    }
+    assert_int_equal(jm_segment_init(Pv, e, Sv, ns, NULL, V, K[0], &s0), 0);
+    double err0 = ends_error(&s0, &s);
+    printf("start: ends %.1f mm off, RMS %.2f px\n", 1000 * err0, jm_segment_rms(Pv, Sv, ns, V, &s0));
+    assert_true(err0 < 0.2);
+    jm_lsq_summary sum;
+    assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, 200, JM_LOSS_NONE, 1, &r, &sum), 0);
+    double err = ends_error(&r, &s), rms = jm_segment_rms(Pv, Sv, ns, V, &r);
+    printf("refined: ends %.3g m off, RMS %.3g px (%s)\n", err, rms, sum.brief);
+    assert_true(err < 1e-6);
+    assert_true(rms < 1e-6);
+}
+
+/* Noisy (0.3 px) outlines, a third of the views cut (their samples past a line across the
+ * streak dropped, as by the frame's border, and their ends not used for the start): ends within
+ * 5 mm (3.7 mm here). */
+static void test_recovers_noisy_cut(void **st)
+{
+    (void)st;
+    static double Pm[V][12], pts[V][2 * NS];
+    const double *Pv[V], *Sv[V];
+    int ns[V];
+    unsigned char ends_ok[V];
+    jm_ellipse e[V];
+    jm_rng g;
+    jm_rng_seed(&g, 17);
+    views(Pm);
+    jm_segment s, s0, r;
+    truth(&s);
+    for (int i = 0; i < V; i++) {
+        double clean[2 * NS];
+        outline(Pm[i], &s, clean);
+        jm_shape sh;
+        assert_true(jm_segment_shape(Pm[i], &s, 0, &sh));
+        const jm_ellipse *q = &sh.equiv;
+        int n = 0;
+        ends_ok[i] = i % 3 != 1;
+        for (int k = 0; k < NS; k++) {
+            double along = (clean[2 * k] - q->cx) * cos(q->theta) + (clean[2 * k + 1] - q->cy) * sin(q->theta);
+            if (!ends_ok[i] && along > 0.3 * q->a) continue; /* cut */
+            pts[i][2 * n] = clean[2 * k] + 0.3 * jm_rng_normal(&g);
+            pts[i][2 * n + 1] = clean[2 * k + 1] + 0.3 * jm_rng_normal(&g);
+            n++;
+        }
+        assert_int_equal(jm_ellipse_fit(pts[i], n, &e[i], NULL), 0);
+        Pv[i] = Pm[i], Sv[i] = pts[i], ns[i] = n;
+    }
+    assert_int_equal(jm_segment_init(Pv, e, Sv, ns, ends_ok, V, K[0], &s0), 0);
+    jm_lsq_summary sum;
+    assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, 200, JM_LOSS_CAUCHY, 2, &r, &sum), 0);
+    double err = ends_error(&r, &s), rms = jm_segment_rms(Pv, Sv, ns, V, &r);
+    printf("noisy, cut: start %.1f mm off; refined ends %.2f mm off, RMS %.3f px\n", 1000 * ends_error(&s0, &s), 1000 * err, rms);
+    assert_true(err < 0.005);
+    assert_true(rms < 0.4);
+}
+
+/* Planes that cannot pin a line (one view) are an error with its reason. */
+static void test_init_needs_views(void **st)
+{
+    (void)st;
+    double Pm[V][12];
+    views(Pm);
+    const double *Pv[1] = {Pm[0]}, pts[2] = {320, 240}, *Sv[1] = {pts};
+    int ns[1] = {1};
+    jm_ellipse e = {320, 240, 80, 8, 0.1};
+    jm_segment s0;
+    assert_int_equal(jm_segment_init(Pv, &e, Sv, ns, NULL, 1, K[0], &s0), JM_ERR_GEOMETRY);
+    assert_string_equal(jm_last_error(), "segment: 1 views, need at least 2");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_compact_is_the_quadric), cmocka_unit_test(test_shape_matches_distance),
+        cmocka_unit_test(test_recovers_exact),         cmocka_unit_test(test_recovers_noisy_cut),
+        cmocka_unit_test(test_init_needs_views),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
