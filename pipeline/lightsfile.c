@@ -181,8 +181,8 @@ static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, c
     }
     json_object_set_new(o, "fit_frames", ff);
     json_object_set_new(o, "fit_iou", fi);
-    json_object_set_new(rms, "linear", json_real(L->rms_linear[l]));
-    json_object_set_new(rms, "refined", json_real(L->rms_refined[l]));
+    json_object_set_new(rms, "linear", isfinite(L->rms_linear[l]) ? json_real(L->rms_linear[l]) : json_null()); /* null: a segment no quadric fitted */
+    json_object_set_new(rms, "refined", isfinite(L->rms_refined[l]) ? json_real(L->rms_refined[l]) : json_null());
     json_object_set_new(o, "rms_px", rms);
     json_object_set_new(o, "refinement", json_string(L->refinement[l]));
     return o;

@@ -347,10 +347,13 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         out.rms_linear[k] = L[l].rms_linear;
         out.rms_refined[k] = L[l].rms_refined;
         snprintf(out.refinement[k], sizeof out.refinement[k], "%s", L[l].summary.brief);
-        if (L[l].h[0] || L[l].h[1] || L[l].h[2])
-            jm_info("quadrics: light %d, a segment of length %.3g centred at (%.3f, %.3f, %.3f), bead %.3g %.3g %.3g, %d views, RMS %.2f px as a quadric, "
-                    "%.2f as a segment", k, 2 * sqrt(L[l].h[0] * L[l].h[0] + L[l].h[1] * L[l].h[1] + L[l].h[2] * L[l].h[2]), e.center[0], e.center[1],
-                    e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear, L[l].rms_refined);
+        if (L[l].h[0] || L[l].h[1] || L[l].h[2]) {
+            char was[64] = "no quadric";
+            if (isfinite(L[l].rms_linear)) snprintf(was, sizeof was, "RMS %.2f px as a quadric", L[l].rms_linear);
+            jm_info("quadrics: light %d, a segment of length %.3g centred at (%.3f, %.3f, %.3f), bead %.3g %.3g %.3g, %d views, RMS %.2f px (%s)", k,
+                    2 * sqrt(L[l].h[0] * L[l].h[0] + L[l].h[1] * L[l].h[1] + L[l].h[2] * L[l].h[2]), e.center[0], e.center[1], e.center[2], e.axes[0],
+                    e.axes[1], e.axes[2], L[l].nfit, L[l].rms_refined, was);
+        }
         else
             jm_info("quadrics: light %d at (%.3f, %.3f, %.3f), axes %.3g %.3g %.3g, %d views, RMS %.2f px linear, %.2f refined", k,
                     e.center[0], e.center[1], e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear, L[l].rms_refined);
@@ -461,46 +464,6 @@ static void drop_outlier_views(const jm_scene *s, light_t *L, const jm_config *c
     free(iou), free(sorted);
 }
 
-/* Associates detections with the lights and refits them twice, then refines each. */
-static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsigned char *allowed)
-{
-    int rc = JM_OK;
-    for (int pass = 0; pass < 2 && !rc; pass++) {
-        if ((rc = associate(ctx, s, L, nl, allowed))) break;
-        for (int l = 0; l < nl; l++) {
-            if (!L[l].ok) continue;
-            int views = 0;
-            for (size_t i = 0; i < s->n; i++) views += L[l].fit[i] >= 0;
-            if (views < 3) { /* a light needs 3 views: the detections matching this one went to others */
-                jm_warn("quadrics: track %d: %d views matched after association, need at least 3: dropped", l, views);
-                L[l].ok = 0;
-                continue;
-            }
-            if (resolve(s, &L[l], &ctx->cfg))
-                jm_debug("quadrics: track %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
-        }
-    }
-    for (int l = 0; l < nl && !rc; l++) {
-        if (!L[l].ok) continue;
-        drop_outlier_views(s, &L[l], &ctx->cfg);
-        memcpy(L[l].Q_linear, L[l].Q, sizeof L[l].Q);
-        L[l].rms_linear = sampson_rms(s, &L[l], L[l].Q);
-        L[l].rms_refined = L[l].rms_linear;
-        if (!ctx->cfg.quadrics.refine) continue;
-        double Qr[16];
-        if (refine_views(s, &L[l], &ctx->cfg, L[l].Q, Qr) == JM_OK) {
-            double r1 = sampson_rms(s, &L[l], Qr);
-            if (r1 <= L[l].rms_linear) {
-                memcpy(L[l].Q, Qr, sizeof Qr);
-                L[l].rms_refined = r1;
-            }
-        } else {
-            jm_warn("quadrics: track %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
-        }
-    }
-    return rc;
-}
-
 /* An elongated light (median axis ratio of its fit views' highlights at least SEGMENT_RATIO, as
  * the detector's streaks) is tried as a segment (issue 17): started from its highlights' axes,
  * refined on their contour samples, and kept when it explains them better than the quadric. */
@@ -528,7 +491,7 @@ static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *
         memcpy(s0.Q, L->Q, sizeof s0.Q), memcpy(s0.h, L->h, sizeof s0.h);
         jm_lsq_summary sum;
         if ((from_current || jm_segment_init(Pv, ev, Sv, ns, ends, nv, s->K[0], &s0) == JM_OK) &&
-            jm_segment_refine(Pv, Sv, ns, nv, &s0, ro.max_iterations, ro.loss, ro.loss_scale, sg, &sum) == JM_OK)
+            jm_segment_refine(Pv, Sv, ns, nv, &s0, s->plane.n, ro.max_iterations, ro.loss, ro.loss_scale, sg, &sum) == JM_OK)
             rms = jm_segment_rms(Pv, Sv, ns, nv, sg);
         else
             jm_debug("quadrics: track %d: no segment (%s)", L->id, jm_last_error());
@@ -548,11 +511,95 @@ static double elongation(const jm_scene *s, const light_t *L)
     return m;
 }
 
+static bool is_segment(const light_t *L) { return L->h[0] || L->h[1] || L->h[2]; }
+
+/* Refits a segment light from itself on its current fit views; on failure it stays as it was. */
+static void refit_segment(const jm_scene *s, light_t *L, const jm_config *c)
+{
+    jm_segment sg;
+    double rms = fit_segment(s, L, c, 1, &sg);
+    if (!(rms < INFINITY)) return;
+    memcpy(L->Q, sg.Q, sizeof sg.Q), memcpy(L->h, sg.h, sizeof sg.h);
+    L->rms_refined = rms;
+    L->nfit = 0;
+    for (size_t i = 0; i < s->n; i++) L->nfit += L->fit[i] >= 0;
+}
+
+/* A track whose linear solution fails: refined from a sphere at its rays' meeting point, or, when
+ * its highlights are elongated and that fails too, started as a segment (a sharp tube's capsule
+ * is no conic: on one COLMAP run of dev_tube_laminate neither quadric start worked). */
+static void start_otherwise(const jm_scene *s, light_t *L, jm_ctx *ctx, int l)
+{
+    char why[512], why2[512];
+    snprintf(why, sizeof why, "%s", jm_last_error());
+    if ((L->ok = sphere_start(s, L, ctx) == JM_OK)) {
+        jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
+        return;
+    }
+    snprintf(why2, sizeof why2, "%s", jm_last_error());
+    double ratio = elongation(s, L);
+    if (ratio >= SEGMENT_RATIO) {
+        jm_segment sg;
+        double rms = fit_segment(s, L, &ctx->cfg, 0, &sg);
+        if (rms < INFINITY) {
+            memcpy(L->Q, sg.Q, sizeof sg.Q), memcpy(L->Q_linear, sg.Q, sizeof sg.Q), memcpy(L->h, sg.h, sizeof sg.h);
+            L->rms_linear = NAN, L->rms_refined = rms, L->ok = 1, L->from_sphere = 0;
+            L->nfit = 0;
+            for (size_t i = 0; i < s->n; i++) L->nfit += L->fit[i] >= 0;
+            jm_warn("quadrics: track %d: no quadric (linear: %s; from a sphere: %s); its highlights are elongated (axis ratio %.1f): "
+                    "started as a segment instead, RMS %.2f px", l, why, why2, ratio, rms);
+            return;
+        }
+    }
+    jm_warn("quadrics: track %d: linear solution failed (%s), and the refinement from a sphere too (%s): dropped", l, why, why2);
+}
+
+/* Associates detections with the lights and refits them twice, then refines each. */
+static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsigned char *allowed)
+{
+    int rc = JM_OK;
+    for (int pass = 0; pass < 2 && !rc; pass++) {
+        if ((rc = associate(ctx, s, L, nl, allowed))) break;
+        for (int l = 0; l < nl; l++) {
+            if (!L[l].ok) continue;
+            int views = 0;
+            for (size_t i = 0; i < s->n; i++) views += L[l].fit[i] >= 0;
+            if (views < 3) { /* a light needs 3 views: the detections matching this one went to others */
+                jm_warn("quadrics: track %d: %d views matched after association, need at least 3: dropped", l, views);
+                L[l].ok = 0;
+                continue;
+            }
+            if (is_segment(&L[l])) refit_segment(s, &L[l], &ctx->cfg);
+            else if (resolve(s, &L[l], &ctx->cfg))
+                jm_debug("quadrics: track %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
+        }
+    }
+    for (int l = 0; l < nl && !rc; l++) {
+        if (!L[l].ok || is_segment(&L[l])) continue; /* a segment was refined with its refit */
+        drop_outlier_views(s, &L[l], &ctx->cfg);
+        memcpy(L[l].Q_linear, L[l].Q, sizeof L[l].Q);
+        L[l].rms_linear = sampson_rms(s, &L[l], L[l].Q);
+        L[l].rms_refined = L[l].rms_linear;
+        if (!ctx->cfg.quadrics.refine) continue;
+        double Qr[16];
+        if (refine_views(s, &L[l], &ctx->cfg, L[l].Q, Qr) == JM_OK) {
+            double r1 = sampson_rms(s, &L[l], Qr);
+            if (r1 <= L[l].rms_linear) {
+                memcpy(L[l].Q, Qr, sizeof Qr);
+                L[l].rms_refined = r1;
+            }
+        } else {
+            jm_warn("quadrics: track %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
+        }
+    }
+    return rc;
+}
+
 static int choose_segments(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed)
 {
     int changed = 0;
     for (int l = 0; l < nl; l++) {
-        double ratio = L[l].ok ? elongation(s, &L[l]) : 0;
+        double ratio = L[l].ok && !is_segment(&L[l]) ? elongation(s, &L[l]) : 0;
         if (ratio < SEGMENT_RATIO) continue;
         jm_segment sg;
         double rms = fit_segment(s, &L[l], &ctx->cfg, 0, &sg);
@@ -567,14 +614,8 @@ static int choose_segments(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, c
     /* the new shapes take their detections: associate again and refine each segment on them */
     int rc = associate(ctx, s, L, nl, allowed);
     for (int l = 0; l < nl && !rc; l++) {
-        if (!L[l].ok || !(L[l].h[0] || L[l].h[1] || L[l].h[2])) continue;
-        jm_segment sg;
-        double rms = fit_segment(s, &L[l], &ctx->cfg, 1, &sg);
-        if (rms < sampson_rms(s, &L[l], L[l].Q)) memcpy(L[l].Q, sg.Q, sizeof sg.Q), memcpy(L[l].h, sg.h, sizeof sg.h), L[l].rms_refined = rms;
-        else L[l].rms_refined = sampson_rms(s, &L[l], L[l].Q);
-        int nf = 0;
-        for (size_t i = 0; i < s->n; i++) nf += L[l].fit[i] >= 0;
-        L[l].nfit = nf;
+        if (!L[l].ok || !is_segment(&L[l])) continue;
+        refit_segment(s, &L[l], &ctx->cfg);
         jm_info("quadrics: track %d is elongated: a segment fits its highlights with RMS %.2f px, the quadric with %.2f", l, L[l].rms_refined,
                 L[l].rms_linear);
     }
@@ -615,13 +656,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
         }
         jm_json_get_darray(json_object_get(json_array_get(jl, (size_t)l), "point"), L[l].X, 3);
         L[l].ok = fit_linear(&s, &L[l]) == JM_OK;
-        if (!L[l].ok) {
-            char why[512];
-            snprintf(why, sizeof why, "%s", jm_last_error());
-            L[l].ok = sphere_start(&s, &L[l], ctx) == JM_OK;
-            if (L[l].ok) jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
-            else jm_warn("quadrics: track %d: linear solution failed (%s), and the refinement from a sphere too (%s): dropped", l, why, jm_last_error());
-        }
+        if (!L[l].ok) start_otherwise(&s, &L[l], ctx, l);
     }
     /* all once more when a duplicate light is dropped, so the survivor gets the detections the
      * duplicate had taken */

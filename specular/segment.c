@@ -253,15 +253,35 @@ int jm_segment_init(const double *const *Pm, const jm_ellipse *e, const double *
 
 /* ---- refinement ---- */
 
-/* Parameters: the bead's (centre, axis-angle, log semi-axes: jm_refine_params_to_dual) and h;
- * the first stage keeps the bead a sphere (centre, log radius, h). */
-enum { NP = 12, NP_SPHERE = 7 };
+/* Parameters: the first stage keeps the bead a sphere (centre, log radius, h); the spheroid stage (centre, h,
+ * log radius in the plane, log half-thickness along its normal) keeps the bead round in the
+ * plane, as long along a tube parallel to it as across: the length is the segment's, not the
+ * bead's (with a free bead it took 0.13-0.29 m of a tube's length on the dev captures). */
+enum { NP_SPHERE = 7, NP_SPHEROID = 8, NP_MAX = 8 };
 
-static void params_to_segment(const double *th, int np, jm_segment *s)
+/* The spheroid's frame: two directions in the plane (normal nrm), then the normal. */
+static void spheroid_frame(const double nrm[3], double R[9])
 {
-    if (np == NP) {
-        jm_refine_params_to_dual(th, s->Q);
-        memcpy(s->h, th + 9, sizeof s->h);
+    int ref = 0;
+    for (int i = 1; i < 3; i++)
+        if (fabs(nrm[i]) < fabs(nrm[ref])) ref = i;
+    double e[3] = {0, 0, 0}, u[3], v[3], n[3], nn = sqrt(jm_vec3_dot(nrm, nrm));
+    for (int i = 0; i < 3; i++) n[i] = nrm[i] / nn;
+    e[ref] = 1;
+    jm_vec3_cross(n, e, u);
+    double un = sqrt(jm_vec3_dot(u, u));
+    for (int i = 0; i < 3; i++) u[i] /= un;
+    jm_vec3_cross(n, u, v);
+    for (int i = 0; i < 3; i++) R[3 * i] = u[i], R[3 * i + 1] = v[i], R[3 * i + 2] = n[i];
+}
+
+static void params_to_segment(const double *th, int np, const double *nrm, jm_segment *s)
+{
+    if (np == NP_SPHEROID) {
+        jm_ellipsoid e = {{th[0], th[1], th[2]}, {exp(th[6]), exp(th[6]), exp(th[7])}, {0}};
+        spheroid_frame(nrm, e.R);
+        jm_ellipsoid_to_dual(&e, s->Q);
+        memcpy(s->h, th + 3, sizeof s->h);
         return;
     }
     double full[9] = {th[0], th[1], th[2], 0, 0, 0, th[3], th[3], th[3]};
@@ -272,6 +292,7 @@ static void params_to_segment(const double *th, int np, jm_segment *s)
 typedef struct {
     const double *P, *pts;
     int n, np;
+    const double *nrm; /* the plane's normal (the spheroid stage) */
     double *t; /* per sample: where it is nearest the sweep, kept for the jacobian */
 } view_t;
 
@@ -280,7 +301,7 @@ static int cost(void *user, const double *th, double *res, double *jac)
     view_t *v = user;
     jm_segment s;
     sweep_t w;
-    params_to_segment(th, v->np, &s);
+    params_to_segment(th, v->np, v->nrm, &s);
     if (!sweep_init(v->P, &s, &w)) return 0;
     for (int k = 0; k < v->n; k++) {
         res[k] = sweep_nearest(&w, v->pts[2 * k], v->pts[2 * k + 1], &v->t[k]);
@@ -290,14 +311,14 @@ static int cost(void *user, const double *th, double *res, double *jac)
     /* at the nearest sweep parameter the distance is stationary in t (or t is at an end), so the
      * derivative is the one at fixed t */
     for (int j = 0; j < v->np; j++) {
-        double tp[NP], h = 1e-6 * fmax(1, fabs(th[j]));
+        double tp[NP_MAX], h = 1e-6 * fmax(1, fabs(th[j]));
         sweep_t wp, wm;
         memcpy(tp, th, sizeof *tp * (size_t)v->np);
         tp[j] = th[j] + h;
-        params_to_segment(tp, v->np, &s);
+        params_to_segment(tp, v->np, v->nrm, &s);
         int ok = sweep_init(v->P, &s, &wp);
         tp[j] = th[j] - h;
-        params_to_segment(tp, v->np, &s);
+        params_to_segment(tp, v->np, v->nrm, &s);
         ok = ok && sweep_init(v->P, &s, &wm);
         if (!ok) return 0;
         for (int k = 0; k < v->n; k++) {
@@ -351,8 +372,8 @@ static void scale_start(const double *const *Pm, const double *const *samples, c
     *s = best;
 }
 
-static int solve_stage(const double *const *Pm, const double *const *samples, const int *ns, int n, double *th, int np, int max_iterations,
-                       int loss, double loss_scale, double *ts, jm_lsq_summary *sum)
+static int solve_stage(const double *const *Pm, const double *const *samples, const int *ns, int n, double *th, int np, const double *nrm,
+                       int max_iterations, int loss, double loss_scale, double *ts, jm_lsq_summary *sum)
 {
     view_t *v = calloc((size_t)n, sizeof *v);
     jm_lsq *p = jm_lsq_create(th, np);
@@ -360,7 +381,7 @@ static int solve_stage(const double *const *Pm, const double *const *samples, co
     size_t off = 0;
     for (int i = 0; i < n && !rc; i++) {
         if (ns[i] < 1) continue;
-        v[i] = (view_t){Pm[i], samples[i], ns[i], np, ts + off};
+        v[i] = (view_t){Pm[i], samples[i], ns[i], np, nrm, ts + off};
         off += (size_t)ns[i];
         rc = jm_lsq_add(p, cost, &v[i], ns[i], loss, loss_scale);
         blocks++;
@@ -377,8 +398,8 @@ static int solve_stage(const double *const *Pm, const double *const *samples, co
     return rc;
 }
 
-int jm_segment_refine(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s0, int max_iterations,
-                      int loss, double loss_scale, jm_segment *s, jm_lsq_summary *sum)
+int jm_segment_refine(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s0, const double normal[3],
+                      int max_iterations, int loss, double loss_scale, jm_segment *s, jm_lsq_summary *sum)
 {
     jm_lsq_summary tmp;
     if (!sum) sum = &tmp;
@@ -386,28 +407,24 @@ int jm_segment_refine(const double *const *Pm, const double *const *samples, con
     if (n < 1) return jm_fail(JM_ERR_GEOMETRY, "segment: no views");
     size_t total = 0;
     for (int i = 0; i < n; i++) total += ns[i] > 0 ? (size_t)ns[i] : 0;
-    double *ts = malloc(sizeof *ts * (total ? total : 1)), th[NP], sph[NP_SPHERE];
+    double *ts = malloc(sizeof *ts * (total ? total : 1)), sph[NP_SPHERE];
     if (!ts) return jm_nomem("segment");
     jm_segment start = *s0;
     scale_start(Pm, samples, ns, n, &start);
     jm_ellipsoid e;
     int rc = jm_dual_to_ellipsoid(start.Q, &e);
-    if (!rc) { /* first a sphere of the bead's mean size, then the bead's own shape */
+    if (!rc) { /* first a sphere of the bead's mean size */
         memcpy(sph, e.center, sizeof e.center);
         sph[3] = log(e.axes[0] * e.axes[1] * e.axes[2]) / 3;
         memcpy(sph + 4, start.h, sizeof start.h);
-        rc = solve_stage(Pm, samples, ns, n, sph, NP_SPHERE, max_iterations, loss, loss_scale, ts, sum);
+        rc = solve_stage(Pm, samples, ns, n, sph, NP_SPHERE, normal, max_iterations, loss, loss_scale, ts, sum);
     }
-    if (!rc) {
-        params_to_segment(sph, NP_SPHERE, &start);
-        rc = jm_refine_dual_to_params(start.Q, th);
-        memcpy(th + 9, start.h, sizeof start.h);
-    }
-    if (!rc) rc = solve_stage(Pm, samples, ns, n, th, NP, max_iterations, loss, loss_scale, ts, sum);
-    if (!rc) {
-        double top = fmax(th[6], fmax(th[7], th[8])); /* as jm_refine_quadric: no degenerate bead */
-        for (int i = 6; i < 9; i++) th[i] = fmax(th[i], top - log(1000.0));
-        params_to_segment(th, NP, s);
+    if (!rc && !normal) params_to_segment(sph, NP_SPHERE, normal, s);
+    if (!rc && normal) { /* then round in the plane, its own thickness along the normal */
+        double sd[NP_SPHEROID] = {sph[0], sph[1], sph[2], sph[4], sph[5], sph[6], sph[3], sph[3]};
+        rc = solve_stage(Pm, samples, ns, n, sd, NP_SPHEROID, normal, max_iterations, loss, loss_scale, ts, sum);
+        sd[7] = fmax(sd[7], sd[6] - log(1000.0)); /* as jm_refine_quadric: no degenerate bead */
+        if (!rc) params_to_segment(sd, NP_SPHEROID, normal, s);
     }
     free(ts);
     return rc;

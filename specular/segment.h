@@ -48,10 +48,11 @@ double jm_segment_distance(const double Pm[12], const jm_segment *s, double x, d
 int jm_segment_init(const double *const *Pm, const jm_ellipse *e, const double *const *samples, const int *ns, const unsigned char *ends_ok,
                     int n, double focal, jm_segment *out);
 
-/* Refines s on undistorted contour samples of n views (as jm_refine_quadric: Pm[i], ns[i]
- * samples, loss from o) over the bead (centre, rotation, log semi-axes) and h. */
-int jm_segment_refine(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s0, int max_iterations,
-                      int loss, double loss_scale, jm_segment *s, jm_lsq_summary *sum);
+/* Refines s0 into s on undistorted contour samples of n views (as jm_refine_quadric: Pm[i],
+ * ns[i] samples): its length and bead size scaled to them, then a sphere bead, then (normal not
+ * NULL) a bead round in the plane of that normal with its own half-thickness along it. */
+int jm_segment_refine(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s0, const double normal[3],
+                      int max_iterations, int loss, double loss_scale, jm_segment *s, jm_lsq_summary *sum);
 
 /* RMS of jm_segment_distance over the samples of n views (NAN: none predictable). */
 double jm_segment_rms(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s);

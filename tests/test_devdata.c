@@ -72,6 +72,21 @@ static const json_t *light(const json_t *r, int truth)
     return json_array_get(json_object_get(json_object_get(r, "lights"), "per_light"), (size_t)truth);
 }
 
+/* The kind ("quadric" or "segment") lights.json gives the reconstructed light matched to true
+ * light l (an empty string when none is). */
+static void light_kind(const char *ws, const json_t *l, char *kind, size_t cap)
+{
+    char p[1024];
+    json_t *j = NULL;
+    kind[0] = 0;
+    if (json_is_null(json_object_get(l, "light"))) return;
+    snprintf(p, sizeof p, "%s/lights.json", ws);
+    assert_int_equal(jm_json_load(p, &j), 0);
+    const char *k = json_string_value(json_object_get(json_array_get(json_object_get(j, "lights"), (size_t)num(l, "light")), "kind"));
+    snprintf(kind, cap, "%s", k ? k : "");
+    json_decref(j);
+}
+
 /* Issue 15: the light's on/off state right in every frame, and (a bulb) no lit frame whose
  * highlight core (radiance >= 1, >= 50 px) is less than half in the union mask. */
 static void check_states(const char *what, const json_t *l, int bulb)
@@ -204,9 +219,13 @@ static void test_pair_switch(void **s)
                       "radiance >= 1 median %.3f, state %.0f/%.0f\n",
                       names[k], 100 * err, num(l, "fit.iou_median"), mi, num(l, "unfitted.frames"), mc, ok, n);
         assert_true(err <= 0.05);
-        assert_true(mi >= 0.85); /* bulb 0.831 and tube 0.904 before the diffuse map; 0.904 and 0.901 with it */
+        /* bulb 0.831 and tube 0.904 before the diffuse map; 0.904 and 0.901 with it; the tube as a segment 0.933 */
+        assert_true(mi >= (k ? 0.91 : 0.85));
         assert_true(mc >= 0.95);
         check_states(names[k], l, k == 0);
+        char kind[32];
+        light_kind(ws, l, kind, sizeof kind);
+        assert_string_equal(kind, k ? "segment" : "quadric");
     }
     print_message("dev_pair_switch: cleaned PSNR %.1f dB (plain inpainting %.1f dB)\n", num(r, "cleaned.psnr_cleaned_db"),
                   num(r, "cleaned.psnr_inpaint_db"));
@@ -218,8 +237,9 @@ static void test_pair_switch(void **s)
 /* Issue 15's capture, fitted on 1-21: a box hides the bulb's highlight in frames 14-16 (entirely
  * in 15), where the bulb used to be declared off. The 1.2 m sharp tube (issue 17) was never
  * detected (its edge is as steep as a white object's); measured against the plane's diffuse map its
- * streak is kept: detected union IoU 0.232 -> 0.88. Whether one quadric can be fitted to it
- * depends on the COLMAP run (a capsule is not a conic: the segment model of issue 17 is to come). */
+ * streak is kept: detected union IoU 0.232 -> 0.88. Whether one quadric could be fitted to it
+ * depended on the COLMAP run (a capsule is no conic); as a segment it is reconstructed on both
+ * runs seen: ends 4.3 cm off, held-out IoU 0.830, cleaned 24.7-24.9 dB against 17.2-17.3 dB. */
 static void test_tube_laminate(void **s)
 {
     (void)s;
@@ -230,9 +250,13 @@ static void test_tube_laminate(void **s)
     check_poses(cap, r);
     const json_t *bulb = light(r, 1), *tube = light(r, 0);
     assert_false(json_is_null(json_object_get(bulb, "light")));
-    if (json_is_null(json_object_get(tube, "light"))) print_message("dev_tube_laminate: tube detected, not fitted as a quadric\n");
-    else print_message("dev_tube_laminate: tube fitted as a quadric, centre error %.1f cm, IoU on frames not fitted %.3f\n",
-                       100 * num(tube, "centre_error_m"), num(tube, "unfitted.iou_median"));
+    char kind[32];
+    light_kind(ws, tube, kind, sizeof kind);
+    assert_string_equal(kind, "segment");
+    print_message("dev_tube_laminate: the tube a segment, centre error %.1f cm, ends %.1f cm, IoU on frames not fitted %.3f\n",
+                  100 * num(tube, "centre_error_m"), 100 * num(tube, "ends_error_m"), num(tube, "unfitted.iou_median"));
+    assert_true(num(tube, "ends_error_m") <= 0.05);
+    assert_true(num(tube, "unfitted.iou_median") >= 0.80);
     print_message("dev_tube_laminate: detected union IoU %.3f\n", num(r, "detect.iou_median"));
     assert_true(num(r, "detect.iou_median") >= 0.85);
     double err = num(bulb, "centre_error_m"), mi = num(bulb, "unfitted.iou_median");
@@ -243,7 +267,7 @@ static void test_tube_laminate(void **s)
     check_states("dev_tube_laminate bulb", bulb, 1);
     print_message("dev_tube_laminate: cleaned PSNR %.1f dB (plain inpainting %.1f dB)\n", num(r, "cleaned.psnr_cleaned_db"),
                   num(r, "cleaned.psnr_inpaint_db"));
-    assert_true(num(r, "cleaned.psnr_cleaned_db") >= 9.9); /* issue 16: no worse than before the map */
+    assert_true(num(r, "cleaned.psnr_cleaned_db") >= num(r, "cleaned.psnr_inpaint_db") + 3); /* issue 17's bar */
     json_decref(r);
     jm_remove_tree(tmp);
 }

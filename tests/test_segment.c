@@ -15,12 +15,13 @@ static const double K[9] = {500, 0, 320, 0, 500, 240, 0, 0, 1};
 
 enum { V = 12, NS = 64 };
 
-/* A 1.0 m tube 1.5 m above the plane z = 0: the bead an ellipsoid (5 x 3 x 2 cm), turned. */
+static const double normal[3] = {0, 0, 1};
+
+/* A 1.0 m tube 1.5 m above the plane z = 0: the bead round in the plane (radius 4 cm) and 1.5 cm
+ * half-thick along its normal, as jm_segment_refine's last stage models it. */
 static void truth(jm_segment *s)
 {
-    jm_ellipsoid e = {{0.1, 0.0, 1.5}, {0.05, 0.03, 0.02}, {0}};
-    double w[3] = {0.3, -0.2, 0.5};
-    jm_rodrigues(w, e.R);
+    jm_ellipsoid e = {{0.1, 0.0, 1.5}, {0.04, 0.04, 0.015}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
     jm_ellipsoid_to_dual(&e, s->Q);
     s->h[0] = 0.5 * cos(0.12), s->h[1] = 0.5 * sin(0.12), s->h[2] = 0;
 }
@@ -184,7 +185,7 @@ static void test_recovers_exact(void **st)
     printf("start: ends %.1f mm off, RMS %.2f px\n", 1000 * err0, jm_segment_rms(Pv, Sv, ns, V, &s0));
     assert_true(err0 < 0.2);
     jm_lsq_summary sum;
-    assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, 200, JM_LOSS_NONE, 1, &r, &sum), 0);
+    assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, normal, 200, JM_LOSS_NONE, 1, &r, &sum), 0);
     double err = ends_error(&r, &s), rms = jm_segment_rms(Pv, Sv, ns, V, &r);
     printf("refined: ends %.3g m off, RMS %.3g px (%s)\n", err, rms, sum.brief);
     assert_true(err < 1e-6);
@@ -193,7 +194,7 @@ static void test_recovers_exact(void **st)
 
 /* Noisy (0.3 px) outlines, a third of the views cut (their samples past a line across the
  * streak dropped, as by the frame's border, and their ends not used for the start): ends within
- * 5 mm (3.7 mm here). */
+ * 5 mm (1.7 mm here). */
 static void test_recovers_noisy_cut(void **st)
 {
     (void)st;
@@ -227,7 +228,7 @@ static void test_recovers_noisy_cut(void **st)
     }
     assert_int_equal(jm_segment_init(Pv, e, Sv, ns, ends_ok, V, K[0], &s0), 0);
     jm_lsq_summary sum;
-    assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, 200, JM_LOSS_CAUCHY, 2, &r, &sum), 0);
+    assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, normal, 200, JM_LOSS_CAUCHY, 2, &r, &sum), 0);
     double err = ends_error(&r, &s), rms = jm_segment_rms(Pv, Sv, ns, V, &r);
     printf("noisy, cut: start %.1f mm off; refined ends %.2f mm off, RMS %.3f px\n", 1000 * ends_error(&s0, &s), 1000 * err, rms);
     assert_true(err < 0.005);
