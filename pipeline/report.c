@@ -114,6 +114,11 @@ static json_t *report_lights(const jm_scene *s, const jm_lights *L)
         jm_ellipsoid e;
         json_t *o = json_object();
         json_object_set_new(o, "id", json_integer(l));
+        jm_segment sg;
+        jm_lights_segment(L, l, &sg);
+        json_object_set_new(o, "kind", json_string(jm_segment_is_compact(&sg) ? "quadric" : "segment"));
+        if (!jm_segment_is_compact(&sg))
+            json_object_set_new(o, "length", json_real(2 * sqrt(sg.h[0] * sg.h[0] + sg.h[1] * sg.h[1] + sg.h[2] * sg.h[2])));
         if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e) == JM_OK) {
             json_object_set_new(o, "center", jm_json_darray(e.center, 3));
             json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
@@ -131,7 +136,7 @@ static json_t *report_lights(const jm_scene *s, const jm_lights *L)
 
 /* Camera and light centres in the plane's own axes, and the square that holds them all. */
 typedef struct {
-    double (*cam)[2], (*light)[2];
+    double (*cam)[2], (*light)[2], (*ends)[4]; /* ends: a segment light's two ends (u, v, u, v) */
     double umin, vmin, pad, scale;
 } topview;
 
@@ -140,7 +145,8 @@ static int topview_init(const jm_scene *s, const jm_lights *L, topview *t)
     double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
     t->cam = calloc(s->n ? s->n : 1, sizeof *t->cam);
     t->light = calloc((size_t)(L->n ? L->n : 1), sizeof *t->light);
-    if (!t->cam || !t->light) return jm_nomem("report");
+    t->ends = calloc((size_t)(L->n ? L->n : 1), sizeof *t->ends);
+    if (!t->cam || !t->light || !t->ends) return jm_nomem("report");
     for (size_t i = 0; i < s->n; i++) {
         if (!s->frames[i].registered) continue;
         plane_uv(s, s->frames[i].C, &t->cam[i][0], &t->cam[i][1]);
@@ -151,6 +157,14 @@ static int topview_init(const jm_scene *s, const jm_lights *L, topview *t)
         if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e)) continue;
         plane_uv(s, e.center, &t->light[l][0], &t->light[l][1]);
         umin = fmin(umin, t->light[l][0]), umax = fmax(umax, t->light[l][0]), vmin = fmin(vmin, t->light[l][1]), vmax = fmax(vmax, t->light[l][1]);
+        jm_segment sg;
+        double a[3], b[3];
+        jm_lights_segment(L, l, &sg);
+        jm_segment_ends(&sg, NULL, a, b);
+        plane_uv(s, a, &t->ends[l][0], &t->ends[l][1]);
+        plane_uv(s, b, &t->ends[l][2], &t->ends[l][3]);
+        for (int k = 0; k < 4; k += 2)
+            umin = fmin(umin, t->ends[l][k]), umax = fmax(umax, t->ends[l][k]), vmin = fmin(vmin, t->ends[l][k + 1]), vmax = fmax(vmax, t->ends[l][k + 1]);
     }
     double span = fmax(umax - umin, vmax - vmin);
     t->umin = umin, t->vmin = vmin, t->pad = 0.1 * span + 1e-9, t->scale = 380 / (span + 2 * t->pad);
@@ -168,10 +182,14 @@ static void html_topview(sbuf *h, const jm_scene *s, const jm_lights *L, const t
                 390 - (t->cam[i][1] - t->vmin + pad) * sc, html(eb, sizeof eb, s->frames[i].name));
     for (int l = 0; l < L->n; l++) {
         double x = (t->light[l][0] - t->umin + pad) * sc, y = (t->light[l][1] - t->vmin + pad) * sc;
+        if (t->ends[l][0] != t->ends[l][2] || t->ends[l][1] != t->ends[l][3]) /* a segment, to scale */
+            put(h, "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"%s\" stroke-width=\"6\" stroke-linecap=\"round\"/>",
+                10 + (t->ends[l][0] - t->umin + pad) * sc, 390 - (t->ends[l][1] - t->vmin + pad) * sc, 10 + (t->ends[l][2] - t->umin + pad) * sc,
+                390 - (t->ends[l][3] - t->vmin + pad) * sc, COLOURS[l % 6]);
         put(h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"8\" fill=\"%s\"><title>light %d</title></circle><text x=\"%.1f\" y=\"%.1f\">light %d</text>",
             10 + x, 390 - y, COLOURS[l % 6], l, 22 + x, 394 - y, l);
     }
-    put(h, "</svg><p>grey: camera centres; coloured: light centres (quadric centres), in the plane's own axes.</p>");
+    put(h, "</svg><p>grey: camera centres; coloured: light centres (quadric centres), a segment light as its segment, in the plane's own axes.</p>");
 }
 
 static void html_timeline(sbuf *h, const jm_scene *s, const jm_lights *L, const json_t *dets, double cw)
@@ -305,6 +323,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const d
     free(h.s);
     free(tv.cam);
     free(tv.light);
+    free(tv.ends);
     json_decref(dets);
     json_decref(plane);
     json_decref(timing);

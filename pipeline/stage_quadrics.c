@@ -616,8 +616,9 @@ static int choose_segments(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, c
     for (int l = 0; l < nl && !rc; l++) {
         if (!L[l].ok || !is_segment(&L[l])) continue;
         refit_segment(s, &L[l], &ctx->cfg);
-        jm_info("quadrics: track %d is elongated: a segment fits its highlights with RMS %.2f px, the quadric with %.2f", l, L[l].rms_refined,
-                L[l].rms_linear);
+        if (isfinite(L[l].rms_linear)) /* not one started as a segment (start_otherwise said so) */
+            jm_info("quadrics: track %d is elongated: a segment fits its highlights with RMS %.2f px, the quadric with %.2f", l, L[l].rms_refined,
+                    L[l].rms_linear);
     }
     return rc;
 }

@@ -1,4 +1,4 @@
-/* jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--shininess N] [--intensity I] [--seed S]: writes a
+/* jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--shininess N] [--ks K] [--intensity I] [--seed S]: writes a
  * synthetic capture with ground truth (see tests/synth_scene.h). */
 #include "synth_scene.h"
 
@@ -11,7 +11,7 @@
 int main(int argc, char **argv)
 {
     if (argc < 2) {
-        fprintf(stderr, "usage: jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--shininess N] [--intensity I] [--seed S]\n");
+        fprintf(stderr, "usage: jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--shininess N] [--ks K] [--intensity I] [--seed S]\n");
         return 2;
     }
     jm_synth_opts o;
@@ -21,6 +21,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--size")) sscanf(argv[i + 1], "%dx%d", &o.width, &o.height), o.focal = 500.0 * o.width / 640;
         else if (!strcmp(argv[i], "--shininess")) o.shininess = atof(argv[i + 1]);
         else if (!strcmp(argv[i], "--intensity")) o.intensity[0] = atof(argv[i + 1]);
+        else if (!strcmp(argv[i], "--ks")) o.ks = atof(argv[i + 1]);
         else if (!strcmp(argv[i], "--seed")) o.seed = strtoull(argv[i + 1], NULL, 10);
         else if (!strcmp(argv[i], "--switch")) sscanf(argv[i + 1], "%d-%d", &o.off_from[0], &o.off_to[0]);
         else if (!strcmp(argv[i], "--tube")) o.length[0] = atof(argv[i + 1]), o.yaw[0] = 0.3;

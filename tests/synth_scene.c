@@ -17,7 +17,10 @@
 
 #define PI 3.14159265358979323846
 #define TABLE 1.6 /* half size of the table (m) */
+/* Point samples along a tube: 24 at shininess 1500, more for sharper lobes (they narrow as
+ * 1/sqrt(shininess)), so that a sharp tube's highlight is a streak, not a string of beads. */
 #define TUBE_SAMPLES 24
+#define TUBE_SAMPLES_MAX 160
 
 void jm_synth_opts_init(jm_synth_opts *o)
 {
@@ -355,11 +358,17 @@ static double lobe_eval(const lobe_t *l, double c2)
     return l->v[i] + (l->v[i + 1] - l->v[i]) * (u - i);
 }
 
-/* A light as frame f sees it: its points (one, or TUBE_SAMPLES along a tube) and the intensity
+static int tube_samples(double shininess)
+{
+    if (shininess <= 1500) return TUBE_SAMPLES;
+    return (int)fmin(TUBE_SAMPLES_MAX, ceil(TUBE_SAMPLES * 2 * sqrt(shininess / 1500)));
+}
+
+/* A light as frame f sees it: its points (one, or tube_samples along a tube) and the intensity
  * of each; its yaw for an ellipsoid. */
 typedef struct {
     int on, ns;
-    double p[TUBE_SAMPLES][3], e, cy, sy, inv_axes[3];
+    double p[TUBE_SAMPLES_MAX][3], e, cy, sy, inv_axes[3];
 } light_t;
 
 /* Frame f into img and the lights' masks (zeroed first). */
@@ -380,7 +389,7 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
     light_t lt[JM_SYNTH_MAX_LIGHTS];
     for (int l = 0; l < o->nlights; l++) {
         light_t *q = &lt[l];
-        q->on = light_on(o, l, f + 1), q->ns = o->length[l] > 0 ? TUBE_SAMPLES : 1;
+        q->on = light_on(o, l, f + 1), q->ns = o->length[l] > 0 ? tube_samples(o->shininess) : 1;
         q->cy = cos(o->yaw[l]), q->sy = sin(o->yaw[l]), q->e = o->intensity[l] / q->ns;
         for (int j = 0; j < 3; j++) q->inv_axes[j] = o->ellipsoid[l][j] > 0 ? 1 / o->ellipsoid[l][j] : 0;
         for (int k = 0; k < q->ns; k++) {

@@ -330,6 +330,31 @@ static void test_tube_light(void **s)
     check_one_light(&o, "tube", 0.03, 0.7);
 }
 
+/* A sharp 1 m tube (issue 17): its highlight a long streak, which no conic follows. It is
+ * reconstructed as a segment (ends 4.5 cm, held-out IoU 0.981 when written). A second, spurious
+ * light also comes out (track 1, from parts of the streak): not asserted away yet. */
+static void test_sharp_tube(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.length[0] = 1.0, o.yaw[0] = 0.3, o.intensity[0] = 8, o.ks = 6, o.shininess = 8000;
+    assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap), *lj = load_lights(ws);
+    const double err = jm_json_num(r, "lights.per_light.0.centre_error_m"), ends = jm_json_num(r, "lights.per_light.0.ends_error_m");
+    const double iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
+    const json_t *l = json_array_get(json_object_get(lj, "lights"), (size_t)jm_json_num(r, "lights.per_light.0.light"));
+    print_message("sharp tube: a %s, centre error %.1f mm, ends %.1f cm, predicted IoU median %.3f on frames not fitted; %d lights\n",
+                  json_string_value(json_object_get(l, "kind")), 1000 * err, 100 * ends, iou, (int)jm_json_num(r, "lights.reconstructed"));
+    assert_string_equal(json_string_value(json_object_get(l, "kind")), "segment");
+    assert_true(err < 0.02);
+    assert_true(ends < 0.06);
+    assert_true(iou > 0.9);
+    json_decref(lj);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
 /* The model's own light, a true ellipsoid: its held-out masks are exactly its conics. */
 static void test_ellipsoid_light(void **s)
 {
@@ -889,6 +914,7 @@ int main(void)
         cmocka_unit_test(test_synthetic_gt_cameras),
         cmocka_unit_test(test_switch_off),
         cmocka_unit_test(test_tube_light),
+        cmocka_unit_test(test_sharp_tube),
         cmocka_unit_test(test_ellipsoid_light),
         cmocka_unit_test(test_two_lights),
         cmocka_unit_test(test_export),

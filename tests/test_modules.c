@@ -162,6 +162,7 @@ static void test_lights_file(void **s)
         L.rms_linear[l] = 1.5, L.rms_refined[l] = 0.75;
         snprintf(L.refinement[l], sizeof L.refinement[l], "converged in %d", l + 3);
     }
+    L.half[3] = 0.4, L.half[4] = -0.05, L.half[5] = 1e-3; /* light 1 a segment (issue 17) */
     char *names[3] = {"a.png", "b.png", "c.png"};
     double n[3] = {0, 0, 1};
     assert_int_equal(jm_lights_save(p, &L, names, n, -0.5), 0);
@@ -175,10 +176,30 @@ static void test_lights_file(void **s)
         assert_true(isnan(R.fit_iou[l][1]) && isnan(R.fit_iou[l][2]));
         assert_near(R.rms_refined[l], 0.75, 0);
         assert_string_equal(R.refinement[l], L.refinement[l]);
+        assert_memory_equal(R.half + 3 * l, L.half + 3 * l, 3 * sizeof(double));
     }
     jm_lights_free(&R);
+    /* the kind is written, and read: a segment without its half vector, or another kind, is an error */
+    json_t *j;
+    assert_int_equal(jm_json_load(p, &j), 0);
+    json_t *l0 = json_array_get(json_object_get(j, "lights"), 0), *l1 = json_array_get(json_object_get(j, "lights"), 1);
+    assert_string_equal(json_string_value(json_object_get(l0, "kind")), "quadric");
+    assert_string_equal(json_string_value(json_object_get(l1, "kind")), "segment");
+    assert_near(json_number_value(json_object_get(l1, "length")), 2 * sqrt(0.16 + 0.0025 + 1e-6), 1e-12);
+    char want[700], bad[600];
+    snprintf(bad, sizeof bad, "%s/bad.json", tmp);
+    json_object_del(l1, "half_segment");
+    assert_int_equal(jm_json_save(j, bad), 0);
+    assert_int_equal(jm_lights_load(bad, 3, &R), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: light 1: a segment needs half_segment (3 numbers)", bad);
+    assert_string_equal(jm_last_error(), want);
+    json_object_set_new(l1, "kind", json_string("tube"));
+    assert_int_equal(jm_json_save(j, bad), 0);
+    assert_int_equal(jm_lights_load(bad, 3, &R), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: light 1: unknown kind \"tube\" (quadric or segment)", bad);
+    assert_string_equal(jm_last_error(), want);
+    json_decref(j);
     /* the frame count is checked; 0 accepts any */
-    char want[700];
     assert_int_equal(jm_lights_load(p, 4, &R), JM_ERR_INPUT);
     snprintf(want, sizeof want, "%s: 3 frames, the workspace has 4", p);
     assert_string_equal(jm_last_error(), want);
@@ -186,7 +207,6 @@ static void test_lights_file(void **s)
     assert_int_equal(R.nframes, 3);
     jm_lights_free(&R);
     /* more than JM_MAX_LIGHTS lights is an error, not a silent cut */
-    json_t *j;
     assert_int_equal(jm_json_load(p, &j), 0);
     json_t *ls = json_object_get(j, "lights");
     while (json_array_size(ls) <= JM_MAX_LIGHTS) json_array_append(ls, json_array_get(ls, 0));
