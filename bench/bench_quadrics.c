@@ -1,11 +1,13 @@
 /* Reconstruct (linear), refine (Ceres) and predict (one conic per frame) 4 lights over 600 frames
- * of a synthetic walk, single-threaded. Usage: bench_quadrics [frames] [lights]. */
+ * of a synthetic walk, single-threaded; then predict a 1 m segment light (issue 17) in every
+ * frame: its conics and their union's raster into a 640x480 mask. Usage: bench_quadrics [frames] [lights]. */
 #include "core/log.h"
 #include "core/rng.h"
 #include "specular/conic.h"
 #include "specular/predict.h"
 #include "specular/quadric.h"
 #include "specular/refine.h"
+#include "specular/segment.h"
 #include "tests/synth.h"
 
 #include <math.h>
@@ -76,5 +78,24 @@ int main(int argc, char **argv)
     }
     printf("%d lights x %d frames (%d samples per view): linear %.3f s, refine %.3f s (%d iterations), predict %.4f s, total %.3f s; worst centre error %.2f mm\n",
            NL, F, NS, t_lin, t_ref, iters, t_pred, t_lin + t_ref + t_pred, 1000 * worst);
+    /* a segment light: 1 m over the plane, its bead round in the plane (4 cm) and 1.5 cm thick */
+    jm_segment sg;
+    jm_ellipsoid bead = {{0.2, -0.3, 1.5}, {0.04, 0.04, 0.015}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    jm_ellipsoid_to_dual(&bead, sg.Q);
+    sg.h[0] = 0.5 * cos(0.3), sg.h[1] = 0.5 * sin(0.3), sg.h[2] = 0;
+    unsigned char *mask = calloc(640 * 480, 1);
+    jm_shape *sh = malloc(sizeof *sh);
+    long conics = 0, px = 0;
+    int shown = 0;
+    double t4 = jm_now();
+    for (int i = 0; i < F; i++) {
+        if (!jm_segment_shape(Pm + 12 * i, &sg, 0, sh)) continue;
+        conics += sh->n, shown++;
+        px += (long)jm_predict_shape_raster(NULL, sh, mask, 640, 480, 255);
+    }
+    double t5 = jm_now();
+    printf("segment light: %d frames, %.1f conics and %.0f pixels per frame: %.3f ms per frame (shape + raster)\n", shown,
+           shown ? (double)conics / shown : 0, shown ? (double)px / shown : 0, shown ? 1000 * (t5 - t4) / shown : 0);
+    free(mask), free(sh);
     return 0;
 }

@@ -402,12 +402,23 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
     return rc;
 }
 
-/* A light is dropped when it predicts the same highlights as a better-supported light (mean conic
- * IoU above 0.5 over the frames where both are in view): one light found twice, e.g. from the two
- * halves of a split blob. (A flat quadric is no reason: a tube light gives one.) */
+/* A light is dropped when it lies on the plane (below), or when it predicts the same highlights
+ * as a better-supported light (mean conic IoU above 0.5 over the frames where both are in view):
+ * one light found twice, e.g. from the two halves of a split blob. (A flat quadric is no reason:
+ * a tube light gives one.) */
 static int drop_bad_lights(const jm_scene *s, light_t *L, int nl)
 {
     int dropped = 0;
+    /* a "light" whose centre lies on the plane (within a tenth of the cameras' median height) is
+     * a bright mark fixed to the surface: a light mirrored in the plane lies on the cameras' side,
+     * far above it (the sharp generator tube's streak left one at 1 % of that height) */
+    for (int a = 0; a < nl; a++) {
+        if (!L[a].ok) continue;
+        double c[3] = {L[a].Q[3] / L[a].Q[15], L[a].Q[7] / L[a].Q[15], L[a].Q[11] / L[a].Q[15]}, hgt = jm_plane_distance(&s->plane, c);
+        if (hgt >= 0.1 * s->scale) continue;
+        jm_warn("quadrics: track %d lies on the plane (%.2g above it, the cameras %.2g): a mark on the surface, not a light: dropped", a, hgt, s->scale);
+        L[a].ok = 0, dropped++;
+    }
     for (int a = 0; a < nl; a++)
         for (int b = a + 1; b < nl; b++) {
             if (!L[a].ok || !L[b].ok) continue;

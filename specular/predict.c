@@ -98,22 +98,29 @@ size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigne
     if (i1 < i0 || j1 < j0) return 0;
     const int bw = i1 - i0 + 1, bh = j1 - j0 + 1;
     unsigned char *box = calloc((size_t)bw * bh, 1);
-    if (!box) { /* no scratch: straight into the mask, the count may repeat pixels */
+    int *lo = malloc(sizeof *lo * 2 * (size_t)bh), *hi = lo ? lo + bh : NULL; /* per row: the columns any conic's box covers */
+    if (!box || !lo) { /* no scratch: straight into the mask, the count may repeat pixels */
+        free(box), free(lo);
         size_t n = 0;
         for (int k = 0; k < sh->n; k++) n += jm_predict_raster(cam, &sh->e[k], mask, w, h, value);
         return n;
     }
+    for (int j = 0; j < bh; j++) lo[j] = bw, hi[j] = -1;
     for (int k = 0; k < sh->n; k++) {
-        jm_ellipse e = sh->e[k];
-        e.cx -= i0, e.cy -= j0;
+        int a0, b0, a1, b1;
+        distorted_box(cam, &sh->e[k], w, h, &a0, &b0, &a1, &b1);
+        for (int j = b0; j <= b1; j++) {
+            if (a0 - i0 < lo[j - j0]) lo[j - j0] = a0 - i0;
+            if (a1 - i0 > hi[j - j0]) hi[j - j0] = a1 - i0;
+        }
         if (!cam || jm_camera_is_pinhole(cam)) {
+            jm_ellipse e = sh->e[k];
+            e.cx -= i0, e.cy -= j0;
             jm_ellipse_raster(&e, box, bw, bh, (size_t)bw, 1);
             continue;
         }
         double C[9];
-        int a0, b0, a1, b1;
         jm_ellipse_to_point(&sh->e[k], C);
-        distorted_box(cam, &sh->e[k], w, h, &a0, &b0, &a1, &b1);
         for (int j = b0; j <= b1; j++)
             for (int i = a0; i <= a1; i++) {
                 double u, v;
@@ -123,9 +130,9 @@ size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigne
     }
     size_t n = 0;
     for (int j = 0; j < bh; j++)
-        for (int i = 0; i < bw; i++)
+        for (int i = lo[j]; i <= hi[j]; i++)
             if (box[(size_t)j * bw + i]) mask[(size_t)(j + j0) * w + i + i0] = value, n++;
-    free(box);
+    free(box), free(lo);
     return n;
 }
 

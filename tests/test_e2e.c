@@ -331,8 +331,9 @@ static void test_tube_light(void **s)
 }
 
 /* A sharp 1 m tube (issue 17): its highlight a long streak, which no conic follows. It is
- * reconstructed as a segment (ends 4.5 cm, held-out IoU 0.981 when written). A second, spurious
- * light also comes out (track 1, from parts of the streak): not asserted away yet. */
+ * reconstructed as a segment (ends 4.5 cm, held-out IoU 0.981 when written), and it is the only
+ * light: a bright mark its glow joined in frames 14-19 once came out as a second "light" lying on
+ * the plane (1 % of the cameras' height above it). */
 static void test_sharp_tube(void **s)
 {
     (void)s;
@@ -347,6 +348,7 @@ static void test_sharp_tube(void **s)
     print_message("sharp tube: a %s, centre error %.1f mm, ends %.1f cm, predicted IoU median %.3f on frames not fitted; %d lights\n",
                   json_string_value(json_object_get(l, "kind")), 1000 * err, 100 * ends, iou, (int)jm_json_num(r, "lights.reconstructed"));
     assert_string_equal(json_string_value(json_object_get(l, "kind")), "segment");
+    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
     assert_true(err < 0.02);
     assert_true(ends < 0.06);
     assert_true(iou > 0.9);
