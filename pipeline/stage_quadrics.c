@@ -524,16 +524,21 @@ static double elongation(const jm_scene *s, const light_t *L)
 
 static bool is_segment(const light_t *L) { return L->h[0] || L->h[1] || L->h[2]; }
 
+/* L becomes the segment sg, fitted with contour RMS rms on its current fit views. */
+static void adopt_segment(const jm_scene *s, light_t *L, const jm_segment *sg, double rms)
+{
+    memcpy(L->Q, sg->Q, sizeof sg->Q), memcpy(L->h, sg->h, sizeof sg->h);
+    L->rms_refined = rms;
+    L->nfit = 0;
+    for (size_t i = 0; i < s->n; i++) L->nfit += L->fit[i] >= 0;
+}
+
 /* Refits a segment light from itself on its current fit views; on failure it stays as it was. */
 static void refit_segment(const jm_scene *s, light_t *L, const jm_config *c)
 {
     jm_segment sg;
     double rms = fit_segment(s, L, c, 1, &sg);
-    if (!(rms < INFINITY)) return;
-    memcpy(L->Q, sg.Q, sizeof sg.Q), memcpy(L->h, sg.h, sizeof sg.h);
-    L->rms_refined = rms;
-    L->nfit = 0;
-    for (size_t i = 0; i < s->n; i++) L->nfit += L->fit[i] >= 0;
+    if (rms < INFINITY) adopt_segment(s, L, &sg, rms);
 }
 
 /* A track whose linear solution fails: refined from a sphere at its rays' meeting point, or, when
@@ -553,10 +558,9 @@ static void start_otherwise(const jm_scene *s, light_t *L, jm_ctx *ctx, int l)
         jm_segment sg;
         double rms = fit_segment(s, L, &ctx->cfg, 0, &sg);
         if (rms < INFINITY) {
-            memcpy(L->Q, sg.Q, sizeof sg.Q), memcpy(L->Q_linear, sg.Q, sizeof sg.Q), memcpy(L->h, sg.h, sizeof sg.h);
-            L->rms_linear = NAN, L->rms_refined = rms, L->ok = 1, L->from_sphere = 0;
-            L->nfit = 0;
-            for (size_t i = 0; i < s->n; i++) L->nfit += L->fit[i] >= 0;
+            adopt_segment(s, L, &sg, rms);
+            memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
+            L->rms_linear = NAN, L->ok = 1, L->from_sphere = 0;
             jm_warn("quadrics: track %d: no quadric (linear: %s; from a sphere: %s); its highlights are elongated (axis ratio %.1f): "
                     "started as a segment instead, RMS %.2f px", l, why, why2, ratio, rms);
             return;

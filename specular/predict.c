@@ -25,6 +25,9 @@ bool jm_predict_is_in_view(const jm_ellipse *e, int w, int h)
     return x1 > 0 && y1 > 0 && x0 < w && y0 < h;
 }
 
+/* x^T C x at (u, v): < 0 inside the point conic C. */
+static double conic_at(const double C[9], double u, double v) { return C[0] * u * u + 2 * C[1] * u * v + C[4] * v * v + 2 * C[2] * u + 2 * C[5] * v + C[8]; }
+
 /* Box of the ellipse in the distorted image (boundary samples distorted, plus a margin). */
 static void distorted_box(const jm_camera *cam, const jm_ellipse *e, int w, int h, int *i0, int *j0, int *i1, int *j1)
 {
@@ -57,7 +60,7 @@ size_t jm_predict_raster(const jm_camera *cam, const jm_ellipse *e, unsigned cha
         for (int i = i0; i <= i1; i++) {
             double u, v;
             jm_camera_undistort_pixel(cam, i + 0.5, j + 0.5, &u, &v);
-            double val = C[0] * u * u + 2 * C[1] * u * v + C[4] * v * v + 2 * C[2] * u + 2 * C[5] * v + C[8];
+            double val = conic_at(C, u, v);
             if (val < 0) mask[(size_t)j * w + i] = value, n++;
         }
     return n;
@@ -75,7 +78,7 @@ void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, 
         for (int i = i0; i <= i1; i++) {
             double u = i + 0.5, v = j + 0.5;
             if (cam) jm_camera_undistort_pixel(cam, i + 0.5, j + 0.5, &u, &v);
-            double rho2 = C[0] * u * u + 2 * C[1] * u * v + C[4] * v * v + 2 * C[2] * u + 2 * C[5] * v + C[8] + 1;
+            double rho2 = conic_at(C, u, v) + 1;
             double rho = sqrt(fmax(0, rho2));
             double val = rho <= 1 ? 1 : 1 - (rho - 1) / falloff;
             if (val > 0 && val > img[(size_t)j * w + i]) img[(size_t)j * w + i] = (float)val;
@@ -125,7 +128,7 @@ size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigne
             for (int i = a0; i <= a1; i++) {
                 double u, v;
                 jm_camera_undistort_pixel(cam, i + 0.5, j + 0.5, &u, &v);
-                if (C[0] * u * u + 2 * C[1] * u * v + C[4] * v * v + 2 * C[2] * u + 2 * C[5] * v + C[8] < 0) box[(size_t)(j - j0) * bw + (i - i0)] = 1;
+                if (conic_at(C, u, v) < 0) box[(size_t)(j - j0) * bw + (i - i0)] = 1;
             }
     }
     size_t n = 0;
