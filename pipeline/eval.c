@@ -201,6 +201,7 @@ static int eval_match_lights(eval_t *e)
 /* The mask measures accumulated over the frames. */
 typedef struct {
     jm_mstats det, pu, base, light[JM_MAX_LIGHTS][2]; /* per true light: [0] fit frames, [1] the others */
+    jm_mstats ldet[JM_MAX_LIGHTS];                     /* per true light: the detected pixels nearest its mask */
     int state_ok[JM_MAX_LIGHTS], state_n[JM_MAX_LIGHTS], nclean;
     int core_n[JM_MAX_LIGHTS], core_missed[JM_MAX_LIGHTS]; /* lit frames with a core; those less than half covered */
     jm_psnr ps;
@@ -210,7 +211,8 @@ typedef struct {
 static void acc_free(eval_acc *a)
 {
     free(a->det.iou), free(a->pu.iou), free(a->base.iou);
-    for (int l = 0; l < JM_MAX_LIGHTS; l++) free(a->light[l][0].iou), free(a->light[l][1].iou), free(a->gl[l]), free(a->sp[l]);
+    for (int l = 0; l < JM_MAX_LIGHTS; l++)
+        free(a->light[l][0].iou), free(a->light[l][1].iou), free(a->ldet[l].iou), free(a->gl[l]), free(a->sp[l]);
     free(a->uni), free(a->pu_mask), free(a->base_mask);
 }
 
@@ -221,7 +223,7 @@ static int acc_init(const eval_t *e, eval_acc *a)
     int rc = a->uni && a->base_mask ? JM_OK : jm_nomem("eval");
     if (!rc && !(rc = jm_mstats_init(&a->det, e->n)) && !(rc = jm_mstats_init(&a->pu, e->n))) rc = jm_mstats_init(&a->base, e->n);
     for (int l = 0; l < e->ngl && !rc; l++)
-        if (!(rc = jm_mstats_init(&a->light[l][0], e->n))) rc = jm_mstats_init(&a->light[l][1], e->n);
+        if (!(rc = jm_mstats_init(&a->light[l][0], e->n)) && !(rc = jm_mstats_init(&a->light[l][1], e->n))) rc = jm_mstats_init(&a->ldet[l], e->n);
     return rc;
 }
 
@@ -265,6 +267,30 @@ static void eval_cores(const eval_t *e, size_t i, eval_acc *a)
     }
 }
 
+/* Each true light's share of the detected mask dm: the detected pixels nearer its true mask than
+ * any other light's (a pixel inside a mask is at distance 0), against that mask. */
+static int eval_detected_lights(const eval_t *e, const unsigned char *dm, eval_acc *a)
+{
+    float *d = malloc((size_t)e->ngl * e->N * sizeof *d);
+    unsigned char *own = malloc(e->N);
+    int rc = d && own ? JM_OK : jm_nomem("eval");
+    for (int l = 0; l < e->ngl && !rc; l++) {
+        jm_image m = {e->W, e->H, 1, (size_t)e->W, a->gl[l]};
+        rc = jm_cv_distance_to(&m, d + (size_t)l * e->N);
+    }
+    for (int l = 0; l < e->ngl && !rc; l++) {
+        for (size_t q = 0; q < e->N; q++) {
+            int best = -1;
+            for (int k = 0; k < e->ngl && dm[q]; k++)
+                if (best < 0 || d[(size_t)k * e->N + q] < d[(size_t)best * e->N + q]) best = k;
+            own[q] = best == l ? 255 : 0;
+        }
+        jm_mstats_add(&a->ldet[l], own, a->gl[l], NULL, e->N);
+    }
+    free(d), free(own);
+    return rc;
+}
+
 /* Frame i's union masks: detected, predicted and the baseline's against the true union; and the
  * cleaned frame. */
 static int eval_frame_unions(const eval_t *e, size_t i, const char *stem, eval_acc *a)
@@ -277,6 +303,7 @@ static int eval_frame_unions(const eval_t *e, size_t i, const char *stem, eval_a
     jm_image dim = {W, H, 1, (size_t)W, dm};
     jm_mstats_add(&a->det, dm, a->uni, NULL, e->N);
     rc = jm_mstats_add_blobs(&a->det, &dim, a->gl, e->ngl, a->uni);
+    if (!rc) rc = eval_detected_lights(e, dm, a);
     free(dm);
     free(a->pu_mask);
     a->pu_mask = NULL;
@@ -344,6 +371,7 @@ static void eval_results(eval_t *e, eval_acc *a)
         json_object_set_new(o, "state_frames", json_integer(a->state_n[l]));
         json_object_set_new(o, "core_frames", json_integer(a->core_n[l]));
         json_object_set_new(o, "core_half_missed_frames", json_integer(a->core_missed[l]));
+        json_object_set_new(o, "detected", jm_mstats_json(&a->ldet[l], 0));
         json_object_set_new(o, "fit", jm_mstats_json(&a->light[l][0], 0));
         json_object_set_new(o, "unfitted", jm_mstats_json(&a->light[l][1], 0));
         json_array_append_new(per, o);
@@ -428,6 +456,7 @@ void jm_eval_print(FILE *f, const json_t *r)
         if (json_is_number(json_object_get(o, "ends_error_m"))) snprintf(ends, sizeof ends, " (a segment: ends %.1f cm)", 100 * jm_json_num(o, "ends_error_m"));
         fprintf(f, "  true light %zu (%s) = light %d: centre error %.1f cm%s, state %d/%d%s\n", l, kind ? kind : "?", (int)jm_json_num(o, "light"),
                 100 * jm_json_num(o, "centre_error_m"), ends, (int)jm_json_num(o, "state_correct"), (int)jm_json_num(o, "state_frames"), core);
+        print_masks(f, "detected", json_object_get(o, "detected"));
         if (jm_json_num(o, "fit.frames") > 0) print_masks(f, "predicted, fitted", json_object_get(o, "fit"));
         if (jm_json_num(o, "unfitted.frames") > 0) print_masks(f, "predicted, not fitted", json_object_get(o, "unfitted"));
     }

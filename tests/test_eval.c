@@ -249,6 +249,9 @@ static void test_known_answers(void **s)
     assert_near(get(r, "detect", "highlights_found", NULL), 5, 0);
     assert_near(get(r, "detect", "highlights_total", NULL), 5, 0);
     assert_near(get(r, "detect", "frames_with_false_blob", NULL), 1, 0);
+    /* one true light: its share of the detected mask is the whole mask */
+    assert_near(get(l0, "detected", "iou_median", NULL), get(r, "detect", "iou_median", NULL), 0);
+    assert_near(get(l0, "detected", "frames", NULL), get(r, "detect", "frames", NULL), 0);
     assert_near(get(r, "baseline", "iou_median", NULL), 1, 1e-12);
     assert_near(get(r, "baseline", "frames_with_false_blob", NULL), 0, 0);
     /* cleaned: error 10 inside A -> 20 log10(25.5); untouched 155; inpainted from black 100 */
