@@ -238,17 +238,16 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
     b->saturated_frac = (double)nsat / area;
     b->edge_drop = drop;
     b->border = x0 == 0 || y0 == 0 || x1 == W - 1 || y1 == H - 1;
-    double *edge = NULL;
-    int nedge = 0;
-    int rc = jm_cv_outer_contour(labels, W, H, l, b->x0, b->y0, b->w, b->h, 1, &edge, &nedge);
+    double *hull = NULL;
+    int nh = 0;
+    int rc = jm_cv_outer_contour(labels, W, H, l, b->x0, b->y0, b->w, b->h, 1, &hull, &nh);
     if (rc) return rc;
-    /* samples along the blob's free edge, in the original image (its pixel sides, not a hull:
-     * a hull bridges a streak's ragged sides and its bend, and widens it) */
+    /* samples along the free hull boundary, in the original image */
     b->samples = malloc(2 * sizeof(double) * (size_t)(o->samples > 6 ? o->samples : 6));
-    b->nsamples = (edge && b->samples) ? resample(edge, nedge, o->samples, W, H, b->samples) : 0;
-    free(edge);
+    b->nsamples = (hull && b->samples) ? resample(hull, nh, o->samples, W, H, b->samples) : 0;
+    free(hull);
     int nclip = 0;
-    if (ncapped && b->samples) { /* its measured edge instead: the outline runs through clipped parts */
+    if (ncapped && b->samples) { /* its measured edge instead: the hull runs through clipped parts */
         b->nsamples = crossing_samples(labels, white, Tp, capped, W, H, l, b->x0, b->y0, b->x0 + b->w - 1, b->y0 + b->h - 1, b->cx, b->cy,
                                        o->samples, b->samples, &nclip);
         if (b->nsamples < 3) { /* no measured edge: clipped texture in a glow, not a highlight's outline */
@@ -263,7 +262,7 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
     b->clip_frac = (double)nclip / o->samples;
     jm_ellipse ed;
     /* a blob whose edge is partly clipped is fitted to its measured part when enough of it is */
-    b->fit_ok = b->nsamples >= 6 && b->free_frac >= (nclip ? 0.2 : 0.5) && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
+    b->fit_ok = b->nsamples >= 6 && b->free_frac >= (nclip ? 0.25 : 0.5) && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
     const int trim = b->fit_ok && ncapped; /* then its clipped pixels outside that ellipse are not specular */
     if (b->fit_ok) {
         b->fit_iou = ellipse_iou(b, &ed, labels, capped, W, H, l, trim);

@@ -927,5 +927,6 @@ int main(void)
         cmocka_unit_test(test_no_highlight),
         cmocka_unit_test(test_real_colmap),
     };
+    if (getenv("JM_TEST_FILTER")) cmocka_set_test_filter(getenv("JM_TEST_FILTER")); /* one case: JM_TEST_FILTER=test_real_colmap */
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
