@@ -288,7 +288,7 @@ int jm_cv_components(const jm_image *mask, int connectivity, int **labels, int *
 }
 
 int jm_cv_outer_contour(const int *labels, int width, int height, int label, int x0, int y0, int w, int h,
-                        int hull, double **pts, int *npts)
+                        int mode, double **pts, int *npts)
 {
     *pts = nullptr;
     *npts = 0;
@@ -305,19 +305,42 @@ int jm_cv_outer_contour(const int *labels, int width, int height, int label, int
         for (size_t i = 1; i < cs.size(); i++)
             if (cs[i].size() > cs[best].size()) best = i;
         std::vector<cv::Point> c = cs[best];
-        if (hull) {
+        if (mode == JM_OUTLINE_HULL) {
             std::vector<cv::Point> hc;
             cv::convexHull(c, hc);
             c = hc;
         }
-        double *out = (double *)malloc(2 * c.size() * sizeof(double));
+        std::vector<cv::Point2d> q;
+        const size_t n = c.size();
+        for (size_t i = 0; i < n; i++) {
+            if (mode != JM_OUTLINE_SIDES) {
+                q.emplace_back(c[i].x, c[i].y);
+                continue;
+            }
+            /* the midpoints of the pixel's sides that face outside, in the order of travel */
+            static const int nb[4][2] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+            const cv::Point d = c[(i + 1) % n] - c[(i + n - 1) % n];
+            cv::Point2d mid[4];
+            double along[4];
+            int k = 0;
+            for (int j = 0; j < 4; j++) {
+                if (m.at<uchar>(c[i].y + nb[j][1], c[i].x + nb[j][0])) continue;
+                mid[k] = cv::Point2d(c[i].x + 0.5 * nb[j][0], c[i].y + 0.5 * nb[j][1]);
+                along[k++] = nb[j][0] * d.x + nb[j][1] * d.y;
+            }
+            for (int a = 1; a < k; a++) /* insertion sort of at most four */
+                for (int b = a; b > 0 && along[b] < along[b - 1]; b--) std::swap(along[b], along[b - 1]), std::swap(mid[b], mid[b - 1]);
+            for (int a = 0; a < k; a++)
+                if (q.empty() || q.back() != mid[a]) q.push_back(mid[a]);
+        }
+        double *out = (double *)malloc(2 * q.size() * sizeof(double));
         if (!out) return jm_nomem(NULL);
-        for (size_t i = 0; i < c.size(); i++) {
-            out[2 * i] = c[i].x - 1 + x0 + 0.5;
-            out[2 * i + 1] = c[i].y - 1 + y0 + 0.5;
+        for (size_t i = 0; i < q.size(); i++) {
+            out[2 * i] = q[i].x - 1 + x0 + 0.5;
+            out[2 * i + 1] = q[i].y - 1 + y0 + 0.5;
         }
         *pts = out;
-        *npts = (int)c.size();
+        *npts = (int)q.size();
         return JM_OK;
     })
 }

@@ -56,11 +56,16 @@ int jm_cv_open(jm_image *mask, int radius);
  * number of labels including background. */
 int jm_cv_components(const jm_image *mask, int connectivity, int **labels, int *count);
 
-/* Outer boundary of the pixels with label `label` in `labels` (bounding box x0,y0,w,h), as
- * COLMAP-convention points (OpenCV coordinates + 0.5); with hull != 0 its convex hull.
- * *pts is malloc'ed: 2 doubles per point. */
+/* How jm_cv_outer_contour traces a blob: its boundary pixels' centres; the midpoints of their
+ * sides that face outside (the line where a pixel-centre raster of the outline changes: unbiased
+ * for a fit); the convex hull of the centres. */
+enum { JM_OUTLINE_CENTRES = 0, JM_OUTLINE_SIDES = 1, JM_OUTLINE_HULL = 2 };
+
+/* Outer boundary of the pixels with label `label` in `labels` (bounding box x0,y0,w,h), in
+ * order along it, as COLMAP-convention points (OpenCV coordinates + 0.5), traced as `mode`
+ * (JM_OUTLINE_*) says. *pts is malloc'ed: 2 doubles per point. */
 int jm_cv_outer_contour(const int *labels, int width, int height, int label, int x0, int y0, int w, int h,
-                        int hull, double **pts, int *npts);
+                        int mode, double **pts, int *npts);
 
 /* The largest outer contour of a 0/255 mask (every pixel on it, *n points of 2 ints into the
  * malloc'ed *contour; none: *n = 0) and the deepest convexity defect of its simplified polygon:

@@ -272,22 +272,24 @@ static void eval_cores(const eval_t *e, size_t i, eval_acc *a)
 static int eval_detected_lights(const eval_t *e, const unsigned char *dm, eval_acc *a)
 {
     float *d = malloc((size_t)e->ngl * e->N * sizeof *d);
+    signed char *owner = malloc(e->N);
     unsigned char *own = malloc(e->N);
-    int rc = d && own ? JM_OK : jm_nomem("eval");
+    int rc = d && owner && own ? JM_OK : jm_nomem("eval");
     for (int l = 0; l < e->ngl && !rc; l++) {
         jm_image m = {e->W, e->H, 1, (size_t)e->W, a->gl[l]};
         rc = jm_cv_distance_to(&m, d + (size_t)l * e->N);
     }
+    for (size_t q = 0; q < e->N && !rc; q++) {
+        int best = -1;
+        for (int k = 0; k < e->ngl && dm[q]; k++)
+            if (best < 0 || d[(size_t)k * e->N + q] < d[(size_t)best * e->N + q]) best = k;
+        owner[q] = (signed char)best;
+    }
     for (int l = 0; l < e->ngl && !rc; l++) {
-        for (size_t q = 0; q < e->N; q++) {
-            int best = -1;
-            for (int k = 0; k < e->ngl && dm[q]; k++)
-                if (best < 0 || d[(size_t)k * e->N + q] < d[(size_t)best * e->N + q]) best = k;
-            own[q] = best == l ? 255 : 0;
-        }
+        for (size_t q = 0; q < e->N; q++) own[q] = owner[q] == l ? 255 : 0;
         jm_mstats_add(&a->ldet[l], own, a->gl[l], NULL, e->N);
     }
-    free(d), free(own);
+    free(d), free(owner), free(own);
     return rc;
 }
 

@@ -24,6 +24,7 @@ void jm_lights_free(jm_lights *L)
     free(L->Q);
     free(L->Q_linear);
     free(L->half);
+    free(L->bulge);
     free(L->profile);
     free(L->evidence_threshold);
     free(L->rms_linear);
@@ -41,6 +42,7 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     L->Q = calloc(k, 16 * sizeof(double));
     L->Q_linear = calloc(k, 16 * sizeof(double));
     L->half = calloc(k, 3 * sizeof(double));
+    L->bulge = calloc(k, sizeof(double));
     L->state = calloc(k, sizeof *L->state);
     L->fit_iou = calloc(k, sizeof *L->fit_iou);
     L->evidence = calloc(k, sizeof *L->evidence);
@@ -49,7 +51,7 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     L->rms_linear = calloc(k, sizeof(double));
     L->rms_refined = calloc(k, sizeof(double));
     L->refinement = calloc(k, sizeof *L->refinement);
-    int bad = !L->Q || !L->Q_linear || !L->half || !L->state || !L->fit_iou || !L->evidence || !L->profile || !L->evidence_threshold || !L->rms_linear ||
+    int bad = !L->Q || !L->Q_linear || !L->half || !L->bulge || !L->state || !L->fit_iou || !L->evidence || !L->profile || !L->evidence_threshold || !L->rms_linear ||
               !L->rms_refined || !L->refinement;
     for (int l = 0; l < n && !bad; l++) L->evidence_threshold[l] = NAN;
     for (int l = 0; l < n && !bad; l++) {
@@ -70,6 +72,7 @@ void jm_lights_segment(const jm_lights *L, int l, jm_segment *s)
 {
     memcpy(s->Q, L->Q + 16 * l, sizeof s->Q);
     memcpy(s->h, L->half + 3 * l, sizeof s->h);
+    s->bulge = L->bulge[l];
 }
 
 bool jm_lights_shape(const jm_lights *L, int l, const double Pm[12], jm_shape *sh)
@@ -97,6 +100,10 @@ static int load_light(const char *path, const json_t *o, const json_t *frames, j
     if (kind && !strcmp(kind, "segment")) {
         if (jm_json_get_darray(json_object_get(o, "half_segment"), L->half + 3 * l, 3))
             return jm_fail(JM_ERR_INPUT, "%s: light %d: a segment needs half_segment (3 numbers)", path, l);
+        const json_t *bu = json_object_get(o, "bulge"); /* absent: 0 (files before it) */
+        if (bu && !(json_is_number(bu) && json_number_value(bu) > -1))
+            return jm_fail(JM_ERR_INPUT, "%s: light %d: bulge must be a number above -1", path, l);
+        L->bulge[l] = bu ? json_number_value(bu) : 0;
     } else if (kind && strcmp(kind, "quadric")) {
         return jm_fail(JM_ERR_INPUT, "%s: light %d: unknown kind \"%s\" (quadric or segment)", path, l, kind);
     }
@@ -161,6 +168,7 @@ static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, c
         jm_segment_ends(&sg, NULL, a, b);
         memcpy(ends, a, sizeof a), memcpy(ends + 3, b, sizeof b);
         json_object_set_new(o, "half_segment", jm_json_darray(sg.h, 3));
+        json_object_set_new(o, "bulge", json_real(sg.bulge));
         json_object_set_new(o, "ends", mat_json(ends, 2, 3));
         json_object_set_new(o, "length", json_real(2 * sqrt(sg.h[0] * sg.h[0] + sg.h[1] * sg.h[1] + sg.h[2] * sg.h[2])));
     }

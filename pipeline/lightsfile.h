@@ -21,6 +21,7 @@ typedef struct {
     size_t nframes;        /* frames of the workspace the lights were fitted in */
     double *Q, *Q_linear;  /* n x 16: refined and linear dual quadrics (a segment's: its bead) */
     double *half;          /* n x 3: half the segment a "segment" light's bead is swept along; 0 for a "quadric" */
+    double *bulge;         /* n: a "segment" light's bulge (jm_segment); 0 for a "quadric" */
     unsigned char **state; /* n arrays of nframes jm_light_state */
     double **fit_iou;      /* n arrays of nframes: IoU of prediction and detection in the frames
                               used for fitting, NAN in the others */
@@ -47,7 +48,7 @@ int jm_lights_load(const char *path, size_t nframes, jm_lights *L);
 
 /* Writes lights.json atomically: the frame names, the plane (n, d), and per light its ellipsoid
  * (centre, axes, rotation), its kind ("quadric", or "segment" with its half vector, ends and
- * length), dual quadrics, states with their evidence (and the profile and
+ * length, its bulge), dual quadrics, states with their evidence (and the profile and
  * threshold it was measured against), fit frames with their IoU, residuals and refinement summary. Lights whose quadric is not an ellipsoid are JM_ERR_GEOMETRY. */
 int jm_lights_save(const char *path, const jm_lights *L, char *const *frame_names, const double normal[3], double d);
 

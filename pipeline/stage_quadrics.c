@@ -28,6 +28,7 @@ typedef struct {
     double X[3]; /* where its mirrored rays meet (tracks) */
     double Q[16], Q_linear[16];
     double h[3];       /* a segment light's half segment (issue 17); 0: the paper's compact quadric */
+    double bulge;      /* a segment light's bulge (jm_segment); 0 for a quadric */
     int nfit;
     int *fit;          /* per frame: detection used for fitting, or -1 */
     unsigned char *state, *detected; /* per frame: jm_light_state; its highlight detected there */
@@ -59,6 +60,7 @@ static bool light_shape(const double Pm[12], const light_t *L, jm_shape *sh)
     jm_segment sg;
     memcpy(sg.Q, L->Q, sizeof sg.Q);
     memcpy(sg.h, L->h, sizeof sg.h);
+    sg.bulge = L->bulge;
     return jm_segment_shape(Pm, &sg, 0, sh);
 }
 
@@ -116,6 +118,7 @@ static double sampson_rms(const jm_scene *s, const light_t *L, const double Q[16
     jm_segment sg;
     memcpy(sg.Q, Q, sizeof sg.Q);
     memcpy(sg.h, L->h, sizeof sg.h);
+    sg.bulge = L->bulge;
     for (size_t i = 0; i < s->n; i++) {
         if (L->fit[i] < 0) continue;
         jm_ellipse e;
@@ -335,6 +338,7 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         memcpy(out.Q + 16 * k, L[l].Q, sizeof L[l].Q);
         memcpy(out.Q_linear + 16 * k, L[l].Q_linear, sizeof L[l].Q_linear);
         memcpy(out.half + 3 * k, L[l].h, sizeof L[l].h);
+        out.bulge[k] = L[l].bulge;
         memcpy(out.state[k], L[l].state, s->n);
         memcpy(out.evidence[k], L[l].evidence, s->n * sizeof(double));
         memcpy(out.profile[k], L[l].profile, sizeof L[l].profile);
@@ -386,6 +390,7 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
         memcpy(L[l].Q, ml.Q + 16 * l, sizeof L[l].Q);
         memcpy(L[l].Q_linear, ml.Q_linear + 16 * l, sizeof L[l].Q_linear);
         memcpy(L[l].h, ml.half + 3 * l, sizeof L[l].h);
+        L[l].bulge = ml.bulge[l];
         L[l].rms_linear = ml.rms_linear[l];
         memcpy(L[l].profile, ml.profile[l], sizeof L[l].profile);
         L[l].tau = ml.evidence_threshold[l];
@@ -499,7 +504,7 @@ static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *
         jm_segment s0;
         jm_refine_opts ro;
         refine_opts_from_config(c, &ro);
-        memcpy(s0.Q, L->Q, sizeof s0.Q), memcpy(s0.h, L->h, sizeof s0.h);
+        memcpy(s0.Q, L->Q, sizeof s0.Q), memcpy(s0.h, L->h, sizeof s0.h), s0.bulge = L->bulge;
         jm_lsq_summary sum;
         if ((from_current || jm_segment_init(Pv, ev, Sv, ns, ends, nv, s->K[0], &s0) == JM_OK) &&
             jm_segment_refine(Pv, Sv, ns, nv, &s0, s->plane.n, ro.max_iterations, ro.loss, ro.loss_scale, sg, &sum) == JM_OK)
@@ -527,7 +532,7 @@ static bool is_segment(const light_t *L) { return L->h[0] || L->h[1] || L->h[2];
 /* L becomes the segment sg, fitted with contour RMS rms on its current fit views. */
 static void adopt_segment(const jm_scene *s, light_t *L, const jm_segment *sg, double rms)
 {
-    memcpy(L->Q, sg->Q, sizeof sg->Q), memcpy(L->h, sg->h, sizeof sg->h);
+    memcpy(L->Q, sg->Q, sizeof sg->Q), memcpy(L->h, sg->h, sizeof sg->h), L->bulge = sg->bulge;
     L->rms_refined = rms;
     L->nfit = 0;
     for (size_t i = 0; i < s->n; i++) L->nfit += L->fit[i] >= 0;
@@ -620,7 +625,7 @@ static int choose_segments(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, c
         double rms = fit_segment(s, &L[l], &ctx->cfg, 0, &sg);
         jm_debug("quadrics: track %d: elongated (axis ratio %.1f): RMS %.2f px as a quadric, %.2f as a segment", l, ratio, L[l].rms_refined, rms);
         if (!(rms < L[l].rms_refined)) continue;
-        memcpy(L[l].Q, sg.Q, sizeof sg.Q), memcpy(L[l].h, sg.h, sizeof sg.h);
+        memcpy(L[l].Q, sg.Q, sizeof sg.Q), memcpy(L[l].h, sg.h, sizeof sg.h), L[l].bulge = sg.bulge;
         L[l].rms_linear = L[l].rms_refined; /* a segment's "linear" RMS is the quadric's it replaced */
         L[l].rms_refined = rms;
         changed = 1;

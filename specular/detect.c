@@ -238,16 +238,21 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
     b->saturated_frac = (double)nsat / area;
     b->edge_drop = drop;
     b->border = x0 == 0 || y0 == 0 || x1 == W - 1 || y1 == H - 1;
-    double *hull = NULL;
-    int nh = 0;
-    int rc = jm_cv_outer_contour(labels, W, H, l, b->x0, b->y0, b->w, b->h, 1, &hull, &nh);
+    /* samples along the blob's free edge, in the original image: a compact highlight is convex,
+     * and its hull steps over the notches noise leaves in its edge; a streak may be curved, and a
+     * hull would bridge its bend and ride over its ragged sides (1.5 px too wide on
+     * dev_tube_laminate): its pixel sides instead */
+    double lmin, lmax, *edge = NULL;
+    moment_axes((double)area, (double)sx, (double)sy, sxx, syy, sxy, &lmin, &lmax);
+    const int streak = !(lmin > 0) || lmax >= STREAK_RATIO * STREAK_RATIO * lmin;
+    int nedge = 0;
+    int rc = jm_cv_outer_contour(labels, W, H, l, b->x0, b->y0, b->w, b->h, streak ? JM_OUTLINE_SIDES : JM_OUTLINE_HULL, &edge, &nedge);
     if (rc) return rc;
-    /* samples along the free hull boundary, in the original image */
     b->samples = malloc(2 * sizeof(double) * (size_t)(o->samples > 6 ? o->samples : 6));
-    b->nsamples = (hull && b->samples) ? resample(hull, nh, o->samples, W, H, b->samples) : 0;
-    free(hull);
+    b->nsamples = (edge && b->samples) ? resample(edge, nedge, o->samples, W, H, b->samples) : 0;
+    free(edge);
     int nclip = 0;
-    if (ncapped && b->samples) { /* its measured edge instead: the hull runs through clipped parts */
+    if (ncapped && b->samples) { /* its measured edge instead: the outline runs through clipped parts */
         b->nsamples = crossing_samples(labels, white, Tp, capped, W, H, l, b->x0, b->y0, b->x0 + b->w - 1, b->y0 + b->h - 1, b->cx, b->cy,
                                        o->samples, b->samples, &nclip);
         if (b->nsamples < 3) { /* no measured edge: clipped texture in a glow, not a highlight's outline */
@@ -262,7 +267,7 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
     b->clip_frac = (double)nclip / o->samples;
     jm_ellipse ed;
     /* a blob whose edge is partly clipped is fitted to its measured part when enough of it is */
-    b->fit_ok = b->nsamples >= 6 && b->free_frac >= (nclip ? 0.25 : 0.5) && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
+    b->fit_ok = b->nsamples >= 6 && b->free_frac >= (nclip ? 0.2 : 0.5) && jm_ellipse_fit(b->samples, b->nsamples, &ed, NULL) == JM_OK;
     const int trim = b->fit_ok && ncapped; /* then its clipped pixels outside that ellipse are not specular */
     if (b->fit_ok) {
         b->fit_iou = ellipse_iou(b, &ed, labels, capped, W, H, l, trim);

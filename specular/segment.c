@@ -23,7 +23,10 @@ void jm_segment_ends(const jm_segment *s, double c[3], double a[3], double b[3])
 }
 
 /* The bead's dual conic along the sweep, C*(t) = A + t B + t^2 D: the camera that sees the bead
- * moved by t h is Pm + t (Pm3 h) e4^T, Pm3 its left 3x3 block. */
+ * moved by t h is Pm + t (Pm3 h) e4^T, Pm3 its left 3x3 block. The bulge scales the bead's shape
+ * matrix M (Q = lambda [M - c c^T, -c; -c^T, -1]) by 1 + bulge (1 - t^2), which adds
+ * (1 - t^2) bulge E with E = Pm3 lambda M Pm3^T (the translation leaves [M 0; 0 0] alone): still
+ * quadratic in t. */
 typedef struct {
     double A[9], B[9], D[9];
 } sweep_t;
@@ -39,6 +42,22 @@ static bool sweep_init(const double Pm[12], const jm_segment *s, sweep_t *w)
     }
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) w->B[3 * i + j] = u[i] * m[j] + m[i] * u[j], w->D[3 * i + j] = s->Q[15] * u[i] * u[j];
+    if (s->bulge != 0 && !jm_segment_is_compact(s)) {
+        double LM[9], T[9];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) LM[3 * i + j] = s->Q[4 * i + j] - s->Q[4 * i + 3] * s->Q[4 * j + 3] / s->Q[15];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) {
+                T[3 * i + j] = 0;
+                for (int k = 0; k < 3; k++) T[3 * i + j] += Pm[4 * i + k] * LM[3 * k + j];
+            }
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) {
+                double e = 0;
+                for (int k = 0; k < 3; k++) e += T[3 * i + k] * Pm[4 * j + k];
+                w->A[3 * i + j] += s->bulge * e, w->D[3 * i + j] -= s->bulge * e;
+            }
+    }
     jm_segment_ends(s, c, a, b);
     return jm_camera_depth(Pm, a) > 0 && jm_camera_depth(Pm, b) > 0;
 }
@@ -72,7 +91,10 @@ bool jm_segment_shape(const double Pm[12], const jm_segment *s, double spacing, 
     if (!jm_segment_is_compact(s)) {
         sweep_dual(&w, 1, Cs);
         if (!(Cs[8] < 0) || jm_dual_to_ellipse(Cs, &e1)) return false;
-        double len = hypot(e1.cx - e0.cx, e1.cy - e0.cy), step = spacing * fmin(e0.b, e1.b);
+        jm_ellipse em;
+        sweep_dual(&w, 0, Cs);
+        if (!(Cs[8] < 0) || jm_dual_to_ellipse(Cs, &em)) return false;
+        double len = hypot(e1.cx - e0.cx, e1.cy - e0.cy), step = spacing * fmin(em.b, fmin(e0.b, e1.b));
         n = 2 + (int)fmin(JM_CHAIN_MAX - 2, ceil(len / fmax(step, 1e-9)));
     }
     /* moments of the union: each conic weighs the strip it adds along the chain (its width by
@@ -246,6 +268,7 @@ int jm_segment_init(const double *const *Pm, const jm_ellipse *e, const double *
         jm_ellipsoid bead = {{0}, {r, r, r}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
         for (int i = 0; i < 3; i++) bead.center[i] = p[i] + 0.5 * (a + b) * d[i], out->h[i] = 0.5 * (b - a) * d[i];
         jm_ellipsoid_to_dual(&bead, out->Q);
+        out->bulge = 0;
     }
     free(pi), free(lo);
     return rc;
@@ -254,10 +277,11 @@ int jm_segment_init(const double *const *Pm, const jm_ellipse *e, const double *
 /* ---- refinement ---- */
 
 /* Parameters: the first stage keeps the bead a sphere (centre, log radius, h); the spheroid stage (centre, h,
- * log radius in the plane, log half-thickness along its normal) keeps the bead round in the
- * plane, as long along a tube parallel to it as across: the length is the segment's, not the
- * bead's (with a free bead it took 0.13-0.29 m of a tube's length on the dev captures). */
-enum { NP_SPHERE = 7, NP_SPHEROID = 8, NP_MAX = 8 };
+ * log radius in the plane, log half-thickness along its normal, log(1 + bulge)) keeps the bead
+ * round in the plane, as long along a tube parallel to it as across: the length is the
+ * segment's, not the bead's (with a free bead it took 0.13-0.29 m of a tube's length on the dev
+ * captures). */
+enum { NP_SPHERE = 7, NP_SPHEROID = 9, NP_MAX = 9 };
 
 /* The spheroid's frame: two directions in the plane (normal nrm), then the normal. */
 static void spheroid_frame(const double nrm[3], double R[9])
@@ -282,11 +306,13 @@ static void params_to_segment(const double *th, int np, const double *nrm, jm_se
         spheroid_frame(nrm, e.R);
         jm_ellipsoid_to_dual(&e, s->Q);
         memcpy(s->h, th + 3, sizeof s->h);
+        s->bulge = expm1(th[8]); /* th[8]: log of the middle bead's squared scale */
         return;
     }
     double full[9] = {th[0], th[1], th[2], 0, 0, 0, th[3], th[3], th[3]};
     jm_refine_params_to_dual(full, s->Q);
     memcpy(s->h, th + 4, sizeof s->h);
+    s->bulge = 0;
 }
 
 typedef struct {
@@ -421,7 +447,7 @@ int jm_segment_refine(const double *const *Pm, const double *const *samples, con
     }
     if (!rc && !normal) params_to_segment(sph, NP_SPHERE, normal, s);
     if (!rc && normal) { /* then round in the plane, its own thickness along the normal */
-        double sd[NP_SPHEROID] = {sph[0], sph[1], sph[2], sph[4], sph[5], sph[6], sph[3], sph[3]};
+        double sd[NP_SPHEROID] = {sph[0], sph[1], sph[2], sph[4], sph[5], sph[6], sph[3], sph[3], log1p(start.bulge)};
         rc = solve_stage(Pm, samples, ns, n, sd, NP_SPHEROID, normal, max_iterations, loss, loss_scale, ts, sum);
         sd[7] = fmax(sd[7], sd[6] - log(1000.0)); /* as jm_refine_quadric: no degenerate bead */
         if (!rc) params_to_segment(sd, NP_SPHEROID, normal, s);

@@ -13,6 +13,9 @@
 typedef struct {
     double Q[16]; /* the bead: dual quadric (an ellipsoid, Q*44 = -1) at the segment's middle */
     double h[3];  /* half the segment: the bead runs from centre - h to centre + h (0: compact) */
+    double bulge; /* the bead at t in [-1, 1] along it is Q scaled by sqrt(1 + bulge (1 - t^2)):
+                   * Q's size at the ends, wider in the middle (> 0; a rough surface's highlight
+                   * of a tube, brighter in the middle); 0 for a compact light */
 } jm_segment;
 
 #define JM_CHAIN_MAX 160
@@ -50,7 +53,8 @@ int jm_segment_init(const double *const *Pm, const jm_ellipse *e, const double *
 
 /* Refines s0 into s on undistorted contour samples of n views (as jm_refine_quadric: Pm[i],
  * ns[i] samples): its length and bead size scaled to them, then a sphere bead, then (normal not
- * NULL) a bead round in the plane of that normal with its own half-thickness along it. */
+ * NULL) a bead round in the plane of that normal with its own half-thickness along it and the
+ * bulge. */
 int jm_segment_refine(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s0, const double normal[3],
                       int max_iterations, int loss, double loss_scale, jm_segment *s, jm_lsq_summary *sum);
 

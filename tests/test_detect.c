@@ -2,6 +2,7 @@
 
 #include "io/cv.h"
 #include "io/srgb.h"
+#include "core/numeric.h"
 #include "core/rng.h"
 #include "specular/detect.h"
 
@@ -254,6 +255,63 @@ static void test_sharp_streak_on_map(void **s)
     jm_image_free(&img);
 }
 
+/* Issue 17: a curved sharp streak with a ragged edge (noise in its radiance) keeps its outline:
+ * the contour samples lie on its edge on both sides of the bend (samples on the convex hull of
+ * the boundary ran along the chord of the inner side, up to its sagitta, 38 px, inside it, and
+ * over every bump of the outer one). The splitter still cuts it at the concavities of its bend
+ * (three parts here; the cuts' samples are dropped): left open. */
+static void test_curved_ragged_streak(void **s)
+{
+    (void)s;
+    jm_image img;
+    jm_image_alloc(&img, W, H, 3);
+    static float diffuse[W * H];
+    const double R = 220, cx = 320, cy = 420, half = 35 * M_PI / 180, hw = 7; /* an arc of 70 degrees, 14 px wide */
+    jm_rng g;
+    jm_rng_seed(&g, 5);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            double u = x + 0.5 - cx, v = y + 0.5 - cy, r = hypot(u, v), a = atan2(u, -v); /* a = 0 straight up */
+            double off = fmax(fabs(a) - half, 0) * R, d = hypot(fmax(off, 0), r - R);
+            if (fabs(a) <= half) d = fabs(r - R);
+            double spec = 2.0 / (1 + exp((d - hw) / 0.5)) + 0.06 * jm_rng_normal(&g);
+            double dif = 0.18 + 0.04 * sin(0.3 * x) * cos(0.2 * y);
+            diffuse[(size_t)y * W + x] = (float)dif;
+            unsigned char q = (unsigned char)(jm_linear_to_srgb(fmin(1, fmax(0, dif + spec))) + 0.5);
+            unsigned char *p = img.data + (size_t)y * img.stride + 3 * (size_t)x;
+            p[0] = p[1] = p[2] = q;
+        }
+    jm_detect_opts o;
+    jm_detect_opts_init(&o);
+    jm_detection d;
+    assert_int_equal(jm_detect_frame_diffuse(&img, NULL, &o, diffuse, 1, &d), 0);
+    assert_true(d.nblobs >= 1);
+    /* the edge where spec = 0.5: hw + 0.5 ln 3 from the arc */
+    const double edge = hw + 0.5 * log(3.0);
+    double dev_in[1024], dev_out[1024];
+    int nin = 0, nout = 0, nsamples = 0;
+    for (int j = 0; j < d.nblobs; j++) {
+        const jm_blob *b = &d.blobs[j];
+        nsamples += b->nsamples;
+        for (int k = 0; k < b->nsamples; k++) {
+            double u = b->samples[2 * k] - cx, v = b->samples[2 * k + 1] - cy, r = hypot(u, v), a = atan2(u, -v);
+            if (fabs(a) > half - 0.05) continue; /* the end caps */
+            if (r < R) dev_in[nin++] = fabs(R - edge - r);
+            else dev_out[nout++] = fabs(r - R - edge);
+        }
+    }
+    double mi = jm_median(dev_in, (size_t)nin), mo = jm_median(dev_out, (size_t)nout), worst = 0;
+    for (int k = 0; k < nin; k++) worst = fmax(worst, dev_in[k]);
+    for (int k = 0; k < nout; k++) worst = fmax(worst, dev_out[k]);
+    print_message("curved streak: %d blobs, %d samples, %d inside the bend, %d outside; off the edge median %.2f / %.2f px, worst %.2f px\n",
+                  d.nblobs, nsamples, nin, nout, mi, mo, worst);
+    assert_true(nin >= nsamples / 4 && nout >= nsamples / 4);
+    assert_true(mi <= 0.5 && mo <= 0.5);
+    assert_true(worst <= 2);
+    jm_detection_free(&d);
+    jm_image_free(&img);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -263,6 +321,7 @@ int main(void)
         cmocka_unit_test(test_nothing_to_detect),
         cmocka_unit_test(test_clipped_on_bright_surface),
         cmocka_unit_test(test_sharp_streak_on_map),
+        cmocka_unit_test(test_curved_ragged_streak),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -72,18 +72,19 @@ static const json_t *light(const json_t *r, int truth)
     return json_array_get(json_object_get(json_object_get(r, "lights"), "per_light"), (size_t)truth);
 }
 
-/* The kind ("quadric" or "segment") lights.json gives the reconstructed light matched to true
- * light l (an empty string when none is). */
-static void light_kind(const char *ws, const json_t *l, char *kind, size_t cap)
+/* The reconstructed light matched to true light l is of kind `want` ("quadric" or "segment") in
+ * lights.json. */
+static void check_kind(const char *ws, const json_t *l, const char *want)
 {
     char p[1024];
     json_t *j = NULL;
-    kind[0] = 0;
-    if (json_is_null(json_object_get(l, "light"))) return;
+    assert_false(json_is_null(json_object_get(l, "light")));
     snprintf(p, sizeof p, "%s/lights.json", ws);
     assert_int_equal(jm_json_load(p, &j), 0);
-    const char *k = json_string_value(json_object_get(json_array_get(json_object_get(j, "lights"), (size_t)num(l, "light")), "kind"));
-    snprintf(kind, cap, "%s", k ? k : "");
+    const json_t *o = json_array_get(json_object_get(j, "lights"), (size_t)num(l, "light"));
+    const char *k = json_string_value(json_object_get(o, "kind"));
+    assert_non_null(k);
+    assert_string_equal(k, want);
     json_decref(j);
 }
 
@@ -164,6 +165,7 @@ static void test_bulb_slate_holdout(void **s)
                   "median %.3f, state %.0f/%.0f; cleaned PSNR %.1f dB (plain inpainting %.1f dB)\n",
                   100 * err, mi, num(l, "unfitted.frames"), mc, ok, n, num(r, "cleaned.psnr_cleaned_db"), num(r, "cleaned.psnr_inpaint_db"));
     assert_int_equal((int)num(r, "lights.reconstructed"), 1);
+    check_kind(ws, l, "quadric");
     assert_true(err <= 0.05);
     assert_int_equal((int)num(l, "unfitted.frames"), 9);
     assert_true(mi >= 0.95); /* 0.929 against each frame's own level, 0.989 against the diffuse map */
@@ -219,13 +221,12 @@ static void test_pair_switch(void **s)
                       "radiance >= 1 median %.3f, state %.0f/%.0f\n",
                       names[k], 100 * err, num(l, "fit.iou_median"), mi, num(l, "unfitted.frames"), mc, ok, n);
         assert_true(err <= 0.05);
-        /* bulb 0.831 and tube 0.904 before the diffuse map; 0.904 and 0.901 with it; the tube as a segment 0.933 */
-        assert_true(mi >= (k ? 0.91 : 0.85));
+        /* bulb 0.831 and tube 0.904 before the diffuse map; 0.904 and 0.901 with it; the tube as a segment 0.933
+         * (issue 17's bar 0.93; its bulge 0.927 -> 0.933 on edge-midpoint contours) */
+        assert_true(mi >= (k ? 0.92 : 0.85));
         assert_true(mc >= 0.95);
         check_states(names[k], l, k == 0);
-        char kind[32];
-        light_kind(ws, l, kind, sizeof kind);
-        assert_string_equal(kind, k ? "segment" : "quadric");
+        check_kind(ws, l, k ? "segment" : "quadric");
     }
     print_message("dev_pair_switch: cleaned PSNR %.1f dB (plain inpainting %.1f dB)\n", num(r, "cleaned.psnr_cleaned_db"),
                   num(r, "cleaned.psnr_inpaint_db"));
@@ -239,7 +240,10 @@ static void test_pair_switch(void **s)
  * detected (its edge is as steep as a white object's); measured against the plane's diffuse map its
  * streak is kept: detected union IoU 0.232 -> 0.88. Whether one quadric could be fitted to it
  * depended on the COLMAP run (a capsule is no conic); as a segment it is reconstructed on both
- * runs seen: ends 4.3 cm off, held-out IoU 0.830, cleaned 24.7-24.9 dB against 17.2-17.3 dB. */
+ * runs seen: ends 4.3 cm off, held-out IoU 0.830 on hull contours; 3.6 cm and 0.877 on contours
+ * through the blob's pixel sides (a hull bridged the streak's ragged sides: 1.19 x the truth's
+ * area); cleaned 23.8 dB against 16.5 dB. Issue 17's bars: ends 5 cm, held-out and detected
+ * tube IoU 0.85. */
 static void test_tube_laminate(void **s)
 {
     (void)s;
@@ -249,15 +253,14 @@ static void test_tube_laminate(void **s)
     json_t *r = run_capture(cap, "images", "", ws);
     check_poses(cap, r);
     const json_t *bulb = light(r, 1), *tube = light(r, 0);
-    assert_false(json_is_null(json_object_get(bulb, "light")));
-    char kind[32];
-    light_kind(ws, tube, kind, sizeof kind);
-    assert_string_equal(kind, "segment");
+    check_kind(ws, bulb, "quadric");
+    check_kind(ws, tube, "segment");
     print_message("dev_tube_laminate: the tube a segment, centre error %.1f cm, ends %.1f cm, IoU on frames not fitted %.3f\n",
                   100 * num(tube, "centre_error_m"), 100 * num(tube, "ends_error_m"), num(tube, "unfitted.iou_median"));
     assert_true(num(tube, "ends_error_m") <= 0.05);
-    assert_true(num(tube, "unfitted.iou_median") >= 0.80);
-    print_message("dev_tube_laminate: detected union IoU %.3f\n", num(r, "detect.iou_median"));
+    assert_true(num(tube, "unfitted.iou_median") >= 0.85);
+    print_message("dev_tube_laminate: detected union IoU %.3f, the tube's %.3f\n", num(r, "detect.iou_median"), num(tube, "detected.iou_median"));
+    assert_true(num(tube, "detected.iou_median") >= 0.85);
     assert_true(num(r, "detect.iou_median") >= 0.85);
     double err = num(bulb, "centre_error_m"), mi = num(bulb, "unfitted.iou_median");
     print_message("dev_tube_laminate, fit 1-21: bulb error %.1f cm, IoU median %.3f fitted / %.3f on %.0f other frames\n", 100 * err,
@@ -300,6 +303,7 @@ static void test_bulbs_marble(void **s)
         assert_true(mi >= 0.85);
         assert_true(ar >= 0.9 && ar <= 1.1);
         check_states(k ? "dev_bulbs_marble bulb 1" : "dev_bulbs_marble bulb 0", l, 1);
+        check_kind(ws, l, "quadric");
     }
     assert_true(num(r, "cleaned.psnr_cleaned_db") >= 16.8);
     json_decref(r);

@@ -835,7 +835,12 @@ static void test_real_colmap(void **s)
     assert_int_equal((int)jm_json_num(r, "poses.registered"), 16);
     assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
     assert_true(worst < 0.01);
+    /* a Blinn-Phong point light is not the model's ellipsoid: its quadric's centre sits ~4 cm
+     * off the bulb (1.4 m up) and moves by 1-2 cm with sub-pixel changes of the outlines (pixel
+     * sides for every blob instead of a compact blob's hull: 61.8 mm, IoU 0.922); the predicted
+     * masks are what a user sees (0.946) */
     assert_true(err < 0.05);
+    assert_true(jm_json_num(r, "predict.iou_median") >= 0.93);
     json_decref(r);
 
     /* the undistorted layout: COLMAP's undistorted images, and our masks drawn in those cameras

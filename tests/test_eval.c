@@ -263,6 +263,58 @@ static void test_known_answers(void **s)
     jm_remove_tree(tmp);
 }
 
+/* Two true lights, A = [10,30) x [10,20) and B = [40,60) x [10,20): each light's share of the
+ * detected mask is the detected pixels nearer its truth. Detected: A whole, B's [42,60) (0.9 of
+ * it), and on frame 1 the false blob [50,60) x [35,45) (15 px from B, 25 from A: B's). */
+static void test_detected_shares(void **s)
+{
+    (void)s;
+    build();
+    char p[1024], ws[512], cap[512];
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    snprintf(cap, sizeof cap, "%s/cap", tmp);
+    snprintf(p, sizeof p, "%s/gt/scene.json", cap);
+    json_t *scene = json_load_file(p, 0, NULL), *L1 = json_object();
+    assert_non_null(scene);
+    const double far[3] = {2, 2, 1.5};
+    json_object_set_new(L1, "kind", json_string("point"));
+    json_object_set_new(L1, "position", jm_json_darray(far, 3));
+    json_array_append_new(json_object_get(scene, "lights"), L1);
+    size_t f;
+    json_t *fr;
+    json_array_foreach(json_object_get(scene, "frames"), f, fr) json_array_append_new(json_object_get(fr, "lights_on"), json_true());
+    assert_int_equal(jm_json_save(scene, p), 0);
+    json_decref(scene);
+    for (int k = 0; k < NF; k++) {
+        const int has = k < 5;
+        snprintf(p, sizeof p, "%s/gt/mask_L1_%04d.png", cap, k + 1);
+        rect(p, 40, has ? 60 : 0, 10, 20, 255, 0, 1);
+        snprintf(p, sizeof p, "%s/detect/frame_%06d.png", ws, k + 1);
+        jm_image d;
+        assert_int_equal(jm_image_read(p, 1, 0, &d), 0);
+        for (int y = 10; y < 20 && has; y++)
+            for (int x = 42; x < 60; x++) d.data[(size_t)y * d.stride + x] = 255;
+        assert_int_equal(jm_image_write(p, &d), 0);
+        jm_image_free(&d);
+    }
+    json_t *r;
+    if (jm_eval(ws, cap, &r)) fail_msg("%s", jm_last_error());
+    json_t *per = json_object_get(json_object_get(r, "lights"), "per_light"), *l0 = json_array_get(per, 0), *l1 = json_array_get(per, 1);
+    /* A: exactly its truth on frames 1-5, frame 6 empty in both */
+    assert_near(get(l0, "detected", "frames", NULL), 6, 0);
+    assert_near(get(l0, "detected", "frames_both_empty", NULL), 1, 0);
+    assert_near(get(l0, "detected", "iou_median", NULL), 1, 1e-12);
+    assert_near(get(l0, "detected", "precision_median", NULL), 1, 1e-12);
+    /* B: IoU 180/300 on frame 1 (the false blob), 180/200 on 2-5; precision 180/280 then 1 */
+    assert_near(get(l1, "detected", "frames_both_empty", NULL), 1, 0);
+    assert_near(get(l1, "detected", "iou_median", NULL), 0.9, 1e-12);
+    assert_near(get(l1, "detected", "recall_median", NULL), 0.9, 1e-12);
+    assert_near(get(l1, "detected", "precision_median", NULL), 1, 1e-12);
+    assert_near(get(l1, "detected", "area_ratio_median", NULL), 0.9, 1e-12);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
 /* A ground-truth mask of the wrong size: one error naming the file and both sizes. */
 static void test_bad_ground_truth(void **s)
 {
@@ -292,6 +344,7 @@ static void test_bad_ground_truth(void **s)
 int main(void)
 {
     jm_cv_quiet();
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_known_answers), cmocka_unit_test(test_bad_ground_truth)};
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_known_answers), cmocka_unit_test(test_detected_shares),
+                                       cmocka_unit_test(test_bad_ground_truth)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -162,7 +162,7 @@ static void test_lights_file(void **s)
         L.rms_linear[l] = 1.5, L.rms_refined[l] = 0.75;
         snprintf(L.refinement[l], sizeof L.refinement[l], "converged in %d", l + 3);
     }
-    L.half[3] = 0.4, L.half[4] = -0.05, L.half[5] = 1e-3; /* light 1 a segment (issue 17) */
+    L.half[3] = 0.4, L.half[4] = -0.05, L.half[5] = 1e-3, L.bulge[1] = 0.3125; /* light 1 a segment (issue 17) */
     char *names[3] = {"a.png", "b.png", "c.png"};
     double n[3] = {0, 0, 1};
     assert_int_equal(jm_lights_save(p, &L, names, n, -0.5), 0);
@@ -177,6 +177,7 @@ static void test_lights_file(void **s)
         assert_near(R.rms_refined[l], 0.75, 0);
         assert_string_equal(R.refinement[l], L.refinement[l]);
         assert_memory_equal(R.half + 3 * l, L.half + 3 * l, 3 * sizeof(double));
+        assert_true(R.bulge[l] == L.bulge[l]);
     }
     jm_lights_free(&R);
     /* the kind is written, and read: a segment without its half vector, or another kind, is an error */
@@ -188,6 +189,18 @@ static void test_lights_file(void **s)
     assert_near(json_number_value(json_object_get(l1, "length")), 2 * sqrt(0.16 + 0.0025 + 1e-6), 1e-12);
     char want[700], bad[600];
     snprintf(bad, sizeof bad, "%s/bad.json", tmp);
+    /* a segment's bulge: above -1 (the middle bead's squared scale 1 + bulge); absent (files
+     * before it) it is 0 */
+    json_object_set_new(l1, "bulge", json_real(-1));
+    assert_int_equal(jm_json_save(j, bad), 0);
+    assert_int_equal(jm_lights_load(bad, 3, &R), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: light 1: bulge must be a number above -1", bad);
+    assert_string_equal(jm_last_error(), want);
+    json_object_del(l1, "bulge");
+    assert_int_equal(jm_json_save(j, bad), 0);
+    assert_int_equal(jm_lights_load(bad, 3, &R), 0);
+    assert_true(R.bulge[1] == 0);
+    jm_lights_free(&R);
     json_object_del(l1, "half_segment");
     assert_int_equal(jm_json_save(j, bad), 0);
     assert_int_equal(jm_lights_load(bad, 3, &R), JM_ERR_INPUT);

@@ -24,6 +24,7 @@ static void truth(jm_segment *s)
     jm_ellipsoid e = {{0.1, 0.0, 1.5}, {0.04, 0.04, 0.015}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
     jm_ellipsoid_to_dual(&e, s->Q);
     s->h[0] = 0.5 * cos(0.12), s->h[1] = 0.5 * sin(0.12), s->h[2] = 0;
+    s->bulge = 0.3; /* the middle bead 14 % wider than the ends' */
 }
 
 static void views(double Pm[V][12])
@@ -164,7 +165,7 @@ static void test_shape_matches_distance(void **st)
 }
 
 /* Exact outlines: from the start built on the outlines' fitted ellipses, the refinement recovers
- * the tube's end points to 1e-6 m and its outline distance to 1e-6 px. */
+ * the tube's end points to 1e-6 m, its bulge to 1e-6 and its outline distance to 1e-6 px. */
 static void test_recovers_exact(void **st)
 {
     (void)st;
@@ -187,8 +188,9 @@ static void test_recovers_exact(void **st)
     jm_lsq_summary sum;
     assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, normal, 200, JM_LOSS_NONE, 1, &r, &sum), 0);
     double err = ends_error(&r, &s), rms = jm_segment_rms(Pv, Sv, ns, V, &r);
-    printf("refined: ends %.3g m off, RMS %.3g px (%s)\n", err, rms, sum.brief);
+    printf("refined: ends %.3g m off, bulge %.3g off, RMS %.3g px (%s)\n", err, r.bulge - s.bulge, rms, sum.brief);
     assert_true(err < 1e-6);
+    assert_near(r.bulge, s.bulge, 1e-6);
     assert_true(rms < 1e-6);
 }
 
@@ -230,8 +232,10 @@ static void test_recovers_noisy_cut(void **st)
     jm_lsq_summary sum;
     assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, normal, 200, JM_LOSS_CAUCHY, 2, &r, &sum), 0);
     double err = ends_error(&r, &s), rms = jm_segment_rms(Pv, Sv, ns, V, &r);
-    printf("noisy, cut: start %.1f mm off; refined ends %.2f mm off, RMS %.3f px\n", 1000 * ends_error(&s0, &s), 1000 * err, rms);
+    printf("noisy, cut: start %.1f mm off; refined ends %.2f mm off, bulge %.3f (true %.3f), RMS %.3f px\n", 1000 * ends_error(&s0, &s), 1000 * err,
+           r.bulge, s.bulge, rms);
     assert_true(err < 0.005);
+    assert_near(r.bulge, s.bulge, 0.05);
     assert_true(rms < 0.4);
 }
 
