@@ -35,6 +35,7 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)  # reads COLMAP databases (sfm/colmap_db.c)
+pkg_check_modules(AVFORMAT REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil)  # a video's frame timestamps (io/stream.c)
 find_package(OpenMP REQUIRED)
 find_package(OpenEXR 3.1 REQUIRED CONFIG)
 find_library(M_LIB m REQUIRED)
@@ -49,12 +50,12 @@ add_library(jm_core STATIC core/status.c core/log.c core/rng.c core/numeric.c)
 target_include_directories(jm_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(jm_core PUBLIC ${M_LIB})
 
-# io: files, JSON, PNG, EXR (OpenEXR Core), child processes, and the OpenCV shim (the only C++
+# io: files, JSON, PNG, EXR (OpenEXR Core), child processes, video timestamps (libavformat), and the OpenCV shim (the only C++
 # that sees OpenCV; --as-needed keeps OpenCV out of binaries that do not call it).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio photo video calib3d)
-add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/proc.c io/exr.c io/cv.cpp)
+add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/proc.c io/exr.c io/stream.c io/cv.cpp)
 target_include_directories(jm_io PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore ${OpenCV_LIBS})
+target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore PkgConfig::AVFORMAT ${OpenCV_LIBS})
 
 # sfm: cameras, COLMAP models and driver, plane, alignment.
 add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c sfm/klt.c sfm/guided.c sfm/colmap_db.c sfm/check.c)
@@ -145,6 +146,8 @@ add_dependencies(test_e2e jolimas)
 set_tests_properties(test_e2e PROPERTIES TIMEOUT 900)
 jm_test(test_badinput jm_io)
 add_dependencies(test_badinput jolimas)
+jm_test(test_video jm_io)
+add_dependencies(test_video jolimas)
 jm_test(test_synth jm_synthlib)
 jm_test(test_resume jm_synthlib)
 add_dependencies(test_resume jolimas)

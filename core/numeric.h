@@ -20,6 +20,7 @@ double jm_homography_apply(const double H[9], double x, double y, double *u, dou
 
 /* qsort comparator of doubles, ascending. */
 int jm_cmp_double(const void *a, const void *b);
+int jm_cmp_int64(const void *a, const void *b); /* int64_t, ascending */
 
 /* The median of v[0..n-1]: the middle value, or the mean of the two middle values when n is
  * even; 0 for n = 0. Sorts v in place. */

@@ -3,6 +3,7 @@
 #include "../io/cv.h"
 #include "../io/fs.h"
 #include "../io/json.h"
+#include "../io/stream.h"
 #include "context.h"
 #include "../core/log.h"
 #include "../core/status.h"
@@ -100,6 +101,23 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
         return jm_fail(JM_ERR_INPUT, "%s: video is %dx%d, larger than frames.max_dim = %d", ctx->input, info.width,
                        info.height, ctx->cfg.frames.max_dim);
     }
+    /* the frames' own timestamps (a phone records at a variable rate), and what the decoder makes of
+     * the stream: 10-bit frames come out 8-bit; an HDR transfer would come out washed out */
+    jm_stream_info st;
+    if ((rc = jm_stream_probe(ctx->input, &st))) {
+        jm_video_close(v);
+        return rc;
+    }
+    if (st.hdr) {
+        jm_video_close(v);
+        rc = jm_fail(JM_ERR_INPUT,
+                     "%s: HDR video (%s, transfer %s): jolimas needs SDR frames; convert it first, e.g. ffmpeg -i IN -vf "
+                     "zscale=t=linear:npl=100,format=gbrpf32le,zscale=p=bt709,tonemap=hable,zscale=t=bt709:m=bt709:r=tv,format=yuv420p OUT.mp4",
+                     ctx->input, st.pix_fmt, st.transfer);
+        jm_stream_info_free(&st);
+        return rc;
+    }
+    if (st.bits > 8) jm_warn("frames: %s is %d-bit video (%s): its frames are decoded to 8 bits per channel", ctx->input, st.bits, st.pix_fmt);
     /* pass 1: sharpness and thumbnails of every frame */
     size_t cap = 256, n = 0;
     double *sharp = malloc(cap * sizeof *sharp);
@@ -129,6 +147,10 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
     }
     if (!rc && r) rc = r;
     jm_video_close(v);
+    const int stamped = st.n == n;
+    if (!rc && !stamped)
+        jm_warn("frames: %s: the container lists %zu frames and %zu were decoded: frame times are index / fps (%.3f)", ctx->input, st.n, n,
+                info.fps);
     if (!rc && n < 3) rc = jm_fail(JM_ERR_INPUT, "%s: the video has %zu decodable frames, jolimas needs at least 3", ctx->input, n);
     unsigned char *keep = rc ? NULL : malloc(n);
     if (!rc && !keep) rc = jm_nomem(NULL);
@@ -157,7 +179,7 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
                 json_t *fr = json_object();
                 json_object_set_new(fr, "name", json_string(name));
                 json_object_set_new(fr, "source_index", json_integer((json_int_t)i));
-                json_object_set_new(fr, "time", json_real(info.fps > 0 ? (double)i / info.fps : 0));
+                json_object_set_new(fr, "time", json_real(stamped ? st.times[i] : info.fps > 0 ? (double)i / info.fps : 0));
                 json_object_set_new(fr, "sharpness", json_real(sharp[i]));
                 json_array_append_new(frames, fr);
                 jm_progress_step(&pr);
@@ -168,6 +190,9 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
         jm_video_close(v);
     }
     json_object_set_new(root, "fps", json_real(info.fps));
+    json_object_set_new(root, "times", json_string(stamped ? "stream" : "index/fps"));
+    json_object_set_new(root, "pix_fmt", json_string(st.pix_fmt));
+    jm_stream_info_free(&st);
     json_object_set_new(root, "video_frames", json_integer((json_int_t)n));
     json_object_set_new(root, "rotation", json_integer(info.rotation));
     free(sharp);

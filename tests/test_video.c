@@ -1,0 +1,156 @@
+/* Phone video as it comes (issue 18), made by the real ffmpeg: a variable frame rate with
+ * B-frames (each frame's time is the stream's own timestamp, the last ones too, which OpenCV 4.6
+ * reports as 0), a portrait clip (rotation tag: frames come out upright, pixel for pixel), a 10-bit
+ * stream (decoded with a warning) and an HDR one (refused, nothing written). */
+#include "testutil.h"
+
+#include "io/cv.h"
+#include "io/fs.h"
+#include "io/image.h"
+
+#include <jansson.h>
+#include <stdlib.h>
+
+static char tmp[256];
+static char err[8192];
+
+JM_TEST_TMPDIR_FIXTURES(tmp)
+
+/* 20 frames of ffmpeg's test pattern at 320x240, 10 fps for 0.8 s then 25 fps, with B-frames. */
+#define VFR_ARGS                                                                                                              \
+    "-f lavfi -i testsrc=size=320x240:rate=100 -frames:v 20 -vf \"setpts='if(lt(N,8),N*10,80+(N-8)*4)'\" -fps_mode passthrough " \
+    "-video_track_timescale 1000 -c:v libx264 -bf 3"
+static double vfr_time(int i) { return i < 8 ? 0.1 * i : 0.8 + 0.04 * (i - 8); }
+
+static void need_ffmpeg(void)
+{
+    if (system("command -v ffmpeg > /dev/null") != 0) jm_test_skip("ffmpeg is not installed");
+}
+
+static void ffmpeg(const char *args, const char *out)
+{
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd, "ffmpeg -loglevel error -y %s %s", args, out);
+    assert_int_equal(system(cmd), 0);
+}
+
+/* jolimas run VIDEO -o WS --until frames, every frame kept; returns the exit code. */
+static int frames_of(const char *video, const char *ws)
+{
+    char a[2048];
+    snprintf(a, sizeof a, "run %s -o %s --until frames -q --set frames.duplicate_diff=0", video, ws);
+    return jm_test_jolimas(tmp, NULL, a, err, sizeof err);
+}
+
+static json_t *frames_json(const char *ws)
+{
+    char p[1024];
+    snprintf(p, sizeof p, "%s/frames.json", ws);
+    json_t *j = json_load_file(p, 0, NULL);
+    assert_non_null(j);
+    return j;
+}
+
+static void test_variable_frame_rate(void **s)
+{
+    (void)s;
+    need_ffmpeg();
+    char v[512], ws[512];
+    snprintf(v, sizeof v, "%s/vfr.mp4", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    ffmpeg(VFR_ARGS " -pix_fmt yuv420p", v);
+    assert_int_equal(frames_of(v, ws), 0);
+    assert_string_equal(err, "");
+    json_t *j = frames_json(ws), *fr = json_object_get(j, "frames");
+    assert_string_equal(json_string_value(json_object_get(j, "times")), "stream");
+    assert_int_equal(json_array_size(fr), 20);
+    for (size_t i = 0; i < 20; i++) {
+        const json_t *o = json_array_get(fr, i);
+        const int si = (int)json_integer_value(json_object_get(o, "source_index"));
+        assert_int_equal(si, (int)i);
+        assert_near(json_real_value(json_object_get(o, "time")), vfr_time(si), 1e-9);
+    }
+    json_decref(j);
+}
+
+/* The same stream with a rotation tag (a remux: the same coded frames): the frames are the
+ * untagged ones turned 90 degrees clockwise, exactly, with the same times. */
+static void test_rotated(void **s)
+{
+    (void)s;
+    need_ffmpeg();
+    char v[512], r[512], ws[512], wr[512], a[2048];
+    snprintf(v, sizeof v, "%s/vfr.mp4", tmp);
+    snprintf(r, sizeof r, "%s/portrait.mp4", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    snprintf(wr, sizeof wr, "%s/wr", tmp);
+    ffmpeg(VFR_ARGS " -pix_fmt yuv420p", v);
+    snprintf(a, sizeof a, "-i %s -c copy -metadata:s:v:0 rotate=90", v);
+    ffmpeg(a, r);
+    assert_int_equal(frames_of(v, ws), 0);
+    assert_int_equal(frames_of(r, wr), 0);
+    json_t *j = frames_json(wr), *fr = json_object_get(j, "frames");
+    assert_int_equal((int)json_integer_value(json_object_get(j, "rotation")), 90);
+    assert_int_equal(json_array_size(fr), 20);
+    for (size_t i = 0; i < 20; i++) {
+        const json_t *o = json_array_get(fr, i);
+        assert_near(json_real_value(json_object_get(o, "time")), vfr_time((int)i), 1e-9);
+        char p[1024], q[1024];
+        jm_image up, turned;
+        snprintf(p, sizeof p, "%s/images/%s", ws, json_string_value(json_object_get(o, "name")));
+        snprintf(q, sizeof q, "%s/images/%s", wr, json_string_value(json_object_get(o, "name")));
+        assert_int_equal(jm_image_read(p, 3, 0, &up), 0);
+        assert_int_equal(jm_image_read(q, 3, 0, &turned), 0);
+        assert_int_equal(up.width, 320);
+        assert_int_equal(turned.width, 240);
+        assert_int_equal(turned.height, 320);
+        /* clockwise: turned(x, y) = up(y, H - 1 - x) */
+        long bad = 0;
+        for (int y = 0; y < turned.height; y++)
+            for (int x = 0; x < turned.width; x++)
+                for (int c = 0; c < 3; c++)
+                    bad += turned.data[(size_t)y * turned.stride + 3 * x + c] != up.data[(size_t)(up.height - 1 - x) * up.stride + 3 * y + c];
+        assert_int_equal(bad, 0);
+        jm_image_free(&up), jm_image_free(&turned);
+    }
+    json_decref(j);
+}
+
+static void test_ten_bit_and_hdr(void **s)
+{
+    (void)s;
+    need_ffmpeg();
+    char v[512], h[512], ws[512], wh[512], want[2048], p[1024];
+    snprintf(v, sizeof v, "%s/ten.mp4", tmp);
+    snprintf(h, sizeof h, "%s/hdr.mp4", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    snprintf(wh, sizeof wh, "%s/wh", tmp);
+    ffmpeg(VFR_ARGS " -pix_fmt yuv420p10le", v);
+    assert_int_equal(frames_of(v, ws), 0);
+    snprintf(want, sizeof want, "jolimas: warning: frames: %s is 10-bit video (yuv420p10le): its frames are decoded to 8 bits per channel\n", v);
+    assert_string_equal(err, want);
+    json_t *j = frames_json(ws);
+    assert_int_equal(json_array_size(json_object_get(j, "frames")), 20);
+    assert_string_equal(json_string_value(json_object_get(j, "pix_fmt")), "yuv420p10le");
+    json_decref(j);
+    /* PQ transfer: refused (bad input, exit 3), one line, no frame written */
+    ffmpeg(VFR_ARGS " -pix_fmt yuv420p10le -color_trc smpte2084 -color_primaries bt2020 -colorspace bt2020nc", h);
+    assert_int_equal(frames_of(h, wh), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s: HDR video (yuv420p10le, transfer smpte2084): jolimas needs SDR frames; convert it first", h);
+    assert_true(!strncmp(err, want, strlen(want)));
+    assert_non_null(strchr(err, '\n'));
+    assert_true(strchr(err, '\n')[1] == '\0');
+    snprintf(p, sizeof p, "%s/images", wh);
+    assert_false(jm_is_dir(p));
+    snprintf(p, sizeof p, "%s/frames.json", wh);
+    assert_false(jm_is_file(p));
+}
+
+int main(void)
+{
+    jm_cv_quiet();
+    const struct CMUnitTest tests[] = {cmocka_unit_test_setup_teardown(test_variable_frame_rate, setup, teardown),
+                                       cmocka_unit_test_setup_teardown(test_rotated, setup, teardown),
+                                       cmocka_unit_test_setup_teardown(test_ten_bit_and_hdr, setup, teardown)};
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
