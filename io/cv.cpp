@@ -313,7 +313,7 @@ int jm_cv_outer_contour(const int *labels, int width, int height, int label, int
         std::vector<cv::Point2d> q;
         const size_t n = c.size();
         for (size_t i = 0; i < n; i++) {
-            if (mode != JM_OUTLINE_SIDES) {
+            if (mode == JM_OUTLINE_HULL) {
                 q.emplace_back(c[i].x, c[i].y);
                 continue;
             }

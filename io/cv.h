@@ -56,10 +56,10 @@ int jm_cv_open(jm_image *mask, int radius);
  * number of labels including background. */
 int jm_cv_components(const jm_image *mask, int connectivity, int **labels, int *count);
 
-/* How jm_cv_outer_contour traces a blob: its boundary pixels' centres; the midpoints of their
- * sides that face outside (the line where a pixel-centre raster of the outline changes: unbiased
- * for a fit); the convex hull of the centres. */
-enum { JM_OUTLINE_CENTRES = 0, JM_OUTLINE_SIDES = 1, JM_OUTLINE_HULL = 2 };
+/* How jm_cv_outer_contour traces a blob: the convex hull of its boundary pixels' centres, or the
+ * midpoints of the boundary pixels' sides that face outside (the line where a pixel-centre
+ * raster of the outline changes: unbiased for a fit). */
+enum { JM_OUTLINE_HULL = 0, JM_OUTLINE_SIDES = 1 };
 
 /* Outer boundary of the pixels with label `label` in `labels` (bounding box x0,y0,w,h), in
  * order along it, as COLMAP-convention points (OpenCV coordinates + 0.5), traced as `mode`
