@@ -90,6 +90,63 @@ static int frames_from_folder(jm_ctx *ctx, const char *imgdir, json_t *frames)
     return rc;
 }
 
+/* The frames' own timestamps (a phone records at a variable rate), and what the decoder makes of
+ * the stream: 10-bit frames come out 8-bit (a warning); an HDR transfer would come out washed out
+ * (refused). On failure st holds nothing. */
+static int probe_stream(const jm_ctx *ctx, jm_stream_info *st)
+{
+    int rc = jm_stream_probe(ctx->input, st);
+    if (rc) return rc;
+    if (st->hdr) {
+        rc = jm_fail(JM_ERR_INPUT,
+                     "%s: HDR video (%s, transfer %s): jolimas needs SDR frames; convert it first, e.g. ffmpeg -i IN -vf "
+                     "zscale=t=linear:npl=100,format=gbrpf32le,zscale=p=bt709,tonemap=hable,zscale=t=bt709:m=bt709:r=tv,format=yuv420p OUT.mp4",
+                     ctx->input, st->pix_fmt, st->transfer);
+        jm_stream_info_free(st);
+        return rc;
+    }
+    if (st->bits > 8) jm_warn("frames: %s is %d-bit video (%s): its frames are decoded to 8 bits per channel", ctx->input, st->bits, st->pix_fmt);
+    return JM_OK;
+}
+
+/* Pass 2: decodes the video again and writes the n frames marked in keep (kept of them) into
+ * imgdir, each with its entry in frames: time from times (NULL: index / fps). */
+static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const unsigned char *keep, size_t kept, const double *sharp,
+                        const double *times, json_t *frames)
+{
+    jm_video *v;
+    jm_video_info info;
+    int rc = jm_video_open(ctx->input, &v, &info), r;
+    if (rc) return rc;
+    jm_progress pr;
+    jm_progress_begin(&pr, "frames", (long)kept);
+    size_t out = 0;
+    jm_image f;
+    bool got = false;
+    for (size_t i = 0; i < n && rc == JM_OK; i++) {
+        if ((r = jm_video_read(v, &f, &got)) || !got) {
+            rc = r ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
+            break;
+        }
+        if (keep[i]) {
+            char name[64], path[4096];
+            snprintf(name, sizeof name, "frame_%06zu.png", ++out);
+            if (!(rc = jm_path_join(path, sizeof path, imgdir, name))) rc = jm_image_write(path, &f);
+            json_t *fr = json_object();
+            json_object_set_new(fr, "name", json_string(name));
+            json_object_set_new(fr, "source_index", json_integer((json_int_t)i));
+            json_object_set_new(fr, "time", json_real(times ? times[i] : info.fps > 0 ? (double)i / info.fps : 0));
+            json_object_set_new(fr, "sharpness", json_real(sharp[i]));
+            json_array_append_new(frames, fr);
+            jm_progress_step(&pr);
+        }
+        jm_image_free(&f);
+    }
+    jm_progress_end(&pr);
+    jm_video_close(v);
+    return rc;
+}
+
 static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, json_t *root)
 {
     jm_video *v;
@@ -101,23 +158,11 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
         return jm_fail(JM_ERR_INPUT, "%s: video is %dx%d, larger than frames.max_dim = %d", ctx->input, info.width,
                        info.height, ctx->cfg.frames.max_dim);
     }
-    /* the frames' own timestamps (a phone records at a variable rate), and what the decoder makes of
-     * the stream: 10-bit frames come out 8-bit; an HDR transfer would come out washed out */
     jm_stream_info st;
-    if ((rc = jm_stream_probe(ctx->input, &st))) {
+    if ((rc = probe_stream(ctx, &st))) {
         jm_video_close(v);
         return rc;
     }
-    if (st.hdr) {
-        jm_video_close(v);
-        rc = jm_fail(JM_ERR_INPUT,
-                     "%s: HDR video (%s, transfer %s): jolimas needs SDR frames; convert it first, e.g. ffmpeg -i IN -vf "
-                     "zscale=t=linear:npl=100,format=gbrpf32le,zscale=p=bt709,tonemap=hable,zscale=t=bt709:m=bt709:r=tv,format=yuv420p OUT.mp4",
-                     ctx->input, st.pix_fmt, st.transfer);
-        jm_stream_info_free(&st);
-        return rc;
-    }
-    if (st.bits > 8) jm_warn("frames: %s is %d-bit video (%s): its frames are decoded to 8 bits per channel", ctx->input, st.bits, st.pix_fmt);
     /* pass 1: sharpness and thumbnails of every frame */
     size_t cap = 256, n = 0;
     double *sharp = malloc(cap * sizeof *sharp);
@@ -162,33 +207,7 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
         if (!rc) jm_info("frames: %zu of %zu video frames chosen", kept, n);
         if (!rc && kept < 3) rc = jm_fail(JM_ERR_INPUT, "%s: only %zu distinct sharp frames (need 3)", ctx->input, kept);
     }
-    /* pass 2: write the chosen frames */
-    if (!rc && (rc = jm_video_open(ctx->input, &v, &info)) == JM_OK) {
-        jm_progress pr;
-        jm_progress_begin(&pr, "frames", (long)kept);
-        size_t out = 0;
-        for (size_t i = 0; i < n && rc == JM_OK; i++) {
-            if ((r = jm_video_read(v, &f, &got)) || !got) {
-                rc = r ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
-                break;
-            }
-            if (keep[i]) {
-                char name[64], path[4096];
-                snprintf(name, sizeof name, "frame_%06zu.png", ++out);
-                if (!(rc = jm_path_join(path, sizeof path, imgdir, name))) rc = jm_image_write(path, &f);
-                json_t *fr = json_object();
-                json_object_set_new(fr, "name", json_string(name));
-                json_object_set_new(fr, "source_index", json_integer((json_int_t)i));
-                json_object_set_new(fr, "time", json_real(stamped ? st.times[i] : info.fps > 0 ? (double)i / info.fps : 0));
-                json_object_set_new(fr, "sharpness", json_real(sharp[i]));
-                json_array_append_new(frames, fr);
-                jm_progress_step(&pr);
-            }
-            jm_image_free(&f);
-        }
-        jm_progress_end(&pr);
-        jm_video_close(v);
-    }
+    if (!rc) rc = write_chosen(ctx, imgdir, n, keep, kept, sharp, stamped ? st.times : NULL, frames);
     json_object_set_new(root, "fps", json_real(info.fps));
     json_object_set_new(root, "times", json_string(stamped ? "stream" : "index/fps"));
     json_object_set_new(root, "pix_fmt", json_string(st.pix_fmt));
