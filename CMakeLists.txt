@@ -58,7 +58,7 @@ target_include_directories(jm_io PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore PkgConfig::AVFORMAT ${OpenCV_LIBS})
 
 # sfm: cameras, COLMAP models and driver, plane, alignment.
-add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c sfm/klt.c sfm/guided.c sfm/colmap_db.c sfm/check.c)
+add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c sfm/klt.c sfm/localise.c sfm/guided.c sfm/colmap_db.c sfm/check.c)
 target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE PkgConfig::SQLITE3)
 
 # specular: conics, quadrics, tracks, prediction, detection, refinement (the only code that sees Ceres).
@@ -144,6 +144,9 @@ jm_test(test_image jm_io)
 jm_test(test_e2e jm_synthlib)
 add_dependencies(test_e2e jolimas)
 set_tests_properties(test_e2e PROPERTIES TIMEOUT 900)
+jm_test(test_everyframe jm_synthlib)
+add_dependencies(test_everyframe jolimas)
+set_tests_properties(test_everyframe PROPERTIES TIMEOUT 900)
 jm_test(test_badinput jm_io)
 add_dependencies(test_badinput jolimas)
 jm_test(test_video jm_io)

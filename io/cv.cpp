@@ -478,3 +478,37 @@ int jm_cv_ransac(const float *pa, const float *pb, int n, bool fundamental, doub
         return JM_OK;
     })
 }
+
+int jm_cv_pnp(const double *X, const double *x, int n, const double K[9], double thr_px, double R[9], double t[3],
+              unsigned char *inl, int *ninl)
+{
+    GUARD("pnp", {
+        *ninl = 0;
+        if (n < 6) return jm_fail(JM_ERR_GEOMETRY, "pnp: %d 2D-3D pairs are too few", n);
+        std::vector<cv::Point3d> P(n);
+        std::vector<cv::Point2d> p(n);
+        for (int i = 0; i < n; i++) P[i] = cv::Point3d(X[3 * i], X[3 * i + 1], X[3 * i + 2]), p[i] = cv::Point2d(x[2 * i], x[2 * i + 1]);
+        cv::Mat Km(3, 3, CV_64F, (void *)K), Rm(3, 3, CV_64F, R), rv, tv(3, 1, CV_64F, t);
+        cv::Rodrigues(Rm, rv);
+        std::vector<int> idx;
+        if (!cv::solvePnPRansac(P, p, Km, cv::noArray(), rv, tv, true, 200, (float)thr_px, 0.999, idx, cv::SOLVEPNP_ITERATIVE) || idx.size() < 6)
+            return jm_fail(JM_ERR_GEOMETRY, "pnp: no pose fits the %d 2D-3D pairs", n);
+        std::vector<cv::Point3d> Pi;
+        std::vector<cv::Point2d> pi;
+        for (int i : idx) Pi.push_back(P[i]), pi.push_back(p[i]);
+        cv::solvePnPRefineLM(Pi, pi, Km, cv::noArray(), rv, tv);
+        cv::Mat Rn;
+        cv::Rodrigues(rv, Rn);
+        for (int k = 0; k < 9; k++) R[k] = Rn.at<double>(k / 3, k % 3);
+        for (int k = 0; k < 3; k++) t[k] = tv.at<double>(k);
+        /* the inliers of the refined pose */
+        std::vector<cv::Point2d> proj;
+        cv::projectPoints(P, rv, tv, Km, cv::noArray(), proj);
+        for (int i = 0; i < n; i++) {
+            double dx = proj[i].x - p[i].x, dy = proj[i].y - p[i].y;
+            inl[i] = dx * dx + dy * dy <= thr_px * thr_px;
+            *ninl += inl[i];
+        }
+        return JM_OK;
+    })
+}

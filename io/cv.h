@@ -103,6 +103,14 @@ int jm_cv_flow(const jm_image *a, const jm_image *b, const float *pa, int n, flo
  * there are too few pairs or no model. */
 int jm_cv_ransac(const float *pa, const float *pb, int n, bool fundamental, double thr_px, double H[9], unsigned char *inl);
 
+/* A camera pose from n 2D-3D pairs (X: 3 doubles each, world; x: 2 doubles each, pixels of the
+ * pinhole K, any convention consistent with K): RANSAC (thr_px) from the initial world->camera
+ * pose R, t, then a Levenberg-Marquardt refinement on the inliers. R, t get the pose, inl[i] = 1
+ * for the pairs within thr_px of it, *ninl their count. JM_ERR_GEOMETRY if there are fewer than 6
+ * pairs or no pose. */
+int jm_cv_pnp(const double *X, const double *x, int n, const double K[9], double thr_px, double R[9], double t[3],
+              unsigned char *inl, int *ninl);
+
 /* Limits OpenCV's internal threads (benchmarks measure one core). */
 void jm_cv_set_threads(int n);
 

@@ -92,13 +92,29 @@ static int eval_open(eval_t *e, const char *ws, const char *gt)
     return jm_lights_load(p, e->n, &e->L);
 }
 
+/* The pose errors (ce, re: m centre and rotation errors) of the keyframes (want = 1) or of the
+ * other frames (want = 0), key[i] saying which frame i is; tmp has room for 2 m. */
+static json_t *pose_split(const double *ce, const double *re, const int *key, size_t m, int want, double *tmp)
+{
+    int k = 0;
+    for (size_t i = 0; i < m; i++)
+        if (key[i] == want) tmp[k] = ce[i], tmp[m + (size_t)k] = re[i], k++;
+    json_t *o = json_object();
+    json_object_set_new(o, "registered", json_integer(k));
+    json_object_set_new(o, "centre_error_median_m", jm_median_json(tmp, k));
+    json_object_set_new(o, "centre_error_max_m", k ? json_real(tmp[k - 1]) : json_null());
+    json_object_set_new(o, "rotation_error_median_deg", jm_median_json(tmp + m, k));
+    json_object_set_new(o, "rotation_error_max_deg", k ? json_real(tmp[m + (size_t)k - 1]) : json_null());
+    return o;
+}
+
 /* Poses: the similarity from the COLMAP camera centres to the true ones, then centre and
  * rotation errors. */
 static int eval_poses(eval_t *e)
 {
     size_t n = e->n, nmatched = 0, m = 0;
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-    double *A = malloc(3 * (n ? n : 1) * sizeof(double)), *ce = malloc(2 * (n ? n : 1) * sizeof(double)), *re = ce ? ce + n : NULL;
+    double *A = malloc(3 * (n ? n : 1) * sizeof(double)), *ce = malloc(4 * (n ? n : 1) * sizeof(double)), *re = ce ? ce + n : NULL;
     int rc = A && ce ? JM_OK : jm_nomem("eval");
     for (size_t i = 0; i < n && !rc; i++) {
         e->gi[i] = gt_frame(e->gframes, &e->s.frames[i]);
@@ -120,8 +136,11 @@ static int eval_poses(eval_t *e)
     memcpy(e->Ra, I, sizeof I);
     if (!rc && (m < 3 || jm_similarity_align(A, e->B, m, &e->sc, e->Ra, e->ta)))
         rc = jm_fail(JM_ERR_GEOMETRY, "%s: %zu registered frames match the ground truth; need 3 to align", e->ws, m);
+    int *key = malloc((n ? n : 1) * sizeof *key);
+    if (!rc && !key) rc = jm_nomem("eval");
     for (size_t i = 0, k = 0; i < n && !rc; i++) {
         if (e->gi[i] < 0 || !e->s.frames[i].registered) continue;
+        key[k] = e->s.frames[i].key;
         const json_t *Rj = json_object_get(json_array_get(e->gframes, (size_t)e->gi[i]), "R_w2c");
         double y[3], Rg[9];
         jm_similarity_apply(e->sc, e->Ra, e->ta, e->s.frames[i].C, y);
@@ -133,6 +152,7 @@ static int eval_poses(eval_t *e)
     }
     if (!rc) {
         double extent = sqrt(pow(hi[0] - lo[0], 2) + pow(hi[1] - lo[1], 2) + pow(hi[2] - lo[2], 2));
+        memcpy(ce + 2 * n, ce, m * sizeof *ce), memcpy(ce + 3 * n, re, m * sizeof *re);
         json_t *po = json_object(), *cm = jm_median_json(ce, (int)m);
         json_object_set_new(po, "registered", json_integer((json_int_t)m));
         json_object_set_new(po, "frames", json_integer((json_int_t)nmatched));
@@ -143,9 +163,11 @@ static int eval_poses(eval_t *e)
         json_object_set_new(po, "rotation_error_median_deg", jm_median_json(re, (int)m));
         json_object_set_new(po, "centre_error_max_m", json_real(ce[m - 1]));
         json_object_set_new(po, "rotation_error_max_deg", json_real(re[m - 1]));
+        json_object_set_new(po, "keyframes", pose_split(ce + 2 * n, ce + 3 * n, key, m, 1, A));
+        json_object_set_new(po, "others", pose_split(ce + 2 * n, ce + 3 * n, key, m, 0, A));
         json_object_set_new(e->r, "poses", po);
     }
-    free(A), free(ce);
+    free(A), free(ce), free(key);
     return rc;
 }
 
@@ -200,7 +222,7 @@ static int eval_match_lights(eval_t *e)
 
 /* The mask measures accumulated over the frames. */
 typedef struct {
-    jm_mstats det, pu, base, light[JM_MAX_LIGHTS][2]; /* per true light: [0] fit frames, [1] the others */
+    jm_mstats det, pu, pk[2], base, light[JM_MAX_LIGHTS][2]; /* pk: pu of [0] the keyframes, [1] the others */ /* per true light: [0] fit frames, [1] the others */
     jm_mstats ldet[JM_MAX_LIGHTS];                     /* per true light: the detected pixels nearest its mask */
     int state_ok[JM_MAX_LIGHTS], state_n[JM_MAX_LIGHTS], nclean;
     int core_n[JM_MAX_LIGHTS], core_missed[JM_MAX_LIGHTS]; /* lit frames with a core; those less than half covered */
@@ -210,7 +232,7 @@ typedef struct {
 
 static void acc_free(eval_acc *a)
 {
-    free(a->det.iou), free(a->pu.iou), free(a->base.iou);
+    free(a->det.iou), free(a->pu.iou), free(a->pk[0].iou), free(a->pk[1].iou), free(a->base.iou);
     for (int l = 0; l < JM_MAX_LIGHTS; l++)
         free(a->light[l][0].iou), free(a->light[l][1].iou), free(a->ldet[l].iou), free(a->gl[l]), free(a->sp[l]);
     free(a->uni), free(a->pu_mask), free(a->base_mask);
@@ -221,7 +243,9 @@ static int acc_init(const eval_t *e, eval_acc *a)
     memset(a, 0, sizeof *a);
     a->uni = malloc(e->N), a->base_mask = malloc(e->N);
     int rc = a->uni && a->base_mask ? JM_OK : jm_nomem("eval");
-    if (!rc && !(rc = jm_mstats_init(&a->det, e->n)) && !(rc = jm_mstats_init(&a->pu, e->n))) rc = jm_mstats_init(&a->base, e->n);
+    if (!rc && !(rc = jm_mstats_init(&a->det, e->n)) && !(rc = jm_mstats_init(&a->pu, e->n)) && !(rc = jm_mstats_init(&a->pk[0], e->n)) &&
+        !(rc = jm_mstats_init(&a->pk[1], e->n)))
+        rc = jm_mstats_init(&a->base, e->n);
     for (int l = 0; l < e->ngl && !rc; l++)
         if (!(rc = jm_mstats_init(&a->light[l][0], e->n)) && !(rc = jm_mstats_init(&a->light[l][1], e->n))) rc = jm_mstats_init(&a->ldet[l], e->n);
     return rc;
@@ -312,6 +336,7 @@ static int eval_frame_unions(const eval_t *e, size_t i, const char *stem, eval_a
     if (!rc) rc = jm_path_fmt(p, sizeof p, "%s/masks/%s.png", e->ws, stem);
     if (!rc && (a->pu_mask = jm_eval_load_mask(p, W, H, 1, &rc))) {
         jm_mstats_add(&a->pu, a->pu_mask, a->uni, NULL, e->N);
+        jm_mstats_add(&a->pk[e->s.frames[i].key ? 0 : 1], a->pu_mask, a->uni, NULL, e->N);
         eval_cores(e, i, a);
     }
     jm_image im = {0};
@@ -382,6 +407,8 @@ static void eval_results(eval_t *e, eval_acc *a)
     json_object_set_new(e->r, "lights", lo);
     json_object_set_new(e->r, "detect", jm_mstats_json(&a->det, 1));
     json_object_set_new(e->r, "predict", jm_mstats_json(&a->pu, 0));
+    json_object_set_new(e->r, "predict_keyframes", jm_mstats_json(&a->pk[0], 0));
+    json_object_set_new(e->r, "predict_others", jm_mstats_json(&a->pk[1], 0));
     json_object_set_new(e->r, "baseline", jm_mstats_json(&a->base, 1));
     json_object_set_new(cl, "frames", json_integer(a->nclean));
     json_object_set_new(cl, "psnr_cleaned_db", jm_psnr_json(a->ps.sse[0], a->ps.n));
@@ -438,6 +465,13 @@ void jm_eval_print(FILE *f, const json_t *r)
             (int)jm_json_num(r, "poses.registered"), (int)jm_json_num(r, "poses.frames"), 1000 * jm_json_num(r, "poses.centre_error_median_m"),
             jm_json_num(r, "poses.centre_error_pct_of_extent"), jm_json_num(r, "poses.extent_m"), jm_json_num(r, "poses.rotation_error_median_deg"),
             jm_json_num(r, "poses.rotation_error_max_deg"));
+    if (jm_json_num(r, "poses.others.registered") > 0)
+        fprintf(f, "  keyframes %d: centre error median %.2f mm, rotation median %.3f deg; others %d: centre median %.2f mm (max %.2f), "
+                   "rotation median %.3f deg (max %.3f)\n",
+                (int)jm_json_num(r, "poses.keyframes.registered"), 1000 * jm_json_num(r, "poses.keyframes.centre_error_median_m"),
+                jm_json_num(r, "poses.keyframes.rotation_error_median_deg"), (int)jm_json_num(r, "poses.others.registered"),
+                1000 * jm_json_num(r, "poses.others.centre_error_median_m"), 1000 * jm_json_num(r, "poses.others.centre_error_max_m"),
+                jm_json_num(r, "poses.others.rotation_error_median_deg"), jm_json_num(r, "poses.others.rotation_error_max_deg"));
     fprintf(f, "plane      normal error %.3f deg\n", jm_json_num(r, "plane_normal_error_deg"));
     fprintf(f, "camera     focal %.1f px (%+.2f%% of the truth), distortion up to %.1f px\n", jm_json_num(r, "focal_px"),
             jm_json_num(r, "focal_error_pct"), jm_json_num(r, "distortion_max_px"));
@@ -465,6 +499,10 @@ void jm_eval_print(FILE *f, const json_t *r)
     fprintf(f, "masks (union of the lights)\n");
     print_masks(f, "detected", json_object_get(r, "detect"));
     print_masks(f, "predicted", json_object_get(r, "predict"));
+    if (jm_json_num(r, "predict_others.frames") > 0) {
+        print_masks(f, "predicted, keyframes", json_object_get(r, "predict_keyframes"));
+        print_masks(f, "predicted, others", json_object_get(r, "predict_others"));
+    }
     print_masks(f, "baseline threshold", json_object_get(r, "baseline"));
     if (jm_json_num(r, "cleaned.frames") > 0)
         fprintf(f, "cleaned    %d frames; PSNR inside the true highlight: cleaned %.1f dB, plain inpainting %.1f dB, untouched %.1f dB\n",

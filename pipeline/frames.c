@@ -109,9 +109,9 @@ static int probe_stream(const jm_ctx *ctx, jm_stream_info *st)
     return JM_OK;
 }
 
-/* Pass 2: decodes the video again and writes the n frames marked in keep (kept of them) into
- * imgdir, each with its entry in frames: time from times (NULL: index / fps). */
-static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const unsigned char *keep, size_t kept, const double *sharp,
+/* Pass 2: decodes the video again and writes the frames that sel marks (1: a frame, 2: a keyframe;
+ * kept of them) into imgdir, each with its entry in frames: time from times (NULL: index / fps). */
+static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const unsigned char *sel, size_t kept, const double *sharp,
                         const double *times, json_t *frames)
 {
     jm_video *v;
@@ -128,7 +128,7 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
             rc = r ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
             break;
         }
-        if (keep[i]) {
+        if (sel[i]) {
             char name[64], path[4096];
             snprintf(name, sizeof name, "frame_%06zu.png", ++out);
             if (!(rc = jm_path_join(path, sizeof path, imgdir, name))) rc = jm_image_write(path, &f);
@@ -137,6 +137,7 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
             json_object_set_new(fr, "source_index", json_integer((json_int_t)i));
             json_object_set_new(fr, "time", json_real(times ? times[i] : info.fps > 0 ? (double)i / info.fps : 0));
             json_object_set_new(fr, "sharpness", json_real(sharp[i]));
+            json_object_set_new(fr, "key", json_boolean(sel[i] == 2));
             json_array_append_new(frames, fr);
             jm_progress_step(&pr);
         }
@@ -144,6 +145,27 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
     }
     jm_progress_end(&pr);
     jm_video_close(v);
+    return rc;
+}
+
+/* Which of the n decoded frames are frames of the workspace (every frames.stride-th) and which of
+ * those are keyframes for COLMAP (the sharpest of each window of target_count windows, blurred
+ * frames and near-duplicates left out): sel[i] = 0, 1 (a frame) or 2 (a keyframe). */
+static int choose(const jm_ctx *ctx, size_t n, const double *sharp, const unsigned char *thumbs, unsigned char *sel, size_t *frames,
+                  size_t *keys)
+{
+    size_t stride = ctx->cfg.frames.stride > 1 ? (size_t)ctx->cfg.frames.stride : 1, m = (n + stride - 1) / stride;
+    double *s = malloc(m * sizeof *s);
+    unsigned char *t = malloc(m * TW * TH), *keep = malloc(m);
+    int rc = s && t && keep ? JM_OK : jm_nomem("frames");
+    for (size_t k = 0; k < m && !rc; k++) s[k] = sharp[k * stride], memcpy(t + k * TW * TH, thumbs + k * stride * TW * TH, TW * TH);
+    jm_frames_opts o = {0, ctx->cfg.frames.target_count, ctx->cfg.frames.sharpness_window, ctx->cfg.frames.min_sharpness,
+                        ctx->cfg.frames.duplicate_diff};
+    if (!rc) rc = jm_frames_select(m, s, t, TW, TH, &o, keep, keys);
+    memset(sel, 0, n);
+    for (size_t k = 0; k < m && !rc; k++) sel[k * stride] = keep[k] ? 2 : 1;
+    *frames = m;
+    free(s), free(t), free(keep);
     return rc;
 }
 
@@ -197,17 +219,15 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
         jm_warn("frames: %s: the container lists %zu frames and %zu were decoded: frame times are index / fps (%.3f)", ctx->input, st.n, n,
                 info.fps);
     if (!rc && n < 3) rc = jm_fail(JM_ERR_INPUT, "%s: the video has %zu decodable frames, jolimas needs at least 3", ctx->input, n);
-    unsigned char *keep = rc ? NULL : malloc(n);
-    if (!rc && !keep) rc = jm_nomem(NULL);
-    size_t kept = 0;
+    unsigned char *sel = rc ? NULL : malloc(n);
+    if (!rc && !sel) rc = jm_nomem(NULL);
+    size_t kept = 0, keys = 0;
     if (!rc) {
-        jm_frames_opts o = {ctx->cfg.frames.stride, ctx->cfg.frames.target_count, ctx->cfg.frames.sharpness_window,
-                            ctx->cfg.frames.min_sharpness, ctx->cfg.frames.duplicate_diff};
-        rc = jm_frames_select(n, sharp, thumbs, TW, TH, &o, keep, &kept);
-        if (!rc) jm_info("frames: %zu of %zu video frames chosen", kept, n);
-        if (!rc && kept < 3) rc = jm_fail(JM_ERR_INPUT, "%s: only %zu distinct sharp frames (need 3)", ctx->input, kept);
+        rc = choose(ctx, n, sharp, thumbs, sel, &kept, &keys);
+        if (!rc) jm_info("frames: %zu of %zu video frames, %zu of them keyframes for COLMAP", kept, n, keys);
+        if (!rc && keys < 3) rc = jm_fail(JM_ERR_INPUT, "%s: only %zu distinct sharp frames (need 3)", ctx->input, keys);
     }
-    if (!rc) rc = write_chosen(ctx, imgdir, n, keep, kept, sharp, stamped ? st.times : NULL, frames);
+    if (!rc) rc = write_chosen(ctx, imgdir, n, sel, kept, sharp, stamped ? st.times : NULL, frames);
     json_object_set_new(root, "fps", json_real(info.fps));
     json_object_set_new(root, "times", json_string(stamped ? "stream" : "index/fps"));
     json_object_set_new(root, "pix_fmt", json_string(st.pix_fmt));
@@ -216,7 +236,7 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
     json_object_set_new(root, "rotation", json_integer(info.rotation));
     free(sharp);
     free(thumbs);
-    free(keep);
+    free(sel);
     return rc;
 }
 

@@ -111,6 +111,7 @@ int jm_scene_load(const char *ws, int with_detections, jm_scene *s)
             fr[i].name = NULL;
             f->source_index = fr[i].source_index;
             f->time = fr[i].time;
+        f->key = fr[i].key;
             const jm_colmap_image *im = jm_colmap_image_by_name(&m, f->name);
             if (!im) continue;
             f->registered = 1;

@@ -25,6 +25,7 @@ typedef struct {
     char *name;
     long source_index; /* in the video or the sorted image folder */
     double time;       /* seconds into the video; NAN for images */
+    int key;           /* a keyframe (COLMAP saw it); the others were localised against those */
     int registered;
     double R[9], t[3], P[12], Pm[12]; /* P = K[R|t] (undistorted), Pm = P S */
     double C[3];

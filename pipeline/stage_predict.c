@@ -24,6 +24,21 @@ static int write_mask(const char *dir, const char *name, const unsigned char *m,
     return rc ? rc : jm_image_write(path, &img);
 }
 
+/* A frame without a pose has no prediction: its mask is what the detector found (detect/). */
+static int detected_mask(const jm_ctx *ctx, const char *name, unsigned char *m, int w, int h)
+{
+    char dir[4096], path[4200];
+    jm_image d;
+    int rc = jm_ws_path(dir, sizeof dir, ctx->ws, "detect");
+    if (!rc) rc = jm_ws_stem_path(path, sizeof path, dir, name, ".png");
+    if (!rc) rc = jm_image_read(path, 1, 0, &d);
+    if (rc) return rc;
+    if (d.width != w || d.height != h) rc = jm_fail(JM_ERR_INPUT, "%s: %dx%d, the frames are %dx%d", path, d.width, d.height, w, h);
+    for (int y = 0; y < h && !rc; y++) memcpy(m + (size_t)y * w, d.data + (size_t)y * d.stride, (size_t)w);
+    jm_image_free(&d);
+    return rc;
+}
+
 typedef struct {
     const jm_ctx *ctx;
     const jm_scene *s;
@@ -77,6 +92,7 @@ static int predict_one(void *user, size_t i)
         }
         json_array_append_new(pl, o);
     }
+    if (!r && !f->registered) r = detected_mask(j->ctx, f->name, uni, W, H);
     if (!r) r = write_mask(j->masks, f->name, uni, W, H);
     json_object_set_new(fr, "lights", pl);
     j->pf[i] = fr;

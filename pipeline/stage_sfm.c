@@ -6,6 +6,7 @@
 #include "../sfm/colmap_run.h"
 #include "../sfm/check.h"
 #include "../sfm/guided.h"
+#include "../sfm/localise.h"
 #include "../sfm/plane.h"
 #include "context.h"
 #include "../core/log.h"
@@ -196,19 +197,112 @@ static int focal_recheck(jm_ctx *ctx, jm_colmap_job *job, jm_colmap_model *m, ch
     return jm_colmap_reconstruct(job, m);
 }
 
+static int model_plane(const jm_ctx *ctx, const jm_colmap_model *m, const char *sparse, jm_plane *pl, double *scale);
+
+/* The frames that are not keyframes posed against the keyframes' model m (plane from its points),
+ * added to it; each one that is not, named in a warning and in sum's "unlocalised". */
+static int localise_rest(jm_ctx *ctx, char **names, size_t n, const char *imgs, jm_colmap_model *m, json_t *sum)
+{
+    jm_plane pl;
+    double scale;
+    int rc = model_plane(ctx, m, "sfm", &pl, &scale);
+    jm_localise_result *res = calloc(n, sizeof *res);
+    char **paths = calloc(n, sizeof *paths);
+    if (!rc && (!res || !paths)) rc = jm_nomem("sfm");
+    for (size_t i = 0; i < n && !rc; i++) {
+        char p[4200];
+        if (!(rc = jm_path_join(p, sizeof p, imgs, names[i])) && !(paths[i] = strdup(p))) rc = jm_nomem("sfm");
+    }
+    jm_localise_opts o;
+    jm_localise_opts_init(&o);
+    o.plane_px = ctx->cfg.plane.inlier_threshold * scale;
+    if (!rc) rc = jm_localise(m, &pl, names, paths, n, &o, res);
+    size_t posed = 0, tried = 0, warned = 0;
+    json_t *bad = json_array();
+    double *inl = malloc(n * sizeof *inl);
+    for (size_t i = 0; i < n && !rc; i++) {
+        if (res[i].key) continue;
+        tried++;
+        if (res[i].posed) {
+            if (inl) inl[posed] = res[i].inliers;
+            posed++;
+            continue;
+        }
+        json_t *b = json_object();
+        json_object_set_new(b, "name", json_string(names[i]));
+        json_object_set_new(b, "reason", json_string(res[i].why));
+        json_array_append_new(bad, b);
+        if (warned++ < 10) jm_warn("sfm: %s not localised: %s; its masks hold its detected highlights only", names[i], res[i].why);
+    }
+    if (warned > 10) jm_warn("sfm: %zu more frames not localised (all in sfm/summary.json)", warned - 10);
+    if (!rc) jm_info("sfm: %zu of %zu other frames localised against the keyframes (median %.0f PnP inliers)", posed, tried,
+                     inl && posed ? jm_median(inl, posed) : 0.0);
+    json_object_set_new(sum, "localised", json_integer((json_int_t)posed));
+    json_object_set_new(sum, "unlocalised", bad);
+    free(inl);
+    free(res);
+    jm_free_list(paths, n);
+    return rc;
+}
+
+/* COLMAP on the keyframes (keys[i]; the others localised afterwards) into *m. */
+static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char *keys, const char *sfm, const char *imgs, const char *log,
+                       json_t *sum, jm_colmap_model *m)
+{
+    const jm_config *c = &ctx->cfg;
+    char db[4200], models[4200], matches[4200], list[4200];
+    char **kn = calloc(n ? n : 1, sizeof *kn);
+    size_t nk = 0;
+    int rc = kn ? JM_OK : jm_nomem("sfm");
+    for (size_t i = 0; i < n && !rc; i++)
+        if (keys[i]) kn[nk++] = names[i];
+    FILE *fl = NULL; /* COLMAP's image list when some frames are not keyframes */
+    if (!rc && nk < n && !(rc = jm_path_fmt(list, sizeof list, "%s/keyframes.txt", sfm)) && !(fl = fopen(list, "w")))
+        rc = jm_fail(JM_ERR_IO, "%s: cannot write", list);
+    for (size_t i = 0; fl && i < nk; i++) fprintf(fl, "%s\n", kn[i]);
+    if (fl && fclose(fl) && !rc) rc = jm_fail(JM_ERR_IO, "%s: cannot write", list);
+    /* auto: video frames are ordered (sequential); small unordered sets are matched exhaustively */
+    int exhaustive = !strcmp(c->sfm.matcher, "exhaustive") ||
+                     (!strcmp(c->sfm.matcher, "auto") && !ctx->input_is_video && nk <= (size_t)c->sfm.exhaustive_max);
+    guide_t g = {0};
+    int use = 0;
+    double rerun_focal = 0;
+    if (!rc && !(rc = jm_path_fmt(db, sizeof db, "%s/database.db", sfm)) && !(rc = jm_path_fmt(models, sizeof models, "%s/models", sfm)) &&
+        !(rc = jm_path_fmt(matches, sizeof matches, "%s/guided_matches.txt", sfm)))
+        rc = track_frames(ctx, kn, nk, imgs, &g, &use);
+    if (!rc) {
+        jm_colmap_job job = {db, imgs, models, log,
+                             c->sfm.camera_model, c->sfm.camera_params, 0, exhaustive, c->sfm.overlap,
+                             c->sfm.max_features, c->run.threads, c->sfm.single_thread, c->run.seed, 3,
+                             use ? guided : NULL, &g, matches, nk < n ? list : NULL};
+        rc = jm_colmap_reconstruct(&job, m);
+        char fixed[256];
+        if (!rc && !c->sfm.camera_params[0]) rc = focal_recheck(ctx, &job, m, fixed, sizeof fixed, &rerun_focal);
+    }
+    jm_klt_free(&g.k);
+    json_object_set_new(sum, "keyframes", json_integer((json_int_t)nk));
+    json_object_set_new(sum, "focal_rerun_px", rerun_focal > 0 ? json_real(rerun_focal) : json_null());
+    if (!rc && nk < n) rc = localise_rest(ctx, names, n, imgs, m, sum);
+    free(kn);
+    return rc;
+}
+
 int jm_stage_sfm(jm_ctx *ctx)
 {
-    double rerun_focal = 0;
-    char **names;
+    jm_frame_rec *fr;
     size_t n;
-    int rc = jm_ws_frames(ctx->ws, &names, &n);
+    int rc = jm_ws_frame_records(ctx->ws, &fr, &n);
     if (rc) return rc;
-    char sfm[4096], sparse[4096], imgs[4096], db[4200], models[4200], log[4200], logs[4096];
+    char **names = calloc(n ? n : 1, sizeof *names);
+    unsigned char *keys = calloc(n ? n : 1, 1);
+    if (!names || !keys) rc = jm_nomem("sfm");
+    for (size_t i = 0; i < n && !rc; i++) names[i] = fr[i].name, keys[i] = (unsigned char)fr[i].key;
+    char sfm[4096], sparse[4096], imgs[4096], log[4200], logs[4096];
     jm_colmap_model m;
+    json_t *sum = json_object();
     /* the log outlives a failed stage (whose outputs are removed): it is not in sfm/ */
-    if ((rc = jm_ws_path(sfm, sizeof sfm, ctx->ws, "sfm")) || (rc = jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse")) ||
-        (rc = jm_ws_path(imgs, sizeof imgs, ctx->ws, "images")) || (rc = jm_path_fmt(db, sizeof db, "%s/database.db", sfm)) ||
-        (rc = jm_path_fmt(models, sizeof models, "%s/models", sfm)) || (rc = jm_ws_path(logs, sizeof logs, ctx->ws, "logs")) ||
+    if (rc || (rc = jm_ws_path(sfm, sizeof sfm, ctx->ws, "sfm")) || (rc = jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse")) ||
+        (rc = jm_ws_path(imgs, sizeof imgs, ctx->ws, "images")) || (rc = jm_ws_path(logs, sizeof logs, ctx->ws, "logs")) ||
         (rc = jm_path_fmt(log, sizeof log, "%s/colmap.log", logs)))
         goto out;
     if ((rc = jm_mkdir_p(sfm)) || (rc = jm_mkdir_p(sparse)) || (rc = jm_mkdir_p(logs))) goto out;
@@ -218,26 +312,8 @@ int jm_stage_sfm(jm_ctx *ctx)
     } else if (ctx->colmap_dir[0]) {
         if ((rc = read_import(ctx->colmap_dir, &m))) goto out;
         jm_info("sfm: imported %s (%zu images, %zu points)", ctx->colmap_dir, m.nimages, m.npoints);
-    } else {
-        const jm_config *c = &ctx->cfg;
-        /* auto: video frames are ordered (sequential); small unordered sets are matched exhaustively */
-        int exhaustive = !strcmp(c->sfm.matcher, "exhaustive") ||
-                         (!strcmp(c->sfm.matcher, "auto") && !ctx->input_is_video && n <= (size_t)c->sfm.exhaustive_max);
-        char matches[4200];
-        guide_t g = {0};
-        int use;
-        if ((rc = jm_path_fmt(matches, sizeof matches, "%s/guided_matches.txt", sfm)) ||
-            (rc = track_frames(ctx, names, n, imgs, &g, &use)))
-            goto out;
-        jm_colmap_job job = {db, imgs, models, log,
-                             c->sfm.camera_model, c->sfm.camera_params, 0, exhaustive, c->sfm.overlap,
-                             c->sfm.max_features, c->run.threads, c->sfm.single_thread, c->run.seed, 3,
-                             use ? guided : NULL, &g, matches};
-        rc = jm_colmap_reconstruct(&job, &m);
-        char fixed[256];
-        if (!rc && !c->sfm.camera_params[0]) rc = focal_recheck(ctx, &job, &m, fixed, sizeof fixed, &rerun_focal);
-        jm_klt_free(&g.k);
-        if (rc) goto out;
+    } else if ((rc = reconstruct(ctx, names, n, keys, sfm, imgs, log, sum, &m))) {
+        goto out;
     }
     size_t registered = 0;
     json_t *missing = json_array();
@@ -254,23 +330,23 @@ int jm_stage_sfm(jm_ctx *ctx)
                      ctx->colmap_dir[0] ? ctx->colmap_dir : log);
         goto out;
     }
-    if (registered < n) jm_warn("sfm: %zu of %zu frames not registered; their masks will be empty", n - registered, n);
+    if (registered < n) jm_warn("sfm: %zu of %zu frames not registered; their masks hold their detected highlights only", n - registered, n);
     rc = jm_colmap_write_binary(sparse, &m);
-    json_t *sum = json_object();
     json_object_set_new(sum, "frames", json_integer((json_int_t)n));
     json_object_set_new(sum, "registered", json_integer((json_int_t)registered));
     json_object_set_new(sum, "points", json_integer((json_int_t)m.npoints));
     json_object_set_new(sum, "unregistered", missing);
     json_object_set_new(sum, "imported", json_string(ctx->colmap_dir));
     json_object_set_new(sum, "model", json_string(ctx->model_ws));
-    json_object_set_new(sum, "focal_rerun_px", rerun_focal > 0 ? json_real(rerun_focal) : json_null());
     char p[4200];
     if (!rc && !(rc = jm_path_fmt(p, sizeof p, "%s/summary.json", sfm))) rc = jm_json_save(sum, p);
-    json_decref(sum);
     jm_info("sfm: %zu/%zu frames registered, %zu points", registered, n, m.npoints);
     jm_colmap_free(&m);
 out:
-    jm_free_list(names, n);
+    json_decref(sum);
+    free(names);
+    free(keys);
+    jm_frame_records_free(fr, n);
     return rc;
 }
 
@@ -378,6 +454,53 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     return JM_OK;
 }
 
+/* The plane of model m's points (plane.given, or the model workspace's for jolimas predict, or
+ * RANSAC) and *scale, the points' median distance to the mean camera centre; errors name `what`. */
+static int model_plane(const jm_ctx *ctx, const jm_colmap_model *m, const char *what, jm_plane *pl, double *scale)
+{
+    double *pts = malloc((m->npoints ? m->npoints : 1) * 3 * sizeof(double));
+    double *cams = malloc((m->nimages ? m->nimages : 1) * 3 * sizeof(double));
+    double *dist = malloc((m->npoints ? m->npoints : 1) * sizeof(double));
+    int rc = pts && cams && dist ? JM_OK : jm_nomem("plane");
+    if (rc) goto out;
+    for (size_t i = 0; i < m->npoints; i++) memcpy(pts + 3 * i, m->points[i].xyz, 3 * sizeof(double));
+    for (size_t i = 0; i < m->nimages; i++) jm_colmap_image_center(&m->images[i], cams + 3 * i);
+    double cc[3] = {0, 0, 0};
+    for (size_t i = 0; i < m->nimages; i++)
+        for (int j = 0; j < 3; j++) cc[j] += cams[3 * i + j] / (double)m->nimages;
+    for (size_t i = 0; i < m->npoints; i++) {
+        double d2 = 0;
+        for (int j = 0; j < 3; j++) d2 += (pts[3 * i + j] - cc[j]) * (pts[3 * i + j] - cc[j]);
+        dist[i] = sqrt(d2);
+    }
+    *scale = m->npoints ? jm_median(dist, m->npoints) : 1;
+    if (!m->npoints && !ctx->cfg.plane.given[0] && !ctx->model_ws[0]) {
+        rc = jm_fail(JM_ERR_GEOMETRY, "%s: the model has no 3D points to find the plane in (give plane.given = nx,ny,nz,d)", what);
+        goto out;
+    }
+    jm_plane_opts o;
+    jm_plane_opts_init(&o);
+    o.iterations = ctx->cfg.plane.ransac_iterations;
+    o.threshold = ctx->cfg.plane.inlier_threshold * *scale;
+    o.min_inliers = (size_t)ctx->cfg.plane.min_inliers;
+    o.seed = (unsigned long long)ctx->cfg.run.seed;
+    char given[512];
+    snprintf(given, sizeof given, "%s", ctx->cfg.plane.given);
+    if (ctx->model_ws[0]) { /* jolimas predict: the fitted workspace's plane, in the same world */
+        char mp[4200];
+        jm_plane mpl;
+        if ((rc = jm_path_fmt(mp, sizeof mp, "%s/plane.json", ctx->model_ws)) || (rc = jm_plane_file_load(mp, &mpl))) goto out;
+        snprintf(given, sizeof given, "%.17g,%.17g,%.17g,%.17g", mpl.n[0], mpl.n[1], mpl.n[2], mpl.d);
+    }
+    if (given[0]) rc = given_plane(given, pts, m->npoints, cams, m->nimages, o.threshold, pl);
+    else if ((rc = jm_plane_fit(pts, m->npoints, cams, m->nimages, &o, pl, NULL))) rc = jm_fail(rc, "%s: %s", what, jm_last_error());
+out:
+    free(pts);
+    free(cams);
+    free(dist);
+    return rc;
+}
+
 int jm_stage_plane(jm_ctx *ctx)
 {
     char sparse[4096], out[4096];
@@ -386,62 +509,15 @@ int jm_stage_plane(jm_ctx *ctx)
     jm_colmap_model m;
     int rc = jm_colmap_read(sparse, &m);
     if (rc) return rc;
-    double *pts = malloc((m.npoints ? m.npoints : 1) * 3 * sizeof(double));
-    double *cams = malloc((m.nimages ? m.nimages : 1) * 3 * sizeof(double));
-    double *dist = malloc((m.npoints ? m.npoints : 1) * sizeof(double));
-    if (!pts || !cams || !dist) {
-        rc = jm_nomem("plane");
-        goto out;
-    }
-    for (size_t i = 0; i < m.npoints; i++) memcpy(pts + 3 * i, m.points[i].xyz, 3 * sizeof(double));
-    for (size_t i = 0; i < m.nimages; i++) jm_colmap_image_center(&m.images[i], cams + 3 * i);
-    /* scale: median distance from the points to the mean camera centre */
-    double cc[3] = {0, 0, 0};
-    for (size_t i = 0; i < m.nimages; i++)
-        for (int j = 0; j < 3; j++) cc[j] += cams[3 * i + j] / (double)m.nimages;
-    for (size_t i = 0; i < m.npoints; i++) {
-        double d2 = 0;
-        for (int j = 0; j < 3; j++) d2 += (pts[3 * i + j] - cc[j]) * (pts[3 * i + j] - cc[j]);
-        dist[i] = sqrt(d2);
-    }
-    double scale = m.npoints ? jm_median(dist, m.npoints) : 1;
-    if (!m.npoints && !ctx->cfg.plane.given[0] && !ctx->model_ws[0]) {
-        rc = jm_fail(JM_ERR_GEOMETRY, "%s: the model has no 3D points to find the plane in (give plane.given = nx,ny,nz,d)", sparse);
-        goto out;
-    }
-    jm_plane_opts o;
-    jm_plane_opts_init(&o);
-    o.iterations = ctx->cfg.plane.ransac_iterations;
-    o.threshold = ctx->cfg.plane.inlier_threshold * scale;
-    o.min_inliers = (size_t)ctx->cfg.plane.min_inliers;
-    o.seed = (unsigned long long)ctx->cfg.run.seed;
     jm_plane pl;
-    char given[512];
-    snprintf(given, sizeof given, "%s", ctx->cfg.plane.given);
-    if (ctx->model_ws[0]) { /* jolimas predict: the fitted workspace's plane, in the same world */
-        char mp[4200];
-        jm_plane mpl;
-        if ((rc = jm_path_fmt(mp, sizeof mp, "%s/plane.json", ctx->model_ws)) || (rc = jm_plane_file_load(mp, &mpl))) goto out;
-        double nd[4] = {mpl.n[0], mpl.n[1], mpl.n[2], mpl.d};
-        snprintf(given, sizeof given, "%.17g,%.17g,%.17g,%.17g", nd[0], nd[1], nd[2], nd[3]);
-    }
-    if (given[0]) {
-        if ((rc = given_plane(given, pts, m.npoints, cams, m.nimages, o.threshold, &pl))) goto out;
-    } else if ((rc = jm_plane_fit(pts, m.npoints, cams, m.nimages, &o, &pl, NULL))) {
-        rc = jm_fail(rc, "%s: %s", sparse, jm_last_error());
-        goto out;
-    }
+    double scale;
     json_t *check = NULL;
-    rc = check_model(ctx, &m, &pl, scale, &check);
-    if (!rc) rc = jm_plane_file_save(out, &pl, m.npoints, scale, &m, check);
+    if (!(rc = model_plane(ctx, &m, sparse, &pl, &scale)) && !(rc = check_model(ctx, &m, &pl, scale, &check)))
+        rc = jm_plane_file_save(out, &pl, m.npoints, scale, &m, check);
     json_decref(check);
-    if (rc) goto out;
-    jm_info("plane: %zu of %zu points within %.3g (RMS %.3g), normal (%.4f, %.4f, %.4f)", pl.inliers, m.npoints,
-            pl.threshold, pl.rms, pl.n[0], pl.n[1], pl.n[2]);
-out:
-    free(pts);
-    free(cams);
-    free(dist);
+    if (!rc)
+        jm_info("plane: %zu of %zu points within %.3g (RMS %.3g), normal (%.4f, %.4f, %.4f)", pl.inliers, m.npoints, pl.threshold, pl.rms,
+                pl.n[0], pl.n[1], pl.n[2]);
     jm_colmap_free(&m);
     return rc;
 }

@@ -47,6 +47,7 @@ int jm_ws_frame_records(const char *ws, jm_frame_rec **recs, size_t *count)
         else if (!(v[i].name = strdup(s))) rc = jm_nomem(NULL);
         v[i].source_index = json_is_integer(si) ? (long)json_integer_value(si) : (long)i;
         v[i].time = json_is_number(tm) ? json_number_value(tm) : NAN;
+        v[i].key = !json_is_false(json_object_get(o, "key")); /* absent (older workspaces, image folders): a keyframe */
     }
     json_decref(j);
     if (rc) {

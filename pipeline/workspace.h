@@ -5,11 +5,13 @@
 #include <stddef.h>
 
 /* A frame of frames.json: its file name inside WS/images, its index in the video or the sorted
- * image folder, and its time in seconds (NAN for images). */
+ * image folder, its time in seconds (NAN for images), and whether it is a keyframe (COLMAP sees
+ * only those; the sfm stage localises the others against their model). */
 typedef struct {
     char *name;
     long source_index;
     double time;
+    int key;
 } jm_frame_rec;
 
 /* frames.json's one reader: the frames chosen by the frames stage, in order. The caller frees

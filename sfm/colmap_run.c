@@ -136,6 +136,10 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
         arg(&a, "--ImageReader.camera_params");
         arg(&a, "%s", job->camera_params);
     }
+    if (job->image_list) {
+        arg(&a, "--image_list_path");
+        arg(&a, "%s", job->image_list);
+    }
     if ((rc = run(&a, job->log_path))) return rc;
 
     if (job->match) {

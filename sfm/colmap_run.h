@@ -24,6 +24,7 @@ typedef struct {
     int (*match)(void *match_arg, const char *database, const char *import_matches);
     void *match_arg;
     const char *import_matches;
+    const char *image_list;   /* non-NULL: file of the image names (one per line) to use; else every image in image_path */
 } jm_colmap_job;
 
 /* Version of the colmap on PATH as major*100+minor (3.8 -> 308). JM_ERR_COLMAP if colmap is

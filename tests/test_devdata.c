@@ -117,13 +117,14 @@ static unsigned long long source_hash(void)
  * once per input and source tree and kept under $JM_TEST_CACHE (default /tmp/jolimas-test-cache),
  * so CI's sanitizer and plain passes share one COLMAP run per capture; the test gets a copy, and
  * its `jolimas run` re-runs every stage whose inputs or parameters differ. */
-static void until_plane(const char *cap, const char *input, const char *ws)
+static void until_plane(const char *cap, const char *input, const char *set, const char *ws)
 {
     const char *root = getenv("JM_TEST_CACHE") ? getenv("JM_TEST_CACHE") : "/tmp/jolimas-test-cache";
     char key[1024], part[1100], cmd[4096];
-    snprintf(key, sizeof key, "%s/%s_%s_%016llx", root, strrchr(cap, '/') + 1, input, source_hash());
+    snprintf(key, sizeof key, "%s/%s_%s_%016llx_%016llx", root, strrchr(cap, '/') + 1, input, source_hash(),
+             (unsigned long long)XXH64(set, strlen(set), 0));
     if (!jm_is_dir(key)) {
-        snprintf(cmd, sizeof cmd, "run %s/%s -o %s --until plane", cap, input, ws);
+        snprintf(cmd, sizeof cmd, "run %s/%s -o %s --until plane %s", cap, input, ws, set);
         assert_int_equal(run(cmd), 0);
         snprintf(part, sizeof part, "%s.part%d", key, (int)getpid());
         snprintf(cmd, sizeof cmd, "mkdir -p '%s' && cp -a '%s' '%s' && mv -T '%s' '%s' 2>/dev/null || rm -rf '%s'", root, ws, part, part, key, part);
@@ -136,17 +137,23 @@ static void until_plane(const char *cap, const char *input, const char *ws)
     print_message("COLMAP's part of %s/%s from %s\n", strrchr(cap, '/') + 1, input, key);
 }
 
-/* jolimas run on capture cap's `input` (images or capture.mp4), fitted on frames 1-21, into
- * tmp/ws (ws gets the path), then jolimas eval: its report (the caller frees it). */
-static json_t *run_capture(const char *cap, const char *input, const char *extra, char ws[512])
+/* jolimas run on capture cap's `input` (images or capture.mp4) with the frames settings `set`,
+ * fitted on frames 1-21, into tmp/ws (ws gets the path), then jolimas eval: its report (the caller
+ * frees it). */
+static json_t *run_capture_set(const char *cap, const char *input, const char *set, const char *extra, char ws[512])
 {
     char args[2048];
     jm_test_tmpdir(tmp, sizeof tmp);
     snprintf(ws, 512, "%s/ws", tmp);
-    until_plane(cap, input, ws);
-    snprintf(args, sizeof args, "run %s/%s -o %s --set quadrics.fit_frames=1-21 %s", cap, input, ws, extra);
+    until_plane(cap, input, set, ws);
+    snprintf(args, sizeof args, "run %s/%s -o %s %s --set quadrics.fit_frames=1-21 %s", cap, input, ws, set, extra);
     assert_int_equal(run(args), 0);
     return jm_test_eval(tmp, ws, cap);
+}
+
+static json_t *run_capture(const char *cap, const char *input, const char *extra, char ws[512])
+{
+    return run_capture_set(cap, input, "", extra, ws);
 }
 
 static void test_bulb_slate_holdout(void **s)
@@ -310,10 +317,40 @@ static void test_bulbs_marble(void **s)
     jm_remove_tree(tmp);
 }
 
+/* Issue 18: the switching capture's video with 10 keyframes for COLMAP; the other 20 frames are
+ * localised against their model: every frame posed (centre and rotation error medians within twice
+ * the keyframes'), the predicted masks of the others as good as the keyframes' (within 0.02 IoU),
+ * both lights and their states as with every frame a keyframe. */
+static void test_pair_switch_keyframes(void **s)
+{
+    (void)s;
+    NEED_DEV();
+    char ws[512];
+    const char *cap = DEV "/dev_pair_switch";
+    json_t *r = run_capture_set(cap, "capture.mp4", "--set frames.target_count=10", "", ws);
+    check_poses(cap, r);
+    double kc = num(r, "poses.keyframes.centre_error_median_m"), oc = num(r, "poses.others.centre_error_median_m");
+    double kr = num(r, "poses.keyframes.rotation_error_median_deg"), orr = num(r, "poses.others.rotation_error_median_deg");
+    double ki = num(r, "predict_keyframes.iou_median"), oi = num(r, "predict_others.iou_median");
+    print_message("dev_pair_switch, 10 keyframes: keyframes %.2f mm, %.3f deg, IoU %.3f; the %.0f others %.2f mm (max %.2f), %.3f deg, IoU %.3f\n",
+                  1000 * kc, kr, ki, num(r, "poses.others.registered"), 1000 * oc, 1000 * num(r, "poses.others.centre_error_max_m"), orr, oi);
+    assert_int_equal((int)num(r, "poses.keyframes.registered"), 10);
+    assert_int_equal((int)num(r, "poses.others.registered"), 20);
+    assert_true(oc <= 2 * kc);
+    assert_true(orr <= 2 * kr);
+    assert_true(oi >= ki - 0.02);
+    assert_int_equal((int)num(r, "lights.reconstructed"), 2);
+    check_states("dev_pair_switch bulb, 10 keyframes", light(r, 0), 1);
+    check_kind(ws, light(r, 1), "segment");
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
 int main(void)
 {
     jm_cv_quiet();
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_bulb_slate_holdout), cmocka_unit_test(test_pair_switch),
-                                       cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_bulbs_marble)};
+                                       cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_bulbs_marble),
+                                       cmocka_unit_test(test_pair_switch_keyframes)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,0 +1,337 @@
+#include "localise.h"
+
+#include "../core/log.h"
+#include "../core/numeric.h"
+#include "../core/status.h"
+#include "../io/cv.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define FLOW_LEVELS 3
+#define MIN_PLANE_POINTS 8
+#define MAX_TRACKED 1500 /* keypoints tracked from a keyframe */
+
+void jm_localise_opts_init(jm_localise_opts *o)
+{
+    *o = (jm_localise_opts){30, 0.5, 2.0, 3.0, 0, 1.0};
+}
+
+/* A keyframe's triangulated keypoint tracked into a frame: where (OpenCV's pixel convention), where
+ * it was in its keyframe, its point (index into the model) and which keyframe (0: before, 1: after). */
+typedef struct {
+    float x, y, kx, ky;
+    size_t pt;
+    int side;
+} obs_t;
+
+typedef struct {
+    obs_t *v;
+    size_t n, cap;
+} obs_list;
+
+static int push(obs_list *l, obs_t o)
+{
+    if (l->n == l->cap) {
+        size_t cap = l->cap ? 2 * l->cap : 256;
+        obs_t *v = realloc(l->v, cap * sizeof *v);
+        if (!v) return jm_nomem("localise");
+        l->v = v, l->cap = cap;
+    }
+    l->v[l->n++] = o;
+    return JM_OK;
+}
+
+typedef struct {
+    long long id;
+    size_t idx;
+} idmap_t;
+
+static int cmp_id(const void *a, const void *b)
+{
+    long long x = ((const idmap_t *)a)->id, y = ((const idmap_t *)b)->id;
+    return (x > y) - (x < y);
+}
+
+/* Tracks the key's observations (imgs[0] = the keyframe) through imgs[1..cnt-1] in turn; what
+ * survives each step is pushed to lists[s - 1]. */
+static int track_chain(const jm_colmap_image *key, const idmap_t *map, size_t np, jm_image *const *imgs, size_t cnt, int side, double fb,
+                       obs_list *const *lists)
+{
+    size_t cap = key->npoints2d ? key->npoints2d : 1;
+    float *pa = malloc(6 * cap * sizeof(float)), *pb = pa ? pa + 2 * cap : NULL, *pk = pa ? pb + 2 * cap : NULL;
+    size_t *pt = malloc(cap * sizeof *pt);
+    unsigned char *ok = malloc(cap);
+    int rc = pa && pt && ok ? JM_OK : jm_nomem("localise"), n = 0;
+    size_t tri = 0, taken = 0;
+    for (size_t i = 0; i < key->npoints2d; i++) tri += key->points2d[i].point3d_id >= 0;
+    for (size_t i = 0; i < key->npoints2d && !rc; i++) {
+        idmap_t q = {key->points2d[i].point3d_id, 0}, *hit = q.id >= 0 ? bsearch(&q, map, np, sizeof q, cmp_id) : NULL;
+        if (!hit) continue;
+        /* at most MAX_TRACKED of them, evenly through the keypoints (SIFT's order: by scale) */
+        if (tri > MAX_TRACKED && (taken++ * MAX_TRACKED) % tri >= MAX_TRACKED) continue;
+        pa[2 * n] = pk[2 * n] = (float)(key->points2d[i].x - 0.5), pa[2 * n + 1] = pk[2 * n + 1] = (float)(key->points2d[i].y - 0.5);
+        pt[n++] = hit->idx;
+    }
+    for (size_t s = 1; s < cnt && !rc && n > 0; s++) {
+        if ((rc = jm_cv_flow(imgs[s - 1], imgs[s], pa, n, pb, false, FLOW_LEVELS, fb, ok))) break;
+        int k = 0;
+        for (int i = 0; i < n && !rc; i++) {
+            if (!ok[i]) continue;
+            pa[2 * k] = pb[2 * i], pa[2 * k + 1] = pb[2 * i + 1], pk[2 * k] = pk[2 * i], pk[2 * k + 1] = pk[2 * i + 1], pt[k] = pt[i];
+            rc = push(lists[s - 1], (obs_t){pa[2 * k], pa[2 * k + 1], pk[2 * k], pk[2 * k + 1], pt[k], side});
+            k++;
+        }
+        n = k;
+    }
+    free(pa), free(pt), free(ok);
+    return rc;
+}
+
+/* The plane check: the homography RANSAC fits to the nearer keyframe's tracked plane points (from
+ * the images alone) against the one the plane and the two poses induce: the median distance
+ * between where the two put those points (undistorted pixels; NAN: too few points or no fit). */
+static double plane_check(const jm_colmap_model *m, const jm_camera *cam, const double K[9], const jm_plane *pl, const obs_list *l,
+                          const jm_colmap_image *key, int side, const double R[9], const double t[3], const jm_localise_opts *o)
+{
+    double Rk[9], Hk[9], Hki[9], Hf[9], H[9], Hi[9];
+    jm_quat_to_R(key->q, Rk);
+    jm_plane_homography(pl, K, Rk, key->t, Hk);
+    jm_plane_homography(pl, K, R, t, Hf);
+    if (jm_mat3_inverse(Hk, Hki)) return NAN;
+    jm_mat3_mul(Hf, Hki, H);
+    float *pa = malloc((l->n ? l->n : 1) * 4 * sizeof(float)), *pb = pa ? pa + 2 * l->n : NULL;
+    unsigned char *inl = malloc(l->n ? l->n : 1);
+    double *d = malloc((l->n ? l->n : 1) * sizeof *d), res = NAN;
+    int on = 0;
+    for (size_t i = 0; pa && inl && d && i < l->n; i++) {
+        const obs_t *ob = &l->v[i];
+        if (ob->side != side || fabs(jm_plane_distance(pl, m->points[ob->pt].xyz)) > o->plane_px) continue;
+        double ku, kv, fu, fv;
+        jm_camera_undistort_pixel(cam, ob->kx + 0.5, ob->ky + 0.5, &ku, &kv);
+        jm_camera_undistort_pixel(cam, ob->x + 0.5, ob->y + 0.5, &fu, &fv);
+        pa[2 * on] = (float)ku, pa[2 * on + 1] = (float)kv, pb[2 * on] = (float)fu, pb[2 * on + 1] = (float)fv;
+        on++;
+    }
+    if (pa && inl && d && on >= MIN_PLANE_POINTS && !jm_cv_ransac(pa, pb, on, false, o->ransac_px, Hi, inl)) {
+        for (int i = 0; i < on; i++) {
+            double u, v, ui, vi;
+            jm_homography_apply(H, pa[2 * i], pa[2 * i + 1], &u, &v);
+            jm_homography_apply(Hi, pa[2 * i], pa[2 * i + 1], &ui, &vi);
+            d[i] = hypot(u - ui, v - vi);
+        }
+        res = jm_median(d, (size_t)on);
+    }
+    jm_clear_error();
+    free(pa), free(inl), free(d);
+    return res;
+}
+
+/* A pose for one frame from its tracked pairs l, started from the nearer keyframe's; r says how it
+ * went, inl (l->n) flags the inliers. 1 if the pose passes every check. */
+static int solve(const jm_colmap_model *m, const jm_camera *cam, const jm_plane *pl, const obs_list *l, const jm_colmap_image *near,
+                 int side, const jm_localise_opts *o, double R[9], double t[3], unsigned char *inl, jm_localise_result *r)
+{
+    double K[9];
+    jm_camera_K(cam, K);
+    r->pairs = (int)l->n;
+    double *X = malloc((l->n ? l->n : 1) * 5 * sizeof(double)), *x = X ? X + 3 * l->n : NULL;
+    if (!X) return snprintf(r->why, sizeof r->why, "out of memory"), 0;
+    for (size_t i = 0; i < l->n; i++) {
+        memcpy(X + 3 * i, m->points[l->v[i].pt].xyz, 3 * sizeof(double));
+        jm_camera_undistort_pixel(cam, l->v[i].x + 0.5, l->v[i].y + 0.5, &x[2 * i], &x[2 * i + 1]);
+    }
+    jm_quat_to_R(near->q, R);
+    memcpy(t, near->t, 3 * sizeof(double));
+    int ninl = 0, good = 0;
+    if ((int)l->n < o->min_inliers) {
+        snprintf(r->why, sizeof r->why, "only %zu keyframe points tracked into it (need %d)", l->n, o->min_inliers);
+    } else if (jm_cv_pnp(X, x, (int)l->n, K, o->ransac_px, R, t, inl, &ninl)) {
+        snprintf(r->why, sizeof r->why, "%s", jm_last_error());
+        jm_clear_error();
+    } else {
+        double ss = 0;
+        for (size_t i = 0; i < l->n; i++) {
+            if (!inl[i]) continue;
+            double Xc[3], u, v;
+            for (int k = 0; k < 3; k++) Xc[k] = R[3 * k] * X[3 * i] + R[3 * k + 1] * X[3 * i + 1] + R[3 * k + 2] * X[3 * i + 2] + t[k];
+            u = K[0] * Xc[0] / Xc[2] + K[2] - x[2 * i], v = K[4] * Xc[1] / Xc[2] + K[5] - x[2 * i + 1];
+            ss += u * u + v * v;
+        }
+        r->inliers = ninl;
+        r->rms_px = ninl ? sqrt(ss / ninl) : 0;
+        r->plane_px = plane_check(m, cam, K, pl, l, near, side, R, t, o);
+        if (ninl < o->min_inliers || ninl < o->min_inlier_share * (double)l->n)
+            snprintf(r->why, sizeof r->why, "%d of %zu tracked points fit its pose (need %d and %.0f%%)", ninl, l->n, o->min_inliers,
+                     100 * o->min_inlier_share);
+        else if (isnan(r->plane_px))
+            snprintf(r->why, sizeof r->why, "no plane homography from %s's tracked plane points to check its pose", near->name);
+        else if (r->plane_px > o->agree_px)
+            snprintf(r->why, sizeof r->why, "its pose and the plane put %s's plane points %.1f px from where the images' homography does (allowed %.0f px)",
+                     near->name, r->plane_px, o->agree_px);
+        else
+            good = 1;
+    }
+    free(X);
+    return good;
+}
+
+/* What jm_localise carries from gap to gap. */
+typedef struct {
+    jm_colmap_model *m;
+    const jm_plane *pl;
+    const jm_localise_opts *o;
+    idmap_t *map;      /* the model's points by id */
+    long *kidx;        /* per frame: its keyframe image's index in m->images, or -1 */
+    unsigned cam_id, next_id;
+    unsigned *stamp;   /* per point: the last image that observes it */
+    size_t *add_pt;    /* new observations: point, image id, index among its points2d */
+    unsigned *add_im, *add_ix;
+    size_t nadd, capadd;
+    jm_progress pr;
+} loc_t;
+
+/* Frame `name` added to the model with pose R, t and its inlier observations (one per point). */
+static int add_image(loc_t *c, const char *name, const double R[9], const double t[3], const obs_list *l, const unsigned char *inl)
+{
+    jm_colmap_model *m = c->m;
+    jm_colmap_image *im = realloc(m->images, (m->nimages + 1) * sizeof *im);
+    if (!im) return jm_nomem("localise");
+    m->images = im;
+    im = &m->images[m->nimages];
+    memset(im, 0, sizeof *im);
+    im->id = c->next_id++, im->camera_id = c->cam_id;
+    jm_R_to_quat(R, im->q);
+    memcpy(im->t, t, sizeof im->t);
+    im->name = strdup(name);
+    im->points2d = malloc((l->n ? l->n : 1) * sizeof *im->points2d);
+    if (!im->name || !im->points2d) {
+        free(im->name), free(im->points2d);
+        return jm_nomem("localise");
+    }
+    m->nimages++;
+    for (size_t i = 0; i < l->n; i++) {
+        const obs_t *ob = &l->v[i];
+        if (!inl[i] || c->stamp[ob->pt] == im->id) continue;
+        c->stamp[ob->pt] = im->id;
+        if (c->nadd == c->capadd) {
+            size_t cap = c->capadd ? 2 * c->capadd : 4096;
+            size_t *p = realloc(c->add_pt, cap * sizeof *p);
+            if (p) c->add_pt = p;
+            unsigned *a = realloc(c->add_im, cap * sizeof *a);
+            if (a) c->add_im = a;
+            unsigned *b = realloc(c->add_ix, cap * sizeof *b);
+            if (b) c->add_ix = b;
+            if (!p || !a || !b) return jm_nomem("localise");
+            c->capadd = cap;
+        }
+        c->add_pt[c->nadd] = ob->pt, c->add_im[c->nadd] = im->id, c->add_ix[c->nadd] = (unsigned)im->npoints2d, c->nadd++;
+        im->points2d[im->npoints2d++] = (jm_point2d){ob->x + 0.5, ob->y + 0.5, m->points[ob->pt].id};
+    }
+    return JM_OK;
+}
+
+/* The frames g0..g1-1 between keyframe frames L and R (-1: none on that side). */
+static int gap(loc_t *c, char *const *names, char *const *paths, size_t g0, size_t g1, long L, long R, jm_localise_result *res)
+{
+    size_t cnt = g1 - g0, np = c->m->npoints;
+    jm_image *img = calloc(cnt + 2, sizeof *img);
+    jm_image **chain = calloc(cnt + 1, sizeof *chain);
+    obs_list *lists = calloc(cnt, sizeof *lists), **lp = calloc(cnt, sizeof *lp);
+    int rc = img && chain && lists && lp ? JM_OK : jm_nomem("localise");
+    for (size_t k = 0; k < cnt + 2 && !rc; k++) {
+        long f = k == 0 ? L : k == cnt + 1 ? R : (long)(g0 + k - 1);
+        if (f >= 0) rc = jm_image_read(paths[f], 1, 0, &img[k]);
+    }
+    const jm_camera *cam = jm_colmap_camera_by_id(c->m, c->cam_id);
+    if (!rc && L >= 0) { /* forward from L */
+        for (size_t k = 0; k <= cnt; k++) chain[k] = &img[k];
+        for (size_t k = 0; k < cnt; k++) lp[k] = &lists[k];
+        rc = track_chain(&c->m->images[c->kidx[L]], c->map, np, chain, cnt + 1, 0, c->o->fb_px, lp);
+    }
+    if (!rc && R >= 0) { /* backward from R */
+        chain[0] = &img[cnt + 1];
+        for (size_t k = 0; k < cnt; k++) chain[k + 1] = &img[cnt - k], lp[k] = &lists[cnt - 1 - k];
+        rc = track_chain(&c->m->images[c->kidx[R]], c->map, np, chain, cnt + 1, 1, c->o->fb_px, lp);
+    }
+    for (size_t k = 0; k < cnt && !rc; k++) {
+        size_t f = g0 + k;
+        int side = R >= 0 && (L < 0 || (long)f - L > R - (long)f);
+        unsigned char *inl = malloc(lists[k].n ? lists[k].n : 1);
+        double Rm[9], t[3];
+        if (!inl) { rc = jm_nomem("localise"); break; }
+        res[f].plane_px = NAN;
+        if (solve(c->m, cam, c->pl, &lists[k], &c->m->images[c->kidx[side ? R : L]], side, c->o, Rm, t, inl, &res[f])) {
+            res[f].posed = 1;
+            rc = add_image(c, names[f], Rm, t, &lists[k], inl);
+        }
+        jm_debug("localise: %s: %d pairs, %d inliers, RMS %.2f px, plane check %.2f px%s%s", names[f], res[f].pairs, res[f].inliers,
+                 res[f].rms_px, res[f].plane_px, res[f].posed ? "" : ": ", res[f].why);
+        free(inl);
+        jm_progress_step(&c->pr);
+    }
+    for (size_t k = 0; img && k < cnt + 2; k++) jm_image_free(&img[k]);
+    for (size_t k = 0; lists && k < cnt; k++) free(lists[k].v);
+    free(img), free(chain), free(lists), free(lp);
+    return rc;
+}
+
+/* The new observations appended to their points' tracks. */
+static int add_tracks(loc_t *c)
+{
+    jm_colmap_model *m = c->m;
+    size_t *cnt = calloc(m->npoints ? m->npoints : 1, sizeof *cnt);
+    if (!cnt) return jm_nomem("localise");
+    for (size_t i = 0; i < c->nadd; i++) cnt[c->add_pt[i]]++;
+    for (size_t p = 0; p < m->npoints; p++) {
+        if (!cnt[p]) continue;
+        unsigned *tr = realloc(m->points[p].track, 2 * (m->points[p].track_len + cnt[p]) * sizeof *tr);
+        if (!tr) { free(cnt); return jm_nomem("localise"); }
+        m->points[p].track = tr;
+    }
+    for (size_t i = 0; i < c->nadd; i++) {
+        jm_colmap_point *p = &m->points[c->add_pt[i]];
+        p->track[2 * p->track_len] = c->add_im[i], p->track[2 * p->track_len + 1] = c->add_ix[i];
+        p->track_len++;
+    }
+    free(cnt);
+    return JM_OK;
+}
+
+int jm_localise(jm_colmap_model *m, const jm_plane *pl, char *const *names, char *const *paths, size_t n, const jm_localise_opts *o,
+                jm_localise_result *res)
+{
+    loc_t c = {m, pl, o, NULL, NULL, 0, 1, NULL, NULL, NULL, NULL, 0, 0, {0}};
+    memset(res, 0, n * sizeof *res);
+    c.map = malloc((m->npoints ? m->npoints : 1) * sizeof *c.map);
+    c.kidx = malloc((n ? n : 1) * sizeof *c.kidx);
+    c.stamp = calloc(m->npoints ? m->npoints : 1, sizeof *c.stamp);
+    int rc = c.map && c.kidx && c.stamp ? JM_OK : jm_nomem("localise");
+    for (size_t i = 0; i < m->npoints && !rc; i++) c.map[i] = (idmap_t){m->points[i].id, i};
+    if (!rc) qsort(c.map, m->npoints, sizeof *c.map, cmp_id);
+    for (size_t i = 0; i < m->nimages; i++)
+        if (m->images[i].id >= c.next_id) c.next_id = m->images[i].id + 1;
+    size_t todo = 0;
+    for (size_t i = 0; i < n && !rc; i++) {
+        const jm_colmap_image *im = jm_colmap_image_by_name(m, names[i]);
+        c.kidx[i] = im ? (long)(im - m->images) : -1;
+        res[i].key = res[i].posed = im != NULL;
+        if (im) c.cam_id = im->camera_id;
+        else todo++;
+    }
+    if (!rc && todo == n) rc = jm_fail(JM_ERR_INPUT, "localise: no keyframe is in the model");
+    if (!rc && todo) jm_progress_begin(&c.pr, "localise", (long)todo);
+    for (size_t i = 0; i < n && !rc && todo;) {
+        if (c.kidx[i] >= 0) { i++; continue; }
+        size_t g0 = i;
+        while (i < n && c.kidx[i] < 0) i++;
+        rc = gap(&c, names, paths, g0, i, g0 > 0 ? (long)g0 - 1 : -1, i < n ? (long)i : -1, res);
+    }
+    if (!rc && todo) jm_progress_end(&c.pr);
+    if (!rc) rc = add_tracks(&c);
+    free(c.map), free(c.kidx), free(c.stamp), free(c.add_pt), free(c.add_im), free(c.add_ix);
+    return rc;
+}
