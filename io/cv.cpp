@@ -462,6 +462,17 @@ int jm_cv_flow(const jm_image *a, const jm_image *b, const float *pa, int n, flo
     })
 }
 
+int jm_cv_warp(const jm_image *src, const double H[9], jm_image *out)
+{
+    memset(out, 0, sizeof *out);
+    if (jm_image_alloc(out, src->width, src->height, src->channels)) return jm_nomem("warp");
+    GUARD("warp", {
+        cv::Mat Hm(3, 3, CV_64F, (void *)H), S = wrap(src), D = wrap(out);
+        cv::warpPerspective(S, D, Hm, D.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+        return JM_OK;
+    })
+}
+
 int jm_cv_ransac(const float *pa, const float *pb, int n, bool fundamental, double thr_px, double H[9], unsigned char *inl)
 {
     GUARD("ransac", {

@@ -98,6 +98,10 @@ int jm_cv_corners(const jm_image *gray, int max, double min_dist, float *xy, int
 int jm_cv_flow(const jm_image *a, const jm_image *b, const float *pa, int n, float *pb, bool guess, int levels, double fb_px,
                unsigned char *ok);
 
+/* src seen through the homography H (row-major, OpenCV's pixel convention, maps src to out):
+ * out (allocated, src's size and channels) = src(H^-1 x), bilinear, 0 outside src. */
+int jm_cv_warp(const jm_image *src, const double H[9], jm_image *out);
+
 /* RANSAC over the n point pairs (pa[i], pb[i]): a homography (H row-major, maps a to b) or, with
  * fundamental, a fundamental matrix; inl[i] = 1 for pairs within thr_px of it. JM_ERR_GEOMETRY if
  * there are too few pairs or no model. */

@@ -86,6 +86,10 @@ int jm_info_build(const char *ws, json_t **out)
     json_object_set_new(o, "input", json_is_string(src) ? json_incref(src) : json_null());
     json_object_set(o, "input_kind", json_object_get(fr, "kind"));
     json_object_set_new(o, "frames", fr ? json_integer((json_int_t)json_array_size(json_object_get(fr, "frames"))) : json_null());
+    size_t keys = 0;
+    for (size_t i = 0; i < json_array_size(json_object_get(fr, "frames")); i++)
+        keys += !json_is_false(json_object_get(json_array_get(json_object_get(fr, "frames"), i), "key"));
+    json_object_set_new(o, "keyframes", fr ? json_integer((json_int_t)keys) : json_null());
     json_object_set_new(o, "registered", pl ? json_integer((json_int_t)json_object_size(json_object_get(pl, "homographies"))) : json_null());
     json_object_set_new(o, "plane", plane_summary(pl));
     json_object_set_new(o, "lights", lj ? lights_summary(lj) : json_null());
@@ -127,9 +131,10 @@ void jm_info_print(FILE *f, const json_t *o)
 {
     fprintf(f, "workspace  %s (jolimas %s)\n", str(o, "workspace", "?"), str(o, "jolimas", "?"));
     if (json_is_string(json_object_get(o, "input"))) fprintf(f, "input      %s (%s)\n", str(o, "input", "?"), str(o, "input_kind", "?"));
-    const json_t *nf = json_object_get(o, "frames"), *nr = json_object_get(o, "registered");
+    const json_t *nf = json_object_get(o, "frames"), *nr = json_object_get(o, "registered"), *nk = json_object_get(o, "keyframes");
     if (json_is_integer(nf)) {
         fprintf(f, "frames     %lld", (long long)json_integer_value(nf));
+        if (json_integer_value(nk) < json_integer_value(nf)) fprintf(f, " (%lld keyframes)", (long long)json_integer_value(nk));
         if (json_is_integer(nr)) fprintf(f, ", %lld registered", (long long)json_integer_value(nr));
         fputc('\n', f);
     }

@@ -56,6 +56,47 @@ static int cmp_id(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* The tracks flagged in ok kept (their new positions pb into pa, with their key positions pk and
+ * points pt); returns their count. */
+static int keep(float *pa, const float *pb, float *pk, size_t *pt, const unsigned char *ok, int n)
+{
+    int k = 0;
+    for (int i = 0; i < n; i++)
+        if (ok[i]) pa[2 * k] = pb[2 * i], pa[2 * k + 1] = pb[2 * i + 1], pk[2 * k] = pk[2 * i], pk[2 * k + 1] = pk[2 * i + 1], pt[k++] = pt[i];
+    return k;
+}
+
+/* Frames of a handheld walk turn by several degrees: a patch of the keyframe no longer looks like
+ * its image a few frames on, and Lucas-Kanade's shifted window settles up to a pixel off. So the
+ * keyframe is warped by the homography its tracks pk -> pa imply (the plane's, where most points
+ * lie) and each point tracked again from there, straight from the keyframe, starting at pa: pb and
+ * ok get the result. Without a homography (too few tracks) the tracks are kept as they are. */
+static int refine(const jm_image *key, const jm_image *img, const float *pk, const float *pa, int n, double fb, float *pb, unsigned char *ok)
+{
+    double H[9];
+    size_t m = n > 0 ? (size_t)n : 1;
+    unsigned char *inl = malloc(m);
+    float *q = malloc(2 * m * sizeof *q);
+    int rc = inl && q ? JM_OK : jm_nomem("localise");
+    if (n <= 0) n = 0;
+    memcpy(pb, pa, 2 * (size_t)n * sizeof *pb);
+    memset(ok, 1, (size_t)n);
+    if (!rc && n >= MIN_PLANE_POINTS && !jm_cv_ransac(pk, pa, n, false, 3.0, H, inl)) {
+        jm_image w;
+        for (int i = 0; i < n; i++) {
+            double u, v;
+            jm_homography_apply(H, pk[2 * i], pk[2 * i + 1], &u, &v);
+            q[2 * i] = (float)u, q[2 * i + 1] = (float)v;
+        }
+        if (!(rc = jm_cv_warp(key, H, &w))) rc = jm_cv_flow(&w, img, q, n, pb, true, 1, fb, ok);
+        jm_image_free(&w);
+    } else if (!rc) {
+        jm_clear_error(); /* no homography: not an error */
+    }
+    free(inl), free(q);
+    return rc;
+}
+
 /* Tracks the key's observations (imgs[0] = the keyframe) through imgs[1..cnt-1] in turn; what
  * survives each step is pushed to lists[s - 1]. */
 static int track_chain(const jm_colmap_image *key, const idmap_t *map, size_t np, jm_image *const *imgs, size_t cnt, int side, double fb,
@@ -78,21 +119,17 @@ static int track_chain(const jm_colmap_image *key, const idmap_t *map, size_t np
     }
     for (size_t s = 1; s < cnt && !rc && n > 0; s++) {
         if ((rc = jm_cv_flow(imgs[s - 1], imgs[s], pa, n, pb, false, FLOW_LEVELS, fb, ok))) break;
-        int k = 0;
-        for (int i = 0; i < n && !rc; i++) {
-            if (!ok[i]) continue;
-            pa[2 * k] = pb[2 * i], pa[2 * k + 1] = pb[2 * i + 1], pk[2 * k] = pk[2 * i], pk[2 * k + 1] = pk[2 * i + 1], pt[k] = pt[i];
-            rc = push(lists[s - 1], (obs_t){pa[2 * k], pa[2 * k + 1], pk[2 * k], pk[2 * k + 1], pt[k], side});
-            k++;
-        }
-        n = k;
+        n = keep(pa, pb, pk, pt, ok, n);
+        if ((rc = refine(imgs[0], imgs[s], pk, pa, n, fb, pb, ok))) break;
+        n = keep(pa, pb, pk, pt, ok, n);
+        for (int i = 0; i < n && !rc; i++) rc = push(lists[s - 1], (obs_t){pa[2 * i], pa[2 * i + 1], pk[2 * i], pk[2 * i + 1], pt[i], side});
     }
     free(pa), free(pt), free(ok);
     return rc;
 }
 
-/* The plane check: the homography RANSAC fits to the nearer keyframe's tracked plane points (from
- * the images alone) against the one the plane and the two poses induce: the median distance
+/* The plane check from keyframe key (on `side` of the frame): the homography RANSAC fits to its
+ * tracked plane points (from the images alone) against the one the plane and the two poses induce: the median distance
  * between where the two put those points (undistorted pixels; NAN: too few points or no fit). */
 static double plane_check(const jm_colmap_model *m, const jm_camera *cam, const double K[9], const jm_plane *pl, const obs_list *l,
                           const jm_colmap_image *key, int side, const double R[9], const double t[3], const jm_localise_opts *o)
@@ -130,11 +167,14 @@ static double plane_check(const jm_colmap_model *m, const jm_camera *cam, const 
     return res;
 }
 
-/* A pose for one frame from its tracked pairs l, started from the nearer keyframe's; r says how it
- * went, inl (l->n) flags the inliers. 1 if the pose passes every check. */
-static int solve(const jm_colmap_model *m, const jm_camera *cam, const jm_plane *pl, const obs_list *l, const jm_colmap_image *near,
+/* A pose for one frame from its tracked pairs l, started from the nearer keyframe's (keys[side]; a
+ * missing neighbour is NULL); r says how it went, inl (l->n) flags the inliers. The plane check is
+ * made from each neighbour with enough tracked plane points, the worse counts. 1 if the pose passes
+ * every check. */
+static int solve(const jm_colmap_model *m, const jm_camera *cam, const jm_plane *pl, const obs_list *l, const jm_colmap_image *const keys[2],
                  int side, const jm_localise_opts *o, double R[9], double t[3], unsigned char *inl, jm_localise_result *r)
 {
+    const jm_colmap_image *near = keys[side];
     double K[9];
     jm_camera_K(cam, K);
     r->pairs = (int)l->n;
@@ -163,12 +203,15 @@ static int solve(const jm_colmap_model *m, const jm_camera *cam, const jm_plane 
         }
         r->inliers = ninl;
         r->rms_px = ninl ? sqrt(ss / ninl) : 0;
-        r->plane_px = plane_check(m, cam, K, pl, l, near, side, R, t, o);
+        for (int sd = 0; sd < 2; sd++) {
+            double v = keys[sd] ? plane_check(m, cam, K, pl, l, keys[sd], sd, R, t, o) : NAN;
+            if (!isnan(v) && !(v <= r->plane_px)) r->plane_px = v, near = keys[sd];
+        }
         if (ninl < o->min_inliers || ninl < o->min_inlier_share * (double)l->n)
             snprintf(r->why, sizeof r->why, "%d of %zu tracked points fit its pose (need %d and %.0f%%)", ninl, l->n, o->min_inliers,
                      100 * o->min_inlier_share);
         else if (isnan(r->plane_px))
-            snprintf(r->why, sizeof r->why, "no plane homography from %s's tracked plane points to check its pose", near->name);
+            snprintf(r->why, sizeof r->why, "no plane homography from its keyframes' tracked plane points to check its pose");
         else if (r->plane_px > o->agree_px)
             snprintf(r->why, sizeof r->why, "its pose and the plane put %s's plane points %.1f px from where the images' homography does (allowed %.0f px)",
                      near->name, r->plane_px, o->agree_px);
@@ -264,7 +307,8 @@ static int gap(loc_t *c, char *const *names, char *const *paths, size_t g0, size
         double Rm[9], t[3];
         if (!inl) { rc = jm_nomem("localise"); break; }
         res[f].plane_px = NAN;
-        if (solve(c->m, cam, c->pl, &lists[k], &c->m->images[c->kidx[side ? R : L]], side, c->o, Rm, t, inl, &res[f])) {
+        const jm_colmap_image *keys[2] = {L >= 0 ? &c->m->images[c->kidx[L]] : NULL, R >= 0 ? &c->m->images[c->kidx[R]] : NULL};
+        if (solve(c->m, cam, c->pl, &lists[k], keys, side, c->o, Rm, t, inl, &res[f])) {
             res[f].posed = 1;
             rc = add_image(c, names[f], Rm, t, &lists[k], inl);
         }

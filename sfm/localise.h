@@ -1,6 +1,7 @@
 /* Every frame of a video posed against the keyframes' model: the keyframes' triangulated keypoints
  * tracked by pyramidal Lucas-Kanade forward from the keyframe before and backward from the one
- * after, a pose from those 2D-3D pairs (PnP, RANSAC, Levenberg-Marquardt), checked against the
+ * after (each step refined straight from the keyframe warped by the homography of the tracks, so
+ * that a camera turning several degrees per frame does not bias them), a pose from those 2D-3D pairs (PnP, RANSAC, Levenberg-Marquardt), checked against the
  * plane: the homography it and the plane induce from the nearer keyframe must agree with the one
  * the images imply (RANSAC over that keyframe's tracked plane points). */
 #ifndef JM_LOCALISE_H

@@ -185,7 +185,7 @@ static void test_info(void **s)
                      "\"plane\": {\"status\": \"done\", \"seconds\": 1.5}, \"detect\": {\"status\": \"failed\", \"seconds\": 0.1,"
                      " \"error\": \"frame 2: unreadable\"}}}");
     snprintf(p, sizeof p, "%s/frames.json", ws);
-    jm_test_write(p, "{\"kind\": \"video\", \"source\": \"/data/cap.mp4\", \"frames\": [{\"name\": \"a.png\"}, {\"name\": \"b.png\"}, {\"name\": \"c.png\"}]}");
+    jm_test_write(p, "{\"kind\": \"video\", \"source\": \"/data/cap.mp4\", \"frames\": [{\"name\": \"a.png\", \"key\": true}, {\"name\": \"b.png\", \"key\": false}, {\"name\": \"c.png\"}]}");
     snprintf(p, sizeof p, "%s/plane.json", ws);
     jm_test_write(p, "{\"normal\": [0, 0.6, -0.8], \"inliers\": 900, \"points\": 1000, \"homographies\": {\"a.png\": [], \"c.png\": []},"
                      " \"check\": {\"passed\": true, \"agreement_pair_median\": 0.9875, \"focal_px\": 500.04, \"focal_from_homographies_px\": 498.26}}");
@@ -201,7 +201,7 @@ static void test_info(void **s)
     snprintf(want, sizeof want,
              "workspace  %s (jolimas 0.1.0)\n"
              "input      /data/cap.mp4 (video)\n"
-             "frames     3, 2 registered\n"
+             "frames     3 (2 keyframes), 2 registered\n"
              "plane      normal (0.000, 0.600, -0.800), 900 of 1000 points; check passed: 98.8 %% of matches agree, focal 500.0 px (498.3 from the homographies)\n"
              "lights     1\n"
              "  light 0  quadric at (0.100, -0.250, 1.500) (COLMAP frame); on in 1 frames, off in 1, out of view in 1; fitted on 1\n"
@@ -223,6 +223,7 @@ static void test_info(void **s)
     json_t *j = json_load_file(p, 0, &je);
     assert_non_null(j);
     assert_int_equal(json_integer_value(json_object_get(j, "registered")), 2);
+    assert_int_equal(json_integer_value(json_object_get(j, "keyframes")), 2);
     assert_int_equal(json_integer_value(json_object_get(json_object_get(j, "outputs"), "masks")), 3);
     json_t *l = json_array_get(json_object_get(j, "lights"), 0);
     assert_int_equal(json_integer_value(json_object_get(l, "frames_off")), 1);

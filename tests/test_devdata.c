@@ -318,9 +318,13 @@ static void test_bulbs_marble(void **s)
 }
 
 /* Issue 18: the switching capture's video with 10 keyframes for COLMAP; the other 20 frames are
- * localised against their model: every frame posed (centre and rotation error medians within twice
- * the keyframes'), the predicted masks of the others as good as the keyframes' (within 0.02 IoU),
- * both lights and their states as with every frame a keyframe. */
+ * localised against their model: every frame posed within #3's bounds, the others' centre and
+ * rotation error medians within twice the keyframes', their predicted masks as good as the
+ * keyframes' (within 0.02 IoU), both lights and their states as with every frame a keyframe. The
+ * camera turns by up to 8 degrees from one frame to the next here: before each point was tracked
+ * again from the keyframe warped by the plane's homography, frames 23-25 were tracked about 1 px
+ * off and came out 3-9 mm off (others' median 0.85 mm against the keyframes' 0.37 mm on one COLMAP
+ * run); now 0.3 mm. */
 static void test_pair_switch_keyframes(void **s)
 {
     (void)s;
@@ -349,6 +353,7 @@ static void test_pair_switch_keyframes(void **s)
 int main(void)
 {
     jm_cv_quiet();
+    if (getenv("JM_TEST_FILTER")) cmocka_set_test_filter(getenv("JM_TEST_FILTER")); /* one case: JM_TEST_FILTER=test_pair_switch */
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_bulb_slate_holdout), cmocka_unit_test(test_pair_switch),
                                        cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_bulbs_marble),
                                        cmocka_unit_test(test_pair_switch_keyframes)};
