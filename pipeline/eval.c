@@ -222,7 +222,8 @@ static int eval_match_lights(eval_t *e)
 
 /* The mask measures accumulated over the frames. */
 typedef struct {
-    jm_mstats det, pu, pk[2], base, light[JM_MAX_LIGHTS][2]; /* pk: pu of [0] the keyframes, [1] the others */ /* per true light: [0] fit frames, [1] the others */
+    jm_mstats det, pu, pk[2], base;                    /* pk: pu over [0] the keyframes, [1] the other frames */
+    jm_mstats light[JM_MAX_LIGHTS][2];                 /* per true light: [0] fit frames, [1] the others */
     jm_mstats ldet[JM_MAX_LIGHTS];                     /* per true light: the detected pixels nearest its mask */
     int state_ok[JM_MAX_LIGHTS], state_n[JM_MAX_LIGHTS], nclean;
     int core_n[JM_MAX_LIGHTS], core_missed[JM_MAX_LIGHTS]; /* lit frames with a core; those less than half covered */

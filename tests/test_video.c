@@ -73,6 +73,33 @@ static void test_variable_frame_rate(void **s)
     json_decref(j);
 }
 
+/* frames.stride = 3: every third frame of the 20 (source frames 0, 3, ... 18) with its own time,
+ * keyframes among them marked; frames that are not keyframes are frames all the same. */
+static void test_stride(void **s)
+{
+    (void)s;
+    need_ffmpeg();
+    char v[512], ws[512], a[2048];
+    snprintf(v, sizeof v, "%s/vfr.mp4", tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    ffmpeg(VFR_ARGS " -pix_fmt yuv420p", v);
+    snprintf(a, sizeof a, "run %s -o %s --until frames -q --set frames.duplicate_diff=0 --set frames.stride=3 --set frames.target_count=3", v, ws);
+    assert_int_equal(jm_test_jolimas(tmp, NULL, a, err, sizeof err), 0);
+    json_t *j = frames_json(ws), *fr = json_object_get(j, "frames");
+    assert_int_equal(json_array_size(fr), 7);
+    int keys = 0;
+    for (size_t i = 0; i < 7; i++) {
+        const json_t *o = json_array_get(fr, i);
+        const int si = (int)json_integer_value(json_object_get(o, "source_index"));
+        assert_int_equal(si, 3 * (int)i);
+        assert_near(json_real_value(json_object_get(o, "time")), vfr_time(si), 1e-9);
+        assert_true(json_is_boolean(json_object_get(o, "key")));
+        keys += json_is_true(json_object_get(o, "key"));
+    }
+    assert_int_equal(keys, 4); /* target_count 3 over 7 frames: windows of 2, the sharpest of each of the 4 */
+    json_decref(j);
+}
+
 /* The same stream with a rotation tag (a remux: the same coded frames): the frames are the
  * untagged ones turned 90 degrees clockwise, exactly, with the same times. */
 static void test_rotated(void **s)
@@ -151,6 +178,7 @@ int main(void)
     jm_cv_quiet();
     const struct CMUnitTest tests[] = {cmocka_unit_test_setup_teardown(test_variable_frame_rate, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_rotated, setup, teardown),
+                                       cmocka_unit_test_setup_teardown(test_stride, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_ten_bit_and_hdr, setup, teardown)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
