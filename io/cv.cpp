@@ -245,6 +245,17 @@ static int morph(jm_image *mask, int radius, int op)
 int jm_cv_close(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_CLOSE); }
 int jm_cv_dilate(jm_image *mask, int radius) { return morph(mask, radius, cv::MORPH_DILATE); }
 
+int jm_cv_dilate_disc(jm_image *mask, double radius)
+{
+    if (radius <= 0) return JM_OK;
+    GUARD("distance transform", {
+        cv::Mat m = wrap(mask), outside = m == 0, d;
+        cv::distanceTransform(outside, d, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+        m.setTo(255, d <= radius);
+        return JM_OK;
+    })
+}
+
 int jm_cv_downscale(const jm_image *src, int factor, int nearest, jm_image *out)
 {
     int w = (src->width + factor - 1) / factor, h = (src->height + factor - 1) / factor; /* as ns-process-data: ceil */

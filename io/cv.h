@@ -44,6 +44,9 @@ int jm_cv_sharpness(const jm_image *img, double *out);
 int jm_cv_close(jm_image *mask, int radius);
 /* In-place dilation of a 0/255 mask by `radius` pixels (elliptic kernel). */
 int jm_cv_dilate(jm_image *mask, int radius);
+/* The same with an exact Euclidean disc (pixel centres within radius of a set pixel become 255),
+ * from a distance transform: its time does not grow with the radius, unlike jm_cv_dilate's. */
+int jm_cv_dilate_disc(jm_image *mask, double radius);
 /* src downscaled by an integer factor to ceil(w / factor) x ceil(h / factor) into out (allocated):
  * pixel areas averaged, or (nearest != 0, for masks) the nearest pixel, never interpolated. */
 int jm_cv_downscale(const jm_image *src, int factor, int nearest, jm_image *out);

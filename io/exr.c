@@ -2,6 +2,7 @@
 
 #include "../core/status.h"
 
+#include <Imath/half.h>
 #include <openexr.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -34,7 +35,7 @@ int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int
     exr_msg[0] = '\0';
     CHECK(exr_start_write(&ctx, path, EXR_INTERMEDIATE_TEMP_FILE, &init), "cannot create");
     CHECK(exr_add_part(ctx, NULL, EXR_STORAGE_SCANLINE, &part), "add part");
-    CHECK(exr_initialize_required_attr_simple(ctx, part, W, H, EXR_COMPRESSION_ZIP), "header");
+    CHECK(exr_initialize_required_attr_simple(ctx, part, W, H, EXR_COMPRESSION_PIZ), "header");
     for (int i = 0; i < nplanes; i++) {
         int rgb = !strcmp(planes[i].name, "R") || !strcmp(planes[i].name, "G") || !strcmp(planes[i].name, "B");
         CHECK(exr_add_channel(ctx, part, planes[i].name, EXR_PIXEL_HALF,
@@ -72,7 +73,6 @@ int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int
         }
         }
     }
-    CHECK(exr_set_zip_compression_level(ctx, part, 1), "compression level");
     CHECK(exr_write_header(ctx), "write header");
     int32_t spc;
     CHECK(exr_get_scanlines_per_chunk(ctx, part, &spc), "chunk size");
@@ -87,14 +87,15 @@ int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int
         }
         for (int c = 0; c < enc.channel_count; c++) {
             exr_coding_channel_info_t *ch = &enc.channels[c];
-            const float *src = NULL;
+            const jm_exr_plane *src = NULL;
             for (int i = 0; i < nplanes && !src; i++)
-                if (!strcmp(planes[i].name, ch->channel_name)) src = planes[i].data;
-            ch->user_data_type = EXR_PIXEL_FLOAT;
-            ch->user_bytes_per_element = 4;
-            ch->user_pixel_stride = 4;
-            ch->user_line_stride = 4 * W;
-            ch->encode_from_ptr = (const uint8_t *)(src + (size_t)y * W);
+                if (!strcmp(planes[i].name, ch->channel_name)) src = &planes[i];
+            const int half = src->half != NULL, bytes = half ? 2 : 4;
+            ch->user_data_type = half ? EXR_PIXEL_HALF : EXR_PIXEL_FLOAT;
+            ch->user_bytes_per_element = (int16_t)bytes;
+            ch->user_pixel_stride = bytes;
+            ch->user_line_stride = bytes * W;
+            ch->encode_from_ptr = half ? (const uint8_t *)(src->half + (size_t)y * W) : (const uint8_t *)(src->data + (size_t)y * W);
         }
         if (y == 0) CHECK(exr_encoding_choose_default_routines(ctx, part, &enc), "encoder routines");
         CHECK(exr_encoding_run(ctx, part, &enc), "encode");
@@ -107,6 +108,8 @@ done:
     }
     return rc;
 }
+
+uint16_t jm_exr_half(float f) { return imath_float_to_half(f); }
 
 void jm_exr_free(jm_exr_image *img)
 {

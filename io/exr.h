@@ -1,12 +1,19 @@
-/* OpenEXR files through the OpenEXR Core C API: single part, scanline, ZIP, written atomically
+/* OpenEXR files through the OpenEXR Core C API: single part, scanline, PIZ (lossless; at
+ * 640x480 and 1920x1080 smaller and 2x faster to write than ZIP at level 1), written atomically
  * (temp file renamed by exr_finish). */
 #ifndef JM_EXR_H
 #define JM_EXR_H
 
+#include <stdint.h>
+
 typedef struct {
-    const char *name;  /* e.g. "R", "spec.Y", "light_0.Y" */
-    const float *data; /* width*height, row-major; stored as HALF */
+    const char *name;     /* e.g. "R", "spec.Y", "light_0.Y" */
+    const float *data;    /* width*height, row-major; stored as HALF */
+    const uint16_t *half; /* instead of data: the HALF bit patterns themselves (no conversion) */
 } jm_exr_plane;
+
+/* The HALF bit pattern nearest to f (round to even), as OpenEXR stores it. */
+uint16_t jm_exr_half(float f);
 
 enum { JM_EXR_STRING, JM_EXR_M44D, JM_EXR_M44F, JM_EXR_M33D, JM_EXR_INT, JM_EXR_DOUBLE, JM_EXR_V3D };
 

@@ -65,7 +65,7 @@ static int load(cache_t *c, long f, slot_t **out)
     /* a highlight's glow reaches well past its predicted outline: never copy from there */
     if (!rc && !(rc = jm_image_alloc(&sl->halo, sl->mask.width, sl->mask.height, 1))) {
         memcpy(sl->halo.data, sl->mask.data, (size_t)sl->mask.width * sl->mask.height);
-        rc = jm_cv_dilate(&sl->halo, (sl->mask.width > sl->mask.height ? sl->mask.width : sl->mask.height) / 20);
+        rc = jm_cv_dilate_disc(&sl->halo, (sl->mask.width > sl->mask.height ? sl->mask.width : sl->mask.height) / 20);
     }
     if (rc) {
         jm_image_free(&sl->img);
@@ -135,12 +135,13 @@ static int clean_frame(cache_t *c, long i, long *filled, long *inpainted)
     long nm = 0;
     for (size_t q = 0; q < (size_t)W * H; q++) nm += mask[q] != 0;
     if (f->registered && nm) {
-        /* candidates: registered frames by camera distance */
+        /* candidates: registered keyframes by camera distance (a video's other frames lie between
+         * them, too close to see the plane point without the highlight) */
         long cand[CANDIDATES];
         int nc = 0;
         double cd[CANDIDATES];
         for (long j = 0; j < (long)s->n; j++) {
-            if (j == i || !s->frames[j].registered) continue;
+            if (j == i || !s->frames[j].registered || !s->frames[j].key) continue;
             double d = hypot(hypot(s->frames[j].C[0] - f->C[0], s->frames[j].C[1] - f->C[1]), s->frames[j].C[2] - f->C[2]);
             int k;
             if (nc == CANDIDATES) {
@@ -245,7 +246,7 @@ int jm_export_cleaned(jm_ctx *ctx, const jm_scene *s)
         for (int k = 0; k < CACHE; k++) c->slot[k].frame = -1;
 #pragma omp for schedule(static)
         for (long i = 0; i < (long)s->n; i++) {
-            int r = clean_frame(c, i, &filled, &inpainted);
+            int r = ctx->cfg.export_.every_frame || s->frames[i].key ? clean_frame(c, i, &filled, &inpainted) : JM_OK;
 #pragma omp critical
             {
                 if (r && (bad < 0 || i < bad)) bad = i, rc = r, snprintf(err, sizeof err, "%s", jm_last_error());

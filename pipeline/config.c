@@ -95,10 +95,10 @@ static const key_def KEYS[] = {
     {"sfm", "camera_params", T_STR, O(sfm.camera_params), 0, 0, "", NULL, check_numbers},
     {"sfm", "features", T_ENUM, O(sfm.features), 0, 0, "auto", "auto|klt|sift", NULL},
     {"sfm", "matcher", T_ENUM, O(sfm.matcher), 0, 0, "auto", "auto|sequential|exhaustive", NULL},
-    {"sfm", "overlap", T_INT, O(sfm.overlap), 1, 1000, "10", NULL, NULL},
+    {"sfm", "overlap", T_INT, O(sfm.overlap), 1, 1000, "5", NULL, NULL},
     {"sfm", "exhaustive_max", T_INT, O(sfm.exhaustive_max), 0, 100000, "20", NULL, NULL},
     {"sfm", "min_registered", T_INT, O(sfm.min_registered), 3, 1000000, "3", NULL, NULL},
-    {"sfm", "max_features", T_INT, O(sfm.max_features), 100, 100000, "8192", NULL, NULL},
+    {"sfm", "max_features", T_INT, O(sfm.max_features), 100, 100000, "4096", NULL, NULL},
     {"sfm", "focal_recheck", T_DBL, O(sfm.focal_recheck), 0, 100, "0.05", NULL, NULL},
     {"sfm", "single_thread", T_BOOL, O(sfm.single_thread), 0, 1, "true", NULL, NULL},
 
@@ -152,6 +152,7 @@ static const key_def KEYS[] = {
     {"export", "exr", T_BOOL, O(export_.exr), 0, 1, "true", NULL, NULL},
     {"export", "overlays", T_BOOL, O(export_.overlays), 0, 1, "true", NULL, NULL},
     {"export", "cleaned", T_BOOL, O(export_.cleaned), 0, 1, "true", NULL, NULL},
+    {"export", "every_frame", T_BOOL, O(export_.every_frame), 0, 1, "false", NULL, NULL},
 };
 #undef O
 #define NKEYS (sizeof KEYS / sizeof KEYS[0])

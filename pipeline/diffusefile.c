@@ -18,7 +18,7 @@ int jm_diffuse_file_save(const char *path, const jm_diffuse_map *m, const jm_sce
     for (size_t i = 0; i < s->n && i < m->nframes; i++) json_object_set_new(g, s->frames[i].name, json_real(m->gain[i]));
     char *gs = json_dumps(g, JSON_COMPACT | JSON_SORT_KEYS);
     json_decref(g);
-    jm_exr_plane pl[3] = {{"Y", m->lin}, {"count", cnt}, {"spread", m->spread}};
+    jm_exr_plane pl[3] = {{"Y", m->lin, NULL}, {"count", cnt, NULL}, {"spread", m->spread, NULL}};
     jm_exr_attr at[3] = {{"jolimas/planeOrigin", JM_EXR_V3D, NULL, {m->s0, m->t0, 0}, 0},
                          {"jolimas/planeCell", JM_EXR_DOUBLE, NULL, {m->cell}, 0},
                          {"jolimas/gains", JM_EXR_STRING, gs ? gs : "{}", {0}, 0}};

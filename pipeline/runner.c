@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <xxhash.h>
 
@@ -121,6 +122,8 @@ static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json
     iso_now(t1, sizeof t1);
     json_object_set_new(rec, "finished", json_string(t1));
     json_object_set_new(rec, "seconds", json_real(secs));
+    struct rusage ru; /* the peak so far of this process (COLMAP's own not included) */
+    if (getrusage(RUSAGE_SELF, &ru) == 0) json_object_set_new(rec, "peak_rss_mib", json_real((double)ru.ru_maxrss / 1024));
     json_t *paths;
     rc = jm_ws_settle(o->workspace, s->outputs, rc, &paths); /* everything at its outputs is this run's */
     json_object_set_new(rec, "paths", paths);

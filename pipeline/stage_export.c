@@ -25,11 +25,11 @@
 #include <string.h>
 #include <unistd.h>
 
-/* sRGB 8-bit -> linear, one table for every pixel */
-static float srgb_lut[256];
+/* sRGB 8-bit -> linear as HALF bits, one table for every pixel */
+static uint16_t srgb_half[256];
 static void srgb_lut_init(void)
 {
-    for (int c = 0; c < 256; c++) srgb_lut[c] = (float)jm_srgb_to_linear(c);
+    for (int c = 0; c < 256; c++) srgb_half[c] = jm_exr_half((float)jm_srgb_to_linear(c));
 }
 
 static int read_mask(const char *dir, const char *name, int W, int H, jm_image *m)
@@ -121,46 +121,51 @@ static int exr_attributes(const jm_scene *s, size_t i, const char *lights_json, 
 }
 
 /* exr/<stem>.exr of frame i: linear B, G, R, detect.Y, the soft prediction spec.Y, and each
- * light's mask light_<k>.Y. */
+ * light's mask light_<k>.Y, handed to OpenEXR as HALF bits (masks: 0 or 1). */
 static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_image *img, const jm_image *det,
                      const char *lights_json)
 {
     const jm_frame *f = &s->frames[i];
     const int W = s->width, H = s->height, np = 5 + L->n;
     const size_t N = (size_t)W * H;
+    const uint16_t one = jm_exr_half(1.0f);
     char dir[4096], path[4200], plane[256];
-    float *buf = calloc((size_t)np * N, sizeof(float));
+    uint16_t *buf = malloc((size_t)np * N * sizeof *buf);
+    float *soft = calloc(N, sizeof *soft);
     jm_exr_plane *pl = calloc((size_t)np, sizeof *pl);
     char (*names)[32] = calloc((size_t)np, sizeof *names);
-    int rc = buf && pl && names ? JM_OK : jm_nomem(NULL);
+    int rc = buf && soft && pl && names ? JM_OK : jm_nomem(NULL);
     static const char *const fixed[5] = {"B", "G", "R", "detect.Y", "spec.Y"};
     for (int k = 0; k < np && !rc; k++) {
         if (k < 5) snprintf(names[k], sizeof names[k], "%s", fixed[k]);
         else snprintf(names[k], sizeof names[k], "light_%d.Y", k - 5);
-        pl[k] = (jm_exr_plane){names[k], buf + (size_t)k * N};
+        pl[k] = (jm_exr_plane){.name = names[k], .half = buf + (size_t)k * N};
     }
     for (size_t p = 0; p < N && !rc; p++) {
-        for (int c = 0; c < 3; c++) buf[(size_t)c * N + p] = srgb_lut[img->data[3 * p + (size_t)c]];
-        buf[3 * N + p] = det->data[p] ? 1.0f : 0.0f;
+        for (int c = 0; c < 3; c++) buf[(size_t)c * N + p] = srgb_half[img->data[3 * p + (size_t)c]];
+        buf[3 * N + p] = det->data[p] ? one : 0;
     }
     for (int l = 0; l < L->n && !rc; l++) {
+        uint16_t *out = buf + (size_t)(5 + l) * N;
+        memset(out, 0, N * sizeof *out);
         jm_shape sh;
         if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_lights_shape(L, l, f->Pm, &sh)) continue;
-        jm_predict_shape_soft(&s->cam, &sh, ctx->cfg.predict.soft_falloff, buf + 4 * N, W, H);
+        jm_predict_shape_soft(&s->cam, &sh, ctx->cfg.predict.soft_falloff, soft, W, H);
         jm_image lm;
         char ld[4200];
         jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
         if (jm_path_fmt(ld, sizeof ld, "%s/light_%d", dir, l) == JM_OK && read_mask(ld, f->name, W, H, &lm) == JM_OK) {
-            for (size_t p = 0; p < N; p++) buf[(size_t)(5 + l) * N + p] = (float)lm.data[p] / 255.0f;
+            for (size_t p = 0; p < N; p++) out[p] = lm.data[p] == 255 ? one : lm.data[p] ? jm_exr_half((float)lm.data[p] / 255.0f) : 0;
             jm_image_free(&lm);
         }
     }
+    for (size_t p = 0; p < N && !rc; p++) buf[4 * N + p] = soft[p] != 0.0f ? jm_exr_half(soft[p]) : 0;
     jm_exr_attr at[10];
     int na = rc ? 0 : exr_attributes(s, i, lights_json, plane, at);
     jm_ws_path(dir, sizeof dir, ctx->ws, "exr");
     if (!rc) rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".exr");
     if (!rc) rc = jm_exr_write(path, W, H, pl, np, at, na);
-    free(buf), free(pl), free(names);
+    free(buf), free(soft), free(pl), free(names);
     return rc;
 }
 
@@ -240,7 +245,7 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
         if (!rc) rc = write_downscales(ctx, "images", f->name, NULL, &img, 0);
     }
     if (!rc && ctx->cfg.export_.exr) rc = write_exr(ctx, s, L, i, &img, &det, lights_json);
-    if (!rc && ctx->cfg.export_.overlays) rc = write_overlay(ctx, s, L, i, &img, &det);
+    if (!rc && ctx->cfg.export_.overlays && (ctx->cfg.export_.every_frame || f->key)) rc = write_overlay(ctx, s, L, i, &img, &det);
     jm_image_free(&uni);
     jm_image_free(&det);
     jm_image_free(&img);

@@ -216,7 +216,9 @@ static int localise_rest(jm_ctx *ctx, char **names, size_t n, const char *imgs, 
     jm_localise_opts o;
     jm_localise_opts_init(&o);
     o.plane_px = ctx->cfg.plane.inlier_threshold * scale;
+    const double t0 = jm_now();
     if (!rc) rc = jm_localise(m, &pl, names, paths, n, &o, res);
+    json_object_set_new(sum, "localise_seconds", json_real(jm_now() - t0));
     size_t posed = 0, tried = 0, warned = 0;
     json_t *bad = json_array();
     double *inl = malloc(n * sizeof *inl);

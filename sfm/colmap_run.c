@@ -111,6 +111,10 @@ static void extractor(argv_t *a, const char *db, const char *image_path, const c
     cpu_only(a, fx, threads);
     arg(a, "--SiftExtraction.max_num_features");
     arg(a, "%d", max_features);
+    /* one descriptor per keypoint: a second orientation doubled the features of the plane's
+     * texture and the matching time, and did not make the dev captures' poses better */
+    arg(a, "--SiftExtraction.max_num_orientations");
+    arg(a, "1");
 }
 
 int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)

@@ -97,9 +97,11 @@ static void test_video_every_frame(void **s)
     assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
     json_decref(r);
 
-    /* every output layout covers every frame; the EXR says the stream's time */
+    /* every output layout covers every frame; the EXR says the stream's time; overlays and
+     * cleaned frames are the keyframes' only (export.every_frame = false) */
     for (int i = 0; i < FRAMES; i++) {
         const char *name = json_string_value(json_object_get(json_array_get(fr, (size_t)i), "name"));
+        const int key = json_is_true(json_object_get(json_array_get(fr, (size_t)i), "key"));
         char stem[256];
         jm_path_stem(stem, sizeof stem, name);
         static const char *const fmt[] = {"%s/masks/%s.png", "%s/masks/light_0/%s.png", "%s/exr/%s.exr", "%s/colmap_masks/%s.png.png",
@@ -108,6 +110,10 @@ static void test_video_every_frame(void **s)
             snprintf(p, sizeof p, fmt[k], ws, stem);
             if (!jm_is_file(p)) fail_msg("%s is missing", p);
         }
+        snprintf(p, sizeof p, "%s/overlays/%s.jpg", ws, stem);
+        if (jm_is_file(p) != key) fail_msg("%s: %s for a %s", p, key ? "missing" : "written", key ? "keyframe" : "frame that is not a keyframe");
+        snprintf(p, sizeof p, "%s/cleaned/%s.png", ws, stem);
+        if (jm_is_file(p) != key) fail_msg("%s: %s for a %s", p, key ? "missing" : "written", key ? "keyframe" : "frame that is not a keyframe");
         double t;
         snprintf(p, sizeof p, "%s/exr/%s.exr", ws, stem);
         assert_int_equal(jm_exr_read_attr_num(p, "jolimas/time", JM_EXR_DOUBLE, &t), 0);

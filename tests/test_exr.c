@@ -10,16 +10,25 @@ static void test_roundtrip_channels_and_attributes(void **s)
 {
     (void)s;
     jm_test_tmpdir(dir, sizeof dir);
-    enum { W = 37, H = 21 }; /* not a multiple of the 16-line ZIP chunk */
+    enum { W = 37, H = 45 }; /* a 32-line PIZ chunk and a shorter one */
     static float r[W * H], g[W * H], m[W * H], l0[W * H], l10[W * H];
+    static uint16_t l10h[W * H]; /* light_10 handed over as HALF bits */
     for (int i = 0; i < W * H; i++) {
         r[i] = (float)(i % 7) * 0.125f; /* exactly representable in HALF */
         g[i] = (float)(i % 3) * 0.5f;
         m[i] = (i % 5 == 0) ? 1.0f : 0.0f;
         l0[i] = (i % 2) ? 1.0f : 0.0f;
-        l10[i] = 0.25f;
+        l10[i] = (float)(i % 9) * 0.25f - 0.5f;
+        l10h[i] = jm_exr_half(l10[i]);
     }
-    jm_exr_plane pl[5] = {{"R", r}, {"G", g}, {"detect.Y", m}, {"light_0.Y", l0}, {"light_10.Y", l10}};
+    /* the HALF patterns IEEE 754 binary16 gives these values, rounding to even */
+    assert_int_equal(jm_exr_half(1.0f), 0x3c00);
+    assert_int_equal(jm_exr_half(-0.5f), 0xb800);
+    assert_int_equal(jm_exr_half(0.0f), 0);
+    assert_int_equal(jm_exr_half(65504.0f), 0x7bff);
+    assert_int_equal(jm_exr_half(1.0f + 1.0f / 2048), 0x3c00); /* a tie: to the even mantissa */
+    assert_int_equal(jm_exr_half(1.0f + 3.0f / 2048), 0x3c02);
+    jm_exr_plane pl[5] = {{"R", r, NULL}, {"G", g, NULL}, {"detect.Y", m, NULL}, {"light_0.Y", l0, NULL}, {"light_10.Y", NULL, l10h}};
     jm_exr_attr at[4] = {{.name = "jolimas/lights", .type = JM_EXR_STRING, .s = "{\"lights\": []}"},
                          {.name = "jolimas/camFromWorld", .type = JM_EXR_M44D, .m = {0.1, 0.2, 0.3, 1.0 / 3.0, 1, 2, 3, 4, 5, 6, 7, 8, 0, 0, 0, 1}},
                          {.name = "jolimas/frame", .type = JM_EXR_INT, .i = 12},
@@ -42,7 +51,7 @@ static void test_roundtrip_channels_and_attributes(void **s)
     for (int c = 0; c < 5; c++) {
         const float *got = jm_exr_channel(&img, pl[c].name);
         assert_non_null(got);
-        assert_memory_equal(got, pl[c].data, sizeof(float) * W * H);
+        assert_memory_equal(got, pl[c].data ? pl[c].data : l10, sizeof(float) * W * H);
     }
     assert_null(jm_exr_channel(&img, "B"));
     jm_exr_free(&img);
@@ -75,7 +84,7 @@ static void test_bad_files(void **s)
     assert_int_equal(jm_exr_read(path, 0, &img), JM_ERR_INPUT);
     assert_non_null(strstr(jm_last_error(), path));
     float d[4] = {0};
-    jm_exr_plane pl[1] = {{"Y", d}};
+    jm_exr_plane pl[1] = {{"Y", d, NULL}};
     assert_int_equal(jm_exr_write("/nonexistent-jm/x.exr", 2, 2, pl, 1, NULL, 0), JM_ERR_IO);
     assert_non_null(strstr(jm_last_error(), "/nonexistent-jm/x.exr: cannot create"));
     jm_remove_tree(dir);

@@ -65,10 +65,44 @@ static void test_write_error(void **s)
     jm_image_free(&im);
 }
 
+/* jm_cv_dilate_disc against the definition: a pixel is set iff some set pixel's centre lies
+ * within the radius of its centre; at the border, and with an empty mask. */
+static void test_dilate_disc(void **s)
+{
+    (void)s;
+    jm_image m;
+    enum { W = 61, H = 47 };
+    static const int set[][2] = {{30, 20}, {0, 0}, {60, 46}, {45, 10}, {31, 20}};
+    static const double radii[] = {0.5, 1, 3.2, 7, 12.5};
+    for (size_t r = 0; r < sizeof radii / sizeof *radii; r++) {
+        assert_int_equal(jm_image_alloc(&m, W, H, 1), 0);
+        for (size_t k = 0; k < sizeof set / sizeof *set; k++) m.data[set[k][1] * W + set[k][0]] = 255;
+        assert_int_equal(jm_cv_dilate_disc(&m, radii[r]), 0);
+        long on = 0;
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++) {
+                int want = 0;
+                for (size_t k = 0; k < sizeof set / sizeof *set; k++) {
+                    double dx = x - set[k][0], dy = y - set[k][1];
+                    want |= dx * dx + dy * dy <= radii[r] * radii[r];
+                }
+                if (m.data[y * W + x] != (want ? 255 : 0)) fail_msg("radius %g: pixel (%d, %d) is %d", radii[r], x, y, m.data[y * W + x]);
+                on += want;
+            }
+        assert_true(on >= 5);
+        jm_image_free(&m);
+    }
+    assert_int_equal(jm_image_alloc(&m, W, H, 1), 0); /* nothing set: nothing to grow */
+    assert_int_equal(jm_cv_dilate_disc(&m, 10), 0);
+    for (int q = 0; q < W * H; q++) assert_int_equal(m.data[q], 0);
+    jm_image_free(&m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_round_trip),
+        cmocka_unit_test(test_dilate_disc),
         cmocka_unit_test(test_write_error),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
