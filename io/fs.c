@@ -309,6 +309,6 @@ int jm_list_files(const char *dir, const char *const *exts, char ***names, size_
 
 void jm_free_list(char **names, size_t count)
 {
-    for (size_t i = 0; i < count; i++) free(names[i]);
+    for (size_t i = 0; names && i < count; i++) free(names[i]);
     free(names);
 }

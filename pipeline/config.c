@@ -114,6 +114,7 @@ static const key_def KEYS[] = {
     {"detect", "diffuse_map", T_BOOL, O(detect.diffuse_map), 0, 1, "true", NULL, NULL},
     {"detect", "map_percentile", T_DBL, O(detect.map_percentile), 1, 99, "50", NULL, NULL},
     {"detect", "map_min_views", T_INT, O(detect.map_min_views), 1, 10000, "5", NULL, NULL},
+    {"detect", "map_max_views", T_INT, O(detect.map_max_views), 1, 10000, "60", NULL, NULL},
     {"detect", "map_max_spread", T_DBL, O(detect.map_max_spread), 0, 100, "0.25", NULL, NULL},
     {"detect", "map_exposure_spread", T_DBL, O(detect.map_exposure_spread), 0, 1e9, "0.04", NULL, NULL},
     {"detect", "value_floor", T_DBL, O(detect.value_floor), 0, 255, "150", NULL, NULL},

@@ -66,10 +66,23 @@ typedef struct {
     const jm_detect_opts *o;
     int max_dim;
     json_t **results;
-    const jm_diffuse_map *map; /* NULL: each frame's own diffuse level */
+    jm_diffuse_map *map;       /* NULL: each frame's own diffuse level; frame i writes only its gain */
     const float *undist;       /* with map: the camera's undistortion table (NULL: pinhole) */
     const jm_scene *scene;     /* with map: the frames' homographies (frame i = scene frame i) */
 } detect_job;
+
+/* Frame i's gain against the map, from its image (H: plane -> its undistorted pixels). */
+static int view_gain(const detect_job *j, const jm_image *img, const double H[9], size_t i)
+{
+    unsigned char *white = malloc((size_t)img->width * img->height);
+    if (!white) return jm_nomem("detect");
+    jm_whiteness(img, white);
+    jm_diffuse_view v = {white, {0}};
+    memcpy(v.H, H, sizeof v.H);
+    int rc = jm_diffuse_view_gain(j->map, &v, j->cam, img->width, img->height, &j->map->gain[i], &j->map->gain_spread[i]);
+    free(white);
+    return rc;
+}
 
 /* Image i: its mask into maskdir, its detections into results[i]. */
 static int detect_one(void *user, size_t i)
@@ -90,7 +103,12 @@ static int detect_one(void *user, size_t i)
             return jm_nomem("detect");
         }
         jm_plane_homography(&j->scene->plane, j->scene->K, f->R, f->t, H);
-        jm_diffuse_render(j->map, H, j->map->gain[i], j->undist, img.width, img.height, diffuse);
+        if (isnan(j->map->gain[i])) rc = view_gain(j, &img, H, i); /* not one of the map's views */
+        if (!rc) jm_diffuse_render(j->map, H, j->map->gain[i], j->undist, img.width, img.height, diffuse);
+    }
+    if (rc) {
+        free(diffuse), jm_image_free(&img);
+        return rc;
     }
     double gain = j->map ? jm_diffuse_exposure(j->map, i, j->o->map_exposure_spread) : 1;
     rc = jm_detect_frame_diffuse(&img, j->cam, j->o, diffuse, gain, &d);
@@ -110,7 +128,7 @@ static int detect_one(void *user, size_t i)
 }
 
 static int detect_all(char **names, size_t n, const char *dir, const char *maskdir, const jm_camera *cam, const jm_detect_opts *o,
-                      int max_dim, int threads, const jm_diffuse_map *map, const jm_scene *scene, json_t **results)
+                      int max_dim, int threads, jm_diffuse_map *map, const jm_scene *scene, json_t **results)
 {
     float *undist = NULL;
     int rc = map ? jm_camera_undistort_table(cam, (int)scene->width, (int)scene->height, &undist) : JM_OK;
@@ -120,7 +138,7 @@ static int detect_all(char **names, size_t n, const char *dir, const char *maskd
     return rc;
 }
 
-/* The plane's diffuse map from every registered frame (unregistered ones see a blank view), or
+/* The plane's diffuse map from the registered frames (at most detect.map_max_views of them), or
  * *ok = 0 when there is no plane or too few registered frames to build one. */
 static int build_map(jm_ctx *ctx, const jm_scene *s, char **names, const char *imgs, jm_diffuse_map *m, int *ok)
 {
@@ -133,35 +151,48 @@ static int build_map(jm_ctx *ctx, const jm_scene *s, char **names, const char *i
         return JM_OK;
     }
     const int W = s->width, H = s->height;
-    jm_diffuse_view *v = calloc(s->n, sizeof *v);
-    unsigned char *whites = calloc(s->n, (size_t)W * H);
-    int rc = v && whites ? JM_OK : jm_nomem("detect");
-    for (size_t i = 0; i < s->n && !rc; i++) {
-        v[i].white = whites + i * (size_t)W * H;
-        v[i].H[8] = 1e-30; /* unregistered: never in front (the map samples nothing) */
-        if (!s->frames[i].registered) continue;
+    /* at most map_max_views registered frames, evenly spread: memory does not grow with the video */
+    const size_t nv = nreg < (size_t)ctx->cfg.detect.map_max_views ? nreg : (size_t)ctx->cfg.detect.map_max_views;
+    size_t *of = calloc(nv, sizeof *of);
+    jm_diffuse_view *v = calloc(nv, sizeof *v);
+    unsigned char *whites = calloc(nv, (size_t)W * H);
+    int rc = of && v && whites ? JM_OK : jm_nomem("detect");
+    for (size_t i = 0, r = 0, k = 0; i < s->n && k < nv; i++)
+        if (s->frames[i].registered && r++ * nv / nreg == k) of[k++] = i;
+    for (size_t k = 0; k < nv && !rc; k++) {
+        const size_t i = of[k];
+        v[k].white = whites + k * (size_t)W * H;
         char path[4096];
         jm_image im;
         if ((rc = jm_path_join(path, sizeof path, imgs, names[i])) || (rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &im))) break;
         if (im.width != W || im.height != H) rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu: %dx%d, the camera %dx%d", path, i + 1, im.width, im.height, W, H);
-        else jm_whiteness(&im, whites + i * (size_t)W * H);
+        else jm_whiteness(&im, whites + k * (size_t)W * H);
         jm_image_free(&im);
-        jm_plane_homography(&s->plane, s->K, s->frames[i].R, s->frames[i].t, v[i].H);
+        jm_plane_homography(&s->plane, s->K, s->frames[i].R, s->frames[i].t, v[k].H);
     }
-    if (!rc) rc = jm_diffuse_build(v, s->n, &s->cam, W, H, ctx->cfg.detect.map_percentile, 1u << 20, m);
-    if (!rc) rc = jm_diffuse_gate(m, ctx->cfg.detect.map_min_views, ctx->cfg.detect.map_max_spread);
+    if (!rc) rc = jm_diffuse_build(v, nv, &s->cam, W, H, ctx->cfg.detect.map_percentile, 1u << 20, m);
     free(v), free(whites);
-    if (rc) return rc;
+    /* gains per frame of the scene: the views' own; NAN for the others until detect_one measures them */
+    double *g = rc ? NULL : malloc(s->n * sizeof *g), *gs = rc ? NULL : malloc(s->n * sizeof *gs);
+    if (!rc && (!g || !gs)) rc = jm_nomem("detect");
+    for (size_t i = 0; i < s->n && !rc; i++) g[i] = gs[i] = NAN;
+    for (size_t k = 0; k < nv && !rc; k++) g[of[k]] = m->gain[k], gs[of[k]] = m->gain_spread[k];
+    if (!rc) free(m->gain), free(m->gain_spread), m->gain = g, m->gain_spread = gs, m->nframes = s->n;
+    else free(g), free(gs);
+    free(of);
+    if (!rc) rc = jm_diffuse_gate(m, ctx->cfg.detect.map_min_views, ctx->cfg.detect.map_max_spread);
+    if (rc) {
+        jm_diffuse_free(m);
+        return rc;
+    }
     size_t seen = 0, nc = (size_t)m->w * m->h;
     for (size_t c = 0; c < nc; c++) seen += m->count[c] >= (unsigned)ctx->cfg.detect.map_min_views;
     jm_info("detect: diffuse map %d x %d cells of %.3g, %.0f%% seen by at least %d views", m->w, m->h, m->cell, 100.0 * (double)seen / (double)nc,
             ctx->cfg.detect.map_min_views);
     char path[4096];
-    jm_ws_path(path, sizeof path, ctx->ws, "plane_diffuse.exr");
-    rc = jm_diffuse_file_save(path, m, s);
     /* a preview for the report: sRGB, black where fewer than map_min_views views see the plane */
     jm_image pv;
-    if (!rc && !(rc = jm_image_alloc(&pv, m->w, m->h, 1))) {
+    if (!(rc = jm_image_alloc(&pv, m->w, m->h, 1))) {
         for (int b = 0; b < m->h; b++)
             for (int a = 0; a < m->w; a++) {
                 size_t c = (size_t)b * m->w + a;
@@ -207,6 +238,11 @@ int jm_stage_detect(jm_ctx *ctx)
     if (!rc)
         rc = detect_all(names, n, imgs, maskdir, cam, &ctx->cfg.detect, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, have_map ? &map : NULL,
                         &s, res);
+    if (!rc && have_map) { /* with every frame's gain */
+        char path[4096];
+        jm_ws_path(path, sizeof path, ctx->ws, "plane_diffuse.exr");
+        rc = jm_diffuse_file_save(path, &map, &s);
+    }
     jm_diffuse_free(&map);
     jm_scene_free(&s);
     json_t *root = json_object(), *frames = json_array();

@@ -137,6 +137,20 @@ static int guided(void *arg, const char *database, const char *matches)
     return rc;
 }
 
+/* imgs/<name> of each frame, in a list for jm_free_list (*out NULL on failure). */
+static int image_paths(const char *imgs, char *const *names, size_t n, char ***out)
+{
+    char **paths = calloc(n ? n : 1, sizeof *paths);
+    int rc = paths ? JM_OK : jm_nomem("sfm");
+    for (size_t i = 0; i < n && !rc; i++) {
+        char p[4200];
+        if (!(rc = jm_path_join(p, sizeof p, imgs, names[i])) && !(paths[i] = strdup(p))) rc = jm_nomem("sfm");
+    }
+    if (rc && paths) jm_free_list(paths, n), paths = NULL;
+    *out = paths;
+    return rc;
+}
+
 /* sfm.features: the plane's frame-to-frame homographies tracked through the frames in g->k
  * (*use = 1), or COLMAP's own matching (*use = 0: asked for, or auto and the frames do not track). */
 static int track_frames(jm_ctx *ctx, char **names, size_t n, const char *imgs, guide_t *g, int *use)
@@ -144,13 +158,8 @@ static int track_frames(jm_ctx *ctx, char **names, size_t n, const char *imgs, g
     *use = 0;
     const char *mode = ctx->cfg.sfm.features;
     if (!strcmp(mode, "sift") || n < 2) return JM_OK;
-    char **paths = calloc(n, sizeof(char *));
-    if (!paths) return jm_nomem("sfm");
-    int rc = JM_OK;
-    for (size_t i = 0; i < n && !rc; i++) {
-        char p[4200];
-        if (!(rc = jm_path_join(p, sizeof p, imgs, names[i])) && !(paths[i] = strdup(p))) rc = jm_nomem("sfm");
-    }
+    char **paths;
+    int rc = image_paths(imgs, names, n, &paths);
     if (!rc) rc = jm_klt_track(paths, n, KLT_CORNERS, &g->k);
     jm_free_list(paths, n);
     if (rc) return rc;
@@ -207,12 +216,9 @@ static int localise_rest(jm_ctx *ctx, char **names, size_t n, const char *imgs, 
     double scale;
     int rc = model_plane(ctx, m, "sfm", &pl, &scale);
     jm_localise_result *res = calloc(n, sizeof *res);
-    char **paths = calloc(n, sizeof *paths);
-    if (!rc && (!res || !paths)) rc = jm_nomem("sfm");
-    for (size_t i = 0; i < n && !rc; i++) {
-        char p[4200];
-        if (!(rc = jm_path_join(p, sizeof p, imgs, names[i])) && !(paths[i] = strdup(p))) rc = jm_nomem("sfm");
-    }
+    char **paths = NULL;
+    if (!rc && !res) rc = jm_nomem("sfm");
+    if (!rc) rc = image_paths(imgs, names, n, &paths);
     jm_localise_opts o;
     jm_localise_opts_init(&o);
     o.plane_px = ctx->cfg.plane.inlier_threshold * scale;

@@ -234,6 +234,8 @@ typedef struct {
     size_t *add_pt;    /* new observations: point, image id, index among its points2d */
     unsigned *add_im, *add_ix;
     size_t nadd, capadd;
+    jm_image carry; /* the last gap's right keyframe: the next gap's left one */
+    long carry_f;
     jm_progress pr;
 } loc_t;
 
@@ -287,7 +289,8 @@ static int gap(loc_t *c, char *const *names, char *const *paths, size_t g0, size
     int rc = img && chain && lists && lp ? JM_OK : jm_nomem("localise");
     for (size_t k = 0; k < cnt + 2 && !rc; k++) {
         long f = k == 0 ? L : k == cnt + 1 ? R : (long)(g0 + k - 1);
-        if (f >= 0) rc = jm_image_read(paths[f], 1, 0, &img[k]);
+        if (k == 0 && f >= 0 && f == c->carry_f) img[0] = c->carry, c->carry = (jm_image){0}, c->carry_f = -1;
+        else if (f >= 0) rc = jm_image_read(paths[f], 1, 0, &img[k]);
     }
     const jm_camera *cam = jm_colmap_camera_by_id(c->m, c->cam_id);
     if (!rc && L >= 0) { /* forward from L */
@@ -317,6 +320,7 @@ static int gap(loc_t *c, char *const *names, char *const *paths, size_t g0, size
         free(inl);
         jm_progress_step(&c->pr);
     }
+    if (!rc && R >= 0) jm_image_free(&c->carry), c->carry = img[cnt + 1], c->carry_f = R, img[cnt + 1] = (jm_image){0};
     for (size_t k = 0; img && k < cnt + 2; k++) jm_image_free(&img[k]);
     for (size_t k = 0; lists && k < cnt; k++) free(lists[k].v);
     free(img), free(chain), free(lists), free(lp);
@@ -348,7 +352,7 @@ static int add_tracks(loc_t *c)
 int jm_localise(jm_colmap_model *m, const jm_plane *pl, char *const *names, char *const *paths, size_t n, const jm_localise_opts *o,
                 jm_localise_result *res)
 {
-    loc_t c = {m, pl, o, NULL, NULL, 0, 1, NULL, NULL, NULL, NULL, 0, 0, {0}};
+    loc_t c = {m, pl, o, NULL, NULL, 0, 1, NULL, NULL, NULL, NULL, 0, 0, {0}, -1, {0}};
     memset(res, 0, n * sizeof *res);
     c.map = malloc((m->npoints ? m->npoints : 1) * sizeof *c.map);
     c.kidx = malloc((n ? n : 1) * sizeof *c.kidx);
@@ -376,6 +380,7 @@ int jm_localise(jm_colmap_model *m, const jm_plane *pl, char *const *names, char
     }
     if (!rc && todo) jm_progress_end(&c.pr);
     if (!rc) rc = add_tracks(&c);
+    jm_image_free(&c.carry);
     free(c.map), free(c.kidx), free(c.stamp), free(c.add_pt), free(c.add_im), free(c.add_ix);
     return rc;
 }

@@ -24,6 +24,7 @@ typedef struct {
     int diffuse_map;          /* in a workspace: measure against the plane's multi-view diffuse map */
     double map_percentile;    /* the map's statistic over the views of a plane point */
     int map_min_views;        /* a plane point seen by fewer views falls back to the frame's level */
+    int map_max_views;        /* the map is built from at most this many registered frames, evenly spread */
     double map_max_spread;    /* so does one whose views disagree more than this (relative MAD): an object on the plane */
     double map_exposure_spread; /* a frame's gain this uniform over the plane is exposure (it scales the highlights too) */
 } jm_detect_opts;

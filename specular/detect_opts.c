@@ -20,6 +20,7 @@ void jm_detect_opts_init(jm_detect_opts *o)
     o->diffuse_map = 1;
     o->map_percentile = 50;
     o->map_min_views = 5;
+    o->map_max_views = 60;
     o->map_max_spread = 0.25;
     o->map_exposure_spread = 0.04;
 }

@@ -203,6 +203,27 @@ static double gain_spread(const uint16_t *out, const jm_diffuse_map *m, float *r
     return centre > 0 ? 1.4826 * quantile(med, (size_t)nb, 0.5) / centre : NAN;
 }
 
+int jm_diffuse_view_gain(const jm_diffuse_map *m, const jm_diffuse_view *v, const jm_camera *cam, int w, int h, double *gain, double *spread)
+{
+    if (cam && jm_camera_is_pinhole(cam)) cam = NULL;
+    const size_t nc = (size_t)m->w * m->h;
+    uint16_t *smp = malloc(sizeof *smp * (nc ? nc : 1));
+    float *ratio = malloc(sizeof *ratio * (nc ? nc : 1));
+    double lut[256];
+    *gain = 1, *spread = NAN;
+    if (!smp || !ratio) {
+        free(smp), free(ratio);
+        return jm_nomem("diffuse map");
+    }
+    jm_srgb_to_linear_table(lut);
+    sample_view(v, cam, w, h, lut, m, smp);
+    size_t k = view_ratios(smp, m, 0, m->w, 0, m->h, 4, ratio); /* as the built views' gains: every 4th cell */
+    if (k) *gain = quantile(ratio, k, 0.5);
+    *spread = gain_spread(smp, m, ratio);
+    free(smp), free(ratio);
+    return JM_OK;
+}
+
 int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, int w, int h, double percentile, size_t max_cells,
                      jm_diffuse_map *m)
 {

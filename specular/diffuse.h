@@ -35,6 +35,10 @@ int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, i
                      jm_diffuse_map *m);
 void jm_diffuse_free(jm_diffuse_map *m);
 
+/* The gain and its spread over blocks (see gain / gain_spread above) of a view the map was not
+ * built from, against the built map (before or after jm_diffuse_gate). */
+int jm_diffuse_view_gain(const jm_diffuse_map *m, const jm_diffuse_view *v, const jm_camera *cam, int w, int h, double *gain, double *spread);
+
 /* Frame i's exposure against the map: its gain where that is uniform over the plane (relative
  * spread over blocks at most max_spread: auto-exposure or white balance, which scale its
  * highlights too), 1 where not (a light switched on or off, which changes the diffuse near it and

@@ -79,6 +79,17 @@ static void test_map_and_gains(void **s)
     for (int i = 0; i < N; i++) worst = fmax(worst, fabs(m.gain[i] / exposure(i) / ref - 1));
     print_message("gains against the exposures: worst relative error %.4f\n", worst);
     assert_true(worst < 0.01);
+    /* a view the map was not built from (the map of views 1..N-1; view 0, exposure 0.7, measured
+     * after): its gain and spread as when it was one of the views */
+    jm_diffuse_map m1;
+    assert_int_equal(jm_diffuse_build(sc.v + 1, N - 1, NULL, IW, IH, 50, 200000, &m1), 0);
+    double g0, sp0;
+    assert_int_equal(jm_diffuse_view_gain(&m1, &sc.v[0], NULL, IW, IH, &g0, &sp0), 0);
+    const double want = m1.gain[N / 2 - 1] / exposure(N / 2) * exposure(0);
+    print_message("view 0 measured against the map of the others: gain %.4f (its exposure says %.4f), spread %.4f\n", g0, want, sp0);
+    assert_true(fabs(g0 / want - 1) < 0.01);
+    assert_true(sp0 >= 0 && sp0 < 0.02); /* an exposure change: uniform over the plane */
+    jm_diffuse_free(&m1);
     /* the map against the texture, where at least 5 views see it and no object stands, highlights
      * passing over it included; and the object's cells flagged by their spread */
     double err[20000];
