@@ -553,25 +553,36 @@ static void start_otherwise(const jm_scene *s, light_t *L, jm_ctx *ctx, int l)
 {
     char why[512], why2[512];
     snprintf(why, sizeof why, "%s", jm_last_error());
+    const double ratio = elongation(s, L);
+    double rms_sphere = INFINITY;
     if ((L->ok = sphere_start(s, L, ctx) == JM_OK)) {
-        jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
-        return;
+        if (ratio < SEGMENT_RATIO) {
+            jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
+            return;
+        }
+        /* elongated: the sphere's quadric against a segment on the same views, as choose_segments
+         * weighs them (on one COLMAP run of dev_tube_laminate the sphere's matched none of them) */
+        rms_sphere = sampson_rms(s, L, L->Q);
+        snprintf(why2, sizeof why2, "its RMS %.2f px", rms_sphere);
+    } else {
+        snprintf(why2, sizeof why2, "%s", jm_last_error());
     }
-    snprintf(why2, sizeof why2, "%s", jm_last_error());
-    double ratio = elongation(s, L);
     if (ratio >= SEGMENT_RATIO) {
         jm_segment sg;
         double rms = fit_segment(s, L, &ctx->cfg, 0, &sg);
-        if (rms < INFINITY) {
+        if (rms < rms_sphere) {
             adopt_segment(s, L, &sg, rms);
             memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
             L->rms_linear = NAN, L->ok = 1, L->from_sphere = 0;
-            jm_warn("quadrics: track %d: no quadric (linear: %s; from a sphere: %s); its highlights are elongated (axis ratio %.1f): "
-                    "started as a segment instead, RMS %.2f px", l, why, why2, ratio, rms);
+            jm_warn("quadrics: track %d: linear solution failed (%s); its highlights are elongated (axis ratio %.1f): started as a segment, "
+                    "RMS %.2f px (the quadric from a sphere: %s)", l, why, ratio, rms, why2);
             return;
         }
     }
-    jm_warn("quadrics: track %d: linear solution failed (%s), and the refinement from a sphere too (%s): dropped", l, why, why2);
+    if (L->ok)
+        jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
+    else
+        jm_warn("quadrics: track %d: linear solution failed (%s), and the refinement from a sphere too (%s): dropped", l, why, why2);
 }
 
 /* Associates detections with the lights and refits them twice, then refines each. */

@@ -286,6 +286,39 @@ static void test_tube_laminate(void **s)
  * 0.5 outline; bulb 0 is off in 10-16. Against each frame's own level (detect.diffuse_map = false)
  * only bulb 1 is found (1.6 cm off, held-out IoU 0.84), the detected masks are 1.5 times the truth
  * and 13 frames have a false blob. */
+/* One COLMAP run of dev_tube_laminate (its poses in tests/data/laminate_colmap, the plane it gave)
+ * on which the tube's linear solution fails and the quadric refined from a sphere matches none of
+ * its highlights: association took all its views and the tube was dropped. The elongated track now
+ * weighs that quadric against a segment at the start (RMS 7.4 against 0.67 px). */
+static void test_tube_laminate_sphere_start(void **s)
+{
+    (void)s;
+    NEED_DEV();
+    char args[4096], ws[512];
+    const char *cap = DEV "/dev_tube_laminate";
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    snprintf(args, sizeof args,
+             "run %s/images --colmap %s/tests/data/laminate_colmap -o %s --set quadrics.fit_frames=1-21 "
+             "--set plane.given=-0.022647229813307017,-0.4781320004035748,-0.8779959528220271,7.608436256572063",
+             cap, JM_SOURCE_DIR, ws);
+    assert_int_equal(run(args), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap);
+    const json_t *bulb = light(r, 1), *tube = light(r, 0);
+    check_kind(ws, tube, "segment");
+    check_kind(ws, bulb, "quadric");
+    print_message("dev_tube_laminate, CI's COLMAP run of 2026-12-18: the tube a segment, ends %.1f cm, IoU on frames not fitted %.3f; "
+                  "bulb %.1f cm, %.3f\n",
+                  100 * num(tube, "ends_error_m"), num(tube, "unfitted.iou_median"), 100 * num(bulb, "centre_error_m"),
+                  num(bulb, "unfitted.iou_median"));
+    assert_true(num(tube, "ends_error_m") <= 0.05);
+    assert_true(num(tube, "unfitted.iou_median") >= 0.85);
+    assert_true(num(bulb, "centre_error_m") <= 0.01);
+    assert_true(num(bulb, "unfitted.iou_median") >= 0.95);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
 static void test_bulbs_marble(void **s)
 {
     (void)s;
@@ -355,7 +388,8 @@ int main(void)
     jm_cv_quiet();
     if (getenv("JM_TEST_FILTER")) cmocka_set_test_filter(getenv("JM_TEST_FILTER")); /* one case: JM_TEST_FILTER=test_pair_switch */
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_bulb_slate_holdout), cmocka_unit_test(test_pair_switch),
-                                       cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_bulbs_marble),
+                                       cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_tube_laminate_sphere_start),
+                                       cmocka_unit_test(test_bulbs_marble),
                                        cmocka_unit_test(test_pair_switch_keyframes)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
