@@ -510,27 +510,45 @@ int jm_cv_pnp(const double *X, const double *x, int n, const double K[9], double
         std::vector<cv::Point3d> P(n);
         std::vector<cv::Point2d> p(n);
         for (int i = 0; i < n; i++) P[i] = cv::Point3d(X[3 * i], X[3 * i + 1], X[3 * i + 2]), p[i] = cv::Point2d(x[2 * i], x[2 * i + 1]);
-        cv::Mat Km(3, 3, CV_64F, (void *)K), Rm(3, 3, CV_64F, R), rv, tv(3, 1, CV_64F, t);
-        cv::Rodrigues(Rm, rv);
-        std::vector<int> idx;
-        if (!cv::solvePnPRansac(P, p, Km, cv::noArray(), rv, tv, true, 200, (float)thr_px, 0.999, idx, cv::SOLVEPNP_ITERATIVE) || idx.size() < 6)
-            return jm_fail(JM_ERR_GEOMETRY, "pnp: no pose fits the %d 2D-3D pairs", n);
-        std::vector<cv::Point3d> Pi;
-        std::vector<cv::Point2d> pi;
-        for (int i : idx) Pi.push_back(P[i]), pi.push_back(p[i]);
-        cv::solvePnPRefineLM(Pi, pi, Km, cv::noArray(), rv, tv);
-        cv::Mat Rn;
-        cv::Rodrigues(rv, Rn);
-        for (int k = 0; k < 9; k++) R[k] = Rn.at<double>(k / 3, k % 3);
-        for (int k = 0; k < 3; k++) t[k] = tv.at<double>(k);
-        /* the inliers of the refined pose */
-        std::vector<cv::Point2d> proj;
-        cv::projectPoints(P, rv, tv, Km, cv::noArray(), proj);
-        for (int i = 0; i < n; i++) {
-            double dx = proj[i].x - p[i].x, dy = proj[i].y - p[i].y;
-            inl[i] = dx * dx + dy * dy <= thr_px * thr_px;
-            *ninl += inl[i];
+        cv::Mat Km(3, 3, CV_64F, (void *)K), Rm(3, 3, CV_64F, R), guess, tguess(3, 1, CV_64F, t);
+        cv::Rodrigues(Rm, guess);
+        tguess = tguess.clone();
+        /* RANSAC from the given pose; when that pose's refinement keeps fewer than half the pairs
+         * (once in 1800 frames of a generator walk it kept none), RANSAC again with SQPnP's
+         * minimal solver and no guess; the pose with more inliers is kept */
+        int best = -1;
+        for (int attempt = 0; attempt < 2 && best < n / 2; attempt++) {
+            cv::Mat rv = guess.clone(), tv = tguess.clone();
+            std::vector<int> idx;
+            if (!cv::solvePnPRansac(P, p, Km, cv::noArray(), rv, tv, attempt == 0, 200, (float)thr_px, 0.999, idx,
+                                    attempt == 0 ? cv::SOLVEPNP_ITERATIVE : cv::SOLVEPNP_SQPNP) ||
+                idx.size() < 6)
+                continue;
+            std::vector<cv::Point3d> Pi;
+            std::vector<cv::Point2d> pi;
+            for (int i : idx) Pi.push_back(P[i]), pi.push_back(p[i]);
+            cv::solvePnPRefineLM(Pi, pi, Km, cv::noArray(), rv, tv);
+            /* the inliers of the refined pose */
+            std::vector<cv::Point2d> proj;
+            cv::projectPoints(P, rv, tv, Km, cv::noArray(), proj);
+            int k = 0;
+            for (int i = 0; i < n; i++) {
+                double dx = proj[i].x - p[i].x, dy = proj[i].y - p[i].y;
+                k += dx * dx + dy * dy <= thr_px * thr_px;
+            }
+            if (k <= best) continue;
+            best = k;
+            cv::Mat Rn;
+            cv::Rodrigues(rv, Rn);
+            for (int q = 0; q < 9; q++) R[q] = Rn.at<double>(q / 3, q % 3);
+            for (int q = 0; q < 3; q++) t[q] = tv.at<double>(q);
+            for (int i = 0; i < n; i++) {
+                double dx = proj[i].x - p[i].x, dy = proj[i].y - p[i].y;
+                inl[i] = dx * dx + dy * dy <= thr_px * thr_px;
+            }
         }
+        if (best < 0) return jm_fail(JM_ERR_GEOMETRY, "pnp: no pose fits the %d 2D-3D pairs", n);
+        *ninl = best;
         return JM_OK;
     })
 }

@@ -98,10 +98,45 @@ static void test_dilate_disc(void **s)
     jm_image_free(&m);
 }
 
+/* jm_cv_pnp on a plane's points (a fifth of them outliers) from a pose guess that is far off (the
+ * camera turned half a turn about its axis): the pose is found all the same, every inlier flagged. */
+static void test_pnp_bad_guess(void **s)
+{
+    (void)s;
+    enum { NP = 400 };
+    static double X[3 * NP], x[2 * NP];
+    const double K[9] = {500, 0, 320, 0, 500, 240, 0, 0, 1};
+    /* camera 1.5 above z = 0, looking down and tilted by 20 degrees about x */
+    const double a = 20 * M_PI / 180, Rt[9] = {1, 0, 0, 0, -cos(a), -sin(a), 0, sin(a), -cos(a)}, C[3] = {0.1, -0.5, 1.5};
+    double tt[3];
+    for (int r = 0; r < 3; r++) tt[r] = -(Rt[3 * r] * C[0] + Rt[3 * r + 1] * C[1] + Rt[3 * r + 2] * C[2]);
+    unsigned long long st = 7;
+    for (int i = 0; i < NP; i++) {
+        st = st * 6364136223846793005ULL + 1442695040888963407ULL;
+        X[3 * i] = -0.8 + 1.6 * (double)(i % 20) / 19, X[3 * i + 1] = -1.0 + 1.4 * (double)(i / 20) / 19, X[3 * i + 2] = 0;
+        double Xc[3];
+        for (int r = 0; r < 3; r++) Xc[r] = Rt[3 * r] * X[3 * i] + Rt[3 * r + 1] * X[3 * i + 1] + Rt[3 * r + 2] * X[3 * i + 2] + tt[r];
+        x[2 * i] = K[0] * Xc[0] / Xc[2] + K[2], x[2 * i + 1] = K[4] * Xc[1] / Xc[2] + K[5];
+        if (i % 5 == 0) x[2 * i] += 40 + (double)(st >> 40) / (1 << 24) * 100, x[2 * i + 1] -= 30; /* outliers */
+    }
+    double R[9] = {-1, 0, 0, 0, cos(a), sin(a), 0, sin(a), -cos(a)}, t[3] = {-tt[0], -tt[1], tt[2]};
+    unsigned char inl[NP];
+    int ninl;
+    assert_int_equal(jm_cv_pnp(X, x, NP, K, 2.0, R, t, inl, &ninl), 0);
+    double worst = 0;
+    for (int k = 0; k < 9; k++) worst = fmax(worst, fabs(R[k] - Rt[k]));
+    for (int k = 0; k < 3; k++) worst = fmax(worst, fabs(t[k] - tt[k]));
+    print_message("pnp from a half-turned guess: %d of %d inliers, worst pose difference %.2e\n", ninl, NP, worst);
+    assert_int_equal(ninl, NP - NP / 5);
+    for (int i = 0; i < NP; i++) assert_int_equal(inl[i], i % 5 != 0);
+    assert_true(worst < 1e-5);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_round_trip),
+        cmocka_unit_test(test_pnp_bad_guess),
         cmocka_unit_test(test_dilate_disc),
         cmocka_unit_test(test_write_error),
     };
