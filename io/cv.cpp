@@ -510,9 +510,8 @@ int jm_cv_pnp(const double *X, const double *x, int n, const double K[9], double
         std::vector<cv::Point3d> P(n);
         std::vector<cv::Point2d> p(n);
         for (int i = 0; i < n; i++) P[i] = cv::Point3d(X[3 * i], X[3 * i + 1], X[3 * i + 2]), p[i] = cv::Point2d(x[2 * i], x[2 * i + 1]);
-        cv::Mat Km(3, 3, CV_64F, (void *)K), Rm(3, 3, CV_64F, R), guess, tguess(3, 1, CV_64F, t);
+        cv::Mat Km(3, 3, CV_64F, (void *)K), Rm(3, 3, CV_64F, R), guess, tguess = cv::Mat(3, 1, CV_64F, t).clone();
         cv::Rodrigues(Rm, guess);
-        tguess = tguess.clone();
         /* RANSAC from the given pose; when that pose's refinement keeps fewer than half the pairs
          * (once in 1800 frames of a generator walk it kept none), RANSAC again with SQPnP's
          * minimal solver and no guess; the pose with more inliers is kept */
@@ -531,10 +530,11 @@ int jm_cv_pnp(const double *X, const double *x, int n, const double K[9], double
             /* the inliers of the refined pose */
             std::vector<cv::Point2d> proj;
             cv::projectPoints(P, rv, tv, Km, cv::noArray(), proj);
+            std::vector<unsigned char> in(n);
             int k = 0;
             for (int i = 0; i < n; i++) {
                 double dx = proj[i].x - p[i].x, dy = proj[i].y - p[i].y;
-                k += dx * dx + dy * dy <= thr_px * thr_px;
+                k += in[i] = dx * dx + dy * dy <= thr_px * thr_px;
             }
             if (k <= best) continue;
             best = k;
@@ -542,10 +542,7 @@ int jm_cv_pnp(const double *X, const double *x, int n, const double K[9], double
             cv::Rodrigues(rv, Rn);
             for (int q = 0; q < 9; q++) R[q] = Rn.at<double>(q / 3, q % 3);
             for (int q = 0; q < 3; q++) t[q] = tv.at<double>(q);
-            for (int i = 0; i < n; i++) {
-                double dx = proj[i].x - p[i].x, dy = proj[i].y - p[i].y;
-                inl[i] = dx * dx + dy * dy <= thr_px * thr_px;
-            }
+            memcpy(inl, in.data(), (size_t)n);
         }
         if (best < 0) return jm_fail(JM_ERR_GEOMETRY, "pnp: no pose fits the %d 2D-3D pairs", n);
         *ninl = best;
