@@ -1,5 +1,6 @@
 #include "log.h"
 
+#include <pthread.h>
 #include <stdarg.h>
 #include <time.h>
 #include <unistd.h>
@@ -8,19 +9,33 @@ static jm_log_level g_level = JM_LOG_INFO;
 
 void jm_log_set_level(jm_log_level level) { g_level = level; }
 
+static void (*g_warn_hook)(void *, const char *);
+static void *g_warn_user;
+static pthread_mutex_t g_warn_mu = PTHREAD_MUTEX_INITIALIZER; /* warnings come from the frame workers too */
+
+void jm_log_set_warn_hook(void (*fn)(void *user, const char *text), void *user)
+{
+    g_warn_hook = fn;
+    g_warn_user = user;
+}
+
 static FILE *stream(void) { return stderr; }
 
 void jm_log(jm_log_level level, const char *fmt, ...)
 {
     static const char *prefix[] = {"error: ", "warning: ", "", "debug: "};
-    if (level > g_level) return;
-    FILE *f = stream();
+    if (level > g_level && !(level == JM_LOG_WARN && g_warn_hook)) return;
+    char text[2048];
     va_list ap;
     va_start(ap, fmt);
-    fprintf(f, "jolimas: %s", prefix[level]);
-    vfprintf(f, fmt, ap);
-    fputc('\n', f);
+    vsnprintf(text, sizeof text, fmt, ap);
     va_end(ap);
+    if (level == JM_LOG_WARN && g_warn_hook) {
+        pthread_mutex_lock(&g_warn_mu);
+        g_warn_hook(g_warn_user, text);
+        pthread_mutex_unlock(&g_warn_mu);
+    }
+    if (level <= g_level) fprintf(stream(), "jolimas: %s%s\n", prefix[level], text);
 }
 
 double jm_now(void)

@@ -15,6 +15,12 @@ void jm_log(jm_log_level level, const char *fmt, ...) __attribute__((format(prin
 #define jm_info(...) jm_log(JM_LOG_INFO, __VA_ARGS__)
 #define jm_debug(...) jm_log(JM_LOG_DEBUG, __VA_ARGS__)
 
+/* Every warning's text (without the "jolimas: warning: " prefix) is also handed to fn(user, text)
+ * while a hook is set, whatever the level (the stage runner keeps a stage's warnings in its
+ * manifest record). NULL removes the hook. Calls are serialised; set it while no
+ * other thread logs. */
+void jm_log_set_warn_hook(void (*fn)(void *user, const char *text), void *user);
+
 /* Progress of one loop: a redrawn bar with ETA when the log stream is a terminal, otherwise a
  * plain line at every 10 %. Silent below JM_LOG_INFO. */
 typedef struct {

@@ -172,6 +172,19 @@ int jm_image_write(const char *path, const jm_image *img)
     })
 }
 
+int jm_image_encode_jpeg(const jm_image *img, int quality, unsigned char **buf, size_t *n)
+{
+    *buf = nullptr, *n = 0;
+    GUARD("jpeg", {
+        std::vector<uchar> v;
+        if (!cv::imencode(".jpg", wrap(img), v, {cv::IMWRITE_JPEG_QUALITY, quality})) return jm_fail(JM_ERR_INTERNAL, "jpeg: cannot encode image");
+        if (!(*buf = (unsigned char *)malloc(v.size() ? v.size() : 1))) return jm_nomem("jpeg");
+        memcpy(*buf, v.data(), v.size());
+        *n = v.size();
+        return JM_OK;
+    })
+}
+
 struct jm_video {
     cv::VideoCapture cap;
     char path[4096];

@@ -23,6 +23,9 @@ int jm_image_size(const char *path, int *width, int *height);
  * (temp file, rename). */
 int jm_image_write(const char *path, const jm_image *img);
 
+/* img as a JPEG file's bytes (quality 1-100) into *buf (malloc'ed, *n bytes). */
+int jm_image_encode_jpeg(const jm_image *img, int quality, unsigned char **buf, size_t *n);
+
 /* Video decoding through the FFMPEG backend. Frames come out upright (rotation metadata applied). */
 typedef struct jm_video jm_video;
 typedef struct {

@@ -46,11 +46,17 @@ int jm_json_get_darray(const json_t *a, double *v, int n)
     return JM_OK;
 }
 
-double jm_json_num(const json_t *o, const char *path)
+json_t *jm_json_path(const json_t *o, const char *path)
 {
     char buf[256];
     snprintf(buf, sizeof buf, "%s", path);
     for (char *save = NULL, *t = strtok_r(buf, ".", &save); t && o; t = strtok_r(NULL, ".", &save))
         o = json_is_array(o) ? json_array_get(o, strtoul(t, NULL, 10)) : json_object_get(o, t);
-    return json_is_number(o) ? json_number_value(o) : NAN;
+    return (json_t *)o;
+}
+
+double jm_json_num(const json_t *o, const char *path)
+{
+    const json_t *v = jm_json_path(o, path);
+    return json_is_number(v) ? json_number_value(v) : NAN;
 }

@@ -17,8 +17,10 @@ json_t *jm_json_darray(const double *v, int n);
  * numbers") otherwise, which callers usually replace with their own message naming the file. */
 int jm_json_get_darray(const json_t *a, double *v, int n);
 
-/* The number at a dotted path of object keys and array indices ("lights.per_light.0.centre_error_m"),
- * or NaN when there is none. */
+/* The value at a dotted path of object keys and array indices ("lights.per_light.0.centre_error_m"),
+ * or NULL when there is none. */
+json_t *jm_json_path(const json_t *o, const char *path);
+/* The number there, or NaN when there is none. */
 double jm_json_num(const json_t *o, const char *path);
 
 #endif

@@ -14,7 +14,17 @@
 
 static volatile sig_atomic_t child_pid = 0;
 
-int jm_proc_run(char *const argv[], const char *log_path, int *exit_code)
+int jm_proc_run(char *const argv[], const char *log_path, int *exit_code) { return jm_proc_run_ticking(argv, log_path, exit_code, 0, NULL, NULL); }
+
+static double seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+int jm_proc_run_ticking(char *const argv[], const char *log_path, int *exit_code, double every, void (*tick)(void *user, double elapsed),
+                        void *user)
 {
     *exit_code = -1;
     int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
@@ -46,7 +56,17 @@ int jm_proc_run(char *const argv[], const char *log_path, int *exit_code)
     close(fd);
     int st;
     pid_t w;
-    while ((w = waitpid(pid, &st, 0)) < 0 && errno == EINTR) {
+    double t0 = seconds(), next = every;
+    for (;;) {
+        w = waitpid(pid, &st, tick ? WNOHANG : 0);
+        if (w < 0 && errno == EINTR) continue;
+        if (w != 0) break;
+        nanosleep(&(struct timespec){0, 100000000}, NULL); /* polled every 0.1 s */
+        double el = seconds() - t0;
+        if (el >= next) {
+            tick(user, el);
+            next += every;
+        }
     }
     child_pid = 0;
     if (w < 0) return jm_fail(JM_ERR_IO, "%s: cannot wait for it: %s", argv[0], strerror(errno));

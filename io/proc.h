@@ -10,6 +10,11 @@
  * opened or the child cannot be created or waited for. */
 int jm_proc_run(char *const argv[], const char *log_path, int *exit_code);
 
+/* The same, calling tick(user, seconds since the start) every `every` seconds while the child
+ * runs (to show a long step's progress). */
+int jm_proc_run_ticking(char *const argv[], const char *log_path, int *exit_code, double every, void (*tick)(void *user, double elapsed),
+                        void *user);
+
 /* Installs handlers for SIGINT, SIGTERM and SIGHUP: the running child (if any) is sent SIGTERM
  * and reaped (SIGKILL after 5 s), a one-line note goes to stderr, and the process then dies of
  * the same signal (exit status 128 + N in a shell). Locks held with fcntl are released by the

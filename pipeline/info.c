@@ -113,6 +113,7 @@ int jm_info_build(const char *ws, json_t **out)
         json_object_set_new(s, "status", r ? json_incref(json_object_get(r, "status")) : json_string("not run"));
         if (r && json_is_number(json_object_get(r, "seconds"))) json_object_set(s, "seconds", json_object_get(r, "seconds"));
         if (r && json_is_string(json_object_get(r, "error"))) json_object_set(s, "error", json_object_get(r, "error"));
+        if (r && json_integer_value(json_object_get(r, "warnings_total")) > 0) json_object_set(s, "warnings", json_object_get(r, "warnings_total"));
         json_array_append_new(stages, s);
     }
     json_object_set_new(o, "stages", stages);
@@ -180,6 +181,7 @@ void jm_info_print(FILE *f, const json_t *o)
         fprintf(f, "%-10s %s", i ? "" : "stages", str(s, "name", "?"));
         fprintf(f, "%*s%s", (int)(10 - strlen(str(s, "name", "?"))), "", str(s, "status", "?"));
         if (json_is_number(json_object_get(s, "seconds"))) fprintf(f, " %.1f s", jm_json_num(s, "seconds"));
+        if (json_is_integer(json_object_get(s, "warnings"))) fprintf(f, ", %lld warning(s)", (long long)json_integer_value(json_object_get(s, "warnings")));
         if (json_is_string(json_object_get(s, "error"))) fprintf(f, ": %s", str(s, "error", ""));
         fputc('\n', f);
     }

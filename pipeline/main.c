@@ -446,7 +446,7 @@ static void usage_info(FILE *f)
                "A workspace in a few lines: its input, frames and registered frames, the plane and its\n"
                "reconstruction check, each light (kind, centre, frames on / off / out of view, frames fitted),\n"
                "the output layouts present (with their file counts), and every stage's status and time from\n"
-               "the manifest. --json prints the same as JSON.\n");
+               "the manifest (with the count of warnings each logged). --json prints the same as JSON.\n");
 }
 
 static int cmd_info(int argc, char **argv)

@@ -1,124 +1,129 @@
-/* report.json and a self-contained report.html (inline SVG plots). */
+/* report.json and a self-contained report.html (thumbnails as data: URIs, inline SVG plots). */
+#include "report.h"
+
+#include "../core/numeric.h"
+#include "../core/status.h"
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "../specular/quadric.h"
-#include "report.h"
-#include "context.h"
-#include "scene.h"
-#include "../core/status.h"
-#include "lightsfile.h"
+#include "html.h"
+#include "report_plots.h"
+#include "stages.h"
 #include "workspace.h"
 #include "wsguard.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 
+#define TAIL_MARK "<!--jolimas:tail-->"
+
+int jm_report_data_alloc(jm_report_data *d, size_t n, int nl)
+{
+    size_t k = n ? n : 1;
+    d->agree = calloc(k, sizeof *d->agree);
+    d->light_iou = malloc(k * (size_t)(nl > 0 ? nl : 1) * sizeof *d->light_iou);
+    d->sheet = calloc(k, 1);
+    d->thumb = calloc(k, sizeof *d->thumb);
+    d->thumb_n = calloc(k, sizeof *d->thumb_n);
+    d->overlay = calloc(k, 1);
+    if (!d->agree || !d->light_iou || !d->sheet || !d->thumb || !d->thumb_n || !d->overlay) {
+        jm_report_data_free(d, 0);
+        return jm_nomem("report");
+    }
+    for (size_t i = 0; i < n * (size_t)nl; i++) d->light_iou[i] = NAN;
+    return JM_OK;
+}
+
+void jm_report_data_free(jm_report_data *d, size_t n)
+{
+    for (size_t i = 0; d->thumb && i < n; i++) free(d->thumb[i]);
+    free(d->agree), free(d->light_iou), free(d->sheet), free(d->thumb), free(d->thumb_n), free(d->overlay);
+    memset(d, 0, sizeof *d);
+}
+
+int jm_report_thumb_factor(int width) { return width > 240 ? (width + 239) / 240 : 1; }
+
+void jm_report_pick_sheet(const jm_scene *s, int every_frame, jm_report_data *d)
+{
+    size_t cand = 0, c = 0;
+    for (size_t i = 0; i < s->n; i++) cand += every_frame || s->frames[i].key;
+    size_t k = (cand + 119) / 120;
+    for (size_t i = 0; i < s->n; i++)
+        if (every_frame || s->frames[i].key) d->sheet[i] = c++ % k == 0;
+}
+
+static int predicted_only(const jm_lights *L, const jm_report_data *d, int l, size_t i)
+{
+    double v = d->light_iou[i * (size_t)L->n + (size_t)l];
+    return L->state[l][i] == JM_LIGHT_ON && !isnan(v) && v < JM_REPORT_MISS_IOU;
+}
+
+/* Per light: frames fitted and their median IoU, the other lit frames (held out of the fit) and
+ * the median IoU of prediction and detection there, and the frames predicted but not detected. */
 typedef struct {
-    char *s;
-    size_t n, cap;
-} sbuf;
+    int fit, held, missed;
+    double fit_iou, held_iou;
+} light_stats;
 
-static void put(sbuf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-static void put(sbuf *b, const char *fmt, ...)
+static light_stats stats_of(const jm_scene *s, const jm_lights *L, const jm_report_data *d, int l)
 {
-    va_list ap;
-    for (;;) {
-        va_start(ap, fmt);
-        int w = vsnprintf(b->s ? b->s + b->n : NULL, b->s ? b->cap - b->n : 0, fmt, ap);
-        va_end(ap);
-        if (w < 0) return;
-        if (b->s && (size_t)w < b->cap - b->n) {
-            b->n += (size_t)w;
-            return;
-        }
-        size_t nc = (b->cap + (size_t)w + 1) * 2;
-        char *ns = realloc(b->s, nc);
-        if (!ns) return;
-        b->s = ns, b->cap = nc;
+    light_stats st = {0};
+    double *a = malloc((s->n ? s->n : 1) * sizeof *a), *b = malloc((s->n ? s->n : 1) * sizeof *b);
+    if (!a || !b) {
+        free(a), free(b);
+        st.fit_iou = st.held_iou = NAN;
+        return st;
     }
-}
-
-/* Text for HTML (element content and quoted attributes): & < > " ' escaped; cut to fit n. */
-static const char *html(char *out, size_t n, const char *in)
-{
-    size_t k = 0;
-    for (; *in && k + 7 < n; in++) {
-        const char *r = *in == '&' ? "&amp;" : *in == '<' ? "&lt;" : *in == '>' ? "&gt;" : *in == '"' ? "&quot;" : *in == '\'' ? "&#39;" : NULL;
-        if (r) {
-            memcpy(out + k, r, strlen(r));
-            k += strlen(r);
-        } else {
-            out[k++] = *in;
-        }
+    for (size_t i = 0; i < s->n; i++) {
+        double v = d->light_iou[i * (size_t)L->n + (size_t)l];
+        if (!isnan(L->fit_iou[l][i])) a[st.fit++] = L->fit_iou[l][i];
+        else if (L->state[l][i] == JM_LIGHT_ON && !isnan(v)) b[st.held++] = v;
+        st.missed += predicted_only(L, d, l, i);
     }
-    out[k] = '\0';
-    return out;
+    st.fit_iou = st.fit ? jm_median(a, (size_t)st.fit) : NAN;
+    st.held_iou = st.held ? jm_median(b, (size_t)st.held) : NAN;
+    free(a), free(b);
+    return st;
 }
 
-static void plane_uv(const jm_scene *s, const double X[3], double *u, double *v)
-{
-    double d[3] = {X[0] - s->plane.origin[0], X[1] - s->plane.origin[1], X[2] - s->plane.origin[2]};
-    *u = d[0] * s->plane.u[0] + d[1] * s->plane.u[1] + d[2] * s->plane.u[2];
-    *v = d[0] * s->plane.v[0] + d[1] * s->plane.v[1] + d[2] * s->plane.v[2];
-}
+static json_t *num_or_null(double v) { return isfinite(v) ? json_real(v) : json_null(); }
 
-static const char *const COLOURS[6] = {"#2a2", "#28f", "#d2d", "#cc0", "#0cc", "#f80"};
-
-/* Seconds of every stage recorded in the manifest. */
-static json_t *stage_seconds(const char *ws)
-{
-    json_t *man = NULL, *timing = json_object();
-    if (jm_ws_manifest_load(ws, &man) == JM_OK) {
-        const char *k;
-        json_t *v;
-        json_object_foreach(json_object_get(man, "stages"), k, v) {
-            json_t *sec = json_object_get(v, "seconds");
-            if (sec) json_object_set(timing, k, sec);
-        }
-    }
-    json_decref(man);
-    return timing;
-}
-
-static size_t detections_in(const json_t *dets, size_t i)
-{
-    return json_array_size(json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs"));
-}
-
-static json_t *report_frames(const jm_scene *s, const jm_lights *L, const json_t *dets, const double *agree)
+static json_t *report_frames(const jm_scene *s, const jm_lights *L, const size_t *ndet, const jm_report_data *d)
 {
     json_t *frames = json_array();
     for (size_t i = 0; i < s->n; i++) {
-        json_t *f = json_object(), *st = json_array(), *ev = json_array();
+        json_t *f = json_object(), *st = json_array(), *ev = json_array(), *li = json_array(), *po = json_array();
         json_object_set_new(f, "name", json_string(s->frames[i].name));
         json_object_set_new(f, "registered", json_boolean(s->frames[i].registered));
-        json_object_set_new(f, "detections", json_integer((json_int_t)detections_in(dets, i)));
-        json_object_set_new(f, "detect_predict_iou", agree[i] >= 0 ? json_real(agree[i]) : json_null());
+        json_object_set_new(f, "detections", json_integer((json_int_t)ndet[i]));
+        json_object_set_new(f, "detect_predict_iou", d->agree[i] >= 0 ? json_real(d->agree[i]) : json_null());
         for (int l = 0; l < L->n; l++) {
             json_array_append_new(st, json_string(jm_light_state_names[L->state[l][i]]));
-            json_array_append_new(ev, isnan(L->evidence[l][i]) ? json_null() : json_real(L->evidence[l][i]));
+            json_array_append_new(ev, num_or_null(L->evidence[l][i]));
+            json_array_append_new(li, num_or_null(d->light_iou[i * (size_t)L->n + (size_t)l]));
+            json_array_append_new(po, json_boolean(predicted_only(L, d, l, i)));
         }
         json_object_set_new(f, "states", st);
         json_object_set_new(f, "evidence", ev);
+        json_object_set_new(f, "light_iou", li);
+        json_object_set_new(f, "predicted_only", po);
         json_array_append_new(frames, f);
     }
     return frames;
 }
 
-static json_t *report_lights(const jm_scene *s, const jm_lights *L)
+static json_t *report_lights(const jm_scene *s, const jm_lights *L, const jm_report_data *d)
 {
     json_t *lights = json_array();
     for (int l = 0; l < L->n; l++) {
         jm_ellipsoid e;
+        jm_segment sg;
         json_t *o = json_object();
         json_object_set_new(o, "id", json_integer(l));
-        jm_segment sg;
         jm_lights_segment(L, l, &sg);
         json_object_set_new(o, "kind", json_string(jm_segment_is_compact(&sg) ? "quadric" : "segment"));
-        if (!jm_segment_is_compact(&sg))
-            json_object_set_new(o, "length", json_real(2 * sqrt(sg.h[0] * sg.h[0] + sg.h[1] * sg.h[1] + sg.h[2] * sg.h[2])));
+        if (!jm_segment_is_compact(&sg)) json_object_set_new(o, "length", json_real(2 * sqrt(jm_vec3_dot(sg.h, sg.h))));
         if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e) == JM_OK) {
             json_object_set_new(o, "center", jm_json_darray(e.center, 3));
             json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
@@ -129,204 +134,258 @@ static json_t *report_lights(const jm_scene *s, const jm_lights *L)
         json_object_set_new(o, "frames_on", json_integer(count[JM_LIGHT_ON]));
         json_object_set_new(o, "frames_off", json_integer(count[JM_LIGHT_OFF]));
         json_object_set_new(o, "frames_out", json_integer(count[JM_LIGHT_OUT]));
+        light_stats st = stats_of(s, L, d, l);
+        json_object_set_new(o, "fit_frames", json_integer(st.fit));
+        json_object_set_new(o, "fit_iou_median", num_or_null(st.fit_iou));
+        json_object_set_new(o, "holdout_frames", json_integer(st.held));
+        json_object_set_new(o, "holdout_iou_median", num_or_null(st.held_iou));
+        json_object_set_new(o, "predicted_only_frames", json_integer(st.missed));
+        json_object_set_new(o, "rms_px", json_pack("{s:o, s:o}", "linear", num_or_null(L->rms_linear[l]), "refined", num_or_null(L->rms_refined[l])));
         json_array_append_new(lights, o);
     }
     return lights;
 }
 
-/* Camera and light centres in the plane's own axes, and the square that holds them all. */
-typedef struct {
-    double (*cam)[2], (*light)[2], (*ends)[4]; /* ends: a segment light's two ends (u, v, u, v) */
-    double umin, vmin, pad, scale;
-} topview;
-
-static int topview_init(const jm_scene *s, const jm_lights *L, topview *t)
+static void html_sheet(jm_sbuf *h, const jm_scene *s, const jm_lights *L, const jm_report_data *d)
 {
-    double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
-    t->cam = calloc(s->n ? s->n : 1, sizeof *t->cam);
-    t->light = calloc((size_t)(L->n ? L->n : 1), sizeof *t->light);
-    t->ends = calloc((size_t)(L->n ? L->n : 1), sizeof *t->ends);
-    if (!t->cam || !t->light || !t->ends) return jm_nomem("report");
+    char eb[1024];
+    size_t shown = 0;
+    int k = jm_report_thumb_factor(s->width);
+    for (size_t i = 0; i < s->n; i++) shown += d->thumb[i] != NULL;
+    jm_put(h, "<h2 id=\"sheet-h\">Contact sheet</h2><p>%zu of %zu frames. Detected highlights are tinted red, each lit light's predicted "
+              "outline is drawn in its colour; a frame where a light is predicted but not detected is framed in red and names the light. "
+              "Click a thumbnail for its full overlay.</p><div class=\"sheet\" id=\"sheet\">",
+           shown, s->n);
     for (size_t i = 0; i < s->n; i++) {
-        if (!s->frames[i].registered) continue;
-        plane_uv(s, s->frames[i].C, &t->cam[i][0], &t->cam[i][1]);
-        umin = fmin(umin, t->cam[i][0]), umax = fmax(umax, t->cam[i][0]), vmin = fmin(vmin, t->cam[i][1]), vmax = fmax(vmax, t->cam[i][1]);
+        if (!d->thumb[i]) continue;
+        int miss = 0;
+        for (int l = 0; l < L->n; l++) miss |= predicted_only(L, d, l, i);
+        jm_put(h, "<figure%s>", miss ? " class=\"miss\"" : "");
+        if (d->overlay[i]) {
+            char rel[1200];
+            jm_ws_stem_path(rel, sizeof rel, "overlays", s->frames[i].name, ".jpg");
+            jm_put(h, "<a href=\"%s\">", jm_html(eb, sizeof eb, rel));
+        }
+        jm_put(h, "<img width=\"%d\" height=\"%d\" alt=\"%s\" src=\"data:image/jpeg;base64,", (s->width + k - 1) / k, (s->height + k - 1) / k,
+               jm_html(eb, sizeof eb, s->frames[i].name));
+        jm_put_base64(h, d->thumb[i], d->thumb_n[i]);
+        jm_put(h, "\">%s<figcaption>%s%s", d->overlay[i] ? "</a>" : "", jm_html(eb, sizeof eb, s->frames[i].name),
+               s->frames[i].registered ? "" : " (not registered)");
+        for (int l = 0; l < L->n; l++) {
+            if (L->state[l][i] != JM_LIGHT_ON) continue;
+            int m = predicted_only(L, d, l, i);
+            jm_put(h, " <span class=\"chip%s\" style=\"border-color:%s\">%d%s</span>", m ? " missed" : "", jm_report_colours[l % 6], l,
+                   m ? " predicted, not detected" : "");
+        }
+        jm_put(h, "</figcaption></figure>");
     }
+    jm_put(h, "</div>");
+}
+
+static void html_lights_table(jm_sbuf *h, const jm_scene *s, const jm_lights *L, const jm_report_data *d)
+{
+    jm_put(h, "<table id=\"lights\"><tr><th>light</th><th>kind</th><th>centre (x, y, z)</th><th>height above plane</th><th>size</th>"
+              "<th>on / off / out of view</th><th>fitted on (median IoU)</th><th>contour RMS linear / refined</th>"
+              "<th>held out: median IoU (frames)</th><th>predicted, not detected</th></tr>");
     for (int l = 0; l < L->n; l++) {
         jm_ellipsoid e;
-        if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e)) continue;
-        plane_uv(s, e.center, &t->light[l][0], &t->light[l][1]);
-        umin = fmin(umin, t->light[l][0]), umax = fmax(umax, t->light[l][0]), vmin = fmin(vmin, t->light[l][1]), vmax = fmax(vmax, t->light[l][1]);
         jm_segment sg;
-        double a[3], b[3];
         jm_lights_segment(L, l, &sg);
-        jm_segment_ends(&sg, NULL, a, b);
-        plane_uv(s, a, &t->ends[l][0], &t->ends[l][1]);
-        plane_uv(s, b, &t->ends[l][2], &t->ends[l][3]);
-        for (int k = 0; k < 4; k += 2)
-            umin = fmin(umin, t->ends[l][k]), umax = fmax(umax, t->ends[l][k]), vmin = fmin(vmin, t->ends[l][k + 1]), vmax = fmax(vmax, t->ends[l][k + 1]);
+        int ok = jm_dual_to_ellipsoid(L->Q + 16 * l, &e) == JM_OK, compact = jm_segment_is_compact(&sg);
+        int count[3] = {0};
+        for (size_t i = 0; i < s->n; i++) count[L->state[l][i]]++;
+        light_stats st = stats_of(s, L, d, l);
+        jm_put(h, "<tr><td style=\"color:%s\">&#9679; %d</td><td>%s</td>", jm_report_colours[l % 6], l, compact ? "quadric" : "segment");
+        if (ok) jm_put(h, "<td>%.3f, %.3f, %.3f</td><td>%.3f</td>", e.center[0], e.center[1], e.center[2], jm_plane_distance(&s->plane, e.center));
+        else jm_put(h, "<td>-</td><td>-</td>");
+        if (!ok) jm_put(h, "<td>-</td>");
+        else if (compact) jm_put(h, "<td>semi-axes %.3f, %.3f, %.3f</td>", e.axes[0], e.axes[1], e.axes[2]);
+        else jm_put(h, "<td>length %.3f, bead %.3f</td>", 2 * sqrt(jm_vec3_dot(sg.h, sg.h)), e.axes[0]);
+        char r0[32] = "-", r1[32] = "-", hi[32] = "-", fi[32] = "-";
+        if (st.fit) snprintf(fi, sizeof fi, "%.3f", st.fit_iou);
+        jm_put(h, "<td>%d / %d / %d</td><td>%d (%s)</td>", count[JM_LIGHT_ON], count[JM_LIGHT_OFF], count[JM_LIGHT_OUT], st.fit, fi);
+        if (isfinite(L->rms_linear[l])) snprintf(r0, sizeof r0, "%.2f", L->rms_linear[l]);
+        if (isfinite(L->rms_refined[l])) snprintf(r1, sizeof r1, "%.2f", L->rms_refined[l]);
+        if (st.held) snprintf(hi, sizeof hi, "%.3f", st.held_iou);
+        jm_put(h, "<td>%s / %s px</td><td>%s (%d)</td><td>%d</td></tr>", r0, r1, hi, st.held, st.missed);
     }
-    double span = fmax(umax - umin, vmax - vmin);
-    t->umin = umin, t->vmin = vmin, t->pad = 0.1 * span + 1e-9, t->scale = 380 / (span + 2 * t->pad);
-    return JM_OK;
-}
-
-static void html_topview(sbuf *h, const jm_scene *s, const jm_lights *L, const topview *t)
-{
-    char eb[8192];
-    double sc = t->scale, pad = t->pad;
-    put(h, "<h2>Lights and cameras seen from above the plane</h2><svg id=\"topview\" width=\"400\" height=\"400\">");
-    for (size_t i = 0; i < s->n; i++)
-        if (s->frames[i].registered)
-            put(h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3\" fill=\"#888\"><title>%s</title></circle>", 10 + (t->cam[i][0] - t->umin + pad) * sc,
-                390 - (t->cam[i][1] - t->vmin + pad) * sc, html(eb, sizeof eb, s->frames[i].name));
-    for (int l = 0; l < L->n; l++) {
-        double x = (t->light[l][0] - t->umin + pad) * sc, y = (t->light[l][1] - t->vmin + pad) * sc;
-        if (t->ends[l][0] != t->ends[l][2] || t->ends[l][1] != t->ends[l][3]) /* a segment, to scale */
-            put(h, "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"%s\" stroke-width=\"6\" stroke-linecap=\"round\"/>",
-                10 + (t->ends[l][0] - t->umin + pad) * sc, 390 - (t->ends[l][1] - t->vmin + pad) * sc, 10 + (t->ends[l][2] - t->umin + pad) * sc,
-                390 - (t->ends[l][3] - t->vmin + pad) * sc, COLOURS[l % 6]);
-        put(h, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"8\" fill=\"%s\"><title>light %d</title></circle><text x=\"%.1f\" y=\"%.1f\">light %d</text>",
-            10 + x, 390 - y, COLOURS[l % 6], l, 22 + x, 394 - y, l);
-    }
-    put(h, "</svg><p>grey: camera centres; coloured: light centres (quadric centres), a segment light as its segment, in the plane's own axes.</p>");
-}
-
-static void html_timeline(sbuf *h, const jm_scene *s, const jm_lights *L, const json_t *dets, double cw)
-{
-    char eb[8192];
-    put(h, "<h2>On/off timeline</h2><svg id=\"timeline\" width=\"%.0f\" height=\"%d\">", 100 + cw * (double)s->n, 30 + 24 * (L->n + 1));
-    for (int l = 0; l < L->n; l++) {
-        put(h, "<text x=\"2\" y=\"%d\">light %d</text>", 22 + 24 * l, l);
-        for (size_t i = 0; i < s->n; i++) {
-            const char *c = L->state[l][i] == JM_LIGHT_ON ? COLOURS[l % 6] : L->state[l][i] == JM_LIGHT_OFF ? "#333" : "#ddd";
-            char evs[64] = "";
-            if (!isnan(L->evidence[l][i])) snprintf(evs, sizeof evs, ", evidence %.2f (threshold %.2f)", L->evidence[l][i], L->evidence_threshold[l]);
-            put(h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"18\" fill=\"%s\"><title>%s: %s%s</title></rect>", 90 + cw * (double)i,
-                8 + 24 * l, cw - 1, c, html(eb, sizeof eb, s->frames[i].name), jm_light_state_names[L->state[l][i]], evs);
-        }
-        /* the evidence, 0 at the row's foot and 1 at its head, and the light's threshold dashed */
-        put(h, "<polyline fill=\"none\" stroke=\"#fff\" stroke-width=\"1.5\" points=\"");
-        for (size_t i = 0; i < s->n; i++)
-            if (!isnan(L->evidence[l][i]))
-                put(h, "%.1f,%.1f ", 90 + cw * ((double)i + 0.5), 26 + 24 * l - 18 * fmax(0, fmin(1, L->evidence[l][i])));
-        put(h, "\"/>");
-        if (!isnan(L->evidence_threshold[l]))
-            put(h, "<line x1=\"90\" x2=\"%.1f\" y1=\"%.1f\" y2=\"%.1f\" stroke=\"#fff\" stroke-dasharray=\"3 3\"/>", 90 + cw * (double)s->n,
-                26 + 24 * l - 18 * L->evidence_threshold[l], 26 + 24 * l - 18 * L->evidence_threshold[l]);
-    }
-    put(h, "<text x=\"2\" y=\"%d\">detections</text>", 22 + 24 * L->n);
-    for (size_t i = 0; i < s->n; i++) {
-        long nd = (long)detections_in(dets, i), bar = 6 * (nd > 3 ? 3 : nd);
-        put(h, "<rect x=\"%.1f\" y=\"%d\" width=\"%.1f\" height=\"%ld\" fill=\"#c44\"><title>%s: %ld</title></rect>", 90 + cw * (double)i,
-            26 + 24 * L->n - (int)bar, cw - 1, bar, html(eb, sizeof eb, s->frames[i].name), nd);
-    }
-    put(h, "</svg><p>colour: on; black: off; light grey: out of view or unregistered. White line: how well the frame shows the light's highlight in and around its predicted outline (0 at the foot of the row, 1 at its head; dashed: the light's threshold); the state weighs it over the whole sequence. Red bars: detected highlights per frame.</p>");
-}
-
-static void html_agreement(sbuf *h, const jm_scene *s, const double *agree, double cw)
-{
-    char eb[8192];
-    put(h, "<h2>Detection and prediction agreement</h2><svg id=\"agreement\" width=\"%.0f\" height=\"130\">", 100 + cw * (double)s->n);
-    for (int k = 0; k <= 4; k++)
-        put(h, "<line x1=\"88\" x2=\"%.0f\" y1=\"%d\" y2=\"%d\" stroke=\"#ddd\"/><text x=\"2\" y=\"%d\">%.2f</text>", 90 + cw * (double)s->n,
-            110 - 25 * k, 110 - 25 * k, 114 - 25 * k, 0.25 * k);
-    for (size_t i = 0; i < s->n; i++) {
-        if (agree[i] < 0) continue;
-        put(h, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"#557\"><title>%s: IoU %.3f</title></rect>", 90 + cw * (double)i,
-            110 - 100 * agree[i], cw - 1, 100 * agree[i], html(eb, sizeof eb, s->frames[i].name), agree[i]);
-    }
-    put(h, "</svg><p>per frame: IoU of the detected highlights and the predicted masks (all lights); no bar where both are empty.</p>");
+    jm_put(h, "</table><p>Centres and sizes in the model's units and axes (COLMAP's world). Held out: the lit frames the fit did not "
+              "use; IoU there of the light's predicted mask and the detections near it.</p>");
 }
 
 /* The reconstruction check of plane.json (issue: poses on tiled floors). */
-static void html_check(sbuf *h, const json_t *chk)
+static void html_check(jm_sbuf *h, const json_t *chk)
 {
     if (!chk) return;
-    put(h, "<h2>Reconstruction check</h2><table>");
+    jm_put(h, "<h2>Reconstruction check</h2><table>");
     const json_t *ag = json_object_get(chk, "agreement");
     if (json_is_number(ag))
-        put(h, "<tr><td>verified matches that agree with the plane's homographies (within %.0f px): median pair / all</td><td>%.1f%% / %.1f%% (need %.0f%%)</td></tr>",
-            jm_json_num(chk, "tolerance_px"), 100 * jm_json_num(chk, "agreement_pair_median"), 100 * json_number_value(ag),
-            100 * jm_json_num(chk, "min_agreement"));
+        jm_put(h, "<tr><td>verified matches that agree with the plane's homographies (within %.0f px): median pair / all</td><td>%.1f%% / %.1f%% (need %.0f%%)</td></tr>",
+               jm_json_num(chk, "tolerance_px"), 100 * jm_json_num(chk, "agreement_pair_median"), 100 * json_number_value(ag),
+               100 * jm_json_num(chk, "min_agreement"));
     else
-        put(h, "<tr><td>verified matches against the plane's homographies</td><td>not measured (no COLMAP database)</td></tr>");
-    put(h, "<tr><td>focal length: model / implied by the plane's homographies</td><td>%.1f px / ", jm_json_num(chk, "focal_px"));
-    if (json_is_number(json_object_get(chk, "focal_from_homographies_px"))) put(h, "%.1f px", jm_json_num(chk, "focal_from_homographies_px"));
-    else put(h, "not measured");
-    put(h, "</td></tr><tr><td>largest distortion displacement</td><td>%.1f px</td></tr>"
-           "<tr><td>plane inlier RMS / median camera-to-point distance</td><td>%.4f</td></tr></table>",
-        jm_json_num(chk, "distortion_max_px"), jm_json_num(chk, "plane_rms_relative"));
-}
-
-static void html_timings(sbuf *h, const json_t *timing)
-{
-    put(h, "<h2>Stage timings</h2><table><tr><th>stage</th><th>seconds</th></tr>");
-    static const char *const order[] = {"frames", "sfm", "plane", "detect", "tracks", "quadrics", "predict", NULL};
-    for (const char *const *k = order; *k; k++) {
-        json_t *v = json_object_get(timing, *k);
-        if (v) put(h, "<tr><td>%s</td><td>%.2f</td></tr>", *k, json_number_value(v));
-    }
-    put(h, "<tr><td>export</td><td>(running while this was written)</td></tr>");
-    put(h, "</table>");
+        jm_put(h, "<tr><td>verified matches against the plane's homographies</td><td>not measured (no COLMAP database)</td></tr>");
+    jm_put(h, "<tr><td>focal length: model / implied by the plane's homographies</td><td>%.1f px / ", jm_json_num(chk, "focal_px"));
+    if (json_is_number(json_object_get(chk, "focal_from_homographies_px"))) jm_put(h, "%.1f px", jm_json_num(chk, "focal_from_homographies_px"));
+    else jm_put(h, "not measured");
+    jm_put(h, "</td></tr><tr><td>largest distortion displacement</td><td>%.1f px</td></tr>"
+              "<tr><td>plane inlier RMS / median camera-to-point distance</td><td>%.4f</td></tr></table>",
+           jm_json_num(chk, "distortion_max_px"), jm_json_num(chk, "plane_rms_relative"));
 }
 
 /* The plane's diffuse map, when the detect stage built one (detect.diffuse_map). */
-static void html_diffuse(sbuf *h, const char *ws)
+static void html_diffuse(jm_sbuf *h, const char *ws)
 {
     char path[4096];
     jm_ws_path(path, sizeof path, ws, "plane_diffuse.png");
     if (!jm_is_file(path)) return;
-    put(h, "<h2>The plane's diffuse map</h2><img src=\"plane_diffuse.png\" alt=\"diffuse map\" style=\"max-width:100%%;image-rendering:pixelated\">"
-           "<p>Every registered frame warped onto the plane, the median of each plane point's views (linear whiteness, shown in "
-           "sRGB; black: seen by too few views). Highlights are measured against it. The map, its view counts and spreads, and "
-           "each frame's gain are in plane_diffuse.exr.</p>");
+    jm_put(h, "<h2>The plane's diffuse map</h2><img src=\"plane_diffuse.png\" alt=\"diffuse map\" style=\"max-width:36em;image-rendering:pixelated\">"
+              "<p>Every registered frame warped onto the plane, the median of each plane point's views (linear whiteness, shown in "
+              "sRGB; black: seen by too few views). Highlights are measured against it. The map, its view counts and spreads, and "
+              "each frame's gain are in plane_diffuse.exr.</p>");
 }
 
-int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const double *agree)
+/* Stage timings and the warnings each stage logged, from the manifest (the page's tail). */
+static void html_tail(jm_sbuf *h, const json_t *man)
 {
-    char path[4096], eb[8192], eb2[8192];
-    json_t *rep = json_object(), *timing = stage_seconds(ctx->ws), *dets = NULL, *plane = NULL;
-    jm_ws_path(path, sizeof path, ctx->ws, "detections.json");
-    jm_json_load(path, &dets);
-    jm_ws_path(path, sizeof path, ctx->ws, "plane.json");
-    jm_json_load(path, &plane);
-    jm_clear_error();
-    json_t *chk = json_object_get(plane, "check");
-    if (chk) json_object_set(rep, "reconstruction_check", chk);
-    json_object_set_new(rep, "lights", report_lights(s, L));
-    json_object_set_new(rep, "frames", report_frames(s, L, dets, agree));
-    json_object_set(rep, "stage_seconds", timing);
-    jm_ws_path(path, sizeof path, ctx->ws, "report.json");
-    int rc = jm_json_save(rep, path);
-
-    topview tv = {0};
-    if (!rc) rc = topview_init(s, L, &tv);
-    sbuf h = {0};
-    put(&h, "<!doctype html><html><head><meta charset=\"utf-8\"><title>jolimas report</title><style>"
-            "body{font-family:sans-serif;margin:2em;max-width:70em}svg{background:#fafafa;border:1px solid #ccc}"
-            "td,th{padding:2px 8px;text-align:right}</style></head><body><h1>jolimas report</h1>");
-    put(&h, "<p>%zu frames, %d light(s). Input: %s. Workspace: %s</p>", s->n, L->n, html(eb, sizeof eb, ctx->input),
-        html(eb2, sizeof eb2, ctx->ws));
-    double cw = s->n ? fmin(20, 760.0 / (double)s->n) : 1;
-    if (!rc) {
-        html_topview(&h, s, L, &tv);
-        html_timeline(&h, s, L, dets, cw);
-        html_agreement(&h, s, agree, cw);
-        html_check(&h, chk);
-        html_diffuse(&h, ctx->ws);
-        html_timings(&h, timing);
+    char eb[4096];
+    const char *k;
+    json_t *r;
+    json_int_t nw = 0;
+    jm_put(h, TAIL_MARK "<h2 id=\"timings-h\">Stage timings</h2><table id=\"timings\"><tr><th>stage</th><th>status</th><th>seconds</th>"
+              "<th>peak memory (MiB)</th><th>warnings</th></tr>");
+    const json_t *recs = json_object_get(man, "stages");
+    for (size_t si = 0; si < jm_pipeline_stage_count; si++) {
+        if (!(r = json_object_get(recs, k = jm_pipeline_stages[si].name))) continue;
+        const char *st = json_string_value(json_object_get(r, "status"));
+        char sec[32] = "-", rss[32] = "-";
+        if (json_is_number(json_object_get(r, "seconds"))) snprintf(sec, sizeof sec, "%.2f", jm_json_num(r, "seconds"));
+        if (json_is_number(json_object_get(r, "peak_rss_mib"))) snprintf(rss, sizeof rss, "%.0f", jm_json_num(r, "peak_rss_mib"));
+        jm_put(h, "<tr><td>%s</td><td>%s</td><td>%s</td><td>%s</td><td>%lld</td></tr>", jm_html(eb, sizeof eb, k), st ? st : "?", sec, rss,
+               (long long)json_integer_value(json_object_get(r, "warnings_total")));
+        nw += json_integer_value(json_object_get(r, "warnings_total"));
     }
-    put(&h, "</body></html>\n");
-    jm_ws_path(path, sizeof path, ctx->ws, "report.html");
-    if (!rc) rc = h.s ? jm_write_file_atomic(path, h.s, h.n) : jm_nomem("report");
-    free(h.s);
-    free(tv.cam);
-    free(tv.light);
-    free(tv.ends);
+    jm_put(h, "</table><h2 id=\"warnings-h\">Warnings</h2>");
+    if (!nw) jm_put(h, "<p id=\"warnings\">none</p>");
+    else jm_put(h, "<ul id=\"warnings\">");
+    for (size_t si = 0; si < jm_pipeline_stage_count; si++) {
+        if (!(r = json_object_get(recs, k = jm_pipeline_stages[si].name))) continue;
+        json_t *ws = json_object_get(r, "warnings"), *w;
+        size_t i;
+        char sb[256];
+        json_array_foreach(ws, i, w) jm_put(h, "<li><b>%s</b>: %s</li>", jm_html(sb, sizeof sb, k), jm_html(eb, sizeof eb, json_string_value(w)));
+        json_int_t more = json_integer_value(json_object_get(r, "warnings_total")) - (json_int_t)json_array_size(ws);
+        if (more > 0) jm_put(h, "<li><b>%s</b>: and %lld more (see the log)</li>", jm_html(sb, sizeof sb, k), (long long)more);
+    }
+    jm_put(h, "%s</body></html>\n", nw ? "</ul>" : "");
+}
+
+/* The manifest's stage seconds and warnings, as report.json keeps them. */
+static void json_tail(json_t *rep, const json_t *man)
+{
+    json_t *sec = json_object(), *warn = json_array(), *r, *w;
+    const char *k;
+    size_t i;
+    json_object_foreach(json_object_get(man, "stages"), k, r) {
+        if (json_is_number(json_object_get(r, "seconds"))) json_object_set(sec, k, json_object_get(r, "seconds"));
+        json_array_foreach(json_object_get(r, "warnings"), i, w) json_array_append_new(warn, json_pack("{s:s, s:O}", "stage", k, "text", w));
+    }
+    json_object_set_new(rep, "stage_seconds", sec);
+    json_object_set_new(rep, "warnings", warn);
+}
+
+/* Detected highlights per frame (detections.json; 0 where it cannot be read). */
+static size_t *detection_counts(const char *ws, size_t n)
+{
+    char path[4096];
+    json_t *dets = NULL;
+    size_t *c = calloc(n ? n : 1, sizeof *c);
+    jm_ws_path(path, sizeof path, ws, "detections.json");
+    if (jm_json_load(path, &dets)) jm_clear_error();
+    for (size_t i = 0; c && i < n; i++) c[i] = json_array_size(json_object_get(json_array_get(json_object_get(dets, "frames"), i), "blobs"));
     json_decref(dets);
-    json_decref(plane);
-    json_decref(timing);
-    json_decref(rep);
+    return c;
+}
+
+static const char STYLE[] =
+    "body{font-family:sans-serif;margin:2em;max-width:80em}svg{background:#fafafa;border:1px solid #ccc}"
+    "td,th{padding:2px 8px;text-align:right}.sheet,.views{display:flex;flex-wrap:wrap;gap:6px;align-items:flex-start}"
+    "figure{margin:0;border:2px solid #ddd;padding:2px}figure.miss{border-color:#d00}figcaption{font-size:11px;max-width:240px}"
+    ".chip{border:2px solid;border-radius:3px;padding:0 3px;margin-left:2px}.chip.missed{background:#fdd;color:#900}";
+
+static void html_page(jm_sbuf *h, const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const jm_report_data *d, const size_t *ndet,
+                      const json_t *chk, const json_t *man)
+{
+    char eb[8192], eb2[8192];
+    size_t keys = 0, reg = 0;
+    for (size_t i = 0; i < s->n; i++) keys += s->frames[i].key != 0, reg += s->frames[i].registered != 0;
+    jm_put(h, "<!doctype html><html><head><meta charset=\"utf-8\"><title>jolimas report</title><style>%s</style></head><body><h1>jolimas report</h1>",
+           STYLE);
+    jm_put(h, "<p>%zu frames (%zu keyframes), %zu registered, %d light(s). Input: %s. Workspace: %s</p>", s->n, keys, reg, L->n,
+           jm_html(eb, sizeof eb, ctx->input), jm_html(eb2, sizeof eb2, ctx->ws));
+    jm_put(h, "<p><a href=\"#sheet-h\">contact sheet</a> &middot; <a href=\"#lights-h\">lights</a> &middot; <a href=\"#timeline-h\">on/off "
+              "timeline</a> &middot; <a href=\"#timings-h\">stage timings</a> &middot; <a href=\"#warnings-h\">warnings</a></p>");
+    html_sheet(h, s, L, d);
+    jm_put(h, "<h2 id=\"lights-h\">Lights</h2>");
+    jm_report_views(h, s, L);
+    html_lights_table(h, s, L, d);
+    double cw = s->n ? fmin(20, 760.0 / (double)s->n) : 1;
+    jm_report_timeline(h, s, L, ndet, cw);
+    jm_report_agreement(h, s, d->agree, cw);
+    html_check(h, chk);
+    html_diffuse(h, ctx->ws);
+    html_tail(h, man);
+}
+
+int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const jm_report_data *d)
+{
+    char path[4096];
+    json_t *man = NULL, *plane = NULL;
+    size_t *ndet = detection_counts(ctx->ws, s->n);
+    jm_ws_path(path, sizeof path, ctx->ws, "plane.json");
+    if (jm_json_load(path, &plane)) jm_clear_error();
+    int rc = ndet ? jm_ws_manifest_load(ctx->ws, &man) : jm_nomem("report");
+    json_t *rep = json_object(), *chk = json_object_get(plane, "check");
+    if (!rc) {
+        if (chk) json_object_set(rep, "reconstruction_check", chk);
+        json_object_set_new(rep, "lights", report_lights(s, L, d));
+        json_object_set_new(rep, "frames", report_frames(s, L, ndet, d));
+        json_tail(rep, man);
+        jm_ws_path(path, sizeof path, ctx->ws, "report.json");
+        rc = jm_json_save(rep, path);
+    }
+    jm_sbuf h = {0};
+    if (!rc) html_page(&h, ctx, s, L, d, ndet, chk, man);
+    jm_ws_path(path, sizeof path, ctx->ws, "report.html");
+    if (!rc) rc = h.nomem || !h.s ? jm_nomem("report") : jm_write_file_atomic(path, h.s, h.n);
+    free(h.s);
+    free(ndet);
+    json_decref(man), json_decref(plane), json_decref(rep);
+    return rc;
+}
+
+int jm_report_finish(const char *ws)
+{
+    char path[4096], *html = NULL;
+    json_t *man = NULL, *rep = NULL;
+    jm_ws_path(path, sizeof path, ws, "report.html");
+    if (!jm_is_file(path)) return JM_OK;
+    int rc = jm_ws_manifest_load(ws, &man);
+    if (!rc) rc = jm_read_file(path, &html, NULL);
+    const char *mark = rc ? NULL : strstr(html, TAIL_MARK);
+    if (mark) {
+        jm_sbuf h = {0};
+        jm_put(&h, "%.*s", (int)(mark - html), html);
+        html_tail(&h, man);
+        rc = h.nomem ? jm_nomem("report") : jm_write_file_atomic(path, h.s, h.n);
+        free(h.s);
+    }
+    jm_ws_path(path, sizeof path, ws, "report.json");
+    if (!rc && jm_is_file(path) && !(rc = jm_json_load(path, &rep))) {
+        json_tail(rep, man);
+        rc = jm_json_save(rep, path);
+    }
+    free(html);
+    json_decref(man), json_decref(rep);
     return rc;
 }

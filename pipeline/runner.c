@@ -110,6 +110,15 @@ static int is_fresh(const char *ws, const jm_stage *s, const json_t *rec, const 
     return st && !strcmp(st, "done") && h && !strcmp(h, key) && outputs_exist(ws, s);
 }
 
+/* A stage's warnings, kept in its manifest record. */
+static void keep_warning(void *user, const char *text)
+{
+    json_t *rec = user, *w = json_object_get(rec, "warnings");
+    json_int_t total = json_integer_value(json_object_get(rec, "warnings_total")) + 1;
+    json_object_set_new(rec, "warnings_total", json_integer(total));
+    if (json_array_size(w) < 100) json_array_append_new(w, json_string(text));
+}
+
 /* Runs stage s over rec (already in the manifest m as "running"); records its paths or its error. */
 static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json_t *rec, void *user)
 {
@@ -117,7 +126,11 @@ static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json
     jm_info("%s: running", s->name);
     double c0 = jm_now();
     jm_clear_error();
+    json_object_set_new(rec, "warnings", json_array());
+    json_object_set_new(rec, "warnings_total", json_integer(0));
+    jm_log_set_warn_hook(keep_warning, rec);
     int rc = s->run(user);
+    jm_log_set_warn_hook(NULL, NULL);
     double secs = jm_now() - c0;
     iso_now(t1, sizeof t1);
     json_object_set_new(rec, "finished", json_string(t1));
@@ -138,6 +151,7 @@ static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json
     json_object_set_new(rec, "status", json_string("done"));
     rc = jm_ws_manifest_save(o->workspace, m);
     if (!rc) jm_info("%s: done in %.2f s", s->name, secs);
+    if (!rc && s->recorded) rc = s->recorded(o->workspace);
     return rc;
 }
 

@@ -15,6 +15,9 @@ typedef struct {
     const char *const *outputs; /* workspace-relative files/folders it writes, NULL-terminated;
                                    the first is always written, the rest may be optional */
     int (*run)(void *user);     /* returns 0 or a negative jm_status with the message set */
+    /* NULL, or called after the stage's record (its seconds and warnings) is saved as done;
+     * returns 0 or a jm_status (then the run fails, the stage stays done) */
+    int (*recorded)(const char *workspace);
 } jm_stage;
 
 typedef struct {
@@ -33,7 +36,8 @@ int jm_stage_index(const jm_stage *stages, size_t n, const char *name);
 /* Runs the stages. Before any runs, the first stage to run and every later one up to --until
  * must own whatever lies at their outputs (the paths their manifest record lists; JM_ERR_USAGE
  * otherwise). A stage removes only what it owns before it runs, and its record then lists every
- * path it made. A failing stage has its outputs removed, is recorded as failed with its
+ * path it made, and the warnings it logged ("warnings": their texts, at most 100, and
+ * "warnings_total"). A failing stage has its outputs removed, is recorded as failed with its
  * message, and its status is returned. The workspace folder must exist; a manifest.json that
  * cannot be read is JM_ERR_INPUT. o->before(user), if set, runs after the checks and the
  * manifest's first save, before any stage (a failure stops the run). */

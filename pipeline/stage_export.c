@@ -121,9 +121,10 @@ static int exr_attributes(const jm_scene *s, size_t i, const char *lights_json, 
 }
 
 /* exr/<stem>.exr of frame i: linear B, G, R, detect.Y, the soft prediction spec.Y, and each
- * light's mask light_<k>.Y, handed to OpenEXR as HALF bits (masks: 0 or 1). */
+ * light's mask light_<k>.Y (lm[k], no data where the light is not predicted), handed to OpenEXR
+ * as HALF bits (masks: 0 or 1). */
 static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_image *img, const jm_image *det,
-                     const char *lights_json)
+                     const jm_image *lm, const char *lights_json)
 {
     const jm_frame *f = &s->frames[i];
     const int W = s->width, H = s->height, np = 5 + L->n;
@@ -149,15 +150,9 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
         uint16_t *out = buf + (size_t)(5 + l) * N;
         memset(out, 0, N * sizeof *out);
         jm_shape sh;
-        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_lights_shape(L, l, f->Pm, &sh)) continue;
+        if (!lm[l].data || !jm_lights_shape(L, l, f->Pm, &sh)) continue;
         jm_predict_shape_soft(&s->cam, &sh, ctx->cfg.predict.soft_falloff, soft, W, H);
-        jm_image lm;
-        char ld[4200];
-        jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
-        if (jm_path_fmt(ld, sizeof ld, "%s/light_%d", dir, l) == JM_OK && read_mask(ld, f->name, W, H, &lm) == JM_OK) {
-            for (size_t p = 0; p < N; p++) out[p] = lm.data[p] == 255 ? one : lm.data[p] ? jm_exr_half((float)lm.data[p] / 255.0f) : 0;
-            jm_image_free(&lm);
-        }
+        for (size_t p = 0; p < N; p++) out[p] = lm[l].data[p] == 255 ? one : lm[l].data[p] ? jm_exr_half((float)lm[l].data[p] / 255.0f) : 0;
     }
     for (size_t p = 0; p < N && !rc; p++) buf[4 * N + p] = soft[p] != 0.0f ? jm_exr_half(soft[p]) : 0;
     jm_exr_attr at[10];
@@ -167,6 +162,48 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     if (!rc) rc = jm_exr_write(path, W, H, pl, np, at, na);
     free(buf), free(soft), free(pl), free(names);
     return rc;
+}
+
+/* Every lit light's predicted mask of frame i (masks/light_<l>/<stem>.png) into lm[l]; no data
+ * where the light is not predicted. */
+static int read_light_masks(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, jm_image *lm)
+{
+    const jm_frame *f = &s->frames[i];
+    char dir[4096], ld[4200];
+    int rc = JM_OK;
+    jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
+    for (int l = 0; l < L->n && !rc; l++) {
+        jm_shape sh;
+        memset(&lm[l], 0, sizeof lm[l]);
+        if (!f->registered || L->state[l][i] != JM_LIGHT_ON || !jm_lights_shape(L, l, f->Pm, &sh)) continue;
+        if (!(rc = jm_path_fmt(ld, sizeof ld, "%s/light_%d", dir, l))) rc = read_mask(ld, f->name, s->width, s->height, &lm[l]);
+    }
+    return rc;
+}
+
+/* IoU of light l's predicted mask (values > 127) and the detections in the mask's bounding box
+ * grown by half its size each way, less the pixels another light is predicted at; NAN when the
+ * mask is empty. lm: every light's mask (no data where not predicted). */
+static double light_agreement(const jm_image *lm, int nl, int l, const jm_image *det)
+{
+    const int W = lm[l].width, H = lm[l].height;
+    const unsigned char *P = lm[l].data;
+    int x0 = W, y0 = H, x1 = -1, y1 = -1;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++)
+            if (P[(size_t)y * W + x] > 127) x0 = x < x0 ? x : x0, x1 = x > x1 ? x : x1, y0 = y < y0 ? y : y0, y1 = y;
+    if (x1 < 0) return NAN;
+    int gx = (x1 - x0 + 1) / 2, gy = (y1 - y0 + 1) / 2;
+    x0 = x0 > gx ? x0 - gx : 0, y0 = y0 > gy ? y0 - gy : 0, x1 = x1 + gx < W ? x1 + gx : W - 1, y1 = y1 + gy < H ? y1 + gy : H - 1;
+    size_t inter = 0, uni = 0;
+    for (int y = y0; y <= y1; y++)
+        for (int x = x0; x <= x1; x++) {
+            size_t q = (size_t)y * W + x;
+            int p = P[q] > 127, d = det->data[q] != 0;
+            for (int m = 0; m < nl && d && !p; m++) d = m == l || !lm[m].data || lm[m].data[q] <= 127;
+            inter += p && d, uni += p || d;
+        }
+    return (double)inter / (double)uni;
 }
 
 /* A shape's outline, 2 px wide, in colour col (BGR): its raster's pixels with a neighbour outside. */
@@ -190,12 +227,11 @@ static void draw_outline(const jm_scene *s, const jm_shape *sh, jm_image *img, c
     free(m);
 }
 
-/* overlays/<stem>.jpg: the frame with detections tinted and each lit light's conic drawn. */
-static int write_overlay(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, jm_image *img, const jm_image *det)
+/* The frame with detections tinted and each lit light's conic drawn, in place. */
+static void draw_overlay(const jm_scene *s, const jm_lights *L, size_t i, jm_image *img, const jm_image *det)
 {
     const jm_frame *f = &s->frames[i];
     const size_t N = (size_t)s->width * s->height;
-    char dir[4096], path[4200];
     for (size_t p = 0; p < N; p++)
         if (det->data[p]) img->data[3 * p] = (unsigned char)(img->data[3 * p] / 2), img->data[3 * p + 2] = (unsigned char)(128 + img->data[3 * p + 2] / 2);
     static const unsigned char col[6][3] = {{0, 255, 0}, {0, 128, 255}, {255, 0, 255}, {255, 255, 0}, {0, 255, 255}, {255, 128, 0}};
@@ -211,20 +247,39 @@ static int write_overlay(const jm_ctx *ctx, const jm_scene *s, const jm_lights *
         jm_camera_distort_pixel(&s->cam, e.cx, e.cy, &cx, &cy);
         jm_cv_draw_ellipse(img, cx, cy, e.a, e.b, e.theta, col[l % 6][0], col[l % 6][1], col[l % 6][2], 2);
     }
-    jm_ws_path(dir, sizeof dir, ctx->ws, "overlays");
-    int rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".jpg");
-    return rc ? rc : jm_image_write(path, img);
 }
 
-/* One frame's exports; agree gets the IoU of its detected and predicted masks (-1 when both
- * are empty). */
+/* overlays/<stem>.jpg (export.overlays: keyframes, or every frame with export.every_frame) and the
+ * contact sheet's thumbnail of frame i; img is drawn on. */
+static int overlay_and_thumb(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, jm_image *img, const jm_image *det,
+                             jm_report_data *rd)
+{
+    const jm_frame *f = &s->frames[i];
+    int file = ctx->cfg.export_.overlays && (ctx->cfg.export_.every_frame || f->key), rc = JM_OK;
+    if (!file && !rd->sheet[i]) return JM_OK;
+    draw_overlay(s, L, i, img, det);
+    if (file) {
+        char dir[4096], path[4200];
+        jm_ws_path(dir, sizeof dir, ctx->ws, "overlays");
+        if (!(rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".jpg"))) rc = jm_image_write(path, img);
+        rd->overlay[i] = !rc;
+    }
+    jm_image t;
+    if (!rc && rd->sheet[i] && !(rc = jm_cv_downscale(img, jm_report_thumb_factor(img->width), 0, &t))) {
+        rc = jm_image_encode_jpeg(&t, 80, &rd->thumb[i], &rd->thumb_n[i]);
+        jm_image_free(&t);
+    }
+    return rc;
+}
+
+/* One frame's exports, and what the report needs of it (rd's entries of frame i). */
 static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_export_formats *fm, const char *lights_json,
-                        double *agree)
+                        jm_report_data *rd)
 {
     const jm_frame *f = &s->frames[i];
     const int W = s->width, H = s->height;
     char dir[4096], path[4200];
-    jm_image uni, det, img = {0};
+    jm_image uni, det, img = {0}, lm[JM_MAX_LIGHTS] = {{0}};
     int rc;
     jm_ws_path(dir, sizeof dir, ctx->ws, "masks");
     if ((rc = read_mask(dir, f->name, W, H, &uni))) return rc;
@@ -234,7 +289,10 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
     if (!(rc = jm_path_join(path, sizeof path, dir, f->name))) rc = jm_image_read(path, 3, ctx->cfg.frames.max_dim, &img);
     size_t un;
     double iou = jm_mask_iou(uni.data, det.data, (size_t)W * H, &un);
-    *agree = un ? iou : -1;
+    rd->agree[i] = un ? iou : -1;
+    if (!rc) rc = read_light_masks(ctx, s, L, i, lm);
+    for (int l = 0; l < L->n && !rc; l++)
+        if (lm[l].data) rd->light_iou[i * (size_t)L->n + (size_t)l] = light_agreement(lm, L->n, l, &det);
     if (!rc) rc = write_keep_masks(ctx, f, &uni, fm);
     if (!rc && fm->nerfstudio) { /* the image at full size is a link to the workspace's */
         char link[4200], target[4200];
@@ -244,8 +302,9 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
             rc = jm_fail(JM_ERR_IO, "%s: cannot link: %s", link, strerror(errno));
         if (!rc) rc = write_downscales(ctx, "images", f->name, NULL, &img, 0);
     }
-    if (!rc && ctx->cfg.export_.exr) rc = write_exr(ctx, s, L, i, &img, &det, lights_json);
-    if (!rc && ctx->cfg.export_.overlays && (ctx->cfg.export_.every_frame || f->key)) rc = write_overlay(ctx, s, L, i, &img, &det);
+    if (!rc && ctx->cfg.export_.exr) rc = write_exr(ctx, s, L, i, &img, &det, lm, lights_json);
+    if (!rc) rc = overlay_and_thumb(ctx, s, L, i, &img, &det, rd);
+    for (int l = 0; l < L->n; l++) jm_image_free(&lm[l]);
     jm_image_free(&uni);
     jm_image_free(&det);
     jm_image_free(&img);
@@ -258,13 +317,13 @@ typedef struct {
     const jm_lights *L;
     const jm_export_formats *fm;
     const char *lights_json;
-    double *agree;
+    jm_report_data *rd;
 } export_job;
 
 static int export_one(void *user, size_t i)
 {
     export_job *j = user;
-    return export_frame(j->ctx, j->s, j->L, i, j->fm, j->lights_json, &j->agree[i]);
+    return export_frame(j->ctx, j->s, j->L, i, j->fm, j->lights_json, j->rd);
 }
 
 static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
@@ -372,16 +431,17 @@ int jm_stage_export(jm_ctx *ctx)
         if (!rc && k == 0) jm_remove_temp_files(d); /* leftovers of a killed EXR write */
     }
     if (rc) goto out;
-    double *agree = calloc(s.n ? s.n : 1, sizeof *agree);
-    if (!agree) { rc = jm_nomem(NULL); goto out; }
-    export_job job = {ctx, &s, &L, &fm, lights_json, agree};
+    jm_report_data rd;
+    if ((rc = jm_report_data_alloc(&rd, s.n, L.n))) goto out;
+    jm_report_pick_sheet(&s, ctx->cfg.export_.every_frame, &rd);
+    export_job job = {ctx, &s, &L, &fm, lights_json, &rd};
     rc = jm_parallel_frames("export", s.n, ctx->cfg.run.threads, export_one, &job);
     if (!rc && fm.nerfstudio) rc = write_transforms(ctx, &s);
     if (!rc && fm.nerfstudio) rc = write_sparse_ply(ctx);
     if (!rc && ctx->cfg.export_.cleaned) rc = jm_export_cleaned(ctx, &s);
     if (!rc && fm.undistorted) rc = jm_export_dense(ctx, &s, &L);
-    if (!rc) rc = jm_export_report(ctx, &s, &L, agree);
-    free(agree);
+    if (!rc) rc = jm_export_report(ctx, &s, &L, &rd);
+    jm_report_data_free(&rd, s.n);
 out:
     free(lights_json);
     jm_lights_free(&L);

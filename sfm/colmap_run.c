@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 int jm_colmap_version(int *version)
@@ -71,10 +72,41 @@ static void arg(argv_t *a, const char *fmt, ...)
     a->v[++a->n] = NULL;
 }
 
+/* A running COLMAP step: its log and where its own output starts there. */
+typedef struct {
+    const char *log, *step;
+    long from;
+} watch;
+
+static double progress_every = 10;
+void jm_colmap_set_progress_every(double seconds) { progress_every = seconds > 0 ? seconds : 10; }
+
+/* Every progress_every seconds of a COLMAP step: its progress as its log last told it (images whose features are
+ * extracted, images or blocks matched, registrations so far). */
+static void tick(void *user, double elapsed)
+{
+    const watch *w = user;
+    FILE *f = fopen(w->log, "r");
+    char line[512], last[64] = "";
+    long reg = 0;
+    if (f && fseek(f, w->from, SEEK_SET) == 0)
+        while (fgets(line, sizeof line, f)) {
+            if (!strncmp(line, "Registering image #", 19)) reg++;
+            else if (!strncmp(line, "Processed file [", 16) || !strncmp(line, "Matching image [", 16) || !strncmp(line, "Matching block [", 16))
+                snprintf(last, sizeof last, "%.*s", (int)strcspn(line, "]\n") + 1, line);
+        }
+    if (f) fclose(f);
+    if (reg) jm_info("sfm: colmap %s: %ld registered so far, %.0f s", w->step, reg, elapsed);
+    else if (*last) jm_info("sfm: colmap %s: %s, %.0f s", w->step, last, elapsed);
+    else jm_info("sfm: colmap %s: running, %.0f s", w->step, elapsed);
+}
+
 static int run(argv_t *a, const char *log)
 {
     jm_info("sfm: colmap %s", a->v[1]);
-    int ec, rc = jm_proc_run(a->v, log, &ec);
+    struct stat st;
+    watch w = {log, a->v[1], stat(log, &st) == 0 ? (long)st.st_size : 0};
+    int ec, rc = jm_proc_run_ticking(a->v, log, &ec, progress_every, tick, &w);
     if (!rc && ec != 0) {
         char line[512];
         last_line(log, line, sizeof line);

@@ -27,6 +27,10 @@ typedef struct {
     const char *image_list;   /* non-NULL: file of the image names (one per line) to use; else every image in image_path */
 } jm_colmap_job;
 
+/* While a COLMAP step runs, its progress (from its log) is logged at info level every `seconds`
+ * (default 10; <= 0 restores it). */
+void jm_colmap_set_progress_every(double seconds);
+
 /* Version of the colmap on PATH as major*100+minor (3.8 -> 308). JM_ERR_COLMAP if colmap is
  * missing or its version cannot be read. */
 int jm_colmap_version(int *version);

@@ -182,7 +182,7 @@ static void test_info(void **s)
     snprintf(p, sizeof p, "%s/manifest.json", ws);
     jm_test_write(p, "{\"command\": \"run\", \"jolimas\": \"0.1.0\", \"version\": 1, \"stages\": {"
                      "\"frames\": {\"status\": \"done\", \"seconds\": 0.25}, \"sfm\": {\"status\": \"done\", \"seconds\": 41.04},"
-                     "\"plane\": {\"status\": \"done\", \"seconds\": 1.5}, \"detect\": {\"status\": \"failed\", \"seconds\": 0.1,"
+                     "\"plane\": {\"status\": \"done\", \"seconds\": 1.5, \"warnings\": [\"x\", \"y\"], \"warnings_total\": 2}, \"detect\": {\"status\": \"failed\", \"seconds\": 0.1,"
                      " \"error\": \"frame 2: unreadable\"}}}");
     snprintf(p, sizeof p, "%s/frames.json", ws);
     jm_test_write(p, "{\"kind\": \"video\", \"source\": \"/data/cap.mp4\", \"frames\": [{\"name\": \"a.png\", \"key\": true}, {\"name\": \"b.png\", \"key\": false}, {\"name\": \"c.png\"}]}");
@@ -208,7 +208,7 @@ static void test_info(void **s)
              "outputs    masks/ (3), report.html\n"
              "stages     frames    done 0.2 s\n"
              "           sfm       done 41.0 s\n"
-             "           plane     done 1.5 s\n"
+             "           plane     done 1.5 s, 2 warning(s)\n"
              "           detect    failed 0.1 s: frame 2: unreadable\n"
              "           tracks    not run\n"
              "           quadrics  not run\n"
@@ -228,6 +228,7 @@ static void test_info(void **s)
     json_t *l = json_array_get(json_object_get(j, "lights"), 0);
     assert_int_equal(json_integer_value(json_object_get(l, "frames_off")), 1);
     assert_string_equal(json_string_value(json_object_get(json_array_get(json_object_get(j, "stages"), 3), "status")), "failed");
+    assert_int_equal(json_integer_value(json_object_get(json_array_get(json_object_get(j, "stages"), 2), "warnings")), 2);
     json_decref(j);
     /* errors: not a workspace, a missing one, a bad option */
     snprintf(a, sizeof a, "info %s/masks", ws);

@@ -8,7 +8,9 @@
 #include "io/fs.h"
 #include "sfm/colmap_run.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 static char tmp[256], bin[512], calls[600], oldpath[8192];
 
@@ -24,6 +26,7 @@ static void stand_in(const char *version)
              "if [ \"$1\" = help ]; then echo 'COLMAP %s -- Structure-from-Motion and Multi-View Stereo'; exit 0; fi\n"
              "for a in \"$@\"; do printf '%%s\\n' \"$a\" >> '%s'; done; echo -- >> '%s'\n"
              "if [ \"$1\" = \"$FAIL\" ]; then echo 'E1216 something broke'; exit 1; fi\n"
+             "if [ \"$1\" = mapper ] && [ -n \"$SLOW\" ]; then echo 'Registering image #1 (1)'; sleep 1; echo 'Registering image #2 (2)'; sleep 1; fi\n"
              "if [ \"$1\" = mapper ]; then\n"
              "  while [ $# -gt 0 ]; do [ \"$1\" = --output_path ] && out=\"$2\"; shift; done\n"
              "  for k in 0 1; do mkdir -p \"$out/$k\"; echo '1 PINHOLE 64 48 50 50 32 24' > \"$out/$k/cameras.txt\"; : > \"$out/$k/points3D.txt\"; done\n"
@@ -48,6 +51,7 @@ static int setup(void **s)
     snprintf(path, sizeof path, "%s:%s", bin, oldpath);
     setenv("PATH", path, 1);
     unsetenv("FAIL");
+    unsetenv("SLOW");
     return 0;
 }
 
@@ -99,6 +103,39 @@ static void test_reconstruct_commands(void **s)
 }
 
 /* Known intrinsics are passed and held fixed; exhaustive matching; all cores (-1) for threads 0. */
+/* Issue 19: a long COLMAP step shows its progress from its log while it runs (not a silent
+ * minute): here the mapper's registrations so far. */
+static void test_progress_while_running(void **s)
+{
+    (void)s;
+    stand_in("3.8");
+    setenv("SLOW", "1", 1);
+    char db[600], imgs[600], models[600], log[600], err[600];
+    jm_colmap_job j;
+    job_in(&j, db, imgs, models, log);
+    snprintf(err, sizeof err, "%s/stderr.txt", tmp);
+    fflush(stderr);
+    int saved = dup(2), fd = open(err, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 2);
+    close(fd);
+    jm_colmap_set_progress_every(0.3);
+    jm_colmap_model m;
+    int rc = jm_colmap_reconstruct(&j, &m);
+    jm_colmap_set_progress_every(0);
+    fflush(stderr);
+    dup2(saved, 2);
+    close(saved);
+    assert_int_equal(rc, JM_OK);
+    jm_colmap_free(&m);
+    char *text = NULL;
+    assert_int_equal(jm_read_file(err, &text, NULL), 0);
+    assert_non_null(strstr(text, "jolimas: sfm: colmap mapper\n"));
+    assert_non_null(strstr(text, "jolimas: sfm: colmap mapper: 1 registered so far, "));
+    assert_non_null(strstr(text, "jolimas: sfm: colmap mapper: 2 registered so far, "));
+    assert_null(strstr(text, "feature_extractor: ")); /* the quick steps: no progress line */
+    free(text);
+}
+
 static void test_reconstruct_known_intrinsics(void **s)
 {
     (void)s;
@@ -203,6 +240,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_reconstruct_commands, setup, teardown),
         cmocka_unit_test_setup_teardown(test_reconstruct_known_intrinsics, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_progress_while_running, setup, teardown),
         cmocka_unit_test_setup_teardown(test_guided_matching_hook, setup, teardown),
         cmocka_unit_test_setup_teardown(test_versions_and_failures, setup, teardown),
     };

@@ -79,6 +79,45 @@ static int cmp(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* Issue 19: report.html opens offline as one file: every src and href is a data: URI, an anchor
+ * of the page, or a file of the workspace; no network URL anywhere. Returns the page (the caller
+ * frees it); *files gets how many workspace files it references. */
+static char *check_report_links(const char *w, int *files)
+{
+    char p[2048], *html;
+    snprintf(p, sizeof p, "%s/report.html", w);
+    assert_int_equal(jm_read_file(p, &html, NULL), 0);
+    static const char *const net[] = {"http:", "https:", "ftp:", "=\"//", "url(", "@import"};
+    for (int k = 0; k < 6; k++)
+        if (strstr(html, net[k])) fail_msg("report.html holds a network reference (%s)", net[k]);
+    *files = 0;
+    static const char *const attrs[] = {" src=\"", " href=\""};
+    for (int a = 0; a < 2; a++)
+        for (const char *q = strstr(html, attrs[a]); q; q = strstr(q + 1, attrs[a])) {
+            const char *v = q + strlen(attrs[a]), *e = strchr(v, '"');
+            assert_non_null(e);
+            char val[1024], want[1100];
+            snprintf(val, sizeof val, "%.*s", (int)(e - v), v);
+            if (!strncmp(val, "data:image/", 11)) continue;
+            if (val[0] == '#') {
+                snprintf(want, sizeof want, " id=\"%s\"", val + 1);
+                if (!strstr(html, want)) fail_msg("report.html: link %s has no target", val);
+                continue;
+            }
+            snprintf(p, sizeof p, "%s/%s", w, val);
+            if (!jm_is_file(p)) fail_msg("report.html references %s, which is not there", val);
+            ++*files;
+        }
+    return html;
+}
+
+static int count_of(const char *hay, const char *needle)
+{
+    int n = 0;
+    for (const char *q = strstr(hay, needle); q; q = strstr(q + 1, needle)) n++;
+    return n;
+}
+
 /* Imported ground-truth cameras: light position, held-out IoU, every layout, EXR read back. */
 static void test_synthetic_gt_cameras(void **s)
 {
@@ -188,13 +227,46 @@ static void test_synthetic_gt_cameras(void **s)
         jm_image_free(&pm), jm_image_free(&dm2);
     }
     assert_int_equal((int)jm_json_num(rj, "lights.0.frames_on"), 30);
+    /* per light: the frames fitted and the other lit ones (held out), which agree with their
+     * detections; one frame's IoU recomputed from the masks (the light's box grown by half) */
+    assert_int_equal(jm_json_num(rj, "lights.0.fit_frames") + jm_json_num(rj, "lights.0.holdout_frames"), 30);
+    assert_int_equal((int)jm_json_num(rj, "lights.0.predicted_only_frames"), 0);
+    assert_true(jm_json_num(rj, "lights.0.holdout_iou_median") > 0.8);
+    {
+        jm_image lm0, dm0;
+        snprintf(p, sizeof p, "%s/masks/light_0/frame_0025.png", ws);
+        read_mask(p, &lm0);
+        snprintf(p, sizeof p, "%s/detect/frame_0025.png", ws);
+        read_mask(p, &dm0);
+        int x0 = lm0.width, y0 = lm0.height, x1 = -1, y1 = -1;
+        for (int y = 0; y < lm0.height; y++)
+            for (int x = 0; x < lm0.width; x++)
+                if (lm0.data[(size_t)y * lm0.width + x] > 127) x0 = x < x0 ? x : x0, x1 = x > x1 ? x : x1, y0 = y < y0 ? y : y0, y1 = y;
+        int gx = (x1 - x0 + 1) / 2, gy = (y1 - y0 + 1) / 2;
+        size_t in = 0, un = 0;
+        for (int y = y0 - gy < 0 ? 0 : y0 - gy; y <= y1 + gy && y < lm0.height; y++)
+            for (int x = x0 - gx < 0 ? 0 : x0 - gx; x <= x1 + gx && x < lm0.width; x++) {
+                int a = lm0.data[(size_t)y * lm0.width + x] > 127, b = dm0.data[(size_t)y * lm0.width + x] != 0;
+                in += a && b, un += a || b;
+            }
+        assert_near(jm_json_num(rj, "frames.24.light_iou.0"), (double)in / (double)un, 1e-12);
+        jm_image_free(&lm0), jm_image_free(&dm0);
+    }
+    assert_true(json_is_number(json_object_get(json_object_get(rj, "stage_seconds"), "export"))); /* rewritten once recorded */
     json_decref(rj);
-    char *html;
-    snprintf(p, sizeof p, "%s/report.html", ws);
-    assert_int_equal(jm_read_file(p, &html, NULL), 0);
-    static const char *const plots[] = {"<svg id=\"topview\"", "<svg id=\"timeline\"", "<svg id=\"agreement\"", "<h2>Stage timings</h2>"};
-    for (int k = 0; k < 4; k++)
+    int files;
+    char *html = check_report_links(ws, &files);
+    static const char *const plots[] = {"<div class=\"sheet\" id=\"sheet\">", "<svg id=\"topview\"", "<svg id=\"sideview\"", "<table id=\"lights\">",
+                                        "<svg id=\"timeline\"", "<svg id=\"agreement\"", "<table id=\"timings\">", "<p id=\"warnings\">none</p>"};
+    for (int k = 0; k < 8; k++)
         if (!strstr(html, plots[k])) fail_msg("report.html lacks %s", plots[k]);
+    /* a thumbnail of every frame, each linking its overlay; the export's own time, not "running" */
+    assert_int_equal(count_of(html, "src=\"data:image/jpeg;base64,"), 30);
+    assert_int_equal(count_of(html, "<a href=\"overlays/"), 30);
+    assert_int_equal(files, 31); /* the overlays and plane_diffuse.png */
+    assert_int_equal(count_of(html, "class=\"miss\""), 0);
+    assert_non_null(strstr(html, "<tr><td>export</td><td>done</td><td>"));
+    assert_null(strstr(html, "running"));
     free(html);
 
     /* nerfstudio: every frame, a mask path, camera centres from the poses */
@@ -561,6 +633,40 @@ static void test_occluder(void **s)
         jm_image_free(&pm), jm_image_free(&gm);
     }
     json_decref(lj);
+    /* issue 19: the report marks each frame where the light is on but not detected: exactly the
+     * frames whose prediction and detections agree below JM_REPORT_MISS_IOU (0.05); a frame whose
+     * detect mask holds nothing inside the prediction is one, and its thumbnail is framed */
+    json_t *rj;
+    snprintf(p, sizeof p, "%s/report.json", ws);
+    assert_int_equal(jm_json_load(p, &rj), 0);
+    int missed = 0, empty = 0;
+    for (int f = 1; f <= 30; f++) {
+        char key[64];
+        snprintf(key, sizeof key, "frames.%d.light_iou.0", f - 1);
+        double v = jm_json_num(rj, key);
+        snprintf(key, sizeof key, "frames.%d.predicted_only.0", f - 1);
+        int po = json_is_true(jm_json_path(rj, key));
+        assert_int_equal(po, v < 0.05);
+        missed += po;
+        jm_image pm, dm;
+        snprintf(p, sizeof p, "%s/masks/light_0/frame_%04d.png", ws, f);
+        read_mask(p, &pm);
+        snprintf(p, sizeof p, "%s/detect/frame_%04d.png", ws, f);
+        read_mask(p, &dm);
+        size_t in = 0;
+        for (size_t q = 0; q < (size_t)pm.width * pm.height; q++) in += pm.data[q] > 127 && dm.data[q];
+        if (!in) assert_true(po), empty++;
+        jm_image_free(&pm), jm_image_free(&dm);
+    }
+    print_message("occluder: %d frames predicted but not detected (%d with no detected pixel in the prediction)\n", missed, empty);
+    assert_true(missed >= 1);
+    assert_int_equal((int)jm_json_num(rj, "lights.0.predicted_only_frames"), missed);
+    json_decref(rj);
+    int files;
+    char *html = check_report_links(ws, &files);
+    assert_int_equal(count_of(html, "<figure class=\"miss\">"), missed);
+    assert_int_equal(count_of(html, "0 predicted, not detected</span>"), missed);
+    free(html);
     jm_remove_tree(tmp);
 }
 
@@ -754,6 +860,16 @@ static void test_no_highlight(void **s)
     assert_int_equal(jm_read_file(p, &log, NULL), 0);
     assert_non_null(strstr(log, "jolimas: warning: detect: no highlight detected in any frame; masks will be empty"));
     free(log);
+    /* issue 19: the report lists the run's warnings (kept in the manifest even under -q) */
+    int files;
+    char *html = check_report_links(ws, &files);
+    assert_non_null(strstr(html, "<li><b>detect</b>: detect: no highlight detected in any frame; masks will be empty</li>"));
+    free(html);
+    json_t *rj;
+    snprintf(p, sizeof p, "%s/report.json", ws);
+    assert_int_equal(jm_json_load(p, &rj), 0);
+    assert_string_equal(json_string_value(jm_json_path(rj, "warnings.0.stage")), "detect");
+    json_decref(rj);
     for (int f = 1; f <= 6; f++) {
         jm_image m;
         snprintf(p, sizeof p, "%s/masks/frame_%04d.png", ws, f);

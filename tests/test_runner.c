@@ -3,6 +3,7 @@
 #include "io/fs.h"
 #include "io/json.h"
 #include "pipeline/runner.h"
+#include "core/log.h"
 #include "core/status.h"
 
 #include <signal.h>
@@ -16,6 +17,9 @@ typedef struct {
     int runs[3];
     int fail_b, kill_b;
     int b_saw_stale; /* b found a partial output of an earlier run when it started */
+    int warn_a;      /* warnings a logs */
+    int recorded;    /* calls of c's recorded hook */
+    char c_status_seen[32]; /* c's status in the manifest when its hook ran */
 } fake;
 
 static fake F;
@@ -29,7 +33,12 @@ static int write_out(int i, const char *name)
     return jm_write_file_atomic(p, name, strlen(name));
 }
 
-static int run_a(void *u) { (void)u; return write_out(0, "a.txt"); }
+static int run_a(void *u)
+{
+    (void)u;
+    for (int k = 0; k < F.warn_a; k++) jm_warn("a.in: frame %d: dim", k);
+    return write_out(0, "a.txt");
+}
 static int run_c(void *u) { (void)u; return write_out(2, "c.txt"); }
 static int run_b(void *u)
 {
@@ -46,7 +55,15 @@ static int run_b(void *u)
 }
 
 static const char *const oa[] = {"a.txt", NULL}, *const ob[] = {"b.txt", "bdir", NULL}, *const oc[] = {"c.txt", NULL};
-static const jm_stage STAGES[] = {{"a", "frames", oa, run_a}, {"b", "detect", ob, run_b}, {"c", "predict", oc, run_c}};
+static const char *stage_field(const char *stage, const char *field);
+static int c_recorded(const char *w)
+{
+    (void)w;
+    F.recorded++;
+    snprintf(F.c_status_seen, sizeof F.c_status_seen, "%s", stage_field("c", "status"));
+    return JM_OK;
+}
+static const jm_stage STAGES[] = {{"a", "frames", oa, run_a, NULL}, {"b", "detect", ob, run_b, NULL}, {"c", "predict", oc, run_c, c_recorded}};
 
 static jm_config cfg;
 
@@ -102,6 +119,45 @@ static int teardown(void **s)
     (void)s;
     jm_remove_tree(ws);
     return 0;
+}
+
+static json_t *stage_record(const char *stage)
+{
+    char p[512];
+    json_t *m, *r;
+    snprintf(p, sizeof p, "%s/manifest.json", ws);
+    if (jm_json_load(p, &m)) fail_msg("%s", jm_last_error());
+    r = json_incref(json_object_get(json_object_get(m, "stages"), stage));
+    json_decref(m);
+    return r;
+}
+
+/* A stage's warnings land in its record (at most 100 texts, and the total), whatever the log
+ * level; the recorded hook runs once the stage is saved as done, and not for a skipped stage. */
+static void test_warnings_and_hook(void **s)
+{
+    (void)s;
+    jm_log_set_level(JM_LOG_ERROR); /* as -q: the record keeps them all the same */
+    F.warn_a = 2;
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0);
+    json_t *a = stage_record("a"), *b = stage_record("b");
+    assert_int_equal(json_array_size(json_object_get(a, "warnings")), 2);
+    assert_string_equal(json_string_value(json_array_get(json_object_get(a, "warnings"), 1)), "a.in: frame 1: dim");
+    assert_int_equal(json_integer_value(json_object_get(a, "warnings_total")), 2);
+    assert_int_equal(json_array_size(json_object_get(b, "warnings")), 0);
+    json_decref(a), json_decref(b);
+    assert_int_equal(F.recorded, 1);
+    assert_string_equal(F.c_status_seen, "done");
+    assert_int_equal(go(NULL, NULL, 0, NULL), 0); /* all up to date: no hook */
+    assert_int_equal(F.recorded, 1);
+    F.warn_a = 130;
+    assert_int_equal(go("a", NULL, 0, NULL), 0);
+    a = stage_record("a");
+    assert_int_equal(json_array_size(json_object_get(a, "warnings")), 100);
+    assert_int_equal(json_integer_value(json_object_get(a, "warnings_total")), 130);
+    json_decref(a);
+    assert_int_equal(F.recorded, 2);
+    jm_log_set_level(JM_LOG_INFO);
 }
 
 static void test_runs_then_skips(void **s)
@@ -321,6 +377,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_runs_then_skips, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_warnings_and_hook, setup, teardown),
         cmocka_unit_test_setup_teardown(test_param_change_invalidates_downstream, setup, teardown),
         cmocka_unit_test_setup_teardown(test_from_until_force, setup, teardown),
         cmocka_unit_test_setup_teardown(test_missing_output_reruns, setup, teardown),
