@@ -72,7 +72,7 @@ target_link_libraries(jm_specular PUBLIC jm_sfm Ceres::ceres)
 add_library(jm_pipeline STATIC
   pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c pipeline/diffusefile.c pipeline/info.c pipeline/parallel.c
   pipeline/stages.c pipeline/frames.c pipeline/frames_select.c pipeline/stage_sfm.c pipeline/stage_detect.c pipeline/scene.c
-  pipeline/stage_tracks.c pipeline/stage_quadrics.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/report_plots.c pipeline/html.c pipeline/clean.c
+  pipeline/stage_tracks.c pipeline/stage_quadrics.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/report_plots.c pipeline/html.c pipeline/batch.c pipeline/batch_index.c pipeline/batch_slurm.c pipeline/clean.c
   pipeline/eval.c pipeline/eval_masks.c pipeline/export_dense.c)
 target_link_libraries(jm_pipeline PUBLIC jm_specular PkgConfig::INIH PkgConfig::XXHASH OpenMP::OpenMP_C)
 

@@ -37,6 +37,7 @@ int jm_exit_code(int status)
     case JM_ERR_COLMAP: return 4;
     case JM_ERR_GEOMETRY: return 5;
     case JM_ERR_IO: return 6;
+    case JM_ERR_BATCH: return 8;
     default: return 1;
     }
 }

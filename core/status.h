@@ -11,7 +11,8 @@ typedef enum {
     JM_ERR_GEOMETRY = -4,    /* degenerate geometry: no plane, no light, no ellipse */
     JM_ERR_IO = -5,          /* cannot write the workspace */
     JM_ERR_NOMEM = -7,
-    JM_ERR_INTERNAL = -8
+    JM_ERR_INTERNAL = -8,
+    JM_ERR_BATCH = -9        /* a batch in which some capture failed (each recorded) */
 } jm_status;
 
 /* Sets the thread-local message (printf format) and returns status, so callers write

@@ -12,21 +12,22 @@
 #include <time.h>
 #include <unistd.h>
 
-static volatile sig_atomic_t child_pid = 0;
+/* The running children, for the signal handler (0: a free slot). */
+#define MAX_CHILDREN 64
+static volatile sig_atomic_t children[MAX_CHILDREN];
 
-int jm_proc_run(char *const argv[], const char *log_path, int *exit_code) { return jm_proc_run_ticking(argv, log_path, exit_code, 0, NULL, NULL); }
-
-static double seconds(void)
+static void track(pid_t pid, pid_t old)
 {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    for (int i = 0; i < MAX_CHILDREN; i++)
+        if (children[i] == old) {
+            children[i] = pid;
+            return;
+        }
 }
 
-int jm_proc_run_ticking(char *const argv[], const char *log_path, int *exit_code, double every, void (*tick)(void *user, double elapsed),
-                        void *user)
+int jm_proc_spawn(char *const argv[], const char *log_path, const char *cwd, long *pid_out)
 {
-    *exit_code = -1;
+    *pid_out = -1;
     int fd = open(log_path, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
     if (fd < 0) return jm_fail(JM_ERR_IO, "%s: cannot open: %s", log_path, strerror(errno));
     dprintf(fd, "\n$");
@@ -49,16 +50,30 @@ int jm_proc_run_ticking(char *const argv[], const char *log_path, int *exit_code
         close(fd);
         int devnull = open("/dev/null", O_RDONLY);
         if (devnull >= 0) dup2(devnull, 0);
+        if (cwd && chdir(cwd) != 0) _exit(127);
         execvp(argv[0], argv);
         _exit(127);
     }
-    child_pid = pid;
+    track(pid, 0);
     close(fd);
+    *pid_out = pid;
+    return JM_OK;
+}
+
+static double seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+int jm_proc_wait(long pid, long *which, int *exit_code, double every, void (*tick)(void *user, double elapsed), void *user)
+{
     int st;
     pid_t w;
     double t0 = seconds(), next = every;
     for (;;) {
-        w = waitpid(pid, &st, tick ? WNOHANG : 0);
+        w = waitpid((pid_t)pid, &st, tick ? WNOHANG : 0);
         if (w < 0 && errno == EINTR) continue;
         if (w != 0) break;
         nanosleep(&(struct timespec){0, 100000000}, NULL); /* polled every 0.1 s */
@@ -68,23 +83,40 @@ int jm_proc_run_ticking(char *const argv[], const char *log_path, int *exit_code
             next += every;
         }
     }
-    child_pid = 0;
-    if (w < 0) return jm_fail(JM_ERR_IO, "%s: cannot wait for it: %s", argv[0], strerror(errno));
+    if (w < 0) return jm_fail(JM_ERR_IO, "cannot wait for a child process: %s", strerror(errno));
+    track(0, w);
+    if (which) *which = w;
     *exit_code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
     return JM_OK;
+}
+
+int jm_proc_run(char *const argv[], const char *log_path, int *exit_code) { return jm_proc_run_ticking(argv, log_path, exit_code, 0, NULL, NULL); }
+
+int jm_proc_run_ticking(char *const argv[], const char *log_path, int *exit_code, double every, void (*tick)(void *user, double elapsed),
+                        void *user)
+{
+    long pid;
+    *exit_code = -1;
+    int rc = jm_proc_spawn(argv, log_path, NULL, &pid);
+    return rc ? rc : jm_proc_wait(pid, NULL, exit_code, every, tick, user);
 }
 
 static void say(const char *s) { (void)!write(2, s, strlen(s)); }
 
 static void on_signal(int sig)
 {
-    pid_t c = child_pid;
     say(sig == SIGINT ? "jolimas: interrupted (SIGINT)" : sig == SIGTERM ? "jolimas: terminated (SIGTERM)" : "jolimas: hung up (SIGHUP)");
-    if (c > 0) {
-        say("; stopping the child process");
-        kill(c, SIGTERM);
-        /* reap it (the main thread may reap it first: then ECHILD); SIGKILL after 5 s */
-        for (int i = 0; i < 500; i++) {
+    int any = 0;
+    for (int k = 0; k < MAX_CHILDREN; k++)
+        if (children[k] > 0) {
+            if (!any) say("; stopping the child process");
+            any = 1;
+            kill(children[k], SIGTERM);
+        }
+    /* reap them (the main thread may reap one first: then ECHILD); SIGKILL after 5 s */
+    for (int k = 0; k < MAX_CHILDREN; k++) {
+        pid_t c = children[k];
+        for (int i = 0; c > 0 && i < 500; i++) {
             pid_t w = waitpid(c, NULL, WNOHANG);
             if (w == c || (w < 0 && errno != EINTR)) break;
             if (i == 499) {

@@ -15,9 +15,17 @@ int jm_proc_run(char *const argv[], const char *log_path, int *exit_code);
 int jm_proc_run_ticking(char *const argv[], const char *log_path, int *exit_code, double every, void (*tick)(void *user, double elapsed),
                         void *user);
 
+/* Starts argv as jm_proc_run does (in folder cwd unless NULL; 127 from the child if it cannot go
+ * there) and returns at once with its pid; several may run at a time. */
+int jm_proc_spawn(char *const argv[], const char *log_path, const char *cwd, long *pid);
+
+/* Waits for child pid (-1: any child), calling tick as jm_proc_run_ticking does (NULL: none);
+ * *which (may be NULL) gets the pid that ended and *exit_code its code as jm_proc_run gives it. */
+int jm_proc_wait(long pid, long *which, int *exit_code, double every, void (*tick)(void *user, double elapsed), void *user);
+
 /* Installs handlers for SIGINT, SIGTERM and SIGHUP: the running child (if any) is sent SIGTERM
  * and reaped (SIGKILL after 5 s), a one-line note goes to stderr, and the process then dies of
- * the same signal (exit status 128 + N in a shell). Locks held with fcntl are released by the
+ * the same signal (exit status 128 + N in a shell); every running child is stopped so. Locks held with fcntl are released by the
  * kernel; a stage that was running is resumed by the next run. */
 void jm_proc_stop_on_signals(void);
 

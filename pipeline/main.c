@@ -2,6 +2,7 @@
 #include "../io/cv.h"
 #include "../io/fs.h"
 #include "../io/json.h"
+#include "batch.h"
 #include "context.h"
 #include "eval.h"
 #include "info.h"
@@ -35,9 +36,10 @@ static void usage_main(FILE *f)
             "  eval WS GT           a finished workspace against ground truth (dev-data layout)\n"
             "  info WS [--json]     summary of a workspace\n"
             "  export WS            re-run the export stage of a workspace with new export.* settings\n"
+            "  batch LIST -o ROOT   many captures, side by side (--jobs) or as a Slurm job array (--slurm)\n"
             "  help [COMMAND]       this text, or a command's options\n\n"
             "Exit codes: 0 ok, 1 internal error, 2 usage, 3 bad input, 4 COLMAP failure,\n"
-            "5 degenerate geometry, 6 I/O error.\n");
+            "5 degenerate geometry, 6 I/O error, 8 a batch in which some capture failed.\n");
 }
 
 static void usage_run(FILE *f)
@@ -570,6 +572,7 @@ static int cmd_help(int argc, char **argv)
     else if (argc > 1 && !strcmp(argv[1], "predict")) usage_predict(stdout);
     else if (argc > 1 && !strcmp(argv[1], "info")) usage_info(stdout);
     else if (argc > 1 && !strcmp(argv[1], "export")) usage_export(stdout);
+    else if (argc > 1 && !strcmp(argv[1], "batch")) { char *h[] = {"batch", "--help", NULL}; jm_cmd_batch(2, h); }
     else usage_main(stdout);
     return JM_OK;
 }
@@ -598,6 +601,7 @@ int main(int argc, char **argv)
         rc = JM_OK;
     } else if (!strcmp(cmd, "info")) rc = cmd_info(argc - 1, argv + 1);
     else if (!strcmp(cmd, "export")) rc = cmd_export(argc - 1, argv + 1);
+    else if (!strcmp(cmd, "batch")) rc = jm_cmd_batch(argc - 1, argv + 1);
     else {
         usage_main(stderr);
         rc = jm_fail(JM_ERR_USAGE, "unknown command '%s'", cmd);

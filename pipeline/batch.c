@@ -1,0 +1,539 @@
+/* jolimas batch: the capture list, each capture's run and record, and side-by-side runs. */
+#include "batch.h"
+
+#include "../core/log.h"
+#include "../core/status.h"
+#include "../io/fs.h"
+#include "../io/json.h"
+#include "../io/proc.h"
+
+#include <ctype.h>
+#include <dirent.h>
+#include <fcntl.h>
+#include <sys/file.h>
+#include <getopt.h>
+#include <libgen.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+#include <xxhash.h>
+
+const char *const jm_batch_state_names[4] = {"pending", "running", "done", "failed"};
+
+/* The words of one line as a shell splits them (quotes, backslashes; # starts a comment). */
+static int split_words(const char *line, char words[][4096], int max, int *n)
+{
+    *n = 0;
+    const char *p = line;
+    for (;;) {
+        while (*p == ' ' || *p == '\t' || *p == '\r' || *p == '\n') p++;
+        if (!*p || *p == '#') return JM_OK;
+        if (*n == max) return jm_fail(JM_ERR_INPUT, "more than %d words", max);
+        char *w = words[(*n)++];
+        size_t k = 0;
+        char q = 0;
+        for (; *p && (q || !strchr(" \t\r\n", *p)); p++) {
+            if (!q && (*p == '\'' || *p == '"')) q = *p;
+            else if (q && *p == q) q = 0;
+            else if (*p == '\\' && q != '\'' && p[1]) w[k++] = *++p;
+            else w[k++] = *p;
+            if (k >= 4095) return jm_fail(JM_ERR_INPUT, "a word longer than 4095 bytes");
+        }
+        if (q) return jm_fail(JM_ERR_INPUT, "unterminated %c quote", q);
+        w[k] = '\0';
+    }
+}
+
+/* path made absolute against dir (when relative). */
+static int absolute(const char *dir, const char *path, char *out, size_t n)
+{
+    return path[0] == '/' ? jm_path_fmt(out, n, "%s", path) : jm_path_join(out, n, dir, path);
+}
+
+/* A COLMAP project folder (images/ and sparse/0 or sparse/ with a model) sets input and model. */
+static void colmap_project(jm_bcap *c)
+{
+    char img[4200], sp[4200], f[4300];
+    if (jm_path_join(img, sizeof img, c->input, "images") || !jm_is_dir(img)) return;
+    static const char *const subs[] = {"sparse/0", "sparse"};
+    for (int k = 0; k < 2; k++) {
+        if (jm_path_join(sp, sizeof sp, c->input, subs[k])) return;
+        if ((!jm_path_join(f, sizeof f, sp, "cameras.bin") && jm_is_file(f)) || (!jm_path_join(f, sizeof f, sp, "cameras.txt") && jm_is_file(f))) {
+            if (!c->colmap[0]) snprintf(c->colmap, sizeof c->colmap, "%s", sp);
+            snprintf(c->input, sizeof c->input, "%s", img);
+            return;
+        }
+    }
+}
+
+/* The capture's default name: the video's stem, or the folder's name (its parent's for images/). */
+static void default_name(const jm_bcap *c, const char *given, char *out, size_t n)
+{
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s", given);
+    size_t L = strlen(tmp);
+    while (L > 1 && tmp[L - 1] == '/') tmp[--L] = '\0';
+    char *b = strrchr(tmp, '/') ? strrchr(tmp, '/') + 1 : tmp;
+    if (!strcmp(b, "images") && b > tmp + 1) {
+        b[-1] = '\0';
+        b = strrchr(tmp, '/') ? strrchr(tmp, '/') + 1 : tmp;
+    }
+    char *dot = jm_is_file(c->input) ? strrchr(b, '.') : NULL;
+    if (dot && dot != b) *dot = '\0';
+    snprintf(out, n, "%s", b);
+}
+
+static int bad_name(const char *s)
+{
+    if (!*s || *s == '.' || strlen(s) > 100) return 1;
+    for (; *s; s++)
+        if (!isalnum((unsigned char)*s) && !strchr("._-", *s)) return 1;
+    return 0;
+}
+
+static void signature(const jm_batch *b, jm_bcap *c)
+{
+    XXH3_state_t *st = XXH3_createState();
+    XXH3_64bits_reset(st);
+    XXH3_64bits_update(st, c->input, strlen(c->input) + 1);
+    XXH3_64bits_update(st, c->colmap, strlen(c->colmap) + 1);
+    for (int k = 0; k < c->nsets; k++) XXH3_64bits_update(st, c->sets[k], strlen(c->sets[k]) + 1);
+    char *cfg = NULL;
+    size_t n = 0;
+    if (b->config[0] && jm_read_file(b->config, &cfg, &n) == JM_OK) XXH3_64bits_update(st, cfg, n);
+    jm_clear_error();
+    free(cfg);
+    snprintf(c->sig, sizeof c->sig, "%016llx", (unsigned long long)XXH3_64bits_digest(st));
+    XXH3_freeState(st);
+}
+
+/* One line's words into capture c (dir: the list's folder). */
+static int parse_capture(const jm_batch *b, char words[][4096], int nw, const char *dir, jm_bcap *c)
+{
+    const char *name = NULL;
+    memset(c, 0, sizeof *c);
+    if (words[0][0] == '-') return jm_fail(JM_ERR_INPUT, "expected the capture's input first, not %s", words[0]);
+    int rc = absolute(dir, words[0], c->input, sizeof c->input);
+    for (int k = 1; k < nw && !rc; k += 2) {
+        if (k + 1 >= nw) return jm_fail(JM_ERR_INPUT, "%s needs a value", words[k]);
+        if (!strcmp(words[k], "--name")) name = words[k + 1];
+        else if (!strcmp(words[k], "--colmap")) rc = absolute(dir, words[k + 1], c->colmap, sizeof c->colmap);
+        else if (!strcmp(words[k], "--set") && c->nsets < JM_BATCH_MAX_SETS) snprintf(c->sets[c->nsets++], sizeof c->sets[0], "%s", words[k + 1]);
+        else return jm_fail(JM_ERR_INPUT, "unknown option %s (a capture takes --name, --colmap and --set)", words[k]);
+    }
+    if (rc) return rc;
+    colmap_project(c); /* a missing input is the capture's own failure, when it runs */
+    if (name) snprintf(c->name, sizeof c->name, "%s", name);
+    else default_name(c, words[0], c->name, sizeof c->name);
+    if (bad_name(c->name)) return jm_fail(JM_ERR_INPUT, "'%s' is no capture name (letters, digits, . _ -; give --name)", c->name);
+    if (!strcmp(c->name, "logs")) return jm_fail(JM_ERR_INPUT, "'logs' is taken by the batch (give --name)");
+    signature(b, c);
+    return JM_OK;
+}
+
+int jm_batch_parse(const char *list, const char *root, const char *config, jm_batch *b)
+{
+    memset(b, 0, sizeof *b);
+    char lp[4096], dir[4096];
+    if (!realpath(list, lp)) return jm_fail(JM_ERR_INPUT, "%s: cannot read the capture list", list);
+    snprintf(b->list, sizeof b->list, "%s", lp);
+    snprintf(b->root, sizeof b->root, "%s", root);
+    if (config && !realpath(config, b->config)) return jm_fail(JM_ERR_INPUT, "%s: no such config file", config);
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s", lp);
+    snprintf(dir, sizeof dir, "%s", dirname(tmp));
+    FILE *f = fopen(lp, "r");
+    if (!f) return jm_fail(JM_ERR_INPUT, "%s: cannot read the capture list", list);
+    static char words[2 * JM_BATCH_MAX_SETS + 8][4096];
+    char line[16384];
+    int rc = JM_OK, ln = 0, nw;
+    while (!rc && fgets(line, sizeof line, f)) {
+        ln++;
+        if ((rc = split_words(line, words, (int)(sizeof words / sizeof *words), &nw)) || !nw) continue;
+        jm_bcap *nc = realloc(b->caps, (size_t)(b->n + 1) * sizeof *nc);
+        if (!nc) rc = jm_nomem(NULL);
+        else if (!(rc = parse_capture(b, words, nw, dir, &(b->caps = nc)[b->n]))) b->caps[b->n++].line = ln;
+        for (int k = 0; !rc && k + 1 < b->n; k++)
+            if (!strcmp(b->caps[k].name, b->caps[b->n - 1].name))
+                rc = jm_fail(JM_ERR_INPUT, "capture name '%s' also on line %d (give --name)", b->caps[k].name, b->caps[k].line);
+    }
+    fclose(f);
+    if (rc) {
+        char msg[2048];
+        snprintf(msg, sizeof msg, "%s", jm_last_error());
+        jm_batch_free(b);
+        return jm_fail(rc, "%s:%d: %s", list, ln, msg);
+    }
+    if (!b->n) return jm_fail(JM_ERR_INPUT, "%s: no captures listed", list);
+    return JM_OK;
+}
+
+void jm_batch_free(jm_batch *b)
+{
+    free(b->caps);
+    memset(b, 0, sizeof *b);
+}
+
+int jm_batch_save(const jm_batch *b)
+{
+    json_t *caps = json_array();
+    for (int i = 0; i < b->n; i++) {
+        const jm_bcap *c = &b->caps[i];
+        json_t *sets = json_array();
+        for (int k = 0; k < c->nsets; k++) json_array_append_new(sets, json_string(c->sets[k]));
+        json_array_append_new(caps, json_pack("{s:s, s:s, s:s, s:o, s:i, s:s}", "name", c->name, "input", c->input, "colmap", c->colmap, "sets",
+                                              sets, "line", c->line, "signature", c->sig));
+    }
+    json_t *j = json_pack("{s:i, s:s, s:s, s:o}", "version", 1, "list", b->list, "config", b->config, "captures", caps);
+    char p[4200];
+    int rc = jm_path_join(p, sizeof p, b->root, "batch.json");
+    if (!rc) rc = jm_json_save(j, p);
+    json_decref(j);
+    return rc;
+}
+
+static void copy_str(char *dst, size_t n, const json_t *o, const char *k)
+{
+    const char *v = json_string_value(json_object_get(o, k));
+    snprintf(dst, n, "%s", v ? v : "");
+}
+
+int jm_batch_load(const char *root, jm_batch *b)
+{
+    memset(b, 0, sizeof *b);
+    char p[4200];
+    json_t *j = NULL;
+    int rc = jm_path_join(p, sizeof p, root, "batch.json");
+    if (!rc && !jm_is_file(p)) return jm_fail(JM_ERR_INPUT, "%s: not a jolimas batch (no batch.json)", root);
+    if (!rc) rc = jm_json_load(p, &j);
+    if (rc) return rc;
+    if (!realpath(root, b->root)) snprintf(b->root, sizeof b->root, "%s", root);
+    copy_str(b->list, sizeof b->list, j, "list");
+    copy_str(b->config, sizeof b->config, j, "config");
+    json_t *caps = json_object_get(j, "captures");
+    b->n = (int)json_array_size(caps);
+    b->caps = calloc(b->n ? (size_t)b->n : 1, sizeof *b->caps);
+    if (!b->caps) rc = jm_nomem(NULL);
+    for (int i = 0; i < b->n && !rc; i++) {
+        const json_t *o = json_array_get(caps, (size_t)i);
+        jm_bcap *c = &b->caps[i];
+        copy_str(c->name, sizeof c->name, o, "name");
+        copy_str(c->input, sizeof c->input, o, "input");
+        copy_str(c->colmap, sizeof c->colmap, o, "colmap");
+        copy_str(c->sig, sizeof c->sig, o, "signature");
+        c->line = (int)json_integer_value(json_object_get(o, "line"));
+        const json_t *sets = json_object_get(o, "sets");
+        for (size_t k = 0; k < json_array_size(sets) && k < JM_BATCH_MAX_SETS; k++)
+            snprintf(c->sets[c->nsets++], sizeof c->sets[0], "%s", json_string_value(json_array_get(sets, k)));
+        if (bad_name(c->name)) rc = jm_fail(JM_ERR_INPUT, "%s/batch.json: capture %d has no valid name", root, i);
+    }
+    json_decref(j);
+    if (rc) jm_batch_free(b);
+    return rc;
+}
+
+/* ROOT/<name>/manifest.json says every stage is done. */
+static int manifest_done(const jm_batch *b, int i)
+{
+    static const char *const stages[] = {"frames", "sfm", "plane", "detect", "tracks", "quadrics", "predict", "export"};
+    char p[4400];
+    json_t *m = NULL;
+    if (jm_path_fmt(p, sizeof p, "%s/%s/manifest.json", b->root, b->caps[i].name) || !jm_is_file(p) || jm_json_load(p, &m)) {
+        jm_clear_error();
+        return 0;
+    }
+    int ok = 1;
+    for (int k = 0; k < 8; k++) {
+        const char *st = json_string_value(json_object_get(json_object_get(json_object_get(m, "stages"), stages[k]), "status"));
+        ok &= st && !strcmp(st, "done");
+    }
+    json_decref(m);
+    return ok;
+}
+
+jm_batch_state jm_batch_capture_state(const jm_batch *b, int i, json_t **rec)
+{
+    char p[4400];
+    *rec = NULL;
+    if (!jm_path_fmt(p, sizeof p, "%s/logs/%s.json", b->root, b->caps[i].name) && jm_is_file(p) && jm_json_load(p, rec)) jm_clear_error();
+    if (!*rec) return JM_BATCH_PENDING;
+    const char *sig = json_string_value(json_object_get(*rec, "signature"));
+    if (!sig || strcmp(sig, b->caps[i].sig)) return JM_BATCH_PENDING; /* run with other arguments: to run again */
+    if (json_integer_value(json_object_get(*rec, "exit_code")) != 0) return JM_BATCH_FAILED;
+    return manifest_done(b, i) ? JM_BATCH_DONE : JM_BATCH_PENDING;
+}
+
+/* The last "jolimas: error: " line the capture's last run logged (after its "$ " line). */
+static void last_error(const char *log, char *out, size_t n)
+{
+    char *text = NULL;
+    out[0] = '\0';
+    if (jm_read_file(log, &text, NULL)) {
+        jm_clear_error();
+        return;
+    }
+    const char *from = text, *q;
+    for (q = strstr(text, "\n$ "); q; q = strstr(q + 1, "\n$ ")) from = q;
+    for (q = strstr(from, "jolimas: error: "); q; q = strstr(q + 1, "jolimas: error: ")) snprintf(out, n, "%.*s", (int)strcspn(q + 16, "\n"), q + 16);
+    free(text);
+}
+
+static int record_result(const jm_batch *b, int i, int code, double secs)
+{
+    char log[4400], p[4400], err[2048], when[32];
+    const jm_bcap *c = &b->caps[i];
+    jm_path_fmt(log, sizeof log, "%s/logs/%s.log", b->root, c->name);
+    last_error(log, err, sizeof err);
+    if (code && !err[0]) snprintf(err, sizeof err, code >= 128 ? "stopped by signal %d" : "exit code %d", code >= 128 ? code - 128 : code);
+    time_t t = time(NULL);
+    strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", gmtime(&t));
+    json_t *r = json_pack("{s:s, s:i, s:s, s:f, s:s}", "name", c->name, "exit_code", code, "signature", c->sig, "seconds", secs, "finished", when);
+    if (code) json_object_set_new(r, "error", json_string(err));
+    int rc = jm_path_fmt(p, sizeof p, "%s/logs/%s.json", b->root, c->name);
+    if (!rc) rc = jm_json_save(r, p);
+    json_decref(r);
+    return rc;
+}
+
+/* jolimas run's arguments for capture i, with `threads` threads, into argv (strings in buf). */
+static void capture_argv(const jm_batch *b, int i, int threads, char *argv[], char buf[][4400])
+{
+    const jm_bcap *c = &b->caps[i];
+    int n = 0;
+#define ADD(...) (snprintf(buf[n], sizeof buf[n], __VA_ARGS__), argv[n] = buf[n], n++)
+    if (readlink("/proc/self/exe", buf[n], sizeof buf[n] - 1) > 0) argv[n] = buf[n], n++;
+    else ADD("jolimas");
+    ADD("run");
+    ADD("%s", c->input);
+    ADD("-o");
+    ADD("%s/%s", b->root, c->name);
+    if (c->colmap[0]) ADD("--colmap"), ADD("%s", c->colmap);
+    if (b->config[0]) ADD("-c"), ADD("%s", b->config);
+    for (int k = 0; k < c->nsets; k++) ADD("--set"), ADD("%s", c->sets[k]);
+    ADD("--set");
+    ADD("run.threads=%d", threads);
+#undef ADD
+    argv[n] = NULL;
+}
+
+static int spawn_capture(const jm_batch *b, int i, int threads, long *pid)
+{
+    static char buf[2 * JM_BATCH_MAX_SETS + 16][4400];
+    char *argv[2 * JM_BATCH_MAX_SETS + 16], log[4400];
+    capture_argv(b, i, threads, argv, buf);
+    int rc = jm_path_fmt(log, sizeof log, "%s/logs/%s.log", b->root, b->caps[i].name);
+    return rc ? rc : jm_proc_spawn(argv, log, NULL, pid);
+}
+
+int jm_batch_run_capture(const jm_batch *b, int i, int threads, int *code)
+{
+    long pid;
+    double t0 = jm_now();
+    *code = 1;
+    int rc = spawn_capture(b, i, threads, &pid);
+    if (!rc) rc = jm_proc_wait(pid, NULL, code, 0, NULL, NULL);
+    return rc ? rc : record_result(b, i, *code, jm_now() - t0);
+}
+
+/* The captures not done yet, side by side, at most `jobs` at a time, the cores split between
+ * them; *failed gets how many failed. */
+static int run_local(const jm_batch *b, int jobs, int *failed)
+{
+    int *todo = malloc((size_t)b->n * sizeof *todo), *active = malloc((size_t)b->n * sizeof *active), nt = 0, rc = JM_OK;
+    if (!todo || !active) {
+        free(todo), free(active);
+        return jm_nomem(NULL);
+    }
+    *failed = 0;
+    for (int i = 0; i < b->n; i++) {
+        json_t *rec;
+        active[i] = -1;
+        if (jm_batch_capture_state(b, i, &rec) == JM_BATCH_DONE) jm_info("batch: %s: done (up to date)", b->caps[i].name);
+        else todo[nt++] = i, active[i] = JM_BATCH_PENDING;
+        json_decref(rec);
+    }
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    int par = jobs < nt ? jobs : nt, threads = par > 0 && cores / par > 1 ? (int)(cores / par) : 1, running = 0, next = 0, finished = 0;
+    long pid[64];
+    int slot_cap[64];
+    double t0[64];
+    jm_batch_write_index(b, active);
+    while (!rc && (next < nt || running)) {
+        while (!rc && running < par && next < nt) {
+            int i = todo[next++];
+            if (!(rc = spawn_capture(b, i, threads, &pid[running]))) {
+                slot_cap[running] = i, t0[running++] = jm_now(), active[i] = JM_BATCH_RUNNING;
+                jm_info("batch: %s: running (%d thread%s)", b->caps[i].name, threads, threads > 1 ? "s" : "");
+            }
+        }
+        jm_batch_write_index(b, active);
+        long w;
+        int code, s = 0;
+        if (rc || (rc = jm_proc_wait(-1, &w, &code, 0, NULL, NULL))) break;
+        while (s < running && pid[s] != w) s++;
+        if (s == running) continue; /* not one of ours */
+        int i = slot_cap[s];
+        rc = record_result(b, i, code, jm_now() - t0[s]);
+        finished++;
+        if (code) {
+            json_t *rec;
+            jm_batch_capture_state(b, i, &rec);
+            jm_warn("batch: %s: failed (exit %d): %s", b->caps[i].name, code, json_string_value(json_object_get(rec, "error")));
+            json_decref(rec);
+            ++*failed;
+        } else {
+            jm_info("batch: [%d/%d] %s: done in %.1f s", finished, nt, b->caps[i].name, jm_now() - t0[s]);
+        }
+        active[i] = -1;
+        pid[s] = pid[running - 1], slot_cap[s] = slot_cap[running - 1], t0[s] = t0[running - 1], running--;
+    }
+    if (!rc) rc = jm_batch_write_index(b, NULL);
+    free(todo), free(active);
+    return rc;
+}
+
+/* ROOT: new, empty, or an earlier batch's; never anything else. */
+static int open_root(const char *root, char *abs, size_t n)
+{
+    char p[4200];
+    if (!jm_is_dir(root) && jm_mkdir_p(root)) return jm_fail(JM_ERR_IO, "%s: cannot create the batch folder", root);
+    if (!realpath(root, p)) return jm_fail(JM_ERR_IO, "%s: cannot resolve path", root);
+    snprintf(abs, n, "%s", p);
+    char bj[4300];
+    jm_path_join(bj, sizeof bj, abs, "batch.json");
+    if (jm_is_file(bj)) return JM_OK;
+    DIR *d = opendir(abs);
+    if (!d) return jm_fail(JM_ERR_IO, "%s: cannot list", root);
+    struct dirent *e;
+    int k = 0;
+    while ((e = readdir(d)))
+        k += strcmp(e->d_name, ".") && strcmp(e->d_name, "..");
+    closedir(d);
+    if (k) return jm_fail(JM_ERR_USAGE, "%s: not empty and not a jolimas batch (no batch.json): give a new or empty folder", root);
+    return JM_OK;
+}
+
+static void usage_batch(FILE *f)
+{
+    fprintf(f, "usage: jolimas batch LIST -o ROOT [-c CONFIG] [--jobs N] [-q|-v]\n"
+               "       jolimas batch LIST -o ROOT [-c CONFIG] --slurm [--partition P] [--time T] [--mem M] [--cpus C] [--max-parallel K]\n"
+               "       jolimas batch --status ROOT\n\n"
+               "LIST holds one capture per line: INPUT [--name NAME] [--colmap DIR] [--set S.K=V]... (a video, an\n"
+               "image folder, or a COLMAP project folder with images/ and sparse/0; quotes as in a shell, # starts\n"
+               "a comment, relative paths are relative to LIST's folder). Each capture runs as jolimas run into\n"
+               "ROOT/<name>/ (name: the video's stem or the folder's name), its log in ROOT/logs/<name>.log and\n"
+               "its result in ROOT/logs/<name>.json; a capture whose last run succeeded with the same arguments is\n"
+               "skipped, an unfinished one resumes. A failing capture is recorded with its error and exit code and\n"
+               "the others go on. ROOT/index.json and ROOT/index.html list them all.\n\n"
+               "  -j, --jobs N           captures side by side (default 1), the cores split between them\n"
+               "      --slurm            write ROOT/batch.sbatch, a job array of the unfinished captures (those\n"
+               "                         still queued or running in Slurm left out), submit it with sbatch, return\n"
+               "      --partition, --time, --mem, --cpus (per task, default 2), --max-parallel: sbatch's options\n"
+               "      --status           each capture: done, running, failed (with its error) or pending, from its\n"
+               "                         record and Slurm's squeue (and sacct where accounting is on)\n\n"
+               "Exit codes as for jolimas run; 8 when any capture failed.\n");
+}
+
+typedef struct {
+    const char *list, *root, *config;
+    int jobs, slurm, status, task, quiet, verbose;
+    jm_slurm_opts so;
+} batch_args;
+
+static int parse_batch_args(int argc, char **argv, batch_args *a)
+{
+    enum { O_SLURM = 256, O_PART, O_TIME, O_MEM, O_CPUS, O_MAXP, O_STATUS, O_TASK };
+    static const struct option opts[] = {{"output", required_argument, 0, 'o'}, {"config", required_argument, 0, 'c'},
+                                         {"jobs", required_argument, 0, 'j'},   {"slurm", no_argument, 0, O_SLURM},
+                                         {"partition", required_argument, 0, O_PART}, {"time", required_argument, 0, O_TIME},
+                                         {"mem", required_argument, 0, O_MEM},  {"cpus", required_argument, 0, O_CPUS},
+                                         {"max-parallel", required_argument, 0, O_MAXP}, {"status", no_argument, 0, O_STATUS},
+                                         {"task", no_argument, 0, O_TASK},      {"quiet", no_argument, 0, 'q'},
+                                         {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
+    memset(a, 0, sizeof *a);
+    a->jobs = 1, a->so.cpus = 2;
+    int c;
+    char *end;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:c:j:qvh", opts, NULL)) != -1) {
+        switch (c) {
+        case 'o': a->root = optarg; break;
+        case 'c': a->config = optarg; break;
+        case 'j':
+            a->jobs = (int)strtol(optarg, &end, 10);
+            if (*end || a->jobs < 1 || a->jobs > 64) return jm_fail(JM_ERR_USAGE, "batch: --jobs %s: expected 1 to 64", optarg);
+            break;
+        case O_SLURM: a->slurm = 1; break;
+        case O_PART: a->so.partition = optarg; break;
+        case O_TIME: a->so.time = optarg; break;
+        case O_MEM: a->so.mem = optarg; break;
+        case O_CPUS:
+        case O_MAXP: {
+            long v = strtol(optarg, &end, 10);
+            if (*end || v < 1 || v > 4096) return jm_fail(JM_ERR_USAGE, "batch: --%s %s: expected a positive number", c == O_CPUS ? "cpus" : "max-parallel", optarg);
+            *(c == O_CPUS ? &a->so.cpus : &a->so.max_parallel) = (int)v;
+            break;
+        }
+        case O_STATUS: a->status = 1; break;
+        case O_TASK: a->task = 1; break;
+        case 'q': a->quiet = 1; break;
+        case 'v': a->verbose = 1; break;
+        case 'h': usage_batch(stdout); return 1;
+        default: usage_batch(stderr); return jm_fail(JM_ERR_USAGE, "batch: bad option (see jolimas help batch)");
+        }
+    }
+    if (a->status || a->task) {
+        if (argc - optind != 1) return jm_fail(JM_ERR_USAGE, "batch: --%s takes one batch folder", a->status ? "status" : "task");
+        a->root = argv[optind];
+        return JM_OK;
+    }
+    if (argc - optind != 1) return jm_fail(JM_ERR_USAGE, "batch: expected one capture list (see jolimas help batch)");
+    if (!a->root) return jm_fail(JM_ERR_USAGE, "batch: missing -o ROOT");
+    if (a->slurm && a->jobs > 1) return jm_fail(JM_ERR_USAGE, "batch: --jobs is for one machine; with --slurm, --max-parallel");
+    a->list = argv[optind];
+    return JM_OK;
+}
+
+/* Inside a Slurm array task: the capture SLURM_ARRAY_TASK_ID, with the task's CPUs. */
+static int run_task(const char *root)
+{
+    jm_batch b;
+    const char *id = getenv("SLURM_ARRAY_TASK_ID"), *cpus = getenv("SLURM_CPUS_PER_TASK");
+    int rc = jm_batch_load(root, &b), code = 0, i = id ? atoi(id) : -1;
+    if (!rc && (i < 0 || i >= b.n)) rc = jm_fail(JM_ERR_USAGE, "batch --task: SLURM_ARRAY_TASK_ID %s is no capture of %s", id ? id : "(unset)", root);
+    if (!rc) rc = jm_batch_run_capture(&b, i, cpus && atoi(cpus) > 0 ? atoi(cpus) : 1, &code);
+    if (!rc) jm_batch_write_index(&b, NULL);
+    if (!rc && code) rc = jm_fail(JM_ERR_BATCH, "%s: failed (exit %d); see %s/logs/%s.log", b.caps[i].name, code, b.root, b.caps[i].name);
+    jm_batch_free(&b);
+    return rc;
+}
+
+int jm_cmd_batch(int argc, char **argv)
+{
+    batch_args a;
+    int rc = parse_batch_args(argc, argv, &a);
+    if (rc) return rc > 0 ? JM_OK : rc;
+    jm_log_set_level(a.quiet ? JM_LOG_WARN : a.verbose ? JM_LOG_DEBUG : JM_LOG_INFO);
+    if (a.status) return jm_batch_status(a.root);
+    if (a.task) return run_task(a.root);
+    char root[4096], lock[4200];
+    jm_batch b;
+    if ((rc = open_root(a.root, root, sizeof root)) || (rc = jm_batch_parse(a.list, root, a.config, &b))) return rc;
+    int fd = jm_path_join(lock, sizeof lock, root, "batch.lock") ? -1 : open(lock, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0 || flock(fd, LOCK_EX | LOCK_NB)) rc = jm_fail(JM_ERR_IO, "%s: another jolimas batch is using this folder", a.root);
+    char logs[4200];
+    if (!rc && !(rc = jm_path_join(logs, sizeof logs, root, "logs"))) rc = jm_mkdir_p(logs);
+    if (!rc) rc = jm_batch_save(&b);
+    int failed = 0;
+    if (!rc && a.slurm) rc = jm_batch_submit(&b, &a.so);
+    else if (!rc) rc = run_local(&b, a.jobs, &failed);
+    if (!rc && failed) rc = jm_fail(JM_ERR_BATCH, "batch: %d of %d captures failed (see %s/index.html)", failed, b.n, a.root);
+    else if (!rc && !a.slurm) jm_info("batch: all %d captures done: %s/index.html", b.n, a.root);
+    if (fd >= 0) close(fd);
+    jm_batch_free(&b);
+    return rc;
+}
