@@ -54,7 +54,7 @@ target_link_libraries(jm_core PUBLIC ${M_LIB} Threads::Threads)
 # io: files, JSON, PNG, EXR (OpenEXR Core), child processes, video timestamps (libavformat), and the OpenCV shim (the only C++
 # that sees OpenCV; --as-needed keeps OpenCV out of binaries that do not call it).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio photo video calib3d)
-add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/proc.c io/exr.c io/stream.c io/cv.cpp)
+add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/proc.c io/rle.c io/exr.c io/stream.c io/cv.cpp)
 target_include_directories(jm_io PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore PkgConfig::AVFORMAT ${OpenCV_LIBS})
 
@@ -72,7 +72,7 @@ target_link_libraries(jm_specular PUBLIC jm_sfm Ceres::ceres)
 add_library(jm_pipeline STATIC
   pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c pipeline/diffusefile.c pipeline/info.c pipeline/parallel.c
   pipeline/stages.c pipeline/frames.c pipeline/frames_select.c pipeline/stage_sfm.c pipeline/stage_detect.c pipeline/scene.c
-  pipeline/stage_tracks.c pipeline/stage_quadrics.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/report_plots.c pipeline/html.c pipeline/batch.c pipeline/batch_index.c pipeline/batch_slurm.c pipeline/clean.c
+  pipeline/stage_tracks.c pipeline/stage_quadrics.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/report_plots.c pipeline/html.c pipeline/batch.c pipeline/batch_index.c pipeline/batch_slurm.c pipeline/dataset.c pipeline/clean.c
   pipeline/eval.c pipeline/eval_masks.c pipeline/export_dense.c)
 target_link_libraries(jm_pipeline PUBLIC jm_specular PkgConfig::INIH PkgConfig::XXHASH OpenMP::OpenMP_C)
 
@@ -93,6 +93,10 @@ add_executable(bench_pipeline bench/bench_pipeline.c)
 target_link_libraries(bench_pipeline PRIVATE jm_synthlib)
 target_compile_definitions(bench_pipeline PRIVATE JM_BINARY_DIR="${CMAKE_BINARY_DIR}")
 add_dependencies(bench_pipeline jolimas)
+add_executable(bench_batch bench/bench_batch.c)
+target_link_libraries(bench_batch PRIVATE jm_synthlib)
+target_compile_definitions(bench_batch PRIVATE JM_BINARY_DIR="${CMAKE_BINARY_DIR}")
+add_dependencies(bench_batch jolimas)
 add_executable(bench_video bench/bench_video.c)
 target_link_libraries(bench_video PRIVATE jm_synthlib)
 target_compile_definitions(bench_video PRIVATE JM_BINARY_DIR="${CMAKE_BINARY_DIR}")
@@ -159,6 +163,11 @@ add_dependencies(test_badinput jolimas)
 jm_test(test_video jm_io)
 add_dependencies(test_video jolimas)
 jm_test(test_synth jm_synthlib)
+jm_test(test_batch jm_synthlib)
+add_dependencies(test_batch jolimas)
+jm_test(test_slurm jm_synthlib)
+add_dependencies(test_slurm jolimas)
+set_tests_properties(test_slurm PROPERTIES TIMEOUT 900)
 jm_test(test_resume jm_synthlib)
 add_dependencies(test_resume jolimas)
 jm_test(test_colmap_masks jm_synthlib)

@@ -312,3 +312,18 @@ void jm_free_list(char **names, size_t count)
     for (size_t i = 0; names && i < count; i++) free(names[i]);
     free(names);
 }
+
+int jm_dir_first_entry(const char *dir, int (*skip)(const char *), char *first, size_t n)
+{
+    DIR *d = opendir(dir);
+    if (!d) return 0;
+    struct dirent *e;
+    int found = 0;
+    while (!found && (e = readdir(d)))
+        if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..") && !(skip && skip(e->d_name))) {
+            snprintf(first, n, "%s", e->d_name);
+            found = 1;
+        }
+    closedir(d);
+    return found;
+}

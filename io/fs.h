@@ -36,6 +36,10 @@ int jm_remove_tree(const char *path);
 int jm_remove_temp_files(const char *dir);
 
 bool jm_is_dir(const char *path);
+
+/* The first entry of folder dir other than "." and ".." for which skip() is false (skip may be
+ * NULL) into first; returns 1 when there is one, 0 when there is none or dir cannot be read. */
+int jm_dir_first_entry(const char *dir, int (*skip)(const char *), char *first, size_t n);
 bool jm_is_file(const char *path);
 
 /* snprintf into out (size n) of a path; JM_ERR_INPUT ("<the start>...: path too long") if it

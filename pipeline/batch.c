@@ -8,7 +8,6 @@
 #include "../io/proc.h"
 
 #include <ctype.h>
-#include <dirent.h>
 #include <fcntl.h>
 #include <sys/file.h>
 #include <getopt.h>
@@ -17,6 +16,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <time.h>
 #include <unistd.h>
 #include <xxhash.h>
@@ -81,9 +81,16 @@ static void default_name(const jm_bcap *c, const char *given, char *out, size_t 
         b[-1] = '\0';
         b = strrchr(tmp, '/') ? strrchr(tmp, '/') + 1 : tmp;
     }
-    char *dot = jm_is_file(c->input) ? strrchr(b, '.') : NULL;
+    char *dot = strrchr(b, '.');
+    static const char *const video[] = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm", NULL};
+    int is_video = 0;
+    for (const char *const *v = video; dot && *v; v++) is_video |= !strcasecmp(dot, *v);
+    if (!jm_is_file(c->input) && !is_video) dot = NULL; /* a folder's name keeps its dots */
     if (dot && dot != b) *dot = '\0';
-    snprintf(out, n, "%s", b);
+    while (*b == '.') b++;
+    for (char *q = b; *q; q++)
+        if (!isalnum((unsigned char)*q) && !strchr("._-", *q)) *q = '_'; /* "cap three" -> "cap_three" */
+    snprintf(out, n, "%s", *b ? b : "capture");
 }
 
 static int bad_name(const char *s)
@@ -405,14 +412,8 @@ static int open_root(const char *root, char *abs, size_t n)
     char bj[4300];
     jm_path_join(bj, sizeof bj, abs, "batch.json");
     if (jm_is_file(bj)) return JM_OK;
-    DIR *d = opendir(abs);
-    if (!d) return jm_fail(JM_ERR_IO, "%s: cannot list", root);
-    struct dirent *e;
-    int k = 0;
-    while ((e = readdir(d)))
-        k += strcmp(e->d_name, ".") && strcmp(e->d_name, "..");
-    closedir(d);
-    if (k) return jm_fail(JM_ERR_USAGE, "%s: not empty and not a jolimas batch (no batch.json): give a new or empty folder", root);
+    char first[256];
+    if (jm_dir_first_entry(abs, NULL, first, sizeof first)) return jm_fail(JM_ERR_USAGE, "%s: not empty and not a jolimas batch (no batch.json): give a new or empty folder", root);
     return JM_OK;
 }
 
@@ -522,7 +523,12 @@ int jm_cmd_batch(int argc, char **argv)
     if (a.task) return run_task(a.root);
     char root[4096], lock[4200];
     jm_batch b;
-    if ((rc = open_root(a.root, root, sizeof root)) || (rc = jm_batch_parse(a.list, root, a.config, &b))) return rc;
+    if ((rc = jm_batch_parse(a.list, a.root, a.config, &b))) return rc; /* before anything is made */
+    if ((rc = open_root(a.root, root, sizeof root))) {
+        jm_batch_free(&b);
+        return rc;
+    }
+    snprintf(b.root, sizeof b.root, "%s", root);
     int fd = jm_path_join(lock, sizeof lock, root, "batch.lock") ? -1 : open(lock, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0 || flock(fd, LOCK_EX | LOCK_NB)) rc = jm_fail(JM_ERR_IO, "%s: another jolimas batch is using this folder", a.root);
     char logs[4200];

@@ -218,7 +218,8 @@ int jm_batch_status(const char *root)
             snprintf(detail, sizeof detail, "stopped before it finished (%s); run the batch again to resume it", sa[0] ? sa : "cancelled, timed out or killed");
         }
         count[st]++;
-        printf("%-24s %-8s%s%s\n", b.caps[i].name, jm_batch_state_names[st], detail[0] ? " " : "", detail);
+        if (detail[0]) printf("%-24s %-7s %s\n", b.caps[i].name, jm_batch_state_names[st], detail);
+        else printf("%-24s %s\n", b.caps[i].name, jm_batch_state_names[st]);
         json_decref(rec);
     }
     printf("%d captures: %d done, %d failed, %d running, %d pending\n", b.n, count[JM_BATCH_DONE], count[JM_BATCH_FAILED], count[JM_BATCH_RUNNING],

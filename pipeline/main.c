@@ -3,6 +3,7 @@
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "batch.h"
+#include "dataset.h"
 #include "context.h"
 #include "eval.h"
 #include "info.h"
@@ -37,6 +38,7 @@ static void usage_main(FILE *f)
             "  info WS [--json]     summary of a workspace\n"
             "  export WS            re-run the export stage of a workspace with new export.* settings\n"
             "  batch LIST -o ROOT   many captures, side by side (--jobs) or as a Slurm job array (--slurm)\n"
+            "  dataset ROOT -o DS   one ML dataset (images, masks, COCO annotations, splits) from a batch\n"
             "  help [COMMAND]       this text, or a command's options\n\n"
             "Exit codes: 0 ok, 1 internal error, 2 usage, 3 bad input, 4 COLMAP failure,\n"
             "5 degenerate geometry, 6 I/O error, 8 a batch in which some capture failed.\n");
@@ -572,7 +574,10 @@ static int cmd_help(int argc, char **argv)
     else if (argc > 1 && !strcmp(argv[1], "predict")) usage_predict(stdout);
     else if (argc > 1 && !strcmp(argv[1], "info")) usage_info(stdout);
     else if (argc > 1 && !strcmp(argv[1], "export")) usage_export(stdout);
-    else if (argc > 1 && !strcmp(argv[1], "batch")) { char *h[] = {"batch", "--help", NULL}; jm_cmd_batch(2, h); }
+    else if (argc > 1 && (!strcmp(argv[1], "batch") || !strcmp(argv[1], "dataset"))) {
+        char *h[] = {argv[1], "--help", NULL};
+        (!strcmp(argv[1], "batch") ? jm_cmd_batch : jm_cmd_dataset)(2, h);
+    }
     else usage_main(stdout);
     return JM_OK;
 }
@@ -602,6 +607,7 @@ int main(int argc, char **argv)
     } else if (!strcmp(cmd, "info")) rc = cmd_info(argc - 1, argv + 1);
     else if (!strcmp(cmd, "export")) rc = cmd_export(argc - 1, argv + 1);
     else if (!strcmp(cmd, "batch")) rc = jm_cmd_batch(argc - 1, argv + 1);
+    else if (!strcmp(cmd, "dataset")) rc = jm_cmd_dataset(argc - 1, argv + 1);
     else {
         usage_main(stderr);
         rc = jm_fail(JM_ERR_USAGE, "unknown command '%s'", cmd);

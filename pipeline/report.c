@@ -238,9 +238,17 @@ static void html_diffuse(jm_sbuf *h, const char *ws)
 {
     char path[4096];
     jm_ws_path(path, sizeof path, ws, "plane_diffuse.png");
-    if (!jm_is_file(path)) return;
-    jm_put(h, "<h2>The plane's diffuse map</h2><img src=\"plane_diffuse.png\" alt=\"diffuse map\" style=\"max-width:36em;image-rendering:pixelated\">"
-              "<p>Every registered frame warped onto the plane, the median of each plane point's views (linear whiteness, shown in "
+    char *png = NULL;
+    size_t n = 0;
+    if (!jm_is_file(path) || jm_read_file(path, &png, &n)) {
+        jm_clear_error();
+        return;
+    }
+    jm_put(h, "<h2>The plane's diffuse map</h2><img id=\"diffuse\" alt=\"diffuse map\" style=\"max-width:36em;image-rendering:pixelated\" "
+              "src=\"data:image/png;base64,");
+    jm_put_base64(h, (const unsigned char *)png, n);
+    free(png);
+    jm_put(h, "\"><p>Every registered frame warped onto the plane, the median of each plane point's views (linear whiteness, shown in "
               "sRGB; black: seen by too few views). Highlights are measured against it. The map, its view counts and spreads, and "
               "each frame's gain are in plane_diffuse.exr.</p>");
 }

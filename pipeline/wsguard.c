@@ -17,22 +17,6 @@
 
 const char *const jm_ws_root_files[] = {"manifest.json", "config.ini", LOCK_NAME, "logs", "eval.json", NULL};
 
-/* The first entry of a folder other than "." and ".." for which skip() is false, into first. */
-static int first_entry(const char *dir, int (*skip)(const char *), char *first, size_t n)
-{
-    DIR *d = opendir(dir);
-    if (!d) return 0;
-    struct dirent *e;
-    int found = 0;
-    while (!found && (e = readdir(d)))
-        if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..") && !(skip && skip(e->d_name))) {
-            snprintf(first, n, "%s", e->d_name);
-            found = 1;
-        }
-    closedir(d);
-    return found;
-}
-
 /* A folder holding only a lock file (and temp files of its manifest or its config.ini) is a
  * workspace another run is creating right now, or one killed then: the lock decides. */
 static int is_lock_or_temp(const char *name)
@@ -123,7 +107,7 @@ int jm_ws_open(jm_wsguard *g, const char *path, const char *command, int adopt)
         if (strcmp(made_by, command))
             return jm_fail(JM_ERR_USAGE, "%s: a folder made by jolimas %s, not by jolimas %s; give -o another folder", path, made_by,
                            command);
-    } else if (existed && first_entry(g->root, is_lock_or_temp, first, sizeof first)) {
+    } else if (existed && jm_dir_first_entry(g->root, is_lock_or_temp, first, sizeof first)) {
         if (!adopt)
             return jm_fail(JM_ERR_USAGE,
                            "%s: not empty (%s) and not a jolimas workspace (no manifest.json); give -o a new folder, or --adopt "
@@ -259,7 +243,7 @@ static int is_empty_dir(const char *ws, const char *rel)
 {
     char p[4200], first[256];
     struct stat st;
-    return !jm_path_join(p, sizeof p, ws, rel) && lstat(p, &st) == 0 && S_ISDIR(st.st_mode) && !first_entry(p, NULL, first, sizeof first);
+    return !jm_path_join(p, sizeof p, ws, rel) && lstat(p, &st) == 0 && S_ISDIR(st.st_mode) && !jm_dir_first_entry(p, NULL, first, sizeof first);
 }
 
 int jm_ws_check_owned(const char *ws, const char *const *rels, const json_t *owned)

@@ -3,7 +3,8 @@
 set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config libceres-dev libopencv-dev libopenexr-dev
       openexr libeigen3-dev libjansson-dev libinih-dev libcmocka-dev liblapacke-dev libxxhash-dev libpng-dev libsqlite3-dev libavformat-dev libavcodec-dev libavutil-dev
-      colmap ffmpeg valgrind clang libfuzzer-14-dev)
+      colmap ffmpeg valgrind clang libfuzzer-14-dev
+      slurmctld slurmd slurm-client munge)  # the last four: test_slurm brings up a one-node Slurm
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

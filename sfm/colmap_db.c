@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 void jm_colmap_db_free(jm_colmap_db *db)
 {
@@ -131,5 +132,36 @@ int jm_colmap_db_read(const char *path, int descriptors, jm_colmap_db *db)
     if (!rc) rc = query(h, path, "SELECT pair_id, rows, cols, data FROM two_view_geometries", pair_row, db);
     sqlite3_close(h);
     if (rc) jm_colmap_db_free(db);
+    return rc;
+}
+
+int jm_colmap_db_renumber(const char *path)
+{
+    sqlite3 *h = NULL;
+    if (access(path, F_OK) != 0) return JM_OK; /* none written: the mapper will say so */
+    if (sqlite3_open_v2(path, &h, SQLITE_OPEN_READWRITE, NULL) != SQLITE_OK) {
+        int rc = jm_fail(JM_ERR_COLMAP, "%s: cannot open the COLMAP database: %s", path, h ? sqlite3_errmsg(h) : "out of memory");
+        sqlite3_close(h);
+        return rc;
+    }
+    /* through ids shifted by 10^9 (COLMAP's check: 0 <= id < 2^31 - 1), so no two rows ever share one */
+    static const char sql[] = "BEGIN;"
+                              "CREATE TEMP TABLE jm_ids AS SELECT image_id AS old, ROW_NUMBER() OVER (ORDER BY name) AS new FROM images;"
+                              "UPDATE images SET image_id = image_id + 1000000000;"
+                              "UPDATE images SET image_id = (SELECT new FROM jm_ids WHERE old = images.image_id - 1000000000);"
+                              "UPDATE keypoints SET image_id = image_id + 1000000000;"
+                              "UPDATE keypoints SET image_id = (SELECT new FROM jm_ids WHERE old = keypoints.image_id - 1000000000);"
+                              "UPDATE descriptors SET image_id = image_id + 1000000000;"
+                              "UPDATE descriptors SET image_id = (SELECT new FROM jm_ids WHERE old = descriptors.image_id - 1000000000);"
+                              "DROP TABLE jm_ids;"
+                              "COMMIT;";
+    char *msg = NULL;
+    int rc = JM_OK;
+    if (sqlite3_exec(h, sql, NULL, NULL, &msg) != SQLITE_OK) {
+        rc = jm_fail(JM_ERR_COLMAP, "%s: cannot renumber the images: %s", path, msg ? msg : "?");
+        sqlite3_exec(h, "ROLLBACK;", NULL, NULL, NULL);
+    }
+    sqlite3_free(msg);
+    sqlite3_close(h);
     return rc;
 }

@@ -1,5 +1,5 @@
 /* Reads a COLMAP database (SQLite, read-only): images, keypoints, descriptors and two-view
- * matches. Only this module knows its tables. */
+ * matches; and renumbers its images. Only this module knows its tables. */
 #ifndef JM_COLMAP_DB_H
 #define JM_COLMAP_DB_H
 
@@ -30,5 +30,12 @@ typedef struct {
 int jm_colmap_db_read(const char *path, int descriptors, jm_colmap_db *db);
 void jm_colmap_db_free(jm_colmap_db *db);
 const jm_db_image *jm_colmap_db_image(const jm_colmap_db *db, unsigned id);
+
+/* Renumbers the images of a database that has features but no matches yet 1..n in name order
+ * (images, keypoints, descriptors), in one transaction: COLMAP's feature_extractor numbers them
+ * in the order its threads finish, and its matcher and mapper follow the numbers, so the model
+ * would change from run to run. Nothing to do when there is no database; JM_ERR_COLMAP with
+ * SQLite's message on failure. */
+int jm_colmap_db_renumber(const char *path);
 
 #endif

@@ -1,6 +1,7 @@
 #include "colmap_run.h"
 
 #include "../io/fs.h"
+#include "colmap_db.h"
 #include "../io/proc.h"
 #include "../core/log.h"
 #include "../core/status.h"
@@ -176,7 +177,7 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
         arg(&a, "--image_list_path");
         arg(&a, "%s", job->image_list);
     }
-    if ((rc = run(&a, job->log_path))) return rc;
+    if ((rc = run(&a, job->log_path)) || (rc = jm_colmap_db_renumber(job->database))) return rc; /* the same model every run */
 
     if (job->match) {
         if ((rc = job->match(job->match_arg, job->database, job->import_matches))) return rc;

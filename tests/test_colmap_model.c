@@ -2,7 +2,10 @@
 
 #include "io/fs.h"
 #include "core/status.h"
+#include "sfm/colmap_db.h"
 #include "sfm/colmap_model.h"
+
+#include <sqlite3.h>
 
 #include <unistd.h>
 
@@ -227,6 +230,52 @@ static void test_corrupt_binary(void **s)
     free(data);
 }
 
+/* jm_colmap_db_renumber on a database laid out as COLMAP 3.8 makes it (its CHECK on ids
+ * included): images numbered in the order COLMAP's threads finished become 1..n in name order,
+ * their keypoints and descriptors with them; a second call changes nothing. */
+static void test_db_renumber(void **s)
+{
+    (void)s;
+    char p[600];
+    snprintf(p, sizeof p, "%s/database.db", dir);
+    sqlite3 *h;
+    assert_int_equal(sqlite3_open(p, &h), SQLITE_OK);
+    const char *sql = "CREATE TABLE images (image_id INTEGER PRIMARY KEY AUTOINCREMENT NOT NULL, name TEXT NOT NULL UNIQUE, camera_id INTEGER NOT NULL,"
+                      " CONSTRAINT image_id_check CHECK(image_id >= 0 and image_id < 2147483647));"
+                      "CREATE TABLE keypoints (image_id INTEGER PRIMARY KEY NOT NULL, rows INTEGER NOT NULL, cols INTEGER NOT NULL, data BLOB);"
+                      "CREATE TABLE descriptors (image_id INTEGER PRIMARY KEY NOT NULL, rows INTEGER NOT NULL, cols INTEGER NOT NULL, data BLOB);"
+                      "CREATE TABLE two_view_geometries (pair_id INTEGER PRIMARY KEY NOT NULL, rows INTEGER NOT NULL, cols INTEGER NOT NULL, data BLOB, config INTEGER);"
+                      "INSERT INTO images VALUES (1, 'c.png', 1), (2, 'a.png', 1), (3, 'b.png', 1);"
+                      "INSERT INTO keypoints VALUES (1, 30, 2, NULL), (2, 10, 2, NULL), (3, 20, 2, NULL);"
+                      "INSERT INTO descriptors VALUES (1, 30, 128, NULL), (2, 10, 128, NULL), (3, 20, 128, NULL);";
+    assert_int_equal(sqlite3_exec(h, sql, NULL, NULL, NULL), SQLITE_OK);
+    sqlite3_close(h);
+    for (int pass = 0; pass < 2; pass++) {
+        assert_int_equal(jm_colmap_db_renumber(p), JM_OK);
+        assert_int_equal(sqlite3_open(p, &h), SQLITE_OK);
+        sqlite3_stmt *q;
+        assert_int_equal(sqlite3_prepare_v2(h, "SELECT i.image_id, i.name, k.rows, d.rows FROM images i JOIN keypoints k USING (image_id) "
+                                               "JOIN descriptors d USING (image_id) ORDER BY i.image_id", -1, &q, NULL), SQLITE_OK);
+        static const char *const names[] = {"a.png", "b.png", "c.png"};
+        for (int k = 0; k < 3; k++) {
+            assert_int_equal(sqlite3_step(q), SQLITE_ROW);
+            assert_int_equal(sqlite3_column_int(q, 0), k + 1);
+            assert_string_equal((const char *)sqlite3_column_text(q, 1), names[k]);
+            assert_int_equal(sqlite3_column_int(q, 2), 10 * (k + 1));
+            assert_int_equal(sqlite3_column_int(q, 3), 10 * (k + 1));
+        }
+        assert_int_equal(sqlite3_step(q), SQLITE_DONE);
+        sqlite3_finalize(q);
+        sqlite3_close(h);
+    }
+    /* no database: nothing to do; a file that is no database: COLMAP's error */
+    snprintf(p, sizeof p, "%s/none.db", dir);
+    assert_int_equal(jm_colmap_db_renumber(p), JM_OK);
+    snprintf(p, sizeof p, "%s/junk.db", dir);
+    jm_test_write(p, "not a database, not at all, no, not sqlite");
+    assert_int_equal(jm_colmap_db_renumber(p), JM_ERR_COLMAP);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -235,6 +284,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_corrupt_text, setup, teardown),
         cmocka_unit_test_setup_teardown(test_corrupt_images_points, setup, teardown),
         cmocka_unit_test_setup_teardown(test_corrupt_binary, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_db_renumber, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -263,7 +263,7 @@ static void test_synthetic_gt_cameras(void **s)
     /* a thumbnail of every frame, each linking its overlay; the export's own time, not "running" */
     assert_int_equal(count_of(html, "src=\"data:image/jpeg;base64,"), 30);
     assert_int_equal(count_of(html, "<a href=\"overlays/"), 30);
-    assert_int_equal(files, 31); /* the overlays and plane_diffuse.png */
+    assert_int_equal(files, 30); /* the overlays; everything else is in the page */
     assert_int_equal(count_of(html, "class=\"miss\""), 0);
     assert_non_null(strstr(html, "<tr><td>export</td><td>done</td><td>"));
     assert_null(strstr(html, "running"));
@@ -765,7 +765,7 @@ static void test_exposure_drift(void **s)
     size_t hn = 0;
     snprintf(p, sizeof p, "%s/report.html", ws);
     assert_int_equal(jm_read_file(p, &html, &hn), 0);
-    assert_non_null(strstr(html, "<img src=\"plane_diffuse.png\""));
+    assert_non_null(strstr(html, "style=\"max-width:36em;image-rendering:pixelated\" src=\"data:image/png;base64,iVBORw0KGgo")); /* embedded: a PNG's signature */
     free(html);
     snprintf(p, sizeof p, "%s/plane_diffuse.exr", ws);
     char gs[8192];

@@ -5,9 +5,12 @@
 
 #include "core/log.h"
 #include "core/numeric.h"
+#include "core/rng.h"
 #include "core/status.h"
 #include "io/fs.h"
 #include "io/json.h"
+#include "io/rle.h"
+#include "pipeline/html.h"
 #include "pipeline/frames.h"
 #include "pipeline/lightsfile.h"
 #include "pipeline/parallel.h"
@@ -273,6 +276,68 @@ static void test_parallel(void **s)
 
 JM_TEST_TMPDIR_FIXTURES(tmp)
 
+/* io/rle: COCO's compressed RLE strings worked out by hand from pycocotools' rleToString (runs
+ * down the columns, from a run of zeros; from the fourth run on, the difference to the run two
+ * before, 5 bits a character from '0', 0x20 = more to come); round trips of random masks. */
+static void test_rle(void **st)
+{
+    (void)st;
+    unsigned char m[25] = {0}, back[25];
+    m[3 * 5 + 0] = m[4 * 5 + 0] = 255; /* runs 3, 2, 20 down a 5 x 5 mask's columns */
+    char *s = NULL;
+    size_t area = 0;
+    assert_int_equal(jm_rle_encode(m, 5, 5, 5, 127, &s, &area), 0);
+    assert_string_equal(s, "32d0"); /* 20 = 0x14: 0x34 + '0' then 0 + '0' */
+    assert_int_equal(area, 2);
+    assert_int_equal(jm_rle_decode(s, 5, 5, back), 0);
+    assert_memory_equal(back, m, 25);
+    free(s);
+    unsigned char n[20] = {0}; /* runs 5, 10, 2, 3 down a 4 x 5 mask: negative differences */
+    for (int p = 5; p < 15; p++) n[(p % 5) * 4 + p / 5] = 255;
+    for (int p = 17; p < 20; p++) n[(p % 5) * 4 + p / 5] = 255;
+    assert_int_equal(jm_rle_encode(n, 4, 5, 4, 127, &s, &area), 0);
+    assert_string_equal(s, "5:2I"); /* the fourth run as 3 - 10 = -7: 25 + '0' */
+    assert_int_equal(area, 13);
+    unsigned char nb[20];
+    assert_int_equal(jm_rle_decode(s, 4, 5, nb), 0);
+    assert_memory_equal(nb, n, 20);
+    free(s);
+    assert_int_equal(jm_rle_decode("5:2", 4, 5, nb), JM_ERR_INPUT); /* covers 17 of 20 pixels */
+    assert_string_equal(jm_last_error(), "rle: the runs cover 17 of 20 pixels");
+    assert_int_equal(jm_rle_decode("5:\x7f", 4, 5, nb), JM_ERR_INPUT);
+    jm_rng r;
+    jm_rng_seed(&r, 5);
+    for (int t = 0; t < 50; t++) {
+        int w = 1 + (int)(jm_rng_next(&r) % 40), h = 1 + (int)(jm_rng_next(&r) % 40);
+        unsigned char *a = malloc((size_t)w * h), *b = malloc((size_t)w * h);
+        for (int k = 0; k < w * h; k++) a[k] = (jm_rng_next(&r) % (t % 5 + 2)) ? 0 : 255;
+        assert_int_equal(jm_rle_encode(a, w, h, (size_t)w, 127, &s, NULL), 0);
+        assert_int_equal(jm_rle_decode(s, w, h, b), 0);
+        assert_memory_equal(a, b, (size_t)w * h);
+        free(s), free(a), free(b);
+    }
+}
+
+/* pipeline/html: escaping and base64 (RFC 4648's test vectors). */
+static void test_html(void **st)
+{
+    (void)st;
+    char out[64];
+    assert_string_equal(jm_html(out, sizeof out, "a<b & \"c\" 'd'>"), "a&lt;b &amp; &quot;c&quot; &#39;d&#39;&gt;");
+    static const char *const in[] = {"", "f", "fo", "foo", "foob", "fooba", "foobar"};
+    static const char *const want[] = {"", "Zg==", "Zm8=", "Zm9v", "Zm9vYg==", "Zm9vYmE=", "Zm9vYmFy"};
+    for (int k = 0; k < 7; k++) {
+        jm_sbuf b = {0};
+        jm_put(&b, "[");
+        jm_put_base64(&b, (const unsigned char *)in[k], strlen(in[k]));
+        jm_put(&b, "]");
+        char w[32];
+        snprintf(w, sizeof w, "[%s]", want[k]);
+        assert_string_equal(b.s, w);
+        free(b.s);
+    }
+}
+
 int main(void)
 {
     jm_log_set_level(JM_LOG_WARN);
@@ -285,6 +350,8 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_lights_file, setup, teardown),
         cmocka_unit_test_setup_teardown(test_plane_file, setup, teardown),
         cmocka_unit_test(test_parallel),
+        cmocka_unit_test(test_rle),
+        cmocka_unit_test(test_html),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
