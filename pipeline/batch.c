@@ -136,7 +136,9 @@ static int parse_capture(const jm_batch *b, char words[][4096], int nw, const ch
     if (name) snprintf(c->name, sizeof c->name, "%s", name);
     else default_name(c, words[0], c->name, sizeof c->name);
     if (bad_name(c->name)) return jm_fail(JM_ERR_INPUT, "'%s' is no capture name (letters, digits, . _ -; give --name)", c->name);
-    if (!strcmp(c->name, "logs")) return jm_fail(JM_ERR_INPUT, "'logs' is taken by the batch (give --name)");
+    static const char *const taken[] = {"logs", "index.json", "index.html", "batch.json", "batch.lock", "batch.sbatch", "slurm.json", NULL};
+    for (const char *const *t = taken; *t; t++)
+        if (!strcmp(c->name, *t)) return jm_fail(JM_ERR_INPUT, "'%s' is taken by the batch's own files (give --name)", c->name);
     signature(b, c);
     return JM_OK;
 }

@@ -144,6 +144,10 @@ static void test_batch_errors(void **s)
     assert_int_equal(jm_run(a), 3);
     snprintf(want, sizeof want, "jolimas: error: %s:2: capture name 'a' also on line 1 (give --name)\n", p);
     assert_string_equal(err, want);
+    jm_test_write(p, "a.mp4\nlogs/ --name index.json\n");
+    assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s:2: 'index.json' is taken by the batch's own files (give --name)\n", p);
+    assert_string_equal(err, want);
     jm_test_write(p, "'a.mp4\n");
     assert_int_equal(jm_run(a), 3);
     snprintf(want, sizeof want, "jolimas: error: %s:1: unterminated ' quote\n", p);
