@@ -114,7 +114,7 @@ target_link_libraries(bench_quadrics PRIVATE jm_specular)
 
 # Fuzz harnesses for every parser we own (make fuzz).
 if(JM_FUZZ)
-  foreach(f colmap_text colmap_bin config json)
+  foreach(f colmap_text colmap_bin config json batchlist rle)
     add_executable(fuzz_${f} tests/fuzz/fuzz_${f}.c)
     target_link_libraries(fuzz_${f} PRIVATE jm_pipeline)
     target_link_options(fuzz_${f} PRIVATE -fsanitize=fuzzer)
