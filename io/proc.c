@@ -1,11 +1,13 @@
 #include "proc.h"
 
 #include "../core/status.h"
+#include "fs.h"
 
 #include <errno.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -99,6 +101,23 @@ int jm_proc_run_ticking(char *const argv[], const char *log_path, int *exit_code
     *exit_code = -1;
     int rc = jm_proc_spawn(argv, log_path, NULL, &pid);
     return rc ? rc : jm_proc_wait(pid, NULL, exit_code, every, tick, user);
+}
+
+int jm_proc_capture(char *const argv[], int *exit_code, char **out)
+{
+    char tmpl[] = "/tmp/jm_proc.XXXXXX", *text = NULL;
+    *out = NULL;
+    int fd = mkstemp(tmpl);
+    if (fd < 0) return jm_fail(JM_ERR_IO, "cannot create a temp file: %s", strerror(errno));
+    close(fd);
+    int rc = jm_proc_run(argv, tmpl, exit_code);
+    if (!rc) rc = jm_read_file(tmpl, &text, NULL);
+    unlink(tmpl);
+    if (rc) return rc;
+    const char *nl = strchr(text + 1, '\n'); /* after jm_proc_run's "\n$ argv...\n" */
+    *out = strdup(nl ? nl + 1 : "");
+    free(text);
+    return *out ? JM_OK : jm_nomem(NULL);
 }
 
 static void say(const char *s) { (void)!write(2, s, strlen(s)); }

@@ -15,6 +15,10 @@ int jm_proc_run(char *const argv[], const char *log_path, int *exit_code);
 int jm_proc_run_ticking(char *const argv[], const char *log_path, int *exit_code, double every, void (*tick)(void *user, double elapsed),
                         void *user);
 
+/* Runs argv as jm_proc_run does with its output going to a temporary file (removed), and hands
+ * that output back in *out (malloc'ed, NUL-terminated; the caller frees it). */
+int jm_proc_capture(char *const argv[], int *exit_code, char **out);
+
 /* Starts argv as jm_proc_run does (in folder cwd unless NULL; 127 from the child if it cannot go
  * there) and returns at once with its pid; several may run at a time. */
 int jm_proc_spawn(char *const argv[], const char *log_path, const char *cwd, long *pid);

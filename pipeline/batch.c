@@ -6,6 +6,7 @@
 #include "../io/fs.h"
 #include "../io/json.h"
 #include "../io/proc.h"
+#include "stages.h"
 
 #include <ctype.h>
 #include <fcntl.h>
@@ -247,7 +248,6 @@ int jm_batch_load(const char *root, jm_batch *b)
 /* ROOT/<name>/manifest.json says every stage is done. */
 static int manifest_done(const jm_batch *b, int i)
 {
-    static const char *const stages[] = {"frames", "sfm", "plane", "detect", "tracks", "quadrics", "predict", "export"};
     char p[4400];
     json_t *m = NULL;
     if (jm_path_fmt(p, sizeof p, "%s/%s/manifest.json", b->root, b->caps[i].name) || !jm_is_file(p) || jm_json_load(p, &m)) {
@@ -255,8 +255,8 @@ static int manifest_done(const jm_batch *b, int i)
         return 0;
     }
     int ok = 1;
-    for (int k = 0; k < 8; k++) {
-        const char *st = json_string_value(json_object_get(json_object_get(json_object_get(m, "stages"), stages[k]), "status"));
+    for (size_t k = 0; k < jm_pipeline_stage_count; k++) {
+        const char *st = json_string_value(json_object_get(json_object_get(json_object_get(m, "stages"), jm_pipeline_stages[k].name), "status"));
         ok &= st && !strcmp(st, "done");
     }
     json_decref(m);
@@ -290,13 +290,14 @@ static void last_error(const char *log, char *out, size_t n)
     free(text);
 }
 
-static int record_result(const jm_batch *b, int i, int code, double secs)
+/* ROOT/logs/<name>.json of a finished run; err (2048 bytes) gets its one-line error ("" on success). */
+static int record_result(const jm_batch *b, int i, int code, double secs, char err[2048])
 {
-    char log[4400], p[4400], err[2048], when[32];
+    char log[4400], p[4400], when[32];
     const jm_bcap *c = &b->caps[i];
     jm_path_fmt(log, sizeof log, "%s/logs/%s.log", b->root, c->name);
-    last_error(log, err, sizeof err);
-    if (code && !err[0]) snprintf(err, sizeof err, code >= 128 ? "stopped by signal %d" : "exit code %d", code >= 128 ? code - 128 : code);
+    last_error(log, err, 2048);
+    if (code && !err[0]) snprintf(err, 2048, code >= 128 ? "stopped by signal %d" : "exit code %d", code >= 128 ? code - 128 : code);
     time_t t = time(NULL);
     strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", gmtime(&t));
     json_t *r = json_pack("{s:s, s:i, s:s, s:f, s:s}", "name", c->name, "exit_code", code, "signature", c->sig, "seconds", secs, "finished", when);
@@ -344,7 +345,8 @@ int jm_batch_run_capture(const jm_batch *b, int i, int threads, int *code)
     *code = 1;
     int rc = spawn_capture(b, i, threads, &pid);
     if (!rc) rc = jm_proc_wait(pid, NULL, code, 0, NULL, NULL);
-    return rc ? rc : record_result(b, i, *code, jm_now() - t0);
+    char err[2048];
+    return rc ? rc : record_result(b, i, *code, jm_now() - t0, err);
 }
 
 /* The captures not done yet, side by side, at most `jobs` at a time, the cores split between
@@ -385,13 +387,11 @@ static int run_local(const jm_batch *b, int jobs, int *failed)
         while (s < running && pid[s] != w) s++;
         if (s == running) continue; /* not one of ours */
         int i = slot_cap[s];
-        rc = record_result(b, i, code, jm_now() - t0[s]);
+        char err[2048];
+        rc = record_result(b, i, code, jm_now() - t0[s], err);
         finished++;
         if (code) {
-            json_t *rec;
-            jm_batch_capture_state(b, i, &rec);
-            jm_warn("batch: %s: failed (exit %d): %s", b->caps[i].name, code, json_string_value(json_object_get(rec, "error")));
-            json_decref(rec);
+            jm_warn("batch: %s: failed (exit %d): %s", b->caps[i].name, code, err);
             ++*failed;
         } else {
             jm_info("batch: [%d/%d] %s: done in %.1f s", finished, nt, b->caps[i].name, jm_now() - t0[s]);

@@ -14,23 +14,6 @@
 #include <time.h>
 #include <unistd.h>
 
-/* Runs argv, its output (what follows jm_proc_run's "$ " line) into *out (the caller frees it). */
-static int output_of(const jm_batch *b, char *const argv[], const char *name, int *code, char **out)
-{
-    char log[4400];
-    *out = NULL;
-    int rc = jm_path_fmt(log, sizeof log, "%s/logs/%s.txt", b->root, name);
-    if (!rc) unlink(log);
-    if (!rc) rc = jm_proc_run(argv, log, code);
-    char *text = NULL;
-    if (!rc) rc = jm_read_file(log, &text, NULL);
-    if (rc) return rc;
-    char *nl = strchr(text + 1, '\n'); /* the log starts "\n$ argv...\n" */
-    *out = strdup(nl ? nl + 1 : "");
-    free(text);
-    return *out ? JM_OK : jm_nomem(NULL);
-}
-
 /* ROOT/slurm.json: every submission's job id and its tasks' capture names. */
 static json_t *load_submissions(const jm_batch *b)
 {
@@ -60,7 +43,7 @@ void jm_batch_slurm_active(const jm_batch *b, int *active)
     }
     char *text = NULL, *argv[] = {"squeue", "-h", "-r", "-o", "%i %T", "-j", ids, NULL};
     int code = 0;
-    if (ids[0] && output_of(b, argv, "squeue", &code, &text) == JM_OK && code == 0) {
+    if (ids[0] && jm_proc_capture(argv, &code, &text) == JM_OK && code == 0) {
         for (char *save = NULL, *ln = strtok_r(text, "\n", &save); ln; ln = strtok_r(NULL, "\n", &save)) {
             char jid[64], st[64];
             int task;
@@ -143,7 +126,7 @@ int jm_batch_submit(const jm_batch *b, const jm_slurm_opts *o)
     if (!rc && nt) {
         snprintf(chdir_opt, sizeof chdir_opt, "--chdir=%s", b->root);
         char *argv[] = {"sbatch", "--parsable", chdir_opt, script, NULL};
-        rc = output_of(b, argv, "sbatch", &code, &out);
+        rc = jm_proc_capture(argv, &code, &out);
         if (!rc && code == 127) rc = jm_fail(JM_ERR_USAGE, "batch: sbatch not found on PATH (is Slurm's client installed here?)");
         else if (!rc && code) rc = jm_fail(JM_ERR_IO, "batch: sbatch failed (exit %d): %.*s", code, (int)strcspn(out, "\n"), out);
     }
@@ -184,7 +167,7 @@ static void sacct_state(const jm_batch *b, int i, char *out, size_t n)
             snprintf(id, sizeof id, "%s_%s", json_string_value(json_object_get(job, "job_id")), t);
             char *argv[] = {"sacct", "-n", "-P", "-X", "-o", "State", "-j", id, NULL};
             int code = 0;
-            if (output_of(b, argv, "sacct", &code, &text) == JM_OK && code == 0) snprintf(out, n, "%.*s", (int)strcspn(text, "\n"), text);
+            if (jm_proc_capture(argv, &code, &text) == JM_OK && code == 0) snprintf(out, n, "%.*s", (int)strcspn(text, "\n"), text);
             free(text);
             break;
         }

@@ -182,32 +182,41 @@ static void html_sheet(jm_sbuf *h, const jm_scene *s, const jm_lights *L, const 
     jm_put(h, "</div>");
 }
 
-static void html_lights_table(jm_sbuf *h, const jm_scene *s, const jm_lights *L, const jm_report_data *d)
+/* A number of a report.json light as text (fmt), or "-" when it has none. */
+static const char *num_text(char *out, size_t n, const json_t *o, const char *key, const char *fmt)
+{
+    const json_t *v = json_object_get(o, key);
+    if (json_is_number(v)) snprintf(out, n, fmt, json_number_value(v));
+    else snprintf(out, n, "-");
+    return out;
+}
+
+/* The lights' table, from report.json's light entries (report_lights): nothing is computed twice. */
+static void html_lights_table(jm_sbuf *h, const json_t *lights)
 {
     jm_put(h, "<table id=\"lights\"><tr><th>light</th><th>kind</th><th>centre (x, y, z)</th><th>height above plane</th><th>size</th>"
               "<th>on / off / out of view</th><th>fitted on (median IoU)</th><th>contour RMS linear / refined</th>"
               "<th>held out: median IoU (frames)</th><th>predicted, not detected</th></tr>");
-    for (int l = 0; l < L->n; l++) {
-        jm_ellipsoid e;
-        jm_segment sg;
-        jm_lights_segment(L, l, &sg);
-        int ok = jm_dual_to_ellipsoid(L->Q + 16 * l, &e) == JM_OK, compact = jm_segment_is_compact(&sg);
-        int count[3] = {0};
-        for (size_t i = 0; i < s->n; i++) count[L->state[l][i]]++;
-        light_stats st = stats_of(s, L, d, l);
-        jm_put(h, "<tr><td style=\"color:%s\">&#9679; %d</td><td>%s</td>", jm_report_colours[l % 6], l, compact ? "quadric" : "segment");
-        if (ok) jm_put(h, "<td>%.3f, %.3f, %.3f</td><td>%.3f</td>", e.center[0], e.center[1], e.center[2], jm_plane_distance(&s->plane, e.center));
+    size_t k;
+    const json_t *o;
+    json_array_foreach((json_t *)lights, k, o) {
+        char a[32], b[32], c[32];
+        const char *kind = json_string_value(json_object_get(o, "kind"));
+        double ctr[3], ax[3];
+        int ok = !jm_json_get_darray(json_object_get(o, "center"), ctr, 3) && !jm_json_get_darray(json_object_get(o, "axes"), ax, 3);
+        jm_put(h, "<tr><td style=\"color:%s\">&#9679; %zu</td><td>%s</td>", jm_report_colours[k % 6], k, kind);
+        if (ok) jm_put(h, "<td>%.3f, %.3f, %.3f</td><td>%s</td>", ctr[0], ctr[1], ctr[2], num_text(a, sizeof a, o, "height_above_plane", "%.3f"));
         else jm_put(h, "<td>-</td><td>-</td>");
         if (!ok) jm_put(h, "<td>-</td>");
-        else if (compact) jm_put(h, "<td>semi-axes %.3f, %.3f, %.3f</td>", e.axes[0], e.axes[1], e.axes[2]);
-        else jm_put(h, "<td>length %.3f, bead %.3f</td>", 2 * sqrt(jm_vec3_dot(sg.h, sg.h)), e.axes[0]);
-        char r0[32] = "-", r1[32] = "-", hi[32] = "-", fi[32] = "-";
-        if (st.fit) snprintf(fi, sizeof fi, "%.3f", st.fit_iou);
-        jm_put(h, "<td>%d / %d / %d</td><td>%d (%s)</td>", count[JM_LIGHT_ON], count[JM_LIGHT_OFF], count[JM_LIGHT_OUT], st.fit, fi);
-        if (isfinite(L->rms_linear[l])) snprintf(r0, sizeof r0, "%.2f", L->rms_linear[l]);
-        if (isfinite(L->rms_refined[l])) snprintf(r1, sizeof r1, "%.2f", L->rms_refined[l]);
-        if (st.held) snprintf(hi, sizeof hi, "%.3f", st.held_iou);
-        jm_put(h, "<td>%s / %s px</td><td>%s (%d)</td><td>%d</td></tr>", r0, r1, hi, st.held, st.missed);
+        else if (!strcmp(kind, "quadric")) jm_put(h, "<td>semi-axes %.3f, %.3f, %.3f</td>", ax[0], ax[1], ax[2]);
+        else jm_put(h, "<td>length %s, bead %.3f</td>", num_text(a, sizeof a, o, "length", "%.3f"), ax[0]);
+        jm_put(h, "<td>%lld / %lld / %lld</td>", (long long)json_integer_value(json_object_get(o, "frames_on")),
+               (long long)json_integer_value(json_object_get(o, "frames_off")), (long long)json_integer_value(json_object_get(o, "frames_out")));
+        jm_put(h, "<td>%lld (%s)</td>", (long long)json_integer_value(json_object_get(o, "fit_frames")), num_text(a, sizeof a, o, "fit_iou_median", "%.3f"));
+        const json_t *rms = json_object_get(o, "rms_px");
+        jm_put(h, "<td>%s / %s px</td>", num_text(b, sizeof b, rms, "linear", "%.2f"), num_text(c, sizeof c, rms, "refined", "%.2f"));
+        jm_put(h, "<td>%s (%lld)</td><td>%lld</td></tr>", num_text(a, sizeof a, o, "holdout_iou_median", "%.3f"),
+               (long long)json_integer_value(json_object_get(o, "holdout_frames")), (long long)json_integer_value(json_object_get(o, "predicted_only_frames")));
     }
     jm_put(h, "</table><p>Centres and sizes in the model's units and axes (COLMAP's world). Held out: the lit frames the fit did not "
               "use; IoU there of the light's predicted mask and the detections near it.</p>");
@@ -322,7 +331,7 @@ static const char STYLE[] =
     ".chip{border:2px solid;border-radius:3px;padding:0 3px;margin-left:2px}.chip.missed{background:#fdd;color:#900}";
 
 static void html_page(jm_sbuf *h, const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const jm_report_data *d, const size_t *ndet,
-                      const json_t *chk, const json_t *man)
+                      const json_t *rep, const json_t *man)
 {
     char eb[8192], eb2[8192];
     size_t keys = 0, reg = 0;
@@ -336,11 +345,11 @@ static void html_page(jm_sbuf *h, const jm_ctx *ctx, const jm_scene *s, const jm
     html_sheet(h, s, L, d);
     jm_put(h, "<h2 id=\"lights-h\">Lights</h2>");
     jm_report_views(h, s, L);
-    html_lights_table(h, s, L, d);
+    html_lights_table(h, json_object_get(rep, "lights"));
     double cw = s->n ? fmin(20, 760.0 / (double)s->n) : 1;
     jm_report_timeline(h, s, L, ndet, cw);
     jm_report_agreement(h, s, d->agree, cw);
-    html_check(h, chk);
+    html_check(h, json_object_get(rep, "reconstruction_check"));
     html_diffuse(h, ctx->ws);
     html_tail(h, man);
 }
@@ -363,7 +372,7 @@ int jm_export_report(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const j
         rc = jm_json_save(rep, path);
     }
     jm_sbuf h = {0};
-    if (!rc) html_page(&h, ctx, s, L, d, ndet, chk, man);
+    if (!rc) html_page(&h, ctx, s, L, d, ndet, rep, man);
     jm_ws_path(path, sizeof path, ctx->ws, "report.html");
     if (!rc) rc = h.nomem || !h.s ? jm_nomem("report") : jm_write_file_atomic(path, h.s, h.n);
     free(h.s);

@@ -17,15 +17,8 @@
 int jm_colmap_version(int *version)
 {
     *version = 0;
-    char tmpl[] = "/tmp/jm_colmap_help.XXXXXX";
-    int fd = mkstemp(tmpl);
-    if (fd < 0) return jm_fail(JM_ERR_IO, "cannot create a temp file: %s", strerror(errno));
-    close(fd);
-    char *argv[] = {"colmap", "help", NULL};
-    int ec, rc = jm_proc_run(argv, tmpl, &ec);
-    char *text = NULL;
-    if (!rc) rc = jm_read_file(tmpl, &text, NULL);
-    unlink(tmpl);
+    char *argv[] = {"colmap", "help", NULL}, *text = NULL;
+    int ec, rc = jm_proc_capture(argv, &ec, &text);
     if (rc) return rc;
     if (ec == 127) {
         free(text);

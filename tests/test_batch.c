@@ -129,29 +129,30 @@ static void test_batch_local(void **s)
     free(text);
 }
 
+/* A list with text is refused: exit 3, one line naming list:line and the reason, and nothing made. */
+static void bad_list(const char *text, int line, const char *reason)
+{
+    char a[4096], p[1024], root[1024], want[2048];
+    snprintf(p, sizeof p, "%s/bad.txt", tmp);
+    snprintf(root, sizeof root, "%s/r1", tmp);
+    jm_test_write(p, text);
+    snprintf(a, sizeof a, "batch %s -o %s", p, root);
+    assert_int_equal(jm_run(a), 3);
+    snprintf(want, sizeof want, "jolimas: error: %s:%d: %s\n", p, line, reason);
+    assert_string_equal(err, want);
+    assert_false(jm_is_dir(root));
+}
+
 /* Bad lists and folders: one line naming the list's line, and nothing run. */
 static void test_batch_errors(void **s)
 {
     (void)s;
     char a[4096], p[1024], want[2048];
+    bad_list("a.mp4\nb.mp4 --bogus 1\n", 2, "unknown option --bogus (a capture takes --name, --colmap and --set)");
+    bad_list("x/a.mp4\ny/a.mp4\n", 2, "capture name 'a' also on line 1 (give --name)");
+    bad_list("a.mp4\nlogs/ --name index.json\n", 2, "'index.json' is taken by the batch's own files (give --name)");
+    bad_list("'a.mp4\n", 1, "unterminated ' quote");
     snprintf(p, sizeof p, "%s/bad.txt", tmp);
-    jm_test_write(p, "a.mp4\nb.mp4 --bogus 1\n");
-    snprintf(a, sizeof a, "batch %s -o %s/r1", p, tmp);
-    assert_int_equal(jm_run(a), 3);
-    snprintf(want, sizeof want, "jolimas: error: %s:2: unknown option --bogus (a capture takes --name, --colmap and --set)\n", p);
-    assert_string_equal(err, want);
-    jm_test_write(p, "x/a.mp4\ny/a.mp4\n");
-    assert_int_equal(jm_run(a), 3);
-    snprintf(want, sizeof want, "jolimas: error: %s:2: capture name 'a' also on line 1 (give --name)\n", p);
-    assert_string_equal(err, want);
-    jm_test_write(p, "a.mp4\nlogs/ --name index.json\n");
-    assert_int_equal(jm_run(a), 3);
-    snprintf(want, sizeof want, "jolimas: error: %s:2: 'index.json' is taken by the batch's own files (give --name)\n", p);
-    assert_string_equal(err, want);
-    jm_test_write(p, "'a.mp4\n");
-    assert_int_equal(jm_run(a), 3);
-    snprintf(want, sizeof want, "jolimas: error: %s:1: unterminated ' quote\n", p);
-    assert_string_equal(err, want);
     /* a folder that holds something else is never written into */
     jm_test_write(p, "a.mp4\n");
     snprintf(a, sizeof a, "batch %s -o %s", p, tmp);
