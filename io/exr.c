@@ -192,8 +192,9 @@ done:
     return rc;
 }
 
-int jm_exr_read_attr_string(const char *path, const char *name, char *buf, int n)
+int jm_exr_read_attr_string(const char *path, const char *name, char **out)
 {
+    *out = NULL;
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = on_error;
     exr_context_t ctx = NULL;
@@ -202,7 +203,8 @@ int jm_exr_read_attr_string(const char *path, const char *name, char *buf, int n
     const char *s;
     CHECK(exr_start_read(&ctx, path, &init), "cannot read");
     CHECK(exr_attr_get_string(ctx, 0, name, &len, &s), name);
-    snprintf(buf, (size_t)n, "%.*s", len, s);
+    if (!(*out = malloc((size_t)len + 1))) rc = jm_nomem(path);
+    else memcpy(*out, s, (size_t)len), (*out)[len] = '\0';
 done:
     if (ctx) exr_finish(&ctx);
     return rc;

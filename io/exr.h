@@ -44,9 +44,10 @@ void jm_exr_free(jm_exr_image *img);
 /* The channel named `name`, or NULL. */
 const float *jm_exr_channel(const jm_exr_image *img, const char *name);
 
-/* Reads a string attribute into buf (n bytes), or a numeric one of type JM_EXR_M44D (16 values),
- * JM_EXR_V3D (3 values), JM_EXR_DOUBLE or JM_EXR_INT (1 value) into v. */
-int jm_exr_read_attr_string(const char *path, const char *name, char *buf, int n);
+/* Reads a string attribute, whole, into *out (malloc'ed, NUL-terminated; the caller frees), or a
+ * numeric one of type JM_EXR_M44D (16 values), JM_EXR_V3D (3 values), JM_EXR_DOUBLE or
+ * JM_EXR_INT (1 value) into v. */
+int jm_exr_read_attr_string(const char *path, const char *name, char **out);
 int jm_exr_read_attr_num(const char *path, const char *name, int type, double *v);
 
 #endif

@@ -36,13 +36,14 @@ int jm_diffuse_file_load(const char *path, const jm_scene *s, jm_diffuse_map *m)
     if (rc) return rc;
     const float *y = jm_exr_channel(&im, "Y"), *cnt = jm_exr_channel(&im, "count"), *sp = jm_exr_channel(&im, "spread");
     double o[3] = {0}, cell = 0;
-    char gs[1 << 16];
+    char *gs = NULL;
     json_t *g = NULL;
     if (!y || !cnt || !sp) rc = jm_fail(JM_ERR_INPUT, "%s: no Y, count or spread channel", path);
     if (!rc) rc = jm_exr_read_attr_num(path, "jolimas/planeCell", JM_EXR_DOUBLE, &cell);
     if (!rc) rc = jm_exr_read_attr_num(path, "jolimas/planeOrigin", JM_EXR_V3D, o);
-    if (!rc) rc = jm_exr_read_attr_string(path, "jolimas/gains", gs, sizeof gs);
+    if (!rc) rc = jm_exr_read_attr_string(path, "jolimas/gains", &gs);
     if (!rc && !(g = json_loads(gs, 0, NULL))) rc = jm_fail(JM_ERR_INPUT, "%s: jolimas/gains is not JSON", path);
+    free(gs);
     size_t nc = (size_t)im.width * im.height;
     if (!rc) {
         m->w = im.width, m->h = im.height, m->s0 = o[0], m->t0 = o[1], m->cell = cell, m->nframes = s->n;

@@ -768,9 +768,10 @@ static void test_exposure_drift(void **s)
     assert_non_null(strstr(html, "style=\"max-width:36em;image-rendering:pixelated\" src=\"data:image/png;base64,iVBORw0KGgo")); /* embedded: a PNG's signature */
     free(html);
     snprintf(p, sizeof p, "%s/plane_diffuse.exr", ws);
-    char gs[8192];
-    assert_int_equal(jm_exr_read_attr_string(p, "jolimas/gains", gs, sizeof gs), 0);
+    char *gs;
+    assert_int_equal(jm_exr_read_attr_string(p, "jolimas/gains", &gs), 0);
     json_t *g = json_loads(gs, 0, NULL);
+    free(gs);
     assert_non_null(g);
     double ratio = json_number_value(json_object_get(g, "frame_0030.png")) / json_number_value(json_object_get(g, "frame_0001.png"));
     json_decref(g);

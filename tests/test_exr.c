@@ -55,9 +55,10 @@ static void test_roundtrip_channels_and_attributes(void **s)
     }
     assert_null(jm_exr_channel(&img, "B"));
     jm_exr_free(&img);
-    char sbuf[128];
-    assert_int_equal(jm_exr_read_attr_string(path, "jolimas/lights", sbuf, sizeof sbuf), 0);
+    char *sbuf;
+    assert_int_equal(jm_exr_read_attr_string(path, "jolimas/lights", &sbuf), 0);
     assert_string_equal(sbuf, "{\"lights\": []}");
+    free(sbuf);
     double M[16];
     assert_int_equal(jm_exr_read_attr_num(path, "jolimas/camFromWorld", JM_EXR_M44D, M), 0);
     assert_memory_equal(M, at[1].m, sizeof M);

@@ -11,7 +11,9 @@
 #include "io/json.h"
 #include "io/rle.h"
 #include "pipeline/html.h"
+#include "pipeline/diffusefile.h"
 #include "pipeline/frames.h"
+#include "pipeline/scene.h"
 #include "pipeline/lightsfile.h"
 #include "pipeline/parallel.h"
 #include "pipeline/planefile.h"
@@ -257,6 +259,38 @@ static void test_plane_file(void **s)
     assert_string_equal(jm_last_error(), want);
 }
 
+/* plane_diffuse.exr of a long video: every frame's gain comes back exactly (an 1800-frame video's
+ * gains, 70 KB of JSON in one attribute, used to be cut at 64 KB and refused as "not JSON"). */
+static void test_diffuse_file_long_video(void **s)
+{
+    (void)s;
+    enum { NF = 6000 };
+    char p[512];
+    snprintf(p, sizeof p, "%s/plane_diffuse.exr", tmp);
+    float lin[6] = {0.125f, 0.25f, 0.375f, 0.5f, 0.625f, NAN}, spread[6] = {0.0625f, 0.03125f, 0, 0, 0, 0}; /* HALF: exact */
+    unsigned short count[6] = {3, 4, 5, 6, 7, 0};
+    double *gain = malloc(NF * sizeof *gain);
+    jm_scene sc = {0};
+    sc.n = NF, sc.frames = calloc(NF, sizeof *sc.frames);
+    assert_true(gain && sc.frames);
+    for (size_t i = 0; i < NF; i++) {
+        char name[32];
+        snprintf(name, sizeof name, "frame_%06zu.png", i + 1);
+        sc.frames[i].name = strdup(name);
+        gain[i] = i == 17 ? NAN : 0.5 + (double)i / 3e3 + 1e-17 * (double)i;
+    }
+    jm_diffuse_map m = {.w = 3, .h = 2, .s0 = -0.25, .t0 = 0.5, .cell = 0.125, .lin = lin, .count = count, .spread = spread, .nframes = NF, .gain = gain};
+    assert_int_equal(jm_diffuse_file_save(p, &m, &sc), 0);
+    jm_diffuse_map r;
+    assert_int_equal(jm_diffuse_file_load(p, &sc, &r), 0);
+    assert_true(r.w == 3 && r.h == 2 && r.s0 == m.s0 && r.t0 == m.t0 && r.cell == m.cell && r.nframes == NF);
+    for (size_t i = 0; i < NF; i++) assert_true(i == 17 ? isnan(r.gain[i]) : r.gain[i] == gain[i]);
+    for (int c = 0; c < 6; c++) assert_true(c == 5 ? isnan(r.lin[c]) : r.lin[c] == lin[c] && r.count[c] == count[c]);
+    jm_diffuse_free(&r);
+    for (size_t i = 0; i < NF; i++) free(sc.frames[i].name);
+    free(sc.frames), free(gain);
+}
+
 static int square_or_fail(void *user, size_t i)
 {
     int *v = user;
@@ -349,6 +383,7 @@ int main(void)
         cmocka_unit_test(test_frame_ranges),
         cmocka_unit_test_setup_teardown(test_lights_file, setup, teardown),
         cmocka_unit_test_setup_teardown(test_plane_file, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_diffuse_file_long_video, setup, teardown),
         cmocka_unit_test(test_parallel),
         cmocka_unit_test(test_rle),
         cmocka_unit_test(test_html),
