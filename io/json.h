@@ -6,6 +6,15 @@
 
 /* Saves `j` to `path` atomically with sorted keys and 2-space indent. Does not take ownership. */
 int jm_json_save(const json_t *j, const char *path);
+/* j serialised as jm_json_save writes it (no final newline; caller frees). */
+char *jm_json_dump(const json_t *j);
+/* Writes {"key": [items]} byte for byte as jm_json_save would, from each item's jm_json_dump:
+ * a long list is kept as text, not as a tree (key: plain, without characters to escape). */
+int jm_json_save_items(const char *path, const char *key, char *const *items, size_t n);
+/* Calls fn on each item of the array `key` of the object in `path`, in order, one item's tree at
+ * a time (a file jm_json_save_items wrote, {"key": [...]} first, is never held as a whole tree;
+ * another layout is loaded whole). *n gets the items seen; fn's error stops the walk. */
+int jm_json_load_items(const char *path, const char *key, int (*fn)(void *user, size_t i, const json_t *item), void *user, size_t *n);
 
 /* Loads `path`; on failure returns JM_ERR_INPUT with "path:line: reason". The caller owns *out. */
 int jm_json_load(const char *path, json_t **out);

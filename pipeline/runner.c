@@ -7,6 +7,9 @@
 #include "version.h"
 #include "wsguard.h"
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -131,6 +134,9 @@ static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json
     jm_log_set_warn_hook(keep_warning, rec);
     int rc = s->run(user);
     jm_log_set_warn_hook(NULL, NULL);
+#ifdef __GLIBC__
+    malloc_trim(0); /* what the stage freed goes back to the system, not on top of the next stage's peak */
+#endif
     double secs = jm_now() - c0;
     iso_now(t1, sizeof t1);
     json_object_set_new(rec, "finished", json_string(t1));

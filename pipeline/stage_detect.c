@@ -57,15 +57,18 @@ json_t *jm_detection_to_json(const char *name, const jm_detection *d)
     return f;
 }
 
-/* Detects in every named image of `dir`, writing masks into `maskdir`. results[i] is NULL
- * where nothing was done; the first error (in frame order) is returned. */
+/* Detects in every named image of `dir`, writing masks into `maskdir`. texts[i] is the frame's
+ * detections as jm_json_dump's text (a long video's trees would grow the memory by ~20 KB a
+ * frame), NULL where nothing was done, and counts[i] its highlights; the first error (in frame
+ * order) is returned. */
 typedef struct {
     char **names;
     const char *dir, *maskdir;
     const jm_camera *cam;
     const jm_detect_opts *o;
     int max_dim;
-    json_t **results;
+    char **texts;
+    int *counts;
     jm_diffuse_map *map;       /* NULL: each frame's own diffuse level; frame i writes only its gain */
     const float *undist;       /* with map: the camera's undistortion table (NULL: pinhole) */
     const jm_scene *scene;     /* with map: the frames' homographies (frame i = scene frame i) */
@@ -118,21 +121,25 @@ static int detect_one(void *user, size_t i)
     jm_image m = {d.width, d.height, 1, (size_t)d.width, d.mask};
     rc = jm_ws_stem_path(mpath, sizeof mpath, j->maskdir, j->names[i], ".png");
     if (!rc) rc = jm_image_write(mpath, &m);
-    j->results[i] = jm_detection_to_json(j->names[i], &d);
-    if (j->results[i] && j->map) { /* the frame's gain against the map, and the part of it read as exposure */
-        json_object_set_new(j->results[i], "map_gain", isfinite(j->map->gain[i]) ? json_real(j->map->gain[i]) : json_null());
-        json_object_set_new(j->results[i], "exposure", json_real(gain));
+    json_t *res = jm_detection_to_json(j->names[i], &d);
+    if (res && j->map) { /* the frame's gain against the map, and the part of it read as exposure */
+        json_object_set_new(res, "map_gain", isfinite(j->map->gain[i]) ? json_real(j->map->gain[i]) : json_null());
+        json_object_set_new(res, "exposure", json_real(gain));
     }
+    j->texts[i] = res ? jm_json_dump(res) : NULL;
+    j->counts[i] = d.nblobs;
+    json_decref(res);
+    if (!rc && !j->texts[i]) rc = jm_nomem("detect");
     jm_detection_free(&d);
     return rc;
 }
 
 static int detect_all(char **names, size_t n, const char *dir, const char *maskdir, const jm_camera *cam, const jm_detect_opts *o,
-                      int max_dim, int threads, jm_diffuse_map *map, const jm_scene *scene, json_t **results)
+                      int max_dim, int threads, jm_diffuse_map *map, const jm_scene *scene, char **texts, int *counts)
 {
     float *undist = NULL;
     int rc = map ? jm_camera_undistort_table(cam, (int)scene->width, (int)scene->height, &undist) : JM_OK;
-    detect_job job = {names, dir, maskdir, cam, o, max_dim, results, map, undist, scene};
+    detect_job job = {names, dir, maskdir, cam, o, max_dim, texts, counts, map, undist, scene};
     if (!rc) rc = jm_parallel_frames("detect", n, threads, detect_one, &job);
     free(undist);
     return rc;
@@ -220,13 +227,16 @@ int jm_stage_detect(jm_ctx *ctx)
     jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse");
     jm_ws_path(out, sizeof out, ctx->ws, "detections.json");
     jm_colmap_model m;
-    if ((rc = jm_colmap_read(sparse, &m))) {
+    if ((rc = jm_colmap_read_poses(sparse, &m))) {
         jm_free_list(names, n);
         return rc;
     }
-    const jm_camera *cam = m.ncameras ? &m.cameras[0] : NULL; /* one shared camera */
-    json_t **res = calloc(n, sizeof *res);
-    if (!res) rc = jm_nomem("detect");
+    jm_camera cam0 = m.ncameras ? m.cameras[0] : (jm_camera){0}; /* one shared camera; the rest is not kept */
+    const jm_camera *cam = m.ncameras ? &cam0 : NULL;
+    jm_colmap_free(&m);
+    char **texts = calloc(n ? n : 1, sizeof *texts);
+    int *counts = calloc(n ? n : 1, sizeof *counts);
+    if (!texts || !counts) rc = jm_nomem("detect");
     jm_scene s = {0};
     jm_diffuse_map map = {0};
     int have_map = 0;
@@ -237,7 +247,7 @@ int jm_stage_detect(jm_ctx *ctx)
     if (!rc) rc = jm_mkdir_p(maskdir);
     if (!rc)
         rc = detect_all(names, n, imgs, maskdir, cam, &ctx->cfg.detect, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, have_map ? &map : NULL,
-                        &s, res);
+                        &s, texts, counts);
     if (!rc && have_map) { /* with every frame's gain */
         char path[4096];
         jm_ws_path(path, sizeof path, ctx->ws, "plane_diffuse.exr");
@@ -245,25 +255,20 @@ int jm_stage_detect(jm_ctx *ctx)
     }
     jm_diffuse_free(&map);
     jm_scene_free(&s);
-    json_t *root = json_object(), *frames = json_array();
-    size_t nblobs = 0, empty = 0;
-    for (size_t i = 0; i < n; i++) {
-        if (!res || !res[i]) continue;
-        size_t k = json_array_size(json_object_get(res[i], "blobs"));
-        nblobs += k;
-        empty += k == 0;
-        json_array_append_new(frames, res[i]);
+    size_t nblobs = 0, empty = 0, k = 0;
+    for (size_t i = 0; texts && counts && i < n; i++) {
+        if (!texts[i]) continue;
+        nblobs += (size_t)counts[i], empty += counts[i] == 0;
+        texts[k++] = texts[i];
     }
-    json_object_set_new(root, "frames", frames);
-    if (!rc) rc = jm_json_save(root, out);
-    json_decref(root);
-    free(res);
+    if (!rc) rc = jm_json_save_items(out, "frames", texts, k);
+    if (texts) jm_free_list(texts, k);
+    free(counts);
     if (!rc) {
         jm_info("detect: %zu highlights in %zu frames", nblobs, n);
         if (nblobs == 0) jm_warn("detect: no highlight detected in any frame; masks will be empty");
         else if (empty) jm_info("detect: %zu frames without a highlight", empty);
     }
-    jm_colmap_free(&m);
     jm_free_list(names, n);
     return rc;
 }
@@ -339,7 +344,6 @@ int jm_cmd_detect(int nimages, char **images, const char *outdir, const jm_confi
 static int detect_images(int nimages, char **images, const char *outdir, const jm_config *cfg)
 {
     int rc = JM_OK;
-    json_t **res = calloc((size_t)nimages, sizeof *res);
     json_t *frames = json_array();
     for (int i = 0; i < nimages && !rc; i++) {
         /* each image may come from its own folder */
@@ -349,11 +353,16 @@ static int detect_images(int nimages, char **images, const char *outdir, const j
         char *base = (char *)jm_path_base(images[i]);
         if (slash) *slash = '\0';
         else snprintf(dir, sizeof dir, ".");
-        rc = detect_all(&base, 1, dir, outdir, NULL, &cfg->detect, cfg->frames.max_dim, 1, NULL, NULL, &res[i]);
-        if (!rc && res[i]) {
+        char *text = NULL;
+        int count;
+        rc = detect_all(&base, 1, dir, outdir, NULL, &cfg->detect, cfg->frames.max_dim, 1, NULL, NULL, &text, &count);
+        json_t *res = text ? json_loads(text, 0, NULL) : NULL;
+        if (!rc && text && !res) rc = jm_nomem("detect");
+        free(text);
+        if (!rc && res) {
             jm_image img;
             if (!jm_image_read(images[i], 3, cfg->frames.max_dim, &img)) {
-                json_t *bl = json_object_get(res[i], "blobs");
+                json_t *bl = json_object_get(res, "blobs");
                 for (size_t k = 0; k < json_array_size(bl); k++) {
                     double e[5];
                     json_t *b = json_array_get(bl, k);
@@ -370,10 +379,11 @@ static int detect_images(int nimages, char **images, const char *outdir, const j
                 if (!rc) rc = jm_image_write(p, &img);
                 jm_image_free(&img);
             }
-            json_array_append_new(frames, res[i]);
+            json_array_append_new(frames, res);
+        } else {
+            json_decref(res);
         }
     }
-    free(res);
     json_t *root = json_object();
     json_object_set_new(root, "frames", frames);
     char p[4200];

@@ -4,12 +4,15 @@
 #include "../core/status.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 void jm_colmap_free(jm_colmap_model *m)
 {
@@ -200,7 +203,7 @@ static int read_cameras_txt(const char *path, jm_colmap_model *m)
     return rc;
 }
 
-static int read_images_txt(const char *path, jm_colmap_model *m)
+static int read_images_txt(const char *path, jm_colmap_model *m, int poses)
 {
     text_in t;
     int rc = open_text(&t, path);
@@ -229,7 +232,7 @@ static int read_images_txt(const char *path, jm_colmap_model *m)
         normalize_quat(im->q);
         /* the points line follows unconditionally, and may be empty */
         char *pl = next_line(&t);
-        if (!pl) break;
+        if (!pl || poses) continue; /* poses: the 2D points skipped */
         size_t pcap = 0;
         char *q = pl, *end;
         for (;;) {
@@ -294,48 +297,74 @@ static int read_points_txt(const char *path, jm_colmap_model *m)
 
 /* ---------- binary ---------- */
 
+/* A binary model file read through a window of it (pread), so that no file is held whole and
+ * skipped bytes are never read. */
 typedef struct {
-    const unsigned char *start, *p, *end;
+    int fd;
+    uint64_t size, off; /* file size; file offset of win[0] */
+    size_t len, pos;    /* bytes in win; next byte to read */
     const char *path;
     char msg[512];
+    unsigned char win[1 << 16];
 } bin_in;
+
+static uint64_t at(const bin_in *b) { return b->off + b->pos; }
+static uint64_t left(const bin_in *b) { return b->size - at(b); }
 
 static int rd(bin_in *b, void *dst, size_t n)
 {
-    if ((size_t)(b->end - b->p) < n) return -1;
-    memcpy(dst, b->p, n);
-    b->p += n;
+    if (left(b) < n) return -1;
+    unsigned char *d = dst;
+    while (n > 0) {
+        if (b->pos == b->len) {
+            b->off += b->len, b->pos = 0;
+            ssize_t got = pread(b->fd, b->win, sizeof b->win, (off_t)b->off);
+            if (got <= 0) return b->len = 0, -1;
+            b->len = (size_t)got;
+        }
+        size_t k = b->len - b->pos < n ? b->len - b->pos : n;
+        memcpy(d, b->win + b->pos, k);
+        d += k, b->pos += k, n -= k;
+    }
     return 0;
 }
 
+static void skip(bin_in *b, uint64_t n) /* n <= left(b) */
+{
+    if (n <= b->len - b->pos) b->pos += (size_t)n;
+    else b->off = at(b) + n, b->pos = b->len = 0;
+}
+
 #define BFAIL(b, ...) (jm_fail(JM_ERR_INPUT, "%s: %s", (b)->path, (snprintf((b)->msg, sizeof (b)->msg, __VA_ARGS__), (b)->msg)))
-#define TRUNC(b, what) BFAIL(b, "truncated (%s at byte %zu)", what, (size_t)((b)->p - (b)->start))
+#define TRUNC(b, what) BFAIL(b, "truncated (%s at byte %zu)", what, (size_t)at(b))
 
 /* Opens a binary model file and reads its count of `what` records: each takes at least min_size
- * bytes, so the count must fit the file. *recs gets n zeroed records of elem bytes. On failure
- * *buf is freed. */
-static int open_bin(bin_in *b, const char *path, char **buf, const char *what, size_t min_size, size_t elem, void **recs, uint64_t *n)
+ * bytes, so the count must fit the file. *recs gets n zeroed records of elem bytes. Closed with
+ * close_bin, also on failure. */
+static int open_bin(bin_in *b, const char *path, const char *what, size_t min_size, size_t elem, void **recs, uint64_t *n)
 {
-    size_t len;
-    int rc = jm_read_file(path, buf, &len);
-    if (rc) return rc;
-    b->start = b->p = (const unsigned char *)*buf;
-    b->end = b->p + len;
-    b->path = path;
-    if (rd(b, n, 8)) rc = BFAIL(b, "truncated (%s count at byte 0)", what);
-    else if (*n > (uint64_t)(b->end - b->p) / min_size) rc = BFAIL(b, "%s count %" PRIu64 " exceeds the file size", what, *n);
-    else if (!(*recs = calloc(*n ? *n : 1, elem))) rc = jm_nomem(path);
-    if (rc) free(*buf);
-    return rc;
+    struct stat st;
+    b->off = b->len = b->pos = 0, b->path = path;
+    b->fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (b->fd < 0 || fstat(b->fd, &st) != 0) return jm_fail(JM_ERR_IO, "%s: cannot read: %s", path, strerror(errno));
+    b->size = (uint64_t)st.st_size;
+    if (rd(b, n, 8)) return BFAIL(b, "truncated (%s count at byte 0)", what);
+    if (*n > left(b) / min_size) return BFAIL(b, "%s count %" PRIu64 " exceeds the file size", what, *n);
+    if (!(*recs = calloc(*n ? *n : 1, elem))) return jm_nomem(path);
+    return JM_OK;
+}
+
+static void close_bin(bin_in *b)
+{
+    if (b->fd >= 0) close(b->fd);
 }
 
 static int read_cameras_bin(const char *path, jm_colmap_model *m)
 {
     bin_in b;
-    char *buf;
     uint64_t n;
-    int rc = open_bin(&b, path, &buf, "camera", 24, sizeof(jm_camera), (void **)&m->cameras, &n);
-    if (rc) return rc;
+    int rc = open_bin(&b, path, "camera", 24, sizeof(jm_camera), (void **)&m->cameras, &n);
+    if (rc) goto out;
     for (uint64_t i = 0; i < n; i++) {
         jm_camera *c = &m->cameras[i];
         uint32_t id;
@@ -349,28 +378,30 @@ static int read_cameras_bin(const char *path, jm_colmap_model *m)
         m->ncameras++;
         if ((rc = check_camera(path, 0, c))) goto out;
     }
-    if (b.p != b.end) rc = BFAIL(&b, "%zu bytes of trailing data", (size_t)(b.end - b.p));
+    if (left(&b)) rc = BFAIL(&b, "%zu bytes of trailing data", (size_t)left(&b));
 out:
-    free(buf);
+    close_bin(&b);
     return rc;
 }
 
-static int read_images_bin(const char *path, jm_colmap_model *m)
+static int read_images_bin(const char *path, jm_colmap_model *m, int poses)
 {
     bin_in b;
-    char *buf;
     uint64_t n;
-    int rc = open_bin(&b, path, &buf, "image", 73, sizeof(jm_colmap_image), (void **)&m->images, &n);
-    if (rc) return rc;
+    int rc = open_bin(&b, path, "image", 73, sizeof(jm_colmap_image), (void **)&m->images, &n);
+    if (rc) goto out;
     for (uint64_t i = 0; i < n; i++) {
         jm_colmap_image *im = &m->images[i];
         uint32_t id, cam;
         if (rd(&b, &id, 4) || rd(&b, im->q, 32) || rd(&b, im->t, 24) || rd(&b, &cam, 4)) { rc = TRUNC(&b, "image header"); goto out; }
         im->id = id, im->camera_id = cam;
-        const unsigned char *nul = memchr(b.p, 0, (size_t)(b.end - b.p));
-        if (!nul) { rc = TRUNC(&b, "image name"); goto out; }
-        if (!(im->name = strdup((const char *)b.p))) { rc = jm_nomem(path); goto out; }
-        b.p = nul + 1;
+        char name[4096];
+        size_t nl = 0, name_at = (size_t)at(&b);
+        do {
+            if (nl == sizeof name) { rc = BFAIL(&b, "image %u: name over %zu bytes", id, sizeof name - 1); goto out; }
+            if (rd(&b, &name[nl], 1)) { rc = BFAIL(&b, "truncated (image name at byte %zu)", name_at); goto out; }
+        } while (name[nl++]);
+        if (!(im->name = strdup(name))) { rc = jm_nomem(path); goto out; }
         m->nimages++;
         int finite = 1;
         for (int k = 0; k < 4; k++) finite &= isfinite(im->q[k]);
@@ -382,7 +413,11 @@ static int read_images_bin(const char *path, jm_colmap_model *m)
         normalize_quat(im->q);
         uint64_t n2;
         if (rd(&b, &n2, 8)) { rc = TRUNC(&b, "2D point count"); goto out; }
-        if (n2 > (uint64_t)(b.end - b.p) / 24) { rc = BFAIL(&b, "image %u: 2D point count %" PRIu64 " exceeds the file size", id, n2); goto out; }
+        if (n2 > left(&b) / 24) { rc = BFAIL(&b, "image %u: 2D point count %" PRIu64 " exceeds the file size", id, n2); goto out; }
+        if (poses) { /* the 2D points skipped, never read */
+            skip(&b, 24 * n2);
+            continue;
+        }
         im->npoints2d = (size_t)n2;
         im->points2d = malloc((n2 ? n2 : 1) * sizeof(jm_point2d));
         if (!im->points2d) { rc = jm_nomem(path); goto out; }
@@ -394,19 +429,18 @@ static int read_images_bin(const char *path, jm_colmap_model *m)
             im->points2d[k].point3d_id = pid == UINT64_MAX ? -1 : (long long)pid;
         }
     }
-    if (b.p != b.end) rc = BFAIL(&b, "%zu bytes of trailing data", (size_t)(b.end - b.p));
+    if (left(&b)) rc = BFAIL(&b, "%zu bytes of trailing data", (size_t)left(&b));
 out:
-    free(buf);
+    close_bin(&b);
     return rc;
 }
 
 static int read_points_bin(const char *path, jm_colmap_model *m)
 {
     bin_in b;
-    char *buf;
     uint64_t n;
-    int rc = open_bin(&b, path, &buf, "point", 51, sizeof(jm_colmap_point), (void **)&m->points, &n);
-    if (rc) return rc;
+    int rc = open_bin(&b, path, "point", 51, sizeof(jm_colmap_point), (void **)&m->points, &n);
+    if (rc) goto out;
     for (uint64_t i = 0; i < n; i++) {
         jm_colmap_point *p = &m->points[i];
         uint64_t id, tl;
@@ -417,7 +451,7 @@ static int read_points_bin(const char *path, jm_colmap_model *m)
         p->id = (long long)id;
         m->npoints++;
         if (!isfinite(p->xyz[0]) || !isfinite(p->xyz[1]) || !isfinite(p->xyz[2])) { rc = BFAIL(&b, "point %lld is not finite", p->id); goto out; }
-        if (tl > (uint64_t)(b.end - b.p) / 8) { rc = BFAIL(&b, "point %lld: track length %" PRIu64 " exceeds the file size", p->id, tl); goto out; }
+        if (tl > left(&b) / 8) { rc = BFAIL(&b, "point %lld: track length %" PRIu64 " exceeds the file size", p->id, tl); goto out; }
         p->track_len = (size_t)tl;
         p->track = malloc((tl ? tl : 1) * 2 * sizeof(unsigned));
         if (!p->track) { rc = jm_nomem(path); goto out; }
@@ -428,13 +462,13 @@ static int read_points_bin(const char *path, jm_colmap_model *m)
             p->track[2 * k] = a, p->track[2 * k + 1] = c;
         }
     }
-    if (b.p != b.end) rc = BFAIL(&b, "%zu bytes of trailing data", (size_t)(b.end - b.p));
+    if (left(&b)) rc = BFAIL(&b, "%zu bytes of trailing data", (size_t)left(&b));
 out:
-    free(buf);
+    close_bin(&b);
     return rc;
 }
 
-int jm_colmap_read(const char *dir, jm_colmap_model *m)
+static int read_model(const char *dir, jm_colmap_model *m, int poses)
 {
     memset(m, 0, sizeof *m);
     static const char *const names[3] = {"cameras", "images", "points3D"};
@@ -448,12 +482,12 @@ int jm_colmap_read(const char *dir, jm_colmap_model *m)
         have_txt &= jm_is_file(txt[i]);
     }
     if (have_bin) {
-        if (!(rc = read_cameras_bin(bin[0], m)) && !(rc = read_images_bin(bin[1], m)) &&
-            !(rc = read_points_bin(bin[2], m)))
+        if (!(rc = read_cameras_bin(bin[0], m)) && !(rc = read_images_bin(bin[1], m, poses)) &&
+            (poses || !(rc = read_points_bin(bin[2], m))))
             rc = check_model(dir, m, ".bin");
     } else if (have_txt) {
-        if (!(rc = read_cameras_txt(txt[0], m)) && !(rc = read_images_txt(txt[1], m)) &&
-            !(rc = read_points_txt(txt[2], m)))
+        if (!(rc = read_cameras_txt(txt[0], m)) && !(rc = read_images_txt(txt[1], m, poses)) &&
+            (poses || !(rc = read_points_txt(txt[2], m))))
             rc = check_model(dir, m, ".txt");
     } else {
         const char *missing = "cameras";
@@ -464,6 +498,10 @@ int jm_colmap_read(const char *dir, jm_colmap_model *m)
     if (rc) jm_colmap_free(m);
     return rc;
 }
+
+int jm_colmap_read(const char *dir, jm_colmap_model *m) { return read_model(dir, m, 0); }
+
+int jm_colmap_read_poses(const char *dir, jm_colmap_model *m) { return read_model(dir, m, 1); }
 
 /* ---------- writers ---------- */
 

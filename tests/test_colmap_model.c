@@ -127,6 +127,34 @@ static void test_binary_roundtrip_exact_and_preferred(void **s)
     jm_colmap_free(&m);
 }
 
+/* jm_colmap_read_poses, text and binary: the same cameras, ids, names and poses, no 2D points
+ * and no points3D. */
+static void test_read_poses(void **s)
+{
+    (void)s;
+    jm_colmap_model m, r;
+    make_model(&m);
+    for (int bin = 0; bin < 2; bin++) {
+        jm_remove_tree(dir);
+        jm_mkdir_p(dir);
+        assert_int_equal(bin ? jm_colmap_write_binary(dir, &m) : jm_colmap_write_text(dir, &m), 0);
+        assert_int_equal(jm_colmap_read_poses(dir, &r), 0);
+        assert_int_equal(r.ncameras, m.ncameras);
+        for (size_t i = 0; i < m.ncameras; i++) assert_memory_equal(&r.cameras[i], &m.cameras[i], sizeof(jm_camera));
+        assert_int_equal(r.nimages, m.nimages);
+        for (size_t i = 0; i < m.nimages; i++) {
+            assert_true(r.images[i].id == m.images[i].id && r.images[i].camera_id == m.images[i].camera_id);
+            assert_string_equal(r.images[i].name, m.images[i].name);
+            assert_memory_equal(r.images[i].q, m.images[i].q, sizeof m.images[i].q);
+            assert_memory_equal(r.images[i].t, m.images[i].t, sizeof m.images[i].t);
+            assert_true(r.images[i].npoints2d == 0 && r.images[i].points2d == NULL);
+        }
+        assert_true(r.npoints == 0 && r.points == NULL);
+        jm_colmap_free(&r);
+    }
+    jm_colmap_free(&m);
+}
+
 static void put_file(const char *file, const char *content, size_t len)
 {
     char p[512];
@@ -281,6 +309,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_text_roundtrip_exact, setup, teardown),
         cmocka_unit_test_setup_teardown(test_binary_roundtrip_exact_and_preferred, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_read_poses, setup, teardown),
         cmocka_unit_test_setup_teardown(test_corrupt_text, setup, teardown),
         cmocka_unit_test_setup_teardown(test_corrupt_images_points, setup, teardown),
         cmocka_unit_test_setup_teardown(test_corrupt_binary, setup, teardown),

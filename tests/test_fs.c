@@ -216,6 +216,106 @@ static void test_json_roundtrip_exact(void **s)
     jm_remove_tree(tmp);
 }
 
+/* jm_json_save_items writes, byte for byte, what jm_json_save writes of the same tree: no item,
+ * one, and three (nested arrays and objects, an empty one, a string with a line break). */
+static void test_json_items_as_tree(void **s)
+{
+    (void)s;
+    char a[512], b[512];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(a, sizeof a, "%s/a.json", tmp);
+    snprintf(b, sizeof b, "%s/b.json", tmp);
+    static const char *const src[3] = {"{\"name\": \"f1\", \"blobs\": [{\"c\": [1.5, -2], \"e\": {}}], \"t\": 0.1}",
+                                       "{\"blobs\": [], \"s\": \"two\\nlines\"}", "{\"z\": [[1, 2], [3]], \"a\": null}"};
+    for (size_t n = 0; n <= 3; n += n ? 2 : 1) {
+        json_t *root = json_object(), *arr = json_array();
+        char *items[3];
+        for (size_t i = 0; i < n; i++) {
+            json_t *o = json_loads(src[i], 0, NULL);
+            assert_non_null(o);
+            items[i] = jm_json_dump(o);
+            json_array_append_new(arr, o);
+        }
+        json_object_set_new(root, "frames", arr);
+        assert_int_equal(jm_json_save(root, a), 0);
+        assert_int_equal(jm_json_save_items(b, "frames", items, n), 0);
+        json_decref(root);
+        for (size_t i = 0; i < n; i++) free(items[i]);
+        char *ta, *tb;
+        assert_int_equal(jm_read_file(a, &ta, NULL), 0);
+        assert_int_equal(jm_read_file(b, &tb, NULL), 0);
+        assert_string_equal(tb, ta);
+        free(ta), free(tb);
+    }
+    jm_remove_tree(tmp);
+}
+
+static int collect(void *user, size_t i, const json_t *item)
+{
+    json_t *a = user;
+    if (i != json_array_size(a)) return jm_fail(JM_ERR_INTERNAL, "item %zu out of order", i);
+    if (json_object_get(item, "stop")) return jm_fail(JM_ERR_INPUT, "item %zu says stop", i);
+    return json_array_append(a, (json_t *)item) ? JM_ERR_NOMEM : JM_OK;
+}
+
+/* jm_json_load_items gives back, in order, the items jm_json_save_items wrote, one tree at a time:
+ * a file whose text after the array is broken still reads (the whole tree is never parsed);
+ * another layout is read whole; errors name the file and line. */
+static void test_json_load_items(void **s)
+{
+    (void)s;
+    char p[512], want[700];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(p, sizeof p, "%s/d.json", tmp);
+    static const char *const src[3] = {"{\"name\": \"f1\", \"v\": [1.5, -2, {\"x\": []}]}", "{}", "{\"s\": \"a ] , }\"}"};
+    char *items[3];
+    json_t *orig = json_array(), *got;
+    for (int i = 0; i < 3; i++) {
+        json_t *o = json_loads(src[i], 0, NULL);
+        items[i] = jm_json_dump(o);
+        json_array_append_new(orig, o);
+    }
+    size_t n;
+    for (size_t k = 0; k <= 3; k += 3) {
+        assert_int_equal(jm_json_save_items(p, "frames", items, k), 0);
+        got = json_array();
+        assert_int_equal(jm_json_load_items(p, "frames", collect, got, &n), 0);
+        assert_int_equal(n, k);
+        for (size_t i = 0; i < k; i++) assert_true(json_equal(json_array_get(got, i), json_array_get(orig, i)));
+        json_decref(got);
+    }
+    jm_test_write(p, "{\"frames\": [{\"a\": 1}, {\"a\": 2}\n], \"tail\": }");
+    got = json_array();
+    assert_int_equal(jm_json_load_items(p, "frames", collect, got, &n), 0);
+    assert_true(n == 2 && json_integer_value(json_object_get(json_array_get(got, 1), "a")) == 2);
+    json_decref(got);
+    jm_test_write(p, "{\"other\": 3, \"frames\": [{\"a\": 1}]}"); /* not first: read whole */
+    got = json_array();
+    assert_int_equal(jm_json_load_items(p, "frames", collect, got, &n), 0);
+    assert_true(n == 1 && json_array_size(got) == 1);
+    json_decref(got);
+    jm_test_write(p, "{\"frames\": [{\"a\": 1},\n {\"stop\": 1}, {\"a\": 3}]}");
+    got = json_array();
+    assert_int_equal(jm_json_load_items(p, "frames", collect, got, &n), JM_ERR_INPUT);
+    assert_string_equal(jm_last_error(), "item 1 says stop");
+    json_decref(got);
+    jm_test_write(p, "{\"frames\": [{\"a\": 1},\n {\"a\": }]}");
+    got = json_array();
+    assert_int_equal(jm_json_load_items(p, "frames", collect, got, &n), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s:2:", p);
+    assert_true(strncmp(jm_last_error(), want, strlen(want)) == 0);
+    json_decref(got);
+    jm_test_write(p, "{\"frames\": [{\"a\": 1} {\"a\": 2}]}");
+    got = json_array();
+    assert_int_equal(jm_json_load_items(p, "frames", collect, got, &n), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s:1: expected , or ] after item 1", p);
+    assert_string_equal(jm_last_error(), want);
+    json_decref(got);
+    for (int i = 0; i < 3; i++) free(items[i]);
+    json_decref(orig);
+    jm_remove_tree(tmp);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -228,6 +328,8 @@ int main(void)
         cmocka_unit_test(test_path_helpers),
         cmocka_unit_test(test_path_resolve),
         cmocka_unit_test(test_json_roundtrip_exact),
+        cmocka_unit_test(test_json_items_as_tree),
+        cmocka_unit_test(test_json_load_items),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
