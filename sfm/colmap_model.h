@@ -43,7 +43,8 @@ typedef struct {
  * The caller frees *m with jm_colmap_free. */
 int jm_colmap_read(const char *dir, jm_colmap_model *m);
 /* The cameras and the images' poses and names only: no 2D points, no points3D (a long video's
- * observations, ~35 KB a frame, are not loaded where only poses are needed). Same checks. */
+ * observations, ~35 KB a frame, are not loaded where only poses are needed). The same checks of
+ * what it reads. */
 int jm_colmap_read_poses(const char *dir, jm_colmap_model *m);
 
 /* Writes the model as text (17 significant digits) or binary into an existing folder, atomically. */

@@ -60,12 +60,18 @@ static double true_agreement(const char *ws)
     return a.pair_median;
 }
 
-static void run_expect(const char *ws, const char *set, int want, char *err, size_t n)
+/* jolimas run on the capture into ws with `set`; its exit code, its messages in err. */
+static int run_ws(const char *ws, const char *set, char *err, size_t n)
 {
     char args[2048];
     snprintf(args, sizeof args, "run %s/images -o %s --until plane %s -q", cap, ws, set);
-    int ec = jm_test_jolimas(tmp, NULL, args, err, n);
-    if (ec != want) fail_msg("jolimas %s: exit %d, want %d: %s", args, ec, want, err);
+    return jm_test_jolimas(tmp, NULL, args, err, n);
+}
+
+static void run_expect(const char *ws, const char *set, int want, char *err, size_t n)
+{
+    int ec = run_ws(ws, set, err, n);
+    if (ec != want) fail_msg("jolimas run into %s %s: exit %d, want %d: %s", ws, set, ec, want, err);
 }
 
 static void test_sift_slips_and_is_caught(void **s)
@@ -74,9 +80,7 @@ static void test_sift_slips_and_is_caught(void **s)
     if (!tmp[0]) jm_test_skip("colmap is not installed");
     char ws[600], err[4096], p[700];
     snprintf(ws, sizeof ws, "%s/ws_sift", tmp);
-    char args[2048];
-    snprintf(args, sizeof args, "run %s/images -o %s --until plane --set sfm.features=sift -q", cap, ws);
-    int ec = jm_test_jolimas(tmp, NULL, args, err, sizeof err), unreg = 0;
+    int ec = run_ws(ws, "--set sfm.features=sift", err, sizeof err), unreg = 0;
     /* COLMAP does not give the same model twice here (not even on one thread): in one CI run of
      * 2026-12-22 its mapper kept 3 of the 40 frames, which no check has a reason to refuse. A
      * model that small is not the slip this test is about; a large one must be refused. */
@@ -84,7 +88,7 @@ static void test_sift_slips_and_is_caught(void **s)
         print_message("COLMAP's SIFT model holds %d of 40 frames this time (reported, not refused)\n", 40 - unreg);
         return;
     }
-    if (ec != 4) fail_msg("jolimas %s: exit %d, want 4: %s", args, ec, err);
+    if (ec != 4) fail_msg("jolimas run into %s with sfm.features=sift: exit %d, want 4: %s", ws, ec, err);
     const char *line = strstr(err, "jolimas: error: ");
     if (!line || !strstr(line, "the reconstruction fails its check: in the median of")) fail_msg("%s", err);
     assert_ptr_equal(strchr(line, '\n'), err + strlen(err) - 1); /* one line, the last */
