@@ -461,6 +461,21 @@ int jm_cv_corners(const jm_image *gray, int max, double min_dist, float *xy, int
     })
 }
 
+int jm_cv_local_contrast(jm_image *g, double sigma)
+{
+    GUARD("local contrast", {
+        cv::Mat G = wrap(g), f, mean, d, var;
+        G.convertTo(f, CV_32F);
+        cv::GaussianBlur(f, mean, cv::Size(), sigma);
+        d = f - mean;
+        cv::GaussianBlur(d.mul(d), var, cv::Size(), sigma);
+        cv::sqrt(var, var);
+        cv::divide(d, var + 2.0f, d, 40.0);
+        d.convertTo(G, CV_8U, 1.0, 128.0); /* saturating */
+        return JM_OK;
+    })
+}
+
 int jm_cv_flow(const jm_image *a, const jm_image *b, const float *pa, int n, float *pb, bool guess, int levels, double fb_px,
                unsigned char *ok)
 {

@@ -97,6 +97,12 @@ int jm_cv_draw_ellipse(jm_image *bgr, double cx, double cy, double a, double b, 
  * corner (OpenCV's pixel convention: the first pixel's centre is 0, 0), *n their count. */
 int jm_cv_corners(const jm_image *gray, int max, double min_dist, float *xy, int *n);
 
+/* Grey image g rewritten as its local contrast, 128 + 40 (g - mean) / (sd + 2) clipped to 8 bits, with
+ * mean and sd Gaussian-weighted over sigma px: a light switched on or off between two frames
+ * scales and shifts their intensities, which Lucas-Kanade's brightness constancy does not allow;
+ * the local contrast stays. */
+int jm_cv_local_contrast(jm_image *g, double sigma);
+
 /* Pyramidal Lucas-Kanade from grey image a to b of the n points pa (2 floats each). pb holds the
  * initial guesses in b when guess is true and gets the tracked positions; ok[i] is 1 where the
  * point tracked both ways back to within fb_px of where it started. levels: pyramid levels above

@@ -9,6 +9,10 @@
 #include <string.h>
 
 #define MIN_DIST 8 /* px between corners */
+/* Tracked on each image's local contrast (jm_cv_local_contrast) over this many px: through a
+ * light switched on or off, raw intensities tracked 0 and 8 corners on dev_pair_switch and
+ * dev_bulbs_marble, the local contrast 772 and 1573 */
+#define CONTRAST_SIGMA 6.0
 
 void jm_klt_free(jm_klt *k)
 {
@@ -67,7 +71,7 @@ int jm_klt_track(char *const *paths, size_t n, int max_corners, jm_klt *out)
     int rc = out->H && out->inliers && pa ? JM_OK : jm_nomem("klt");
     jm_image prev = {0}, cur = {0};
     for (size_t f = 0; f < n && !rc; f++) {
-        if ((rc = jm_image_read(paths[f], 1, 0, &cur))) break;
+        if ((rc = jm_image_read(paths[f], 1, 0, &cur)) || (rc = jm_cv_local_contrast(&cur, CONTRAST_SIGMA))) break;
         if (f > 0) {
             int nc = 0;
             double Hcv[9];

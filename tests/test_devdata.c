@@ -209,6 +209,16 @@ static void test_bulb_slate_holdout(void **s)
     jm_remove_tree(tmp);
 }
 
+/* A light switches between two of the capture's frames: the plane must still track through it, so
+ * that SIFT is matched guided by it (as on a tiled floor) rather than by COLMAP alone. On raw
+ * intensities 0 (pair) and 8 (marble) corners tracked across the switch (issue 18). */
+static void check_guided(const char *ws)
+{
+    char p[600];
+    snprintf(p, sizeof p, "%s/sfm/guided_matches.txt", ws);
+    if (!jm_is_file(p)) fail_msg("%s: matched by COLMAP alone: the plane did not track through the light switch", ws);
+}
+
 /* The switching capture, also fitted on frames 1-21: the bulb (off in 13-19) and the 1 m tube. */
 static void test_pair_switch(void **s)
 {
@@ -217,6 +227,7 @@ static void test_pair_switch(void **s)
     char ws[512];
     const char *cap = DEV "/dev_pair_switch";
     json_t *r = run_capture(cap, "images", "", ws);
+    check_guided(ws);
     check_poses_detection(cap, r);
     assert_int_equal((int)num(r, "lights.reconstructed"), 2);
     static const char *const names[] = {"bulb", "tube"};
@@ -326,6 +337,7 @@ static void test_bulbs_marble(void **s)
     char ws[512];
     const char *cap = DEV "/dev_bulbs_marble";
     json_t *r = run_capture(cap, "images", "", ws);
+    check_guided(ws);
     check_poses(cap, r);
     double di = num(r, "detect.iou_median"), fb = num(r, "detect.frames_with_false_blob");
     print_message("dev_bulbs_marble: %.0f lights, detected IoU %.3f, frames with a false blob %.0f, cleaned PSNR %.1f dB "
