@@ -68,16 +68,34 @@ add_library(jm_specular STATIC specular/conic.c specular/quadric.c specular/trac
   specular/detect.c specular/detect_opts.c specular/split.c specular/lsq.cpp specular/refine.c specular/state.c specular/diffuse.c specular/glow.c specular/segment.c)
 target_link_libraries(jm_specular PUBLIC jm_sfm Ceres::ceres)
 
-# pipeline: configuration, stage runner, workspaces, stages, report, eval.
-add_library(jm_pipeline STATIC
-  pipeline/config.c pipeline/runner.c pipeline/workspace.c pipeline/wsguard.c pipeline/lightsfile.c pipeline/planefile.c pipeline/diffusefile.c pipeline/info.c pipeline/parallel.c
-  pipeline/stages.c pipeline/frames.c pipeline/frames_select.c pipeline/stage_sfm.c pipeline/stage_detect.c pipeline/scene.c
-  pipeline/stage_tracks.c pipeline/stage_quadrics.c pipeline/stage_predict.c pipeline/stage_export.c pipeline/report.c pipeline/report_plots.c pipeline/html.c pipeline/batch.c pipeline/batch_index.c pipeline/batch_slurm.c pipeline/dataset.c pipeline/clean.c
-  pipeline/eval.c pipeline/eval_masks.c pipeline/export_dense.c)
-target_link_libraries(jm_pipeline PUBLIC jm_specular PkgConfig::INIH PkgConfig::XXHASH OpenMP::OpenMP_C)
+# pipeline: one library per room, each linking only the rooms below it (scripts/check_layers.sh
+# checks the includes): workspace (each workspace file's one reader and writer, the guard, the
+# scene) -> run (config, runner, parallel loop) -> report (report, info) -> stages (one file per
+# stage) -> eval -> batch (capture lists, local and Slurm runs, index, dataset) -> cli.
+add_library(jm_workspace STATIC pipeline/workspace/workspace.c pipeline/workspace/guard.c pipeline/workspace/frames_file.c
+  pipeline/workspace/plane_file.c pipeline/workspace/detections_file.c pipeline/workspace/tracks_file.c pipeline/workspace/lights_file.c
+  pipeline/workspace/diffuse_file.c pipeline/workspace/scene.c)
+target_link_libraries(jm_workspace PUBLIC jm_specular)
+add_library(jm_run STATIC pipeline/run/config.c pipeline/run/runner.c pipeline/run/parallel.c)
+target_link_libraries(jm_run PUBLIC jm_workspace PkgConfig::INIH PkgConfig::XXHASH OpenMP::OpenMP_C)
+add_library(jm_report STATIC pipeline/report/report.c pipeline/report/report_plots.c pipeline/report/html.c pipeline/report/info.c)
+target_link_libraries(jm_report PUBLIC jm_run)
+add_library(jm_stages STATIC pipeline/stages/table.c pipeline/stages/frames.c pipeline/stages/frames_select.c pipeline/stages/sfm.c
+  pipeline/stages/plane.c pipeline/stages/detect.c pipeline/stages/tracks.c pipeline/stages/quadrics.c pipeline/stages/predict.c
+  pipeline/stages/export.c pipeline/stages/clean.c pipeline/stages/export_dense.c)
+target_link_libraries(jm_stages PUBLIC jm_report)
+add_library(jm_eval STATIC pipeline/eval/eval.c pipeline/eval/eval_masks.c)
+target_link_libraries(jm_eval PUBLIC jm_stages)
+add_library(jm_batch STATIC pipeline/batch/list.c pipeline/batch/batch.c pipeline/batch/index.c pipeline/batch/slurm.c pipeline/batch/dataset.c)
+target_link_libraries(jm_batch PUBLIC jm_eval)
+add_library(jm_cli STATIC pipeline/cli/detect.c)
+target_link_libraries(jm_cli PUBLIC jm_batch)
+# every room, for tests and tools
+add_library(jm_pipeline INTERFACE)
+target_link_libraries(jm_pipeline INTERFACE jm_cli)
 
-add_executable(jolimas pipeline/main.c)
-target_link_libraries(jolimas PRIVATE jm_pipeline)
+add_executable(jolimas pipeline/cli/main.c)
+target_link_libraries(jolimas PRIVATE jm_cli)
 
 # Synthetic captures with ground truth (tests, benchmarks, the bundled sample).
 add_library(jm_synthlib STATIC tests/synth_scene.c)
@@ -155,7 +173,7 @@ jm_test(test_image jm_io)
 jm_test(test_e2e jm_synthlib)
 add_dependencies(test_e2e jolimas)
 set_tests_properties(test_e2e PROPERTIES TIMEOUT 900)
-jm_test(test_everyframe jm_synthlib)
+jm_test(test_everyframe "jm_synthlib;jm_pipeline")
 add_dependencies(test_everyframe jolimas)
 set_tests_properties(test_everyframe PROPERTIES TIMEOUT 900)
 jm_test(test_badinput jm_io)
@@ -177,6 +195,7 @@ add_dependencies(test_workspace jolimas)
 set_tests_properties(test_workspace PROPERTIES TIMEOUT 600)
 jm_test(test_sfm_check jm_sfm)
 jm_test(test_klt jm_sfm)
+jm_test(test_layers jm_io)
 jm_test(test_periodic "jm_synthlib;jm_pipeline")
 add_dependencies(test_periodic jolimas)
 set_tests_properties(test_periodic PROPERTIES TIMEOUT 1500)

@@ -5,8 +5,9 @@
 #include "core/status.h"
 #include "io/cv.h"
 #include "io/fs.h"
-#include "pipeline/planefile.h"
-#include "pipeline/workspace.h"
+#include "pipeline/workspace/plane_file.h"
+#include "pipeline/workspace/workspace.h"
+#include "pipeline/workspace/frames_file.h"
 #include "sfm/colmap_model.h"
 #include "sfm/localise.h"
 
@@ -36,7 +37,7 @@ int main(int argc, char **argv)
     jm_colmap_model m = {0};
     jm_plane pl;
     char p[4200];
-    if (jm_ws_frame_records(ws, &fr, &n)) goto fail;
+    if (jm_frames_file_load(ws, &fr, &n)) goto fail;
     for (int k = 0; k < 100; k++) { /* COLMAP's sub-model with the most images, as the sfm stage takes it */
         jm_colmap_model t;
         snprintf(p, sizeof p, "%s/sfm/models/%d", ws, k);
@@ -45,8 +46,7 @@ int main(int argc, char **argv)
         if (t.nimages > m.nimages) jm_colmap_free(&m), m = t;
         else jm_colmap_free(&t);
     }
-    snprintf(p, sizeof p, "%s/plane.json", ws);
-    if (jm_plane_file_load(p, &pl)) goto fail;
+    if (jm_plane_file_load(ws, &pl)) goto fail;
     char **names = calloc(n, sizeof *names), **paths = calloc(n, sizeof *paths);
     jm_localise_result *res = calloc(n, sizeof *res);
     size_t others = 0;

@@ -158,12 +158,7 @@ int jm_image_read(const char *path, int channels, int max_dim, jm_image *out)
 int jm_image_write(const char *path, const jm_image *img)
 {
     const char *dot = strrchr(path, '.');
-    if (!dot || (strcmp(dot, ".jpg") && strcmp(dot, ".jpeg"))) {
-        jm_atomic a;
-        int rc = jm_atomic_open(&a, path);
-        if (!rc && (rc = jm_png_write(a.f, path, img, 1))) jm_atomic_abort(&a);
-        return rc ? rc : jm_atomic_commit(&a);
-    }
+    if (!dot || (strcmp(dot, ".jpg") && strcmp(dot, ".jpeg"))) return jm_png_write_file(path, img);
     GUARD(path, {
         std::vector<uchar> buf;
         if (!cv::imencode(dot, wrap(img), buf, {cv::IMWRITE_JPEG_QUALITY, 90}))

@@ -9,6 +9,7 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -326,4 +327,16 @@ int jm_dir_first_entry(const char *dir, int (*skip)(const char *), char *first, 
         }
     closedir(d);
     return found;
+}
+
+const char *const jm_image_exts[] = {".png", ".jpg", ".jpeg", ".tif", ".tiff", NULL};
+const char *const jm_video_exts[] = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm", NULL};
+
+int jm_has_ext(const char *path, const char *const *exts)
+{
+    const char *slash = strrchr(path, '/'), *dot = strrchr(path, '.');
+    if (!dot || (slash && dot < slash)) return 0;
+    for (const char *const *e = exts; *e; e++)
+        if (!strcasecmp(dot, *e)) return 1;
+    return 0;
 }

@@ -63,6 +63,12 @@ const char *jm_path_base(const char *path);
 /* Copies the file name without its extension into out. */
 void jm_path_stem(char *out, size_t n, const char *path);
 
+/* The file endings jolimas reads as images (png, jpg, tiff) and as videos, lower case,
+ * NULL-terminated; jm_has_ext: whether path's ending is one of exts, in any case. */
+extern const char *const jm_image_exts[];
+extern const char *const jm_video_exts[];
+int jm_has_ext(const char *path, const char *const *exts);
+
 /* Sorted list of the regular files in dir whose lower-cased extension is in `exts`
  * (a NULL-terminated list such as {".png", ".jpg", NULL}). The caller frees with jm_free_list. */
 int jm_list_files(const char *dir, const char *const *exts, char ***names, size_t *count);

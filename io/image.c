@@ -1,5 +1,7 @@
 #include "image.h"
 
+#include "fs.h"
+
 #include "../core/status.h"
 
 #include <png.h>
@@ -73,4 +75,12 @@ int jm_png_write(FILE *f, const char *path, const jm_image *img, int level)
     png_destroy_write_struct(&png, &info);
     if (fflush(f) || ferror(f)) return jm_fail(JM_ERR_IO, "%s: cannot write PNG: %s", path, errno ? strerror(errno) : "write failed");
     return JM_OK;
+}
+
+int jm_png_write_file(const char *path, const jm_image *img)
+{
+    jm_atomic a;
+    int rc = jm_atomic_open(&a, path);
+    if (!rc && (rc = jm_png_write(a.f, path, img, 1))) jm_atomic_abort(&a);
+    return rc ? rc : jm_atomic_commit(&a);
 }

@@ -27,6 +27,10 @@ void jm_image_free(jm_image *img);
  * levels with the "sub" row filter. Returns 0 or JM_ERR_IO with the message set. */
 int jm_png_write(FILE *f, const char *path, const jm_image *img, int level);
 
+/* Writes img to path as PNG (zlib level 1, the sub filter), atomically: what jm_image_write does
+ * for a .png path, without OpenCV. */
+int jm_png_write_file(const char *path, const jm_image *img);
+
 #ifdef __cplusplus
 }
 #endif

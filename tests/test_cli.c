@@ -1,10 +1,10 @@
 /* Runs the real jolimas executable: exit codes and one-line messages for usage and bad input. */
 #include "testutil.h"
 
-#include "pipeline/config.h"
-#include "pipeline/runner.h"
-#include "pipeline/stages.h"
-#include "pipeline/wsguard.h"
+#include "pipeline/run/config.h"
+#include "pipeline/run/runner.h"
+#include "pipeline/stages/stages.h"
+#include "pipeline/workspace/guard.h"
 
 #include "io/fs.h"
 
@@ -130,7 +130,7 @@ static void test_seed_in_keys_threads_not(void **s)
     jm_config c1, c2;
     jm_config_init(&c1);
     jm_config_init(&c2);
-    jm_runner_opts o1 = {tmp, &c1, "in", NULL, NULL, 0, NULL}, o2 = {tmp, &c2, "in", NULL, NULL, 0, NULL};
+    jm_runner_opts o1 = {tmp, &c1, "in", NULL, NULL, 0, 0}, o2 = {tmp, &c2, "in", NULL, NULL, 0, 0};
     assert_int_equal(jm_config_set(&c2, "run.threads=1"), 0);
     jm_runner_keys(jm_pipeline_stages, n, &o1, a);
     jm_runner_keys(jm_pipeline_stages, n, &o2, b);
@@ -155,7 +155,7 @@ static void test_root_temps(void **s)
         jm_test_write(p, "x");
     }
     static const char *const names[] = {"plane_diffuse.exr", "plane.json", "lights.json", NULL};
-    jm_ws_remove_root_temps(tmp, names);
+    jm_guard_remove_root_temps(tmp, names);
     for (int k = 0; k < 6; k++) {
         snprintf(p, sizeof p, "%s/%s", tmp, files[k]);
         if (jm_is_file(p) != stays[k]) fail_msg("%s: %s", files[k], stays[k] ? "removed" : "left");
@@ -187,10 +187,15 @@ static void test_info(void **s)
     snprintf(p, sizeof p, "%s/frames.json", ws);
     jm_test_write(p, "{\"kind\": \"video\", \"source\": \"/data/cap.mp4\", \"frames\": [{\"name\": \"a.png\", \"key\": true}, {\"name\": \"b.png\", \"key\": false}, {\"name\": \"c.png\"}]}");
     snprintf(p, sizeof p, "%s/plane.json", ws);
-    jm_test_write(p, "{\"normal\": [0, 0.6, -0.8], \"inliers\": 900, \"points\": 1000, \"homographies\": {\"a.png\": [], \"c.png\": []},"
+    jm_test_write(p, "{\"normal\": [0, 0.6, -0.8], \"d\": 1, \"origin\": [0, 0, 0], \"axis_u\": [1, 0, 0], \"axis_v\": [0, 0.8, 0.6],"
+                     " \"inliers\": 900, \"points\": 1000, \"homographies\": {\"a.png\": [], \"c.png\": []},"
                      " \"check\": {\"passed\": true, \"agreement_pair_median\": 0.9875, \"focal_px\": 500.04, \"focal_from_homographies_px\": 498.26}}");
     snprintf(p, sizeof p, "%s/lights.json", ws);
-    jm_test_write(p, "{\"lights\": [{\"id\": 0, \"center\": [0.1, -0.25, 1.5], \"state\": [\"on\", \"off\", \"out\"], \"fit_frames\": [\"a.png\"]}]}");
+    /* a sphere of radius 0.25 at (0.1, -0.25, 1.5): Q* = [r^2 I - c c^T, -c; -c^T, -1] */
+    jm_test_write(p, "{\"frames\": [\"a.png\", \"b.png\", \"c.png\"], \"lights\": [{\"id\": 0, \"kind\": \"quadric\", \"center\": [0.1, -0.25, 1.5],"
+                     " \"dual_quadric\": [[0.0525, 0.025, -0.15, -0.1], [0.025, 0, 0.375, 0.25], [-0.15, 0.375, -2.1875, -1.5], [-0.1, 0.25, -1.5, -1]],"
+                     " \"dual_quadric_linear\": [[0.0525, 0.025, -0.15, -0.1], [0.025, 0, 0.375, 0.25], [-0.15, 0.375, -2.1875, -1.5], [-0.1, 0.25, -1.5, -1]],"
+                     " \"state\": [\"on\", \"off\", \"out\"], \"fit_frames\": [\"a.png\"], \"fit_iou\": [0.9]}]}");
     snprintf(a, sizeof a, "%s/jolimas info %s > %s/out.txt 2> %s/err.txt", JM_BINARY_DIR, ws, tmp, tmp);
     assert_int_equal(WEXITSTATUS(system(a)), 0);
     snprintf(p, sizeof p, "%s/out.txt", tmp);

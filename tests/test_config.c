@@ -1,7 +1,7 @@
 #include "testutil.h"
 
 #include "io/fs.h"
-#include "pipeline/config.h"
+#include "pipeline/run/config.h"
 #include "core/status.h"
 
 static char tmp[256];

@@ -6,7 +6,7 @@
 #include "io/cv.h"
 #include "io/fs.h"
 #include "io/json.h"
-#include "pipeline/eval.h"
+#include "pipeline/eval/eval.h"
 #include "core/status.h"
 #include "sfm/colmap_model.h"
 #include "specular/quadric.h"

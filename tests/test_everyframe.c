@@ -7,7 +7,10 @@
 #include "io/cv.h"
 #include "io/exr.h"
 #include "io/fs.h"
+#include "pipeline/workspace/lights_file.h"
+#include "pipeline/workspace/scene.h"
 #include "sfm/colmap_model.h"
+#include "specular/predict.h"
 #include "synth_scene.h"
 
 #include <sys/wait.h>
@@ -18,6 +21,57 @@ static char tmp[256], err[8192];
 
 /* Frame i's time in the stream: 33 ms apart for the first 60 frames, then 42 ms (about 30 then 24 fps). */
 static double vfr_time(int i) { return i < 60 ? 0.033 * i : 1.98 + 0.042 * (i - 60); }
+
+/* Every 7th frame, keyframes and others: masks/light_0/ is the light's predicted shape rastered
+ * from lights.json and the frame's pose (where it is on; empty where not), masks/ the union, and
+ * the EXR's light_0.Y the same mask (0 or 1) and detect.Y the detector's mask. */
+static void check_masks_and_exr(const char *ws)
+{
+    jm_scene sc;
+    jm_lights L;
+    assert_int_equal(jm_scene_load(ws, 0, &sc), 0);
+    assert_int_equal(jm_lights_load(ws, sc.n, &L), 0);
+    assert_int_equal(L.n, 1);
+    const int W = sc.width, H = sc.height;
+    unsigned char *want = malloc((size_t)W * H);
+    long lit = 0;
+    for (size_t i = 0; i < sc.n; i += 7) {
+        const jm_frame *f = &sc.frames[i];
+        char stem[256], p[1024];
+        jm_path_stem(stem, sizeof stem, f->name);
+        memset(want, 0, (size_t)W * H);
+        jm_shape sh;
+        if (jm_lights_predicted(&L, 0, i, f->registered, f->Pm, &sh)) lit += jm_predict_shape_raster(&sc.cam, &sh, want, W, H, 255) > 0;
+        jm_image m, u, d;
+        snprintf(p, sizeof p, "%s/masks/light_0/%s.png", ws, stem);
+        assert_int_equal(jm_image_read(p, 1, 0, &m), 0);
+        snprintf(p, sizeof p, "%s/masks/%s.png", ws, stem);
+        assert_int_equal(jm_image_read(p, 1, 0, &u), 0);
+        snprintf(p, sizeof p, "%s/detect/%s.png", ws, stem);
+        assert_int_equal(jm_image_read(p, 1, 0, &d), 0);
+        jm_exr_image e;
+        snprintf(p, sizeof p, "%s/exr/%s.exr", ws, stem);
+        assert_int_equal(jm_exr_read(p, 0, &e), 0);
+        const float *el = jm_exr_channel(&e, "light_0.Y"), *ed = jm_exr_channel(&e, "detect.Y");
+        assert_non_null(el);
+        assert_non_null(ed);
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++) {
+                size_t q = (size_t)y * W + x;
+                unsigned char mv = m.data[(size_t)y * m.stride + x], uv = u.data[(size_t)y * u.stride + x], dv = d.data[(size_t)y * d.stride + x];
+                if (mv != want[q] || uv != want[q] || el[q] != (want[q] ? 1.0f : 0.0f) || ed[q] != (dv ? 1.0f : 0.0f))
+                    fail_msg("%s (%d, %d): predicted %d, light_0 mask %d, union %d, EXR light_0.Y %g; detect %d, EXR detect.Y %g", f->name, x, y,
+                             want[q], mv, uv, el[q], dv, ed[q]);
+            }
+        jm_exr_free(&e);
+        jm_image_free(&m), jm_image_free(&u), jm_image_free(&d);
+    }
+    print_message("masks and EXR channels of every 7th frame match the predictions from lights.json (%ld of them lit)\n", lit);
+    assert_true(lit >= 10);
+    free(want);
+    jm_lights_free(&L);
+    jm_scene_free(&sc);
+}
 
 static void test_video_every_frame(void **s)
 {
@@ -94,6 +148,11 @@ static void test_video_every_frame(void **s)
     assert_true(oc <= 2 * kc);
     assert_true(orr <= 2 * kr);
     assert_true(oi >= ki - 0.02);
+    /* and on their own: the keyframes' model may not be bad too (README: 0.22 mm, worst 0.89 mm,
+     * 0.043 deg, IoU 0.961) */
+    assert_true(oc <= 0.6e-3 && jm_json_num(r, "poses.others.centre_error_max_m") <= 2.5e-3);
+    assert_true(orr <= 0.1 && jm_json_num(r, "poses.others.rotation_error_max_deg") <= 0.2);
+    assert_true(oi >= 0.93);
     assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
     json_decref(r);
 
@@ -119,6 +178,7 @@ static void test_video_every_frame(void **s)
         assert_int_equal(jm_exr_read_attr_num(p, "jolimas/time", JM_EXR_DOUBLE, &t), 0);
         assert_near(t, vfr_time(i), 1e-9);
     }
+    check_masks_and_exr(ws);
     snprintf(p, sizeof p, "%s/nerfstudio/transforms.json", ws);
     json_t *tj = json_load_file(p, 0, NULL);
     assert_non_null(tj);

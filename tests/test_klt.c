@@ -45,7 +45,8 @@ static void frame(const char *path, double dx, double dy, double g0, double g1, 
 
 /* Frame 1 is frame 0 moved by (2.6, -1.4) px with the light that lit it switched off: about a
  * third as bright, unevenly (a gradient across the image), plus a little ambient light. The step
- * must track with most corners and put the image centre within 0.05 px of where it moved. */
+ * must track with most corners and move the image centre and its four corners (where a wrong
+ * rotation, scale or perspective about the centre shows) within 0.05 and 0.2 px of the truth (a 1 degree turn about the centre moves a corner by 7 px). */
 static void test_tracks_through_light_switch(void **s)
 {
     (void)s;
@@ -63,11 +64,14 @@ static void test_tracks_through_light_switch(void **s)
     assert_int_equal(jm_klt_track(paths, 2, 2000, &k), JM_OK);
     print_message("across the switch: %d corners support the step\n", k.inliers[0]);
     assert_true(k.inliers[0] >= 500);
-    /* COLMAP's pixel convention: the image centre is (IW/2, IH/2) */
-    double x = IW / 2.0, y = IH / 2.0, hx = k.H[0] * x + k.H[1] * y + k.H[2], hy = k.H[3] * x + k.H[4] * y + k.H[5],
-           hw = k.H[6] * x + k.H[7] * y + k.H[8];
-    print_message("centre moved by (%.3f, %.3f) px, truth (2.6, -1.4)\n", hx / hw - x, hy / hw - y);
-    assert_true(fabs(hx / hw - x - 2.6) < 0.05 && fabs(hy / hw - y + 1.4) < 0.05);
+    /* COLMAP's pixel convention: the image centre is (IW/2, IH/2), its corners (0, 0) and (IW, IH) */
+    static const double at[5][3] = {{IW / 2.0, IH / 2.0, 0.05}, {0, 0, 0.2}, {IW, 0, 0.2}, {0, IH, 0.2}, {IW, IH, 0.2}};
+    for (int c = 0; c < 5; c++) {
+        double x = at[c][0], y = at[c][1], hx = k.H[0] * x + k.H[1] * y + k.H[2], hy = k.H[3] * x + k.H[4] * y + k.H[5],
+               hw = k.H[6] * x + k.H[7] * y + k.H[8];
+        print_message("(%g, %g) moved by (%.3f, %.3f) px, truth (2.6, -1.4)\n", x, y, hx / hw - x, hy / hw - y);
+        assert_true(fabs(hx / hw - x - 2.6) < at[c][2] && fabs(hy / hw - y + 1.4) < at[c][2]);
+    }
     jm_klt_free(&k);
     jm_remove_tree(dir);
 }

@@ -1,6 +1,6 @@
 /* Unit tests of modules that had none: core/numeric, sfm/align, specular/predict,
  * pipeline/frames (selection), pipeline/workspace (frame ranges), pipeline/lightsfile,
- * pipeline/planefile, pipeline/parallel (io/json is tested in test_fs). OpenCV-free (runs under valgrind). */
+ * pipeline/workspace's plane and lights files, pipeline/run/parallel (io/json is tested in test_fs). OpenCV-free (runs under valgrind). */
 #include "testutil.h"
 
 #include "core/log.h"
@@ -10,14 +10,14 @@
 #include "io/fs.h"
 #include "io/json.h"
 #include "io/rle.h"
-#include "pipeline/html.h"
-#include "pipeline/diffusefile.h"
-#include "pipeline/frames.h"
-#include "pipeline/scene.h"
-#include "pipeline/lightsfile.h"
-#include "pipeline/parallel.h"
-#include "pipeline/planefile.h"
-#include "pipeline/workspace.h"
+#include "pipeline/report/html.h"
+#include "pipeline/workspace/diffuse_file.h"
+#include "pipeline/stages/frames.h"
+#include "pipeline/workspace/scene.h"
+#include "pipeline/workspace/lights_file.h"
+#include "pipeline/run/parallel.h"
+#include "pipeline/workspace/plane_file.h"
+#include "pipeline/workspace/workspace.h"
 #include "sfm/align.h"
 #include "specular/predict.h"
 #include "specular/quadric.h"
@@ -170,8 +170,8 @@ static void test_lights_file(void **s)
     L.half[3] = 0.4, L.half[4] = -0.05, L.half[5] = 1e-3, L.bulge[1] = 0.3125; /* light 1 a segment (issue 17) */
     char *names[3] = {"a.png", "b.png", "c.png"};
     double n[3] = {0, 0, 1};
-    assert_int_equal(jm_lights_save(p, &L, names, n, -0.5), 0);
-    assert_int_equal(jm_lights_load(p, 3, &R), 0);
+    assert_int_equal(jm_lights_save(tmp, &L, names, n, -0.5), 0);
+    assert_int_equal(jm_lights_load(tmp, 3, &R), 0);
     assert_int_equal(R.n, 2);
     for (int l = 0; l < 2; l++) {
         assert_memory_equal(R.Q + 16 * l, L.Q + 16 * l, 16 * sizeof(double));
@@ -192,36 +192,38 @@ static void test_lights_file(void **s)
     assert_string_equal(json_string_value(json_object_get(l0, "kind")), "quadric");
     assert_string_equal(json_string_value(json_object_get(l1, "kind")), "segment");
     assert_near(json_number_value(json_object_get(l1, "length")), 2 * sqrt(0.16 + 0.0025 + 1e-6), 1e-12);
-    char want[700], bad[600];
-    snprintf(bad, sizeof bad, "%s/bad.json", tmp);
+    char want[700], bad[600], baddir[600];
+    snprintf(baddir, sizeof baddir, "%s/bad", tmp);
+    snprintf(bad, sizeof bad, "%s/lights.json", baddir);
+    assert_int_equal(jm_mkdir_p(baddir), 0);
     /* a segment's bulge: above -1 (the middle bead's squared scale 1 + bulge); absent (files
      * before it) it is 0 */
     json_object_set_new(l1, "bulge", json_real(-1));
     assert_int_equal(jm_json_save(j, bad), 0);
-    assert_int_equal(jm_lights_load(bad, 3, &R), JM_ERR_INPUT);
+    assert_int_equal(jm_lights_load(baddir, 3, &R), JM_ERR_INPUT);
     snprintf(want, sizeof want, "%s: light 1: bulge must be a number above -1", bad);
     assert_string_equal(jm_last_error(), want);
     json_object_del(l1, "bulge");
     assert_int_equal(jm_json_save(j, bad), 0);
-    assert_int_equal(jm_lights_load(bad, 3, &R), 0);
+    assert_int_equal(jm_lights_load(baddir, 3, &R), 0);
     assert_true(R.bulge[1] == 0);
     jm_lights_free(&R);
     json_object_del(l1, "half_segment");
     assert_int_equal(jm_json_save(j, bad), 0);
-    assert_int_equal(jm_lights_load(bad, 3, &R), JM_ERR_INPUT);
+    assert_int_equal(jm_lights_load(baddir, 3, &R), JM_ERR_INPUT);
     snprintf(want, sizeof want, "%s: light 1: a segment needs half_segment (3 numbers)", bad);
     assert_string_equal(jm_last_error(), want);
     json_object_set_new(l1, "kind", json_string("tube"));
     assert_int_equal(jm_json_save(j, bad), 0);
-    assert_int_equal(jm_lights_load(bad, 3, &R), JM_ERR_INPUT);
+    assert_int_equal(jm_lights_load(baddir, 3, &R), JM_ERR_INPUT);
     snprintf(want, sizeof want, "%s: light 1: unknown kind \"tube\" (quadric or segment)", bad);
     assert_string_equal(jm_last_error(), want);
     json_decref(j);
     /* the frame count is checked; 0 accepts any */
-    assert_int_equal(jm_lights_load(p, 4, &R), JM_ERR_INPUT);
+    assert_int_equal(jm_lights_load(tmp, 4, &R), JM_ERR_INPUT);
     snprintf(want, sizeof want, "%s: 3 frames, the workspace has 4", p);
     assert_string_equal(jm_last_error(), want);
-    assert_int_equal(jm_lights_load(p, 0, &R), 0);
+    assert_int_equal(jm_lights_load(tmp, 0, &R), 0);
     assert_int_equal(R.nframes, 3);
     jm_lights_free(&R);
     /* more than JM_MAX_LIGHTS lights is an error, not a silent cut */
@@ -230,7 +232,7 @@ static void test_lights_file(void **s)
     while (json_array_size(ls) <= JM_MAX_LIGHTS) json_array_append(ls, json_array_get(ls, 0));
     assert_int_equal(jm_json_save(j, p), 0);
     json_decref(j);
-    assert_int_equal(jm_lights_load(p, 3, &R), JM_ERR_INPUT);
+    assert_int_equal(jm_lights_load(tmp, 3, &R), JM_ERR_INPUT);
     snprintf(want, sizeof want, "%s: %d lights, more than %d", p, JM_MAX_LIGHTS + 1, JM_MAX_LIGHTS);
     assert_string_equal(jm_last_error(), want);
     jm_lights_free(&L);
@@ -244,16 +246,16 @@ static void test_plane_file(void **s)
     jm_plane pl = {{0, 0.6, 0.8}, -1.25, {0.1, 0.2, 0.3}, {1, 0, 0}, {0, 0.8, -0.6}, 1234, 0.003, 0.01};
     jm_colmap_model m;
     memset(&m, 0, sizeof m);
-    assert_int_equal(jm_plane_file_save(p, &pl, 2000, 1.5, &m, NULL), 0);
+    assert_int_equal(jm_plane_file_save(tmp, &pl, 2000, 1.5, &m, NULL), 0);
     jm_plane r;
-    assert_int_equal(jm_plane_file_load(p, &r), 0);
+    assert_int_equal(jm_plane_file_load(tmp, &r), 0);
     assert_memory_equal(r.n, pl.n, sizeof pl.n);
     assert_true(r.d == pl.d && r.inliers == pl.inliers && r.rms == pl.rms && r.threshold == pl.threshold);
     assert_memory_equal(r.origin, pl.origin, sizeof pl.origin);
     assert_memory_equal(r.u, pl.u, sizeof pl.u);
     assert_memory_equal(r.v, pl.v, sizeof pl.v);
     jm_test_write(p, "{\"normal\": [0, 0, 1], \"d\": 0}");
-    assert_int_equal(jm_plane_file_load(p, &r), JM_ERR_INPUT);
+    assert_int_equal(jm_plane_file_load(tmp, &r), JM_ERR_INPUT);
     char want[700];
     snprintf(want, sizeof want, "%s: missing or bad normal/d/origin/axis", p);
     assert_string_equal(jm_last_error(), want);
@@ -280,9 +282,10 @@ static void test_diffuse_file_long_video(void **s)
         gain[i] = i == 17 ? NAN : 0.5 + (double)i / 3e3 + 1e-17 * (double)i;
     }
     jm_diffuse_map m = {.w = 3, .h = 2, .s0 = -0.25, .t0 = 0.5, .cell = 0.125, .lin = lin, .count = count, .spread = spread, .nframes = NF, .gain = gain};
-    assert_int_equal(jm_diffuse_file_save(p, &m, &sc), 0);
+    assert_int_equal(jm_diffuse_file_save(tmp, &m, &sc), 0);
+    assert_true(jm_is_file(p));
     jm_diffuse_map r;
-    assert_int_equal(jm_diffuse_file_load(p, &sc, &r), 0);
+    assert_int_equal(jm_diffuse_file_load(tmp, &sc, &r), 0);
     assert_true(r.w == 3 && r.h == 2 && r.s0 == m.s0 && r.t0 == m.t0 && r.cell == m.cell && r.nframes == NF);
     for (size_t i = 0; i < NF; i++) assert_true(i == 17 ? isnan(r.gain[i]) : r.gain[i] == gain[i]);
     for (int c = 0; c < 6; c++) assert_true(c == 5 ? isnan(r.lin[c]) : r.lin[c] == lin[c] && r.count[c] == count[c]);

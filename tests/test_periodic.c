@@ -14,7 +14,7 @@
 #include "io/cv.h"
 #include "io/fs.h"
 #include "io/json.h"
-#include "pipeline/eval.h"
+#include "pipeline/eval/eval.h"
 #include "sfm/check.h"
 #include "synth_scene.h"
 

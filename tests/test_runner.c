@@ -2,7 +2,7 @@
 
 #include "io/fs.h"
 #include "io/json.h"
-#include "pipeline/runner.h"
+#include "pipeline/run/runner.h"
 #include "core/log.h"
 #include "core/status.h"
 
@@ -67,17 +67,17 @@ static const jm_stage STAGES[] = {{"a", "frames", oa, run_a, NULL}, {"b", "detec
 
 static jm_config cfg;
 
-static int befores, before_rc;
-static int count_before(void *u)
+/* ws/config.ini, which the runner writes before the first stage runs */
+static int config_written(void)
 {
-    (void)u;
-    befores++;
-    return before_rc ? jm_fail(before_rc, "before failed") : JM_OK;
+    char p[512];
+    snprintf(p, sizeof p, "%s/config.ini", ws);
+    return jm_is_file(p);
 }
 
 static int go(const char *from, const char *until, int force, const char *input)
 {
-    jm_runner_opts o = {ws, &cfg, input ? input : "input-v1", from, until, force, count_before};
+    jm_runner_opts o = {ws, &cfg, input ? input : "input-v1", from, until, force, 1};
     return jm_runner_run(STAGES, 3, &o, NULL);
 }
 
@@ -109,7 +109,6 @@ static int setup(void **s)
     jm_test_tmpdir(ws, sizeof ws);
     memset(&F, 0, sizeof F);
     F.ws = ws;
-    befores = before_rc = 0;
     jm_config_init(&cfg);
     return 0;
 }
@@ -163,13 +162,20 @@ static void test_warnings_and_hook(void **s)
 static void test_runs_then_skips(void **s)
 {
     (void)s;
-    before_rc = JM_ERR_IO; /* the caller's hook fails: nothing runs */
+    char p[512];
+    snprintf(p, sizeof p, "%s/config.ini", ws);
+    assert_int_equal(jm_mkdir_p(p), 0); /* config.ini cannot be written: nothing runs */
     assert_int_equal(go(NULL, NULL, 0, NULL), JM_ERR_IO);
-    assert_string_equal(jm_last_error(), "before failed");
     expect_runs(0, 0, 0);
-    before_rc = 0;
+    assert_int_equal(rmdir(p), 0);
     assert_int_equal(go(NULL, NULL, 0, NULL), 0);
-    assert_int_equal(befores, 2);
+    assert_true(config_written());
+    jm_config c2;
+    jm_config_init(&c2);
+    assert_int_equal(jm_config_load(&c2, p), 0); /* the effective configuration, read back */
+    char b1[1 << 14], b2[1 << 14];
+    assert_true(jm_config_format(&cfg, NULL, b1, sizeof b1) > 0 && jm_config_format(&c2, NULL, b2, sizeof b2) > 0);
+    assert_string_equal(b1, b2);
     expect_runs(1, 1, 1);
     assert_string_equal(stage_field("b", "status"), "done");
     assert_int_equal(strlen(stage_field("b", "hash")), 16);
@@ -308,12 +314,14 @@ static void test_foreign_files_refused(void **s)
     expect_runs(1, 1, 1);
     snprintf(p, sizeof p, "%s/bdir/notes.txt", ws);
     jm_test_write(p, "mine");
-    befores = 0;
+    snprintf(p, sizeof p, "%s/config.ini", ws);
+    assert_int_equal(unlink(p), 0);
+    snprintf(p, sizeof p, "%s/bdir/notes.txt", ws);
     assert_int_equal(go(NULL, NULL, 1, NULL), JM_ERR_USAGE);
     snprintf(want, sizeof want, "%s: jolimas did not write it and will not replace it; move it away or give -o a new folder", p);
     assert_string_equal(jm_last_error(), want);
     expect_runs(0, 0, 0);
-    assert_int_equal(befores, 0); /* refused before the caller's first write */
+    assert_false(config_written()); /* refused before config.ini's write */
     assert_true(jm_is_file(p));
     /* up-to-date stages are not touched, so the file does not matter to a run that skips b */
     assert_int_equal(go("c", NULL, 0, NULL), 0);

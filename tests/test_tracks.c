@@ -66,7 +66,7 @@ static void test_two_lights(void **s)
         assert_true(lights[k].spread_deg > 20);
     }
     free(lights);
-    /* with a 40 degree spread requirement nothing qualifies */
+    /* with a 60 degree spread requirement nothing qualifies */
     o.min_spread_deg = 60;
     assert_int_equal(jm_tracks_find(rays, n, &o, above, NULL, assign, &lights, &nl), 0);
     assert_int_equal(nl, 0);

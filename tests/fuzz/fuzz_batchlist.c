@@ -1,6 +1,6 @@
 /* jolimas batch's capture lists (shell-like quoting, options, names). */
 #include "fuzz_common.h"
-#include "pipeline/batch.h"
+#include "pipeline/batch/batch.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {

@@ -1,6 +1,6 @@
 /* INI configs and --set assignments. */
 #include "fuzz_common.h"
-#include "pipeline/config.h"
+#include "pipeline/run/config.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {

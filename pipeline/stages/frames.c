@@ -1,0 +1,255 @@
+#include "frames.h"
+
+#include "../../io/cv.h"
+#include "../../io/fs.h"
+#include "../../io/json.h"
+#include "../../io/stream.h"
+#include "stages.h"
+#include "../workspace/frames_file.h"
+#include "../../core/log.h"
+#include "../../core/status.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define TW 64
+#define TH 48
+
+static void thumbnail(const jm_image *f, unsigned char *out)
+{
+    for (int y = 0; y < TH; y++)
+        for (int x = 0; x < TW; x++) {
+            int x0 = x * f->width / TW, x1 = (x + 1) * f->width / TW, y0 = y * f->height / TH, y1 = (y + 1) * f->height / TH;
+            long s = 0, c = 0;
+            for (int yy = y0; yy < y1; yy++)
+                for (int xx = x0; xx < x1; xx++) {
+                    const unsigned char *p = f->data + (size_t)yy * f->stride + (size_t)xx * f->channels;
+                    s += f->channels == 3 ? (p[0] + 2 * p[1] + p[2]) / 4 : p[0];
+                    c++;
+                }
+            out[y * TW + x] = (unsigned char)(c ? s / c : 0);
+        }
+}
+
+static int frames_from_folder(jm_ctx *ctx, const char *imgdir, json_t *frames)
+{
+    char **names;
+    size_t n;
+    int rc = jm_list_files(ctx->input, jm_image_exts, &names, &n);
+    if (rc) return rc;
+    if (n == 0) {
+        jm_free_list(names, n);
+        return jm_fail(JM_ERR_INPUT, "%s: no images (png, jpg, tiff) in the folder", ctx->input);
+    }
+    if (n < 3 || n > (size_t)ctx->cfg.frames.max_frames) {
+        jm_free_list(names, n);
+        return jm_fail(JM_ERR_INPUT, "%s: %zu images; jolimas needs 3 to frames.max_frames = %d", ctx->input, n,
+                       ctx->cfg.frames.max_frames);
+    }
+    int w0 = 0, h0 = 0;
+    jm_progress pr;
+    jm_progress_begin(&pr, "frames", (long)n);
+    for (size_t i = 0; i < n && rc == JM_OK; i++) {
+        char src[4096], dst[4096];
+        if ((rc = jm_path_join(src, sizeof src, ctx->input, names[i])) || (rc = jm_path_join(dst, sizeof dst, imgdir, names[i])))
+            break;
+        if (strchr(names[i], ' ')) {
+            rc = jm_fail(JM_ERR_INPUT, "%s: image names with spaces break COLMAP's text models; rename it", src);
+            break;
+        }
+        json_t *utf8 = json_string(names[i]); /* NULL unless valid UTF-8 */
+        json_decref(utf8);
+        if (!utf8) {
+            rc = jm_fail(JM_ERR_INPUT, "%s: the image name is not UTF-8 (JSON and COLMAP's database need it); rename it", src);
+            break;
+        }
+        jm_image img;
+        if ((rc = jm_image_read(src, 3, ctx->cfg.frames.max_dim, &img))) break;
+        if (i == 0) w0 = img.width, h0 = img.height;
+        else if (img.width != w0 || img.height != h0)
+            rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu is %dx%d but the first image is %dx%d (one camera needs one size)",
+                         src, i + 1, img.width, img.height, w0, h0);
+        jm_image_free(&img);
+        if (rc) break;
+        if (symlink(src, dst) != 0) {
+            rc = jm_fail(JM_ERR_IO, "%s: cannot link to %s", dst, src);
+            break;
+        }
+        json_t *f = json_object();
+        json_object_set_new(f, "name", json_string(names[i]));
+        json_object_set_new(f, "source", json_string(src));
+        json_object_set_new(f, "source_index", json_integer((json_int_t)i));
+        json_array_append_new(frames, f);
+        jm_progress_step(&pr);
+    }
+    jm_progress_end(&pr);
+    jm_free_list(names, n);
+    return rc;
+}
+
+/* The frames' own timestamps (a phone records at a variable rate), and what the decoder makes of
+ * the stream: 10-bit frames come out 8-bit (a warning); an HDR transfer would come out washed out
+ * (refused). On failure st holds nothing. */
+static int probe_stream(const jm_ctx *ctx, jm_stream_info *st)
+{
+    int rc = jm_stream_probe(ctx->input, st);
+    if (rc) return rc;
+    if (st->hdr) {
+        rc = jm_fail(JM_ERR_INPUT,
+                     "%s: HDR video (%s, transfer %s): jolimas needs SDR frames; convert it first, e.g. ffmpeg -i IN -vf "
+                     "zscale=t=linear:npl=100,format=gbrpf32le,zscale=p=bt709,tonemap=hable,zscale=t=bt709:m=bt709:r=tv,format=yuv420p OUT.mp4",
+                     ctx->input, st->pix_fmt, st->transfer);
+        jm_stream_info_free(st);
+        return rc;
+    }
+    if (st->bits > 8) jm_warn("frames: %s is %d-bit video (%s): its frames are decoded to 8 bits per channel", ctx->input, st->bits, st->pix_fmt);
+    return JM_OK;
+}
+
+/* Pass 2: decodes the video again and writes the frames that sel marks (1: a frame, 2: a keyframe;
+ * kept of them) into imgdir, each with its entry in frames: time from times (NULL: index / fps). */
+static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const unsigned char *sel, size_t kept, const double *sharp,
+                        const double *times, json_t *frames)
+{
+    jm_video *v;
+    jm_video_info info;
+    int rc = jm_video_open(ctx->input, &v, &info), r;
+    if (rc) return rc;
+    jm_progress pr;
+    jm_progress_begin(&pr, "frames", (long)kept);
+    size_t out = 0;
+    jm_image f;
+    bool got = false;
+    for (size_t i = 0; i < n && rc == JM_OK; i++) {
+        if ((r = jm_video_read(v, &f, &got)) || !got) {
+            rc = r ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
+            break;
+        }
+        if (sel[i]) {
+            char name[64], path[4096];
+            snprintf(name, sizeof name, "frame_%06zu.png", ++out);
+            if (!(rc = jm_path_join(path, sizeof path, imgdir, name))) rc = jm_image_write(path, &f);
+            json_t *fr = json_object();
+            json_object_set_new(fr, "name", json_string(name));
+            json_object_set_new(fr, "source_index", json_integer((json_int_t)i));
+            json_object_set_new(fr, "time", json_real(times ? times[i] : info.fps > 0 ? (double)i / info.fps : 0));
+            json_object_set_new(fr, "sharpness", json_real(sharp[i]));
+            json_object_set_new(fr, "key", json_boolean(sel[i] == 2));
+            json_array_append_new(frames, fr);
+            jm_progress_step(&pr);
+        }
+        jm_image_free(&f);
+    }
+    jm_progress_end(&pr);
+    jm_video_close(v);
+    return rc;
+}
+
+/* Which of the n decoded frames are frames of the workspace (every frames.stride-th) and which of
+ * those are keyframes for COLMAP (the sharpest of each window of target_count windows, blurred
+ * frames and near-duplicates left out): sel[i] = 0, 1 (a frame) or 2 (a keyframe). */
+static int choose(const jm_ctx *ctx, size_t n, const double *sharp, const unsigned char *thumbs, unsigned char *sel, size_t *frames,
+                  size_t *keys)
+{
+    size_t stride = ctx->cfg.frames.stride > 1 ? (size_t)ctx->cfg.frames.stride : 1, m = (n + stride - 1) / stride;
+    double *s = malloc(m * sizeof *s);
+    unsigned char *t = malloc(m * TW * TH), *keep = malloc(m);
+    int rc = s && t && keep ? JM_OK : jm_nomem("frames");
+    for (size_t k = 0; k < m && !rc; k++) s[k] = sharp[k * stride], memcpy(t + k * TW * TH, thumbs + k * stride * TW * TH, TW * TH);
+    jm_frames_opts o = {0, ctx->cfg.frames.target_count, ctx->cfg.frames.sharpness_window, ctx->cfg.frames.min_sharpness,
+                        ctx->cfg.frames.duplicate_diff};
+    if (!rc) rc = jm_frames_select(m, s, t, TW, TH, &o, keep, keys);
+    memset(sel, 0, n);
+    for (size_t k = 0; k < m && !rc; k++) sel[k * stride] = keep[k] ? 2 : 1;
+    *frames = m;
+    free(s), free(t), free(keep);
+    return rc;
+}
+
+static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, json_t *root)
+{
+    jm_video *v;
+    jm_video_info info;
+    int rc = jm_video_open(ctx->input, &v, &info);
+    if (rc) return rc;
+    if (info.width > ctx->cfg.frames.max_dim || info.height > ctx->cfg.frames.max_dim) {
+        jm_video_close(v);
+        return jm_fail(JM_ERR_INPUT, "%s: video is %dx%d, larger than frames.max_dim = %d", ctx->input, info.width,
+                       info.height, ctx->cfg.frames.max_dim);
+    }
+    jm_stream_info st;
+    if ((rc = probe_stream(ctx, &st))) {
+        jm_video_close(v);
+        return rc;
+    }
+    /* pass 1: sharpness and thumbnails of every frame */
+    size_t cap = 256, n = 0;
+    double *sharp = malloc(cap * sizeof *sharp);
+    unsigned char *thumbs = malloc(cap * TW * TH);
+    jm_image f;
+    int r = JM_OK;
+    bool got = false;
+    while (sharp && thumbs && !(r = jm_video_read(v, &f, &got)) && got) {
+        if (n == (size_t)ctx->cfg.frames.max_frames) {
+            jm_image_free(&f);
+            rc = jm_fail(JM_ERR_INPUT, "%s: more than frames.max_frames = %zu video frames", ctx->input, n);
+            break;
+        }
+        if (n == cap) {
+            cap *= 2;
+            double *ns = realloc(sharp, cap * sizeof *sharp);
+            unsigned char *nt = realloc(thumbs, cap * TW * TH);
+            if (ns) sharp = ns;
+            if (nt) thumbs = nt;
+            if (!ns || !nt) { jm_image_free(&f); rc = jm_nomem(NULL); break; }
+        }
+        jm_cv_sharpness(&f, &sharp[n]);
+        thumbnail(&f, thumbs + n * TW * TH);
+        jm_image_free(&f);
+        n++;
+        if (n % 100 == 0) jm_debug("frames: decoded %zu", n);
+    }
+    if (!rc && r) rc = r;
+    jm_video_close(v);
+    const int stamped = st.n == n;
+    if (!rc && !stamped)
+        jm_warn("frames: %s: the container lists %zu frames and %zu were decoded: frame times are index / fps (%.3f)", ctx->input, st.n, n,
+                info.fps);
+    if (!rc && n < 3) rc = jm_fail(JM_ERR_INPUT, "%s: the video has %zu decodable frames, jolimas needs at least 3", ctx->input, n);
+    unsigned char *sel = rc ? NULL : malloc(n);
+    if (!rc && !sel) rc = jm_nomem(NULL);
+    size_t kept = 0, keys = 0;
+    if (!rc) {
+        rc = choose(ctx, n, sharp, thumbs, sel, &kept, &keys);
+        if (!rc) jm_info("frames: %zu of %zu video frames, %zu of them keyframes for COLMAP", kept, n, keys);
+        if (!rc && keys < 3) rc = jm_fail(JM_ERR_INPUT, "%s: only %zu distinct sharp frames (need 3)", ctx->input, keys);
+    }
+    if (!rc) rc = write_chosen(ctx, imgdir, n, sel, kept, sharp, stamped ? st.times : NULL, frames);
+    json_object_set_new(root, "fps", json_real(info.fps));
+    json_object_set_new(root, "times", json_string(stamped ? "stream" : "index/fps"));
+    json_object_set_new(root, "pix_fmt", json_string(st.pix_fmt));
+    jm_stream_info_free(&st);
+    json_object_set_new(root, "video_frames", json_integer((json_int_t)n));
+    json_object_set_new(root, "rotation", json_integer(info.rotation));
+    free(sharp);
+    free(thumbs);
+    free(sel);
+    return rc;
+}
+
+int jm_stage_frames(jm_ctx *ctx)
+{
+    char imgdir[4096];
+    int rc;
+    if ((rc = jm_path_join(imgdir, sizeof imgdir, ctx->ws, "images")) || (rc = jm_mkdir_p(imgdir))) return rc;
+    json_t *root = json_object(), *frames = json_array();
+    json_object_set_new(root, "source", json_string(ctx->input));
+    json_object_set_new(root, "kind", json_string(ctx->input_is_video ? "video" : "images"));
+    rc = ctx->input_is_video ? frames_from_video(ctx, imgdir, frames, root) : frames_from_folder(ctx, imgdir, frames);
+    json_object_set_new(root, "frames", frames);
+    if (!rc) rc = jm_frames_file_save(ctx->ws, root);
+    json_decref(root);
+    return rc;
+}

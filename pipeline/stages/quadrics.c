@@ -1,0 +1,758 @@
+/* Stage quadrics: one dual quadric per light (linear solution, Ceres refinement), the
+ * association of every frame's detections with the lights, and their on/off states. */
+#include "../../core/numeric.h"
+#include "../../io/cv.h"
+#include "../../io/fs.h"
+#include "../../io/json.h"
+#include "../../io/srgb.h"
+#include "../../specular/detect.h"
+#include "../../specular/predict.h"
+#include "../../specular/quadric.h"
+#include "../../specular/refine.h"
+#include "../../specular/state.h"
+#include "../../specular/tracks.h"
+#include "stages.h"
+#include "../../core/log.h"
+#include "../workspace/scene.h"
+#include "../../core/status.h"
+#include "../workspace/lights_file.h"
+#include "../workspace/tracks_file.h"
+#include "../workspace/workspace.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+    int id;
+    int ok, from_sphere;
+    double X[3]; /* where its mirrored rays meet (tracks) */
+    double Q[16], Q_linear[16];
+    double h[3];       /* a segment light's half segment (issue 17); 0: the paper's compact quadric */
+    double bulge;      /* a segment light's bulge (jm_segment); 0 for a quadric */
+    int nfit;
+    int *fit;          /* per frame: detection used for fitting, or -1 */
+    unsigned char *state, *detected; /* per frame: jm_light_state; its highlight detected there */
+    double *evidence;  /* per frame: jm_profile_evidence, NAN where not measured */
+    double profile[JM_STATE_RINGS], tau; /* its highlight's profile and evidence threshold (tau NAN: none yet) */
+    double rms_linear, rms_refined;
+    jm_lsq_summary summary;
+} light_t;
+
+/* Per-frame storage of a light over n frames: no fit view, OUT, nothing measured. */
+static int light_alloc(light_t *L, size_t n)
+{
+    size_t k = n ? n : 1;
+    L->fit = malloc(sizeof(int) * k);
+    L->state = calloc(k, 1);
+    L->detected = calloc(k, 1);
+    L->evidence = malloc(sizeof(double) * k);
+    L->tau = NAN;
+    if (!L->fit || !L->state || !L->detected || !L->evidence) return jm_nomem(NULL);
+    for (size_t i = 0; i < n; i++) L->fit[i] = -1, L->evidence[i] = NAN;
+    return JM_OK;
+}
+
+static void light_free(light_t *L) { free(L->fit), free(L->state), free(L->detected), free(L->evidence); }
+
+/* The light's predicted shape in view Pm (false: not predictable there). */
+static bool light_shape(const double Pm[12], const light_t *L, jm_shape *sh)
+{
+    jm_segment sg;
+    memcpy(sg.Q, L->Q, sizeof sg.Q);
+    memcpy(sg.h, L->h, sizeof sg.h);
+    sg.bulge = L->bulge;
+    return jm_segment_shape(Pm, &sg, 0, sh);
+}
+
+/* A detection whose conic can enter the linear solution: a good ellipse, mostly real edges (or
+ * clipped parts, which leave its measured edge unbiased), at least 40 % of it measured. Other
+ * fitted detections (cut by the border or by a split) still give the refinement their real edge
+ * samples. */
+static int linear_ok(const jm_det *d) { return d->fit_ok && d->free_frac + d->clip_frac >= 0.75 && d->free_frac >= 0.4; }
+
+/* Collects the fit views of a light and solves linearly. */
+static int fit_linear(const jm_scene *s, light_t *L)
+{
+    int n = 0;
+    double *Ps = malloc(sizeof(double) * 12 * s->n), *Cs = malloc(sizeof(double) * 9 * s->n);
+    if (!Ps || !Cs) { free(Ps); free(Cs); return jm_nomem(NULL); }
+    for (size_t i = 0; i < s->n; i++) {
+        if (L->fit[i] < 0 || !linear_ok(&s->frames[i].dets[L->fit[i]])) continue;
+        memcpy(Ps + 12 * n, s->frames[i].Pm, 12 * sizeof(double));
+        memcpy(Cs + 9 * n, s->frames[i].dets[L->fit[i]].Cs, 9 * sizeof(double));
+        n++;
+    }
+    /* alpha-sign check: a view whose scale is not positive, or that has the centre behind it,
+     * sees a crossing quadric or is an outlier: drop such views and solve again */
+    double *alpha = malloc(sizeof(double) * (s->n ? s->n : 1));
+    int rc = alpha ? JM_OK : jm_nomem(NULL);
+    for (int round = 0; round < 2 && !rc; round++) {
+        if ((rc = jm_quadric_linear(Ps, Cs, n, 1, L->Q, alpha))) break;
+        jm_ellipsoid e;
+        int kept = 0;
+        if (jm_dual_to_ellipsoid(L->Q, &e)) break; /* reported below */
+        for (int v = 0; v < n; v++) {
+            if (!(alpha[v] > 0) || jm_camera_depth(Ps + 12 * v, e.center) <= 0) continue;
+            memmove(Ps + 12 * kept, Ps + 12 * v, 12 * sizeof(double));
+            memmove(Cs + 9 * kept, Cs + 9 * v, 9 * sizeof(double));
+            kept++;
+        }
+        if (kept == n || kept < 3) break;
+        jm_debug("quadrics: track %d: %d of %d views fail the alpha-sign check; solving without them", L->id, n - kept, n);
+        n = kept;
+    }
+    L->nfit = n;
+    jm_ellipsoid e;
+    if (!rc) rc = jm_dual_to_ellipsoid(L->Q, &e);
+    free(alpha);
+    free(Ps);
+    free(Cs);
+    return rc;
+}
+
+/* RMS Sampson distance (pixels) of the fit views' contour samples to the predicted conics. */
+static double sampson_rms(const jm_scene *s, const light_t *L, const double Q[16])
+{
+    double ss = 0;
+    long cnt = 0;
+    jm_segment sg;
+    memcpy(sg.Q, Q, sizeof sg.Q);
+    memcpy(sg.h, L->h, sizeof sg.h);
+    sg.bulge = L->bulge;
+    for (size_t i = 0; i < s->n; i++) {
+        if (L->fit[i] < 0) continue;
+        jm_ellipse e;
+        double C[9];
+        const int seg = !jm_segment_is_compact(&sg);
+        if (!seg && !jm_predict_has_conic(s->frames[i].Pm, Q, &e, C)) continue;
+        const jm_det *d = &s->frames[i].dets[L->fit[i]];
+        for (int k = 0; k < d->nsamples; k++) {
+            double r = seg ? jm_segment_distance(s->frames[i].Pm, &sg, d->samples[2 * k], d->samples[2 * k + 1], NULL)
+                           : jm_conic_sampson(C, d->samples[2 * k], d->samples[2 * k + 1]);
+            if (isfinite(r)) ss += r * r, cnt++;
+        }
+    }
+    return cnt ? sqrt(ss / cnt) : NAN;
+}
+
+static void refine_opts_from_config(const jm_config *c, jm_refine_opts *ro)
+{
+    jm_refine_opts_init(ro);
+    ro->max_iterations = c->quadrics.max_iterations;
+    ro->loss = !strcmp(c->quadrics.loss, "huber") ? JM_LOSS_HUBER : !strcmp(c->quadrics.loss, "cauchy") ? JM_LOSS_CAUCHY : JM_LOSS_NONE;
+    ro->loss_scale = c->quadrics.loss_scale;
+}
+
+/* Refines Q over the light's fit views (contour samples); Qr receives the result. */
+static int refine_views(const jm_scene *s, light_t *L, const jm_config *c, const double Q[16], double Qr[16])
+{
+    jm_refine_opts ro;
+    refine_opts_from_config(c, &ro);
+    int nv = 0, rc;
+    const double **Pv = malloc(sizeof *Pv * s->n), **Sv = malloc(sizeof *Sv * s->n);
+    int *ns = malloc(sizeof *ns * s->n);
+    if (!Pv || !Sv || !ns) {
+        rc = jm_nomem(NULL);
+    } else {
+        for (size_t i = 0; i < s->n; i++) {
+            if (L->fit[i] < 0) continue;
+            Pv[nv] = s->frames[i].Pm;
+            Sv[nv] = s->frames[i].dets[L->fit[i]].samples;
+            ns[nv] = s->frames[i].dets[L->fit[i]].nsamples;
+            nv++;
+        }
+        rc = jm_refine_quadric(Pv, Sv, ns, nv, Q, &ro, Qr, &L->summary);
+    }
+    free(Pv), free(Sv), free(ns);
+    return rc;
+}
+
+/* Solves L again on its current fit views: linearly, else by refining its current quadric. On
+ * failure its quadric stays as it was and the error is returned (its message set). */
+static int resolve(const jm_scene *s, light_t *L, const jm_config *c)
+{
+    double keep[16];
+    memcpy(keep, L->Q, sizeof keep);
+    int rc = fit_linear(s, L);
+    if (rc && (rc = refine_views(s, L, c, keep, L->Q))) memcpy(L->Q, keep, sizeof keep);
+    return rc;
+}
+
+/* Fallback start when the linear solution is no ellipsoid: a sphere at the rays' meeting point,
+ * its radius from the highlight sizes (a ~ f r / depth), refined on the contour samples. */
+static int sphere_start(const jm_scene *s, light_t *L, jm_ctx *ctx)
+{
+    double rs = 0;
+    int n = 0;
+    for (size_t i = 0; i < s->n; i++) {
+        if (L->fit[i] < 0) continue;
+        double depth = jm_camera_depth(s->frames[i].Pm, L->X);
+        const jm_ellipse *e = &s->frames[i].dets[L->fit[i]].e;
+        if (depth > 0) rs += sqrt(e->a * e->b) * depth / s->K[0], n++;
+    }
+    if (n < 3) return jm_fail(JM_ERR_GEOMETRY, "quadric: %d views, need at least 3", n);
+    jm_ellipsoid e0 = {{L->X[0], L->X[1], L->X[2]}, {rs / n, rs / n, rs / n}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    double Q0[16];
+    jm_ellipsoid_to_dual(&e0, Q0);
+    L->from_sphere = 1;
+    return refine_views(s, L, &ctx->cfg, Q0, L->Q);
+}
+
+/* The registered frames' detected masks (detect/<stem>.png), read once for every association pass
+ * and kept as row runs (a highlight covers a few per cent of a frame): frame i's runs are
+ * run[first[i] .. first[i + 1]), each (y, x0, x1) with x1 exclusive. */
+typedef struct {
+    int (*run)[3];
+    size_t *first, nruns, cap;
+    int loaded;
+} det_masks;
+
+static void det_masks_free(det_masks *m) { free(m->run), free(m->first), memset(m, 0, sizeof *m); }
+
+static int det_masks_add(det_masks *m, int y, int x0, int x1)
+{
+    if (m->nruns == m->cap) {
+        size_t cap = m->cap ? 2 * m->cap : 4096;
+        int(*r)[3] = realloc(m->run, cap * sizeof *r);
+        if (!r) return jm_nomem(NULL);
+        m->run = r, m->cap = cap;
+    }
+    m->run[m->nruns][0] = y, m->run[m->nruns][1] = x0, m->run[m->nruns][2] = x1, m->nruns++;
+    return JM_OK;
+}
+
+static int det_masks_load(const jm_ctx *ctx, const jm_scene *s, det_masks *m)
+{
+    const int W = s->width, H = s->height;
+    char maskdir[4096];
+    jm_ws_path(maskdir, sizeof maskdir, ctx->ws, "detect");
+    if (!(m->first = calloc(s->n + 1, sizeof *m->first))) return jm_nomem(NULL);
+    int rc = JM_OK;
+    for (size_t i = 0; i < s->n && !rc; i++) {
+        m->first[i] = m->nruns;
+        if (!s->frames[i].registered) continue;
+        char path[4096];
+        jm_image dm;
+        if ((rc = jm_ws_stem_path(path, sizeof path, maskdir, s->frames[i].name, ".png")) || (rc = jm_image_read(path, 1, 0, &dm))) break;
+        if (dm.width != W || dm.height != H)
+            rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu: mask is %dx%d, the camera %dx%d", path, i + 1, dm.width, dm.height, W, H);
+        for (int y = 0; y < H && !rc; y++) {
+            const unsigned char *row = dm.data + (size_t)y * dm.stride;
+            for (int x = 0; x < W && !rc; x++) {
+                if (!row[x]) continue;
+                int x0 = x;
+                while (x < W && row[x]) x++;
+                rc = det_masks_add(m, y, x0, x);
+            }
+        }
+        jm_image_free(&dm);
+    }
+    m->first[s->n] = m->nruns;
+    m->loaded = !rc;
+    return rc;
+}
+
+/* Pixels of frame i's detected mask where pred is set. */
+static size_t det_masks_hits(const det_masks *m, size_t i, const unsigned char *pred, int W)
+{
+    size_t hit = 0;
+    for (size_t r = m->first[i]; r < m->first[i + 1]; r++)
+        for (int x = m->run[r][1]; x < m->run[r][2]; x++) hit += pred[(size_t)m->run[r][0] * W + x] != 0;
+    return hit;
+}
+
+/* Association of every frame: whether each light is in view (ON, decided later) or OUT,
+ * whether its highlight is detected there, and the detection to fit with. */
+static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed, det_masks *dm)
+{
+    const int W = s->width, H = s->height;
+    int rc = dm->loaded ? JM_OK : det_masks_load(ctx, s, dm);
+    unsigned char *pred = rc ? NULL : malloc((size_t)W * H);
+    if (!rc && !pred) rc = jm_nomem(NULL);
+    for (size_t i = 0; i < s->n && !rc; i++) {
+        const jm_frame *f = &s->frames[i];
+        for (int l = 0; l < nl; l++) L[l].state[i] = JM_LIGHT_OUT, L[l].fit[i] = -1, L[l].detected[i] = 0;
+        if (!f->registered) continue;
+        /* detections to lights: the assignment with the largest total ellipse IoU (each >= 0.5) */
+        double *score = calloc((size_t)nl * (size_t)(f->ndet ? f->ndet : 1), sizeof *score);
+        int match[JM_MAX_LIGHTS];
+        if (!score) { rc = jm_nomem(NULL); break; }
+        for (int l = 0; l < nl; l++) {
+            jm_shape sh;
+            if (!L[l].ok || !light_shape(f->Pm, &L[l], &sh) || !jm_predict_is_in_view(&sh.equiv, W, H)) continue;
+            const jm_ellipse e = sh.equiv;
+            memset(pred, 0, (size_t)W * H);
+            size_t np = jm_predict_shape_raster(&s->cam, &sh, pred, W, H, 1);
+            if (!np) continue;
+            size_t hit = det_masks_hits(dm, i, pred, W);
+            L[l].detected[i] = (double)hit / (double)np >= ctx->cfg.tracks.match_coverage;
+            L[l].state[i] = JM_LIGHT_ON;
+            for (int k = 0; k < f->ndet; k++)
+                if (f->dets[k].fit_ok) score[l * f->ndet + k] = jm_ellipse_iou(&e, &f->dets[k].e);
+        }
+        rc = jm_assign_max(score, nl, f->ndet, 0.5, match);
+        free(score);
+        for (int l = 0; l < nl && !rc; l++)
+            if (match[l] >= 0 && allowed[i] && L[l].detected[i]) L[l].fit[i] = match[l];
+    }
+    free(pred);
+    return rc;
+}
+
+/* Each light's on/off state in the frames where it is in view (issue 15): the profile of the
+ * frame around its predicted conic against the profile it shows where its highlight is detected
+ * (jm_profile_evidence), a detection matching the prediction counting at least half for ON,
+ * decided over the whole sequence (jm_state_decide). The frames' images are read once. */
+static int decide_states(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
+{
+    const int W = s->width, H = s->height;
+    const size_t n = s->n ? s->n : 1;
+    jm_profile *prof = calloc(n * (size_t)(nl ? nl : 1), sizeof *prof); /* no pixel: no evidence */
+    unsigned char *white = malloc((size_t)W * H);
+    double *llr = malloc(sizeof *llr * n);
+    unsigned char *on = malloc(n);
+    int rc = prof && white && llr && on ? JM_OK : jm_nomem(NULL);
+    char dir[4096];
+    jm_ws_path(dir, sizeof dir, ctx->ws, "images");
+    for (size_t i = 0; i < s->n && !rc; i++) {
+        int any = 0;
+        for (int l = 0; l < nl; l++) any |= L[l].ok && L[l].state[i] == JM_LIGHT_ON;
+        if (!any) continue;
+        char path[4096];
+        jm_image im;
+        if ((rc = jm_path_join(path, sizeof path, dir, s->frames[i].name)) || (rc = jm_image_read(path, 3, 0, &im))) break;
+        if (im.width != W || im.height != H) {
+            rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu: image is %dx%d, the camera %dx%d", path, i + 1, im.width, im.height, W, H);
+            jm_image_free(&im);
+            break;
+        }
+        jm_whiteness(&im, white);
+        jm_image_free(&im);
+        double base = jm_srgb_to_linear(s->frames[i].diffuse_w);
+        for (int l = 0; l < nl; l++) {
+            jm_shape sh;
+            if (L[l].ok && L[l].state[i] == JM_LIGHT_ON && light_shape(s->frames[i].Pm, &L[l], &sh))
+                jm_profile_measure(&s->cam, &sh.equiv, white, NULL, W, H, base, &prof[(size_t)l * n + i]);
+        }
+    }
+    jm_profile *det = malloc(sizeof *det * n);
+    double *ev = malloc(sizeof *ev * n);
+    if (!rc && (!det || !ev)) rc = jm_nomem(NULL);
+    for (int l = 0; l < nl && !rc; l++) {
+        if (!L[l].ok) continue;
+        /* the light's own calibration (or the fitted model's, for jolimas predict): the profile
+         * where its highlight is detected, and half its median evidence there */
+        int nd = 0, ne = 0, calibrate = isnan(L[l].tau);
+        for (size_t i = 0; i < s->n; i++)
+            if (L[l].state[i] == JM_LIGHT_ON && L[l].detected[i]) det[nd++] = prof[(size_t)l * n + i];
+        int have_t = !calibrate || jm_profile_template(det, nd, L[l].profile);
+        for (size_t i = 0; i < s->n && have_t; i++) {
+            L[l].evidence[i] = L[l].state[i] == JM_LIGHT_ON ? jm_profile_evidence(&prof[(size_t)l * n + i], L[l].profile) : NAN;
+            if (L[l].state[i] == JM_LIGHT_ON && L[l].detected[i] && !isnan(L[l].evidence[i])) ev[ne++] = L[l].evidence[i];
+        }
+        if (calibrate && have_t) L[l].tau = 0.5 * (ne ? jm_median(ev, ne) : 1);
+        const double tau = L[l].tau;
+        size_t m = 0;
+        for (size_t i = 0; i < s->n; i++) {
+            if (L[l].state[i] != JM_LIGHT_ON) continue;
+            double x = have_t ? L[l].evidence[i] : NAN;
+            double r = isnan(x) ? NAN : fmax(-ctx->cfg.tracks.absent_weight, fmin(1, (x - tau) / ctx->cfg.tracks.evidence_scale));
+            llr[m++] = L[l].detected[i] ? (isnan(r) ? 1 : fmax(r, 0.5)) : r; /* a detection speaks for ON */
+            jm_debug("state: light %d frame %zu: %s evidence %.3f (threshold %.3f)", l, i + 1, L[l].detected[i] ? "detected" : "not detected", x, tau);
+        }
+        if ((rc = jm_state_decide(llr, m, ctx->cfg.tracks.switch_cost, on))) break;
+        m = 0;
+        for (size_t i = 0; i < s->n; i++) {
+            if (L[l].state[i] != JM_LIGHT_ON) continue;
+            if (!on[m++]) L[l].state[i] = JM_LIGHT_OFF, L[l].fit[i] = -1;
+        }
+    }
+    free(det), free(ev), free(prof), free(white), free(llr), free(on);
+    return rc;
+}
+
+/* lights.json: the lights that were reconstructed as ellipsoids, renumbered from 0. */
+static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
+{
+    int good = 0;
+    jm_ellipsoid e;
+    for (int l = 0; l < nl; l++) good += L[l].ok && !jm_dual_to_ellipsoid(L[l].Q, &e);
+    jm_lights out;
+    char **names = malloc((s->n ? s->n : 1) * sizeof *names);
+    int rc = names ? jm_lights_alloc(&out, good, s->n) : jm_nomem(NULL);
+    if (rc) {
+        free(names);
+        return rc;
+    }
+    for (size_t i = 0; i < s->n; i++) names[i] = s->frames[i].name;
+    for (int l = 0, k = 0; l < nl; l++) {
+        if (!L[l].ok || jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
+        memcpy(out.Q + 16 * k, L[l].Q, sizeof L[l].Q);
+        memcpy(out.Q_linear + 16 * k, L[l].Q_linear, sizeof L[l].Q_linear);
+        memcpy(out.half + 3 * k, L[l].h, sizeof L[l].h);
+        out.bulge[k] = L[l].bulge;
+        memcpy(out.state[k], L[l].state, s->n);
+        memcpy(out.evidence[k], L[l].evidence, s->n * sizeof(double));
+        memcpy(out.profile[k], L[l].profile, sizeof L[l].profile);
+        out.evidence_threshold[k] = L[l].tau;
+        for (size_t i = 0; i < s->n; i++) {
+            if (L[l].fit[i] < 0) continue;
+            jm_shape sh;
+            out.fit_iou[k][i] = light_shape(s->frames[i].Pm, &L[l], &sh) ? jm_ellipse_iou(&sh.equiv, &s->frames[i].dets[L[l].fit[i]].e) : 0;
+        }
+        out.rms_linear[k] = L[l].rms_linear;
+        out.rms_refined[k] = L[l].rms_refined;
+        snprintf(out.refinement[k], sizeof out.refinement[k], "%s", L[l].summary.brief);
+        if (L[l].h[0] || L[l].h[1] || L[l].h[2]) {
+            char was[64] = "no quadric";
+            if (isfinite(L[l].rms_linear)) snprintf(was, sizeof was, "RMS %.2f px as a quadric", L[l].rms_linear);
+            jm_info("quadrics: light %d, a segment of length %.3g centred at (%.3f, %.3f, %.3f), bead %.3g %.3g %.3g, %d views, RMS %.2f px (%s)", k,
+                    2 * sqrt(L[l].h[0] * L[l].h[0] + L[l].h[1] * L[l].h[1] + L[l].h[2] * L[l].h[2]), e.center[0], e.center[1], e.center[2], e.axes[0],
+                    e.axes[1], e.axes[2], L[l].nfit, L[l].rms_refined, was);
+        }
+        else
+            jm_info("quadrics: light %d at (%.3f, %.3f, %.3f), axes %.3g %.3g %.3g, %d views, RMS %.2f px linear, %.2f refined", k,
+                    e.center[0], e.center[1], e.center[2], e.axes[0], e.axes[1], e.axes[2], L[l].nfit, L[l].rms_linear, L[l].rms_refined);
+        k++;
+    }
+    if (nl && !good) jm_warn("quadrics: no light could be reconstructed; masks will be empty");
+    rc = jm_lights_save(ctx->ws, &out, names, s->plane.n, s->plane.d);
+    jm_lights_free(&out);
+    free(names);
+    return rc;
+}
+
+/* jolimas predict: the fitted workspace's lights, their states decided on the new frames. */
+static int model_lights(jm_ctx *ctx, jm_scene *s)
+{
+    char path[4096];
+    jm_lights ml;
+    int rc = jm_lights_load(ctx->model_ws, 0, &ml);
+    if (rc) return rc;
+    int nl = ml.n;
+    light_t *L = calloc((size_t)(nl ? nl : 1), sizeof *L);
+    unsigned char *allowed = calloc(s->n ? s->n : 1, 1); /* nothing is fitted */
+    if (!L || !allowed) rc = jm_nomem(NULL);
+    for (int l = 0; l < nl && !rc; l++) {
+        L[l].id = l, L[l].ok = 1;
+        if ((rc = light_alloc(&L[l], s->n))) break;
+        memcpy(L[l].Q, ml.Q + 16 * l, sizeof L[l].Q);
+        memcpy(L[l].Q_linear, ml.Q_linear + 16 * l, sizeof L[l].Q_linear);
+        memcpy(L[l].h, ml.half + 3 * l, sizeof L[l].h);
+        L[l].bulge = ml.bulge[l];
+        L[l].rms_linear = ml.rms_linear[l];
+        memcpy(L[l].profile, ml.profile[l], sizeof L[l].profile);
+        L[l].tau = ml.evidence_threshold[l];
+        L[l].rms_refined = ml.rms_refined[l];
+        jm_lights_file_path(ctx->model_ws, path, sizeof path);
+        snprintf(L[l].summary.brief, sizeof L[l].summary.brief, "from %s", path);
+    }
+    det_masks dm = {0};
+    if (!rc) rc = associate(ctx, s, L, nl, allowed, &dm);
+    det_masks_free(&dm);
+    if (!rc) rc = decide_states(ctx, s, L, nl);
+    if (!rc) rc = write_lights(ctx, s, L, nl);
+    for (int l = 0; L && l < nl; l++) light_free(&L[l]);
+    free(L);
+    free(allowed);
+    jm_lights_free(&ml);
+    return rc;
+}
+
+/* A light is dropped when it lies on the plane (below), or when it predicts the same highlights
+ * as a better-supported light (mean conic IoU above 0.5 over the frames where both are in view):
+ * one light found twice, e.g. from the two halves of a split blob. (A flat quadric is no reason:
+ * a tube light gives one.) */
+static int drop_bad_lights(const jm_scene *s, light_t *L, int nl)
+{
+    int dropped = 0;
+    /* a "light" whose centre lies on the plane (within a tenth of the cameras' median height) is
+     * a bright mark fixed to the surface: a light mirrored in the plane lies on the cameras' side,
+     * far above it (the sharp generator tube's streak left one at 1 % of that height) */
+    for (int a = 0; a < nl; a++) {
+        if (!L[a].ok) continue;
+        double c[3] = {L[a].Q[3] / L[a].Q[15], L[a].Q[7] / L[a].Q[15], L[a].Q[11] / L[a].Q[15]}, hgt = jm_plane_distance(&s->plane, c);
+        if (hgt >= 0.1 * s->scale) continue;
+        jm_warn("quadrics: track %d lies on the plane (%.2g above it, the cameras %.2g): a mark on the surface, not a light: dropped", a, hgt, s->scale);
+        L[a].ok = 0, dropped++;
+    }
+    for (int a = 0; a < nl; a++)
+        for (int b = a + 1; b < nl; b++) {
+            if (!L[a].ok || !L[b].ok) continue;
+            double sum = 0;
+            int n = 0;
+            for (size_t i = 0; i < s->n; i++) {
+                jm_shape sa, sb;
+                if (!s->frames[i].registered || !light_shape(s->frames[i].Pm, &L[a], &sa) || !light_shape(s->frames[i].Pm, &L[b], &sb) ||
+                    !jm_predict_is_in_view(&sa.equiv, s->width, s->height) || !jm_predict_is_in_view(&sb.equiv, s->width, s->height))
+                    continue;
+                sum += jm_ellipse_iou(&sa.equiv, &sb.equiv), n++;
+            }
+            if (!n || sum / n <= 0.5) continue;
+            /* keep the one fitted on more views (then the smaller residual) */
+            int worse = L[a].nfit > L[b].nfit || (L[a].nfit == L[b].nfit && L[a].rms_refined <= L[b].rms_refined) ? b : a;
+            jm_warn("quadrics: track %d predicts the highlights of track %d (mean IoU %.2f over %d frames): dropped", worse, worse == a ? b : a,
+                    sum / n, n);
+            L[worse].ok = 0, dropped++;
+        }
+    return dropped;
+}
+
+/* A fit view whose detection the light's prediction matches far worse than it matches the others
+ * (IoU more than 0.25 below their median) is a merged or cut blob that matched by chance: while
+ * more than 4 views remain, the worst such view is dropped and the light solved again. (On
+ * dev_pair_switch, fitted on 1-21, one such view of the bulb's 6 put it 11 cm off in some COLMAP
+ * runs.) */
+static void drop_outlier_views(const jm_scene *s, light_t *L, const jm_config *cfg)
+{
+    double *iou = malloc(sizeof *iou * (s->n ? s->n : 1)), *sorted = malloc(sizeof *sorted * (s->n ? s->n : 1));
+    for (int round = 0; iou && sorted && round < 3; round++) {
+        int nv = 0;
+        size_t worst = 0;
+        for (size_t i = 0; i < s->n; i++) {
+            jm_shape sh;
+            iou[i] = 1;
+            if (L->fit[i] < 0) continue;
+            iou[i] = light_shape(s->frames[i].Pm, L, &sh) ? jm_ellipse_iou(&sh.equiv, &s->frames[i].dets[L->fit[i]].e) : 0;
+            sorted[nv++] = iou[i];
+            if (iou[i] < iou[worst]) worst = i;
+        }
+        jm_debug("quadrics: track %d: %d views, worst IoU %.3f (frame %zu), median %.3f", L->id, nv, iou[worst], worst + 1, nv ? jm_median(sorted, (size_t)nv) : 0);
+        if (nv <= 4 || !(iou[worst] < jm_median(sorted, (size_t)nv) - 0.25)) break;
+        int kept_fit = L->fit[worst], kept_n = L->nfit;
+        L->fit[worst] = -1;
+        if (resolve(s, L, cfg)) { /* no solution without it: keep it */
+            jm_debug("quadrics: track %d: no solution without frame %zu (%s)", L->id, worst + 1, jm_last_error());
+            L->fit[worst] = kept_fit, L->nfit = kept_n;
+            break;
+        }
+        jm_info("quadrics: track %d: frame %zu's detection matches the prediction with IoU %.2f only: solved without it", L->id, worst + 1,
+                iou[worst]);
+    }
+    free(iou), free(sorted);
+}
+
+/* An elongated light (median axis ratio of its fit views' highlights at least SEGMENT_RATIO, as
+ * the detector's streaks) is tried as a segment (issue 17): started from its highlights' axes,
+ * refined on their contour samples, and kept when it explains them better than the quadric. */
+#define SEGMENT_RATIO 3.0
+
+/* The segment fit of L on its current fit views into *sg; its contour RMS, NAN when it fails. */
+static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *c, int from_current, jm_segment *sg)
+{
+    const double **Pv = malloc(sizeof *Pv * s->n), **Sv = malloc(sizeof *Sv * s->n);
+    int *ns = malloc(sizeof *ns * s->n), nv = 0;
+    jm_ellipse *ev = malloc(sizeof *ev * s->n);
+    unsigned char *ends = malloc(s->n);
+    double rms = NAN;
+    if (Pv && Sv && ns && ev && ends) {
+        for (size_t i = 0; i < s->n; i++) {
+            if (L->fit[i] < 0) continue;
+            const jm_det *d = &s->frames[i].dets[L->fit[i]];
+            Pv[nv] = s->frames[i].Pm, Sv[nv] = d->samples, ns[nv] = d->nsamples, ev[nv] = d->e;
+            ends[nv] = !d->border && !d->cut;
+            nv++;
+        }
+        jm_segment s0;
+        jm_refine_opts ro;
+        refine_opts_from_config(c, &ro);
+        memcpy(s0.Q, L->Q, sizeof s0.Q), memcpy(s0.h, L->h, sizeof s0.h), s0.bulge = L->bulge;
+        jm_lsq_summary sum;
+        if ((from_current || jm_segment_init(Pv, ev, Sv, ns, ends, nv, s->K[0], &s0) == JM_OK) &&
+            jm_segment_refine(Pv, Sv, ns, nv, &s0, s->plane.n, ro.max_iterations, ro.loss, ro.loss_scale, sg, &sum) == JM_OK)
+            rms = jm_segment_rms(Pv, Sv, ns, nv, sg);
+        else
+            jm_debug("quadrics: track %d: no segment (%s)", L->id, jm_last_error());
+    }
+    free(Pv), free(Sv), free(ns), free(ev), free(ends);
+    return rms;
+}
+
+static double elongation(const jm_scene *s, const light_t *L)
+{
+    double *r = malloc(sizeof *r * (s->n ? s->n : 1)), m = 0;
+    size_t n = 0;
+    for (size_t i = 0; r && i < s->n; i++)
+        if (L->fit[i] >= 0) r[n++] = s->frames[i].dets[L->fit[i]].e.a / s->frames[i].dets[L->fit[i]].e.b;
+    if (r) m = jm_median(r, n);
+    free(r);
+    return m;
+}
+
+static bool is_segment(const light_t *L) { return L->h[0] || L->h[1] || L->h[2]; }
+
+/* L becomes the segment sg, fitted with contour RMS rms on its current fit views. */
+static void adopt_segment(const jm_scene *s, light_t *L, const jm_segment *sg, double rms)
+{
+    memcpy(L->Q, sg->Q, sizeof sg->Q), memcpy(L->h, sg->h, sizeof sg->h), L->bulge = sg->bulge;
+    L->rms_refined = rms;
+    L->nfit = 0;
+    for (size_t i = 0; i < s->n; i++) L->nfit += L->fit[i] >= 0;
+}
+
+/* Refits a segment light from itself on its current fit views; on failure it stays as it was. */
+static void refit_segment(const jm_scene *s, light_t *L, const jm_config *c)
+{
+    jm_segment sg;
+    double rms = fit_segment(s, L, c, 1, &sg);
+    if (rms < INFINITY) adopt_segment(s, L, &sg, rms);
+}
+
+/* A track whose linear solution fails: refined from a sphere at its rays' meeting point, or, when
+ * its highlights are elongated and that fails too, started as a segment (a sharp tube's capsule
+ * is no conic: on one COLMAP run of dev_tube_laminate neither quadric start worked). */
+static void start_otherwise(const jm_scene *s, light_t *L, jm_ctx *ctx, int l)
+{
+    char why[512], why2[512];
+    snprintf(why, sizeof why, "%s", jm_last_error());
+    const double ratio = elongation(s, L);
+    double rms_sphere = INFINITY;
+    if ((L->ok = sphere_start(s, L, ctx) == JM_OK)) {
+        if (ratio < SEGMENT_RATIO) {
+            jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
+            return;
+        }
+        /* elongated: the sphere's quadric against a segment on the same views, as choose_segments
+         * weighs them (on one COLMAP run of dev_tube_laminate the sphere's matched none of them) */
+        rms_sphere = sampson_rms(s, L, L->Q);
+        snprintf(why2, sizeof why2, "its RMS %.2f px", rms_sphere);
+    } else {
+        snprintf(why2, sizeof why2, "%s", jm_last_error());
+    }
+    if (ratio >= SEGMENT_RATIO) {
+        jm_segment sg;
+        double rms = fit_segment(s, L, &ctx->cfg, 0, &sg);
+        if (rms < rms_sphere) {
+            adopt_segment(s, L, &sg, rms);
+            memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
+            L->rms_linear = NAN, L->ok = 1, L->from_sphere = 0;
+            jm_warn("quadrics: track %d: linear solution failed (%s); its highlights are elongated (axis ratio %.1f): started as a segment, "
+                    "RMS %.2f px (the quadric from a sphere: %s)", l, why, ratio, rms, why2);
+            return;
+        }
+    }
+    if (L->ok)
+        jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
+    else
+        jm_warn("quadrics: track %d: linear solution failed (%s), and the refinement from a sphere too (%s): dropped", l, why, why2);
+}
+
+/* Associates detections with the lights and refits them twice, then refines each. */
+static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsigned char *allowed, det_masks *dm)
+{
+    int rc = JM_OK;
+    for (int pass = 0; pass < 2 && !rc; pass++) {
+        if ((rc = associate(ctx, s, L, nl, allowed, dm))) break;
+        for (int l = 0; l < nl; l++) {
+            if (!L[l].ok) continue;
+            int views = 0;
+            for (size_t i = 0; i < s->n; i++) views += L[l].fit[i] >= 0;
+            if (views < 3) { /* a light needs 3 views: the detections matching this one went to others */
+                jm_warn("quadrics: track %d: %d views matched after association, need at least 3: dropped", l, views);
+                L[l].ok = 0;
+                continue;
+            }
+            if (is_segment(&L[l])) refit_segment(s, &L[l], &ctx->cfg);
+            else if (resolve(s, &L[l], &ctx->cfg))
+                jm_debug("quadrics: track %d: refit on %d views failed (%s); keeping the previous fit", l, L[l].nfit, jm_last_error());
+        }
+    }
+    for (int l = 0; l < nl && !rc; l++) {
+        if (!L[l].ok || is_segment(&L[l])) continue; /* a segment was refined with its refit */
+        drop_outlier_views(s, &L[l], &ctx->cfg);
+        memcpy(L[l].Q_linear, L[l].Q, sizeof L[l].Q);
+        L[l].rms_linear = sampson_rms(s, &L[l], L[l].Q);
+        L[l].rms_refined = L[l].rms_linear;
+        if (!ctx->cfg.quadrics.refine) continue;
+        double Qr[16];
+        if (refine_views(s, &L[l], &ctx->cfg, L[l].Q, Qr) == JM_OK) {
+            double r1 = sampson_rms(s, &L[l], Qr);
+            if (r1 <= L[l].rms_linear) {
+                memcpy(L[l].Q, Qr, sizeof Qr);
+                L[l].rms_refined = r1;
+            }
+        } else {
+            jm_warn("quadrics: track %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
+        }
+    }
+    return rc;
+}
+
+static int choose_segments(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed, det_masks *dm)
+{
+    int changed = 0;
+    for (int l = 0; l < nl; l++) {
+        double ratio = L[l].ok && !is_segment(&L[l]) ? elongation(s, &L[l]) : 0;
+        if (ratio < SEGMENT_RATIO) continue;
+        jm_segment sg;
+        double rms = fit_segment(s, &L[l], &ctx->cfg, 0, &sg);
+        jm_debug("quadrics: track %d: elongated (axis ratio %.1f): RMS %.2f px as a quadric, %.2f as a segment", l, ratio, L[l].rms_refined, rms);
+        if (!(rms < L[l].rms_refined)) continue;
+        memcpy(L[l].Q, sg.Q, sizeof sg.Q), memcpy(L[l].h, sg.h, sizeof sg.h), L[l].bulge = sg.bulge;
+        L[l].rms_linear = L[l].rms_refined; /* a segment's "linear" RMS is the quadric's it replaced */
+        L[l].rms_refined = rms;
+        changed = 1;
+    }
+    if (!changed) return JM_OK;
+    /* the new shapes take their detections: associate again and refine each segment on them */
+    int rc = associate(ctx, s, L, nl, allowed, dm);
+    for (int l = 0; l < nl && !rc; l++) {
+        if (!L[l].ok || !is_segment(&L[l])) continue;
+        refit_segment(s, &L[l], &ctx->cfg);
+        if (isfinite(L[l].rms_linear)) /* not one started as a segment (start_otherwise said so) */
+            jm_info("quadrics: track %d is elongated: a segment fits its highlights with RMS %.2f px, the quadric with %.2f", l, L[l].rms_refined,
+                    L[l].rms_linear);
+    }
+    return rc;
+}
+
+int jm_stage_quadrics(jm_ctx *ctx)
+{
+    jm_scene s;
+    int rc = jm_scene_load(ctx->ws, 1, &s);
+    if (rc) return rc;
+    if (ctx->model_ws[0]) {
+        rc = model_lights(ctx, &s);
+        jm_scene_free(&s);
+        return rc;
+    }
+    jm_tracks tr;
+    if ((rc = jm_tracks_load(ctx->ws, &tr))) { jm_scene_free(&s); return rc; }
+    int nl = tr.nlights;
+    if (nl > JM_MAX_LIGHTS) nl = JM_MAX_LIGHTS; /* tracks finds at most this many */
+    light_t *L = calloc((size_t)(nl ? nl : 1), sizeof *L);
+    unsigned char *allowed = malloc(s.n ? s.n : 1);
+    if (!L || !allowed) { rc = jm_nomem(NULL); goto out; }
+    if ((rc = jm_parse_frame_ranges(ctx->cfg.quadrics.fit_frames, s.n, allowed))) goto out;
+    for (int l = 0; l < nl; l++) {
+        L[l].id = l;
+        if ((rc = light_alloc(&L[l], s.n))) goto out;
+        const jm_track *k = &tr.lights[l];
+        for (int j = 0; j < k->n; j++) {
+            size_t fi = (size_t)k->dets[j][0];
+            int di = k->dets[j][1];
+            if (k->dets[j][0] >= 0 && fi < s.n && allowed[fi] && di >= 0 && di < s.frames[fi].ndet && s.frames[fi].dets[di].fit_ok)
+                L[l].fit[fi] = di;
+        }
+        memcpy(L[l].X, k->point, sizeof L[l].X);
+        L[l].ok = fit_linear(&s, &L[l]) == JM_OK;
+        if (!L[l].ok) start_otherwise(&s, &L[l], ctx, l);
+    }
+    /* all once more when a duplicate light is dropped, so the survivor gets the detections the
+     * duplicate had taken */
+    det_masks dm = {0};
+    for (int round = 0; round < 2 && !rc; round++)
+        if ((rc = fit_lights(ctx, &s, L, nl, allowed, &dm)) || !drop_bad_lights(&s, L, nl)) break;
+    if (!rc) rc = choose_segments(ctx, &s, L, nl, allowed, &dm);
+    det_masks_free(&dm);
+    if (!rc) rc = decide_states(ctx, &s, L, nl);
+    if (!rc) rc = write_lights(ctx, &s, L, nl);
+out:
+    for (int l = 0; L && l < nl; l++) light_free(&L[l]);
+    free(L);
+    free(allowed);
+    jm_tracks_free(&tr);
+    jm_scene_free(&s);
+    return rc;
+}

@@ -1,0 +1,72 @@
+/* lights.json, the fitted lights of a workspace: its one reader and its one writer. */
+#ifndef JM_LIGHTS_FILE_H
+#define JM_LIGHTS_FILE_H
+
+#include "../../specular/segment.h"
+#include "../../specular/state.h"
+
+#include <stdbool.h>
+#include <stddef.h>
+
+/* The most lights a workspace holds (tracks finds at most this many). */
+#define JM_MAX_LIGHTS 16
+
+/* A light's state in one frame. */
+typedef enum { JM_LIGHT_OUT = 0, JM_LIGHT_ON = 1, JM_LIGHT_OFF = 2 } jm_light_state;
+
+/* "out", "on", "off", indexed by jm_light_state. */
+extern const char *const jm_light_state_names[3];
+
+typedef struct {
+    int n;                 /* lights, at most JM_MAX_LIGHTS */
+    size_t nframes;        /* frames of the workspace the lights were fitted in */
+    double *Q, *Q_linear;  /* n x 16: refined and linear dual quadrics (a segment's: its bead) */
+    double *half;          /* n x 3: half the segment a "segment" light's bead is swept along; 0 for a "quadric" */
+    double *bulge;         /* n: a "segment" light's bulge (jm_segment); 0 for a "quadric" */
+    unsigned char **state; /* n arrays of nframes jm_light_state */
+    double **fit_iou;      /* n arrays of nframes: IoU of prediction and detection in the frames
+                              used for fitting, NAN in the others */
+    double **evidence;     /* n arrays of nframes: how well the frame shows the light's highlight
+                              (jm_profile_evidence), NAN where not measured */
+    double (*profile)[JM_STATE_RINGS]; /* n: the highlight's profile where detected (jm_profile_template) */
+    double *evidence_threshold;        /* n: evidence above which a frame speaks for ON; NAN: none */
+    double *rms_linear, *rms_refined; /* n: contour RMS in pixels */
+    char (*refinement)[128];          /* n: the solver's one-line summary */
+} jm_lights;
+
+/* Zeroed storage for n lights over nframes frames (states JM_LIGHT_OUT, fit_iou and evidence NAN). */
+int jm_lights_alloc(jm_lights *L, int n, size_t nframes);
+void jm_lights_free(jm_lights *L);
+
+/* Light l as a jm_segment (h = 0 for a compact light), and its shape in the view Pm (false: not
+ * predictable there, see jm_segment_shape). */
+void jm_lights_segment(const jm_lights *L, int l, jm_segment *s);
+bool jm_lights_shape(const jm_lights *L, int l, const double Pm[12], jm_shape *sh);
+
+/* Whether light l is predicted in frame i (registered, with camera Pm): a registered frame where
+ * it is on and its shape can be predicted (into *sh). */
+bool jm_lights_predicted(const jm_lights *L, int l, size_t i, int registered, const double Pm[12], jm_shape *sh);
+
+/* The frames light l was fitted on. */
+int jm_lights_fit_count(const jm_lights *L, int l);
+
+/* Loads ws/lights.json. nframes > 0: the workspace's frame count, which the file must match;
+ * 0: any count (another workspace's lights, for jolimas predict). The caller frees L. */
+int jm_lights_load(const char *ws, size_t nframes, jm_lights *L);
+
+/* Whether ws has lights.json (the quadrics stage ran). */
+int jm_lights_file_present(const char *ws);
+
+/* out = ws/lights.json (for messages). */
+int jm_lights_file_path(const char *ws, char *out, size_t n);
+
+/* ws/lights.json as it is on disk (the EXR header carries it); the caller frees *text. */
+int jm_lights_file_text(const char *ws, char **text);
+
+/* Writes ws/lights.json atomically: the frame names, the plane (n, d), and per light its ellipsoid
+ * (centre, axes, rotation), its kind ("quadric", or "segment" with its half vector, ends and
+ * length, its bulge), dual quadrics, states with their evidence (and the profile and
+ * threshold it was measured against), fit frames with their IoU, residuals and refinement summary. Lights whose quadric is not an ellipsoid are JM_ERR_GEOMETRY. */
+int jm_lights_save(const char *path, const jm_lights *L, char *const *frame_names, const double normal[3], double d);
+
+#endif
