@@ -59,7 +59,7 @@ target_include_directories(jm_io PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore PkgConfig::AVFORMAT ${OpenCV_LIBS})
 
 # sfm: cameras, COLMAP models and driver, plane, alignment.
-add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c sfm/klt.c sfm/localise.c sfm/guided.c sfm/colmap_db.c sfm/check.c)
+add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c sfm/klt.c sfm/localise.c sfm/guided.c sfm/colmap_db.c sfm/check.c sfm/viewcheck.c)
 target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE PkgConfig::SQLITE3)
 
 # specular: conics, quadrics, tracks, prediction, detection, refinement (the only code that sees Ceres).
@@ -74,7 +74,7 @@ target_link_libraries(jm_specular PUBLIC jm_sfm Ceres::ceres)
 # stage) -> eval -> batch (capture lists, local and Slurm runs, index, dataset) -> cli.
 add_library(jm_workspace STATIC pipeline/workspace/workspace.c pipeline/workspace/guard.c pipeline/workspace/frames_file.c
   pipeline/workspace/plane_file.c pipeline/workspace/detections_file.c pipeline/workspace/tracks_file.c pipeline/workspace/lights_file.c
-  pipeline/workspace/diffuse_file.c pipeline/workspace/scene.c)
+  pipeline/workspace/diffuse_file.c pipeline/workspace/sfm_summary.c pipeline/workspace/scene.c)
 target_link_libraries(jm_workspace PUBLIC jm_specular)
 add_library(jm_run STATIC pipeline/run/config.c pipeline/run/runner.c pipeline/run/parallel.c)
 target_link_libraries(jm_run PUBLIC jm_workspace PkgConfig::INIH PkgConfig::XXHASH OpenMP::OpenMP_C)
@@ -196,6 +196,8 @@ set_tests_properties(test_workspace PROPERTIES TIMEOUT 600)
 jm_test(test_sfm_check jm_sfm)
 jm_test(test_klt jm_sfm)
 jm_test(test_layers jm_io)
+jm_test(test_viewcheck jm_synthlib)
+add_dependencies(test_viewcheck jolimas)
 jm_test(test_periodic "jm_synthlib;jm_pipeline")
 add_dependencies(test_periodic jolimas)
 set_tests_properties(test_periodic PROPERTIES TIMEOUT 1500)

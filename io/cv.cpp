@@ -6,6 +6,8 @@ extern "C" {
 #include "../core/status.h"
 }
 
+#include <algorithm>
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -503,6 +505,48 @@ int jm_cv_warp(const jm_image *src, const double H[9], jm_image *out)
     GUARD("warp", {
         cv::Mat Hm(3, 3, CV_64F, (void *)H), S = wrap(src), D = wrap(out);
         cv::warpPerspective(S, D, Hm, D.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+        return JM_OK;
+    })
+}
+
+int jm_cv_warp_mad(const jm_image *a, const jm_image *b, const double H[9], double *mad, double *overlap)
+{
+    *mad = NAN, *overlap = 0;
+    GUARD("warp agreement", {
+        cv::Mat A, B, W, Hm(3, 3, CV_64F, (void *)H);
+        wrap(a).convertTo(A, CV_32F);
+        wrap(b).convertTo(B, CV_32F);
+        /* W(x) = B(H x); -1 where H x falls outside b */
+        cv::warpPerspective(B, W, Hm, A.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, cv::Scalar(-1));
+        std::vector<float> d;
+        d.reserve((size_t)A.total());
+        for (int y = 0; y < A.rows; y++) {
+            const float *pa = A.ptr<float>(y), *pw = W.ptr<float>(y);
+            for (int x = 0; x < A.cols; x++)
+                if (pw[x] >= 0) d.push_back(std::fabs(pa[x] - pw[x]));
+        }
+        *overlap = (double)d.size() / (double)A.total();
+        if (d.empty()) return JM_OK;
+        std::nth_element(d.begin(), d.begin() + (long)(d.size() / 2), d.end());
+        *mad = d[d.size() / 2];
+        return JM_OK;
+    })
+}
+
+int jm_cv_blur_down(const jm_image *g, double sigma, int factor, float **out, int *w, int *h)
+{
+    *out = NULL, *w = *h = 0;
+    if (factor < 1) return jm_fail(JM_ERR_INTERNAL, "blur: factor %d", factor);
+    GUARD("blur", {
+        cv::Mat F, B, D;
+        wrap(g).convertTo(F, CV_32F);
+        cv::GaussianBlur(F, B, cv::Size(), sigma);
+        const int dw = g->width / factor, dh = g->height / factor;
+        cv::resize(B(cv::Rect(0, 0, dw * factor, dh * factor)), D, cv::Size(dw, dh), 0, 0, cv::INTER_AREA);
+        float *o = (float *)malloc(sizeof(float) * (size_t)(dw ? dw : 1) * (size_t)(dh ? dh : 1));
+        if (!o) return jm_nomem("blur");
+        for (int y = 0; y < dh; y++) memcpy(o + (size_t)y * dw, D.ptr<float>(y), sizeof(float) * (size_t)dw);
+        *out = o, *w = dw, *h = dh;
         return JM_OK;
     })
 }

@@ -114,6 +114,18 @@ int jm_cv_flow(const jm_image *a, const jm_image *b, const float *pa, int n, flo
  * out (allocated, src's size and channels) = src(H^-1 x), bilinear, 0 outside src. */
 int jm_cv_warp(const jm_image *src, const double H[9], jm_image *out);
 
+/* How well the homography H (row-major, OpenCV's pixel convention, maps a to b) lines up grey
+ * images a and b: the median over a's pixels that land inside b of |a(x) - b(H x)| (bilinear), in
+ * grey levels, into *mad, and the share of a's pixels that land inside b into *overlap. Two
+ * alignments of a periodic texture one period apart agree on the texture and differ on what is
+ * not periodic (shading, objects, the texture's irregularities), where the wrong one disagrees. */
+int jm_cv_warp_mad(const jm_image *a, const jm_image *b, const double H[9], double *mad, double *overlap);
+
+/* Grey image g blurred by a Gaussian of sigma px, then averaged over factor x factor blocks:
+ * *out (malloc'ed, (*w) x (*h) floats, rows of *w; the caller frees) is pixel (x, y)'s block
+ * whose centre is ((x + 0.5) factor, (y + 0.5) factor) in COLMAP's pixel convention. */
+int jm_cv_blur_down(const jm_image *g, double sigma, int factor, float **out, int *w, int *h);
+
 /* RANSAC over the n point pairs (pa[i], pb[i]): a homography (H row-major, maps a to b) or, with
  * fundamental, a fundamental matrix; inl[i] = 1 for pairs within thr_px of it. JM_ERR_GEOMETRY if
  * there are too few pairs or no model. */

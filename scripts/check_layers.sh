@@ -83,6 +83,7 @@ owners=(
   "config.ini pipeline/run/config.c"
   "report.json pipeline/report/report.c"
   "predictions.json pipeline/stages/predict.c"
+  "summary.json pipeline/workspace/sfm_summary.c"
 )
 for o in "${owners[@]}"; do
   name=${o%% *} owner=${o#* }

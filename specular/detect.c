@@ -1,4 +1,6 @@
 #include "detect.h"
+
+#include "../core/log.h"
 #include "glow.h"
 #include "split.h"
 
@@ -256,6 +258,7 @@ static int build_blob(jm_detection *out, const int *labels, const unsigned char 
         b->nsamples = crossing_samples(labels, white, Tp, capped, W, H, l, b->x0, b->y0, b->x0 + b->w - 1, b->y0 + b->h - 1, b->cx, b->cy,
                                        o->samples, b->samples, &nclip);
         if (b->nsamples < 3) { /* no measured edge: clipped texture in a glow, not a highlight's outline */
+            jm_debug("detect: blob of %ld px at (%.0f, %.0f): rejected, clipped with no measured edge", area, b->cx, b->cy);
             free(b->samples);
             memset(b, 0, sizeof *b);
             out->rejected++;
@@ -460,10 +463,18 @@ static double axis_ratio(const int *labels, int W, int l, const label_stats *s)
 static int detect_label(jm_detection *out, int *labels, const unsigned char *white, const float *Tp, const unsigned char *capped, int W, int H,
                         int l, const label_stats *s, int clip, int *next_label, const jm_camera *cam, const jm_detect_opts *o)
 {
-    if (s->rise < o->min_core_rise) return out->rejected++, JM_OK;
+    const int cx = (s->x0 + s->x1) / 2, cy = (s->y0 + s->y1) / 2;
+    if (s->rise < o->min_core_rise) {
+        jm_debug("detect: blob of %ld px at (%d, %d): rejected, its core rises %.1f above its level (flat)", s->area, cx, cy, s->rise);
+        return out->rejected++, JM_OK;
+    }
     /* clipped where the specular level is not measurable, and nowhere measured above it: only a
      * lower bound below the specular level (bright texture clipping in a highlight's glow) */
-    if (s->ncapped && s->measured < 10 && s->measured < 0.02 * (double)s->area) return out->rejected++, JM_OK;
+    if (s->ncapped && s->measured < 10 && s->measured < 0.02 * (double)s->area) {
+        jm_debug("detect: blob of %ld px at (%d, %d): rejected, %ld px clipped and %ld measured above the level", s->area, cx, cy, s->ncapped,
+                 s->measured);
+        return out->rejected++, JM_OK;
+    }
     double drop;
     int rc = edge_drop(labels, white, W, H, l, s, Tp, &drop);
     if (rc) return rc;
@@ -471,8 +482,10 @@ static int detect_label(jm_detection *out, int *labels, const unsigned char *whi
      * diffuse map: what is painted on the plane is in the map (no residual), and a sharp tube's
      * highlight on a glossy surface is as sharp; a compact sharp blob is still taken for the top
      * of an object standing on the plane */
-    if (drop > o->max_edge_drop && !(s->mapped >= 0.9 * (double)s->area && axis_ratio(labels, W, l, s) >= STREAK_RATIO))
+    if (drop > o->max_edge_drop && !(s->mapped >= 0.9 * (double)s->area && axis_ratio(labels, W, l, s) >= STREAK_RATIO)) {
+        jm_debug("detect: blob of %ld px at (%d, %d): rejected, its edge drops %.1f below its level (a white object's)", s->area, cx, cy, drop);
         return out->rejected++, JM_OK;
+    }
     /* merged highlights (two lights, or a highlight and a reflection) are split at concavities */
     int nparts = 1;
     if ((rc = jm_split_concave(labels, W, l, s->x0, s->y0, s->x1 - s->x0 + 1, s->y1 - s->y0 + 1, fmax(8.0, 0.15 * sqrt((double)s->area)),
@@ -520,6 +533,9 @@ static int detect_pass(const jm_image *bgr, const jm_camera *cam, const jm_detec
     for (int l = 1; l < nl && !rc; l++)
         if (st[l].area >= o->min_area && st[l].area <= o->max_area_frac * (double)N)
             rc = detect_label(out, labels, white, Tp, capped, W, H, l, &st[l], clip, &next_label, cam, o);
+        else if (st[l].area > o->max_area_frac * (double)N)
+            jm_debug("detect: blob of %ld px at (%d, %d): rejected, larger than detect.max_area_frac of the frame", st[l].area, (st[l].x0 + st[l].x1) / 2,
+                     (st[l].y0 + st[l].y1) / 2);
     free(st);
     free(labels);
     free(white);

@@ -10,7 +10,7 @@
 
 int main(int argc, char **argv)
 {
-    if (argc < 2) {
+    if (argc < 2 || argv[1][0] == '-') { /* OUT first: "--help" is not a folder to render into */
         fprintf(stderr, "usage: jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--shininess N] [--ks K] [--intensity I] [--seed S]\n");
         return 2;
     }

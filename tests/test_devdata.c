@@ -7,6 +7,9 @@
 #include "io/fs.h"
 #include "io/json.h"
 #include "core/status.h"
+#include "sfm/check.h"
+#include "sfm/colmap_db.h"
+#include "sfm/colmap_model.h"
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -395,6 +398,117 @@ static void test_pair_switch_keyframes(void **s)
     jm_remove_tree(tmp);
 }
 
+/* The share of ws's verified matches (median over image pairs) that the homography of cap's true
+ * poses and plane (z = 0) transfers within 3 px: a match slipped by a period does not. */
+static double true_agreement(const char *ws, const char *cap)
+{
+    char db[700], gt[700];
+    snprintf(db, sizeof db, "%s/sfm/database.db", ws);
+    snprintf(gt, sizeof gt, "%s/gt", cap);
+    jm_colmap_db d;
+    jm_colmap_model m;
+    if (jm_colmap_db_read(db, 0, &d) || jm_colmap_read(gt, &m)) fail_msg("%s", jm_last_error());
+    jm_plane z0 = {{0, 0, 1}, 0, {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, 0, 0, 0};
+    jm_plane_agreement a;
+    assert_int_equal(jm_plane_agreement_measure(&d, &m, &z0, 3, &a), 0);
+    jm_colmap_db_free(&d);
+    jm_colmap_free(&m);
+    print_message("%s: %.1f%% of %zu verified matches agree with the true plane homography (median over %zu pairs %.1f%%)\n", ws, 100 * a.fraction,
+                  a.matches, a.pairs, 100 * a.pair_median);
+    return a.pair_median;
+}
+
+/* Issue 35: small grey tiles 4 degrees apart (more than half a period of motion between photos).
+ * Before: the tracked plane slipped a period in 8 of 29 steps, COLMAP built a consistent, wrong
+ * model on the guided matches (median rotation error 4.5 deg, the plane 3.8 deg off, the median
+ * pair 0 % right against the true plane homography), and the check passed it. */
+static void test_tiles_fine_poses(void **s)
+{
+    (void)s;
+    NEED_DEV();
+    char ws[512], p[700];
+    const char *cap = DEV "/dev_tiles_fine";
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    until_plane(cap, "images", "", ws);
+    check_guided(ws);
+    json_t *r = jm_test_eval(tmp, ws, cap);
+    check_poses(cap, r);
+    double fe = num(r, "focal_error_pct");
+    assert_true(fabs(fe) <= 2);
+    assert_true(true_agreement(ws, cap) >= 0.95);
+    json_t *pj;
+    snprintf(p, sizeof p, "%s/plane.json", ws);
+    assert_int_equal(jm_json_load(p, &pj), 0);
+    assert_true(json_is_true(json_object_get(json_object_get(pj, "check"), "passed")));
+    assert_int_equal((int)jm_json_num(pj, "check.view_check.disagree"), 0);
+    assert_true(jm_json_num(pj, "check.plane_tracking.chosen_against_most_corners") >= 1); /* the slips it kept out */
+    json_decref(pj);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
+/* Issue 35: the same photos under shuffled names (a folder someone sorted differently): the
+ * images' name order no longer follows the walk, the plane does not track from one to the next,
+ * and COLMAP's own matching builds the model. Its poses are within twice the ordered run's (the
+ * README: 0.35 mm, 0.061 deg), or the run stops with exit 4 naming the check; never a wrong model
+ * that passes. */
+static void test_shuffled_folder(void **s)
+{
+    (void)s;
+    NEED_DEV();
+    char ws[512], dir[600], src[700], dst[700];
+    const char *cap = DEV "/dev_pair_switch";
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(dir, sizeof dir, "%s/shuffled", tmp);
+    snprintf(src, sizeof src, "%s/gt", dir);
+    assert_int_equal(jm_mkdir_p(src), 0);
+    snprintf(src, sizeof src, "%s/images", dir);
+    assert_int_equal(jm_mkdir_p(src), 0);
+    /* frame i (1-based) becomes view_(7 i mod 31): 7 is a generator of the integers mod 31, so
+     * neighbours in the walk are 7 names apart; the truth follows the new names */
+    json_t *sc;
+    snprintf(src, sizeof src, "%s/gt/scene.json", cap);
+    assert_int_equal(jm_json_load(src, &sc), 0);
+    json_t *fr = json_object_get(sc, "frames");
+    for (int i = 1; i <= 30; i++) {
+        char name[64];
+        snprintf(name, sizeof name, "view_%04d.png", (7 * i) % 31);
+        snprintf(src, sizeof src, "%s/images/frame_%04d.png", cap, i);
+        snprintf(dst, sizeof dst, "%s/images/%s", dir, name);
+        assert_int_equal(symlink(src, dst), 0);
+        json_object_set_new(json_array_get(fr, (size_t)i - 1), "name", json_string(name));
+        for (int l = 0; l < 2; l++) {
+            snprintf(src, sizeof src, "%s/gt/mask_L%d_%04d.png", cap, l, i);
+            snprintf(dst, sizeof dst, "%s/gt/mask_L%d_%04d.png", dir, l, (7 * i) % 31);
+            if (jm_is_file(src)) assert_int_equal(symlink(src, dst), 0);
+        }
+    }
+    snprintf(dst, sizeof dst, "%s/gt/scene.json", dir);
+    assert_int_equal(jm_json_save(sc, dst), 0);
+    json_decref(sc);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    char args[2048];
+    snprintf(args, sizeof args, "run %s/images -o %s --until plane", dir, ws);
+    int ec = run(args);
+    char logp[600], *log = NULL;
+    snprintf(logp, sizeof logp, "%s/log.txt", tmp);
+    jm_read_file(logp, &log, NULL);
+    if (ec == 4) {
+        print_message("shuffled dev_pair_switch: refused, exit 4: %s", log && strstr(log, "error: ") ? strstr(log, "error: ") : "?");
+        assert_non_null(log && strstr(log, "the reconstruction fails its"));
+    } else {
+        if (ec != 0) fail_msg("shuffled dev_pair_switch: exit %d: %s", ec, log ? log : "");
+        json_t *r = jm_test_eval(tmp, ws, dir);
+        double mc = num(r, "poses.centre_error_median_m"), mr = num(r, "poses.rotation_error_median_deg");
+        print_message("shuffled dev_pair_switch: %.0f/30 registered, centre %.2f mm, rotation %.3f deg\n", num(r, "poses.registered"), 1000 * mc, mr);
+        assert_true(mc <= 2 * 0.35e-3 + 0.2e-3 && mr <= 2 * 0.061 + 0.02); /* twice the ordered run's, with its run-to-run spread */
+        json_decref(r);
+    }
+    free(log);
+    jm_remove_tree(tmp);
+}
+
 int main(void)
 {
     jm_cv_quiet();
@@ -402,6 +516,7 @@ int main(void)
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_bulb_slate_holdout), cmocka_unit_test(test_pair_switch),
                                        cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_tube_laminate_sphere_start),
                                        cmocka_unit_test(test_bulbs_marble),
-                                       cmocka_unit_test(test_pair_switch_keyframes)};
+                                       cmocka_unit_test(test_pair_switch_keyframes), cmocka_unit_test(test_tiles_fine_poses),
+                                       cmocka_unit_test(test_shuffled_folder)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,7 +1,8 @@
 /* Poses on a tiled floor (issue 14): a brick-pattern table with two boxes, real COLMAP.
  * - COLMAP's own SIFT matching: most verified matches have slipped by a period of the pattern
  *   (measured against the homography the true poses induce), the model is wrong, and the
- *   reconstruction check stops the run with exit 4;
+ *   reconstruction check (the view check of the sfm stage, or the matches' check of the plane
+ *   stage) stops the run with exit 4;
  * - the default (SIFT matching guided by the tracked plane homographies): >= 90 % of the verified
  *   matches agree with the true homography, rotations within 0.2 deg, focal within 2 %;
  * - a wrong focal length imposed through sfm.camera_params: the check rejects the model;
@@ -90,7 +91,8 @@ static void test_sift_slips_and_is_caught(void **s)
     }
     if (ec != 4) fail_msg("jolimas run into %s with sfm.features=sift: exit %d, want 4: %s", ws, ec, err);
     const char *line = strstr(err, "jolimas: error: ");
-    if (!line || !strstr(line, "the reconstruction fails its check: in the median of")) fail_msg("%s", err);
+    /* the view check (sfm) or the matches' check (plane) refuses it */
+    if (!line || !strstr(line, "the reconstruction fails its")) fail_msg("%s", err);
     assert_ptr_equal(strchr(line, '\n'), err + strlen(err) - 1); /* one line, the last */
     snprintf(p, sizeof p, "%s/plane.json", ws);
     assert_false(jm_is_file(p));

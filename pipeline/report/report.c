@@ -241,7 +241,30 @@ static void html_check(jm_sbuf *h, const json_t *chk)
     jm_put(h, "<tr><td>focal length: model / implied by the plane's homographies</td><td>%.1f px / ", jm_json_num(chk, "focal_px"));
     if (json_is_number(json_object_get(chk, "focal_from_homographies_px"))) jm_put(h, "%.1f px", jm_json_num(chk, "focal_from_homographies_px"));
     else jm_put(h, "not measured");
-    jm_put(h, "</td></tr><tr><td>largest distortion displacement</td><td>%.1f px</td></tr>"
+    jm_put(h, "</td></tr>");
+    const json_t *vc = json_object_get(chk, "view_check");
+    if (json_is_object(vc)) {
+        const json_t *w = json_object_get(vc, "worst");
+        jm_put(h, "<tr><td>view check (each image against its nearest, blurred %.0f px, through the poses and the plane): pairs that line up "
+                  "better away from the poses</td><td>%lld of %lld (%s matching)",
+               jm_json_num(vc, "sigma_px"), (long long)json_integer_value(json_object_get(vc, "disagree")),
+               (long long)json_integer_value(json_object_get(vc, "pairs")), json_string_value(json_object_get(vc, "matching")));
+        if (json_is_object(w)) {
+            char e1[600], e2[600];
+            double o[2] = {0, 0};
+            jm_json_get_darray(json_object_get(w, "offset_px"), o, 2);
+            jm_put(h, "; the worst, %s and %s: %.0f px off, median difference %.2f against %.2f", jm_html(e1, sizeof e1, json_string_value(json_object_get(w, "a"))),
+                   jm_html(e2, sizeof e2, json_string_value(json_object_get(w, "b"))), hypot(o[0], o[1]), jm_json_num(w, "mad"), jm_json_num(w, "mad_model"));
+        }
+        jm_put(h, "</td></tr>");
+    }
+    const json_t *pt = json_object_get(chk, "plane_tracking");
+    if (json_is_object(pt))
+        jm_put(h, "<tr><td>plane tracked from frame to frame: steps, fewest corners, steps where the motion most corners supported lined the "
+                  "images up worse than another</td><td>%lld, %lld, %lld</td></tr>",
+               (long long)json_integer_value(json_object_get(pt, "steps")), (long long)json_integer_value(json_object_get(pt, "weakest_inliers")),
+               (long long)json_integer_value(json_object_get(pt, "chosen_against_most_corners")));
+    jm_put(h, "<tr><td>largest distortion displacement</td><td>%.1f px</td></tr>"
               "<tr><td>plane inlier RMS / median camera-to-point distance</td><td>%.4f</td></tr></table>",
            jm_json_num(chk, "distortion_max_px"), jm_json_num(chk, "plane_rms_relative"));
 }

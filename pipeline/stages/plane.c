@@ -8,6 +8,7 @@
 #include "../../sfm/colmap_db.h"
 #include "../../sfm/plane.h"
 #include "../workspace/plane_file.h"
+#include "../workspace/sfm_summary.h"
 #include "../workspace/workspace.h"
 #include "stages.h"
 
@@ -72,7 +73,14 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     char db[4200];
     int rc = jm_ws_path(db, sizeof db, ctx->ws, "sfm/database.db");
     if (rc) return rc;
-    json_t *c = *out = json_object();
+    json_t *c = *out = json_object(), *sum = NULL;
+    /* what the sfm stage checked and how it tracked the plane (sfm/summary.json) */
+    if ((rc = jm_sfm_summary_load(ctx->ws, &sum))) return rc;
+    json_t *vc = json_object_get(sum, "view_check");
+    json_object_set(c, "view_check", vc ? vc : json_null());
+    if (json_object_get(sum, "plane_tracking")) json_object_set(c, "plane_tracking", json_object_get(sum, "plane_tracking"));
+    const int view_ok = !json_is_false(json_object_get(vc, "passed"));
+    json_decref(sum);
     const jm_camera *cam = m->ncameras ? &m->cameras[0] : NULL;
     double f = cam ? cam->params[0] : 0, dist = cam ? jm_camera_distortion_px(cam) : 0;
     json_object_set_new(c, "focal_px", json_real(f));
@@ -82,6 +90,7 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     json_object_set_new(c, "min_agreement", json_real(ctx->cfg.plane.min_agreement));
     if (!jm_is_file(db) || ctx->colmap_dir[0] || ctx->model_ws[0]) {
         json_object_set_new(c, "agreement", json_null());
+        json_object_set_new(c, "passed", json_boolean(view_ok));
         return JM_OK;
     }
     jm_colmap_db d;
@@ -105,7 +114,7 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
             100 * a.fraction, a.matches, a.pairs, 100 * a.pair_median, f, fh, dist);
     double maxd = ctx->cfg.plane.max_focal_disagreement;
     int agree_ok = a.pairs > 0 && a.pair_median >= ctx->cfg.plane.min_agreement, focal_ok = !jm_focal_disagrees(f, fh, se, maxd);
-    json_object_set_new(c, "passed", json_boolean(agree_ok && focal_ok));
+    json_object_set_new(c, "passed", json_boolean(agree_ok && focal_ok && view_ok));
     if (!agree_ok)
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: in the median of %zu image pairs, %.1f%% of the verified matches agree within %.0f px with the "

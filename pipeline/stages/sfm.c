@@ -7,6 +7,7 @@
 #include "../../sfm/check.h"
 #include "../../sfm/guided.h"
 #include "../../sfm/localise.h"
+#include "../../sfm/viewcheck.h"
 #include "../../sfm/plane.h"
 #include "stages.h"
 #include "../../core/log.h"
@@ -14,6 +15,7 @@
 #include "../workspace/plane_file.h"
 #include "../workspace/workspace.h"
 #include "../workspace/frames_file.h"
+#include "../workspace/sfm_summary.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -154,7 +156,7 @@ static int image_paths(const char *imgs, char *const *names, size_t n, char ***o
 
 /* sfm.features: the plane's frame-to-frame homographies tracked through the frames in g->k
  * (*use = 1), or COLMAP's own matching (*use = 0: asked for, or auto and the frames do not track). */
-static int track_frames(jm_ctx *ctx, char **names, size_t n, const char *imgs, guide_t *g, int *use)
+static int track_frames(jm_ctx *ctx, char **names, size_t n, const char *imgs, guide_t *g, int *use, json_t *sum)
 {
     *use = 0;
     const char *mode = ctx->cfg.sfm.features;
@@ -164,8 +166,14 @@ static int track_frames(jm_ctx *ctx, char **names, size_t n, const char *imgs, g
     if (!rc) rc = jm_klt_track(paths, n, KLT_CORNERS, &g->k);
     jm_free_list(paths, n);
     if (rc) return rc;
-    size_t at;
+    size_t at, switched = 0;
     int weakest = jm_klt_weakest(&g->k, &at);
+    for (size_t k = 0; k + 1 < n; k++) switched += g->k.steps[k].switched && g->k.steps[k].inliers;
+    json_object_set_new(sum, "plane_tracking", json_pack("{s:i, s:i, s:i}", "steps", (int)(n - 1), "weakest_inliers", weakest,
+                                                         "chosen_against_most_corners", (int)switched));
+    if (switched)
+        jm_info("sfm: in %zu of %zu steps the plane's motion that most corners supported lined the images up worse than another one: "
+                "the other kept (a periodic texture)", switched, n - 1);
     if (weakest < KLT_MIN_INLIERS) {
         if (!strcmp(mode, "auto")) {
             jm_info("sfm: %s and %s share only %d tracked plane corners: COLMAP's own matching", names[at], names[at + 1], weakest);
@@ -252,6 +260,60 @@ static int localise_rest(jm_ctx *ctx, char **names, size_t n, const char *imgs, 
     return rc;
 }
 
+/* The view check of model m (jm_view_check_run against the plane of its points), recorded in
+ * sum's "view_check" with the matching that built the model; *passed = 0 when a pair of images
+ * lines up better away from where the model's poses put it. A model without a plane to check
+ * against passes here: the plane stage names that failure. */
+static int view_check(const jm_ctx *ctx, const jm_colmap_model *m, const char *imgs, const char *matching, json_t *sum, jm_view_check *vc,
+                      int *passed)
+{
+    jm_plane pl;
+    double scale;
+    *passed = 1;
+    memset(vc, 0, sizeof *vc);
+    if (jm_model_plane(ctx, m, "sfm", &pl, &scale)) {
+        jm_clear_error();
+        json_object_set_new(sum, "view_check", json_null());
+        return JM_OK;
+    }
+    int rc = jm_view_check_run(m, &pl, imgs, vc);
+    if (rc) return rc;
+    *passed = vc->disagree == 0;
+    json_t *o = json_object(), *w = json_object();
+    json_object_set_new(o, "pairs", json_integer((json_int_t)vc->pairs));
+    json_object_set_new(o, "disagree", json_integer((json_int_t)vc->disagree));
+    json_object_set_new(o, "sigma_px", json_real(vc->sigma_px));
+    json_object_set_new(o, "better_than", json_real(JM_VIEW_BETTER));
+    json_object_set_new(o, "passed", json_boolean(*passed));
+    json_object_set_new(o, "matching", json_string(matching));
+    if (vc->pairs) {
+        json_object_set_new(w, "a", json_string(vc->worst.a));
+        json_object_set_new(w, "b", json_string(vc->worst.b));
+        json_object_set_new(w, "offset_px", jm_json_darray(vc->worst.offset_px, 2));
+        json_object_set_new(w, "mad", json_real(vc->worst.mad));
+        json_object_set_new(w, "mad_model", json_real(vc->worst.mad0));
+    }
+    json_object_set_new(o, "worst", vc->pairs ? w : json_null());
+    if (!vc->pairs) json_decref(w);
+    json_object_set_new(sum, "view_check", o);
+    jm_info("sfm: view check: %zu of %zu image pairs line up better away from the model's poses (blur %.0f px; the worst: %s and %s, "
+            "%.0f px off, median difference %.2f against %.2f)",
+            vc->disagree, vc->pairs, vc->sigma_px, vc->worst.a, vc->worst.b, hypot(vc->worst.offset_px[0], vc->worst.offset_px[1]), vc->worst.mad,
+            vc->worst.mad0);
+    return JM_OK;
+}
+
+/* The failure of a model that does not pass the view check: exit 4 and one line of its numbers. */
+static int view_check_failed(const char *what, const jm_view_check *vc, const char *tried)
+{
+    return jm_fail(JM_ERR_COLMAP,
+                   "%s: the reconstruction fails its view check: in %zu of %zu image pairs the plane lines up better away from where the "
+                   "poses put it (%s and %s: %.0f px off, median difference %.2f against %.2f at the poses): the poses are wrong (a periodic "
+                   "texture's matches slipped by a period?)%s",
+                   what, vc->disagree, vc->pairs, vc->worst.a, vc->worst.b, hypot(vc->worst.offset_px[0], vc->worst.offset_px[1]), vc->worst.mad,
+                   vc->worst.mad0, tried);
+}
+
 /* COLMAP on the keyframes (keys[i]; the others localised afterwards) into *m. */
 static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char *keys, const char *sfm, const char *imgs, const char *log,
                        json_t *sum, jm_colmap_model *m)
@@ -276,7 +338,7 @@ static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char 
     double rerun_focal = 0;
     if (!rc && !(rc = jm_path_fmt(db, sizeof db, "%s/database.db", sfm)) && !(rc = jm_path_fmt(models, sizeof models, "%s/models", sfm)) &&
         !(rc = jm_path_fmt(matches, sizeof matches, "%s/guided_matches.txt", sfm)))
-        rc = track_frames(ctx, kn, nk, imgs, &g, &use);
+        rc = track_frames(ctx, kn, nk, imgs, &g, &use, sum);
     if (!rc) {
         jm_colmap_job job = {db, imgs, models, log,
                              c->sfm.camera_model, c->sfm.camera_params, 0, exhaustive, c->sfm.overlap,
@@ -285,6 +347,25 @@ static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char 
         rc = jm_colmap_reconstruct(&job, m);
         char fixed[256];
         if (!rc && !c->sfm.camera_params[0]) rc = focal_recheck(ctx, &job, m, fixed, sizeof fixed, &rerun_focal);
+        /* the model is checked by what did not build it; a guided model that fails gets COLMAP's own matching */
+        jm_view_check vc;
+        int passed = 1;
+        if (!rc) rc = view_check(ctx, m, imgs, use ? "guided" : "colmap", sum, &vc, &passed);
+        if (!rc && !passed && use && !strcmp(c->sfm.features, "auto")) {
+            jm_view_check vg = vc;
+            jm_warn("sfm: the model matched guided by the tracked plane fails the view check (%zu of %zu pairs): COLMAP's own matching instead",
+                    vc.disagree, vc.pairs);
+            jm_colmap_free(m);
+            unlink(matches);
+            job.match = NULL, job.camera_params = c->sfm.camera_params, job.refine_distortion = 0;
+            rerun_focal = 0;
+            rc = jm_colmap_reconstruct(&job, m);
+            if (!rc && !c->sfm.camera_params[0]) rc = focal_recheck(ctx, &job, m, fixed, sizeof fixed, &rerun_focal);
+            if (!rc) rc = view_check(ctx, m, imgs, "colmap", sum, &vc, &passed);
+            if (!rc && !passed) rc = view_check_failed(db, &vg, "; COLMAP's own matching fails it too");
+        } else if (!rc && !passed) {
+            rc = view_check_failed(db, &vc, "");
+        }
     }
     jm_klt_free(&g.k);
     json_object_set_new(sum, "keyframes", json_integer((json_int_t)nk));
@@ -319,6 +400,13 @@ int jm_stage_sfm(jm_ctx *ctx)
     } else if (ctx->colmap_dir[0]) {
         if ((rc = read_import(ctx->colmap_dir, &m))) goto out;
         jm_info("sfm: imported %s (%zu images, %zu points)", ctx->colmap_dir, m.nimages, m.npoints);
+        jm_view_check vc;
+        int passed;
+        if (!(rc = view_check(ctx, &m, imgs, "imported", sum, &vc, &passed)) && !passed) rc = view_check_failed(ctx->colmap_dir, &vc, "");
+        if (rc) {
+            jm_colmap_free(&m);
+            goto out;
+        }
     } else if ((rc = reconstruct(ctx, names, n, keys, sfm, imgs, log, sum, &m))) {
         goto out;
     }
@@ -345,8 +433,7 @@ int jm_stage_sfm(jm_ctx *ctx)
     json_object_set_new(sum, "unregistered", missing);
     json_object_set_new(sum, "imported", json_string(ctx->colmap_dir));
     json_object_set_new(sum, "model", json_string(ctx->model_ws));
-    char p[4200];
-    if (!rc && !(rc = jm_path_fmt(p, sizeof p, "%s/summary.json", sfm))) rc = jm_json_save(sum, p);
+    if (!rc) rc = jm_sfm_summary_save(ctx->ws, sum);
     jm_info("sfm: %zu/%zu frames registered, %zu points", registered, n, m.npoints);
     jm_colmap_free(&m);
 out:
