@@ -239,6 +239,34 @@ int jm_path_resolve(const char *path, char *out, size_t n)
     return append_lexical(out, n, abs + cut);
 }
 
+void jm_path_fold(char *path)
+{
+    const int abs = path[0] == '/';
+    char *out = path + abs, *p = path;
+    size_t depth = 0; /* components written that a ".." may take back */
+    while (*p) {
+        while (*p == '/') p++;
+        if (!*p) break;
+        char *e = p;
+        while (*e && *e != '/') e++;
+        const size_t len = (size_t)(e - p);
+        const int dot = len == 1 && p[0] == '.', up = len == 2 && p[0] == '.' && p[1] == '.';
+        if (up && depth) { /* back over the last component and the slash before it */
+            while (out > path + abs && out[-1] != '/') out--;
+            if (out > path + abs) out--;
+            depth--;
+        } else if (!dot && !(up && abs)) { /* "/.." is "/"; a relative path keeps its leading ".." */
+            if (out > path + abs) *out++ = '/';
+            memmove(out, p, len);
+            out += len;
+            depth += !up;
+        }
+        p = e;
+    }
+    if (out == path) *out++ = '.';
+    *out = '\0';
+}
+
 bool jm_path_is_within(const char *p, const char *dir)
 {
     size_t ld = strlen(dir);

@@ -54,6 +54,10 @@ int jm_path_join(char *out, size_t n, const char *a, const char *b);
  * Returns JM_ERR_INPUT with a message if it does not fit or cannot be resolved. */
 int jm_path_resolve(const char *path, char *out, size_t n);
 
+/* Folds path's "." and ".." components and repeated slashes in place, lexically (no link is
+ * followed): "/a/b/../c/./d" -> "/a/c/d". */
+void jm_path_fold(char *path);
+
 /* Whether canonical path `p` is `dir` or lies below it (both as given by jm_path_resolve). */
 bool jm_path_is_within(const char *p, const char *dir);
 

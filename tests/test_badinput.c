@@ -149,7 +149,7 @@ static void test_bad_images_and_videos(void **s)
     snprintf(d, sizeof d, "%s/two", tmp);
     images(d, 2, 64, 48);
     snprintf(a, sizeof a, "run %s -o %s", d, ws);
-    expect(NULL, a, 3, d, "2 images; jolimas needs 3", FRAMES_OUT);
+    expect(NULL, a, 3, d, "2 images; jolimas needs at least 3", FRAMES_OUT);
     /* 8: a name with a space */
     snprintf(d, sizeof d, "%s/space", tmp);
     images(d, 3, 64, 48);
@@ -309,12 +309,12 @@ static void test_bad_config_and_outputs(void **s)
     snprintf(a, sizeof a, "run %s --colmap %s -o %s --set plane.given=0,0,-1,2 --set export.formats=colmap,ply", d, m, ws);
     expect(NULL, a, 2, "export.formats: unknown format 'ply' (colmap, nerfstudio, undistorted)", NULL, ALL);
     jm_remove_tree(ws);
-    /* 30: the output is a file */
+    /* 30: the output is a file: a usage error (exit 2, issue 39: it was an I/O error, 6) */
     char f[512];
     snprintf(f, sizeof f, "%s/afile", tmp);
     jm_test_write(f, "x");
     snprintf(a, sizeof a, "run %s -o %s", d, f);
-    expect(NULL, a, 6, f, "exists and is not a folder", NULL);
+    expect(NULL, a, 2, f, "exists and is not a folder; give -o a folder", NULL);
     /* 31: an output folder that cannot be created */
     snprintf(a, sizeof a, "run %s -o /proc/jolimas-ws", d);
     expect(NULL, a, 6, "/proc/jolimas-ws", "cannot create folder", NULL);

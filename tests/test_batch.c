@@ -9,6 +9,7 @@
 #include "core/status.h"
 #include "io/cv.h"
 #include "io/fs.h"
+#include "io/image.h"
 #include "io/json.h"
 #include "io/rle.h"
 #include "synth_scene.h"
@@ -86,6 +87,20 @@ static void batch_then_checks(void)
     assert_int_equal((int)json_array_size(jm_json_path(idx, "captures.1.lights")), 2);
     assert_string_equal(str(idx, "captures.0.report"), "alpha/report.html");
     json_decref(idx);
+    /* issue 39: the failed row links its log; a light's number is its agreement over the lit
+     * frames, and the report calls the frames the fit left out what they are (fit_frames = all) */
+    char p[1024], *html = NULL;
+    snprintf(p, sizeof p, "%s/root/index.html", tmp);
+    assert_int_equal(jm_read_file(p, &html, NULL), 0);
+    assert_non_null(strstr(html, "(<a href=\"logs/broken.log\">log</a>)"));
+    assert_non_null(strstr(html, " lit frames)"));
+    assert_null(strstr(html, "held-out"));
+    free(html);
+    snprintf(p, sizeof p, "%s/root/alpha/report.html", tmp);
+    assert_int_equal(jm_read_file(p, &html, NULL), 0);
+    assert_non_null(strstr(html, "<th>lit, not fitted: median IoU (frames)</th>"));
+    assert_null(strstr(html, "held out"));
+    free(html);
 }
 
 /* The batch, its records and index; a capture's outputs are those of a single run; a re-run
@@ -116,14 +131,15 @@ static void test_batch_local(void **s)
     json_decref(m);
     /* --status: one line per capture and a total */
     snprintf(a, sizeof a, "%s/jolimas batch --status %s/root > %s/status.txt 2>&1", JM_BINARY_DIR, tmp, tmp);
-    assert_int_equal(WEXITSTATUS(system(a)), 0);
+    assert_int_equal(WEXITSTATUS(system(a)), 8); /* a script can tell that a capture failed (issue 39) */
     char *text = NULL;
     snprintf(p, sizeof p, "%s/status.txt", tmp);
     assert_int_equal(jm_read_file(p, &text, NULL), 0);
     snprintf(want, sizeof want,
              "alpha                    done\ncap2                     done\ncap_three                done\n"
              "broken                   failed  exit 3: %s/broken.mp4: cannot open video (corrupt, empty or unsupported codec)\n"
-             "4 captures: 3 done, 1 failed, 0 running, 0 pending\n",
+             "4 captures: 3 done, 1 failed, 0 running, 0 pending\n"
+             "jolimas: error: batch: 1 of 4 captures failed (their errors above)\n",
              tmp);
     assert_string_equal(text, want);
     free(text);
@@ -144,6 +160,43 @@ static void bad_list(const char *text, int line, const char *reason)
 }
 
 /* Bad lists and folders: one line naming the list's line, and nothing run. */
+/* Issue 39.2: what can be checked without running is checked for every capture before the first
+ * one starts, and every problem is listed at once: exit 2, nothing made. */
+static void test_batch_checked_up_front(void **s)
+{
+    (void)s;
+    char a[4096], p[1024], root[1024], want[8192], good[1024];
+    snprintf(good, sizeof good, "%s/good", tmp);
+    assert_int_equal(jm_mkdir_p(good), 0);
+    for (int k = 0; k < 3; k++) {
+        jm_image im;
+        assert_int_equal(jm_image_alloc(&im, 32, 24, 3), 0);
+        snprintf(p, sizeof p, "%s/img_%d.png", good, k);
+        assert_int_equal(jm_png_write_file(p, &im), 0);
+        jm_image_free(&im);
+    }
+    snprintf(p, sizeof p, "%s/sub", tmp);
+    assert_int_equal(jm_mkdir_p(p), 0);
+    snprintf(p, sizeof p, "%s/sub/list.txt", tmp);
+    jm_test_write(p, "../good --name fine\n"
+                     "../samples/sampel.mp4 --name typo_one\n"
+                     "../good --name bad_key --set detect.min_aera=3\n"
+                     "../good --name bad_value --set detect.min_area=-4 --colmap ../nomodel\n");
+    snprintf(root, sizeof root, "%s/root_checked", tmp);
+    snprintf(a, sizeof a, "batch %s -o %s", p, root);
+    assert_int_equal(jm_run(a), 2);
+    snprintf(want, sizeof want,
+             "jolimas: error: %s:2: typo_one: %s/samples/sampel.mp4: no such file or folder\n"
+             "jolimas: error: %s:3: bad_key: --set detect.min_aera=3: unknown key 'detect.min_aera'\n"
+             "jolimas: error: %s:4: bad_value: %s/nomodel: --colmap: no such folder\n"
+             "jolimas: error: %s:4: bad_value: --set detect.min_area=-4: ",
+             p, tmp, p, p, tmp, p);
+    if (strncmp(err, want, strlen(want))) fail_msg("got:\n%s\nwant (a prefix):\n%s", err, want);
+    snprintf(want, sizeof want, "jolimas: error: %s: 4 problems (above), in 3 of 4 captures; nothing was started\n", p);
+    assert_non_null(strstr(err, want));
+    assert_false(jm_is_dir(root));
+}
+
 static void test_batch_errors(void **s)
 {
     (void)s;
@@ -155,6 +208,9 @@ static void test_batch_errors(void **s)
     snprintf(p, sizeof p, "%s/bad.txt", tmp);
     /* a folder that holds something else is never written into */
     jm_test_write(p, "a.mp4\n");
+    char vid[1024];
+    snprintf(vid, sizeof vid, "%s/a.mp4", tmp);
+    jm_test_write(vid, "x"); /* the capture's input exists: only the folder is wrong */
     snprintf(a, sizeof a, "batch %s -o %s", p, tmp);
     assert_int_equal(jm_run(a), 2);
     snprintf(want, sizeof want, "jolimas: error: %s: not empty and not a jolimas batch (no batch.json): give a new or empty folder\n", tmp);
@@ -312,6 +368,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_batch_errors, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_batch_checked_up_front, setup, teardown),
         cmocka_unit_test_setup_teardown(test_batch_local, setup, teardown),
         cmocka_unit_test_setup_teardown(test_dataset, setup, teardown),
     };

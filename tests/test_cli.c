@@ -7,6 +7,7 @@
 #include "pipeline/workspace/guard.h"
 
 #include "io/fs.h"
+#include "io/image.h"
 
 #include <jansson.h>
 #include <stdlib.h>
@@ -115,7 +116,8 @@ static void test_predict_eval_errors(void **s)
     snprintf(p, sizeof p, "%s/manifest.json", model);
     jm_test_write(p, "{\"stages\": {}}");
     assert_int_equal(jm_run(a), 3);
-    snprintf(want, sizeof want, "jolimas: error: %s/scene.json: cannot read: no such file\n", tmp);
+    /* a folder without gt/: the message says what it looked for (issue 39: it named DIR/scene.json) */
+    snprintf(want, sizeof want, "jolimas: error: %s: no gt/scene.json (nor scene.json): not a ground-truth folder in the layout of ../shared/dev-data\n", tmp);
     assert_string_equal(err, want);
 }
 
@@ -261,6 +263,155 @@ static void test_info(void **s)
     assert_string_equal(err, "jolimas: error: export: -c and --set may change only [export] keys here (use jolimas run --from STAGE for the others)\n");
 }
 
+/* Runs jolimas with its stdout into out (n bytes); the exit code. */
+static int jm_run_out(const char *args, char *out, size_t n)
+{
+    char cmd[4096], op[600];
+    snprintf(op, sizeof op, "%s/stdout.txt", tmp);
+    snprintf(cmd, sizeof cmd, "%s/jolimas %s > %s 2> %s/stderr.txt", JM_BINARY_DIR, args, op, tmp);
+    int st = system(cmd);
+    char *text = NULL;
+    out[0] = '\0';
+    if (jm_read_file(op, &text, NULL) == 0) snprintf(out, n, "%s", text);
+    free(text);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+/* Issue 39.1: -o pointing at a file is a usage error (exit 2), and the file is left as it was. */
+static void test_output_is_a_file(void **s)
+{
+    (void)s;
+    char a[1024], want[1024], f[600], *text = NULL;
+    snprintf(f, sizeof f, "%s/afile", tmp);
+    jm_test_write(f, "mine");
+    snprintf(a, sizeof a, "run %s/samples/sample.mp4 -o %s", JM_SOURCE_DIR, f);
+    assert_int_equal(jm_run(a), 2);
+    snprintf(want, sizeof want, "jolimas: error: %s: exists and is not a folder; give -o a folder\n", f);
+    assert_string_equal(err, want);
+    assert_int_equal(jm_read_file(f, &text, NULL), 0);
+    assert_string_equal(text, "mine");
+    free(text);
+}
+
+/* Issue 39.4: a run that fails on its input leaves nothing: the folder it made is gone, an empty
+ * folder it was given stays empty, and -o inside the input folder leaves the input as it was. */
+static void test_failed_run_leaves_nothing(void **s)
+{
+    (void)s;
+    char a[2048], want[1024], in[600], ws[600];
+    struct {
+        const char *name, *why;
+    } cases[] = {{"text.mp4", "cannot open video (corrupt, empty or unsupported codec)"},
+                 {"trunc.mp4", "cannot open video (corrupt, empty or unsupported codec)"},
+                 {"empty", "no images (png, jpg, tiff) in the folder"},
+                 {"two", "2 images; jolimas needs at least 3"}};
+    snprintf(in, sizeof in, "%s/text.mp4", tmp);
+    jm_test_write(in, "not a video\n");
+    char *mp4 = NULL;
+    size_t len;
+    snprintf(in, sizeof in, "%s/samples/sample.mp4", JM_SOURCE_DIR);
+    assert_int_equal(jm_read_file(in, &mp4, &len), 0);
+    snprintf(in, sizeof in, "%s/trunc.mp4", tmp);
+    assert_int_equal(jm_write_file_atomic(in, mp4, len / 8), 0);
+    free(mp4);
+    snprintf(in, sizeof in, "%s/empty", tmp);
+    assert_int_equal(jm_mkdir_p(in), 0);
+    snprintf(in, sizeof in, "%s/two", tmp);
+    assert_int_equal(jm_mkdir_p(in), 0);
+    for (int k = 0; k < 2; k++) {
+        jm_image im;
+        assert_int_equal(jm_image_alloc(&im, 32, 24, 3), 0);
+        snprintf(in, sizeof in, "%s/two/img_%d.png", tmp, k);
+        assert_int_equal(jm_png_write_file(in, &im), 0);
+        jm_image_free(&im);
+    }
+    for (size_t c = 0; c < sizeof cases / sizeof *cases; c++) {
+        snprintf(in, sizeof in, "%s/%s", tmp, cases[c].name);
+        snprintf(want, sizeof want, "jolimas: error: %s: %s\n", in, cases[c].why);
+        /* a new folder: made, then removed */
+        snprintf(ws, sizeof ws, "%s/ws", tmp);
+        snprintf(a, sizeof a, "run %s -o %s -q", in, ws);
+        assert_int_equal(jm_run(a), 3);
+        assert_string_equal(err, want);
+        if (jm_is_dir(ws)) fail_msg("%s: the failed run left %s", cases[c].name, ws);
+        /* an empty folder: left empty */
+        assert_int_equal(jm_mkdir_p(ws), 0);
+        assert_int_equal(jm_run(a), 3);
+        char first[256];
+        if (jm_dir_first_entry(ws, NULL, first, sizeof first)) fail_msg("%s: the failed run left %s in the empty %s", cases[c].name, first, ws);
+        assert_int_equal(rmdir(ws), 0);
+    }
+    /* -o inside the input folder: the folder is as it was */
+    snprintf(in, sizeof in, "%s/two", tmp);
+    char *before = jm_test_tree_state(in);
+    snprintf(a, sizeof a, "run %s -o %s/ws -q", in, in);
+    assert_int_equal(jm_run(a), 3);
+    assert_tree_unchanged(in, before);
+    free(before);
+}
+
+/* Issue 39.6: help and the detect command's options. */
+static void test_help_and_detect_options(void **s)
+{
+    (void)s;
+    char a[2048], out[8192], img[600], want[1024];
+    assert_int_equal(jm_run("help foo"), 2);
+    assert_non_null(strstr(err, "jolimas: error: help: unknown command 'foo'\n"));
+    assert_int_equal(jm_run_out("help detect", out, sizeof out), 0);
+    assert_non_null(strstr(out, "  -q, --quiet "));
+    assert_non_null(strstr(out, "  -v, --verbose "));
+    assert_int_equal(jm_run_out("--version", out, sizeof out), 0);
+    assert_string_equal(out, "jolimas 0.1.0\n");
+    jm_image im;
+    assert_int_equal(jm_image_alloc(&im, 64, 48, 3), 0);
+    snprintf(img, sizeof img, "%s/plain.png", tmp);
+    assert_int_equal(jm_png_write_file(img, &im), 0);
+    jm_image_free(&im);
+    snprintf(a, sizeof a, "detect -v %s -o %s/det", img, tmp);
+    assert_int_equal(jm_run(a), 0);
+    snprintf(a, sizeof a, "detect %s -o %s/det2 --set sfm.overlap=3", img, tmp);
+    assert_int_equal(jm_run(a), 2);
+    snprintf(want, sizeof want, "jolimas: error: detect: --set sfm.overlap=3: jolimas detect uses only detect.* keys (and frames.max_dim)\n");
+    assert_string_equal(err, want);
+    snprintf(a, sizeof a, "%s/det2", tmp);
+    assert_false(jm_is_dir(a));
+}
+
+/* Issue 39: the README's command reference is the binary's help, command by command, and its
+ * exit-code table names every code the help names. */
+static void test_readme_matches_help(void **s)
+{
+    (void)s;
+    char *readme = NULL, out[16384];
+    assert_int_equal(jm_read_file(JM_SOURCE_DIR "/README.md", &readme, NULL), 0);
+    static const char *const cmds[] = {"", "run", "predict", "detect", "eval", "info", "export", "batch", "dataset"};
+    for (size_t k = 0; k < sizeof cmds / sizeof *cmds; k++) {
+        char head[128], args[128];
+        snprintf(head, sizeof head, "```\n$ jolimas help%s%s\n", cmds[k][0] ? " " : "", cmds[k]);
+        snprintf(args, sizeof args, "help %s", cmds[k]);
+        const char *b = strstr(readme, head);
+        if (!b) fail_msg("README.md has no block '%s' (bash scripts/readme_help.sh build/jolimas writes them)", head);
+        b += strlen(head);
+        const char *e = strstr(b, "```\n");
+        assert_non_null(e);
+        assert_int_equal(jm_run_out(args, out, sizeof out), 0);
+        if (strlen(out) != (size_t)(e - b) || strncmp(out, b, (size_t)(e - b)))
+            fail_msg("README.md's 'jolimas %s' differs from the binary's; run bash scripts/readme_help.sh build/jolimas:\n%s", args, out);
+    }
+    /* every exit code of `jolimas help` is a row of the README's table */
+    assert_int_equal(jm_run_out("help", out, sizeof out), 0);
+    for (const char *p = strstr(out, "Exit codes:"); p && *p; p++) {
+        int code, used;
+        if (sscanf(p, "%d%n", &code, &used) == 1 && (p == out || p[-1] == ' ' || p[-1] == '\n')) {
+            char row[32];
+            snprintf(row, sizeof row, "\n| %d | ", code);
+            if (!strstr(readme, row)) fail_msg("exit code %d of jolimas help is not in README.md's table", code);
+            p += used - 1;
+        }
+    }
+    free(readme);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -271,6 +422,10 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_root_temps, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_config_file, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_input_leaves_no_workspace, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_output_is_a_file, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_failed_run_leaves_nothing, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_help_and_detect_options, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_readme_matches_help, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -227,11 +227,14 @@ static void test_synthetic_gt_cameras(void **s)
         jm_image_free(&pm), jm_image_free(&dm2);
     }
     assert_int_equal((int)jm_json_num(rj, "lights.0.frames_on"), 30);
-    /* per light: the frames fitted and the other lit ones (held out), which agree with their
-     * detections; one frame's IoU recomputed from the masks (the light's box grown by half) */
-    assert_int_equal(jm_json_num(rj, "lights.0.fit_frames") + jm_json_num(rj, "lights.0.holdout_frames"), 30);
+    /* per light: the frames fitted and the other lit ones (not fitted), which agree with their
+     * detections, and every lit frame; one frame's IoU recomputed from the masks (the light's box
+     * grown by half) */
+    assert_int_equal(jm_json_num(rj, "lights.0.fit_frames") + jm_json_num(rj, "lights.0.unfitted_frames"), 30);
+    assert_int_equal((int)jm_json_num(rj, "lights.0.lit_frames"), 30);
     assert_int_equal((int)jm_json_num(rj, "lights.0.predicted_only_frames"), 0);
-    assert_true(jm_json_num(rj, "lights.0.holdout_iou_median") > 0.8);
+    assert_true(jm_json_num(rj, "lights.0.unfitted_iou_median") > 0.8);
+    assert_true(jm_json_num(rj, "lights.0.lit_iou_median") > 0.8);
     {
         jm_image lm0, dm0;
         snprintf(p, sizeof p, "%s/masks/light_0/frame_0025.png", ws);

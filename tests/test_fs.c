@@ -154,6 +154,21 @@ static void test_path_helpers(void **s)
 }
 
 /* Canonical paths of existing and future paths: links and ".." resolved, the rest folded. */
+/* jm_path_fold: "." and ".." folded lexically, repeated slashes joined, the root kept */
+static void test_path_fold(void **s)
+{
+    (void)s;
+    static const char *const cases[][2] = {{"/a/b/../c/./d", "/a/c/d"}, {"/a/..", "/"}, {"/..", "/"}, {"/", "/"}, {"//a//b/", "/a/b"},
+                                           {"a/../b", "b"},           {"a/..", "."},   {"../x/y/..", "../x"}, {"./", "."},
+                                           {"/srv/list/../samples/sampel.mp4", "/srv/samples/sampel.mp4"}};
+    for (size_t k = 0; k < sizeof cases / sizeof *cases; k++) {
+        char p[256];
+        snprintf(p, sizeof p, "%s", cases[k][0]);
+        jm_path_fold(p);
+        if (strcmp(p, cases[k][1])) fail_msg("fold(%s) = %s, want %s", cases[k][0], p, cases[k][1]);
+    }
+}
+
 static void test_path_resolve(void **s)
 {
     (void)s;
@@ -326,6 +341,7 @@ int main(void)
         cmocka_unit_test(test_mkdir_remove_tree),
         cmocka_unit_test(test_list_files_sorted_filtered),
         cmocka_unit_test(test_path_helpers),
+        cmocka_unit_test(test_path_fold),
         cmocka_unit_test(test_path_resolve),
         cmocka_unit_test(test_json_roundtrip_exact),
         cmocka_unit_test(test_json_items_as_tree),

@@ -179,13 +179,18 @@ static void usage_batch(FILE *f)
                "its result in ROOT/logs/<name>.json; a capture whose last run succeeded with the same arguments is\n"
                "skipped, an unfinished one resumes. A failing capture is recorded with its error and exit code and\n"
                "the others go on. ROOT/index.json and ROOT/index.html list them all.\n\n"
+               "  -o, --output ROOT      the batch's folder (created, or one jolimas batch made)\n"
+               "  -c, --config FILE      INI file given to every capture's jolimas run\n"
                "  -j, --jobs N           captures side by side (default 1), the cores split between them\n"
                "      --slurm            write ROOT/batch.sbatch, a job array of the unfinished captures (those\n"
                "                         still queued or running in Slurm left out), submit it with sbatch, return\n"
                "      --partition, --time, --mem, --cpus (per task, default 2), --max-parallel: sbatch's options\n"
                "      --status           each capture: done, running, failed (with its error) or pending, from its\n"
-               "                         record and Slurm's squeue (and sacct where accounting is on)\n\n"
-               "Exit codes as for jolimas run; 8 when any capture failed.\n");
+               "                         record and Slurm's squeue (and sacct where accounting is on)\n"
+               "  -q, --quiet, -v, --verbose   as for jolimas run\n\n"
+               "Before the first capture runs, every capture's input, --colmap folder and --set keys, the -c file\n"
+               "and ROOT are checked, and every problem found is listed at once (exit 2, nothing started).\n"
+               "Exit codes as for jolimas run; 8 when any capture failed (with --status too).\n");
 }
 
 typedef struct {
@@ -274,6 +279,10 @@ int jm_cmd_batch(int argc, char **argv)
     char root[4096], lock[4200];
     jm_batch b;
     if ((rc = jm_batch_parse(a.list, a.root, a.config, &b))) return rc; /* before anything is made */
+    if ((rc = jm_batch_validate(&b))) { /* every capture's inputs and settings, before the first runs */
+        jm_batch_free(&b);
+        return rc;
+    }
     if ((rc = open_root(a.root, root, sizeof root))) {
         jm_batch_free(&b);
         return rc;

@@ -13,7 +13,7 @@
 #include <string.h>
 
 /* One capture's entry: its state and record, and jolimas info's summary of its workspace with
- * each light's held-out agreement from its report. */
+ * each light's agreement with its detections over the lit frames, from its report. */
 static json_t *capture_entry(const jm_batch *b, int i, const int *active)
 {
     const jm_bcap *c = &b->caps[i];
@@ -36,9 +36,13 @@ static json_t *capture_entry(const jm_batch *b, int i, const int *active)
     }
     jm_clear_error();
     if (!jm_report_load(ws, &rep) && rep) {
-        json_t *ho = json_array(), *ls = json_object_get(rep, "lights");
-        for (size_t k = 0; k < json_array_size(ls); k++) json_array_append(ho, json_object_get(json_array_get(ls, k), "holdout_iou_median"));
-        json_object_set_new(e, "holdout_iou_median", ho);
+        json_t *ho = json_array(), *hn = json_array(), *ls = json_object_get(rep, "lights");
+        for (size_t k = 0; k < json_array_size(ls); k++) {
+            json_array_append(ho, json_object_get(json_array_get(ls, k), "lit_iou_median"));
+            json_array_append(hn, json_object_get(json_array_get(ls, k), "lit_frames"));
+        }
+        json_object_set_new(e, "lit_iou_median", ho);
+        json_object_set_new(e, "lit_frames", hn);
         json_object_set_new(e, "report", json_pack("s+", c->name, "/report.html"));
     }
     jm_clear_error();
@@ -55,19 +59,20 @@ static void html_row(jm_sbuf *h, const json_t *e)
         jm_put(h, "<td>%lld (%lld registered)</td>", (long long)json_integer_value(json_object_get(e, "frames")),
                (long long)json_integer_value(json_object_get(e, "registered")));
     else jm_put(h, "<td>-</td>");
-    const json_t *ls = json_object_get(e, "lights"), *ho = json_object_get(e, "holdout_iou_median");
+    const json_t *ls = json_object_get(e, "lights"), *ho = json_object_get(e, "lit_iou_median"), *hn = json_object_get(e, "lit_frames");
     jm_put(h, "<td>");
     for (size_t k = 0; k < json_array_size(ls); k++) {
         const json_t *v = json_array_get(ho, k);
         jm_put(h, "%s%s", k ? ", " : "", json_string_value(json_object_get(json_array_get(ls, k), "kind")));
-        if (json_is_number(v)) jm_put(h, " (held-out IoU %.3f)", json_number_value(v));
+        if (json_is_number(v))
+            jm_put(h, " (IoU %.3f over %lld lit frames)", json_number_value(v), (long long)json_integer_value(json_array_get(hn, k)));
     }
     jm_put(h, "%s</td>", json_array_size(ls) ? "" : "-");
     if (json_is_number(json_object_get(e, "seconds"))) jm_put(h, "<td>%.1f s</td>", jm_json_num(e, "seconds"));
     else jm_put(h, "<td>-</td>");
     if (json_is_string(json_object_get(e, "error")))
-        jm_put(h, "<td class=\"err\">exit %lld: %s</td>", (long long)json_integer_value(json_object_get(e, "exit_code")),
-               jm_html(eb, sizeof eb, json_string_value(json_object_get(e, "error"))));
+        jm_put(h, "<td class=\"err\">exit %lld: %s (<a href=\"logs/%s.log\">log</a>)</td>", (long long)json_integer_value(json_object_get(e, "exit_code")),
+               jm_html(eb, sizeof eb, json_string_value(json_object_get(e, "error"))), jm_html(eb2, sizeof eb2, json_string_value(json_object_get(e, "name"))));
     else if (json_is_string(json_object_get(e, "report")))
         jm_put(h, "<td><a href=\"%s\">report</a></td>", jm_html(eb2, sizeof eb2, json_string_value(json_object_get(e, "report"))));
     else jm_put(h, "<td></td>");

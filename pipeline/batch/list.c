@@ -4,16 +4,21 @@
 #include "../../core/status.h"
 #include "../../io/fs.h"
 #include "../../io/json.h"
+#include "../../core/log.h"
+#include "../run/config.h"
 #include "../workspace/guard.h"
 #include "../workspace/workspace.h"
 
 #include <ctype.h>
+#include <stdarg.h>
 #include <libgen.h>
 #include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <xxhash.h>
 
 const char *const jm_batch_state_names[4] = {"pending", "running", "done", "failed"};
@@ -42,10 +47,12 @@ static int split_words(const char *line, char words[][4096], int max, int *n)
     }
 }
 
-/* path made absolute against dir (when relative). */
+/* path made absolute against dir (when relative), its "." and ".." folded. */
 static int absolute(const char *dir, const char *path, char *out, size_t n)
 {
-    return path[0] == '/' ? jm_path_fmt(out, n, "%s", path) : jm_path_join(out, n, dir, path);
+    int rc = path[0] == '/' ? jm_path_fmt(out, n, "%s", path) : jm_path_join(out, n, dir, path);
+    if (!rc) jm_path_fold(out);
+    return rc;
 }
 
 /* A COLMAP project folder (images/ and sparse/0 or sparse/ with a model) sets input and model. */
@@ -267,3 +274,80 @@ jm_batch_state jm_batch_capture_state(const jm_batch *b, int i, json_t **rec)
     return manifest_done(b, i) ? JM_BATCH_DONE : JM_BATCH_PENDING;
 }
 
+
+/* One problem of capture c, logged as an error line naming LIST:line and the capture. */
+static void problem(const jm_batch *b, const jm_bcap *c, int *bad, const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+static void problem(const jm_batch *b, const jm_bcap *c, int *bad, const char *fmt, ...)
+{
+    char msg[4096];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    jm_error("%s:%d: %s: %s", b->list, c->line, c->name, msg);
+    (*bad)++;
+}
+
+/* One capture's problems that can be found without running it; the number found. */
+static int capture_problems(const jm_batch *b, const jm_bcap *c, const jm_config *base)
+{
+    int bad = 0;
+#define PROBLEM(...) problem(b, c, &bad, __VA_ARGS__)
+    struct stat st;
+    if (stat(c->input, &st) != 0) PROBLEM("%s: no such file or folder", c->input);
+    else if (access(c->input, R_OK) != 0) PROBLEM("%s: cannot be read", c->input);
+    else if (S_ISREG(st.st_mode) && !jm_has_ext(c->input, jm_video_exts))
+        PROBLEM("%s: not a video (.mp4 .mov .avi .mkv .m4v .webm) or an image folder", c->input);
+    else if (S_ISDIR(st.st_mode) && !c->colmap[0]) {
+        char **names;
+        size_t n;
+        if (jm_list_files(c->input, jm_image_exts, &names, &n)) {
+            PROBLEM("%s", jm_last_error());
+            jm_clear_error();
+        } else {
+            if (n < 3) PROBLEM("%s: %zu images (png, jpg, tiff); a capture needs at least 3", c->input, n);
+            jm_free_list(names, n);
+        }
+    }
+    if (c->colmap[0] && !jm_is_dir(c->colmap)) PROBLEM("%s: --colmap: no such folder", c->colmap);
+    jm_config cfg = *base;
+    for (int k = 0; k < c->nsets; k++)
+        if (jm_config_set(&cfg, c->sets[k])) {
+            PROBLEM("%s", jm_last_error());
+            jm_clear_error();
+        }
+#undef PROBLEM
+    return bad;
+}
+
+int jm_batch_validate(const jm_batch *b)
+{
+    jm_config base;
+    jm_config_init(&base);
+    int bad = 0, caps = 0;
+    if (b->config[0] && jm_config_load(&base, b->config)) {
+        jm_error("%s", jm_last_error());
+        jm_clear_error();
+        bad++;
+    }
+    for (int i = 0; i < b->n; i++) {
+        int k = capture_problems(b, &b->caps[i], &base);
+        bad += k, caps += k > 0;
+    }
+    /* the root must be writable: the folder itself, or the nearest folder above that exists */
+    char p[4096];
+    if (jm_path_resolve(b->root, p, sizeof p)) {
+        jm_error("%s", jm_last_error());
+        jm_clear_error();
+        bad++;
+    } else {
+        while (!jm_is_dir(p) && strrchr(p, '/') != p) *strrchr(p, '/') = '\0';
+        if (!p[0]) snprintf(p, sizeof p, "/");
+        if (access(p, W_OK) != 0) {
+            jm_error("%s: cannot be written (the batch's folder goes there)", p);
+            bad++;
+        }
+    }
+    if (!bad) return JM_OK;
+    return jm_fail(JM_ERR_USAGE, "%s: %d problem%s (above), in %d of %d captures; nothing was started", b->list, bad, bad > 1 ? "s" : "", caps, b->n);
+}

@@ -39,4 +39,10 @@ int jm_batch_load(const char *root, jm_batch *b);   /* JM_ERR_INPUT when ROOT is
  * failed), else pending. *rec gets the record (or NULL; the caller frees it). */
 jm_batch_state jm_batch_capture_state(const jm_batch *b, int i, json_t **rec);
 
+/* Everything about b's captures that can be checked without running them: every input exists and
+ * is readable (a video, or a folder of at least 3 images), every --colmap folder exists, the -c
+ * file and every --set parse, and the batch's folder can be written. Each problem is logged as an
+ * error line (LIST:line: capture: reason); JM_ERR_USAGE with their count if there is any. */
+int jm_batch_validate(const jm_batch *b);
+
 #endif

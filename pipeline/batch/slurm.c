@@ -209,7 +209,11 @@ int jm_batch_status(const char *root)
     }
     printf("%d captures: %d done, %d failed, %d running, %d pending\n", b.n, count[JM_BATCH_DONE], count[JM_BATCH_FAILED], count[JM_BATCH_RUNNING],
            count[JM_BATCH_PENDING]);
+    fflush(stdout); /* before the error line, which goes to stderr */
     rc = jm_batch_write_index(&b, active);
+    /* a script can tell: exit 8 while a capture has failed, as for the run itself */
+    if (!rc && count[JM_BATCH_FAILED])
+        rc = jm_fail(JM_ERR_BATCH, "batch: %d of %d captures failed (their errors above)", count[JM_BATCH_FAILED], b.n);
     free(active);
     jm_batch_free(&b);
     return rc;

@@ -40,7 +40,8 @@ static void usage_main(FILE *f)
             "  export WS            re-run the export stage of a workspace with new export.* settings\n"
             "  batch LIST -o ROOT   many captures, side by side (--jobs) or as a Slurm job array (--slurm)\n"
             "  dataset ROOT -o DS   one ML dataset (images, masks, COCO annotations, splits) from a batch\n"
-            "  help [COMMAND]       this text, or a command's options\n\n"
+            "  help [COMMAND]       this text, or a command's options\n"
+            "  --version            jolimas's version\n\n"
             "Exit codes: 0 ok, 1 internal error, 2 usage, 3 bad input, 4 COLMAP failure,\n"
             "5 degenerate geometry, 6 I/O error, 8 a batch in which some capture failed.\n");
 }
@@ -322,27 +323,42 @@ static int cmd_run(int argc, char **argv, int predict)
 
 static void usage_detect(FILE *f)
 {
-    fprintf(f, "usage: jolimas detect IMAGE... -o DIR [-c FILE] [--set detect.KEY=V]...\n\n"
+    fprintf(f, "usage: jolimas detect IMAGE... -o DIR [options]\n\n"
                "Runs the highlight detector alone (no poses: no undistortion) and writes DIR/<stem>.png\n"
-               "(255 = highlight), DIR/<stem>_overlay.jpg and DIR/detections.json, for tuning [detect].\n");
+               "(255 = highlight), DIR/<stem>_overlay.jpg and DIR/detections.json, for tuning [detect].\n\n"
+               "  -o, --output DIR       output folder (created, or one jolimas detect made)\n"
+               "  -c, --config FILE      INI file: its [detect] keys (and frames.max_dim) apply\n"
+               "      --set detect.K=V   override one detector key (repeatable); other sections are refused\n"
+               "  -q, --quiet            warnings and errors only\n"
+               "  -v, --verbose          debug messages (why each blob was rejected)\n");
+}
+
+/* jolimas detect uses only the [detect] keys and frames.max_dim: any other --set is a mistake. */
+static int detect_set(jm_config *cfg, const char *assignment)
+{
+    if (strncmp(assignment, "detect.", 7) && strncmp(assignment, "frames.max_dim=", 15))
+        return jm_fail(JM_ERR_USAGE, "detect: --set %s: jolimas detect uses only detect.* keys (and frames.max_dim)", assignment);
+    return jm_config_set(cfg, assignment);
 }
 
 static int cmd_detect(int argc, char **argv)
 {
     static const struct option opts[] = {{"output", required_argument, 0, 'o'}, {"config", required_argument, 0, 'c'},
                                          {"set", required_argument, 0, 's'},    {"quiet", no_argument, 0, 'q'},
-                                         {"help", no_argument, 0, 'h'},         {0, 0, 0, 0}};
+                                         {"verbose", no_argument, 0, 'v'},      {"help", no_argument, 0, 'h'},
+                                         {0, 0, 0, 0}};
     jm_config cfg;
     jm_config_init(&cfg);
     const char *out = NULL;
     int c, rc;
     optind = 1;
-    while ((c = getopt_long(argc, argv, "o:c:qh", opts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "o:c:qvh", opts, NULL)) != -1) {
         switch (c) {
         case 'o': out = optarg; break;
         case 'c': if ((rc = jm_config_load(&cfg, optarg))) return rc; break;
-        case 's': if ((rc = jm_config_set(&cfg, optarg))) return rc; break;
+        case 's': if ((rc = detect_set(&cfg, optarg))) return rc; break;
         case 'q': jm_log_set_level(JM_LOG_WARN); break;
+        case 'v': jm_log_set_level(JM_LOG_DEBUG); break;
         case 'h': usage_detect(stdout); return JM_OK;
         default: usage_detect(stderr); return jm_fail(JM_ERR_USAGE, "detect: bad option (see jolimas help detect)");
         }
@@ -541,17 +557,22 @@ static int cmd_export(int argc, char **argv)
 
 static int cmd_help(int argc, char **argv)
 {
-    if (argc > 1 && !strcmp(argv[1], "run")) usage_run(stdout);
-    else if (argc > 1 && !strcmp(argv[1], "detect")) usage_detect(stdout);
-    else if (argc > 1 && !strcmp(argv[1], "eval")) usage_eval(stdout);
-    else if (argc > 1 && !strcmp(argv[1], "predict")) usage_predict(stdout);
-    else if (argc > 1 && !strcmp(argv[1], "info")) usage_info(stdout);
-    else if (argc > 1 && !strcmp(argv[1], "export")) usage_export(stdout);
-    else if (argc > 1 && (!strcmp(argv[1], "batch") || !strcmp(argv[1], "dataset"))) {
+    if (argc > 2) return jm_fail(JM_ERR_USAGE, "help: one command at most (see jolimas help)");
+    if (argc < 2) usage_main(stdout);
+    else if (!strcmp(argv[1], "run")) usage_run(stdout);
+    else if (!strcmp(argv[1], "detect")) usage_detect(stdout);
+    else if (!strcmp(argv[1], "eval")) usage_eval(stdout);
+    else if (!strcmp(argv[1], "predict")) usage_predict(stdout);
+    else if (!strcmp(argv[1], "info")) usage_info(stdout);
+    else if (!strcmp(argv[1], "export")) usage_export(stdout);
+    else if (!strcmp(argv[1], "batch") || !strcmp(argv[1], "dataset")) {
         char *h[] = {argv[1], "--help", NULL};
         (!strcmp(argv[1], "batch") ? jm_cmd_batch : jm_cmd_dataset)(2, h);
+    } else if (!strcmp(argv[1], "help")) usage_main(stdout);
+    else {
+        usage_main(stderr);
+        return jm_fail(JM_ERR_USAGE, "help: unknown command '%s'", argv[1]);
     }
-    else usage_main(stdout);
     return JM_OK;
 }
 

@@ -73,9 +73,12 @@ static int eval_open(eval_t *e, const char *ws, const char *gt)
     char p[4200];
     memset(e, 0, sizeof *e);
     e->ws = ws;
+    /* GT/gt/scene.json (a capture folder), or GT/scene.json (its gt folder itself) */
     int rc = jm_path_join(e->gdir, sizeof e->gdir, gt, "gt");
     if (!rc) rc = jm_path_join(p, sizeof p, e->gdir, "scene.json");
     if (!rc && !jm_is_file(p) && !(rc = jm_path_fmt(e->gdir, sizeof e->gdir, "%s", gt))) rc = jm_path_join(p, sizeof p, e->gdir, "scene.json");
+    if (!rc && !jm_is_file(p))
+        return jm_fail(JM_ERR_INPUT, "%s: no gt/scene.json (nor scene.json): not a ground-truth folder in the layout of ../shared/dev-data", gt);
     if (rc || (rc = jm_json_load(p, &e->gs))) return rc;
     e->gframes = json_object_get(e->gs, "frames"), e->glights = json_object_get(e->gs, "lights");
     e->ngl = (int)json_array_size(e->glights);

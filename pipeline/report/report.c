@@ -63,31 +63,34 @@ static int predicted_only(const jm_lights *L, const jm_report_data *d, int l, si
     return L->state[l][i] == JM_LIGHT_ON && !isnan(v) && v < JM_REPORT_MISS_IOU;
 }
 
-/* Per light: frames fitted and their median IoU, the other lit frames (held out of the fit) and
- * the median IoU of prediction and detection there, and the frames predicted but not detected. */
+/* Per light: frames fitted and their median IoU; every lit frame, and the lit frames not fitted
+ * (held out by quadrics.fit_frames, or left out by the fit), with the median IoU of prediction and
+ * detection there; and the frames predicted but not detected. */
 typedef struct {
-    int fit, held, missed;
-    double fit_iou, held_iou;
+    int fit, held, lit, missed;
+    double fit_iou, held_iou, lit_iou;
 } light_stats;
 
 static light_stats stats_of(const jm_scene *s, const jm_lights *L, const jm_report_data *d, int l)
 {
     light_stats st = {0};
-    double *a = malloc((s->n ? s->n : 1) * sizeof *a), *b = malloc((s->n ? s->n : 1) * sizeof *b);
-    if (!a || !b) {
-        free(a), free(b);
-        st.fit_iou = st.held_iou = NAN;
+    double *a = malloc((s->n ? s->n : 1) * sizeof *a), *b = malloc((s->n ? s->n : 1) * sizeof *b), *c = malloc((s->n ? s->n : 1) * sizeof *c);
+    if (!a || !b || !c) {
+        free(a), free(b), free(c);
+        st.fit_iou = st.held_iou = st.lit_iou = NAN;
         return st;
     }
     for (size_t i = 0; i < s->n; i++) {
         double v = d->light_iou[i * (size_t)L->n + (size_t)l];
+        if (L->state[l][i] == JM_LIGHT_ON && !isnan(v)) c[st.lit++] = v;
         if (!isnan(L->fit_iou[l][i])) a[st.fit++] = L->fit_iou[l][i];
         else if (L->state[l][i] == JM_LIGHT_ON && !isnan(v)) b[st.held++] = v;
         st.missed += predicted_only(L, d, l, i);
     }
     st.fit_iou = st.fit ? jm_median(a, (size_t)st.fit) : NAN;
     st.held_iou = st.held ? jm_median(b, (size_t)st.held) : NAN;
-    free(a), free(b);
+    st.lit_iou = st.lit ? jm_median(c, (size_t)st.lit) : NAN;
+    free(a), free(b), free(c);
     return st;
 }
 
@@ -141,8 +144,10 @@ static json_t *report_lights(const jm_scene *s, const jm_lights *L, const jm_rep
         light_stats st = stats_of(s, L, d, l);
         json_object_set_new(o, "fit_frames", json_integer(st.fit));
         json_object_set_new(o, "fit_iou_median", num_or_null(st.fit_iou));
-        json_object_set_new(o, "holdout_frames", json_integer(st.held));
-        json_object_set_new(o, "holdout_iou_median", num_or_null(st.held_iou));
+        json_object_set_new(o, "lit_frames", json_integer(st.lit));
+        json_object_set_new(o, "lit_iou_median", num_or_null(st.lit_iou));
+        json_object_set_new(o, "unfitted_frames", json_integer(st.held));
+        json_object_set_new(o, "unfitted_iou_median", num_or_null(st.held_iou));
         json_object_set_new(o, "predicted_only_frames", json_integer(st.missed));
         json_object_set_new(o, "rms_px", json_pack("{s:o, s:o}", "linear", num_or_null(L->rms_linear[l]), "refined", num_or_null(L->rms_refined[l])));
         json_array_append_new(lights, o);
@@ -196,11 +201,12 @@ static const char *num_text(char *out, size_t n, const json_t *o, const char *ke
 }
 
 /* The lights' table, from report.json's light entries (report_lights): nothing is computed twice. */
-static void html_lights_table(jm_sbuf *h, const json_t *lights)
+static void html_lights_table(jm_sbuf *h, const json_t *lights, int held_out)
 {
     jm_put(h, "<table id=\"lights\"><tr><th>light</th><th>kind</th><th>centre (x, y, z)</th><th>height above plane</th><th>size</th>"
               "<th>on / off / out of view</th><th>fitted on (median IoU)</th><th>contour RMS linear / refined</th>"
-              "<th>held out: median IoU (frames)</th><th>predicted, not detected</th></tr>");
+              "<th>every lit frame: median IoU (frames)</th><th>%s: median IoU (frames)</th><th>predicted, not detected</th></tr>",
+           held_out ? "held out of the fit" : "lit, not fitted");
     size_t k;
     const json_t *o;
     json_array_foreach((json_t *)lights, k, o) {
@@ -219,11 +225,15 @@ static void html_lights_table(jm_sbuf *h, const json_t *lights)
         jm_put(h, "<td>%lld (%s)</td>", (long long)json_integer_value(json_object_get(o, "fit_frames")), num_text(a, sizeof a, o, "fit_iou_median", "%.3f"));
         const json_t *rms = json_object_get(o, "rms_px");
         jm_put(h, "<td>%s / %s px</td>", num_text(b, sizeof b, rms, "linear", "%.2f"), num_text(c, sizeof c, rms, "refined", "%.2f"));
-        jm_put(h, "<td>%s (%lld)</td><td>%lld</td></tr>", num_text(a, sizeof a, o, "holdout_iou_median", "%.3f"),
-               (long long)json_integer_value(json_object_get(o, "holdout_frames")), (long long)json_integer_value(json_object_get(o, "predicted_only_frames")));
+        jm_put(h, "<td>%s (%lld)</td>", num_text(a, sizeof a, o, "lit_iou_median", "%.3f"), (long long)json_integer_value(json_object_get(o, "lit_frames")));
+        jm_put(h, "<td>%s (%lld)</td><td>%lld</td></tr>", num_text(a, sizeof a, o, "unfitted_iou_median", "%.3f"),
+               (long long)json_integer_value(json_object_get(o, "unfitted_frames")), (long long)json_integer_value(json_object_get(o, "predicted_only_frames")));
     }
-    jm_put(h, "</table><p>Centres and sizes in the model's units and axes (COLMAP's world). Held out: the lit frames the fit did not "
-              "use; IoU there of the light's predicted mask and the detections near it.</p>");
+    jm_put(h, "</table><p>Centres and sizes in the model's units and axes (COLMAP's world). IoU: of the light's predicted mask and the "
+              "detections near it. %s</p>",
+           held_out ? "Held out: the lit frames quadrics.fit_frames kept out of the fit, a test of the prediction."
+                    : "Lit, not fitted: the lit frames whose detection the fit left out (no match, a merged or cut blob, an outlier), "
+                      "so their IoU is low by construction; every frame was offered to the fit (quadrics.fit_frames = all).");
 }
 
 /* The reconstruction check of plane.json (issue: poses on tiled floors). */
@@ -348,7 +358,7 @@ static const char STYLE[] =
     "body{font-family:sans-serif;margin:2em;max-width:80em}svg{background:#fafafa;border:1px solid #ccc}"
     "td,th{padding:2px 8px;text-align:right}.sheet,.views{display:flex;flex-wrap:wrap;gap:6px;align-items:flex-start}"
     "figure{margin:0;border:2px solid #ddd;padding:2px}figure.miss{border-color:#d00}figcaption{font-size:11px;max-width:240px}"
-    ".chip{border:2px solid;border-radius:3px;padding:0 3px;margin-left:2px}.chip.missed{background:#fdd;color:#900}";
+    ".chip{border:2px solid;border-radius:3px;padding:0 3px;margin-left:2px;white-space:nowrap;display:inline-block}.chip.missed{background:#fdd;color:#900}";
 
 static void html_page(jm_sbuf *h, const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, const jm_report_data *d, const size_t *ndet,
                       const json_t *rep, const json_t *man)
@@ -365,7 +375,7 @@ static void html_page(jm_sbuf *h, const jm_ctx *ctx, const jm_scene *s, const jm
     html_sheet(h, s, L, d);
     jm_put(h, "<h2 id=\"lights-h\">Lights</h2>");
     jm_report_views(h, s, L);
-    html_lights_table(h, json_object_get(rep, "lights"));
+    html_lights_table(h, json_object_get(rep, "lights"), strcmp(ctx->cfg.quadrics.fit_frames, "all") != 0);
     double cw = s->n ? fmin(20, 760.0 / (double)s->n) : 1;
     jm_report_timeline(h, s, L, ndet, cw);
     jm_report_agreement(h, s, d->agree, cw);

@@ -45,8 +45,8 @@ static int frames_from_folder(jm_ctx *ctx, const char *imgdir, json_t *frames)
     }
     if (n < 3 || n > (size_t)ctx->cfg.frames.max_frames) {
         jm_free_list(names, n);
-        return jm_fail(JM_ERR_INPUT, "%s: %zu images; jolimas needs 3 to frames.max_frames = %d", ctx->input, n,
-                       ctx->cfg.frames.max_frames);
+        return jm_fail(JM_ERR_INPUT, n < 3 ? "%s: %zu images; jolimas needs at least 3" : "%s: %zu images; more than frames.max_frames = %d",
+                       ctx->input, n, ctx->cfg.frames.max_frames);
     }
     int w0 = 0, h0 = 0;
     jm_progress pr;

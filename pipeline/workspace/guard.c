@@ -96,6 +96,7 @@ int jm_guard_open(jm_guard *g, const char *path, const char *command, int adopt)
     if (rc) return rc;
     if (strlen(resolved) > JM_WS_ROOT_MAX)
         return jm_fail(JM_ERR_USAGE, "%.80s...: %zu bytes long; a workspace path may have at most %d", resolved, strlen(resolved), JM_WS_ROOT_MAX);
+    if (existed && !S_ISDIR(st.st_mode)) return jm_fail(JM_ERR_USAGE, "%s: exists and is not a folder; give -o a folder", path);
     if ((rc = jm_mkdir_p(path))) return rc;
     if (!realpath(path, g->root)) return jm_fail(JM_ERR_IO, "%s: cannot resolve path: %s", path, strerror(errno));
     char mp[4200], first[256];
@@ -128,12 +129,42 @@ int jm_guard_open(jm_guard *g, const char *path, const char *command, int adopt)
     return take_lock(g);
 }
 
+/* A run's workspace in which no stage got done: it holds only the root files the run wrote before
+ * its first stage failed (the manifest with that stage's error, config.ini, an empty logs/). */
+static int nothing_done(const char *root)
+{
+    json_t *m = NULL;
+    if (jm_manifest_load(root, &m)) {
+        jm_clear_error();
+        return 0;
+    }
+    const char *cmd = json_string_value(json_object_get(m, "command"));
+    int run = !cmd || !strcmp(cmd, "run"), done = 0;
+    const char *k;
+    json_t *r;
+    json_object_foreach(json_object_get(m, "stages"), k, r) {
+        const char *st = json_string_value(json_object_get(r, "status"));
+        done |= st && !strcmp(st, "done");
+    }
+    json_decref(m);
+    return run && !done;
+}
+
 void jm_guard_close(jm_guard *g)
 {
     if (g->lock_fd < 0) return;
-    /* a folder that did not become a workspace is left as it was found */
+    /* a folder that did not become a workspace is left as it was found: one where no stage got done
+     * (a run that failed on its input) loses the root files the run wrote, and the folder itself
+     * if the run made it */
     char p[4200];
-    if (!jm_path_join(p, sizeof p, g->root, MANIFEST) && !jm_is_file(p)) {
+    int shell = !jm_path_join(p, sizeof p, g->root, MANIFEST) && jm_is_file(p) && nothing_done(g->root);
+    if (shell) {
+        static const char *const written[] = {MANIFEST, "config.ini", NULL};
+        for (const char *const *f = written; *f; f++)
+            if (!jm_path_join(p, sizeof p, g->root, *f)) unlink(p);
+        if (!jm_path_join(p, sizeof p, g->root, "logs")) rmdir(p); /* only when empty */
+    }
+    if (shell || (!jm_path_join(p, sizeof p, g->root, MANIFEST) && !jm_is_file(p))) {
         if (!jm_path_join(p, sizeof p, g->root, LOCK_NAME)) unlink(p);
         if (g->created) rmdir(g->root);
     }
