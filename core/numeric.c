@@ -70,6 +70,15 @@ double jm_median(double *v, size_t n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+double jm_quantile(double *v, size_t n, double q)
+{
+    if (!n) return 0;
+    qsort(v, n, sizeof *v, jm_cmp_double);
+    double r = fmin(fmax(q, 0), 1) * (double)(n - 1);
+    size_t i = (size_t)r;
+    return i + 1 < n ? v[i] + (r - (double)i) * (v[i + 1] - v[i]) : v[n - 1];
+}
+
 double jm_homography_apply(const double H[9], double x, double y, double *u, double *v)
 {
     double w = H[6] * x + H[7] * y + H[8];

@@ -1,4 +1,4 @@
-/* Small numeric helpers every floor may use: 3-vectors, 3x3 matrices (row-major), the median. */
+/* Small numeric helpers every floor may use: 3-vectors, 3x3 matrices (row-major), the median and quantiles. */
 #ifndef JM_NUMERIC_H
 #define JM_NUMERIC_H
 
@@ -25,5 +25,9 @@ int jm_cmp_int64(const void *a, const void *b); /* int64_t, ascending */
 /* The median of v[0..n-1]: the middle value, or the mean of the two middle values when n is
  * even; 0 for n = 0. Sorts v in place. */
 double jm_median(double *v, size_t n);
+
+/* The q-quantile (0 <= q <= 1) of v[0..n-1], linear between order statistics; 0 for n = 0. Sorts
+ * v in place. */
+double jm_quantile(double *v, size_t n, double q);
 
 #endif

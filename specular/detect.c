@@ -1,6 +1,7 @@
 #include "detect.h"
 
 #include "../core/log.h"
+#include "../core/numeric.h"
 #include "glow.h"
 #include "split.h"
 
@@ -117,8 +118,10 @@ static int crossing_samples(const int *labels, const unsigned char *white, const
     return got;
 }
 
-/* Blob l's pixels in the w x h box at (x0, y0) into mask, less its clipped pixels (capped 1) outside
- * ellipse e, and less what that leaves unconnected to the part inside e. */
+/* Blob l's pixels in the w x h box at (x0, y0) into mask, less its clipped pixels (capped 1, and
+ * blind 3) outside ellipse e, and less what that leaves unconnected to the part inside e; and the
+ * blind pixels inside e connected to it, which the frame cannot tell from the highlight around
+ * them. */
 static int trimmed_mask(unsigned char *mask, const int *labels, const unsigned char *capped, int W, int l, int x0, int y0, int w, int h,
                         const jm_ellipse *e)
 {
@@ -133,13 +136,13 @@ static int trimmed_mask(unsigned char *mask, const int *labels, const unsigned c
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++) {
             size_t q = (size_t)(y0 + y) * W + x0 + x;
-            if (labels[q] != l) continue;
             int in_e = jm_ellipse_has_point(e, x0 + x + 0.5, y0 + y + 0.5);
-            if (capped[q] == 1 && !in_e) continue;
+            if (labels[q] != l && !(capped[q] == 3 && in_e)) continue;
+            if ((capped[q] & 1) && !in_e) continue;
             keep[(size_t)y * w + x] = 1;
-            if (in_e) keep[(size_t)y * w + x] = 2, stack[top++] = y * w + x;
+            if (in_e && labels[q] == l) keep[(size_t)y * w + x] = 2, stack[top++] = y * w + x;
         }
-    while (top) { /* reach from the part inside the ellipse */
+    while (top) { /* reach from the blob's part inside the ellipse (blind pixels only where they touch it) */
         int p = stack[--top], x = p % w, y = p / w;
         const int nx[4] = {x + 1, x - 1, x, x}, ny[4] = {y, y, y + 1, y - 1};
         for (int k = 0; k < 4; k++)
@@ -205,7 +208,8 @@ static double ellipse_iou(const jm_blob *b, const jm_ellipse *e, const int *labe
     for (int y = qy0; y <= qy1; y++)
         for (int x = qx0; x <= qx1; x++) {
             size_t q = (size_t)y * W + x;
-            int in_e = jm_ellipse_has_point(e, x + 0.5, y + 0.5), in_b = labels[q] == l && !(trim && capped[q] == 1 && !in_e);
+            int in_e = jm_ellipse_has_point(e, x + 0.5, y + 0.5), in_b = labels[q] == l && !(trim && (capped[q] & 1) && !in_e);
+            in_b |= trim && capped[q] == 3 && in_e; /* blind: could be either, so not against the fit */
             inter += in_b & in_e, uni += in_b | in_e;
         }
     return uni ? (double)inter / uni : 0;
@@ -328,7 +332,8 @@ void jm_whiteness(const jm_image *bgr, unsigned char *white)
  * <= saturation_max max, in integers) into cand; the frame's threshold and diffuse level into
  * out, the clip level into *clip. With diffuse_lin (NAN where unknown) a pixel's threshold is
  * its diffuse level plus gain x specular_radiance, capped like the frame's; capped[p] says the cap
- * applied (1; 2 where even the lower bound nearly reaches the level). */
+ * applied (1; 2 where even the lower bound nearly reaches the level; 3, blind, where it is less
+ * than half the level: not a candidate, see add_enclosed_blind). */
 static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const float *diffuse_lin, double gain, unsigned char *white,
                             unsigned char *gated, jm_image *cand, float *Tp, unsigned char *capped, jm_detection *out, int *clip)
 {
@@ -372,7 +377,53 @@ static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const 
         }
         Tp[q] = (float)t;
         cand->data[q] = gated[q] >= ceil(t) ? 255 : 0;
+        /* blind: clipped where the map leaves less than half the specular level of headroom (a
+         * white square clipped in most views, diffuse light alone): the pixel's residual, a lower
+         * bound, tells little of a highlight, so it joins only the highlights around it
+         * (add_enclosed_blind) */
+        if (capped[q] == 1 && lin[white[q]] - diffuse_lin[q] < 0.5 * gain * o->specular_radiance) capped[q] = 3, cand->data[q] = 0;
     }
+}
+
+/* The blind pixels (threshold_frame) that lie inside highlights: where a closing of the other
+ * candidates by the blind regions' own size covers them (the white squares of a checkerboard
+ * under a highlight, between the dark squares the highlight lights measurably). The size is the
+ * 90th percentile of the blind pixels' distance to the nearest pixel that is not blind (half a
+ * square), at most a twentieth of the frame's width. Blind pixels so added at a highlight's rim
+ * are trimmed to its fitted outline (trimmed_mask). (Each blind region judged by its own
+ * surroundings instead merged dev_checker_floor's bulb and tube through the white squares
+ * between them, and their rims' sharp edges rejected the blob in 20 of 30 frames.) */
+static int add_enclosed_blind(jm_image *cand, const unsigned char *capped, int W, int H)
+{
+    const size_t N = (size_t)W * H;
+    size_t nb = 0;
+    for (size_t q = 0; q < N; q++) nb += capped[q] == 3;
+    if (!nb) return JM_OK;
+    jm_image seen, closed;
+    float *dist = malloc(sizeof *dist * N);
+    double *d = malloc(sizeof *d * nb);
+    int rc = dist && d ? jm_image_alloc(&seen, W, H, 1) : jm_nomem("detect");
+    if (rc) {
+        free(dist), free(d);
+        return rc;
+    }
+    for (size_t q = 0; q < N; q++) seen.data[q] = capped[q] == 3 ? 0 : 255;
+    if (!(rc = jm_cv_distance_to(&seen, dist))) {
+        size_t k = 0;
+        for (size_t q = 0; q < N; q++)
+            if (capped[q] == 3) d[k++] = dist[q];
+        int R = (int)ceil(fmin(jm_quantile(d, k, 0.9), W / 20.0));
+        if (R >= 1 && !(rc = jm_image_alloc(&closed, W, H, 1))) {
+            memcpy(closed.data, cand->data, N);
+            if (!(rc = jm_cv_close(&closed, R)))
+                for (size_t q = 0; q < N; q++)
+                    if (capped[q] == 3 && closed.data[q]) cand->data[q] = 255;
+            jm_image_free(&closed);
+        }
+    }
+    jm_image_free(&seen);
+    free(dist), free(d);
+    return rc;
 }
 
 /* Per-label area, box, whiteness sum and maximum (the latter two for labels of a usable size). */
@@ -523,6 +574,7 @@ static int detect_pass(const jm_image *bgr, const jm_camera *cam, const jm_detec
     out->mask = calloc(N, 1);
     if (!rc && (!white || !gated || !capped || !Tp || !out->mask)) rc = jm_nomem("detect");
     if (!rc) threshold_frame(bgr, o, diffuse, gain, white, gated, &cand, Tp, capped, out, &clip);
+    if (!rc && diffuse) rc = add_enclosed_blind(&cand, capped, W, H);
     if (!rc && !(rc = jm_cv_close(&cand, o->close_px)) && !(rc = jm_cv_components(&cand, 8, &labels, &nl))) {
         st = calloc((size_t)nl, sizeof *st);
         out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));

@@ -32,7 +32,7 @@ void jm_synth_opts_init(jm_synth_opts *o)
     o->intensity[0] = 1.8;
     o->shininess = 200, o->ks = 1.0;
     o->noise = 1.0;
-    o->white_patches = 3;
+    o->white_patches = 3, o->contrast = 1;
     o->occluder_side = 0.05, o->white_sheet_half = 0.05;
     o->seed = 1;
 }
@@ -196,7 +196,7 @@ static void albedo(const jm_synth_opts *o, const texture_t *t, double x, double 
             rgb[0] = rgb[1] = rgb[2] = 0.85;
             return;
         }
-    double base = o->bricks ? brick(t, x, y) : granite(t, x, y);
+    double base = o->bricks ? brick(t, x, y) : o->contrast < 1 ? 0.06 + o->contrast * (granite(t, x, y) - 0.2) : granite(t, x, y);
     rgb[0] = base * 1.05, rgb[1] = base, rgb[2] = base * 0.92;
 }
 

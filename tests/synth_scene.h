@@ -29,6 +29,9 @@ typedef struct {
     int white_patches; /* clutter: flat white squares on the table */
     int bricks;        /* the table is a periodic brick-pattern tile (14 x 7 cm bricks, light grout, a
                           faint per-brick tint) instead of granite: SfM's matches slip by a period */
+    double contrast;   /* the table's texture contrast: 1 the granite as it is; below 1 a dark top (its mean
+                          albedo 0.06) with that share of the granite's variation (dark lacquer: SfM
+                          finds few features); bricks ignore it */
     int boxes;         /* clutter off the plane: this many textured boxes standing on the table */
     int occluder;      /* > 0: a 7 x 7 x 14 cm box stands just in front of light 0's highlight as seen
                           from this 1-based frame, shifted sideways by occluder_side (m) so that it

@@ -8,6 +8,14 @@
 
 enum { W = 640, H = 480 };
 
+/* Pixel (x, y)'s centre in ellipse e's normalised radius, squared (1 on its outline). */
+static double ellipse_r2(const jm_ellipse *e, int x, int y)
+{
+    double u = x + 0.5, v = y + 0.5, c = cos(e->theta), s = sin(e->theta);
+    double du = ((u - e->cx) * c + (v - e->cy) * s) / e->a, dv = (-(u - e->cx) * s + (v - e->cy) * c) / e->b;
+    return du * du + dv * dv;
+}
+
 /* A highlight: whiteness 255 inside the ellipse scaled by 1, falling linearly to the background at
  * scale 2; a textured grey background; a flat white square; a saturated orange patch. */
 static void scene(jm_image *img, const jm_ellipse *e, double bg)
@@ -19,9 +27,7 @@ static void scene(jm_image *img, const jm_ellipse *e, double bg)
     jm_ellipse_to_point(e, C);
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
-            double u = x + 0.5, v = y + 0.5, c = cos(e->theta), s = sin(e->theta);
-            double du = ((u - e->cx) * c + (v - e->cy) * s) / e->a, dv = (-(u - e->cx) * s + (v - e->cy) * c) / e->b;
-            double rho = sqrt(du * du + dv * dv);
+            double rho = sqrt(ellipse_r2(e, x, y));
             double w = rho <= 1 ? 255 : rho >= 2 ? bg : 255 - (255 - bg) * (rho - 1);
             double tex = 8 * jm_rng_normal(&r);
             unsigned char *p = img->data + (size_t)y * img->stride + 3 * (size_t)x;
@@ -162,8 +168,7 @@ static void test_clipped_on_bright_surface(void **s)
     long nt = 0;
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
-            double u = x + 0.5, v = y + 0.5, c = cos(e.theta), sn = sin(e.theta);
-            double du = ((u - e.cx) * c + (v - e.cy) * sn) / e.a, dv = (-(u - e.cx) * sn + (v - e.cy) * c) / e.b, r2 = du * du + dv * dv;
+            double r2 = ellipse_r2(&e, x, y);
             double spec = 0.5 * pow(2.0, 1 - r2); /* 0.5 on the ellipse, 1 at its centre */
             double d = fmod(x * 0.7 + y * 0.4, 20) < 8 ? 0.2 : 0.75; /* bright stone, dark veins wider than the closing */
             size_t q = (size_t)y * W + x;
@@ -255,6 +260,57 @@ static void test_sharp_streak_on_map(void **s)
     jm_image_free(&img);
 }
 
+/* Issue 37: a highlight over a black-and-white checkerboard whose white squares clip on diffuse
+ * light alone (dev_checker_floor: 0 highlights in 27 of 30 frames). Against the map, the white
+ * squares are blind (their residual is a lower bound below the specular level) and the dark
+ * squares show the highlight: the blind squares it encloses join it, the ones outside its
+ * outline stay out, and one blob's ellipse is the true one. Before, the white squares were
+ * candidates clipped like the highlight: everything white was one blob, rejected. */
+static void test_checkerboard_blind_squares(void **s)
+{
+    (void)s;
+    jm_image img;
+    jm_image_alloc(&img, W, H, 3);
+    static float diffuse[W * H];
+    static unsigned char truth[W * H];
+    const jm_ellipse e = {330, 250, 80, 50, 0.25};
+    long nt = 0;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            double r2 = ellipse_r2(&e, x, y);
+            double spec = 0.5 * pow(2.0, 1 - r2);
+            double d = ((x / 24) + (y / 24)) % 2 ? 1.1 : 0.04; /* white squares past the clip */
+            size_t q = (size_t)y * W + x;
+            diffuse[q] = (float)d;
+            truth[q] = spec >= 0.5, nt += truth[q];
+            unsigned char g = (unsigned char)(jm_linear_to_srgb(fmin(1, d + spec)) + 0.5);
+            unsigned char *p = img.data + (size_t)y * img.stride + 3 * (size_t)x;
+            p[0] = p[1] = p[2] = g;
+        }
+    jm_detect_opts o;
+    jm_detect_opts_init(&o);
+    jm_detection d;
+    assert_int_equal(jm_detect_frame_diffuse(&img, NULL, &o, diffuse, 1, &d), 0);
+    long tp = 0, np = 0;
+    for (size_t q = 0; q < (size_t)W * H; q++) tp += d.mask[q] && truth[q], np += d.mask[q] != 0;
+    const double iou = (double)tp / (double)(np + nt - tp);
+    int fitted = 0;
+    for (int k = 0; k < d.nblobs; k++) fitted += d.blobs[k].fit_ok;
+    assert_true(d.nblobs >= 1);
+    const jm_blob *b = &d.blobs[0];
+    print_message("checkerboard: %d blobs (%d fitted), mask IoU with the truth %.3f; largest: %d px, ellipse (%.1f, %.1f) %.1f x %.1f\n", d.nblobs,
+                  fitted, iou, b->area, b->ellipse.cx, b->ellipse.cy, b->ellipse.a, b->ellipse.b);
+    assert_int_equal(fitted, 1);
+    assert_true(b->fit_ok);
+    assert_near(b->ellipse.cx, e.cx, 3);
+    assert_near(b->ellipse.cy, e.cy, 3);
+    assert_near(b->ellipse.a, e.a, 0.08 * e.a);
+    assert_near(b->ellipse.b, e.b, 0.08 * e.b);
+    assert_true(iou >= 0.9);
+    jm_detection_free(&d);
+    jm_image_free(&img);
+}
+
 /* Issue 17: a curved sharp streak with a ragged edge (noise in its radiance) keeps its outline:
  * the contour samples lie on its edge on both sides of the bend (samples on the convex hull of
  * the boundary ran along the chord of the inner side, up to its sagitta, 38 px, inside it, and
@@ -321,6 +377,7 @@ int main(void)
         cmocka_unit_test(test_nothing_to_detect),
         cmocka_unit_test(test_clipped_on_bright_surface),
         cmocka_unit_test(test_sharp_streak_on_map),
+        cmocka_unit_test(test_checkerboard_blind_squares),
         cmocka_unit_test(test_curved_ragged_streak),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -836,7 +836,7 @@ static void test_duplicate_light(void **s)
     snprintf(p, sizeof p, "%s/log.txt", tmp);
     assert_int_equal(jm_read_file(p, &log, NULL), 0);
     assert_non_null(strstr(log, "jolimas: warning: quadrics: track "));
-    assert_non_null(strstr(log, " predicts the highlights of track "));
+    assert_non_null(strstr(log, " predicts a part of track "));
     free(log);
     lj = load_lights(ws);
     assert_int_equal(json_array_size(json_object_get(lj, "lights")), 1);

@@ -17,7 +17,7 @@ typedef struct {
     struct {
         char camera_model[JM_CFG_STR], camera_params[JM_CFG_STR], features[JM_CFG_STR], matcher[JM_CFG_STR];
         int overlap, exhaustive_max, min_registered, max_features, single_thread;
-        double focal_recheck;
+        double focal_recheck, min_registered_share;
     } sfm;
     struct {
         int ransac_iterations, min_inliers;

@@ -109,18 +109,28 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     json_object_set_new(c, "focal_from_homographies_px", fh > 0 ? json_real(fh) : json_null());
     json_object_set_new(c, "focal_from_homographies_se_px", fh > 0 ? json_real(se) : json_null());
     json_object_set_new(c, "focal_references", json_integer((json_int_t)refs));
+    char said[64] = "cannot say";
+    if (fh > 0) snprintf(said, sizeof said, "say %.1f px", fh);
     jm_info("plane: %.1f%% of %zu verified matches agree with the plane's homographies (median over %zu pairs %.1f%%); focal %.1f px "
-            "(the homographies say %.1f px), distortion up to %.1f px",
-            100 * a.fraction, a.matches, a.pairs, 100 * a.pair_median, f, fh, dist);
+            "(the homographies %s), distortion up to %.1f px",
+            100 * a.fraction, a.matches, a.pairs, 100 * a.pair_median, f, said, dist);
     double maxd = ctx->cfg.plane.max_focal_disagreement;
     int agree_ok = a.pairs > 0 && a.pair_median >= ctx->cfg.plane.min_agreement, focal_ok = !jm_focal_disagrees(f, fh, se, maxd);
-    json_object_set_new(c, "passed", json_boolean(agree_ok && focal_ok && view_ok));
+    /* a focal COLMAP estimated (none given) that the homographies cannot confirm is not vouched for */
+    int confirmed = fh > 0 || ctx->cfg.sfm.camera_params[0];
+    json_object_set_new(c, "passed", json_boolean(agree_ok && focal_ok && confirmed && view_ok));
     if (!agree_ok)
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: in the median of %zu image pairs, %.1f%% of the verified matches agree within %.0f px with the "
                        "homography of the fitted plane (need %.0f%%; focal %.1f px, distortion up to %.1f px): the poses are wrong (periodic texture? "
                        "try sfm.features = klt, or sfm.camera_params if the intrinsics are known)",
                        db, a.pairs, 100 * a.pair_median, AGREE_PX, 100 * ctx->cfg.plane.min_agreement, f, dist);
+    if (!confirmed)
+        return jm_fail(JM_ERR_COLMAP,
+                       "%s: the reconstruction fails its check: COLMAP estimated the focal length (%.1f px), and the plane's homographies cannot "
+                       "confirm it (fewer than 3 images share 50 matches, most on the plane, with 3 others; %zu verified pairs, %zu matches): too "
+                       "few features match (a dark or plain surface?); give the camera's intrinsics in sfm.camera_params",
+                       db, f, a.pairs, a.matches);
     if (!focal_ok)
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: focal %.1f px, but the plane's homographies between %zu reference images and their neighbours "

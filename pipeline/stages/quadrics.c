@@ -20,6 +20,7 @@
 #include "../workspace/workspace.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -460,13 +461,26 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
     return rc;
 }
 
-/* A light is dropped when it lies on the plane (below), or when it predicts the same highlights
- * as a better-supported light (mean conic IoU above 0.5 over the frames where both are in view):
- * one light found twice, e.g. from the two halves of a split blob. (A flat quadric is no reason:
- * a tube light gives one.) */
-static int drop_bad_lights(const jm_scene *s, light_t *L, int nl)
+/* Light l's predicted mask in frame i into pred (value 1; pred cleared): its pixel count, 0 when
+ * it is not predictable or not in view there. */
+static size_t light_raster(const jm_scene *s, const light_t *L, size_t i, unsigned char *pred)
+{
+    jm_shape sh;
+    memset(pred, 0, (size_t)s->width * s->height);
+    if (!s->frames[i].registered || !light_shape(s->frames[i].Pm, L, &sh) || !jm_predict_is_in_view(&sh.equiv, s->width, s->height)) return 0;
+    return jm_predict_shape_raster(&s->cam, &sh, pred, s->width, s->height, 1);
+}
+
+/* A light is dropped when it lies on the plane (below), or when its predicted highlight lies
+ * mostly inside another light's (on average over the frames where both are in view, more than
+ * half of the smaller one's pixels are the other's): one light found twice, or a part of one,
+ * e.g. from the two halves of a tube's streak split at a notch. Of the two, the one whose
+ * predictions cover fewer detected pixels goes. (A flat quadric is no reason: a tube light
+ * gives one.) */
+static int drop_bad_lights(const jm_scene *s, light_t *L, int nl, const det_masks *dm, int *ndropped)
 {
     int dropped = 0;
+    *ndropped = 0;
     /* a "light" whose centre lies on the plane (within a tenth of the cameras' median height) is
      * a bright mark fixed to the surface: a light mirrored in the plane lies on the cameras' side,
      * far above it (the sharp generator tube's streak left one at 1 % of that height) */
@@ -477,26 +491,48 @@ static int drop_bad_lights(const jm_scene *s, light_t *L, int nl)
         jm_warn("quadrics: track %d lies on the plane (%.2g above it, the cameras %.2g): a mark on the surface, not a light: dropped", a, hgt, s->scale);
         L[a].ok = 0, dropped++;
     }
+    /* per frame, each pixel's lights as bits: every light's predicted and detected-and-predicted
+     * pixels, and every pair's shared pixels */
+    const size_t N = (size_t)s->width * s->height, K = (size_t)(nl ? nl : 1);
+    unsigned char *pred = malloc(N);
+    uint16_t *bits = malloc(sizeof *bits * N);
+    double *explained = calloc(K, sizeof *explained), *inside = calloc(K * K, sizeof *inside);
+    size_t *area = calloc(K, sizeof *area), *both = calloc(K * K, sizeof *both);
+    int *nboth = calloc(K * K, sizeof *nboth);
+    if (!pred || !bits || !explained || !inside || !area || !both || !nboth) {
+        free(pred), free(bits), free(explained), free(inside), free(area), free(both), free(nboth);
+        return jm_nomem(NULL);
+    }
+    for (size_t i = 0; i < s->n; i++) {
+        memset(bits, 0, sizeof *bits * N), memset(both, 0, sizeof *both * K * K);
+        for (int a = 0; a < nl; a++) {
+            if (!L[a].ok || !(area[a] = light_raster(s, &L[a], i, pred))) continue;
+            explained[a] += (double)det_masks_hits(dm, i, pred, s->width);
+            for (size_t p = 0; p < N; p++) bits[p] |= (uint16_t)(pred[p] << a);
+        }
+        for (size_t p = 0; p < N; p++)
+            if (bits[p] & (bits[p] - 1))
+                for (int a = 0; a < nl; a++)
+                    for (int b = a + 1; b < nl && (bits[p] >> a & 1); b++) both[a * K + b] += bits[p] >> b & 1;
+        for (int a = 0; a < nl; a++)
+            for (int b = a + 1; b < nl; b++)
+                if (L[a].ok && L[b].ok && area[a] && area[b])
+                    inside[a * K + b] += (double)both[a * K + b] / (double)(area[a] < area[b] ? area[a] : area[b]), nboth[a * K + b]++;
+    }
     for (int a = 0; a < nl; a++)
         for (int b = a + 1; b < nl; b++) {
-            if (!L[a].ok || !L[b].ok) continue;
-            double sum = 0;
-            int n = 0;
-            for (size_t i = 0; i < s->n; i++) {
-                jm_shape sa, sb;
-                if (!s->frames[i].registered || !light_shape(s->frames[i].Pm, &L[a], &sa) || !light_shape(s->frames[i].Pm, &L[b], &sb) ||
-                    !jm_predict_is_in_view(&sa.equiv, s->width, s->height) || !jm_predict_is_in_view(&sb.equiv, s->width, s->height))
-                    continue;
-                sum += jm_ellipse_iou(&sa.equiv, &sb.equiv), n++;
-            }
-            if (!n || sum / n <= 0.5) continue;
-            /* keep the one fitted on more views (then the smaller residual) */
-            int worse = L[a].nfit > L[b].nfit || (L[a].nfit == L[b].nfit && L[a].rms_refined <= L[b].rms_refined) ? b : a;
-            jm_warn("quadrics: track %d predicts the highlights of track %d (mean IoU %.2f over %d frames): dropped", worse, worse == a ? b : a,
-                    sum / n, n);
+            const int n = nboth[a * K + b];
+            const double mean = n ? inside[a * K + b] / n : 0;
+            if (!L[a].ok || !L[b].ok || mean <= 0.5) continue;
+            const int worse = explained[a] >= explained[b] ? b : a, other = worse == a ? b : a;
+            jm_warn("quadrics: track %d predicts a part of track %d's highlights (on average %.0f %% of the smaller inside the other, over %d "
+                    "frames; it covers %.0f detected pixels, the other %.0f): dropped",
+                    worse, other, 100 * mean, n, explained[worse], explained[other]);
             L[worse].ok = 0, dropped++;
         }
-    return dropped;
+    free(pred), free(bits), free(explained), free(inside), free(area), free(both), free(nboth);
+    *ndropped = dropped;
+    return JM_OK;
 }
 
 /* A fit view whose detection the light's prediction matches far worse than it matches the others
@@ -742,8 +778,8 @@ int jm_stage_quadrics(jm_ctx *ctx)
     /* all once more when a duplicate light is dropped, so the survivor gets the detections the
      * duplicate had taken */
     det_masks dm = {0};
-    for (int round = 0; round < 2 && !rc; round++)
-        if ((rc = fit_lights(ctx, &s, L, nl, allowed, &dm)) || !drop_bad_lights(&s, L, nl)) break;
+    for (int round = 0, dropped = 1; round < 2 && !rc && dropped; round++)
+        if (!(rc = fit_lights(ctx, &s, L, nl, allowed, &dm))) rc = drop_bad_lights(&s, L, nl, &dm, &dropped);
     if (!rc) rc = choose_segments(ctx, &s, L, nl, allowed, &dm);
     det_masks_free(&dm);
     if (!rc) rc = decide_states(ctx, &s, L, nl);

@@ -314,6 +314,23 @@ static int view_check_failed(const char *what, const jm_view_check *vc, const ch
                    vc->worst.mad0, tried);
 }
 
+/* Whether model m registers at least sfm.min_registered_share of the nk keyframes kn; their count
+ * into *reg. */
+static int enough_registered(const jm_config *c, const jm_colmap_model *m, char **kn, size_t nk, size_t *reg)
+{
+    *reg = 0;
+    for (size_t i = 0; i < nk; i++) *reg += jm_colmap_image_by_name(m, kn[i]) != NULL;
+    return (double)*reg >= c->sfm.min_registered_share * (double)nk;
+}
+
+static int too_few_registered(const char *what, const jm_config *c, size_t reg, size_t nk, const char *log, const char *tried)
+{
+    return jm_fail(JM_ERR_COLMAP,
+                   "%s: the reconstruction fails its check: it registers %zu of %zu keyframes (sfm.min_registered_share = %.0f%%): too few "
+                   "features match across the frames (a dark or plain surface? see %s)%s",
+                   what, reg, nk, 100 * c->sfm.min_registered_share, log, tried);
+}
+
 /* COLMAP on the keyframes (keys[i]; the others localised afterwards) into *m. */
 static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char *keys, const char *sfm, const char *imgs, const char *log,
                        json_t *sum, jm_colmap_model *m)
@@ -347,24 +364,40 @@ static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char 
         rc = jm_colmap_reconstruct(&job, m);
         char fixed[256];
         if (!rc && !c->sfm.camera_params[0]) rc = focal_recheck(ctx, &job, m, fixed, sizeof fixed, &rerun_focal);
-        /* the model is checked by what did not build it; a guided model that fails gets COLMAP's own matching */
+        /* the model is checked by what did not build it, and must hold most keyframes; a guided
+         * model that fails gets COLMAP's own matching */
         jm_view_check vc;
-        int passed = 1;
+        int passed = 1, enough = 1;
+        size_t reg = 0, reg_guided = 0;
         if (!rc) rc = view_check(ctx, m, imgs, use ? "guided" : "colmap", sum, &vc, &passed);
-        if (!rc && !passed && use && !strcmp(c->sfm.features, "auto")) {
+        if (!rc && passed) enough = enough_registered(c, m, kn, nk, &reg);
+        if (!rc && (!passed || !enough) && use && !strcmp(c->sfm.features, "auto")) {
             jm_view_check vg = vc;
-            jm_warn("sfm: the model matched guided by the tracked plane fails the view check (%zu of %zu pairs): COLMAP's own matching instead",
-                    vc.disagree, vc.pairs);
+            char tried[256];
+            if (!passed)
+                jm_warn("sfm: the model matched guided by the tracked plane fails the view check (%zu of %zu pairs): COLMAP's own matching instead",
+                        vc.disagree, vc.pairs);
+            else
+                jm_warn("sfm: the model matched guided by the tracked plane registers %zu of %zu keyframes: COLMAP's own matching instead", reg, nk);
+            reg_guided = reg;
             jm_colmap_free(m);
             unlink(matches);
             job.match = NULL, job.camera_params = c->sfm.camera_params, job.refine_distortion = 0;
             rerun_focal = 0;
             rc = jm_colmap_reconstruct(&job, m);
             if (!rc && !c->sfm.camera_params[0]) rc = focal_recheck(ctx, &job, m, fixed, sizeof fixed, &rerun_focal);
+            int passed_guided = passed;
             if (!rc) rc = view_check(ctx, m, imgs, "colmap", sum, &vc, &passed);
-            if (!rc && !passed) rc = view_check_failed(db, &vg, "; COLMAP's own matching fails it too");
+            if (!rc && passed) enough = enough_registered(c, m, kn, nk, &reg);
+            if (!rc && !passed) rc = view_check_failed(db, passed_guided ? &vc : &vg, passed_guided ? "" : "; COLMAP's own matching fails it too");
+            else if (!rc && !enough) {
+                snprintf(tried, sizeof tried, "; matched guided by the tracked plane, %zu", reg_guided);
+                rc = too_few_registered(db, c, reg, nk, log, tried);
+            }
         } else if (!rc && !passed) {
             rc = view_check_failed(db, &vc, "");
+        } else if (!rc && !enough) {
+            rc = too_few_registered(db, c, reg, nk, log, "");
         }
     }
     jm_klt_free(&g.k);
