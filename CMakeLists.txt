@@ -105,6 +105,8 @@ add_executable(jm_synth tests/jm_synth.c)
 target_link_libraries(jm_synth PRIVATE jm_synthlib)
 
 # Benchmarks (not part of the test run): make bench
+add_executable(bench_exr bench/bench_exr.c)
+target_link_libraries(bench_exr PRIVATE jm_io jm_core)
 add_executable(bench_detect bench/bench_detect.c)
 target_link_libraries(bench_detect PRIVATE jm_pipeline jm_synthlib)
 add_executable(bench_pipeline bench/bench_pipeline.c)

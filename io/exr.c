@@ -25,8 +25,10 @@ static void on_error(exr_const_context_t ctx, exr_result_t code, const char *msg
         }                                                                                        \
     } while (0)
 
-int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int nplanes, const jm_exr_attr *attrs, int nattrs)
+int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int nplanes, const jm_exr_attr *attrs, int nattrs, int compression)
 {
+    static const exr_compression_t comp[] = {EXR_COMPRESSION_PIZ, EXR_COMPRESSION_ZIP, EXR_COMPRESSION_ZIPS, EXR_COMPRESSION_RLE,
+                                             EXR_COMPRESSION_NONE};
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
     init.error_handler_fn = on_error;
     exr_context_t ctx = NULL;
@@ -35,7 +37,7 @@ int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int
     exr_msg[0] = '\0';
     CHECK(exr_start_write(&ctx, path, EXR_INTERMEDIATE_TEMP_FILE, &init), "cannot create");
     CHECK(exr_add_part(ctx, NULL, EXR_STORAGE_SCANLINE, &part), "add part");
-    CHECK(exr_initialize_required_attr_simple(ctx, part, W, H, EXR_COMPRESSION_PIZ), "header");
+    CHECK(exr_initialize_required_attr_simple(ctx, part, W, H, comp[compression >= 0 && compression <= JM_EXR_NONE ? compression : 0]), "header");
     for (int i = 0; i < nplanes; i++) {
         int rgb = !strcmp(planes[i].name, "R") || !strcmp(planes[i].name, "G") || !strcmp(planes[i].name, "B");
         CHECK(exr_add_channel(ctx, part, planes[i].name, EXR_PIXEL_HALF,

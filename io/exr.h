@@ -1,6 +1,5 @@
-/* OpenEXR files through the OpenEXR Core C API: single part, scanline, PIZ (lossless; at
- * 640x480 and 1920x1080 smaller and 2x faster to write than ZIP at level 1), written atomically
- * (temp file renamed by exr_finish). */
+/* OpenEXR files through the OpenEXR Core C API: single part, scanline, lossless compression
+ * (bench/bench_exr measures the choices), written atomically (temp file renamed by exr_finish). */
 #ifndef JM_EXR_H
 #define JM_EXR_H
 
@@ -25,9 +24,14 @@ typedef struct {
     int i;
 } jm_exr_attr;
 
-/* Writes the planes and attributes to `path`. The inputs stay owned by the caller. */
+/* Lossless compressions: PIZ (wavelet; best for photographic planes), ZIP (16 lines) and ZIPS
+ * (1 line), RLE (runs: near-binary masks), none. */
+enum { JM_EXR_PIZ, JM_EXR_ZIP, JM_EXR_ZIPS, JM_EXR_RLE, JM_EXR_NONE };
+
+/* Writes the planes and attributes to `path` with compression (JM_EXR_PIZ ...). The inputs stay
+ * owned by the caller. */
 int jm_exr_write(const char *path, int width, int height, const jm_exr_plane *planes, int nplanes,
-                 const jm_exr_attr *attrs, int nattrs);
+                 const jm_exr_attr *attrs, int nattrs, int compression);
 
 #define JM_EXR_MAX_CHANNELS 64
 

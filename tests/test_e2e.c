@@ -164,30 +164,57 @@ static void test_synthetic_gt_cameras(void **s)
     print_message("held-out IoU median %.3f, worst %.3f\n", ious[4], ious[0]);
     assert_true(ious[4] > 0.9);
 
-    /* EXR: channels and attributes */
+    /* EXR: the mattes (issue 38: no copy of the frame unless export.exr_plate), and this frame's
+     * light data only */
     jm_exr_image ex;
-    snprintf(p, sizeof p, "%s/exr/frame_0025.exr", ws);
-    assert_int_equal(jm_exr_read(p, 0, &ex), 0);
-    const char *names[6] = {"B", "G", "R", "detect.Y", "light_0.Y", "spec.Y"};
-    assert_int_equal(ex.nchannels, 6);
-    for (int k = 0; k < 6; k++) assert_string_equal(ex.names[k], names[k]);
+    char ep[1024];
+    snprintf(ep, sizeof ep, "%s/exr/frame_0025.exr", ws);
+    assert_int_equal(jm_exr_read(ep, 0, &ex), 0);
+    const char *names[3] = {"detect.Y", "light_0.Y", "spec.Y"};
+    assert_int_equal(ex.nchannels, 3);
+    for (int k = 0; k < 3; k++) assert_string_equal(ex.names[k], names[k]);
     jm_image lm, dm, img;
     snprintf(p, sizeof p, "%s/masks/light_0/frame_0025.png", ws);
     read_mask(p, &lm);
     snprintf(p, sizeof p, "%s/detect/frame_0025.png", ws);
     read_mask(p, &dm);
-    snprintf(p, sizeof p, "%s/images/frame_0025.png", cap);
-    assert_int_equal(jm_image_read(p, 3, 0, &img), 0);
-    const float *L0 = jm_exr_channel(&ex, "light_0.Y"), *D = jm_exr_channel(&ex, "detect.Y"), *S = jm_exr_channel(&ex, "spec.Y"),
-                *R = jm_exr_channel(&ex, "R");
+    const float *L0 = jm_exr_channel(&ex, "light_0.Y"), *D = jm_exr_channel(&ex, "detect.Y"), *S = jm_exr_channel(&ex, "spec.Y");
     for (size_t q = 0; q < (size_t)lm.width * lm.height; q++) {
         assert_true(L0[q] == (lm.data[q] ? 1.0f : 0.0f));
         assert_true(D[q] == (dm.data[q] ? 1.0f : 0.0f));
         if (lm.data[q]) assert_true(S[q] == 1.0f);
         assert_true(S[q] >= 0 && S[q] <= 1);
-        double v = img.data[3 * q + 2] / 255.0, lin = v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
-        assert_true(fabs(R[q] - lin) <= 1e-3 * fmax(1, lin)); /* HALF precision */
     }
+    jm_exr_free(&ex);
+    char *ljs;
+    json_error_t jerr;
+    assert_int_equal(jm_exr_read_attr_string(ep, "jolimas/lights", &ljs), 0);
+    json_t *fl = json_loads(ljs, 0, &jerr), *lj0 = load_lights(ws);
+    assert_non_null(fl);
+    assert_string_equal(json_string_value(json_object_get(fl, "frame")), "frame_0025.png");
+    const json_t *l0 = json_array_get(json_object_get(fl, "lights"), 0);
+    assert_string_equal(json_string_value(json_object_get(l0, "state")),
+                        json_string_value(json_array_get(json_object_get(json_array_get(json_object_get(lj0, "lights"), 0), "state"), 24)));
+    assert_int_equal(json_array_size(json_object_get(l0, "ellipse")), 5);
+    assert_null(strstr(ljs, "frame_0024.png")); /* nothing of other frames: the header does not grow with the video */
+    print_message("frame 25's light data in its EXR header: %zu bytes\n", strlen(ljs));
+    json_decref(fl), json_decref(lj0), free(ljs);
+
+    /* with the plate: the frame itself, linearised, within HALF precision */
+    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s --from export --set quadrics.fit_frames=1-21 --set export.exr_plate=true", cap,
+             cap, ws);
+    assert_int_equal(run(args), 0);
+    assert_int_equal(jm_exr_read(ep, 0, &ex), 0);
+    assert_int_equal(ex.nchannels, 6);
+    snprintf(p, sizeof p, "%s/images/frame_0025.png", cap);
+    assert_int_equal(jm_image_read(p, 3, 0, &img), 0);
+    const float *Rp = jm_exr_channel(&ex, "R"), *Bp = jm_exr_channel(&ex, "B");
+    assert_non_null(Rp), assert_non_null(Bp);
+    for (size_t q = 0; q < (size_t)lm.width * lm.height; q++)
+        for (int c = 0; c < 3; c += 2) {
+            double v = img.data[3 * q + (size_t)c] / 255.0, lin = v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
+            assert_true(fabs((c ? Rp : Bp)[q] - lin) <= 1e-3 * fmax(1, lin)); /* HALF precision */
+        }
     jm_image_free(&lm), jm_image_free(&dm), jm_image_free(&img);
     jm_exr_free(&ex);
     /* OpenEXR's own exrheader reads it, with our channels and attributes */

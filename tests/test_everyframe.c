@@ -68,6 +68,20 @@ static void check_masks_and_exr(const char *ws)
     }
     print_message("masks and EXR channels of every 7th frame match the predictions from lights.json (%ld of them lit)\n", lit);
     assert_true(lit >= 10);
+    /* issue 38: each EXR header carries its own frame's light data, so the last frame's is no
+     * larger than the first's but for the digits of its numbers (the whole lights.json grew with
+     * every frame's state: the headers O(n^2) in total) */
+    size_t hl[2];
+    for (int k = 0; k < 2; k++) {
+        char stem[256], p[1024], *t;
+        jm_path_stem(stem, sizeof stem, sc.frames[k ? sc.n - 1 : 0].name);
+        snprintf(p, sizeof p, "%s/exr/%s.exr", ws, stem);
+        assert_int_equal(jm_exr_read_attr_string(p, "jolimas/lights", &t), 0);
+        hl[k] = strlen(t);
+        free(t);
+    }
+    print_message("jolimas/lights in the EXR header: %zu bytes in frame 1, %zu in frame %zu\n", hl[0], hl[1], sc.n);
+    assert_true(hl[1] <= hl[0] + 64 && hl[0] < 1024);
     free(want);
     jm_lights_free(&L);
     jm_scene_free(&sc);

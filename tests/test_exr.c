@@ -35,7 +35,7 @@ static void test_roundtrip_channels_and_attributes(void **s)
                          {.name = "jolimas/time", .type = JM_EXR_DOUBLE, .m = {2.4000000000000004}}};
     char path[512];
     snprintf(path, sizeof path, "%s/f.exr", dir);
-    assert_int_equal(jm_exr_write(path, W, H, pl, 5, at, 4), 0);
+    assert_int_equal(jm_exr_write(path, W, H, pl, 5, at, 4, JM_EXR_PIZ), 0);
     /* no temp file left, only the target */
     char cmd[600];
     snprintf(cmd, sizeof cmd, "test \"$(ls -A %s)\" = f.exr", dir);
@@ -86,7 +86,7 @@ static void test_bad_files(void **s)
     assert_non_null(strstr(jm_last_error(), path));
     float d[4] = {0};
     jm_exr_plane pl[1] = {{"Y", d, NULL}};
-    assert_int_equal(jm_exr_write("/nonexistent-jm/x.exr", 2, 2, pl, 1, NULL, 0), JM_ERR_IO);
+    assert_int_equal(jm_exr_write("/nonexistent-jm/x.exr", 2, 2, pl, 1, NULL, 0, JM_EXR_PIZ), JM_ERR_IO);
     assert_non_null(strstr(jm_last_error(), "/nonexistent-jm/x.exr: cannot create"));
     jm_remove_tree(dir);
 }

@@ -152,6 +152,7 @@ static const key_def KEYS[] = {
 
     {"export", "formats", T_STR, O(export_.formats), 0, 0, "colmap,nerfstudio", NULL, check_formats},
     {"export", "exr", T_BOOL, O(export_.exr), 0, 1, "true", NULL, NULL},
+    {"export", "exr_plate", T_BOOL, O(export_.exr_plate), 0, 1, "false", NULL, NULL},
     {"export", "overlays", T_BOOL, O(export_.overlays), 0, 1, "true", NULL, NULL},
     {"export", "cleaned", T_BOOL, O(export_.cleaned), 0, 1, "true", NULL, NULL},
     {"export", "every_frame", T_BOOL, O(export_.every_frame), 0, 1, "false", NULL, NULL},

@@ -42,7 +42,7 @@ typedef struct {
     } predict;
     struct {
         char formats[JM_CFG_STR];
-        int exr, overlays, cleaned, every_frame;
+        int exr, exr_plate, overlays, cleaned, every_frame;
     } export_;
 } jm_config;
 

@@ -86,10 +86,44 @@ static int write_keep_masks(const jm_ctx *ctx, const jm_frame *f, const jm_image
     return rc;
 }
 
-/* The EXR header of frame i: COLMAP cam_from_world, K, the plane, the lights, and the
+/* This frame's light data for the EXR header, as JSON (the caller frees): per light its id, kind,
+ * dual quadric (a segment's bead, with its half vector and bulge), its state in this frame and,
+ * where it is predicted, the ellipse of its highlight (undistorted pixels: centre, semi-axes,
+ * angle; a segment's: the ellipse of the same moments as its outline). Nothing of other frames:
+ * the header does not grow with the video. */
+static char *frame_lights_json(const jm_scene *s, const jm_lights *L, size_t i)
+{
+    const jm_frame *f = &s->frames[i];
+    json_t *o = json_object(), *ls = json_array();
+    json_object_set_new(o, "frame", json_string(f->name));
+    json_object_set_new(o, "lights", ls);
+    for (int l = 0; l < L->n; l++) {
+        json_t *j = json_object(), *q = json_array();
+        const double *h = L->half + 3 * l;
+        const int seg = h[0] != 0 || h[1] != 0 || h[2] != 0;
+        json_object_set_new(j, "id", json_integer(l));
+        json_object_set_new(j, "kind", json_string(seg ? "segment" : "quadric"));
+        json_object_set_new(j, "state", json_string(jm_light_state_names[L->state[l][i]]));
+        for (int k = 0; k < 16; k++) json_array_append_new(q, json_real(L->Q[16 * l + k]));
+        json_object_set_new(j, "dual_quadric", q);
+        if (seg) {
+            json_object_set_new(j, "half", json_pack("[f, f, f]", h[0], h[1], h[2]));
+            json_object_set_new(j, "bulge", json_real(L->bulge[l]));
+        }
+        jm_shape sh;
+        if (jm_lights_predicted(L, l, i, f->registered, f->Pm, &sh))
+            json_object_set_new(j, "ellipse", json_pack("[f, f, f, f, f]", sh.equiv.cx, sh.equiv.cy, sh.equiv.a, sh.equiv.b, sh.equiv.theta));
+        json_array_append_new(ls, j);
+    }
+    char *text = json_dumps(o, JSON_COMPACT | JSON_REAL_PRECISION(10));
+    json_decref(o);
+    return text;
+}
+
+/* The EXR header of frame i: COLMAP cam_from_world, K, the plane, this frame's lights, and the
  * EXR-convention worldToCamera (camera y up: F = diag(1,-1,1); Imath row vectors, so the
  * transpose). `plane` (256 bytes) holds the plane's JSON; returns the attribute count. */
-static int exr_attributes(const jm_scene *s, size_t i, const char *lights_json, char plane[256], jm_exr_attr at[10])
+static int exr_attributes(const jm_scene *s, size_t i, const char *lights, char plane[256], jm_exr_attr at[10])
 {
     const jm_frame *f = &s->frames[i];
     int na = 0;
@@ -110,7 +144,7 @@ static int exr_attributes(const jm_scene *s, size_t i, const char *lights_json, 
     at[na] = (jm_exr_attr){.name = "jolimas/K", .type = JM_EXR_M33D};
     memcpy(at[na++].m, s->K, 9 * sizeof(double));
     at[na++] = (jm_exr_attr){.name = "jolimas/plane", .type = JM_EXR_STRING, .s = plane};
-    at[na++] = (jm_exr_attr){.name = "jolimas/lights", .type = JM_EXR_STRING, .s = lights_json};
+    at[na++] = (jm_exr_attr){.name = "jolimas/lights", .type = JM_EXR_STRING, .s = lights};
     if (f->registered) {
         at[na] = (jm_exr_attr){.name = "jolimas/camFromWorld", .type = JM_EXR_M44D};
         memcpy(at[na++].m, M, sizeof M);
@@ -120,48 +154,48 @@ static int exr_attributes(const jm_scene *s, size_t i, const char *lights_json, 
     return na;
 }
 
-/* exr/<stem>.exr of frame i: linear B, G, R, detect.Y, the soft prediction spec.Y, and each
- * light's mask light_<k>.Y (lm[k], no data where the light is not predicted), handed to OpenEXR
- * as HALF bits (detect.Y: 0 or 1; a light's mask: its 8-bit value / 255, so 0 or 1 unless
- * predict.masks = soft). */
+/* exr/<stem>.exr of frame i, HALF: detect.Y (0 or 1), the soft prediction spec.Y, and each
+ * light's mask light_<k>.Y (lm[k], no data where the light is not predicted: its 8-bit value /
+ * 255, so 0 or 1 unless predict.masks = soft); with export.exr_plate the frame itself as linear
+ * B, G, R. */
 static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_image *img, const jm_image *det,
-                     const jm_image *lm, const char *lights_json)
+                     const jm_image *lm)
 {
     const jm_frame *f = &s->frames[i];
-    const int W = s->width, H = s->height, np = 5 + L->n;
+    const int W = s->width, H = s->height, plate = ctx->cfg.export_.exr_plate, np = 2 + L->n + (plate ? 3 : 0);
     const size_t N = (size_t)W * H;
     const uint16_t one = jm_exr_half(1.0f);
     char dir[4096], path[4200], plane[256];
     uint16_t *buf = malloc((size_t)np * N * sizeof *buf);
     float *soft = calloc(N, sizeof *soft);
     jm_exr_plane *pl = calloc((size_t)np, sizeof *pl);
-    char (*names)[32] = calloc((size_t)np, sizeof *names);
-    int rc = buf && soft && pl && names ? JM_OK : jm_nomem(NULL);
-    static const char *const fixed[5] = {"B", "G", "R", "detect.Y", "spec.Y"};
+    char (*names)[32] = calloc((size_t)np, sizeof *names), *lights = frame_lights_json(s, L, i);
+    int rc = buf && soft && pl && names && lights ? JM_OK : jm_nomem(NULL);
+    static const char *const fixed[2] = {"detect.Y", "spec.Y"}, *const bgr[3] = {"B", "G", "R"};
     for (int k = 0; k < np && !rc; k++) {
-        if (k < 5) snprintf(names[k], sizeof names[k], "%s", fixed[k]);
-        else snprintf(names[k], sizeof names[k], "light_%d.Y", k - 5);
+        if (k < 2) snprintf(names[k], sizeof names[k], "%s", fixed[k]);
+        else if (k < 2 + L->n) snprintf(names[k], sizeof names[k], "light_%d.Y", k - 2);
+        else snprintf(names[k], sizeof names[k], "%s", bgr[k - 2 - L->n]);
         pl[k] = (jm_exr_plane){.name = names[k], .half = buf + (size_t)k * N};
     }
-    for (size_t p = 0; p < N && !rc; p++) {
-        for (int c = 0; c < 3; c++) buf[(size_t)c * N + p] = srgb_half[img->data[3 * p + (size_t)c]];
-        buf[3 * N + p] = det->data[p] ? one : 0;
-    }
+    for (size_t p = 0; p < N && !rc; p++) buf[p] = det->data[p] ? one : 0;
+    for (size_t p = 0; plate && p < N && !rc; p++)
+        for (int c = 0; c < 3; c++) buf[(size_t)(2 + L->n + c) * N + p] = srgb_half[img->data[3 * p + (size_t)c]];
     for (int l = 0; l < L->n && !rc; l++) {
-        uint16_t *out = buf + (size_t)(5 + l) * N;
+        uint16_t *out = buf + (size_t)(2 + l) * N;
         memset(out, 0, N * sizeof *out);
         jm_shape sh;
         if (!lm[l].data || !jm_lights_shape(L, l, f->Pm, &sh)) continue;
         jm_predict_shape_soft(&s->cam, &sh, ctx->cfg.predict.soft_falloff, soft, W, H);
         for (size_t p = 0; p < N; p++) out[p] = lm[l].data[p] == 255 ? one : lm[l].data[p] ? jm_exr_half((float)lm[l].data[p] / 255.0f) : 0;
     }
-    for (size_t p = 0; p < N && !rc; p++) buf[4 * N + p] = soft[p] != 0.0f ? jm_exr_half(soft[p]) : 0;
+    for (size_t p = 0; p < N && !rc; p++) buf[N + p] = soft[p] != 0.0f ? jm_exr_half(soft[p]) : 0;
     jm_exr_attr at[10];
-    int na = rc ? 0 : exr_attributes(s, i, lights_json, plane, at);
+    int na = rc ? 0 : exr_attributes(s, i, lights, plane, at);
     jm_ws_path(dir, sizeof dir, ctx->ws, "exr");
     if (!rc) rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".exr");
-    if (!rc) rc = jm_exr_write(path, W, H, pl, np, at, na);
-    free(buf), free(soft), free(pl), free(names);
+    if (!rc) rc = jm_exr_write(path, W, H, pl, np, at, na, JM_EXR_PIZ);
+    free(buf), free(soft), free(pl), free(names), free(lights);
     return rc;
 }
 
@@ -274,8 +308,7 @@ static int overlay_and_thumb(const jm_ctx *ctx, const jm_scene *s, const jm_ligh
 }
 
 /* One frame's exports, and what the report needs of it (rd's entries of frame i). */
-static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_export_formats *fm, const char *lights_json,
-                        jm_report_data *rd)
+static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_export_formats *fm, jm_report_data *rd)
 {
     const jm_frame *f = &s->frames[i];
     const int W = s->width, H = s->height;
@@ -303,7 +336,7 @@ static int export_frame(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size
             rc = jm_fail(JM_ERR_IO, "%s: cannot link: %s", link, strerror(errno));
         if (!rc) rc = write_downscales(ctx, "images", f->name, NULL, &img, 0);
     }
-    if (!rc && ctx->cfg.export_.exr) rc = write_exr(ctx, s, L, i, &img, &det, lm, lights_json);
+    if (!rc && ctx->cfg.export_.exr) rc = write_exr(ctx, s, L, i, &img, &det, lm);
     if (!rc) rc = overlay_and_thumb(ctx, s, L, i, &img, &det, rd);
     for (int l = 0; l < L->n; l++) jm_image_free(&lm[l]);
     jm_image_free(&uni);
@@ -317,14 +350,13 @@ typedef struct {
     const jm_scene *s;
     const jm_lights *L;
     const jm_export_formats *fm;
-    const char *lights_json;
     jm_report_data *rd;
 } export_job;
 
 static int export_one(void *user, size_t i)
 {
     export_job *j = user;
-    return export_frame(j->ctx, j->s, j->L, i, j->fm, j->lights_json, j->rd);
+    return export_frame(j->ctx, j->s, j->L, i, j->fm, j->rd);
 }
 
 static int write_transforms(const jm_ctx *ctx, const jm_scene *s)
@@ -417,9 +449,7 @@ int jm_stage_export(jm_ctx *ctx)
     jm_scene s;
     if ((rc = jm_scene_load(ctx->ws, 0, &s))) return rc;
     jm_lights L;
-    char *lights_json = NULL;
     if ((rc = jm_lights_load(ctx->ws, s.n, &L))) { jm_scene_free(&s); return rc; }
-    if ((rc = jm_lights_file_text(ctx->ws, &lights_json))) goto out;
     static const char *const dirs[] = {"exr",      "colmap_masks", "overlays",   "nerfstudio/masks", "nerfstudio/images", "nerfstudio/images_2",
                                        "nerfstudio/images_4", "nerfstudio/images_8", "nerfstudio/masks_2", "nerfstudio/masks_4", "nerfstudio/masks_8"};
     for (int k = 0; k < 11 && !rc; k++) {
@@ -434,7 +464,7 @@ int jm_stage_export(jm_ctx *ctx)
     jm_report_data rd;
     if ((rc = jm_report_data_alloc(&rd, s.n, L.n))) goto out;
     jm_report_pick_sheet(&s, ctx->cfg.export_.every_frame, &rd);
-    export_job job = {ctx, &s, &L, &fm, lights_json, &rd};
+    export_job job = {ctx, &s, &L, &fm, &rd};
     rc = jm_parallel_frames("export", s.n, ctx->cfg.run.threads, export_one, &job);
     if (!rc && fm.nerfstudio) rc = write_transforms(ctx, &s);
     if (!rc && fm.nerfstudio) rc = write_sparse_ply(ctx);
@@ -443,7 +473,6 @@ int jm_stage_export(jm_ctx *ctx)
     if (!rc) rc = jm_export_report(ctx, &s, &L, &rd);
     jm_report_data_free(&rd, s.n);
 out:
-    free(lights_json);
     jm_lights_free(&L);
     jm_scene_free(&s);
     return rc;

@@ -337,6 +337,7 @@ static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char 
 {
     const jm_config *c = &ctx->cfg;
     char db[4200], models[4200], matches[4200], list[4200];
+    memset(m, 0, sizeof *m);
     char **kn = calloc(n ? n : 1, sizeof *kn);
     size_t nk = 0;
     int rc = kn ? JM_OK : jm_nomem("sfm");
@@ -404,6 +405,7 @@ static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char 
     json_object_set_new(sum, "keyframes", json_integer((json_int_t)nk));
     json_object_set_new(sum, "focal_rerun_px", rerun_focal > 0 ? json_real(rerun_focal) : json_null());
     if (!rc && nk < n) rc = localise_rest(ctx, names, n, imgs, m, sum);
+    if (rc) jm_colmap_free(m); /* a model that failed its check is no output */
     free(kn);
     return rc;
 }

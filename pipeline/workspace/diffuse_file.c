@@ -34,7 +34,7 @@ int jm_diffuse_file_save(const char *ws, const jm_diffuse_map *m, const jm_scene
     jm_exr_attr at[3] = {{"jolimas/planeOrigin", JM_EXR_V3D, NULL, {m->s0, m->t0, 0}, 0},
                          {"jolimas/planeCell", JM_EXR_DOUBLE, NULL, {m->cell}, 0},
                          {"jolimas/gains", JM_EXR_STRING, gs ? gs : "{}", {0}, 0}};
-    int rc = gs ? jm_exr_write(path, m->w, m->h, pl, 3, at, 3) : jm_nomem("diffuse map");
+    int rc = gs ? jm_exr_write(path, m->w, m->h, pl, 3, at, 3, JM_EXR_PIZ) : jm_nomem("diffuse map");
     free(gs);
     free(cnt);
     return rc;

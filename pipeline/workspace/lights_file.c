@@ -229,14 +229,6 @@ int jm_lights_save(const char *ws, const jm_lights *L, char *const *frame_names,
     return rc;
 }
 
-int jm_lights_file_text(const char *ws, char **text)
-{
-    char path[4096];
-    *text = NULL;
-    int rc = jm_ws_path(path, sizeof path, ws, LIGHTS_FILE);
-    return rc ? rc : jm_read_file(path, text, NULL);
-}
-
 int jm_lights_fit_count(const jm_lights *L, int l)
 {
     int n = 0;

@@ -60,9 +60,6 @@ int jm_lights_file_present(const char *ws);
 /* out = ws/lights.json (for messages). */
 int jm_lights_file_path(const char *ws, char *out, size_t n);
 
-/* ws/lights.json as it is on disk (the EXR header carries it); the caller frees *text. */
-int jm_lights_file_text(const char *ws, char **text);
-
 /* Writes ws/lights.json atomically: the frame names, the plane (n, d), and per light its ellipsoid
  * (centre, axes, rotation), its kind ("quadric", or "segment" with its half vector, ends and
  * length, its bulge), dual quadrics, states with their evidence (and the profile and
