@@ -49,7 +49,7 @@ static int from_mat(const cv::Mat &m, jm_image *out)
 
 extern "C" {
 
-void jm_cv_set_threads(int n) { cv::setNumThreads(n); }
+void jm_cv_set_threads(int n) { cv::setNumThreads(n > 0 ? n : -1); }
 
 void jm_cv_quiet(void)
 {

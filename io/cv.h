@@ -139,7 +139,8 @@ int jm_cv_ransac(const float *pa, const float *pb, int n, bool fundamental, doub
 int jm_cv_pnp(const double *X, const double *x, int n, const double K[9], double thr_px, double R[9], double t[3],
               unsigned char *inl, int *ninl);
 
-/* Limits OpenCV's internal threads (benchmarks measure one core). */
+/* Limits OpenCV's internal threads to n (n <= 0: OpenCV's default, every core). jolimas run sets
+ * run.threads here, so OpenCV's pool (TBB) and the stages' own threads share those cores. */
 void jm_cv_set_threads(int n);
 
 /* Quiets OpenCV's own logging (called once by main). */

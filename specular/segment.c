@@ -213,6 +213,61 @@ static int planes_line(const double *pi, int n, double p[3], double d[3])
     return JM_OK;
 }
 
+/* How far (pixels) view i's highlight axis (the ends of e's a axis) lies from the image of the
+ * line p + s d; INFINITY where the line does not pass in front of the camera. */
+static double axis_residual(const double Pm[12], const jm_ellipse *e, const double p[3], const double d[3])
+{
+    double x[2][3], L[3];
+    for (int k = 0; k < 2; k++) {
+        double X[4] = {p[0] + k * d[0], p[1] + k * d[1], p[2] + k * d[2], 1};
+        for (int r = 0; r < 3; r++) x[k][r] = Pm[4 * r] * X[0] + Pm[4 * r + 1] * X[1] + Pm[4 * r + 2] * X[2] + Pm[4 * r + 3];
+        if (!(x[k][2] > 0)) return INFINITY;
+    }
+    jm_vec3_cross(x[0], x[1], L);
+    double nn = hypot(L[0], L[1]), c = cos(e->theta), s = sin(e->theta), r = 0;
+    if (!(nn > 0)) return INFINITY;
+    for (int k = -1; k <= 1; k += 2)
+        r = fmax(r, fabs(L[0] * (e->cx + k * e->a * c) + L[1] * (e->cy + k * e->a * s) + L[2]) / nn);
+    return r;
+}
+
+/* Median over the n views of axis_residual (r: n values of scratch). */
+static double median_residual(const double *const *Pm, const jm_ellipse *e, int n, const double p[3], const double d[3], double *r)
+{
+    for (int k = 0; k < n; k++) r[k] = axis_residual(Pm[k], &e[k], p, d);
+    return jm_median(r, (size_t)n);
+}
+
+/* The line p + s d where the views' axis planes pi (n x 4, unit normals) meet, robustly: the line
+ * through two views' planes that leaves the smallest median axis residual (pixels) over all views
+ * (least median of squares), against the least-squares line of the planes (planes_line), the one
+ * with the smaller median kept. A fragment of a split highlight, or one merged with a neighbour,
+ * tilts its axis, and over views a few degrees apart one such plane swings the least-squares line
+ * (by 60 degrees on a generator tube, 40 photos over 40 degrees), while the planes' algebraic
+ * distances weigh near and far views unequally. */
+static int axes_line(const double *const *Pm, const jm_ellipse *e, const double *pi, int n, double p[3], double d[3])
+{
+    double *r = malloc(sizeof *r * (size_t)n), best = INFINITY;
+    if (!r) return jm_nomem("segment");
+    int rc = planes_line(pi, n, p, d);
+    if (!rc) best = median_residual(Pm, e, n, p, d, r);
+    for (int i = 0; i < n; i++)
+        for (int j = i + 1; j < n; j++) {
+            const double *a = pi + 4 * i, *b = pi + 4 * j;
+            double dj[3], pj[3], ab = jm_vec3_dot(a, b);
+            jm_vec3_cross(a, b, dj);
+            double dn = sqrt(jm_vec3_dot(dj, dj)), det = 1 - ab * ab;
+            if (!(dn > 1e-6) || !(det > 1e-12)) continue;
+            /* the point of both planes nearest the origin: u a + v b */
+            double u = (-a[3] + ab * b[3]) / det, v = (-b[3] + ab * a[3]) / det;
+            for (int k = 0; k < 3; k++) pj[k] = u * a[k] + v * b[k], dj[k] /= dn;
+            double med = median_residual(Pm, e, n, pj, dj, r);
+            if (med < best) best = med, memcpy(p, pj, sizeof pj), memcpy(d, dj, sizeof dj), rc = JM_OK;
+        }
+    free(r);
+    return rc;
+}
+
 /* Where the ray of pixel (x, y) of Pm passes nearest the line p + s d: s. The ray's points are
  * the X with Pm X ~ (x, y, 1): the line's points that project there satisfy two linear equations
  * in s; least squares. */
@@ -245,7 +300,7 @@ int jm_segment_init(const double *const *Pm, const jm_ellipse *e, const double *
         for (int k = 0; k < 4; k++) pi[4 * i + k] /= sqrt(nn);
     }
     double p[3], d[3];
-    int rc = planes_line(pi, n, p, d), nends = 0, nw = 0;
+    int rc = axes_line(Pm, e, pi, n, p, d), nends = 0, nw = 0;
     for (int i = 0; i < n && !rc; i++) {
         /* the end caps' centres: the samples' extremes along the axis, a half-width inside */
         double c = cos(e[i].theta), s = sin(e[i].theta), lo_i = 0, hi_i = 0;

@@ -459,6 +459,56 @@ static void test_sharp_tube(void **s)
     jm_remove_tree(tmp);
 }
 
+/* A generator tube (0.9 m, shininess 2000, a 40-degree walk of 30 frames, fitted on 1-21) that the
+ * old cascade dropped, and that is now one segment: `what` names it, its held-out IoU median
+ * (frames not fitted) must exceed min_iou. */
+static void check_dropped_tube(jm_synth_opts *o, const char *what, double min_iou)
+{
+    o->length[0] = 0.9, o->yaw[0] = 0.3, o->shininess = 2000, o->arc_deg = 40;
+    assert_int_equal(render_and_run(o, 1, "--set quadrics.fit_frames=1-21"), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap), *lj = load_lights(ws);
+    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1); /* the old code: 0, every mask empty */
+    const double iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
+    const json_t *l = json_array_get(json_object_get(lj, "lights"), (size_t)jm_json_num(r, "lights.per_light.0.light"));
+    print_message("%s: %s, centre error %.1f cm, predicted IoU median %.3f on frames not fitted (detected %.3f)\n", what,
+                  json_string_value(json_object_get(l, "kind")), 100 * jm_json_num(r, "lights.per_light.0.centre_error_m"), iou,
+                  jm_json_num(r, "lights.per_light.0.detected.iou_median"));
+    assert_string_equal(json_string_value(json_object_get(l, "kind")), "segment");
+    assert_true(iou > min_iou);
+    json_decref(lj);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
+/* Its streak splits in some frames, and the least-squares line of the highlights' axis planes lay
+ * 60 degrees off (every end behind the cameras): the segment start failed, the sphere's quadric
+ * matched no view after association. The start is now the line that leaves the smallest median
+ * axis residual: held-out IoU 0.818 when written (the detector sees 0.53 of the true highlight;
+ * issue 37 asks 0.85 on its capture, not met here). A bulb is in the scene, its highlight in no
+ * frame. */
+static void test_tube_split_streak(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.intensity[0] = 12;
+    o.nlights = 2, o.light[1][0] = 0.5, o.light[1][1] = 0.35, o.light[1][2] = 1.5, o.intensity[1] = 1.8;
+    check_dropped_tube(&o, "tube, split streak", 0.78);
+}
+
+/* The same tube brighter (intensity 20) and alone: the tracks group only 4 of its highlights, and their
+ * linear quadric matched 1 view after association (dropped). A quadric that explains fewer than 3
+ * views is now started again as a segment from the track's own views: held-out IoU 0.717 when
+ * written (predicted union 0.730; detected 0.535). */
+static void test_tube_few_views(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.intensity[0] = 20, o.seed = 1;
+    check_dropped_tube(&o, "tube, 4 tracked views", 0.68);
+}
+
 /* The model's own light, a true ellipsoid: its held-out masks are exactly its conics. */
 static void test_ellipsoid_light(void **s)
 {
@@ -1070,7 +1120,7 @@ int main(void)
         cmocka_unit_test(test_synthetic_gt_cameras),
         cmocka_unit_test(test_switch_off),
         cmocka_unit_test(test_tube_light),
-        cmocka_unit_test(test_sharp_tube),
+        cmocka_unit_test(test_sharp_tube), cmocka_unit_test(test_tube_split_streak), cmocka_unit_test(test_tube_few_views),
         cmocka_unit_test(test_ellipsoid_light),
         cmocka_unit_test(test_two_lights),
         cmocka_unit_test(test_export),

@@ -27,21 +27,24 @@ static void truth(jm_segment *s)
     s->bulge = 0.3; /* the middle bead 14 % wider than the ends' */
 }
 
-static void views(double Pm[V][12])
+/* V mirrored views on an arc of arc_deg around the tube. */
+static void views_arc(double Pm[V][12], double arc_deg)
 {
     double S[16];
     jm_synth_S_z0(S);
     for (int i = 0; i < V; i++) {
         /* around the tube, each looking at where its centre's highlight is */
-        double R[9], t[3], P[12], ang = (-0.5 + (double)i / (V - 1)) * 140 * M_PI / 180 - M_PI / 2, h = 1.0 + 0.25 * sin(1.7 * i);
+        double R[9], t[3], P[12], ang = (-0.5 + (double)i / (V - 1)) * arc_deg * M_PI / 180 - M_PI / 2, h = 1.0 + 0.25 * sin(1.7 * i);
         double C[3] = {0.1 + 0.9 * cos(ang), 0.9 * sin(ang), h}, L[3] = {0.1, 0.0, -1.5}, s = h / (h - L[2]);
         double target[3] = {C[0] + s * (L[0] - C[0]), C[1] + s * (L[1] - C[1]), 0};
-        jm_synth_camera(i, V, 140, 0.9, h, target, R, t);
+        jm_synth_camera(i, V, arc_deg, 0.9, h, target, R, t);
         for (int k = 0; k < 3; k++) t[k] = -(R[3 * k] * C[0] + R[3 * k + 1] * C[1] + R[3 * k + 2] * C[2]);
         jm_camera_P(K, R, t, P);
         jm_mirror_camera(P, S, Pm[i]);
     }
 }
+
+static void views(double Pm[V][12]) { views_arc(Pm, 140); }
 
 /* Bisection from (x, y), inside, along (dx, dy) to the outline (distance 0 to 1e-12). */
 static void to_outline(const double Pm[12], const jm_segment *s, double x, double y, double dx, double dy, double far, double *pt)
@@ -239,6 +242,44 @@ static void test_recovers_noisy_cut(void **st)
     assert_true(rms < 0.4);
 }
 
+/* Views over 24 degrees only, noisy (0.3 px), two of them a fragment's: the highlight split, its
+ * ellipse fitted to 60 % of the streak and tilted by 0.2 rad (as the generator's sharp tube over
+ * 40 degrees, whose least-squares start line lay 60 degrees off and every end behind the cameras,
+ * so the tube was dropped). The start's ends lie within 0.2 m, and the refinement on the good
+ * views' samples brings them within 2 cm. */
+static void test_start_ignores_fragments(void **st)
+{
+    (void)st;
+    static double Pm[V][12], pts[V][2 * NS];
+    const double *Pv[V], *Sv[V];
+    int ns[V];
+    unsigned char ends_ok[V];
+    jm_ellipse e[V];
+    jm_rng g;
+    jm_rng_seed(&g, 5);
+    views_arc(Pm, 24);
+    jm_segment s, s0, r;
+    truth(&s);
+    for (int i = 0; i < V; i++) {
+        outline(Pm[i], &s, pts[i]);
+        for (int k = 0; k < 2 * NS; k++) pts[i][k] += 0.3 * jm_rng_normal(&g);
+        assert_int_equal(jm_ellipse_fit(pts[i], NS, &e[i], NULL), 0);
+        Pv[i] = Pm[i], Sv[i] = pts[i], ns[i] = NS, ends_ok[i] = 1;
+        if (i == 3 || i == 8) { /* a fragment: one end's part, tilted */
+            e[i].cx += 0.4 * e[i].a * cos(e[i].theta), e[i].cy += 0.4 * e[i].a * sin(e[i].theta);
+            e[i].a *= 0.6, e[i].theta += 0.2, ends_ok[i] = 0, ns[i] = 0;
+        }
+    }
+    assert_int_equal(jm_segment_init(Pv, e, Sv, ns, ends_ok, V, K[0], &s0), 0);
+    double err0 = ends_error(&s0, &s);
+    jm_lsq_summary sum;
+    assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, normal, 200, JM_LOSS_CAUCHY, 2, &r, &sum), 0);
+    double err = ends_error(&r, &s);
+    printf("24 degrees, 2 fragments: start ends %.1f mm off, refined %.1f mm, RMS %.3f px\n", 1000 * err0, 1000 * err, jm_segment_rms(Pv, Sv, ns, V, &r));
+    assert_true(err0 < 0.2);
+    assert_true(err < 0.02);
+}
+
 /* Planes that cannot pin a line (one view) are an error with its reason. */
 static void test_init_needs_views(void **st)
 {
@@ -257,7 +298,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_compact_is_the_quadric), cmocka_unit_test(test_shape_matches_distance),
-        cmocka_unit_test(test_recovers_exact),         cmocka_unit_test(test_recovers_noisy_cut),
+        cmocka_unit_test(test_recovers_exact),         cmocka_unit_test(test_recovers_noisy_cut), cmocka_unit_test(test_start_ignores_fragments),
         cmocka_unit_test(test_init_needs_views),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

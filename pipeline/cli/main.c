@@ -287,6 +287,7 @@ static int run_stages(const run_args *a, jm_ctx *ctx)
     char *key = NULL;
     int rc = input_key(ctx, &key);
     jm_runner_opts ro = {ctx->ws, &ctx->cfg, key, a->from, a->until, a->force, 1};
+    jm_cv_set_threads(ctx->cfg.run.threads);
     if (!rc) rc = jm_runner_run(jm_pipeline_stages, jm_pipeline_stage_count, &ro, ctx);
     free(key);
     return rc;

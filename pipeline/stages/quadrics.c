@@ -33,6 +33,8 @@ typedef struct {
     double bulge;      /* a segment light's bulge (jm_segment); 0 for a quadric */
     int nfit;
     int *fit;          /* per frame: detection used for fitting, or -1 */
+    int *track_fit;    /* per frame: the track's own detection there (fit before any association), or -1 */
+    int segment_tried; /* a segment was started from the track's own views */
     unsigned char *state, *detected; /* per frame: jm_light_state; its highlight detected there */
     double *evidence;  /* per frame: jm_profile_evidence, NAN where not measured */
     double profile[JM_STATE_RINGS], tau; /* its highlight's profile and evidence threshold (tau NAN: none yet) */
@@ -45,16 +47,17 @@ static int light_alloc(light_t *L, size_t n)
 {
     size_t k = n ? n : 1;
     L->fit = malloc(sizeof(int) * k);
+    L->track_fit = malloc(sizeof(int) * k);
     L->state = calloc(k, 1);
     L->detected = calloc(k, 1);
     L->evidence = malloc(sizeof(double) * k);
     L->tau = NAN;
-    if (!L->fit || !L->state || !L->detected || !L->evidence) return jm_nomem(NULL);
-    for (size_t i = 0; i < n; i++) L->fit[i] = -1, L->evidence[i] = NAN;
+    if (!L->fit || !L->track_fit || !L->state || !L->detected || !L->evidence) return jm_nomem(NULL);
+    for (size_t i = 0; i < n; i++) L->fit[i] = L->track_fit[i] = -1, L->evidence[i] = NAN;
     return JM_OK;
 }
 
-static void light_free(light_t *L) { free(L->fit), free(L->state), free(L->detected), free(L->evidence); }
+static void light_free(light_t *L) { free(L->fit), free(L->track_fit), free(L->state), free(L->detected), free(L->evidence); }
 
 /* The light's predicted shape in view Pm (false: not predictable there). */
 static bool light_shape(const double Pm[12], const light_t *L, jm_shape *sh)
@@ -659,6 +662,7 @@ static void start_otherwise(const jm_scene *s, light_t *L, jm_ctx *ctx, int l)
     if (ratio >= SEGMENT_RATIO) {
         jm_segment sg;
         double rms = fit_segment(s, L, &ctx->cfg, 0, &sg);
+        L->segment_tried = 1;
         if (rms < rms_sphere) {
             adopt_segment(s, L, &sg, rms);
             memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
@@ -674,16 +678,48 @@ static void start_otherwise(const jm_scene *s, light_t *L, jm_ctx *ctx, int l)
         jm_warn("quadrics: track %d: linear solution failed (%s), and the refinement from a sphere too (%s): dropped", l, why, why2);
 }
 
-/* Associates detections with the lights and refits them twice, then refines each. */
+/* A quadric that explains fewer than 3 of its track's views after association (the evidence
+ * that it is the wrong kind: on a generator tube its linear solution from 4 views matched 1)
+ * started again as a segment from the track's own views, once; 1 when that worked. */
+static int segment_from_track(const jm_scene *s, light_t *L, const jm_config *c, int views)
+{
+    if (is_segment(L) || L->segment_tried) return 0;
+    L->segment_tried = 1;
+    int *now = malloc(sizeof *now * (s->n ? s->n : 1)), nt = 0;
+    if (!now) return 0;
+    memcpy(now, L->fit, sizeof *now * s->n);
+    memcpy(L->fit, L->track_fit, sizeof *now * s->n);
+    for (size_t i = 0; i < s->n; i++) nt += L->fit[i] >= 0;
+    jm_segment sg;
+    double rms = fit_segment(s, L, c, 0, &sg);
+    if (rms < INFINITY) {
+        adopt_segment(s, L, &sg, rms);
+        memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
+        L->rms_linear = NAN, L->from_sphere = 0;
+        jm_warn("quadrics: track %d: its quadric explains %d views after association: started as a segment from the track's own %d views "
+                "instead, RMS %.2f px", L->id, views, nt, rms);
+    } else {
+        memcpy(L->fit, now, sizeof *now * s->n);
+    }
+    free(now);
+    return rms < INFINITY;
+}
+
+/* Associates detections with the lights and refits them twice (three times when a light changed
+ * kind in the second pass), then refines each. */
 static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsigned char *allowed, det_masks *dm)
 {
     int rc = JM_OK;
-    for (int pass = 0; pass < 2 && !rc; pass++) {
+    for (int pass = 0, passes = 2; pass < passes && !rc; pass++) {
         if ((rc = associate(ctx, s, L, nl, allowed, dm))) break;
         for (int l = 0; l < nl; l++) {
             if (!L[l].ok) continue;
             int views = 0;
             for (size_t i = 0; i < s->n; i++) views += L[l].fit[i] >= 0;
+            if (views < 3 && segment_from_track(s, &L[l], &ctx->cfg, views)) {
+                if (pass == passes - 1 && passes == 2) passes = 3; /* its views are associated once more */
+                continue;
+            }
             if (views < 3) { /* a light needs 3 views: the detections matching this one went to others */
                 jm_warn("quadrics: track %d: %d views matched after association, need at least 3: dropped", l, views);
                 L[l].ok = 0;
@@ -769,7 +805,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
             size_t fi = (size_t)k->dets[j][0];
             int di = k->dets[j][1];
             if (k->dets[j][0] >= 0 && fi < s.n && allowed[fi] && di >= 0 && di < s.frames[fi].ndet && s.frames[fi].dets[di].fit_ok)
-                L[l].fit[fi] = di;
+                L[l].fit[fi] = L[l].track_fit[fi] = di;
         }
         memcpy(L[l].X, k->point, sizeof L[l].X);
         L[l].ok = fit_linear(&s, &L[l]) == JM_OK;
