@@ -385,6 +385,60 @@ static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const 
     }
 }
 
+/* The closing of cand by R, evaluated at the blind pixels (seen: 0 there, 255 elsewhere; it is
+ * overwritten) and set there. A pixel's closing depends only on the pixels within 2R of it, so it
+ * is computed on crops: each group of blind pixels' box grown by 2R (the frame's edge, where a
+ * crop meets it, is the frame's), or the box of all blind pixels when those crops would cover
+ * more; the same pixels as one closing of the frame (a few white squares of a 1920 x 1080 frame:
+ * 60 ms a frame before). */
+static int close_at_blind(jm_image *cand, const unsigned char *capped, jm_image *seen, int R)
+{
+    const int W = cand->width, H = cand->height;
+    const size_t N = (size_t)W * H;
+    for (size_t q = 0; q < N; q++) seen->data[q] = capped[q] == 3 ? 255 : 0;
+    int *labels = NULL, nl = 0, rc = jm_cv_components(seen, 8, &labels, &nl);
+    int(*box)[4] = rc ? NULL : malloc(sizeof *box * (size_t)(nl + 1)); /* x0, y0, x1, y1 (inclusive); box[nl]: all */
+    unsigned char *orig = rc ? NULL : malloc(N);
+    if (!rc && (!box || !orig)) rc = jm_nomem("detect");
+    for (int l = 0; l <= nl && !rc; l++) box[l][0] = W, box[l][1] = H, box[l][2] = box[l][3] = -1;
+    for (int y = 0; y < H && !rc; y++)
+        for (int x = 0; x < W; x++) {
+            const int l = labels[(size_t)y * W + x];
+            if (!l) continue;
+            for (int b = l; ; b = nl) {
+                box[b][0] = x < box[b][0] ? x : box[b][0], box[b][1] = y < box[b][1] ? y : box[b][1];
+                box[b][2] = x > box[b][2] ? x : box[b][2], box[b][3] = y;
+                if (b == nl) break;
+            }
+        }
+    /* the crops: each group's box grown by 2R, clipped to the frame */
+    double each = 0, all = 0;
+    for (int l = 1; l <= nl && !rc; l++) {
+        box[l][0] = box[l][0] - 2 * R > 0 ? box[l][0] - 2 * R : 0, box[l][1] = box[l][1] - 2 * R > 0 ? box[l][1] - 2 * R : 0;
+        box[l][2] = box[l][2] + 2 * R < W - 1 ? box[l][2] + 2 * R : W - 1, box[l][3] = box[l][3] + 2 * R < H - 1 ? box[l][3] + 2 * R : H - 1;
+        const double a = (double)(box[l][2] - box[l][0] + 1) * (box[l][3] - box[l][1] + 1);
+        if (l < nl) each += a;
+        else all = a;
+    }
+    if (!rc) memcpy(orig, cand->data, N);
+    const int one = each >= all; /* one crop of every blind pixel */
+    for (int l = one ? nl : 1; l < (one ? nl + 1 : nl) && !rc; l++) {
+        const int x0 = box[l][0], y0 = box[l][1], w = box[l][2] - x0 + 1, h = box[l][3] - y0 + 1;
+        jm_image sub;
+        if ((rc = jm_image_alloc(&sub, w, h, 1))) break;
+        for (int y = 0; y < h; y++) memcpy(sub.data + (size_t)y * sub.stride, orig + (size_t)(y0 + y) * W + x0, (size_t)w);
+        if (!(rc = jm_cv_close(&sub, R)))
+            for (int y = 0; y < h; y++)
+                for (int x = 0; x < w; x++) {
+                    const size_t q = (size_t)(y0 + y) * W + x0 + x;
+                    if (capped[q] == 3 && (one || labels[q] == l) && sub.data[(size_t)y * sub.stride + x]) cand->data[q] = 255;
+                }
+        jm_image_free(&sub);
+    }
+    free(labels), free(box), free(orig);
+    return rc;
+}
+
 /* The blind pixels (threshold_frame) that lie inside highlights: where a closing of the other
  * candidates by the blind regions' own size covers them (the white squares of a checkerboard
  * under a highlight, between the dark squares the highlight lights measurably). The size is the
@@ -399,7 +453,7 @@ static int add_enclosed_blind(jm_image *cand, const unsigned char *capped, int W
     size_t nb = 0;
     for (size_t q = 0; q < N; q++) nb += capped[q] == 3;
     if (!nb) return JM_OK;
-    jm_image seen, closed;
+    jm_image seen;
     float *dist = malloc(sizeof *dist * N);
     double *d = malloc(sizeof *d * nb);
     int rc = dist && d ? jm_image_alloc(&seen, W, H, 1) : jm_nomem("detect");
@@ -413,13 +467,7 @@ static int add_enclosed_blind(jm_image *cand, const unsigned char *capped, int W
         for (size_t q = 0; q < N; q++)
             if (capped[q] == 3) d[k++] = dist[q];
         int R = (int)ceil(fmin(jm_quantile(d, k, 0.9), W / 20.0));
-        if (R >= 1 && !(rc = jm_image_alloc(&closed, W, H, 1))) {
-            memcpy(closed.data, cand->data, N);
-            if (!(rc = jm_cv_close(&closed, R)))
-                for (size_t q = 0; q < N; q++)
-                    if (capped[q] == 3 && closed.data[q]) cand->data[q] = 255;
-            jm_image_free(&closed);
-        }
+        if (R >= 1) rc = close_at_blind(cand, capped, &seen, R);
     }
     jm_image_free(&seen);
     free(dist), free(d);
