@@ -239,7 +239,7 @@ static double median_residual(const double *const *Pm, const jm_ellipse *e, int 
 }
 
 /* The line p + s d where the views' axis planes pi (n x 4, unit normals) meet, robustly: the line
- * through two views' planes that leaves the smallest median axis residual (pixels) over all views
+ * through two views' planes (pairs among at most 40 views) that leaves the smallest median axis residual (pixels) over all views
  * (least median of squares), against the least-squares line of the planes (planes_line), the one
  * with the smaller median kept. A fragment of a split highlight, or one merged with a neighbour,
  * tilts its axis, and over views a few degrees apart one such plane swings the least-squares line
@@ -247,12 +247,15 @@ static double median_residual(const double *const *Pm, const jm_ellipse *e, int 
  * distances weigh near and far views unequally. */
 static int axes_line(const double *const *Pm, const jm_ellipse *e, const double *pi, int n, double p[3], double d[3])
 {
+    enum { PAIR_VIEWS = 40 }; /* pairs among at most this many views, evenly spread (a long video's
+                                 tube has one view a frame) */
     double *r = malloc(sizeof *r * (size_t)n), best = INFINITY;
     if (!r) return jm_nomem("segment");
-    int rc = planes_line(pi, n, p, d);
+    int rc = planes_line(pi, n, p, d), m = n < PAIR_VIEWS ? n : PAIR_VIEWS;
     if (!rc) best = median_residual(Pm, e, n, p, d, r);
-    for (int i = 0; i < n; i++)
-        for (int j = i + 1; j < n; j++) {
+    for (int ii = 0; ii < m; ii++)
+        for (int jj = ii + 1; jj < m; jj++) {
+            const int i = (int)((long)ii * n / m), j = (int)((long)jj * n / m);
             const double *a = pi + 4 * i, *b = pi + 4 * j;
             double dj[3], pj[3], ab = jm_vec3_dot(a, b);
             jm_vec3_cross(a, b, dj);
