@@ -24,7 +24,8 @@ void jm_image_free(jm_image *img);
 
 /* Encodes img as PNG (BGR stored as RGB) into the open file f; `path` names it in messages.
  * level 0 stores the pixels unfiltered and uncompressed (fastest, ~3x larger); 1..9 are zlib
- * levels with the "sub" row filter. Returns 0 or JM_ERR_IO with the message set. */
+ * levels with the "sub" row filter (a grey image, a mask: zlib's run-length strategy). Returns 0
+ * or JM_ERR_IO with the message set. */
 int jm_png_write(FILE *f, const char *path, const jm_image *img, int level);
 
 /* Writes img to path as PNG (zlib level 1, the sub filter), atomically: what jm_image_write does

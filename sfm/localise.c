@@ -13,7 +13,11 @@
 
 #define FLOW_LEVELS 3
 #define MIN_PLANE_POINTS 8
-#define MAX_TRACKED 1500 /* keypoints tracked from a keyframe */
+/* Keypoints tracked from a keyframe: PnP's pose saturates long before 1500 (the 1920x1080
+ * generator video: 1500 -> 500 moved the 60 localised poses by 0.0003 deg median, 0.02 max, and
+ * test_everyframe's errors stayed 0.22 mm / 0.08-0.09 deg) and Lucas-Kanade's cost does not:
+ * 160 -> 121 ms a frame on one core (bench_localise) */
+#define MAX_TRACKED 500
 
 void jm_localise_opts_init(jm_localise_opts *o)
 {

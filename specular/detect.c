@@ -327,15 +327,46 @@ void jm_whiteness(const jm_image *bgr, unsigned char *white)
     }
 }
 
-/* Whiteness min(B, G, R) of every pixel into white, each pixel's threshold into Tp, and the
- * candidates (whiteness at or above it where the HSV saturation is low enough: 255 (max - min)
- * <= saturation_max max, in integers) into cand; the frame's threshold and diffuse level into
- * out, the clip level into *clip. With diffuse_lin (NAN where unknown) a pixel's threshold is
- * its diffuse level plus gain x specular_radiance, capped like the frame's; capped[p] says the cap
- * applied (1; 2 where even the lower bound nearly reaches the level; 3, blind, where it is less
- * than half the level: not a candidate, see add_enclosed_blind). */
+/* A frame's per-pixel threshold: a pixel with a diffuse level d (linear) has threshold
+ * max(min(srgb(d + add), cap), floor), every other pixel T. */
+typedef struct {
+    const float *diffuse_lin;
+    double T, cap, floor, add;
+} thresholds_t;
+
+static float threshold_at(const thresholds_t *th, size_t q)
+{
+    double t = th->T;
+    if (th->diffuse_lin && isfinite(th->diffuse_lin[q])) {
+        t = jm_linear_to_srgb(th->diffuse_lin[q] + th->add);
+        if (t > th->cap) t = th->cap;
+        t = fmax(t, th->floor);
+    }
+    return (float)t;
+}
+
+/* Whether jm_linear_to_srgb(x) > y, for ylin = jm_srgb_to_linear(y): compared in linear radiance
+ * (no power function) unless x is within 1e-9 of ylin, where the exact comparison decides (the
+ * round trip of the two conversions is within 1e-13 of a code). */
+static int srgb_above(double x, double y, double ylin)
+{
+    if (y >= 255) return 0;
+    if (y <= 0) return y < 0 || x > 0;
+    const double d = x - ylin, tol = 1e-9 * ylin;
+    return d > tol ? 1 : d < -tol ? 0 : jm_linear_to_srgb(x) > y;
+}
+
+/* Whiteness min(B, G, R) of every pixel into white, the frame's threshold parameters into th (each
+ * pixel's threshold: threshold_at), and the candidates (whiteness at or above the threshold where
+ * the HSV saturation is low enough: 255 (max - min) <= saturation_max max, in integers) into cand;
+ * the frame's threshold and diffuse level into out, the clip level into *clip. With diffuse_lin
+ * (NAN where unknown) a pixel's threshold is its diffuse level plus gain x specular_radiance,
+ * capped like the frame's; capped[p] says the cap applied (1; 2 where even the lower bound nearly
+ * reaches the level; 3, blind, where it is less than half the level: not a candidate, see
+ * add_enclosed_blind). The comparisons are made in linear radiance (srgb_above): the same
+ * candidates as comparing each pixel's threshold, without a power function per pixel. */
 static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const float *diffuse_lin, double gain, unsigned char *white,
-                            unsigned char *gated, jm_image *cand, float *Tp, unsigned char *capped, jm_detection *out, int *clip)
+                            unsigned char *gated, jm_image *cand, thresholds_t *th, unsigned char *capped, jm_detection *out, int *clip)
 {
     const int W = bgr->width, H = bgr->height;
     const size_t N = (size_t)W * H;
@@ -363,20 +394,25 @@ static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const 
     T = fmin(T, c - o->value_margin); /* contrast adaptation for globally bright frames */
     T = fmax(T, o->value_floor);
     out->threshold = T, out->diffuse_w = diffuse;
-    const double cap = c - o->value_margin;
+    const double cap = c - o->value_margin, vf = o->value_floor, add = gain * o->specular_radiance, cap_lin = jm_srgb_to_linear(cap);
+    *th = (thresholds_t){diffuse_lin, T, cap, vf, add};
     double lin[256];
     jm_srgb_to_linear_table(lin);
+    const double Tc = ceil(T), capt = fmax(cap, vf);
     for (size_t q = 0; q < N; q++) {
-        double t = T;
         capped[q] = 0;
-        if (diffuse_lin && isfinite(diffuse_lin[q])) {
-            t = jm_linear_to_srgb(diffuse_lin[q] + gain * o->specular_radiance);
-            /* capped: 2 where even the lower bound of the residual nearly reaches the level */
-            if (t > cap) t = cap, capped[q] = white[q] >= t && lin[white[q]] - diffuse_lin[q] >= 0.9 * gain * o->specular_radiance ? 2 : 1;
-            t = fmax(t, o->value_floor);
+        const int g = gated[q];
+        if (!diffuse_lin || !isfinite(diffuse_lin[q])) {
+            cand->data[q] = g >= Tc ? 255 : 0;
+            continue;
         }
-        Tp[q] = (float)t;
-        cand->data[q] = gated[q] >= ceil(t) ? 255 : 0;
+        const double x = diffuse_lin[q] + add;
+        if (srgb_above(x, cap, cap_lin)) { /* the threshold is the cap */
+            capped[q] = white[q] >= cap && lin[white[q]] - diffuse_lin[q] >= 0.9 * gain * o->specular_radiance ? 2 : 1;
+            cand->data[q] = g >= capt ? 255 : 0;
+        } else {
+            cand->data[q] = g >= vf && !srgb_above(x, g, lin[g]) ? 255 : 0;
+        }
         /* blind: clipped where the map leaves less than half the specular level of headroom (a
          * white square clipped in most views, diffuse light alone): the pixel's residual, a lower
          * bound, tells little of a highlight, so it joins only the highlights around it
@@ -483,8 +519,12 @@ typedef struct {
     long mapped;            /* pixels measured against the plane's diffuse map */
 } label_stats;
 
-static void label_stats_compute(const int *labels, int nl, const unsigned char *white, const float *Tp, const unsigned char *capped,
-                                const float *diffuse, int W, int H, const jm_detect_opts *o, label_stats *st)
+/* Each label's box, area and whiteness statistics into st; for the labels of a usable size, their
+ * pixels' thresholds (threshold_at) into Tp in and around their boxes, the only pixels that the
+ * tests of a label read (edge_drop's ring of 3 px, crossing_samples' 2 px and their neighbours). */
+#define TP_MARGIN 3
+static void label_stats_compute(const int *labels, int nl, const unsigned char *white, const thresholds_t *th, float *Tp,
+                                const unsigned char *capped, const float *diffuse, int W, int H, const jm_detect_opts *o, label_stats *st)
 {
     const size_t N = (size_t)W * H;
     for (int l = 0; l < nl; l++) st[l].x0 = W, st[l].y0 = H, st[l].x1 = -1, st[l].y1 = -1, st[l].rise = -INFINITY;
@@ -504,6 +544,10 @@ static void label_stats_compute(const int *labels, int nl, const unsigned char *
     for (int l = 1; l < nl; l++) {
         label_stats *s = &st[l];
         if (s->area < o->min_area || s->area > o->max_area_frac * (double)N) continue;
+        /* the thresholds that this label's tests read: its box and TP_MARGIN px around it */
+        for (int y = s->y0 - TP_MARGIN < 0 ? 0 : s->y0 - TP_MARGIN; y <= s->y1 + TP_MARGIN && y < H; y++)
+            for (int x = s->x0 - TP_MARGIN < 0 ? 0 : s->x0 - TP_MARGIN; x <= s->x1 + TP_MARGIN && x < W; x++)
+                Tp[(size_t)y * W + x] = threshold_at(th, (size_t)y * W + x);
         for (int y = s->y0; y <= s->y1; y++)
             for (int x = s->x0; x <= s->x1; x++) {
                 if (labels[(size_t)y * W + x] != l) continue;
@@ -621,14 +665,15 @@ static int detect_pass(const jm_image *bgr, const jm_camera *cam, const jm_detec
     label_stats *st = NULL;
     out->mask = calloc(N, 1);
     if (!rc && (!white || !gated || !capped || !Tp || !out->mask)) rc = jm_nomem("detect");
-    if (!rc) threshold_frame(bgr, o, diffuse, gain, white, gated, &cand, Tp, capped, out, &clip);
+    thresholds_t th;
+    if (!rc) threshold_frame(bgr, o, diffuse, gain, white, gated, &cand, &th, capped, out, &clip);
     if (!rc && diffuse) rc = add_enclosed_blind(&cand, capped, W, H);
     if (!rc && !(rc = jm_cv_close(&cand, o->close_px)) && !(rc = jm_cv_components(&cand, 8, &labels, &nl))) {
         st = calloc((size_t)nl, sizeof *st);
         out->blobs = calloc((size_t)(nl > 1 ? 3 * nl : 1), sizeof(jm_blob));
         if (!st || !out->blobs) rc = jm_nomem("detect");
     }
-    if (!rc) label_stats_compute(labels, nl, white, Tp, capped, diffuse, W, H, o, st);
+    if (!rc) label_stats_compute(labels, nl, white, &th, Tp, capped, diffuse, W, H, o, st);
     int next_label = nl;
     for (int l = 1; l < nl && !rc; l++)
         if (st[l].area >= o->min_area && st[l].area <= o->max_area_frac * (double)N)

@@ -151,6 +151,47 @@ static void test_nothing_to_detect(void **s)
     jm_image_free(&img);
 }
 
+/* A highlight of radiance 0.5 on ellipse e (1 at its centre) over the diffuse level dif(x, y),
+ * clipped at 1, into img (grey BGR), diffuse and truth (1 where the radiance is at least 0.5);
+ * returns truth's count. */
+static long render_on_diffuse(const jm_ellipse *e, double (*dif)(int x, int y), jm_image *img, float *diffuse, unsigned char *truth)
+{
+    long nt = 0;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            double spec = 0.5 * pow(2.0, 1 - ellipse_r2(e, x, y)), d = dif(x, y);
+            size_t q = (size_t)y * W + x;
+            diffuse[q] = (float)d;
+            truth[q] = spec >= 0.5, nt += truth[q];
+            unsigned char g = (unsigned char)(jm_linear_to_srgb(fmin(1, d + spec)) + 0.5);
+            unsigned char *p = img->data + (size_t)y * img->stride + 3 * (size_t)x;
+            p[0] = p[1] = p[2] = g;
+        }
+    return nt;
+}
+
+/* IoU of a detection's mask and the nt pixels of truth. */
+static double mask_iou(const unsigned char *mask, const unsigned char *truth, long nt)
+{
+    long tp = 0, np = 0;
+    for (size_t q = 0; q < (size_t)W * H; q++) tp += mask[q] && truth[q], np += mask[q] != 0;
+    return (double)tp / (double)(np + nt - tp);
+}
+
+/* A fitted ellipse within 3 px and 8 % of its axes of the true one. */
+static void assert_ellipse_near(const jm_ellipse *got, const jm_ellipse *e)
+{
+    assert_near(got->cx, e->cx, 3);
+    assert_near(got->cy, e->cy, 3);
+    assert_near(got->a, e->a, 0.08 * e->a);
+    assert_near(got->b, e->b, 0.08 * e->b);
+}
+
+/* bright stone, dark veins wider than the closing */
+static double veined(int x, int y) { return fmod(x * 0.7 + y * 0.4, 20) < 8 ? 0.2 : 0.75; }
+/* white squares past the clip */
+static double checker(int x, int y) { return ((x / 24) + (y / 24)) % 2 ? 1.1 : 0.04; }
+
 /* Issue 16: a highlight on a bright veined surface, clipped well beyond where its specular
  * radiance reaches 0.5. Against the frame's own level the clipped area is the detection; with
  * the surface's diffuse level known per pixel (what the plane's map gives), the outline comes
@@ -165,28 +206,14 @@ static void test_clipped_on_bright_surface(void **s)
     static float diffuse[W * H];
     static unsigned char truth[W * H];
     const jm_ellipse e = {320, 240, 60, 40, 0.3};
-    long nt = 0;
-    for (int y = 0; y < H; y++)
-        for (int x = 0; x < W; x++) {
-            double r2 = ellipse_r2(&e, x, y);
-            double spec = 0.5 * pow(2.0, 1 - r2); /* 0.5 on the ellipse, 1 at its centre */
-            double d = fmod(x * 0.7 + y * 0.4, 20) < 8 ? 0.2 : 0.75; /* bright stone, dark veins wider than the closing */
-            size_t q = (size_t)y * W + x;
-            diffuse[q] = (float)d;
-            truth[q] = spec >= 0.5, nt += truth[q];
-            unsigned char g = (unsigned char)(jm_linear_to_srgb(fmin(1, d + spec)) + 0.5);
-            unsigned char *p = img.data + (size_t)y * img.stride + 3 * (size_t)x;
-            p[0] = p[1] = p[2] = g;
-        }
+    const long nt = render_on_diffuse(&e, veined, &img, diffuse, truth);
     jm_detect_opts o;
     jm_detect_opts_init(&o);
     double iou[2];
     for (int k = 0; k < 2; k++) {
         jm_detection d;
         assert_int_equal(jm_detect_frame_diffuse(&img, NULL, &o, k ? diffuse : NULL, 1, &d), 0);
-        long tp = 0, np = 0;
-        for (size_t q = 0; q < (size_t)W * H; q++) tp += d.mask[q] && truth[q], np += d.mask[q] != 0;
-        iou[k] = (double)tp / (double)(np + nt - tp);
+        iou[k] = mask_iou(d.mask, truth, nt);
         if (k) {
             assert_true(d.nblobs >= 1);
             const jm_blob *b = &d.blobs[0];
@@ -194,10 +221,7 @@ static void test_clipped_on_bright_surface(void **s)
                           b->area, b->free_frac, b->clip_frac, b->fit_ok, b->ellipse.cx, b->ellipse.cy, b->ellipse.a, b->ellipse.b);
             assert_true(b->fit_ok);
             assert_true(b->clip_frac > 0.2);
-            assert_near(b->ellipse.cx, e.cx, 3);
-            assert_near(b->ellipse.cy, e.cy, 3);
-            assert_near(b->ellipse.a, e.a, 0.08 * e.a);
-            assert_near(b->ellipse.b, e.b, 0.08 * e.b);
+            assert_ellipse_near(&b->ellipse, &e);
         }
         jm_detection_free(&d);
     }
@@ -274,26 +298,12 @@ static void test_checkerboard_blind_squares(void **s)
     static float diffuse[W * H];
     static unsigned char truth[W * H];
     const jm_ellipse e = {330, 250, 80, 50, 0.25};
-    long nt = 0;
-    for (int y = 0; y < H; y++)
-        for (int x = 0; x < W; x++) {
-            double r2 = ellipse_r2(&e, x, y);
-            double spec = 0.5 * pow(2.0, 1 - r2);
-            double d = ((x / 24) + (y / 24)) % 2 ? 1.1 : 0.04; /* white squares past the clip */
-            size_t q = (size_t)y * W + x;
-            diffuse[q] = (float)d;
-            truth[q] = spec >= 0.5, nt += truth[q];
-            unsigned char g = (unsigned char)(jm_linear_to_srgb(fmin(1, d + spec)) + 0.5);
-            unsigned char *p = img.data + (size_t)y * img.stride + 3 * (size_t)x;
-            p[0] = p[1] = p[2] = g;
-        }
+    const long nt = render_on_diffuse(&e, checker, &img, diffuse, truth);
     jm_detect_opts o;
     jm_detect_opts_init(&o);
     jm_detection d;
     assert_int_equal(jm_detect_frame_diffuse(&img, NULL, &o, diffuse, 1, &d), 0);
-    long tp = 0, np = 0;
-    for (size_t q = 0; q < (size_t)W * H; q++) tp += d.mask[q] && truth[q], np += d.mask[q] != 0;
-    const double iou = (double)tp / (double)(np + nt - tp);
+    const double iou = mask_iou(d.mask, truth, nt);
     int fitted = 0;
     for (int k = 0; k < d.nblobs; k++) fitted += d.blobs[k].fit_ok;
     assert_true(d.nblobs >= 1);
@@ -302,10 +312,7 @@ static void test_checkerboard_blind_squares(void **s)
                   fitted, iou, b->area, b->ellipse.cx, b->ellipse.cy, b->ellipse.a, b->ellipse.b);
     assert_int_equal(fitted, 1);
     assert_true(b->fit_ok);
-    assert_near(b->ellipse.cx, e.cx, 3);
-    assert_near(b->ellipse.cy, e.cy, 3);
-    assert_near(b->ellipse.a, e.a, 0.08 * e.a);
-    assert_near(b->ellipse.b, e.b, 0.08 * e.b);
+    assert_ellipse_near(&b->ellipse, &e);
     assert_true(iou >= 0.9);
     jm_detection_free(&d);
     jm_image_free(&img);

@@ -113,6 +113,7 @@ int jm_cmd_detect(int nimages, char **images, const char *outdir, const jm_confi
     }
     char **planned = NULL;
     if (rc || (rc = detect_outputs(nimages, images, &planned))) return rc;
+    jm_cv_set_threads(cfg->run.threads); /* as jolimas run: OpenCV no more threads than run.threads */
     size_t nplanned = 2 * (size_t)nimages + 1;
     jm_guard g;
     json_t *m = NULL, *none = json_array(), *paths;
