@@ -5,7 +5,8 @@
  * frame that is not a keyframe (masks, EXR and the consumer layouts; no overlay or cleaned frame)
  * timed by re-running the export with those two off. With THREADS = 1 the last line adds up what
  * one such frame costs one core: localise + detect + predict + its export.
- * Usage: bench_video [FRAMES] [WxH] [THREADS] [DIR]. Needs ffmpeg and colmap. Not part of the tests. */
+ * Usage: bench_video [FRAMES] [WxH] [THREADS] [DIR] [KEY=VALUE...] (settings for both runs, e.g.
+ * frames.video_images=jpg). Needs ffmpeg and colmap. Not part of the tests. */
 #include "core/status.h"
 #include "io/fs.h"
 #include "io/json.h"
@@ -86,7 +87,11 @@ int main(int argc, char **argv)
     jm_remove_tree(ws);
     double wall, sec[NST];
     long rss;
-    char *a1[] = {"jolimas", "run", v, "-o", ws, "--set", th, "-q", NULL};
+    /* any further arguments: settings (KEY=VALUE) for both runs */
+    char *a1[64] = {"jolimas", "run", v, "-o", ws, "--set", th, "-q"}, *a2[64] = {"jolimas", "export", ws, "--set", "export.cleaned=false",
+                                                                                    "--set", "export.overlays=false", "-q"};
+    int n1 = 8, n2 = 8;
+    for (int k = 5; k < argc && n1 < 60; k++) a1[n1++] = "--set", a1[n1++] = argv[k], a2[n2++] = "--set", a2[n2++] = argv[k];
     if (run(a1, &wall, &rss)) return 1;
     printf("%d frames %dx%d, run.threads=%d: whole run %.1f s, peak RSS %.1f MiB (jolimas or its largest child)\n", o.frames, o.width, o.height, threads, wall, rss / 1024.0);
     json_t *sum;
@@ -104,7 +109,6 @@ int main(int argc, char **argv)
             printf("  COLMAP   %9.1f            (%.0f%% of the run)\n  localise %9.1f %10.1f  (per localised frame)\n", sec[1] - loc,
                    100 * (sec[1] - loc) / wall, loc, nloc > 0 ? 1000 * loc / nloc : 0.0);
     }
-    char *a2[] = {"jolimas", "export", ws, "--set", "export.cleaned=false", "--set", "export.overlays=false", "-q", NULL};
     double w2;
     long r2;
     if (run(a2, &w2, &r2)) return 1;

@@ -177,12 +177,14 @@ static void test_video_every_frame(void **s)
         const int key = json_is_true(json_object_get(json_array_get(fr, (size_t)i), "key"));
         char stem[256];
         jm_path_stem(stem, sizeof stem, name);
-        static const char *const fmt[] = {"%s/masks/%s.png", "%s/masks/light_0/%s.png", "%s/exr/%s.exr", "%s/colmap_masks/%s.png.png",
-                                          "%s/nerfstudio/masks/%s.png", "%s/detect/%s.png"};
+        static const char *const fmt[] = {"%s/masks/%s.png", "%s/masks/light_0/%s.png", "%s/exr/%s.exr", "%s/nerfstudio/masks/%s.png",
+                                          "%s/detect/%s.png"};
         for (size_t k = 0; k < sizeof fmt / sizeof *fmt; k++) {
             snprintf(p, sizeof p, fmt[k], ws, stem);
             if (!jm_is_file(p)) fail_msg("%s is missing", p);
         }
+        snprintf(p, sizeof p, "%s/colmap_masks/%s.png", ws, name); /* COLMAP's mask: the image's name + .png */
+        if (!jm_is_file(p)) fail_msg("%s is missing", p);
         snprintf(p, sizeof p, "%s/overlays/%s.jpg", ws, stem);
         if (jm_is_file(p) != key) fail_msg("%s: %s for a %s", p, key ? "missing" : "written", key ? "keyframe" : "frame that is not a keyframe");
         snprintf(p, sizeof p, "%s/cleaned/%s.png", ws, stem);

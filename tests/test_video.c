@@ -1,7 +1,8 @@
 /* Phone video as it comes (issue 18), made by the real ffmpeg: a variable frame rate with
  * B-frames (each frame's time is the stream's own timestamp, the last ones too, which OpenCV 4.6
  * reports as 0), a portrait clip (rotation tag: frames come out upright, pixel for pixel), a 10-bit
- * stream (decoded with a warning) and an HDR one (refused, nothing written). */
+ * stream (decoded with a warning), an HDR one (refused, nothing written) and the frames as JPEGs
+ * (frames.video_images = jpg). */
 #include "testutil.h"
 
 #include "io/cv.h"
@@ -9,6 +10,8 @@
 #include "io/image.h"
 
 #include <jansson.h>
+#include <math.h>
+#include <sys/stat.h>
 #include <stdlib.h>
 
 static char tmp[256];
@@ -34,13 +37,17 @@ static void ffmpeg(const char *args, const char *out)
     assert_int_equal(system(cmd), 0);
 }
 
-/* jolimas run VIDEO -o WS --until frames, every frame kept; returns the exit code. */
-static int frames_of(const char *video, const char *ws)
+/* jolimas run VIDEO -o WS --until frames, every frame kept, written as format (frames.video_images);
+ * returns the exit code. */
+static int frames_as(const char *video, const char *ws, const char *format)
 {
     char a[2048];
-    snprintf(a, sizeof a, "run %s -o %s --until frames -q --set frames.duplicate_diff=0", video, ws);
+    snprintf(a, sizeof a, "run %s -o %s --until frames -q --set frames.duplicate_diff=0 --set frames.video_images=%s", video, ws, format);
     return jm_test_jolimas(tmp, NULL, a, err, sizeof err);
 }
+
+/* The same, as PNG: the decoded frames themselves, pixel for pixel. */
+static int frames_of(const char *video, const char *ws) { return frames_as(video, ws, "png"); }
 
 static json_t *frames_json(const char *ws)
 {
@@ -143,6 +150,58 @@ static void test_rotated(void **s)
     json_decref(j);
 }
 
+/* Issue 38: with frames.video_images = jpg a video's frames are JPEG files named .jpg, the
+ * decoded frames' size, on average within 3 levels of them (ffmpeg's test pattern: sharp coloured
+ * edges, the worst case; 0.6 on the generator's walk) and smaller than the PNGs of the default. */
+static void test_jpeg_frames(void **s)
+{
+    (void)s;
+    need_ffmpeg();
+    char v[512], wj[512], wp[512];
+    snprintf(v, sizeof v, "%s/vfr.mp4", tmp);
+    snprintf(wj, sizeof wj, "%s/wj", tmp);
+    snprintf(wp, sizeof wp, "%s/wp", tmp);
+    ffmpeg(VFR_ARGS " -pix_fmt yuv420p", v);
+    assert_int_equal(frames_as(v, wj, "jpg"), 0);
+    assert_int_equal(frames_of(v, wp), 0);
+    json_t *jj = frames_json(wj), *jp = frames_json(wp);
+    const json_t *fj = json_object_get(jj, "frames"), *fp = json_object_get(jp, "frames");
+    assert_int_equal(json_array_size(fj), 20);
+    assert_int_equal(json_array_size(fp), 20);
+    double sum = 0, n = 0, bytes[2] = {0, 0};
+    for (size_t i = 0; i < 20; i++) {
+        char pj[1024], pp[1024];
+        const char *nj = json_string_value(json_object_get(json_array_get(fj, i), "name"));
+        const char *np = json_string_value(json_object_get(json_array_get(fp, i), "name"));
+        assert_non_null(strstr(nj, ".jpg"));
+        assert_non_null(strstr(np, ".png"));
+        snprintf(pj, sizeof pj, "%s/images/%s", wj, nj);
+        snprintf(pp, sizeof pp, "%s/images/%s", wp, np);
+        unsigned char magic[2] = {0, 0};
+        FILE *f = fopen(pj, "rb");
+        assert_non_null(f);
+        assert_int_equal(fread(magic, 1, 2, f), 2);
+        fclose(f);
+        assert_true(magic[0] == 0xFF && magic[1] == 0xD8); /* a JPEG's start of image */
+        jm_image ij, ip;
+        assert_int_equal(jm_image_read(pj, 3, 0, &ij), 0);
+        assert_int_equal(jm_image_read(pp, 3, 0, &ip), 0);
+        assert_int_equal(ij.width, ip.width);
+        assert_int_equal(ij.height, ip.height);
+        for (int y = 0; y < ij.height; y++)
+            for (int x = 0; x < 3 * ij.width; x++) sum += fabs((double)ij.data[(size_t)y * ij.stride + x] - ip.data[(size_t)y * ip.stride + x]), n++;
+        struct stat sj, sp;
+        assert_int_equal(stat(pj, &sj), 0);
+        assert_int_equal(stat(pp, &sp), 0);
+        bytes[0] += (double)sj.st_size, bytes[1] += (double)sp.st_size;
+        jm_image_free(&ij), jm_image_free(&ip);
+    }
+    print_message("JPEG frames: %.2f levels from the PNG's on average; %.0f%% of their size\n", sum / n, 100 * bytes[0] / bytes[1]);
+    assert_true(sum / n < 3.0);
+    assert_true(bytes[0] < 0.8 * bytes[1]);
+    json_decref(jj), json_decref(jp);
+}
+
 static void test_ten_bit_and_hdr(void **s)
 {
     (void)s;
@@ -179,6 +238,7 @@ int main(void)
     const struct CMUnitTest tests[] = {cmocka_unit_test_setup_teardown(test_variable_frame_rate, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_rotated, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_stride, setup, teardown),
+                                       cmocka_unit_test_setup_teardown(test_jpeg_frames, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_ten_bit_and_hdr, setup, teardown)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -89,6 +89,7 @@ static const key_def KEYS[] = {
     {"frames", "duplicate_diff", T_DBL, O(frames.duplicate_diff), 0, 255, "0.5", NULL, NULL},
     {"frames", "max_frames", T_INT, O(frames.max_frames), 3, 10000000, "100000", NULL, NULL},
     {"frames", "max_dim", T_INT, O(frames.max_dim), 16, 65536, "8192", NULL, NULL},
+    {"frames", "video_images", T_ENUM, O(frames.video_images), 0, 0, "png", "png|jpg", NULL},
 
     {"sfm", "camera_model", T_ENUM, O(sfm.camera_model), 0, 0, "SIMPLE_RADIAL",
      "SIMPLE_PINHOLE|PINHOLE|SIMPLE_RADIAL|RADIAL|OPENCV", NULL},

@@ -13,6 +13,7 @@ typedef struct {
     struct {
         int stride, target_count, sharpness_window, max_frames, max_dim;
         double min_sharpness, duplicate_diff;
+        char video_images[JM_CFG_STR];
     } frames;
     struct {
         char camera_model[JM_CFG_STR], camera_params[JM_CFG_STR], features[JM_CFG_STR], matcher[JM_CFG_STR];
