@@ -102,14 +102,18 @@ static double focal_cost(const ref_t *r, size_t nr, double f, double cx, double 
 }
 
 /* The focal minimising the references' cost: a log-spaced scan from f0 / 4 to 4 f0, then a
- * golden-section refinement around the best sample. */
+ * golden-section refinement around the best sample; 0 when the best sample is an end of the scan
+ * (no minimum inside it: pairs that barely constrain the focal, e.g. views that nearly turn about
+ * the plane's normal, pinned every estimate at 4 f0 with no spread, which "confirmed" it). */
 static double focal_search(const ref_t *r, size_t nr, double f0, double cx, double cy)
 {
     double lo = log(0.25 * f0), hi = log(4 * f0), best = lo, bc = INFINITY;
+    int at = 0;
     for (int s = 0; s <= 80; s++) {
         double lf = lo + (hi - lo) * s / 80, c = focal_cost(r, nr, exp(lf), cx, cy);
-        if (c < bc) bc = c, best = lf;
+        if (c < bc) bc = c, best = lf, at = s;
     }
+    if (at == 0 || at == 80) return 0;
     double a = best - (hi - lo) / 80, b = best + (hi - lo) / 80, g = 0.5 * (sqrt(5) - 1);
     for (int it = 0; it < 40; it++) {
         double x1 = b - g * (b - a), x2 = a + g * (b - a);
@@ -169,10 +173,14 @@ int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m,
     if (fk) {
         /* one estimate per reference image, then their median: a few references with a poorly
          * conditioned set of pairs do not drag it; their spread says how far to trust it */
-        for (size_t k = 0; k < use; k++) fk[k] = focal_search(&r[k], 1, K0[0], K0[2], K0[5]);
-        *f = jm_median(fk, use), *refs = use;
-        for (size_t k = 0; k < use; k++) fk[use + k] = fabs(fk[k] - *f);
-        *se = 1.2533 * 1.4826 * jm_median(fk + use, use) / sqrt((double)use);
+        size_t got = 0;
+        for (size_t k = 0; k < use; k++)
+            if ((fk[got] = focal_search(&r[k], 1, K0[0], K0[2], K0[5])) > 0) got++;
+        if (got >= 3) {
+            *f = jm_median(fk, got), *refs = got;
+            for (size_t k = 0; k < got; k++) fk[use + k] = fabs(fk[k] - *f);
+            *se = 1.2533 * 1.4826 * jm_median(fk + use, got) / sqrt((double)got);
+        }
         free(fk);
     }
     free(r), free(pa), free(inl);
@@ -184,3 +192,5 @@ int jm_focal_disagrees(double f, double fh, double se, double tol)
     if (!(fh > 0)) return 0;
     return tol <= 0 || (fabs(f / fh - 1) > tol && fabs(f - fh) > 3 * se);
 }
+
+int jm_focal_confirms(double fh, double se, double tol) { return fh > 0 && se <= tol * fh; }

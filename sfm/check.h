@@ -28,7 +28,8 @@ int jm_plane_agreement_measure(const jm_colmap_db *db, const jm_colmap_model *m,
  * focal (principal point and distortion from the model's camera) minimising their spread out of a
  * plane, searched from 0.25 to 4 times the model's; *f is the median over the references and *se
  * its standard error (from their median absolute deviation). Homographies are fitted (RANSAC) to
- * the verified matches of the pairs they dominate. *f = 0 if fewer than 3 references qualify.
+ * the verified matches of the pairs they dominate. *f = 0 if fewer than 3 references qualify
+ * (a reference whose pairs put the focal at an end of the search, f / 4 or 4 f, does not).
  * Cameras that only turn about the plane's normal (a walk on a level circle, always looking at its
  * centre) leave the focal length unobservable this way; on the dev captures and the generator's
  * scenes the estimate is within 2 % of the truth. */
@@ -38,4 +39,10 @@ int jm_focal_from_homographies(const jm_colmap_db *db, const jm_colmap_model *m,
  * more than the fraction tol, beyond three standard errors; with tol <= 0, whenever there is an
  * estimate. */
 int jm_focal_disagrees(double f, double fh, double se, double tol);
+
+/* Whether the homographies' estimate fh (standard error se) can confirm a focal length to within
+ * the fraction tol: there is one, and it is itself known that well (se <= tol fh). One known only
+ * to +-36 % "agrees" with any focal within three standard errors: a rendered phone walk over a
+ * dark top passed 1431 +- 519 px against COLMAP's 767 (truth 747) with its poses 5 degrees off. */
+int jm_focal_confirms(double fh, double se, double tol);
 #endif

@@ -17,7 +17,12 @@
  * radius and target vary from view to view: cameras on a horizontal circle all looking at its
  * centre move by rotations about the plane's normal, which leave the focal length unobservable
  * from the plane alone. */
-static void make_model(jm_colmap_model *m, double f)
+static void make_model_varied(jm_colmap_model *m, double f, double vary);
+static void make_model(jm_colmap_model *m, double f) { make_model_varied(m, f, 1); }
+
+/* The same with height, radius and target varying `vary` times as much from view to view: near 0
+ * the cameras nearly turn about the plane's normal and the focal length is barely observable. */
+static void make_model_varied(jm_colmap_model *m, double f, double vary)
 {
     memset(m, 0, sizeof *m);
     m->ncameras = 1;
@@ -26,8 +31,8 @@ static void make_model(jm_colmap_model *m, double f)
     m->nimages = NV;
     m->images = calloc(NV, sizeof(jm_colmap_image));
     for (int i = 0; i < NV; i++) {
-        double R[9], t[3], target[3] = {0.1 * sin(i), 0.08 * cos(1.7 * i), 0};
-        jm_synth_camera(i, NV, 110, 1.0 + 0.1 * cos(2.0 * i), 0.8 + 0.15 * sin(1.3 * i), target, R, t);
+        double R[9], t[3], target[3] = {vary * 0.1 * sin(i), vary * 0.08 * cos(1.7 * i), 0};
+        jm_synth_camera(i, NV, 110, 1.0 + vary * 0.1 * cos(2.0 * i), 0.8 + vary * 0.15 * sin(1.3 * i), target, R, t);
         char name[32];
         snprintf(name, sizeof name, "v%d.png", i);
         m->images[i] = (jm_colmap_image){.id = (unsigned)i + 1, .camera_id = 1, .name = strdup(name)};
@@ -117,11 +122,42 @@ static void test_focal_from_homographies(void **s)
     assert_false(jm_focal_disagrees(F0, f, se, 0.1));
     assert_true(jm_focal_disagrees(F0, f, se, 0)); /* 0: always */
     assert_false(jm_focal_disagrees(F0, 0, se, 0)); /* no estimate */
+    assert_true(jm_focal_confirms(f, se, 0.1));
+    assert_false(jm_focal_confirms(0, se, 0.1)); /* no estimate */
     assert_int_equal(refs, NV - 3); /* views with at least 3 later partners */
     assert_near(f / F0, 1, 0.01);
     jm_colmap_db_free(&db);
     jm_colmap_free(&truth);
     jm_colmap_free(&wrong);
+}
+
+/* Issue 36: where the views barely constrain it (cameras that nearly turn about the plane's
+ * normal, matches +-0.4 px) the homographies' focal is known only roughly, and such an estimate
+ * "agrees" with a focal 30 % off within three standard errors: it must not confirm one. Nearer a
+ * pure turn every reference's search ended at its bound, 4 f, all alike: "2484.6 +- 0.0 px",
+ * confirmed; now no reference qualifies, and the homographies cannot say. */
+static void test_imprecise_focal_confirms_nothing(void **s)
+{
+    (void)s;
+    const double vary[3] = {1, 0.03, 0.02}, sig[3] = {0.3, 0.4, 0.3};
+    double f[3], se[3];
+    for (int k = 0; k < 3; k++) {
+        jm_colmap_model truth;
+        jm_colmap_db db;
+        size_t refs;
+        make_model_varied(&truth, F0, vary[k]);
+        make_db(&db, &truth, sig[k], 0);
+        assert_int_equal(jm_focal_from_homographies(&db, &truth, &f[k], &se[k], &refs), JM_OK);
+        print_message("views varied %.2f, matches +-%.1f px: focal %.1f +- %.1f px from %zu references (truth %.0f)\n", vary[k], sig[k], f[k], se[k], refs,
+                      F0);
+        jm_colmap_db_free(&db);
+        jm_colmap_free(&truth);
+    }
+    assert_true(jm_focal_confirms(f[0], se[0], 0.1));
+    assert_true(f[1] > 0 && se[1] > 0.1 * f[1]);
+    assert_false(jm_focal_disagrees(0.7 * F0, f[1], se[1], 0.1)); /* what let a wrong focal through */
+    assert_false(jm_focal_confirms(f[1], se[1], 0.1));
+    assert_true(f[2] == 0 && !jm_focal_confirms(f[2], se[2], 0.1));
 }
 
 int main(void)
@@ -130,6 +166,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_agreement_counts_slipped_matches),
         cmocka_unit_test(test_focal_from_homographies),
+        cmocka_unit_test(test_imprecise_focal_confirms_nothing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -116,8 +116,9 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
             100 * a.fraction, a.matches, a.pairs, 100 * a.pair_median, f, said, dist);
     double maxd = ctx->cfg.plane.max_focal_disagreement;
     int agree_ok = a.pairs > 0 && a.pair_median >= ctx->cfg.plane.min_agreement, focal_ok = !jm_focal_disagrees(f, fh, se, maxd);
-    /* a focal COLMAP estimated (none given) that the homographies cannot confirm is not vouched for */
-    int confirmed = fh > 0 || ctx->cfg.sfm.camera_params[0];
+    /* a focal COLMAP estimated (none given) that the homographies cannot confirm, for want of
+     * references or of precision, is not vouched for */
+    int confirmed = jm_focal_confirms(fh, se, maxd) || ctx->cfg.sfm.camera_params[0];
     json_object_set_new(c, "passed", json_boolean(agree_ok && focal_ok && confirmed && view_ok));
     if (!agree_ok)
         return jm_fail(JM_ERR_COLMAP,
@@ -125,6 +126,12 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
                        "homography of the fitted plane (need %.0f%%; focal %.1f px, distortion up to %.1f px): the poses are wrong (periodic texture? "
                        "try sfm.features = klt, or sfm.camera_params if the intrinsics are known)",
                        db, a.pairs, 100 * a.pair_median, AGREE_PX, 100 * ctx->cfg.plane.min_agreement, f, dist);
+    if (!confirmed && fh > 0)
+        return jm_fail(JM_ERR_COLMAP,
+                       "%s: the reconstruction fails its check: COLMAP estimated the focal length (%.1f px), and the plane's homographies know it "
+                       "only to +-%.0f%% (%.1f +- %.1f px from %zu reference images; they confirm to %.0f%%): too few or too imprecise matches (a dark "
+                       "or plain surface?); give the camera's intrinsics in sfm.camera_params",
+                       db, f, 100 * se / fh, fh, se, refs, 100 * maxd);
     if (!confirmed)
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: COLMAP estimated the focal length (%.1f px), and the plane's homographies cannot "
