@@ -157,17 +157,19 @@ int jm_image_read(const char *path, int channels, int max_dim, jm_image *out)
     })
 }
 
-int jm_image_write(const char *path, const jm_image *img)
+int jm_image_write_quality(const char *path, const jm_image *img, int quality)
 {
     const char *dot = strrchr(path, '.');
     if (!dot || (strcmp(dot, ".jpg") && strcmp(dot, ".jpeg"))) return jm_png_write_file(path, img);
     GUARD(path, {
         std::vector<uchar> buf;
-        if (!cv::imencode(dot, wrap(img), buf, {cv::IMWRITE_JPEG_QUALITY, 90}))
+        if (!cv::imencode(dot, wrap(img), buf, {cv::IMWRITE_JPEG_QUALITY, quality}))
             return jm_fail(JM_ERR_IO, "%s: cannot encode image", path);
         return jm_write_file_atomic(path, buf.data(), buf.size());
     })
 }
+
+int jm_image_write(const char *path, const jm_image *img) { return jm_image_write_quality(path, img, 90); }
 
 int jm_image_encode_jpeg(const jm_image *img, int quality, unsigned char **buf, size_t *n)
 {

@@ -19,9 +19,12 @@ int jm_image_read(const char *path, int channels, int max_dim, jm_image *out);
 /* Width and height: from the file header for PNG and JPEG; other formats are decoded. */
 int jm_image_size(const char *path, int *width, int *height);
 
-/* Writes JPEG for a .jpg or .jpeg path, otherwise PNG (jm_png_write, zlib level 1), atomically
- * (temp file, rename). */
+/* Writes JPEG (quality 90) for a .jpg or .jpeg path, otherwise PNG (jm_png_write, zlib level 1),
+ * atomically (temp file, rename). */
 int jm_image_write(const char *path, const jm_image *img);
+
+/* The same with the JPEG's quality (1-100) given. */
+int jm_image_write_quality(const char *path, const jm_image *img, int quality);
 
 /* img as a JPEG file's bytes (quality 1-100) into *buf (malloc'ed, *n bytes). */
 int jm_image_encode_jpeg(const jm_image *img, int quality, unsigned char **buf, size_t *n);

@@ -16,12 +16,8 @@
 /* A model of NV cameras on an arc looking at the plane z = 0, focal f (the truth is F0). Height,
  * radius and target vary from view to view: cameras on a horizontal circle all looking at its
  * centre move by rotations about the plane's normal, which leave the focal length unobservable
- * from the plane alone. */
-static void make_model_varied(jm_colmap_model *m, double f, double vary);
-static void make_model(jm_colmap_model *m, double f) { make_model_varied(m, f, 1); }
-
-/* The same with height, radius and target varying `vary` times as much from view to view: near 0
- * the cameras nearly turn about the plane's normal and the focal length is barely observable. */
+ * from the plane alone. They vary `vary` times as much (1: as described; near 0 the cameras nearly
+ * turn about the plane's normal and the focal length is barely observable). */
 static void make_model_varied(jm_colmap_model *m, double f, double vary)
 {
     memset(m, 0, sizeof *m);
@@ -40,6 +36,8 @@ static void make_model_varied(jm_colmap_model *m, double f, double vary)
         memcpy(m->images[i].t, t, sizeof t);
     }
 }
+
+static void make_model(jm_colmap_model *m, double f) { make_model_varied(m, f, 1); }
 
 static void project(const jm_colmap_model *truth, int v, const double X[3], float *xy)
 {

@@ -108,23 +108,14 @@ static int probe_stream(const jm_ctx *ctx, jm_stream_info *st)
     return JM_OK;
 }
 
-/* A decoded frame into images/: a PNG, or with frames.video_images = jpg a JPEG of quality
- * JPEG_QUALITY. On the 1920x1080 generator video a JPEG is 0.27 MB against 1.3, decodes in 12 ms
- * against 34 and encodes in 6 against 50-80, its pixels within 9 levels of the frame's (0.6 on
- * average); but its noise lowers a pixel's whiteness, min(B, G, R), by a level where it is white,
- * so highlights come out about 2 % smaller (test_everyframe's video: detected IoU 0.935 -> 0.916,
- * predicted 0.958 -> 0.939, with 4:4:4 colour too). Hence PNG by default. */
+/* The decoded frames in images/ (jm_image_write_quality, by the name's extension): PNG, or with
+ * frames.video_images = jpg JPEG of quality JPEG_QUALITY. On the 1920x1080 generator video a JPEG
+ * is 0.27 MB against 1.3, decodes in 12 ms against 34 and encodes in 6 against 50-80, its pixels
+ * within 9 levels of the frame's (0.6 on average); but its noise lowers a pixel's whiteness,
+ * min(B, G, R), by a level where it is white, so highlights come out about 2 % smaller
+ * (test_everyframe's video: detected IoU 0.935 -> 0.916, predicted 0.958 -> 0.939, with 4:4:4
+ * colour too). Hence PNG by default. */
 #define JPEG_QUALITY 95
-static int write_frame(const char *path, const jm_image *f, const char *format)
-{
-    if (strcmp(format, "jpg")) return jm_image_write(path, f);
-    unsigned char *buf = NULL;
-    size_t len = 0;
-    int rc = jm_image_encode_jpeg(f, JPEG_QUALITY, &buf, &len);
-    if (!rc) rc = jm_write_file_atomic(path, buf, len);
-    free(buf);
-    return rc;
-}
 
 /* Pass 2: decodes the video again and writes the frames that sel marks (1: a frame, 2: a keyframe;
  * kept of them) into imgdir, each with its entry in frames: time from times (NULL: index / fps). */
@@ -148,7 +139,7 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
         if (sel[i]) {
             char name[64], path[4096];
             snprintf(name, sizeof name, "frame_%06zu.%s", ++out, ctx->cfg.frames.video_images);
-            if (!(rc = jm_path_join(path, sizeof path, imgdir, name))) rc = write_frame(path, &f, ctx->cfg.frames.video_images);
+            if (!(rc = jm_path_join(path, sizeof path, imgdir, name))) rc = jm_image_write_quality(path, &f, JPEG_QUALITY);
             json_t *fr = json_object();
             json_object_set_new(fr, "name", json_string(name));
             json_object_set_new(fr, "source_index", json_integer((json_int_t)i));
