@@ -6,10 +6,16 @@
 #include "conic.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
 
 static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+static void project(const double P[12], const double X[3], double x[3])
+{
+    for (int k = 0; k < 3; k++) x[k] = P[4 * k] * X[0] + P[4 * k + 1] * X[1] + P[4 * k + 2] * X[2] + P[4 * k + 3];
+}
 
 int jm_ray_from_pixel(const double P[12], double u, double v, jm_ray *r)
 {
@@ -170,6 +176,72 @@ int jm_tracks_find(const jm_ray *rays, int n, const jm_tracks_opts *o, int (*val
     *lights = out;
     *nlights = nl;
     return JM_OK;
+}
+
+/* The image in camera Q of the ray of P's undistorted pixel (u, v) between the points near_h
+ * above the plane and far_h below it: its ends x (false: the ray does not cross the plane in
+ * front of P, or an end is behind Q). */
+static bool ray_segment(const jm_plane *pl, const double P[12], const double Q[12], double u, double v, double near_h, double far_h, double x[4])
+{
+    jm_ray r;
+    if (jm_ray_from_pixel(P, u, v, &r)) return false;
+    const double h0 = jm_plane_distance(pl, r.origin), rate = dot3(pl->n, r.dir); /* height along the ray: h0 + s rate */
+    if (!(h0 > near_h) || !(rate < -1e-12)) return false;
+    for (int k = 0; k < 2; k++) {
+        const double sk = ((k ? -far_h : near_h) - h0) / rate, X[3] = {r.origin[0] + sk * r.dir[0], r.origin[1] + sk * r.dir[1], r.origin[2] + sk * r.dir[2]};
+        double y[3];
+        project(Q, X, y);
+        if (!(y[2] > 0)) return false;
+        x[2 * k] = y[0] / y[2], x[2 * k + 1] = y[1] / y[2];
+    }
+    return true;
+}
+
+/* Distance from (u, v) to the segment x[0..1] - x[2..3]. */
+static double segment_distance(const double x[4], double u, double v)
+{
+    const double dx = x[2] - x[0], dy = x[3] - x[1], L2 = dx * dx + dy * dy;
+    const double t = L2 > 0 ? fmax(0, fmin(1, ((u - x[0]) * dx + (v - x[1]) * dy) / L2)) : 0;
+    return hypot(u - x[0] - t * dx, v - x[1] - t * dy);
+}
+
+void jm_chains_link(const jm_chain_obs *o, int n, const jm_plane *pl, int gap, double near_h, double far_h, int *next, int *prev)
+{
+    for (int a = 0; a < n; a++) next[a] = prev[a] = -1;
+    for (int a = 0; a < n; a++) {
+        int best = -1;
+        for (int g = 1; g <= gap && best < 0; g++) {
+            double bd = INFINITY, x[4];
+            for (int b = a + 1; b < n && o[b].frame <= o[a].frame + g; b++) {
+                if (o[b].frame != o[a].frame + g || prev[b] >= 0 || !ray_segment(pl, o[a].P, o[b].P, o[a].u, o[a].v, near_h, far_h, x)) continue;
+                const double d = segment_distance(x, o[b].u, o[b].v);
+                if (d < o[a].a + o[b].a && d < bd) bd = d, best = b;
+            }
+        }
+        if (best >= 0) next[a] = best, prev[best] = a;
+    }
+}
+
+jm_chain_kind jm_chain_classify(const jm_chain_obs *o, const int *idx, int m, const jm_plane *pl, double fixed_px, double min_spread_deg,
+                                double min_height, double X[3], double *rms_px)
+{
+    jm_ray *r = malloc(sizeof *r * (size_t)(m > 0 ? m : 1));
+    const jm_ray **rp = malloc(sizeof *rp * (size_t)(m > 0 ? m : 1));
+    int ok = r && rp && m >= 2;
+    for (int k = 0; k < m && ok; k++) ok = !jm_ray_from_pixel(o[idx[k]].P, o[idx[k]].u, o[idx[k]].v, &r[k]), rp[k] = &r[k];
+    ok = ok && !jm_rays_meet(rp, m, X);
+    double ss = 0, cmin = 1;
+    for (int k = 0; k < m && ok; k++) {
+        double x[3];
+        project(o[idx[k]].P, X, x);
+        if (!(x[2] > 0)) ok = 0;
+        else ss += pow(x[0] / x[2] - o[idx[k]].u, 2) + pow(x[1] / x[2] - o[idx[k]].v, 2);
+        for (int j = k + 1; j < m; j++) cmin = fmin(cmin, dot3(r[k].dir, r[j].dir));
+    }
+    free(r), free(rp);
+    *rms_px = ok ? sqrt(ss / m) : INFINITY;
+    if (!(*rms_px <= fixed_px) || acos(fmax(-1, fmin(1, cmin))) * 180 / M_PI < min_spread_deg) return JM_CHAIN_MOVING;
+    return jm_plane_distance(pl, X) > -min_height ? JM_CHAIN_SURFACE : JM_CHAIN_MIRROR;
 }
 
 int jm_assign_max(const double *score, int rows, int cols, double min_score, int *assign)

@@ -3,6 +3,8 @@
 #ifndef JM_TRACKS_H
 #define JM_TRACKS_H
 
+#include "../sfm/plane.h"
+
 typedef struct {
     double origin[3], dir[3]; /* unit direction */
     int frame, det;           /* frame index and detection index in that frame */
@@ -41,6 +43,39 @@ int jm_rays_meet(const jm_ray *const *rays, int n, double X[3]);
  * vetoes candidate points (e.g. behind the plane). */
 int jm_tracks_find(const jm_ray *rays, int n, const jm_tracks_opts *o, int (*valid)(const double X[3], void *u),
                    void *user, int *assign, jm_light_hyp **lights, int *nlights);
+
+/* A highlight to follow from frame to frame: its frame, the frame's camera P (3x4, undistorted,
+ * not mirrored), its undistorted centre and major semi-axis (pixels). */
+typedef struct {
+    int frame;
+    const double *P;
+    double u, v, a;
+} jm_chain_obs;
+
+/* Chains of the n observations (in increasing frame order): each links to the one without a
+ * predecessor, in the first of the next `gap` frames that holds any, that lies nearest the image
+ * there of its own camera ray between near_h above the plane and far_h below it, and within the
+ * two major semi-axes of it. Whatever stays put in space lies on that ray: a surface or mark on
+ * or above the plane (up to near_h), a fixed light's mirror image below it (a light up to far_h
+ * high); a moving light drifts off it by its own motion between the frames. next[i] and prev[i]:
+ * the linked observations, -1 for none. */
+void jm_chains_link(const jm_chain_obs *o, int n, const jm_plane *pl, int gap, double near_h, double far_h, int *next, int *prev);
+
+typedef enum {
+    JM_CHAIN_MOVING,  /* the cameras' rays do not meet within fixed_px, or too close to parallel
+                         to pin a point: a light that moves, or a fixed one whose highlight's centre
+                         is not one point's image (a rough lobe's peak, a lens, a rolling shutter:
+                         4.4 px RMS for dev_phone_panel's bulb) */
+    JM_CHAIN_MIRROR,  /* they meet below the plane: a fixed light's mirror image (a reflection) */
+    JM_CHAIN_SURFACE, /* they meet on or above the plane: a lit surface (an object, a mark), no reflection */
+} jm_chain_kind;
+
+/* What the chain idx[0..m) of observations is, from where the cameras' direct rays through its
+ * centres meet (X, least squares): JM_CHAIN_SURFACE or MIRROR when they reproject within fixed_px
+ * RMS (*rms_px) in front of every camera and spread over at least min_spread_deg (else the point
+ * is not pinned down: MOVING), SURFACE when X lies less than min_height below the plane. */
+jm_chain_kind jm_chain_classify(const jm_chain_obs *o, const int *idx, int m, const jm_plane *pl, double fixed_px, double min_spread_deg,
+                                double min_height, double X[3], double *rms_px);
 
 /* Optimal assignment (Hungarian method): rows to columns of the rows x cols score matrix
  * (row-major), maximising the total score over pairs scoring at least min_score. assign[r]

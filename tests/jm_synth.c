@@ -1,4 +1,4 @@
-/* jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--contrast C] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--shininess N] [--ks K] [--intensity I] [--seed S]: writes a
+/* jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--contrast C] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--sway DX,DY,DZ] [--shininess N] [--ks K] [--intensity I] [--seed S]: writes a
  * synthetic capture with ground truth (see tests/synth_scene.h). */
 #include "synth_scene.h"
 
@@ -11,7 +11,7 @@
 int main(int argc, char **argv)
 {
     if (argc < 2 || argv[1][0] == '-') { /* OUT first: "--help" is not a folder to render into */
-        fprintf(stderr, "usage: jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--contrast C] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--shininess N] [--ks K] [--intensity I] [--seed S]\n");
+        fprintf(stderr, "usage: jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--contrast C] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--sway DX,DY,DZ] [--shininess N] [--ks K] [--intensity I] [--seed S]\n");
         return 2;
     }
     jm_synth_opts o;
@@ -34,6 +34,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--white-sheet")) o.white_sheet = atoi(argv[i + 1]) + 1;
         else if (!strcmp(argv[i], "--exposure-drift")) o.exposure_drift = atof(argv[i + 1]);
         else if (!strcmp(argv[i], "--arc")) o.arc_deg = atof(argv[i + 1]);
+        else if (!strcmp(argv[i], "--sway")) sscanf(argv[i + 1], "%lf,%lf,%lf", &o.sway[0][0], &o.sway[0][1], &o.sway[0][2]);
         else if (!strcmp(argv[i], "--blur")) sscanf(argv[i + 1], "%lf:%d-%d", &o.blur_px, &o.blur_from, &o.blur_to);
         else if (!strcmp(argv[i], "--lights") && atoi(argv[i + 1]) == 2) {
             o.nlights = 2;

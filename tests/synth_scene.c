@@ -394,7 +394,9 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
         for (int j = 0; j < 3; j++) q->inv_axes[j] = o->ellipsoid[l][j] > 0 ? 1 / o->ellipsoid[l][j] : 0;
         for (int k = 0; k < q->ns; k++) {
             double off = q->ns > 1 ? o->length[l] * ((k + 0.5) / q->ns - 0.5) : 0;
-            q->p[k][0] = o->light[l][0] + off * q->cy, q->p[k][1] = o->light[l][1] + off * q->sy, q->p[k][2] = o->light[l][2];
+            const double u = o->frames > 1 ? (double)f / (o->frames - 1) - 0.5 : 0; /* the sway's share at this frame */
+            q->p[k][0] = o->light[l][0] + off * q->cy + u * o->sway[l][0], q->p[k][1] = o->light[l][1] + off * q->sy + u * o->sway[l][1];
+            q->p[k][2] = o->light[l][2] + u * o->sway[l][2];
         }
         memset(mask[l].data, 0, (size_t)W * H);
     }
@@ -611,6 +613,7 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
             json_object_set_new(jl, "rotation_z", json_real(o->yaw[l]));
         }
         json_object_set_new(jl, "position", jm_json_darray(o->light[l], 3));
+        if (o->sway[l][0] != 0 || o->sway[l][1] != 0 || o->sway[l][2] != 0) json_object_set_new(jl, "sway", jm_json_darray(o->sway[l], 3));
         json_array_append_new(jlights, jl);
     }
     double K[3][3] = {{o->focal, 0, W / 2.0}, {0, o->focal, H / 2.0}, {0, 0, 1}}, pl[4] = {0, 0, 1, 0};

@@ -21,6 +21,9 @@ typedef struct {
                                           semi-axes (x, y, z, turned by yaw about z) at light[]:
                                           specular (radiance 1.5 ks) exactly where the mirrored ray
                                           meets it, so the true masks are its predicted conics */
+    double sway[JM_SYNTH_MAX_LIGHTS][3]; /* a point light or tube that moves (a swinging pendant, a
+                                            lamp carried along): from light[] - sway / 2 at the
+                                            first frame to light[] + sway / 2 at the last, evenly */
     int off_from[JM_SYNTH_MAX_LIGHTS], off_to[JM_SYNTH_MAX_LIGHTS]; /* 1-based frames, 0 = never off */
     double shininess, ks;
     double noise;      /* std-dev of pixel noise (0-255 levels) */

@@ -333,6 +333,37 @@ static void test_tube_laminate_sphere_start(void **s)
     jm_remove_tree(tmp);
 }
 
+/* dev_phone_panel through its true cameras (its own COLMAP run is refused by the check, issue 36),
+ * fitted on 1-32: the panel is one quadric; the bulb's highlight is in view only in 25-48 (8 of
+ * them fitted), and was no track, so no light: its lit core was less than half masked in 24 of
+ * its 24 lit frames. Its highlights are now a light of kind "detected" (issue 37): 2 of 24 such
+ * frames, the union mask's IoU 0.800 -> 0.859. */
+static void test_phone_panel_true_cameras(void **s)
+{
+    (void)s;
+    NEED_DEV();
+    char args[4096], ws[512];
+    const char *cap = DEV "/dev_phone_panel";
+    if (!jm_is_dir(cap)) jm_test_skip("%s not found", cap);
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(ws, sizeof ws, "%s/ws", tmp);
+    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s --set quadrics.fit_frames=1-32 --set plane.given=0,0,1,0", cap, cap, ws);
+    assert_int_equal(run(args), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap);
+    const json_t *panel = light(r, 0), *bulb = light(r, 1);
+    check_kind(ws, panel, "quadric");
+    check_kind(ws, bulb, "detected");
+    print_message("dev_phone_panel, true cameras: the panel %.1f cm off, IoU on frames not fitted %.3f, lit frames with its core less than "
+                  "half masked %.0f/%.0f; the bulb a detected light, %.0f/%.0f; union IoU %.3f\n",
+                  100 * num(panel, "centre_error_m"), num(panel, "unfitted.iou_median"), num(panel, "core_half_missed_frames"), num(panel, "core_frames"),
+                  num(bulb, "core_half_missed_frames"), num(bulb, "core_frames"), num(r, "predict.iou_median"));
+    assert_true(num(panel, "core_half_missed_frames") == 0);
+    assert_true(num(bulb, "core_half_missed_frames") <= 2);
+    assert_true(num(r, "predict.iou_median") >= 0.85);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
 static void test_bulbs_marble(void **s)
 {
     (void)s;
@@ -556,7 +587,7 @@ int main(void)
     jm_cv_quiet();
     if (getenv("JM_TEST_FILTER")) cmocka_set_test_filter(getenv("JM_TEST_FILTER")); /* one case: JM_TEST_FILTER=test_pair_switch */
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_bulb_slate_holdout), cmocka_unit_test(test_pair_switch),
-                                       cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_tube_laminate_sphere_start),
+                                       cmocka_unit_test(test_tube_laminate), cmocka_unit_test(test_tube_laminate_sphere_start), cmocka_unit_test(test_phone_panel_true_cameras),
                                        cmocka_unit_test(test_bulbs_marble),
                                        cmocka_unit_test(test_pair_switch_keyframes), cmocka_unit_test(test_tiles_fine), cmocka_unit_test(test_checker_floor),
                                        cmocka_unit_test(test_shuffled_folder)};

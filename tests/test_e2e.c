@@ -6,6 +6,7 @@
 #include "io/exr.h"
 #include "io/fs.h"
 #include "io/json.h"
+#include "core/numeric.h"
 #include "core/status.h"
 #include "sfm/camera.h"
 #include "sfm/colmap_model.h"
@@ -461,7 +462,8 @@ static void test_sharp_tube(void **s)
 
 /* A generator tube (0.9 m, shininess 2000, a 40-degree walk of 30 frames, fitted on 1-21) that the
  * old cascade dropped, and that is now one segment: `what` names it, its held-out IoU median
- * (frames not fitted) must exceed min_iou. */
+ * (frames not fitted) must exceed min_iou; with a second true light, that light is one of kind
+ * "detected". */
 static void check_dropped_tube(jm_synth_opts *o, const char *what, double min_iou)
 {
     o->length[0] = 0.9, o->yaw[0] = 0.3, o->shininess = 2000, o->arc_deg = 40;
@@ -475,6 +477,11 @@ static void check_dropped_tube(jm_synth_opts *o, const char *what, double min_io
                   jm_json_num(r, "lights.per_light.0.detected.iou_median"));
     assert_string_equal(json_string_value(json_object_get(l, "kind")), "segment");
     assert_true(iou > min_iou);
+    if (o->nlights > 1) {
+        const json_t *k = jm_json_path(r, "lights.per_light.1.light_kind");
+        print_message("%s: the second light is %s\n", what, json_is_string(k) ? json_string_value(k) : "not found");
+        assert_true(json_is_string(k) && !strcmp(json_string_value(k), "detected"));
+    }
     json_decref(lj);
     json_decref(r);
     jm_remove_tree(tmp);
@@ -484,8 +491,10 @@ static void check_dropped_tube(jm_synth_opts *o, const char *what, double min_io
  * 60 degrees off (every end behind the cameras): the segment start failed, the sphere's quadric
  * matched no view after association. The start is now the line that leaves the smallest median
  * axis residual: held-out IoU 0.818 when written (the detector sees 0.53 of the true highlight;
- * issue 37 asks 0.85 on its capture, not met here). A bulb is in the scene, its highlight in no
- * frame. */
+ * issue 37 asks 0.85 on its capture, not met here). A dim bulb is in the scene, detected in
+ * frames 20-30 only, too few of the fitted frames for a track: no light, its highlights in no mask;
+ * now they are a light of kind "detected" (95-100 % of each of its ellipses inside the bulb's true
+ * mask; the union mask's IoU 0.796 -> 0.805). */
 static void test_tube_split_streak(void **s)
 {
     (void)s;
@@ -507,6 +516,56 @@ static void test_tube_few_views(void **s)
     jm_synth_opts_init(&o);
     o.intensity[0] = 20, o.seed = 1;
     check_dropped_tube(&o, "tube, 4 tracked views", 0.68);
+}
+
+/* Nothing seen is dropped (issue 37): a light that moves (a pendant swinging 1.5 m along x over
+ * the walk, seen through the true cameras). Its mirrored rays meet nowhere, so the tracks find no
+ * light: before, every mask was empty with its highlight detected in 30 of 30 frames (union IoU
+ * 0.000). Its highlights are now one light of kind "detected": lights.json holds each frame's
+ * detection, masks/ (the detections' ellipses) holds the whole true highlight in the median frame
+ * and at least 95 % of every frame's detected pixels (99.2 % in the median frame, 95.4 % in the
+ * worst when written: the rest is a blob's ragged rim, outside the true highlight), and the union
+ * mask's IoU against the truth is close to the detector's (0.942 when written; detected 0.955). */
+static void test_moving_light(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.sway[0][0] = 1.5;
+    assert_int_equal(render_and_run(&o, 1, ""), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap), *lj = load_lights(ws);
+    const json_t *ls = json_object_get(lj, "lights"), *l = json_array_get(ls, 0), *dd = json_object_get(l, "detections");
+    assert_int_equal(json_array_size(ls), 1);
+    assert_string_equal(json_string_value(json_object_get(l, "kind")), "detected");
+    assert_null(json_object_get(l, "dual_quadric")); /* it has no place in space */
+    int held = 0;
+    for (size_t i = 0; i < json_array_size(dd); i++) held += !json_is_null(json_array_get(dd, i));
+    const double iou = jm_json_num(r, "predict.iou_median");
+    print_message("moving light: %d frames hold a detection, union IoU %.3f (detected %.3f)\n", held, iou, jm_json_num(r, "detect.iou_median"));
+    assert_int_equal(json_array_size(dd), o.frames);
+    assert_true(held >= 28);
+    assert_true(iou > 0.9);
+    double share[64];
+    assert_true(o.frames <= 64);
+    for (int f = 1; f <= o.frames; f++) { /* the share of its detected pixels that each frame's mask holds */
+        char p[1200];
+        jm_image d, m;
+        snprintf(p, sizeof p, "%s/detect/frame_%04d.png", ws, f), read_mask(p, &d);
+        snprintf(p, sizeof p, "%s/masks/frame_%04d.png", ws, f), read_mask(p, &m);
+        size_t nd = 0, in = 0;
+        for (size_t k = 0; k < (size_t)d.width * d.height; k++) nd += d.data[k] > 127, in += d.data[k] > 127 && m.data[k] > 127;
+        share[f - 1] = nd ? (double)in / (double)nd : 1;
+        jm_image_free(&d), jm_image_free(&m);
+    }
+    const double med = jm_median(share, (size_t)o.frames), worst = jm_quantile(share, (size_t)o.frames, 0);
+    print_message("moving light: masks hold %.1f %% of the detected pixels in the median frame, %.1f %% in the worst; recall %.3f\n", 100 * med,
+                  100 * worst, jm_json_num(r, "predict.recall_median"));
+    assert_true(med >= 0.99);
+    assert_true(worst >= 0.95);
+    assert_true(jm_json_num(r, "predict.recall_median") >= 0.99);
+    json_decref(lj);
+    json_decref(r);
+    jm_remove_tree(tmp);
 }
 
 /* The model's own light, a true ellipsoid: its held-out masks are exactly its conics. */
@@ -1120,7 +1179,7 @@ int main(void)
         cmocka_unit_test(test_synthetic_gt_cameras),
         cmocka_unit_test(test_switch_off),
         cmocka_unit_test(test_tube_light),
-        cmocka_unit_test(test_sharp_tube), cmocka_unit_test(test_tube_split_streak), cmocka_unit_test(test_tube_few_views),
+        cmocka_unit_test(test_sharp_tube), cmocka_unit_test(test_tube_split_streak), cmocka_unit_test(test_tube_few_views), cmocka_unit_test(test_moving_light),
         cmocka_unit_test(test_ellipsoid_light),
         cmocka_unit_test(test_two_lights),
         cmocka_unit_test(test_export),

@@ -150,6 +150,60 @@ static void test_frame_ranges(void **s)
     assert_string_equal(jm_last_error(), "quadrics.fit_frames = '5-2': bad range");
 }
 
+/* A light of kind "detected" (issue 37) round trips exactly: its per-frame ellipses (null where it
+ * has none), its states; it has no quadric, its shape is its detection where it has one and
+ * nothing elsewhere; a detections array of the wrong length or a bad entry is an error. */
+static void test_lights_file_detected(void **s)
+{
+    (void)s;
+    char p[512], want[700];
+    snprintf(p, sizeof p, "%s/lights.json", tmp);
+    jm_lights L, R;
+    assert_int_equal(jm_lights_alloc(&L, 2, 3), 0);
+    jm_ellipsoid e = {{0.1, 0.2, 1.5}, {0.05, 0.04, 0.03}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    jm_ellipsoid_to_dual(&e, L.Q), memcpy(L.Q_linear, L.Q, sizeof(double) * 16);
+    assert_int_equal(jm_lights_make_detected(&L, 1), 0);
+    const jm_ellipse d0 = {320.125, 240.5, 30.25, 12.0625, 0.3}, d2 = {100.5, 80.25, 8.5, 7.75, -1.25};
+    L.seen[1][0] = d0, L.seen[1][2] = d2;
+    L.state[1][0] = L.state[1][2] = JM_LIGHT_ON;
+    char *names[3] = {"a.png", "b.png", "c.png"};
+    double n[3] = {0, 0, 1}, Pm[12] = {0};
+    assert_int_equal(jm_lights_save(tmp, &L, names, n, -0.5), 0);
+    assert_int_equal(jm_lights_load(tmp, 3, &R), 0);
+    assert_string_equal(jm_lights_kind(&R, 0), "quadric");
+    assert_string_equal(jm_lights_kind(&R, 1), "detected");
+    assert_null(R.seen[0]);
+    assert_memory_equal(&R.seen[1][0], &d0, sizeof d0);
+    assert_memory_equal(&R.seen[1][2], &d2, sizeof d2);
+    assert_true(R.seen[1][1].a == 0);
+    assert_memory_equal(R.state[1], L.state[1], 3);
+    jm_shape sh;
+    assert_true(jm_lights_shape(&R, 1, 2, Pm, &sh));
+    assert_int_equal(sh.n, 1);
+    assert_memory_equal(&sh.equiv, &d2, sizeof d2);
+    assert_false(jm_lights_shape(&R, 1, 1, Pm, &sh));
+    jm_lights_free(&R);
+    json_t *j;
+    assert_int_equal(jm_json_load(p, &j), 0);
+    json_t *l1 = json_array_get(json_object_get(j, "lights"), 1), *dd = json_object_get(l1, "detections");
+    assert_string_equal(json_string_value(json_object_get(l1, "kind")), "detected");
+    assert_null(json_object_get(l1, "dual_quadric"));
+    assert_null(json_object_get(l1, "center"));
+    assert_true(json_is_null(json_array_get(dd, 1)));
+    json_array_set_new(dd, 2, json_pack("[f, f, f, f, f]", 1.0, 2.0, -3.0, 4.0, 0.0));
+    assert_int_equal(jm_json_save(j, p), 0);
+    assert_int_equal(jm_lights_load(tmp, 3, &R), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: light 1: detection 3 is not null or an ellipse [cx, cy, a, b, theta]", p);
+    assert_string_equal(jm_last_error(), want);
+    json_array_remove(dd, 2);
+    assert_int_equal(jm_json_save(j, p), 0);
+    assert_int_equal(jm_lights_load(tmp, 3, &R), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: light 1: a detected light needs detections (3 entries)", p);
+    assert_string_equal(jm_last_error(), want);
+    json_decref(j);
+    jm_lights_free(&L);
+}
+
 static void test_lights_file(void **s)
 {
     (void)s;
@@ -216,7 +270,7 @@ static void test_lights_file(void **s)
     json_object_set_new(l1, "kind", json_string("tube"));
     assert_int_equal(jm_json_save(j, bad), 0);
     assert_int_equal(jm_lights_load(baddir, 3, &R), JM_ERR_INPUT);
-    snprintf(want, sizeof want, "%s: light 1: unknown kind \"tube\" (quadric or segment)", bad);
+    snprintf(want, sizeof want, "%s: light 1: unknown kind \"tube\" (quadric, segment or detected)", bad);
     assert_string_equal(jm_last_error(), want);
     json_decref(j);
     /* the frame count is checked; 0 accepts any */
@@ -385,6 +439,7 @@ int main(void)
         cmocka_unit_test(test_frames_select),
         cmocka_unit_test(test_frame_ranges),
         cmocka_unit_test_setup_teardown(test_lights_file, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_lights_file_detected, setup, teardown),
         cmocka_unit_test_setup_teardown(test_plane_file, setup, teardown),
         cmocka_unit_test_setup_teardown(test_diffuse_file_long_video, setup, teardown),
         cmocka_unit_test(test_parallel),

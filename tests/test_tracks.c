@@ -111,8 +111,69 @@ static void test_assignment(void **s)
     assert_int_equal(jm_assign_max(c, 0, 3, 0.5, m), 0);
 }
 
+/* A lit surface (a box's top, 12 cm above the plane), a fixed light's reflection and a light that
+ * moves 1.2 m over the walk, each seen in all 20 frames (0.5 px noise, listed in a different order
+ * in every frame): the links follow each one alone, and the cameras' direct rays tell the three
+ * apart, a surface (meeting above the plane within 2 px), a mirror image (meeting below it), a
+ * moving light (meeting nowhere); three frames of the surface 5.8 degrees apart pin nothing down. */
+static void test_chains(void **s)
+{
+    (void)s;
+    enum { F = 20, N = 3 * F };
+    const double box[3] = {0.25, 0.15, 0.12}, light[3] = {0.3, -0.2, 1.5};
+    static double P[F][12];
+    double S[16];
+    jm_synth_S_z0(S);
+    jm_plane pl = {.n = {0, 0, 1}, .d = 0};
+    jm_chain_obs o[N];
+    int truth[N], n = 0;
+    jm_rng r;
+    jm_rng_seed(&r, 9);
+    for (int i = 0; i < F; i++) {
+        double R[9], t[3], Pm[12];
+        jm_synth_camera(i, F, 110, 1.0, 1.0, target, R, t);
+        jm_camera_P(K, R, t, P[i]);
+        jm_mirror_camera(P[i], S, Pm);
+        const double u = (double)i / (F - 1) - 0.5, moving[3] = {-0.5, 1.2 * u, 1.3};
+        for (int k = 0; k < 3; k++) {
+            const int w = (k + i) % 3; /* 0: the box, 1: the fixed light, 2: the moving one */
+            const double *X = w == 0 ? box : w == 1 ? light : moving, *C = w == 0 ? P[i] : Pm;
+            double x[3];
+            for (int q = 0; q < 3; q++) x[q] = C[4 * q] * X[0] + C[4 * q + 1] * X[1] + C[4 * q + 2] * X[2] + C[4 * q + 3];
+            o[n] = (jm_chain_obs){i, P[i], x[0] / x[2] + 0.5 * jm_rng_normal(&r), x[1] / x[2] + 0.5 * jm_rng_normal(&r), 12};
+            truth[n++] = w;
+        }
+    }
+    int next[N], prev[N], idx[F], seen[3] = {0};
+    jm_chains_link(o, n, &pl, 2, 0.5, 10, next, prev);
+    for (int a = 0; a < n; a++) {
+        if (prev[a] >= 0) continue;
+        int m = 0;
+        for (int b = a; b >= 0; b = next[b]) {
+            assert_int_equal(truth[b], truth[a]); /* one thing's highlights only */
+            idx[m++] = b;
+        }
+        assert_int_equal(m, F);
+        seen[truth[a]]++;
+        double X[3], px;
+        const jm_chain_kind kind = jm_chain_classify(o, idx, m, &pl, 2, 10, 0.1, X, &px);
+        print_message("chain of %s: kind %d, rays within %.2f px at (%.3f, %.3f, %.3f)\n", truth[a] == 0 ? "the box" : truth[a] == 1 ? "the light" : "the moving light",
+                      kind, px, X[0], X[1], X[2]);
+        assert_int_equal(kind, truth[a] == 0 ? JM_CHAIN_SURFACE : truth[a] == 1 ? JM_CHAIN_MIRROR : JM_CHAIN_MOVING);
+        if (truth[a] == 0) {
+            assert_true(hypot(hypot(X[0] - box[0], X[1] - box[1]), X[2] - box[2]) < 0.01);
+            assert_true(px < 1);
+            assert_int_equal(jm_chain_classify(o, idx, 3, &pl, 2, 10, 0.1, X, &px), JM_CHAIN_MOVING); /* 3 frames: a spread of 8 degrees */
+        }
+        if (truth[a] == 1) assert_true(hypot(hypot(X[0] - light[0], X[1] - light[1]), X[2] + light[2]) < 0.02); /* its mirror image */
+        if (truth[a] == 2) assert_true(px > 5);
+    }
+    for (int w = 0; w < 3; w++) assert_int_equal(seen[w], 1);
+}
+
 int main(void)
 {
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_assignment), cmocka_unit_test(test_two_lights), cmocka_unit_test(test_ray_geometry)};
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_assignment), cmocka_unit_test(test_two_lights), cmocka_unit_test(test_ray_geometry),
+                                        cmocka_unit_test(test_chains)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -211,7 +211,7 @@ static int write_card(const dataset *d, const char *root, char (*caps)[128], int
                "  two overlap the lower id is kept (the annotations keep both).\n"
                "- `annotations.json`: COCO instance segmentation, one category (`specular_highlight`), one annotation per lit\n"
                "  light per frame, `segmentation` as compressed RLE (pycocotools' string form, column-major), `light_id`,\n"
-               "  `light_kind` (`quadric` or `segment`), `detected` (true: the frame's detections agree with the prediction;\n"
+               "  `light_kind` (`quadric`, `segment` or `detected`: masked where detected, no model), `detected` (true: the frame's detections agree with the prediction;\n"
                "  false: predicted only, e.g. occluded or too faint) and `capture`.\n"
                "- `splits/<split>.json`: the same per split, whole captures only (no capture in two splits);\n"
                "  `splits/<split>.txt`: its captures.\n\n"

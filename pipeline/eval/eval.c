@@ -194,7 +194,40 @@ static void eval_plane(eval_t *e)
     json_object_set_new(e->r, "distortion_max_px", json_real(dmax));
 }
 
-/* Each true light takes the nearest free reconstructed one (closest pairs first). */
+/* A "detected" light (no centre) is the true light left unmatched whose masks hold most of its
+ * detections' centres, at least half of them (the largest shares first); e->err NAN. */
+static int eval_match_detected(eval_t *e, int *taken)
+{
+    int (*hits)[JM_MAX_LIGHTS] = calloc(JM_MAX_LIGHTS, sizeof *hits), held[JM_MAX_LIGHTS] = {0}, rc = hits ? JM_OK : jm_nomem("eval");
+    for (int k = 0; k < e->L.n && !rc; k++)
+        for (size_t i = 0; i < e->n && !rc && e->L.seen[k]; i++) {
+            const jm_ellipse *d = &e->L.seen[k][i];
+            const int x = (int)floor(d->cx), y = (int)floor(d->cy);
+            if (!(d->a > 0) || e->gi[i] < 0) continue;
+            held[k]++;
+            for (int l = 0; l < e->ngl && !rc && x >= 0 && y >= 0 && x < e->W && y < e->H; l++) {
+                char p[4200];
+                unsigned char *m = NULL;
+                if (e->match[l] >= 0 || (rc = jm_path_fmt(p, sizeof p, "%s/mask_L%d_%04d.png", e->gdir, l, e->gi[i] + 1)) || !(m = jm_eval_load_mask(p, e->W, e->H, 1, &rc))) continue;
+                hits[k][l] += m[(size_t)y * e->W + x] != 0;
+                free(m);
+            }
+        }
+    for (int round = 0; round < e->ngl && !rc; round++) {
+        double best = 0.5;
+        int bl = -1, bk = -1;
+        for (int k = 0; k < e->L.n; k++)
+            for (int l = 0; l < e->ngl && !taken[k] && held[k]; l++)
+                if (e->match[l] < 0 && (double)hits[k][l] / held[k] >= best) best = (double)hits[k][l] / held[k], bl = l, bk = k;
+        if (bl < 0) break;
+        e->match[bl] = bk, e->err[bl] = NAN, taken[bk] = 1;
+    }
+    free(hits);
+    return rc;
+}
+
+/* Each true light takes the nearest free reconstructed one (closest pairs first); then the
+ * detected lights (eval_match_detected). */
 static int eval_match_lights(eval_t *e)
 {
     int taken[JM_MAX_LIGHTS] = {0};
@@ -210,7 +243,7 @@ static int eval_match_lights(eval_t *e)
             for (int k = 0; k < e->L.n; k++) {
                 double y[3];
                 jm_ellipsoid el;
-                if (taken[k] || jm_dual_to_ellipsoid(e->L.Q + 16 * k, &el)) continue;
+                if (taken[k] || e->L.seen[k] || jm_dual_to_ellipsoid(e->L.Q + 16 * k, &el)) continue; /* a detected light has no centre */
                 jm_similarity_apply(e->sc, e->Ra, e->ta, el.center, y);
                 double d = sqrt(pow(y[0] - tl[0], 2) + pow(y[1] - tl[1], 2) + pow(y[2] - tl[2], 2));
                 if (d < best) best = d, bl = l, bk = k;
@@ -219,7 +252,7 @@ static int eval_match_lights(eval_t *e)
         if (bl < 0) break;
         e->match[bl] = bk, e->err[bl] = best, taken[bk] = 1;
     }
-    return JM_OK;
+    return eval_match_detected(e, taken);
 }
 
 /* The mask measures accumulated over the frames. */
@@ -387,14 +420,18 @@ static double ends_error(const eval_t *e, int l)
 static void eval_results(eval_t *e, eval_acc *a)
 {
     json_t *lo = json_object(), *per = json_array(), *cl = json_object();
-    json_object_set_new(lo, "reconstructed", json_integer(e->L.n));
+    int nd = 0;
+    for (int k = 0; k < e->L.n; k++) nd += e->L.seen[k] != NULL;
+    json_object_set_new(lo, "reconstructed", json_integer(e->L.n - nd)); /* with a place in space */
+    json_object_set_new(lo, "detected", json_integer(nd));             /* kind "detected": masked where seen */
     json_object_set_new(lo, "truth", json_integer(e->ngl));
     for (int l = 0; l < e->ngl; l++) {
         json_t *o = json_object();
         json_object_set_new(o, "truth", json_integer(l));
         json_object_set_new(o, "kind", json_copy(json_object_get(json_array_get(e->glights, (size_t)l), "kind")));
         json_object_set_new(o, "light", e->match[l] >= 0 ? json_integer(e->match[l]) : json_null());
-        json_object_set_new(o, "centre_error_m", e->match[l] >= 0 ? json_real(e->err[l]) : json_null());
+        json_object_set_new(o, "centre_error_m", e->match[l] >= 0 && !isnan(e->err[l]) ? json_real(e->err[l]) : json_null());
+        json_object_set_new(o, "light_kind", e->match[l] >= 0 ? json_string(jm_lights_kind(&e->L, e->match[l])) : json_null());
         double ee = ends_error(e, l);
         if (!isnan(ee)) json_object_set_new(o, "ends_error_m", json_real(ee));
         json_object_set_new(o, "state_correct", json_integer(a->state_ok[l]));
@@ -479,7 +516,8 @@ void jm_eval_print(FILE *f, const json_t *r)
     fprintf(f, "camera     focal %.1f px (%+.2f%% of the truth), distortion up to %.1f px\n", jm_json_num(r, "focal_px"),
             jm_json_num(r, "focal_error_pct"), jm_json_num(r, "distortion_max_px"));
     if (!json_object_get(r, "lights")) return; /* poses and plane only */
-    fprintf(f, "lights     %d reconstructed, %d true\n", (int)jm_json_num(r, "lights.reconstructed"), (int)jm_json_num(r, "lights.truth"));
+    fprintf(f, "lights     %d reconstructed, %d detected, %d true\n", (int)jm_json_num(r, "lights.reconstructed"), (int)jm_json_num(r, "lights.detected"),
+            (int)jm_json_num(r, "lights.truth"));
     const json_t *per = json_object_get(json_object_get(r, "lights"), "per_light");
     for (size_t l = 0; l < json_array_size(per); l++) {
         const json_t *o = json_array_get(per, l);
@@ -493,8 +531,10 @@ void jm_eval_print(FILE *f, const json_t *r)
         }
         char ends[64] = "";
         if (json_is_number(json_object_get(o, "ends_error_m"))) snprintf(ends, sizeof ends, " (a segment: ends %.1f cm)", 100 * jm_json_num(o, "ends_error_m"));
-        fprintf(f, "  true light %zu (%s) = light %d: centre error %.1f cm%s, state %d/%d%s\n", l, kind ? kind : "?", (int)jm_json_num(o, "light"),
-                100 * jm_json_num(o, "centre_error_m"), ends, (int)jm_json_num(o, "state_correct"), (int)jm_json_num(o, "state_frames"), core);
+        char centre[64] = "a detected light, no centre";
+        if (json_is_number(json_object_get(o, "centre_error_m"))) snprintf(centre, sizeof centre, "centre error %.1f cm", 100 * jm_json_num(o, "centre_error_m"));
+        fprintf(f, "  true light %zu (%s) = light %d: %s%s, state %d/%d%s\n", l, kind ? kind : "?", (int)jm_json_num(o, "light"), centre, ends,
+                (int)jm_json_num(o, "state_correct"), (int)jm_json_num(o, "state_frames"), core);
         print_masks(f, "detected", json_object_get(o, "detected"));
         if (jm_json_num(o, "fit.frames") > 0) print_masks(f, "predicted, fitted", json_object_get(o, "fit"));
         if (jm_json_num(o, "unfitted.frames") > 0) print_masks(f, "predicted, not fitted", json_object_get(o, "unfitted"));

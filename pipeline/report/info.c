@@ -59,12 +59,10 @@ static json_t *lights_summary(const char *ws, int *rc)
         long on = 0, off = 0, out = 0;
         for (size_t f = 0; f < L.nframes; f++) on += L.state[l][f] == JM_LIGHT_ON, off += L.state[l][f] == JM_LIGHT_OFF, out += L.state[l][f] == JM_LIGHT_OUT;
         jm_ellipsoid e;
-        jm_segment sg;
-        jm_dual_to_ellipsoid(L.Q + 16 * l, &e);
-        jm_lights_segment(&L, l, &sg);
-        json_array_append_new(a, json_pack("{s:i, s:s, s:o, s:i, s:i, s:i, s:i}", "id", l, "kind", jm_segment_is_compact(&sg) ? "quadric" : "segment",
-                                           "center", jm_json_darray(e.center, 3), "frames_on", (int)on, "frames_off", (int)off, "frames_out",
-                                           (int)out, "fit_frames", jm_lights_fit_count(&L, l)));
+        int placed = !L.seen[l] && !jm_dual_to_ellipsoid(L.Q + 16 * l, &e); /* a detected light has no centre */
+        json_array_append_new(a, json_pack("{s:i, s:s, s:o, s:i, s:i, s:i, s:i}", "id", l, "kind", jm_lights_kind(&L, l), "center",
+                                           placed ? jm_json_darray(e.center, 3) : json_null(), "frames_on", (int)on, "frames_off", (int)off,
+                                           "frames_out", (int)out, "fit_frames", jm_lights_fit_count(&L, l)));
     }
     jm_lights_free(&L);
     return a;
@@ -166,9 +164,10 @@ void jm_wsinfo_print(FILE *f, const json_t *o)
         for (size_t i = 0; i < json_array_size(ls); i++) {
             const json_t *l = json_array_get(ls, i);
             double c[3] = {NAN, NAN, NAN};
-            jm_json_get_darray(json_object_get(l, "center"), c, 3);
-            fprintf(f, "  light %lld  %s at (%.3f, %.3f, %.3f) (COLMAP frame); on in %lld frames, off in %lld, out of view in %lld; fitted on %lld\n",
-                    (long long)json_integer_value(json_object_get(l, "id")), str(l, "kind", "?"), c[0], c[1], c[2],
+            char at[128] = " (masked where detected, predicted nowhere else)";
+            if (!jm_json_get_darray(json_object_get(l, "center"), c, 3)) snprintf(at, sizeof at, " at (%.3f, %.3f, %.3f) (COLMAP frame)", c[0], c[1], c[2]);
+            fprintf(f, "  light %lld  %s%s; on in %lld frames, off in %lld, out of view in %lld; fitted on %lld\n",
+                    (long long)json_integer_value(json_object_get(l, "id")), str(l, "kind", "?"), at,
                     (long long)json_integer_value(json_object_get(l, "frames_on")), (long long)json_integer_value(json_object_get(l, "frames_off")),
                     (long long)json_integer_value(json_object_get(l, "frames_out")), (long long)json_integer_value(json_object_get(l, "fit_frames")));
         }

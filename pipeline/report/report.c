@@ -129,9 +129,9 @@ static json_t *report_lights(const jm_scene *s, const jm_lights *L, const jm_rep
         json_t *o = json_object();
         json_object_set_new(o, "id", json_integer(l));
         jm_lights_segment(L, l, &sg);
-        json_object_set_new(o, "kind", json_string(jm_segment_is_compact(&sg) ? "quadric" : "segment"));
+        json_object_set_new(o, "kind", json_string(jm_lights_kind(L, l)));
         if (!jm_segment_is_compact(&sg)) json_object_set_new(o, "length", json_real(2 * sqrt(jm_vec3_dot(sg.h, sg.h))));
-        if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e) == JM_OK) {
+        if (!L->seen[l] && jm_dual_to_ellipsoid(L->Q + 16 * l, &e) == JM_OK) {
             json_object_set_new(o, "center", jm_json_darray(e.center, 3));
             json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
             json_object_set_new(o, "height_above_plane", json_real(jm_plane_distance(&s->plane, e.center)));

@@ -44,7 +44,7 @@ static void outline(const jm_ellipsoid *e, const view *v, double *rx, double *ry
 /* Light l's bead and its segment's ends (both the centre for a compact light); false: no ellipsoid. */
 static int light_geometry(const jm_lights *L, int l, jm_ellipsoid *e, double a[3], double b[3])
 {
-    if (jm_dual_to_ellipsoid(L->Q + 16 * l, e)) return 0;
+    if (L->seen[l] || jm_dual_to_ellipsoid(L->Q + 16 * l, e)) return 0; /* a detected light has no place in space */
     jm_segment sg;
     jm_lights_segment(L, l, &sg);
     jm_segment_ends(&sg, NULL, a, b);

@@ -98,14 +98,17 @@ static char *frame_lights_json(const jm_scene *s, const jm_lights *L, size_t i)
     json_object_set_new(o, "frame", json_string(f->name));
     json_object_set_new(o, "lights", ls);
     for (int l = 0; l < L->n; l++) {
-        json_t *j = json_object(), *q = json_array();
+        json_t *j = json_object();
         const double *h = L->half + 3 * l;
         const int seg = h[0] != 0 || h[1] != 0 || h[2] != 0;
         json_object_set_new(j, "id", json_integer(l));
-        json_object_set_new(j, "kind", json_string(seg ? "segment" : "quadric"));
+        json_object_set_new(j, "kind", json_string(jm_lights_kind(L, l)));
         json_object_set_new(j, "state", json_string(jm_light_state_names[L->state[l][i]]));
-        for (int k = 0; k < 16; k++) json_array_append_new(q, json_real(L->Q[16 * l + k]));
-        json_object_set_new(j, "dual_quadric", q);
+        if (!L->seen[l]) { /* a detected light has no quadric: its ellipse is its detection */
+            json_t *q = json_array();
+            for (int k = 0; k < 16; k++) json_array_append_new(q, json_real(L->Q[16 * l + k]));
+            json_object_set_new(j, "dual_quadric", q);
+        }
         if (seg) {
             json_object_set_new(j, "half", json_pack("[f, f, f]", h[0], h[1], h[2]));
             json_object_set_new(j, "bulge", json_real(L->bulge[l]));
@@ -185,7 +188,7 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
         uint16_t *out = buf + (size_t)(2 + l) * N;
         memset(out, 0, N * sizeof *out);
         jm_shape sh;
-        if (!lm[l].data || !jm_lights_shape(L, l, f->Pm, &sh)) continue;
+        if (!lm[l].data || !jm_lights_shape(L, l, i, f->Pm, &sh)) continue;
         jm_predict_shape_soft(&s->cam, &sh, ctx->cfg.predict.soft_falloff, soft, W, H);
         for (size_t p = 0; p < N; p++) out[p] = lm[l].data[p] == 255 ? one : lm[l].data[p] ? jm_exr_half((float)lm[l].data[p] / 255.0f) : 0;
     }

@@ -35,6 +35,9 @@ typedef struct {
     int *fit;          /* per frame: detection used for fitting, or -1 */
     int *track_fit;    /* per frame: the track's own detection there (fit before any association), or -1 */
     int segment_tried; /* a segment was started from the track's own views */
+    int not_light;     /* dropped as no light at all (on the plane, or inside another light) */
+    jm_ellipse *seen;  /* a "detected" light (keep_detected): its detection per frame (a = 0:
+                          none); NULL for a fitted light */
     unsigned char *state, *detected; /* per frame: jm_light_state; its highlight detected there */
     double *evidence;  /* per frame: jm_profile_evidence, NAN where not measured */
     double profile[JM_STATE_RINGS], tau; /* its highlight's profile and evidence threshold (tau NAN: none yet) */
@@ -57,7 +60,7 @@ static int light_alloc(light_t *L, size_t n)
     return JM_OK;
 }
 
-static void light_free(light_t *L) { free(L->fit), free(L->track_fit), free(L->state), free(L->detected), free(L->evidence); }
+static void light_free(light_t *L) { free(L->fit), free(L->track_fit), free(L->state), free(L->detected), free(L->evidence), free(L->seen); }
 
 /* The light's predicted shape in view Pm (false: not predictable there). */
 static bool light_shape(const double Pm[12], const light_t *L, jm_shape *sh)
@@ -381,7 +384,7 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
 {
     int good = 0;
     jm_ellipsoid e;
-    for (int l = 0; l < nl; l++) good += L[l].ok && !jm_dual_to_ellipsoid(L[l].Q, &e);
+    for (int l = 0; l < nl; l++) good += (L[l].ok && !jm_dual_to_ellipsoid(L[l].Q, &e)) || L[l].seen;
     jm_lights out;
     char **names = malloc((s->n ? s->n : 1) * sizeof *names);
     int rc = names ? jm_lights_alloc(&out, good, s->n) : jm_nomem(NULL);
@@ -390,7 +393,17 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         return rc;
     }
     for (size_t i = 0; i < s->n; i++) names[i] = s->frames[i].name;
-    for (int l = 0, k = 0; l < nl; l++) {
+    for (int l = 0, k = 0; l < nl && !rc; l++) {
+        if (L[l].seen) { /* a detected light: its detections and states, nothing fitted */
+            if ((rc = jm_lights_make_detected(&out, k))) break;
+            memcpy(out.seen[k], L[l].seen, s->n * sizeof *L[l].seen);
+            memcpy(out.state[k], L[l].state, s->n);
+            int on = 0;
+            for (size_t i = 0; i < s->n; i++) on += L[l].seen[i].a > 0;
+            jm_info("quadrics: light %d is a detected light: masked in the %d frames it is detected in", k, on);
+            k++;
+            continue;
+        }
         if (!L[l].ok || jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
         memcpy(out.Q + 16 * k, L[l].Q, sizeof L[l].Q);
         memcpy(out.Q_linear + 16 * k, L[l].Q_linear, sizeof L[l].Q_linear);
@@ -421,7 +434,7 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         k++;
     }
     if (nl && !good) jm_warn("quadrics: no light could be reconstructed; masks will be empty");
-    rc = jm_lights_save(ctx->ws, &out, names, s->plane.n, s->plane.d);
+    if (!rc) rc = jm_lights_save(ctx->ws, &out, names, s->plane.n, s->plane.d);
     jm_lights_free(&out);
     free(names);
     return rc;
@@ -439,8 +452,13 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
     unsigned char *allowed = calloc(s->n ? s->n : 1, 1); /* nothing is fitted */
     if (!L || !allowed) rc = jm_nomem(NULL);
     for (int l = 0; l < nl && !rc; l++) {
-        L[l].id = l, L[l].ok = 1;
+        L[l].id = l, L[l].ok = !ml.seen[l];
         if ((rc = light_alloc(&L[l], s->n))) break;
+        if (ml.seen[l]) { /* its shape is its detections in the model's own frames */
+            jm_warn("quadrics: light %d of the model is a detected light: it predicts nothing in new frames and is left out", l);
+            L[l].not_light = 1;
+            continue;
+        }
         memcpy(L[l].Q, ml.Q + 16 * l, sizeof L[l].Q);
         memcpy(L[l].Q_linear, ml.Q_linear + 16 * l, sizeof L[l].Q_linear);
         memcpy(L[l].h, ml.half + 3 * l, sizeof L[l].h);
@@ -492,7 +510,7 @@ static int drop_bad_lights(const jm_scene *s, light_t *L, int nl, const det_mask
         double c[3] = {L[a].Q[3] / L[a].Q[15], L[a].Q[7] / L[a].Q[15], L[a].Q[11] / L[a].Q[15]}, hgt = jm_plane_distance(&s->plane, c);
         if (hgt >= 0.1 * s->scale) continue;
         jm_warn("quadrics: track %d lies on the plane (%.2g above it, the cameras %.2g): a mark on the surface, not a light: dropped", a, hgt, s->scale);
-        L[a].ok = 0, dropped++;
+        L[a].ok = 0, L[a].not_light = 1, dropped++;
     }
     /* per frame, each pixel's lights as bits: every light's predicted and detected-and-predicted
      * pixels, and every pair's shared pixels */
@@ -531,7 +549,7 @@ static int drop_bad_lights(const jm_scene *s, light_t *L, int nl, const det_mask
             jm_warn("quadrics: track %d predicts a part of track %d's highlights (on average %.0f %% of the smaller inside the other, over %d "
                     "frames; it covers %.0f detected pixels, the other %.0f): dropped",
                     worse, other, 100 * mean, n, explained[worse], explained[other]);
-            L[worse].ok = 0, dropped++;
+            L[worse].ok = 0, L[worse].not_light = 1, dropped++;
         }
     free(pred), free(bits), free(explained), free(inside), free(area), free(both), free(nboth);
     *ndropped = dropped;
@@ -779,6 +797,123 @@ static int choose_segments(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, c
     return rc;
 }
 
+/* The share of 25 points spread over ellipse e (its centre, and 8 on each of 3 rings) that lie
+ * inside shape sh (any of its conics). */
+static double share_inside(const jm_shape *sh, const jm_ellipse *e)
+{
+    int in = 0, n = 0;
+    const double c = cos(e->theta), s = sin(e->theta);
+    for (int ring = 0; ring <= 3; ring++)
+        for (int k = 0; k < (ring ? 8 : 1); k++, n++) {
+            const double r = ring / 3.5, phi = 2 * M_PI * k / 8, x = r * e->a * cos(phi), y = r * e->b * sin(phi);
+            const double u = e->cx + c * x - s * y, v = e->cy + s * x + c * y;
+            int hit = 0;
+            for (int q = 0; q < sh->n && !hit; q++) hit = jm_ellipse_has_point(&sh->e[q], u, v);
+            in += hit;
+        }
+    return (double)in / n;
+}
+
+/* The fitted light that explains detection e of frame i, or -1: its prediction there is e (ellipse
+ * IoU >= 0.5, as association) or holds at least half of e (a part of its highlight, e.g. a tube's
+ * split streak). */
+static int claimed(const jm_scene *s, const light_t *L, int nl, size_t i, const jm_ellipse *e)
+{
+    for (int m = 0; m < nl; m++) {
+        jm_shape sh;
+        if (L[m].ok && L[m].state[i] == JM_LIGHT_ON && light_shape(s->frames[i].Pm, &L[m], &sh) &&
+            (jm_ellipse_iou(&sh.equiv, e) >= 0.5 || share_inside(&sh, e) >= 0.5))
+            return m;
+    }
+    return -1;
+}
+
+/* Nothing seen is dropped (issue 37). The fitted highlights that no fitted light's prediction
+ * matches in its frame (every registered frame; not a plane mark's of tracks.json, nor a track's
+ * dropped as no light) are followed frame to frame (jm_chains_link, across one missed frame); a
+ * chain of at least 3 is a light of kind "detected", ON where it is detected, its shape there its
+ * detection, OUT elsewhere (predicted nowhere else): a light that moves (a swinging pendant), a
+ * track no kind explains, a light the tracks missed. Unless the chain's own rays say it is no
+ * light at all (jm_chain_classify: a lit surface, on or above the plane, whose rays meet within
+ * FIXED_PX over at least tracks.min_spread_deg). New lights are appended to *L, at most
+ * JM_MAX_LIGHTS in all, the longest chains first. */
+static int keep_detected(const jm_ctx *ctx, const jm_scene *s, light_t **Lp, int *nlp, const jm_tracks *tr)
+{
+    const double FIXED_PX = 2; /* a fixed point's rays reproject within the detections' centre noise */
+    light_t *L = *Lp;
+    const int nl = *nlp;
+    size_t total = 0, *first = malloc(sizeof *first * (s->n + 1));
+    if (!first) return jm_nomem(NULL);
+    for (size_t i = 0; i < s->n; i++) first[i] = total, total += (size_t)s->frames[i].ndet;
+    first[s->n] = total;
+    const size_t T = total ? total : 1;
+    unsigned char *skip = calloc(T, 1);
+    jm_chain_obs *o = malloc(sizeof *o * T);
+    int *det = malloc(sizeof *det * T), *next = malloc(sizeof *next * T), *prev = malloc(sizeof *prev * T), *idx = malloc(sizeof *idx * T);
+    int *heads = malloc(sizeof *heads * T), *len = malloc(sizeof *len * T), n = 0, nh = 0, kept = 0;
+    int rc = skip && o && det && next && prev && idx && heads && len ? JM_OK : jm_nomem(NULL);
+    for (int q = 0; q < tr->nobjects + tr->nlights && !rc; q++) { /* plane marks, and tracks that are no light */
+        const int l = q - tr->nobjects;
+        const jm_track *k = l < 0 ? &tr->objects[q] : &tr->lights[l];
+        if (l >= 0 && !(l < nl && L[l].not_light)) continue;
+        for (int j = 0; j < k->n; j++)
+            if (k->dets[j][0] >= 0 && (size_t)k->dets[j][0] < s->n && k->dets[j][1] >= 0 && k->dets[j][1] < s->frames[k->dets[j][0]].ndet)
+                skip[first[k->dets[j][0]] + (size_t)k->dets[j][1]] = 1;
+    }
+    for (size_t i = 0; i < s->n && !rc; i++)
+        for (int d = 0; d < s->frames[i].ndet && s->frames[i].registered; d++) {
+            const jm_det *x = &s->frames[i].dets[d];
+            const int by = x->fit_ok && !skip[first[i] + (size_t)d] ? claimed(s, L, nl, i, &x->e) : -2;
+            if (by >= 0) jm_debug("quadrics: frame %zu: highlight %d is track %d's", i + 1, d, by);
+            if (by == -1) det[n] = d, o[n++] = (jm_chain_obs){(int)i, s->frames[i].P, x->u, x->v, x->e.a};
+        }
+    if (!rc) jm_chains_link(o, n, &s->plane, 2, 0.5 * s->scale, 10 * s->scale, next, prev);
+    for (int a = 0; a < n && !rc; a++) {
+        int m = 0;
+        for (int b = a; b >= 0 && prev[a] < 0; b = next[b]) m++;
+        if (m >= 3) heads[nh] = a, len[nh++] = m;
+    }
+    for (int x = 1; x < nh; x++) /* longest first */
+        for (int y = x; y > 0 && len[y] > len[y - 1]; y--) {
+            int t = heads[y];
+            heads[y] = heads[y - 1], heads[y - 1] = t, t = len[y], len[y] = len[y - 1], len[y - 1] = t;
+        }
+    for (int q = 0; q < nh && !rc; q++) {
+        int m = 0;
+        for (int b = heads[q]; b >= 0; b = next[b]) idx[m++] = b;
+        double X[3], px;
+        const jm_chain_kind kind = jm_chain_classify(o, idx, m, &s->plane, FIXED_PX, ctx->cfg.tracks.min_spread_deg, ctx->cfg.tracks.min_height * s->scale, X, &px);
+        const int f0 = o[idx[0]].frame + 1, f1 = o[idx[m - 1]].frame + 1;
+        if (kind == JM_CHAIN_SURFACE) {
+            const double h = jm_plane_distance(&s->plane, X);
+            jm_warn("quadrics: the %d highlights of frames %d-%d are a lit surface, not a reflection: the cameras' rays meet within %.2f px at "
+                    "(%.3f, %.3f, %.3f), %.2g %s the plane (the cameras %.2g): no light",
+                    m, f0, f1, px, X[0], X[1], X[2], fabs(h), h >= 0 ? "above" : "below", s->scale);
+            continue;
+        }
+        if (nl + kept >= JM_MAX_LIGHTS) {
+            jm_warn("quadrics: the %d highlights of frames %d-%d that no light explains are left out: %d lights already", m, f0, f1, JM_MAX_LIGHTS);
+            continue;
+        }
+        light_t *grown = realloc(L, sizeof *L * (size_t)(nl + kept + 1));
+        if (!grown) { rc = jm_nomem(NULL); break; }
+        light_t *D = &(L = grown)[nl + kept++];
+        memset(D, 0, sizeof *D);
+        D->id = nl + kept - 1;
+        if ((rc = light_alloc(D, s->n)) || (!(D->seen = calloc(s->n ? s->n : 1, sizeof *D->seen)) && (rc = jm_nomem(NULL)))) break;
+        for (int k = 0; k < m; k++) D->seen[o[idx[k]].frame] = s->frames[o[idx[k]].frame].dets[det[idx[k]]].e, D->state[o[idx[k]].frame] = JM_LIGHT_ON;
+        char why[160];
+        if (kind == JM_CHAIN_MIRROR) snprintf(why, sizeof why, "their rays meet within %.2f px at a fixed light's mirror image, but no track holds them", px);
+        else snprintf(why, sizeof why, "a light that moves, one the tracks missed or one no kind explains (their rays meet within %.1f px RMS at best)", px);
+        jm_warn("quadrics: the %d highlights of frames %d-%d, that no fitted light explains, are kept as a light of kind \"detected\", masked "
+                "where detected and predicted nowhere else: %s",
+                m, f0, f1, why);
+    }
+    *Lp = L, *nlp = nl + kept;
+    free(first), free(skip), free(o), free(det), free(next), free(prev), free(idx), free(heads), free(len);
+    return rc;
+}
+
 int jm_stage_quadrics(jm_ctx *ctx)
 {
     jm_scene s;
@@ -817,6 +952,7 @@ int jm_stage_quadrics(jm_ctx *ctx)
     for (int round = 0, dropped = 1; round < 2 && !rc && dropped; round++)
         if (!(rc = fit_lights(ctx, &s, L, nl, allowed, &dm))) rc = drop_bad_lights(&s, L, nl, &dm, &dropped);
     if (!rc) rc = choose_segments(ctx, &s, L, nl, allowed, &dm);
+    if (!rc) rc = keep_detected(ctx, &s, &L, &nl, &tr);
     det_masks_free(&dm);
     if (!rc) rc = decide_states(ctx, &s, L, nl);
     if (!rc) rc = write_lights(ctx, &s, L, nl);

@@ -25,7 +25,9 @@ void jm_lights_free(jm_lights *L)
         if (L->state) free(L->state[l]);
         if (L->fit_iou) free(L->fit_iou[l]);
         if (L->evidence) free(L->evidence[l]);
+        if (L->seen) free(L->seen[l]);
     }
+    free(L->seen);
     free(L->state);
     free(L->fit_iou);
     free(L->evidence);
@@ -59,8 +61,9 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     L->rms_linear = calloc(k, sizeof(double));
     L->rms_refined = calloc(k, sizeof(double));
     L->refinement = calloc(k, sizeof *L->refinement);
+    L->seen = calloc(k, sizeof *L->seen);
     int bad = !L->Q || !L->Q_linear || !L->half || !L->bulge || !L->state || !L->fit_iou || !L->evidence || !L->profile || !L->evidence_threshold || !L->rms_linear ||
-              !L->rms_refined || !L->refinement;
+              !L->rms_refined || !L->refinement || !L->seen;
     for (int l = 0; l < n && !bad; l++) L->evidence_threshold[l] = NAN;
     for (int l = 0; l < n && !bad; l++) {
         L->state[l] = calloc(f, 1);
@@ -83,8 +86,30 @@ void jm_lights_segment(const jm_lights *L, int l, jm_segment *s)
     s->bulge = L->bulge[l];
 }
 
-bool jm_lights_shape(const jm_lights *L, int l, const double Pm[12], jm_shape *sh)
+int jm_lights_make_detected(jm_lights *L, int l)
 {
+    if (!(L->seen[l] = calloc(L->nframes ? L->nframes : 1, sizeof **L->seen))) return jm_nomem(NULL);
+    memset(L->Q + 16 * l, 0, 16 * sizeof *L->Q), memset(L->Q_linear + 16 * l, 0, 16 * sizeof *L->Q);
+    memset(L->half + 3 * l, 0, 3 * sizeof *L->half);
+    L->bulge[l] = 0, L->rms_linear[l] = L->rms_refined[l] = NAN;
+    return JM_OK;
+}
+
+const char *jm_lights_kind(const jm_lights *L, int l)
+{
+    if (L->seen[l]) return "detected";
+    jm_segment s;
+    jm_lights_segment(L, l, &s);
+    return jm_segment_is_compact(&s) ? "quadric" : "segment";
+}
+
+bool jm_lights_shape(const jm_lights *L, int l, size_t i, const double Pm[12], jm_shape *sh)
+{
+    if (L->seen[l]) {
+        if (!(i < L->nframes && L->seen[l][i].a > 0)) return false;
+        sh->n = 1, sh->e[0] = sh->equiv = L->seen[l][i];
+        return true;
+    }
     jm_segment s;
     jm_lights_segment(L, l, &s);
     return jm_segment_shape(Pm, &s, 0, sh);
@@ -102,18 +127,34 @@ static int load_light(const char *path, const json_t *o, const json_t *frames, j
 {
     const json_t *st = json_object_get(o, "state"), *ff = json_object_get(o, "fit_frames"), *fi = json_object_get(o, "fit_iou");
     const json_t *ev = json_object_get(o, "evidence");
-    if (get_mat4(json_object_get(o, "dual_quadric"), L->Q + 16 * l)) return jm_fail(JM_ERR_INPUT, "%s: light %d: bad dual_quadric", path, l);
-    if (get_mat4(json_object_get(o, "dual_quadric_linear"), L->Q_linear + 16 * l)) memcpy(L->Q_linear + 16 * l, L->Q + 16 * l, 16 * sizeof(double));
     const char *kind = json_string_value(json_object_get(o, "kind"));
-    if (kind && !strcmp(kind, "segment")) {
+    if (kind && !strcmp(kind, "detected")) {
+        const json_t *dd = json_object_get(o, "detections");
+        int rc = json_array_size(dd) == L->nframes ? jm_lights_make_detected(L, l)
+                                                   : jm_fail(JM_ERR_INPUT, "%s: light %d: a detected light needs detections (%zu entries)", path, l, L->nframes);
+        for (size_t i = 0; i < L->nframes && !rc; i++) {
+            const json_t *x = json_array_get(dd, i);
+            double e[5];
+            if (json_is_null(x)) continue;
+            if (jm_json_get_darray(x, e, 5) || !(e[2] > 0) || !(e[3] > 0))
+                return jm_fail(JM_ERR_INPUT, "%s: light %d: detection %zu is not null or an ellipse [cx, cy, a, b, theta]", path, l, i + 1);
+            L->seen[l][i] = (jm_ellipse){e[0], e[1], e[2], e[3], e[4]};
+        }
+        if (rc) return rc;
+    } else if (get_mat4(json_object_get(o, "dual_quadric"), L->Q + 16 * l)) {
+        return jm_fail(JM_ERR_INPUT, "%s: light %d: bad dual_quadric", path, l);
+    }
+    if (!L->seen[l] && get_mat4(json_object_get(o, "dual_quadric_linear"), L->Q_linear + 16 * l))
+        memcpy(L->Q_linear + 16 * l, L->Q + 16 * l, 16 * sizeof(double));
+    if (!L->seen[l] && kind && !strcmp(kind, "segment")) {
         if (jm_json_get_darray(json_object_get(o, "half_segment"), L->half + 3 * l, 3))
             return jm_fail(JM_ERR_INPUT, "%s: light %d: a segment needs half_segment (3 numbers)", path, l);
         const json_t *bu = json_object_get(o, "bulge"); /* absent: 0 (files before it) */
         if (bu && !(json_is_number(bu) && json_number_value(bu) > -1))
             return jm_fail(JM_ERR_INPUT, "%s: light %d: bulge must be a number above -1", path, l);
         L->bulge[l] = bu ? json_number_value(bu) : 0;
-    } else if (kind && strcmp(kind, "quadric")) {
-        return jm_fail(JM_ERR_INPUT, "%s: light %d: unknown kind \"%s\" (quadric or segment)", path, l, kind);
+    } else if (!L->seen[l] && kind && strcmp(kind, "quadric")) {
+        return jm_fail(JM_ERR_INPUT, "%s: light %d: unknown kind \"%s\" (quadric, segment or detected)", path, l, kind);
     }
     if (json_array_size(st) != L->nframes) return jm_fail(JM_ERR_INPUT, "%s: light %d: state needs %zu entries", path, l, L->nframes);
     for (size_t i = 0; i < L->nframes; i++) {
@@ -162,16 +203,32 @@ static json_t *mat_json(const double *m, int rows, int cols)
     return a;
 }
 
+/* A detected light's detections: per frame null or its ellipse [cx, cy, a, b, theta]. */
+static json_t *detections_json(const jm_lights *L, int l)
+{
+    json_t *a = json_array();
+    for (size_t i = 0; i < L->nframes; i++) {
+        const jm_ellipse *e = &L->seen[l][i];
+        double v[5] = {e->cx, e->cy, e->a, e->b, e->theta};
+        json_array_append_new(a, e->a > 0 ? jm_json_darray(v, 5) : json_null());
+    }
+    return a;
+}
+
+/* Light l's entry (e: its ellipsoid; NULL for a detected light). */
 static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, const jm_ellipsoid *e)
 {
     json_t *o = json_object(), *st = json_array(), *ev = json_array(), *ff = json_array(), *fi = json_array(), *rms = json_object();
     json_object_set_new(o, "id", json_integer(l));
-    json_object_set_new(o, "center", jm_json_darray(e->center, 3));
-    json_object_set_new(o, "axes", jm_json_darray(e->axes, 3));
-    json_object_set_new(o, "rotation", mat_json(e->R, 3, 3));
+    if (e) {
+        json_object_set_new(o, "center", jm_json_darray(e->center, 3));
+        json_object_set_new(o, "axes", jm_json_darray(e->axes, 3));
+        json_object_set_new(o, "rotation", mat_json(e->R, 3, 3));
+    }
     jm_segment sg;
     jm_lights_segment(L, l, &sg);
-    json_object_set_new(o, "kind", json_string(jm_segment_is_compact(&sg) ? "quadric" : "segment"));
+    json_object_set_new(o, "kind", json_string(jm_lights_kind(L, l)));
+    if (L->seen[l]) json_object_set_new(o, "detections", detections_json(L, l));
     if (!jm_segment_is_compact(&sg)) {
         double a[3], b[3], ends[6];
         jm_segment_ends(&sg, NULL, a, b);
@@ -181,8 +238,10 @@ static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, c
         json_object_set_new(o, "ends", mat_json(ends, 2, 3));
         json_object_set_new(o, "length", json_real(2 * sqrt(sg.h[0] * sg.h[0] + sg.h[1] * sg.h[1] + sg.h[2] * sg.h[2])));
     }
-    json_object_set_new(o, "dual_quadric", mat_json(L->Q + 16 * l, 4, 4));
-    json_object_set_new(o, "dual_quadric_linear", mat_json(L->Q_linear + 16 * l, 4, 4));
+    if (e) {
+        json_object_set_new(o, "dual_quadric", mat_json(L->Q + 16 * l, 4, 4));
+        json_object_set_new(o, "dual_quadric_linear", mat_json(L->Q_linear + 16 * l, 4, 4));
+    }
     for (size_t i = 0; i < L->nframes; i++) {
         json_array_append_new(st, json_string(jm_light_state_names[L->state[l][i]]));
         json_array_append_new(ev, isnan(L->evidence[l][i]) ? json_null() : json_real(round(1000 * L->evidence[l][i]) / 1000));
@@ -220,7 +279,8 @@ int jm_lights_save(const char *ws, const jm_lights *L, char *const *frame_names,
     int rc = JM_OK;
     for (int l = 0; l < L->n && !rc; l++) {
         jm_ellipsoid e;
-        if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e)) rc = jm_fail(JM_ERR_GEOMETRY, "%s: light %d is not an ellipsoid", path, l);
+        if (L->seen[l]) json_array_append_new(lights, light_json(L, l, frame_names, NULL));
+        else if (jm_dual_to_ellipsoid(L->Q + 16 * l, &e)) rc = jm_fail(JM_ERR_GEOMETRY, "%s: light %d is not an ellipsoid", path, l);
         else json_array_append_new(lights, light_json(L, l, frame_names, &e));
     }
     json_object_set_new(root, "lights", lights);
@@ -238,5 +298,5 @@ int jm_lights_fit_count(const jm_lights *L, int l)
 
 bool jm_lights_predicted(const jm_lights *L, int l, size_t i, int registered, const double Pm[12], jm_shape *sh)
 {
-    return registered && L->state[l][i] == JM_LIGHT_ON && jm_lights_shape(L, l, Pm, sh);
+    return registered && L->state[l][i] == JM_LIGHT_ON && jm_lights_shape(L, l, i, Pm, sh);
 }

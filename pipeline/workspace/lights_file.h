@@ -32,16 +32,27 @@ typedef struct {
     double *evidence_threshold;        /* n: evidence above which a frame speaks for ON; NAN: none */
     double *rms_linear, *rms_refined; /* n: contour RMS in pixels */
     char (*refinement)[128];          /* n: the solver's one-line summary */
+    jm_ellipse **seen; /* n: NULL for a fitted light; a "detected" light's (highlights no fitted
+                          light explains: a light that moves, one the tracks missed, a track no
+                          kind fits) detection per frame, its fitted ellipse in undistorted pixels
+                          (a = 0 where it has none): its shape there, predicted nowhere else */
 } jm_lights;
 
 /* Zeroed storage for n lights over nframes frames (states JM_LIGHT_OUT, fit_iou and evidence NAN). */
 int jm_lights_alloc(jm_lights *L, int n, size_t nframes);
 void jm_lights_free(jm_lights *L);
 
-/* Light l as a jm_segment (h = 0 for a compact light), and its shape in the view Pm (false: not
- * predictable there, see jm_segment_shape). */
+/* Light l as a jm_segment (h = 0 for a compact light), and its shape in frame i, whose view is Pm
+ * (false: not predictable there, see jm_segment_shape; a "detected" light: its detection there,
+ * false where it has none). */
 void jm_lights_segment(const jm_lights *L, int l, jm_segment *s);
-bool jm_lights_shape(const jm_lights *L, int l, const double Pm[12], jm_shape *sh);
+bool jm_lights_shape(const jm_lights *L, int l, size_t i, const double Pm[12], jm_shape *sh);
+
+/* "quadric", "segment" or "detected" (jm_lights.seen). */
+const char *jm_lights_kind(const jm_lights *L, int l);
+
+/* Makes light l a "detected" one: seen[l] allocated, every frame without a detection. */
+int jm_lights_make_detected(jm_lights *L, int l);
 
 /* Whether light l is predicted in frame i (registered, with camera Pm): a registered frame where
  * it is on and its shape can be predicted (into *sh). */
@@ -63,7 +74,9 @@ int jm_lights_file_path(const char *ws, char *out, size_t n);
 /* Writes ws/lights.json atomically: the frame names, the plane (n, d), and per light its ellipsoid
  * (centre, axes, rotation), its kind ("quadric", or "segment" with its half vector, ends and
  * length, its bulge), dual quadrics, states with their evidence (and the profile and
- * threshold it was measured against), fit frames with their IoU, residuals and refinement summary. Lights whose quadric is not an ellipsoid are JM_ERR_GEOMETRY. */
+ * threshold it was measured against), fit frames with their IoU, residuals and refinement summary;
+ * a "detected" light has no ellipsoid or quadric but its detections, one per frame or null.
+ * Fitted lights whose quadric is not an ellipsoid are JM_ERR_GEOMETRY. */
 int jm_lights_save(const char *path, const jm_lights *L, char *const *frame_names, const double normal[3], double d);
 
 #endif
