@@ -300,6 +300,18 @@ static void test_tube_laminate(void **s)
  * 0.5 outline; bulb 0 is off in 10-16. Against each frame's own level (detect.diffuse_map = false)
  * only bulb 1 is found (1.6 cm off, held-out IoU 0.84), the detected masks are 1.5 times the truth
  * and 13 frames have a false blob. */
+/* cap's images through the COLMAP model in `model` (no COLMAP run) with `sets`, into ws (a fresh
+ * folder under tmp, its path in ws[0..n)), which must succeed; its eval.json (the caller frees). */
+static json_t *run_given_cameras(const char *cap, const char *model, const char *sets, char *ws, size_t n)
+{
+    char args[4096];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    snprintf(ws, n, "%s/ws", tmp);
+    snprintf(args, sizeof args, "run %s/images --colmap %s -o %s %s", cap, model, ws, sets);
+    assert_int_equal(run(args), 0);
+    return jm_test_eval(tmp, ws, cap);
+}
+
 /* One COLMAP run of dev_tube_laminate (its poses in tests/data/laminate_colmap, the plane it gave)
  * on which the tube's linear solution fails and the quadric refined from a sphere matches none of
  * its highlights: association took all its views and the tube was dropped. The elongated track now
@@ -308,16 +320,12 @@ static void test_tube_laminate_sphere_start(void **s)
 {
     (void)s;
     NEED_DEV();
-    char args[4096], ws[512];
+    char ws[512];
     const char *cap = DEV "/dev_tube_laminate";
-    jm_test_tmpdir(tmp, sizeof tmp);
-    snprintf(ws, sizeof ws, "%s/ws", tmp);
-    snprintf(args, sizeof args,
-             "run %s/images --colmap %s/tests/data/laminate_colmap -o %s --set quadrics.fit_frames=1-21 "
-             "--set plane.given=-0.022647229813307017,-0.4781320004035748,-0.8779959528220271,7.608436256572063",
-             cap, JM_SOURCE_DIR, ws);
-    assert_int_equal(run(args), 0);
-    json_t *r = jm_test_eval(tmp, ws, cap);
+    json_t *r = run_given_cameras(cap, JM_SOURCE_DIR "/tests/data/laminate_colmap",
+                                  "--set quadrics.fit_frames=1-21 "
+                                  "--set plane.given=-0.022647229813307017,-0.4781320004035748,-0.8779959528220271,7.608436256572063",
+                                  ws, sizeof ws);
     const json_t *bulb = light(r, 1), *tube = light(r, 0);
     check_kind(ws, tube, "segment");
     check_kind(ws, bulb, "quadric");
@@ -342,14 +350,10 @@ static void test_phone_panel_true_cameras(void **s)
 {
     (void)s;
     NEED_DEV();
-    char args[4096], ws[512];
+    char ws[512];
     const char *cap = DEV "/dev_phone_panel";
     if (!jm_is_dir(cap)) jm_test_skip("%s not found", cap);
-    jm_test_tmpdir(tmp, sizeof tmp);
-    snprintf(ws, sizeof ws, "%s/ws", tmp);
-    snprintf(args, sizeof args, "run %s/images --colmap %s/gt -o %s --set quadrics.fit_frames=1-32 --set plane.given=0,0,1,0", cap, cap, ws);
-    assert_int_equal(run(args), 0);
-    json_t *r = jm_test_eval(tmp, ws, cap);
+    json_t *r = run_given_cameras(cap, DEV "/dev_phone_panel/gt", "--set quadrics.fit_frames=1-32 --set plane.given=0,0,1,0", ws, sizeof ws);
     const json_t *panel = light(r, 0), *bulb = light(r, 1);
     check_kind(ws, panel, "quadric");
     check_kind(ws, bulb, "detected");

@@ -15,6 +15,7 @@
 #include "../workspace/workspace.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -198,21 +199,26 @@ static void eval_plane(eval_t *e)
  * detections' centres, at least half of them (the largest shares first); e->err NAN. */
 static int eval_match_detected(eval_t *e, int *taken)
 {
-    int (*hits)[JM_MAX_LIGHTS] = calloc(JM_MAX_LIGHTS, sizeof *hits), held[JM_MAX_LIGHTS] = {0}, rc = hits ? JM_OK : jm_nomem("eval");
-    for (int k = 0; k < e->L.n && !rc; k++)
-        for (size_t i = 0; i < e->n && !rc && e->L.seen[k]; i++) {
-            const jm_ellipse *d = &e->L.seen[k][i];
-            const int x = (int)floor(d->cx), y = (int)floor(d->cy);
-            if (!(d->a > 0) || e->gi[i] < 0) continue;
+    int hits[JM_MAX_LIGHTS][JM_MAX_LIGHTS] = {{0}}, held[JM_MAX_LIGHTS] = {0}, rc = JM_OK;
+    for (size_t i = 0; i < e->n && !rc; i++) { /* each true mask read once per frame, for every detected light there */
+        size_t at[JM_MAX_LIGHTS]; /* detected light k's centre pixel in frame i; SIZE_MAX: none */
+        int any = 0;
+        for (int k = 0; k < e->L.n; k++) {
+            const jm_ellipse *d = e->L.seen[k] ? &e->L.seen[k][i] : NULL;
+            const int x = d ? (int)floor(d->cx) : -1, y = d ? (int)floor(d->cy) : -1;
+            at[k] = SIZE_MAX;
+            if (!d || !(d->a > 0) || e->gi[i] < 0) continue;
             held[k]++;
-            for (int l = 0; l < e->ngl && !rc && x >= 0 && y >= 0 && x < e->W && y < e->H; l++) {
-                char p[4200];
-                unsigned char *m = NULL;
-                if (e->match[l] >= 0 || (rc = jm_path_fmt(p, sizeof p, "%s/mask_L%d_%04d.png", e->gdir, l, e->gi[i] + 1)) || !(m = jm_eval_load_mask(p, e->W, e->H, 1, &rc))) continue;
-                hits[k][l] += m[(size_t)y * e->W + x] != 0;
-                free(m);
-            }
+            if (x >= 0 && y >= 0 && x < e->W && y < e->H) at[k] = (size_t)y * e->W + x, any = 1;
         }
+        for (int l = 0; l < e->ngl && !rc && any; l++) {
+            char p[4200];
+            unsigned char *m = NULL;
+            if (e->match[l] >= 0 || (rc = jm_path_fmt(p, sizeof p, "%s/mask_L%d_%04d.png", e->gdir, l, e->gi[i] + 1)) || !(m = jm_eval_load_mask(p, e->W, e->H, 1, &rc))) continue;
+            for (int k = 0; k < e->L.n; k++) hits[k][l] += at[k] != SIZE_MAX && m[at[k]] != 0;
+            free(m);
+        }
+    }
     for (int round = 0; round < e->ngl && !rc; round++) {
         double best = 0.5;
         int bl = -1, bk = -1;
@@ -222,7 +228,6 @@ static int eval_match_detected(eval_t *e, int *taken)
         if (bl < 0) break;
         e->match[bl] = bk, e->err[bl] = NAN, taken[bk] = 1;
     }
-    free(hits);
     return rc;
 }
 
