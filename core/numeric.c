@@ -85,3 +85,14 @@ double jm_homography_apply(const double H[9], double x, double y, double *u, dou
     *u = (H[0] * x + H[1] * y + H[2]) / w, *v = (H[3] * x + H[4] * y + H[5]) / w;
     return w;
 }
+
+double jm_sign_test_p(int wins, int losses)
+{
+    const int n = wins + losses;
+    double p = 0, lt = -n * M_LN2; /* ln(C(n, k) / 2^n) from k = 0, in logarithms: 2^-n underflows past n = 1074 */
+    for (int k = 0; k <= n; k++) {
+        if (k >= wins) p += exp(lt);
+        lt += log((double)(n - k) / (k + 1));
+    }
+    return p < 1 ? p : 1;
+}

@@ -30,4 +30,8 @@ double jm_median(double *v, size_t n);
  * v in place. */
 double jm_quantile(double *v, size_t n, double q);
 
+/* The one-sided sign test: the probability of at least `wins` successes in wins + losses tosses of
+ * a fair coin (1 when there are none). */
+double jm_sign_test_p(int wins, int losses);
+
 #endif

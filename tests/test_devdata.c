@@ -314,8 +314,9 @@ static json_t *run_given_cameras(const char *cap, const char *model, const char 
 
 /* One COLMAP run of dev_tube_laminate (its poses in tests/data/laminate_colmap, the plane it gave)
  * on which the tube's linear solution fails and the quadric refined from a sphere matches none of
- * its highlights: association took all its views and the tube was dropped. The elongated track now
- * weighs that quadric against a segment at the start (RMS 7.4 against 0.67 px). */
+ * its highlights: association took all its views and the tube was dropped. The track's kind is now
+ * chosen by cross-validation on its own views before association: the segment predicts 21 of 21
+ * better (median contour distance 0.67 px against the sphere's quadric's 7.05). */
 static void test_tube_laminate_sphere_start(void **s)
 {
     (void)s;

@@ -518,6 +518,53 @@ static void test_tube_few_views(void **s)
     check_dropped_tube(&o, "tube, 4 tracked views", 0.68);
 }
 
+/* A light's kind chosen by the evidence of its own track (issue 37): each kind fitted without each
+ * fifth of the views and scored on them. `kind` must win, its lights.json kind_choice must say so
+ * from held-out views, and its predicted IoU median on the frames not fitted must exceed min_iou. */
+static void check_kind(const jm_synth_opts *o, const char *what, const char *kind, double min_iou)
+{
+    assert_int_equal(render_and_run(o, 1, "--set quadrics.fit_frames=1-21"), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap), *lj = load_lights(ws);
+    assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
+    const double iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
+    const json_t *l = json_array_get(json_object_get(lj, "lights"), (size_t)jm_json_num(r, "lights.per_light.0.light"));
+    const char *why = json_string_value(json_object_get(l, "kind_choice"));
+    print_message("%s: a %s, centre error %.1f mm, predicted IoU median %.3f on frames not fitted; %s\n", what,
+                  json_string_value(json_object_get(l, "kind")), 1000 * jm_json_num(r, "lights.per_light.0.centre_error_m"), iou, why ? why : "no kind_choice");
+    assert_string_equal(json_string_value(json_object_get(l, "kind")), kind);
+    assert_non_null(why);
+    assert_true(!strncmp(why, kind, strlen(kind)) && strstr(why, "cross-validation over"));
+    assert_true(iou > min_iou);
+    json_decref(lj);
+    json_decref(r);
+    jm_remove_tree(tmp);
+}
+
+/* An elongated ellipsoid light (semi-axes 0.25, 0.05, 0.05 m: the paper's own model) gives
+ * highlights with an axis ratio of 4.9. The axis-ratio gate (3) then tried a segment, which won on
+ * the fit views' RMS by 0.36 px against 0.36: held-out IoU 0.949. Held out, the segment is better
+ * in no significant share of the views, so the simpler quadric stays: 0.996 when written. */
+static void test_elongated_ellipsoid_is_quadric(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.ellipsoid[0][0] = 0.25, o.ellipsoid[0][1] = 0.05, o.ellipsoid[0][2] = 0.05, o.yaw[0] = 0.4, o.shininess = 1500;
+    check_kind(&o, "elongated ellipsoid", "quadric", 0.98);
+}
+
+/* A 0.4 m tube (intensity 8, shininess 1500) whose highlights' axis ratio stays under the old gate
+ * of 3: it was a quadric, held-out IoU 0.948; held out, the segment predicts 21 of 21 views better
+ * (median contour distance 0.44 px against 0.80): a segment, 0.969 when written. */
+static void test_short_tube_is_segment(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.length[0] = 0.4, o.yaw[0] = 0.3, o.intensity[0] = 8, o.shininess = 1500;
+    check_kind(&o, "0.4 m tube", "segment", 0.96);
+}
+
 /* Nothing seen is dropped (issue 37): a light that moves (a pendant swinging 1.5 m along x over
  * the walk, seen through the true cameras). Its mirrored rays meet nowhere, so the tracks find no
  * light: before, every mask was empty with its highlight detected in 30 of 30 frames (union IoU
@@ -1179,7 +1226,7 @@ int main(void)
         cmocka_unit_test(test_synthetic_gt_cameras),
         cmocka_unit_test(test_switch_off),
         cmocka_unit_test(test_tube_light),
-        cmocka_unit_test(test_sharp_tube), cmocka_unit_test(test_tube_split_streak), cmocka_unit_test(test_tube_few_views), cmocka_unit_test(test_moving_light),
+        cmocka_unit_test(test_sharp_tube), cmocka_unit_test(test_tube_split_streak), cmocka_unit_test(test_tube_few_views), cmocka_unit_test(test_elongated_ellipsoid_is_quadric), cmocka_unit_test(test_short_tube_is_segment), cmocka_unit_test(test_moving_light),
         cmocka_unit_test(test_ellipsoid_light),
         cmocka_unit_test(test_two_lights),
         cmocka_unit_test(test_export),

@@ -31,6 +31,16 @@ static void test_numeric(void **s)
     assert_near(jm_median(odd, 5), 3, 0);
     assert_near(jm_median(even, 4), 2.5, 0); /* the mean of the middle two */
     assert_near(jm_median(odd, 0), 0, 0);
+    /* the sign test against the binomial tail by hand: 5 of 5 is 1/32, 8 of 13 is 2380/8192 */
+    assert_near(jm_sign_test_p(5, 0), 1.0 / 32, 1e-15);
+    assert_near(jm_sign_test_p(0, 5), 1, 1e-15);
+    assert_near(jm_sign_test_p(8, 5), 2380.0 / 8192, 1e-15);
+    assert_near(jm_sign_test_p(4, 0), 1.0 / 16, 1e-15); /* 4 views can never reach 5 % */
+    assert_near(jm_sign_test_p(0, 0), 1, 0);
+    /* a video's 1747 views: 2^-1747 underflows, the tail must not */
+    assert_near(jm_sign_test_p(0, 1747), 1, 1e-9);
+    assert_near(jm_sign_test_p(1747, 0), 0, 1e-300);
+    assert_near(jm_sign_test_p(900, 847), 0.1067245610, 1e-9); /* exact, by Python's integers */
     double A[9] = {2, 1, 0, 0, 1, 3, 1, 0, 1}, Ai[9], I[9];
     assert_int_equal(jm_mat3_inverse(A, Ai), JM_OK);
     jm_mat3_mul(A, Ai, I);
@@ -220,6 +230,7 @@ static void test_lights_file(void **s)
         L.fit_iou[l][0] = 0.875;
         L.rms_linear[l] = 1.5, L.rms_refined[l] = 0.75;
         snprintf(L.refinement[l], sizeof L.refinement[l], "converged in %d", l + 3);
+        if (l) snprintf(L.kind_choice[l], sizeof L.kind_choice[l], "segment: %d of %d views better where held out", 5 + l, 6 + l);
     }
     L.half[3] = 0.4, L.half[4] = -0.05, L.half[5] = 1e-3, L.bulge[1] = 0.3125; /* light 1 a segment (issue 17) */
     char *names[3] = {"a.png", "b.png", "c.png"};
@@ -235,6 +246,7 @@ static void test_lights_file(void **s)
         assert_true(isnan(R.fit_iou[l][1]) && isnan(R.fit_iou[l][2]));
         assert_near(R.rms_refined[l], 0.75, 0);
         assert_string_equal(R.refinement[l], L.refinement[l]);
+        assert_string_equal(R.kind_choice[l], L.kind_choice[l]); /* "" (not written) for light 0 */
         assert_memory_equal(R.half + 3 * l, L.half + 3 * l, 3 * sizeof(double));
         assert_true(R.bulge[l] == L.bulge[l]);
     }

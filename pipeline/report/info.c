@@ -60,9 +60,11 @@ static json_t *lights_summary(const char *ws, int *rc)
         for (size_t f = 0; f < L.nframes; f++) on += L.state[l][f] == JM_LIGHT_ON, off += L.state[l][f] == JM_LIGHT_OFF, out += L.state[l][f] == JM_LIGHT_OUT;
         jm_ellipsoid e;
         int placed = !L.seen[l] && !jm_dual_to_ellipsoid(L.Q + 16 * l, &e); /* a detected light has no centre */
-        json_array_append_new(a, json_pack("{s:i, s:s, s:o, s:i, s:i, s:i, s:i}", "id", l, "kind", jm_lights_kind(&L, l), "center",
-                                           placed ? jm_json_darray(e.center, 3) : json_null(), "frames_on", (int)on, "frames_off", (int)off,
-                                           "frames_out", (int)out, "fit_frames", jm_lights_fit_count(&L, l)));
+        json_t *o = json_pack("{s:i, s:s, s:o, s:i, s:i, s:i, s:i}", "id", l, "kind", jm_lights_kind(&L, l), "center",
+                              placed ? jm_json_darray(e.center, 3) : json_null(), "frames_on", (int)on, "frames_off", (int)off, "frames_out", (int)out,
+                              "fit_frames", jm_lights_fit_count(&L, l));
+        if (L.kind_choice[l][0]) json_object_set_new(o, "kind_choice", json_string(L.kind_choice[l]));
+        json_array_append_new(a, o);
     }
     jm_lights_free(&L);
     return a;
@@ -170,6 +172,7 @@ void jm_wsinfo_print(FILE *f, const json_t *o)
                     (long long)json_integer_value(json_object_get(l, "id")), str(l, "kind", "?"), at,
                     (long long)json_integer_value(json_object_get(l, "frames_on")), (long long)json_integer_value(json_object_get(l, "frames_off")),
                     (long long)json_integer_value(json_object_get(l, "frames_out")), (long long)json_integer_value(json_object_get(l, "fit_frames")));
+            if (json_is_string(json_object_get(l, "kind_choice"))) fprintf(f, "           kind %s\n", str(l, "kind_choice", "?"));
         }
     }
     const json_t *outs = json_object_get(o, "outputs");

@@ -150,6 +150,7 @@ static json_t *report_lights(const jm_scene *s, const jm_lights *L, const jm_rep
         json_object_set_new(o, "unfitted_iou_median", num_or_null(st.held_iou));
         json_object_set_new(o, "predicted_only_frames", json_integer(st.missed));
         json_object_set_new(o, "rms_px", json_pack("{s:o, s:o}", "linear", num_or_null(L->rms_linear[l]), "refined", num_or_null(L->rms_refined[l])));
+        if (L->kind_choice[l][0]) json_object_set_new(o, "kind_choice", json_string(L->kind_choice[l]));
         json_array_append_new(lights, o);
     }
     return lights;
@@ -234,6 +235,17 @@ static void html_lights_table(jm_sbuf *h, const json_t *lights, int held_out)
            held_out ? "Held out: the lit frames quadrics.fit_frames kept out of the fit, a test of the prediction."
                     : "Lit, not fitted: the lit frames whose detection the fit left out (no match, a merged or cut blob, an outlier), "
                       "so their IoU is low by construction; every frame was offered to the fit (quadrics.fit_frames = all).");
+    int any = 0;
+    json_array_foreach((json_t *)lights, k, o) {
+        const char *why = json_string_value(json_object_get(o, "kind_choice"));
+        if (!why) continue;
+        char eb[1100];
+        jm_put(h, "%s<li>light %zu: %s</li>",
+               any++ ? "" : "<p>Each light's kind, chosen by how each kind predicts its track's own highlights in views it was fitted without "
+                            "(cross-validation):</p><ul id=\"kinds\">",
+               k, jm_html(eb, sizeof eb, why));
+    }
+    if (any) jm_put(h, "</ul>");
 }
 
 /* The reconstruction check of plane.json (issue: poses on tiled floors). */

@@ -26,7 +26,7 @@
 
 typedef struct {
     int id;
-    int ok, from_sphere;
+    int ok;
     double X[3]; /* where its mirrored rays meet (tracks) */
     double Q[16], Q_linear[16];
     double h[3];       /* a segment light's half segment (issue 17); 0: the paper's compact quadric */
@@ -35,6 +35,7 @@ typedef struct {
     int *fit;          /* per frame: detection used for fitting, or -1 */
     int *track_fit;    /* per frame: the track's own detection there (fit before any association), or -1 */
     int segment_tried; /* a segment was started from the track's own views */
+    char choice[512];  /* the kind chosen by evidence, and why (choose_kind) */
     int not_light;     /* dropped as no light at all (on the plane, or inside another light) */
     jm_ellipse *seen;  /* a "detected" light (keep_detected): its detection per frame (a = 0:
                           none); NULL for a fitted light */
@@ -62,13 +63,21 @@ static int light_alloc(light_t *L, size_t n)
 
 static void light_free(light_t *L) { free(L->fit), free(L->track_fit), free(L->state), free(L->detected), free(L->evidence), free(L->seen); }
 
+/* L's shape as a jm_segment (h = 0: the compact quadric), and L given the shape sg. */
+static void light_segment(const light_t *L, jm_segment *sg)
+{
+    memcpy(sg->Q, L->Q, sizeof sg->Q), memcpy(sg->h, L->h, sizeof sg->h), sg->bulge = L->bulge;
+}
+static void set_segment(light_t *L, const jm_segment *sg)
+{
+    memcpy(L->Q, sg->Q, sizeof sg->Q), memcpy(L->h, sg->h, sizeof sg->h), L->bulge = sg->bulge;
+}
+
 /* The light's predicted shape in view Pm (false: not predictable there). */
 static bool light_shape(const double Pm[12], const light_t *L, jm_shape *sh)
 {
     jm_segment sg;
-    memcpy(sg.Q, L->Q, sizeof sg.Q);
-    memcpy(sg.h, L->h, sizeof sg.h);
-    sg.bulge = L->bulge;
+    light_segment(L, &sg);
     return jm_segment_shape(Pm, &sg, 0, sh);
 }
 
@@ -124,9 +133,8 @@ static double sampson_rms(const jm_scene *s, const light_t *L, const double Q[16
     double ss = 0;
     long cnt = 0;
     jm_segment sg;
+    light_segment(L, &sg);
     memcpy(sg.Q, Q, sizeof sg.Q);
-    memcpy(sg.h, L->h, sizeof sg.h);
-    sg.bulge = L->bulge;
     for (size_t i = 0; i < s->n; i++) {
         if (L->fit[i] < 0) continue;
         jm_ellipse e;
@@ -188,7 +196,7 @@ static int resolve(const jm_scene *s, light_t *L, const jm_config *c)
 
 /* Fallback start when the linear solution is no ellipsoid: a sphere at the rays' meeting point,
  * its radius from the highlight sizes (a ~ f r / depth), refined on the contour samples. */
-static int sphere_start(const jm_scene *s, light_t *L, jm_ctx *ctx)
+static int sphere_start(const jm_scene *s, light_t *L, const jm_config *c)
 {
     double rs = 0;
     int n = 0;
@@ -202,8 +210,7 @@ static int sphere_start(const jm_scene *s, light_t *L, jm_ctx *ctx)
     jm_ellipsoid e0 = {{L->X[0], L->X[1], L->X[2]}, {rs / n, rs / n, rs / n}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
     double Q0[16];
     jm_ellipsoid_to_dual(&e0, Q0);
-    L->from_sphere = 1;
-    return refine_views(s, L, &ctx->cfg, Q0, L->Q);
+    return refine_views(s, L, c, Q0, L->Q);
 }
 
 /* The registered frames' detected masks (detect/<stem>.png), read once for every association pass
@@ -421,6 +428,7 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         out.rms_linear[k] = L[l].rms_linear;
         out.rms_refined[k] = L[l].rms_refined;
         snprintf(out.refinement[k], sizeof out.refinement[k], "%s", L[l].summary.brief);
+        snprintf(out.kind_choice[k], sizeof out.kind_choice[k], "%s", L[l].choice);
         if (L[l].h[0] || L[l].h[1] || L[l].h[2]) {
             char was[64] = "no quadric";
             if (isfinite(L[l].rms_linear)) snprintf(was, sizeof was, "RMS %.2f px as a quadric", L[l].rms_linear);
@@ -590,13 +598,9 @@ static void drop_outlier_views(const jm_scene *s, light_t *L, const jm_config *c
     free(iou), free(sorted);
 }
 
-/* An elongated light (median axis ratio of its fit views' highlights at least SEGMENT_RATIO, as
- * the detector's streaks) is tried as a segment (issue 17): started from its highlights' axes,
- * refined on their contour samples, and kept when it explains them better than the quadric. */
-#define SEGMENT_RATIO 3.0
-
-/* The segment fit of L on its current fit views into *sg; its contour RMS, NAN when it fails. */
-static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *c, int from_current, jm_segment *sg)
+/* The segment fit of L on its current fit views into *sg, the solver's summary into *sum; its
+ * contour RMS, NAN when it fails. */
+static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *c, int from_current, jm_segment *sg, jm_lsq_summary *sum)
 {
     const double **Pv = malloc(sizeof *Pv * s->n), **Sv = malloc(sizeof *Sv * s->n);
     int *ns = malloc(sizeof *ns * s->n), nv = 0;
@@ -614,10 +618,9 @@ static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *
         jm_segment s0;
         jm_refine_opts ro;
         refine_opts_from_config(c, &ro);
-        memcpy(s0.Q, L->Q, sizeof s0.Q), memcpy(s0.h, L->h, sizeof s0.h), s0.bulge = L->bulge;
-        jm_lsq_summary sum;
+        light_segment(L, &s0);
         if ((from_current || jm_segment_init(Pv, ev, Sv, ns, ends, nv, s->K[0], &s0) == JM_OK) &&
-            jm_segment_refine(Pv, Sv, ns, nv, &s0, s->plane.n, ro.max_iterations, ro.loss, ro.loss_scale, sg, &sum) == JM_OK)
+            jm_segment_refine(Pv, Sv, ns, nv, &s0, s->plane.n, ro.max_iterations, ro.loss, ro.loss_scale, sg, sum) == JM_OK)
             rms = jm_segment_rms(Pv, Sv, ns, nv, sg);
         else
             jm_debug("quadrics: track %d: no segment (%s)", L->id, jm_last_error());
@@ -626,74 +629,247 @@ static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *
     return rms;
 }
 
-static double elongation(const jm_scene *s, const light_t *L)
-{
-    double *r = malloc(sizeof *r * (s->n ? s->n : 1)), m = 0;
-    size_t n = 0;
-    for (size_t i = 0; r && i < s->n; i++)
-        if (L->fit[i] >= 0) r[n++] = s->frames[i].dets[L->fit[i]].e.a / s->frames[i].dets[L->fit[i]].e.b;
-    if (r) m = jm_median(r, n);
-    free(r);
-    return m;
-}
-
 static bool is_segment(const light_t *L) { return L->h[0] || L->h[1] || L->h[2]; }
 
 /* L becomes the segment sg, fitted with contour RMS rms on its current fit views. */
 static void adopt_segment(const jm_scene *s, light_t *L, const jm_segment *sg, double rms)
 {
-    memcpy(L->Q, sg->Q, sizeof sg->Q), memcpy(L->h, sg->h, sizeof sg->h), L->bulge = sg->bulge;
+    set_segment(L, sg);
     L->rms_refined = rms;
     L->nfit = 0;
     for (size_t i = 0; i < s->n; i++) L->nfit += L->fit[i] >= 0;
 }
 
-/* Refits a segment light from itself on its current fit views; on failure it stays as it was. */
+/* How many of L's fit views its predicted shape matches as association does (ellipse IoU >= 0.5
+ * with the view's detection). */
+static int views_matched(const jm_scene *s, const light_t *L)
+{
+    int m = 0;
+    for (size_t i = 0; i < s->n; i++) {
+        jm_shape sh;
+        m += L->fit[i] >= 0 && light_shape(s->frames[i].Pm, L, &sh) && jm_ellipse_iou(&sh.equiv, &s->frames[i].dets[L->fit[i]].e) >= 0.5;
+    }
+    return m;
+}
+
+/* Refits a segment light from itself on its current fit views; it stays as it was when that fails
+ * or matches fewer of them (on a generator capture one such refit left a bead 0.37 m wide, RMS
+ * 53246 px, matching none of its 21 views). */
 static void refit_segment(const jm_scene *s, light_t *L, const jm_config *c)
 {
     jm_segment sg;
-    double rms = fit_segment(s, L, c, 1, &sg);
-    if (rms < INFINITY) adopt_segment(s, L, &sg, rms);
+    jm_lsq_summary sum;
+    double rms = fit_segment(s, L, c, 1, &sg, &sum);
+    if (!(rms < INFINITY)) return;
+    light_t T = *L;
+    set_segment(&T, &sg);
+    const int now = views_matched(s, L), then = views_matched(s, &T);
+    if (then >= now) adopt_segment(s, L, &sg, rms), L->summary = sum;
+    else jm_debug("quadrics: track %d: its segment refitted matches %d of its views, %d before: kept as it was", L->id, then, now);
 }
 
-/* A track whose linear solution fails: refined from a sphere at its rays' meeting point, or, when
- * its highlights are elongated and that fails too, started as a segment (a sharp tube's capsule
- * is no conic: on one COLMAP run of dev_tube_laminate neither quadric start worked). */
-static void start_otherwise(const jm_scene *s, light_t *L, jm_ctx *ctx, int l)
+/* ---- the kind of each light, chosen by evidence (issue 37) ----
+ *
+ * A light is the paper's compact quadric or a segment (a bead swept along an axis, issue 17).
+ * Which one is decided, before association, by how each predicts its track's own highlights in
+ * views it was not fitted on. Both kinds are fitted on all the track's views by their own
+ * procedures; its views are dealt into HELDOUT_FOLDS folds (round robin in frame order), each kind
+ * is refined without one fold at a time and scored on that fold: per held-out view, the RMS
+ * distance of its contour samples to the shape predicted there (INFINITY where the fit failed or
+ * predicts nothing). The segment has more parameters, so it must earn them: it is taken only when
+ * it predicts the held-out views better in significantly more of them than it predicts worse (a
+ * one-sided sign test at 5 %, which 5 views of 5 can pass); otherwise the quadric stays, as in the
+ * paper. A track of 3 or 4 views has too few to hold out and is decided in-sample by the Bayesian
+ * information criterion. This replaces an axis-ratio gate (3.0, which dev_tube_laminate's 3.3 and
+ * dev_checker_floor's 3.1 passed by little, and a 0.4 m generator tube did not) and a comparison
+ * of in-sample RMS, which the more flexible model wins by construction (a generator ellipsoid
+ * light became a segment by 0.36 px against 0.36). */
+#define HELDOUT_FOLDS 5
+/* A video's neighbouring frames repeat one another's evidence: the cross-validation uses at most
+ * this many of a track's views, spread evenly over it in frame order (a video's keyframes by
+ * default, frames.target_count). On the 1800-frame 1080p bench video all 1747 views of its one
+ * track took the quadrics stage from 118 to 303 s. */
+#define HELDOUT_MAX_VIEWS 60
+
+enum { KIND_QUADRIC, KIND_SEGMENT };
+
+/* Fits light T as a kind on its fit views: a quadric linearly (that solution kept in T->Q_linear),
+ * else refined from a sphere at its rays' meeting point (why the linear solution failed into
+ * lin[nlin] when lin is given), then refined when the configuration says so; a segment from its
+ * highlights' axes. JM_OK when it worked. */
+static int fit_kind(const jm_scene *s, light_t *T, const jm_config *c, int kind, char *lin, size_t nlin)
 {
-    char why[512], why2[512];
-    snprintf(why, sizeof why, "%s", jm_last_error());
-    const double ratio = elongation(s, L);
-    double rms_sphere = INFINITY;
-    if ((L->ok = sphere_start(s, L, ctx) == JM_OK)) {
-        if (ratio < SEGMENT_RATIO) {
-            jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
-            return;
-        }
-        /* elongated: the sphere's quadric against a segment on the same views, as choose_segments
-         * weighs them (on one COLMAP run of dev_tube_laminate the sphere's matched none of them) */
-        rms_sphere = sampson_rms(s, L, L->Q);
-        snprintf(why2, sizeof why2, "its RMS %.2f px", rms_sphere);
-    } else {
-        snprintf(why2, sizeof why2, "%s", jm_last_error());
-    }
-    if (ratio >= SEGMENT_RATIO) {
+    if (kind == KIND_SEGMENT) {
         jm_segment sg;
-        double rms = fit_segment(s, L, &ctx->cfg, 0, &sg);
-        L->segment_tried = 1;
-        if (rms < rms_sphere) {
-            adopt_segment(s, L, &sg, rms);
-            memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
-            L->rms_linear = NAN, L->ok = 1, L->from_sphere = 0;
-            jm_warn("quadrics: track %d: linear solution failed (%s); its highlights are elongated (axis ratio %.1f): started as a segment, "
-                    "RMS %.2f px (the quadric from a sphere: %s)", l, why, ratio, rms, why2);
-            return;
-        }
+        if (!(fit_segment(s, T, c, 0, &sg, &T->summary) < INFINITY)) return JM_ERR_GEOMETRY;
+        set_segment(T, &sg);
+        return JM_OK;
     }
-    if (L->ok)
-        jm_warn("quadrics: track %d: linear solution failed (%s); refined from a sphere at the rays' meeting point instead", l, why);
-    else
-        jm_warn("quadrics: track %d: linear solution failed (%s), and the refinement from a sphere too (%s): dropped", l, why, why2);
+    memset(T->h, 0, sizeof T->h), T->bulge = 0;
+    if (fit_linear(s, T)) {
+        if (lin) snprintf(lin, nlin, "its linear solution failed (%s)", jm_last_error());
+        return sphere_start(s, T, c);
+    }
+    memcpy(T->Q_linear, T->Q, sizeof T->Q);
+    double Qr[16];
+    jm_lsq_summary keep = T->summary;
+    if (c->quadrics.refine && refine_views(s, T, c, T->Q, Qr) == JM_OK && sampson_rms(s, T, Qr) <= sampson_rms(s, T, T->Q))
+        memcpy(T->Q, Qr, sizeof Qr);
+    T->summary = keep; /* the start's summary is the linear solution's: none */
+    return JM_OK;
+}
+
+/* RMS distance (pixels) of frame i's detection det's contour samples to T's predicted shape;
+ * INFINITY when it predicts nothing there. */
+static double view_residual(const jm_scene *s, const light_t *T, size_t i, int det)
+{
+    jm_segment sg;
+    light_segment(T, &sg);
+    const jm_det *d = &s->frames[i].dets[det];
+    double ss = 0;
+    int cnt = 0;
+    for (int k = 0; k < d->nsamples; k++) {
+        double r = jm_segment_distance(s->frames[i].Pm, &sg, d->samples[2 * k], d->samples[2 * k + 1], NULL);
+        if (isfinite(r)) ss += r * r, cnt++;
+    }
+    return cnt ? sqrt(ss / cnt) : INFINITY;
+}
+
+/* Each of K's nv fit views' held-out residual, K a kind fitted on all of them, into res[nv] (views
+ * in frame order): per fold, K refined without that fold's views, starting from itself (a warm
+ * start, the same for both kinds: a segment started afresh from 4 views' axes failed in 3 of
+ * dev_checker_floor's 5 folds where the 5 views gave one; without refinement, the quadric's own
+ * start on the remaining views). */
+static int heldout_residuals(const jm_scene *s, const light_t *K, const jm_config *c, int kind, int nv, double *res)
+{
+    light_t T = *K;
+    const int folds = nv < HELDOUT_FOLDS ? nv : HELDOUT_FOLDS;
+    if (!(T.fit = malloc(sizeof *T.fit * s->n))) return jm_nomem(NULL);
+    for (int f = 0; f < folds; f++) {
+        int v = 0, ok;
+        for (size_t i = 0; i < s->n; i++) T.fit[i] = K->fit[i] >= 0 && v++ % folds == f ? -1 : K->fit[i];
+        memcpy(T.Q, K->Q, sizeof T.Q), memcpy(T.h, K->h, sizeof T.h), T.bulge = K->bulge; /* the warm start */
+        if (kind == KIND_SEGMENT) {
+            jm_segment sg;
+            if ((ok = fit_segment(s, &T, c, 1, &sg, &T.summary) < INFINITY)) set_segment(&T, &sg);
+        } else {
+            ok = (c->quadrics.refine ? refine_views(s, &T, c, K->Q, T.Q) : fit_kind(s, &T, c, kind, NULL, 0)) == JM_OK;
+        }
+        v = 0;
+        for (size_t i = 0; i < s->n; i++)
+            if (K->fit[i] >= 0 && v++ % folds == f) res[v - 1] = ok ? view_residual(s, &T, i, K->fit[i]) : INFINITY;
+    }
+    free(T.fit);
+    return JM_OK;
+}
+
+/* In-sample evidence where too few views can be held out: the Bayesian information criterion of
+ * T's contour residuals over all its fit views' samples, N ln(RSS / N) + k ln N, k its
+ * parameters (a quadric 9, a segment 13: its bead, half axis and bulge); INFINITY when it
+ * predicts nothing in one of them. */
+static double kind_bic(const jm_scene *s, const light_t *T, int kind)
+{
+    double rss = 0;
+    long n = 0;
+    for (size_t i = 0; i < s->n; i++) {
+        if (T->fit[i] < 0) continue;
+        const double r = view_residual(s, T, i, T->fit[i]);
+        const int m = s->frames[i].dets[T->fit[i]].nsamples;
+        if (!isfinite(r)) return INFINITY;
+        rss += r * r * m, n += m;
+    }
+    return n ? n * log(rss / n + 1e-300) + (kind == KIND_SEGMENT ? 13 : 9) * log((double)n) : INFINITY;
+}
+
+/* Whether the segment Ts predicts its nv (>= 5) fit views better than the quadric Tq (both fitted
+ * on them all) where held out, by the sign test above; why receives the evidence. */
+static int segment_wins(const jm_scene *s, const light_t *Tq, const light_t *Ts, const jm_config *c, int nv, char *why, size_t whylen)
+{
+    int better = 0, worse = 0, nq = 0, ns = 0;
+    double *rq = malloc(sizeof *rq * (size_t)nv), *rs = malloc(sizeof *rs * (size_t)nv), *dq = malloc(sizeof *dq * (size_t)nv),
+           *ds = malloc(sizeof *ds * (size_t)nv);
+    if (rq && rs && dq && ds && !heldout_residuals(s, Tq, c, KIND_QUADRIC, nv, rq) && !heldout_residuals(s, Ts, c, KIND_SEGMENT, nv, rs))
+        for (int v = 0; v < nv; v++) {
+            better += rs[v] < rq[v], worse += rs[v] > rq[v];
+            if (isfinite(rq[v])) dq[nq++] = rq[v];
+            if (isfinite(rs[v])) ds[ns++] = rs[v];
+        }
+    const double p = jm_sign_test_p(better, worse);
+    char mq[48] = "none predicted", mg[48] = "none predicted";
+    if (nq) snprintf(mq, sizeof mq, "median %.2f px over %d", jm_median(dq, (size_t)nq), nq);
+    if (ns) snprintf(mg, sizeof mg, "median %.2f px over %d", jm_median(ds, (size_t)ns), ns);
+    snprintf(why, whylen, "%d-fold cross-validation over %d views: the segment predicts %d better, %d worse (sign test p = %.2g); quadric %s, segment %s",
+             nv < HELDOUT_FOLDS ? nv : HELDOUT_FOLDS, nv, better, worse, p, mq, mg);
+    free(rq), free(rs), free(dq), free(ds);
+    return better + worse > 0 && p < 0.05;
+}
+
+/* Track L's kind by the evidence of its own views (above; at most HELDOUT_MAX_VIEWS of them,
+ * spread evenly), then its start on all of them: the quadric's linear solution (or, when that is
+ * no ellipsoid, its refinement from a sphere at the rays' meeting point), or the segment from its
+ * highlights' axes; the other kind when the chosen one fails. */
+static void choose_kind(const jm_scene *s, light_t *L, const jm_config *c)
+{
+    int all = 0, nv;
+    for (size_t i = 0; i < s->n; i++) all += L->fit[i] >= 0;
+    light_t Tq = *L, Ts = *L;
+    int *sub = NULL;
+    if ((nv = all) > HELDOUT_MAX_VIEWS && (sub = malloc(sizeof *sub * s->n))) {
+        long v = 0; /* view v is kept where floor(v M / all) steps: exactly M of them */
+        for (size_t i = 0; i < s->n; i++) {
+            sub[i] = L->fit[i] >= 0 && v * HELDOUT_MAX_VIEWS / all != (v + 1) * HELDOUT_MAX_VIEWS / all ? L->fit[i] : -1;
+            v += L->fit[i] >= 0;
+        }
+        Tq.fit = Ts.fit = sub, nv = HELDOUT_MAX_VIEWS;
+    }
+    char lin[512] = "", why[512], of[32] = "";
+    const int okq = fit_kind(s, &Tq, c, KIND_QUADRIC, lin, sizeof lin) == JM_OK;
+    const int oks = nv >= 3 && fit_kind(s, &Ts, c, KIND_SEGMENT, NULL, 0) == JM_OK;
+    int seg = oks;
+    if (sub) snprintf(of, sizeof of, " (of %d)", all);
+    if (!okq || !oks) {
+        snprintf(why, sizeof why, "%s",
+                 !okq && !oks ? "neither a quadric nor a segment fits its views" : okq ? "no segment fits its views" : "no quadric fits its views");
+    } else if (nv >= 5) {
+        seg = segment_wins(s, &Tq, &Ts, c, nv, why, sizeof why);
+    } else {
+        const double bq = kind_bic(s, &Tq, KIND_QUADRIC), bs = kind_bic(s, &Ts, KIND_SEGMENT);
+        seg = bs < bq;
+        snprintf(why, sizeof why, "%d views, too few to cross-validate: information criterion %.1f as a quadric, %.1f as a segment", nv, bq, bs);
+    }
+    snprintf(L->choice, sizeof L->choice, "%s%s: %s", seg ? "segment" : okq ? "quadric" : "none", of, why);
+    const int subsampled = sub != NULL;
+    free(sub);
+    Tq.fit = Ts.fit = L->fit; /* all the views again */
+    if (seg) {
+        jm_segment sg, all_sg;
+        jm_lsq_summary sum = Ts.summary, all_sum;
+        light_segment(&Ts, &sg);
+        if (subsampled && fit_segment(s, &Ts, c, 1, &all_sg, &all_sum) < INFINITY) /* on all the views, from the choice's */
+            sg = all_sg, sum = all_sum, set_segment(&Ts, &sg);
+        adopt_segment(s, L, &sg, sampson_rms(s, &Ts, Ts.Q));
+        L->summary = sum;
+        memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
+        L->rms_linear = okq && !lin[0] ? sampson_rms(s, &Tq, Tq.Q) : NAN; /* a segment's "linear" RMS: the quadric's it was preferred to */
+        L->ok = 1, L->segment_tried = 1;
+        jm_info("quadrics: track %d is a segment (RMS %.2f px%s%s)%s: %s", L->id, L->rms_refined, lin[0] ? "; " : "", lin, of, why);
+        return;
+    }
+    if (!(L->ok = okq)) {
+        jm_warn("quadrics: track %d: %s%s%s: dropped", L->id, why, lin[0] ? "; " : "", lin);
+        return;
+    }
+    /* the quadric starts as its linear solution, else as the sphere's refinement (on all its views) */
+    if (subsampled) {
+        lin[0] = 0;
+        if (fit_linear(s, L)) snprintf(lin, sizeof lin, "its linear solution failed (%s)", jm_last_error()), L->ok = sphere_start(s, L, c) == JM_OK;
+    } else {
+        memcpy(L->Q, lin[0] ? Tq.Q : Tq.Q_linear, sizeof L->Q);
+        L->nfit = Tq.nfit;
+        if (lin[0]) L->summary = Tq.summary;
+    }
+    if (lin[0]) jm_warn("quadrics: track %d: %s; refined from a sphere at the rays' meeting point instead", L->id, lin);
+    jm_debug("quadrics: track %d: %s", L->id, L->choice);
 }
 
 /* A quadric that explains fewer than 3 of its track's views after association (the evidence
@@ -709,11 +885,13 @@ static int segment_from_track(const jm_scene *s, light_t *L, const jm_config *c,
     memcpy(L->fit, L->track_fit, sizeof *now * s->n);
     for (size_t i = 0; i < s->n; i++) nt += L->fit[i] >= 0;
     jm_segment sg;
-    double rms = fit_segment(s, L, c, 0, &sg);
+    jm_lsq_summary sum;
+    double rms = fit_segment(s, L, c, 0, &sg, &sum);
     if (rms < INFINITY) {
+        L->summary = sum;
         adopt_segment(s, L, &sg, rms);
         memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
-        L->rms_linear = NAN, L->from_sphere = 0;
+        L->rms_linear = NAN;
         jm_warn("quadrics: track %d: its quadric explains %d views after association: started as a segment from the track's own %d views "
                 "instead, RMS %.2f px", L->id, views, nt, rms);
     } else {
@@ -765,34 +943,6 @@ static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsign
         } else {
             jm_warn("quadrics: track %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
         }
-    }
-    return rc;
-}
-
-static int choose_segments(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed, det_masks *dm)
-{
-    int changed = 0;
-    for (int l = 0; l < nl; l++) {
-        double ratio = L[l].ok && !is_segment(&L[l]) ? elongation(s, &L[l]) : 0;
-        if (ratio < SEGMENT_RATIO) continue;
-        jm_segment sg;
-        double rms = fit_segment(s, &L[l], &ctx->cfg, 0, &sg);
-        jm_debug("quadrics: track %d: elongated (axis ratio %.1f): RMS %.2f px as a quadric, %.2f as a segment", l, ratio, L[l].rms_refined, rms);
-        if (!(rms < L[l].rms_refined)) continue;
-        memcpy(L[l].Q, sg.Q, sizeof sg.Q), memcpy(L[l].h, sg.h, sizeof sg.h), L[l].bulge = sg.bulge;
-        L[l].rms_linear = L[l].rms_refined; /* a segment's "linear" RMS is the quadric's it replaced */
-        L[l].rms_refined = rms;
-        changed = 1;
-    }
-    if (!changed) return JM_OK;
-    /* the new shapes take their detections: associate again and refine each segment on them */
-    int rc = associate(ctx, s, L, nl, allowed, dm);
-    for (int l = 0; l < nl && !rc; l++) {
-        if (!L[l].ok || !is_segment(&L[l])) continue;
-        refit_segment(s, &L[l], &ctx->cfg);
-        if (isfinite(L[l].rms_linear)) /* not one started as a segment (start_otherwise said so) */
-            jm_info("quadrics: track %d is elongated: a segment fits its highlights with RMS %.2f px, the quadric with %.2f", l, L[l].rms_refined,
-                    L[l].rms_linear);
     }
     return rc;
 }
@@ -943,15 +1093,13 @@ int jm_stage_quadrics(jm_ctx *ctx)
                 L[l].fit[fi] = L[l].track_fit[fi] = di;
         }
         memcpy(L[l].X, k->point, sizeof L[l].X);
-        L[l].ok = fit_linear(&s, &L[l]) == JM_OK;
-        if (!L[l].ok) start_otherwise(&s, &L[l], ctx, l);
+        choose_kind(&s, &L[l], &ctx->cfg);
     }
     /* all once more when a duplicate light is dropped, so the survivor gets the detections the
      * duplicate had taken */
     det_masks dm = {0};
     for (int round = 0, dropped = 1; round < 2 && !rc && dropped; round++)
         if (!(rc = fit_lights(ctx, &s, L, nl, allowed, &dm))) rc = drop_bad_lights(&s, L, nl, &dm, &dropped);
-    if (!rc) rc = choose_segments(ctx, &s, L, nl, allowed, &dm);
     if (!rc) rc = keep_detected(ctx, &s, &L, &nl, &tr);
     det_masks_free(&dm);
     if (!rc) rc = decide_states(ctx, &s, L, nl);

@@ -40,6 +40,7 @@ void jm_lights_free(jm_lights *L)
     free(L->rms_linear);
     free(L->rms_refined);
     free(L->refinement);
+    free(L->kind_choice);
     memset(L, 0, sizeof *L);
 }
 
@@ -61,9 +62,10 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     L->rms_linear = calloc(k, sizeof(double));
     L->rms_refined = calloc(k, sizeof(double));
     L->refinement = calloc(k, sizeof *L->refinement);
+    L->kind_choice = calloc(k, sizeof *L->kind_choice);
     L->seen = calloc(k, sizeof *L->seen);
     int bad = !L->Q || !L->Q_linear || !L->half || !L->bulge || !L->state || !L->fit_iou || !L->evidence || !L->profile || !L->evidence_threshold || !L->rms_linear ||
-              !L->rms_refined || !L->refinement || !L->seen;
+              !L->rms_refined || !L->refinement || !L->kind_choice || !L->seen;
     for (int l = 0; l < n && !bad; l++) L->evidence_threshold[l] = NAN;
     for (int l = 0; l < n && !bad; l++) {
         L->state[l] = calloc(f, 1);
@@ -175,6 +177,8 @@ static int load_light(const char *path, const json_t *o, const json_t *frames, j
     L->rms_refined[l] = jm_json_num(o, "rms_px.refined");
     const char *ref = json_string_value(json_object_get(o, "refinement"));
     snprintf(L->refinement[l], sizeof L->refinement[l], "%s", ref ? ref : "");
+    const char *why = json_string_value(json_object_get(o, "kind_choice"));
+    snprintf(L->kind_choice[l], sizeof L->kind_choice[l], "%s", why ? why : "");
     return JM_OK;
 }
 
@@ -261,6 +265,7 @@ static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, c
     json_object_set_new(rms, "refined", isfinite(L->rms_refined[l]) ? json_real(L->rms_refined[l]) : json_null());
     json_object_set_new(o, "rms_px", rms);
     json_object_set_new(o, "refinement", json_string(L->refinement[l]));
+    if (L->kind_choice[l][0]) json_object_set_new(o, "kind_choice", json_string(L->kind_choice[l]));
     return o;
 }
 

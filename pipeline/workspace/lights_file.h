@@ -32,6 +32,8 @@ typedef struct {
     double *evidence_threshold;        /* n: evidence above which a frame speaks for ON; NAN: none */
     double *rms_linear, *rms_refined; /* n: contour RMS in pixels */
     char (*refinement)[128];          /* n: the solver's one-line summary */
+    char (*kind_choice)[512];         /* n: the kinds tried on its track and why this one won ("" when
+                                         none was chosen, e.g. a "detected" light) */
     jm_ellipse **seen; /* n: NULL for a fitted light; a "detected" light's (highlights no fitted
                           light explains: a light that moves, one the tracks missed, a track no
                           kind fits) detection per frame, its fitted ellipse in undistorted pixels
