@@ -183,6 +183,18 @@ static int refine_views(const jm_scene *s, light_t *L, const jm_config *c, const
     return rc;
 }
 
+/* Refines L's quadric on its fit views and keeps the result unless its contour RMS is worse than
+ * *rms (L's now; the one kept on return). The refinement's error when it fails. */
+static int refine_if_better(const jm_scene *s, light_t *L, const jm_config *c, double *rms)
+{
+    double Qr[16];
+    int rc = refine_views(s, L, c, L->Q, Qr);
+    if (rc) return rc;
+    const double r1 = sampson_rms(s, L, Qr);
+    if (r1 <= *rms) memcpy(L->Q, Qr, sizeof Qr), *rms = r1;
+    return JM_OK;
+}
+
 /* Solves L again on its current fit views: linearly, else by refining its current quadric. On
  * failure its quadric stays as it was and the error is returned (its message set). */
 static int resolve(const jm_scene *s, light_t *L, const jm_config *c)
@@ -711,27 +723,34 @@ static int fit_kind(const jm_scene *s, light_t *T, const jm_config *c, int kind,
         return sphere_start(s, T, c);
     }
     memcpy(T->Q_linear, T->Q, sizeof T->Q);
-    double Qr[16];
     jm_lsq_summary keep = T->summary;
-    if (c->quadrics.refine && refine_views(s, T, c, T->Q, Qr) == JM_OK && sampson_rms(s, T, Qr) <= sampson_rms(s, T, T->Q))
-        memcpy(T->Q, Qr, sizeof Qr);
+    double rms = sampson_rms(s, T, T->Q);
+    if (c->quadrics.refine) (void)refine_if_better(s, T, c, &rms); /* a failure keeps the linear solution */
     T->summary = keep; /* the start's summary is the linear solution's: none */
     return JM_OK;
 }
 
-/* RMS distance (pixels) of frame i's detection det's contour samples to T's predicted shape;
- * INFINITY when it predicts nothing there. */
-static double view_residual(const jm_scene *s, const light_t *T, size_t i, int det)
+/* The squared distances (pixels) of frame i's detection det's contour samples to T's predicted
+ * shape, summed over the *cnt samples where it is predicted. */
+static double view_ss(const jm_scene *s, const light_t *T, size_t i, int det, int *cnt)
 {
     jm_segment sg;
     light_segment(T, &sg);
     const jm_det *d = &s->frames[i].dets[det];
     double ss = 0;
-    int cnt = 0;
+    *cnt = 0;
     for (int k = 0; k < d->nsamples; k++) {
         double r = jm_segment_distance(s->frames[i].Pm, &sg, d->samples[2 * k], d->samples[2 * k + 1], NULL);
-        if (isfinite(r)) ss += r * r, cnt++;
+        if (isfinite(r)) ss += r * r, (*cnt)++;
     }
+    return ss;
+}
+
+/* Their RMS; INFINITY when it predicts nothing there. */
+static double view_residual(const jm_scene *s, const light_t *T, size_t i, int det)
+{
+    int cnt;
+    const double ss = view_ss(s, T, i, det, &cnt);
     return cnt ? sqrt(ss / cnt) : INFINITY;
 }
 
@@ -773,10 +792,10 @@ static double kind_bic(const jm_scene *s, const light_t *T, int kind)
     long n = 0;
     for (size_t i = 0; i < s->n; i++) {
         if (T->fit[i] < 0) continue;
-        const double r = view_residual(s, T, i, T->fit[i]);
-        const int m = s->frames[i].dets[T->fit[i]].nsamples;
-        if (!isfinite(r)) return INFINITY;
-        rss += r * r * m, n += m;
+        int m;
+        rss += view_ss(s, T, i, T->fit[i], &m);
+        if (!m) return INFINITY;
+        n += m;
     }
     return n ? n * log(rss / n + 1e-300) + (kind == KIND_SEGMENT ? 13 : 9) * log((double)n) : INFINITY;
 }
@@ -932,17 +951,8 @@ static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsign
         memcpy(L[l].Q_linear, L[l].Q, sizeof L[l].Q);
         L[l].rms_linear = sampson_rms(s, &L[l], L[l].Q);
         L[l].rms_refined = L[l].rms_linear;
-        if (!ctx->cfg.quadrics.refine) continue;
-        double Qr[16];
-        if (refine_views(s, &L[l], &ctx->cfg, L[l].Q, Qr) == JM_OK) {
-            double r1 = sampson_rms(s, &L[l], Qr);
-            if (r1 <= L[l].rms_linear) {
-                memcpy(L[l].Q, Qr, sizeof Qr);
-                L[l].rms_refined = r1;
-            }
-        } else {
+        if (ctx->cfg.quadrics.refine && refine_if_better(s, &L[l], &ctx->cfg, &L[l].rms_refined))
             jm_warn("quadrics: track %d: refinement failed (%s); keeping the linear solution", l, jm_last_error());
-        }
     }
     return rc;
 }
