@@ -82,7 +82,7 @@ int main(int argc, char **argv)
     jm_segment sg;
     jm_ellipsoid bead = {{0.2, -0.3, 1.5}, {0.04, 0.04, 0.015}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
     jm_ellipsoid_to_dual(&bead, sg.Q);
-    sg.h[0] = 0.5 * cos(0.3), sg.h[1] = 0.5 * sin(0.3), sg.h[2] = 0, sg.bulge = 0;
+    sg.h[0] = 0.5 * cos(0.3), sg.h[1] = 0.5 * sin(0.3), sg.h[2] = 0, sg.bulge = 0, sg.g[0] = sg.g[1] = sg.g[2] = 0;
     unsigned char *mask = calloc(640 * 480, 1);
     jm_shape *sh = malloc(sizeof *sh);
     long conics = 0, px = 0;

@@ -29,6 +29,7 @@ void jm_detection_free(jm_detection *d)
     for (int i = 0; i < d->nblobs; i++) free(d->blobs[i].samples);
     free(d->blobs);
     free(d->mask);
+    free(d->sharp);
     memset(d, 0, sizeof *d);
 }
 
@@ -588,16 +589,22 @@ static int edge_drop(const int *labels, const unsigned char *white, int W, int H
     return JM_OK;
 }
 
+/* The pixel count and moment sums (n, x, y, xx, yy, xy) of label l's pixels in label s's box. */
+static void label_sums(const int *labels, int W, int l, const label_stats *s, double m[6])
+{
+    memset(m, 0, 6 * sizeof *m);
+    for (int y = s->y0; y <= s->y1; y++)
+        for (int x = s->x0; x <= s->x1; x++)
+            if (labels[(size_t)y * W + x] == l) m[0]++, m[1] += x, m[2] += y, m[3] += (double)x * x, m[4] += (double)y * y, m[5] += (double)x * y;
+}
+
 /* The axis ratio of label l's pixels (square root of its moments' eigenvalue ratio). */
 static double axis_ratio(const int *labels, int W, int l, const label_stats *s)
 {
-    double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
-    for (int y = s->y0; y <= s->y1; y++)
-        for (int x = s->x0; x <= s->x1; x++)
-            if (labels[(size_t)y * W + x] == l) n++, sx += x, sy += y, sxx += (double)x * x, syy += (double)y * y, sxy += (double)x * y;
-    if (n < 2) return 1;
-    double lmin, lmax;
-    moment_axes(n, sx, sy, sxx, syy, sxy, &lmin, &lmax);
+    double m[6], lmin, lmax;
+    label_sums(labels, W, l, s, m);
+    if (m[0] < 2) return 1;
+    moment_axes(m[0], m[1], m[2], m[3], m[4], m[5], &lmin, &lmax);
     return lmin > 0 ? sqrt(lmax / lmin) : INFINITY;
 }
 
@@ -618,7 +625,7 @@ static int detect_label(jm_detection *out, int *labels, const unsigned char *whi
                  s->measured);
         return out->rejected++, JM_OK;
     }
-    double drop;
+    double drop, vouched[2] = {NAN, NAN}; /* a sharp blob the views keep: its centroid */
     int rc = edge_drop(labels, white, W, H, l, s, Tp, &drop);
     if (rc) return rc;
     /* a sharp edge is a white object's, unless the blob is a streak measured against the plane's
@@ -626,17 +633,51 @@ static int detect_label(jm_detection *out, int *labels, const unsigned char *whi
      * highlight on a glossy surface is as sharp; a compact sharp blob is still taken for the top
      * of an object standing on the plane */
     if (drop > o->max_edge_drop && !(s->mapped >= 0.9 * (double)s->area && axis_ratio(labels, W, l, s) >= STREAK_RATIO)) {
-        jm_debug("detect: blob of %ld px at (%d, %d): rejected, its edge drops %.1f below its level (a white object's)", s->area, cx, cy, drop);
-        return out->rejected++, JM_OK;
+        /* unless the other views have shown it to be a light's highlight (a sharp panel on a glossy
+         * top): its centroid, to match it with theirs */
+        double m[6], lmin, lmax;
+        label_sums(labels, W, l, s, m);
+        const double gx = m[1] / m[0] + 0.5, gy = m[2] / m[0] + 0.5;
+        int keep = 0;
+        for (int k = 0; k < o->nkeep_sharp && !keep; k++) keep = hypot(o->keep_sharp[2 * k] - gx, o->keep_sharp[2 * k + 1] - gy) < 0.5;
+        const int border = s->x0 == 0 || s->y0 == 0 || s->x1 == W - 1 || s->y1 == H - 1;
+        if (!keep) {
+            jm_debug("detect: blob of %ld px at (%d, %d): rejected, its edge drops %.1f below its level (a white object's)", s->area, cx, cy, drop);
+            if (border) return out->rejected++, JM_OK; /* cut by the border: its centroid is not its shape's, the views cannot judge it */
+            double *g = realloc(out->sharp, sizeof *g * 5 * (size_t)(out->nsharp + 1));
+            if (!g) return jm_nomem("detect");
+            moment_axes(m[0], m[1], m[2], m[3], m[4], m[5], &lmin, &lmax);
+            out->sharp = g, g += 5 * out->nsharp++;
+            g[0] = gx, g[1] = gy, g[2] = gx, g[3] = gy, g[4] = 2 * sqrt(fmax(lmax, 0));
+            if (cam) jm_camera_undistort_pixel(cam, gx, gy, &g[2], &g[3]);
+            return out->rejected++, JM_OK;
+        }
+        jm_debug("detect: blob of %ld px at (%d, %d): its edge drops %.1f below its level, but the other views show a light's highlight: kept",
+                 s->area, cx, cy, drop);
+        vouched[0] = gx, vouched[1] = gy;
     }
     /* merged highlights (two lights, or a highlight and a reflection) are split at concavities */
     int nparts = 1;
     if ((rc = jm_split_concave(labels, W, l, s->x0, s->y0, s->x1 - s->x0 + 1, s->y1 - s->y0 + 1, fmax(8.0, 0.15 * sqrt((double)s->area)),
                                   o->min_area, 3, *next_label, &nparts)))
         return rc;
-    int first = out->nblobs;
+    int first = out->nblobs, only = -1;
+    if (nparts > 1 && !isnan(vouched[0])) { /* the views vouch for one part: the one nearest its centroid (a white box merged into a sharp highlight is not it) */
+        double best = INFINITY;
+        for (int part = 0; part < nparts; part++) {
+            double m[6];
+            label_sums(labels, W, part == 0 ? l : *next_label + part - 1, s, m);
+            const double d = m[0] > 0 ? hypot(m[1] / m[0] + 0.5 - vouched[0], m[2] / m[0] + 0.5 - vouched[1]) : INFINITY;
+            if (d < best) best = d, only = part;
+        }
+    }
     for (int part = 0; part < nparts && !rc; part++) {
         int pl = part == 0 ? l : *next_label + part - 1;
+        if (only >= 0 && part != only) {
+            jm_debug("detect: part %d of a sharp-edged blob at (%d, %d): not the highlight the views show: rejected", part, cx, cy);
+            out->rejected++;
+            continue;
+        }
         rc = build_blob(out, labels, white, Tp, capped, W, H, pl, s->x0, s->y0, s->x1, s->y1, clip, drop, cam, o);
     }
     /* a sliver cut off a merged blob is no highlight's outline */

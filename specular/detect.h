@@ -27,6 +27,11 @@ typedef struct {
     int map_max_views;        /* the map is built from at most this many registered frames, evenly spread */
     double map_max_spread;    /* so does one whose views disagree more than this (relative MAD): an object on the plane */
     double map_exposure_spread; /* a frame's gain this uniform over the plane is exposure (it scales the highlights too) */
+    /* Not configured: the sharp-edged blobs of this frame to keep (their centroids (x, y) in frame
+     * pixels, nkeep_sharp of them), which the other views show to be a light's highlight
+     * (the detect stage's second pass). */
+    const double *keep_sharp;
+    int nkeep_sharp;
 } jm_detect_opts;
 
 /* Defaults documented in configs/default.ini. */
@@ -55,6 +60,10 @@ typedef struct {
     int nblobs;
     jm_blob *blobs;
     int rejected;       /* candidate blobs rejected as not specular */
+    int nsharp;         /* of those, the ones rejected only for their sharp edge, clear of the border (a white object's, or
+                           a sharp highlight's: the detect stage lets the views decide) */
+    double *sharp;      /* 5 per such blob: its centroid (x, y) in frame pixels, undistorted (u, v)
+                           and its major semi-axis (pixels) */
     unsigned char *mask; /* width*height, 255 = detected highlight (owned by the result) */
 } jm_detection;
 

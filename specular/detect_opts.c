@@ -23,4 +23,6 @@ void jm_detect_opts_init(jm_detect_opts *o)
     o->map_max_views = 60;
     o->map_max_spread = 0.25;
     o->map_exposure_spread = 0.04;
+    o->keep_sharp = NULL;
+    o->nkeep_sharp = 0;
 }

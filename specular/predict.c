@@ -85,19 +85,55 @@ void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, 
         }
 }
 
+/* A panel's quadrilateral (undistorted pixels) filled in the box i0..i1, j0..j1 of an image of row
+ * stride `stride` whose pixel (i0, j0) is at buf (set to `value`) or at fbuf (set to 1); the box
+ * of its edges' conics holds it. */
+static void fill_quad(const jm_camera *cam, const jm_shape *sh, int i0, int j0, int i1, int j1, unsigned char *buf, float *fbuf, size_t stride,
+                      unsigned char value)
+{
+    if (sh->nq != 4) return;
+    for (int j = j0; j <= j1; j++)
+        for (int i = i0; i <= i1; i++) {
+            double u = i + 0.5, v = j + 0.5;
+            if (cam && !jm_camera_is_pinhole(cam)) jm_camera_undistort_pixel(cam, i + 0.5, j + 0.5, &u, &v);
+            if (!jm_shape_in_quad(sh, u, v)) continue;
+            const size_t p = (size_t)(j - j0) * stride + (size_t)(i - i0);
+            if (buf) buf[p] = value;
+            else fbuf[p] = 1;
+        }
+}
+
+void jm_predict_quad_raster(const double q[8], unsigned char *mask, int w, int h, size_t stride, unsigned char value)
+{
+    jm_shape sh;
+    double x0 = q[0], x1 = q[0], y0 = q[1], y1 = q[1];
+    for (int k = 1; k < 4; k++) x0 = fmin(x0, q[2 * k]), x1 = fmax(x1, q[2 * k]), y0 = fmin(y0, q[2 * k + 1]), y1 = fmax(y1, q[2 * k + 1]);
+    const int i0 = (int)fmax(0, floor(x0)), j0 = (int)fmax(0, floor(y0)), i1 = (int)fmin(w - 1, ceil(x1)), j1 = (int)fmin(h - 1, ceil(y1));
+    sh.n = 0, sh.nq = 4;
+    memcpy(sh.quad, q, sizeof sh.quad);
+    if (i1 >= i0 && j1 >= j0) fill_quad(NULL, &sh, i0, j0, i1, j1, mask + (size_t)j0 * stride + i0, NULL, stride, value);
+}
+
+/* The box in the distorted image of all the shape's conics (i1 < i0 when none is in view). */
+static void shape_box(const jm_camera *cam, const jm_shape *sh, int w, int h, int *i0, int *j0, int *i1, int *j1)
+{
+    *i0 = w, *j0 = h, *i1 = -1, *j1 = -1;
+    for (int k = 0; k < sh->n; k++) {
+        int a0, b0, a1, b1;
+        distorted_box(cam, &sh->e[k], w, h, &a0, &b0, &a1, &b1);
+        if (a0 < *i0) *i0 = a0;
+        if (b0 < *j0) *j0 = b0;
+        if (a1 > *i1) *i1 = a1;
+        if (b1 > *j1) *j1 = b1;
+    }
+}
+
 size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigned char *mask, int w, int h, unsigned char value)
 {
     if (sh->n == 1) return jm_predict_raster(cam, &sh->e[0], mask, w, h, value);
     /* the conics overlap: raster them into a scratch box, then count each pixel once */
-    int i0 = w, j0 = h, i1 = -1, j1 = -1;
-    for (int k = 0; k < sh->n; k++) {
-        int a0, b0, a1, b1;
-        distorted_box(cam, &sh->e[k], w, h, &a0, &b0, &a1, &b1);
-        if (a0 < i0) i0 = a0;
-        if (b0 < j0) j0 = b0;
-        if (a1 > i1) i1 = a1;
-        if (b1 > j1) j1 = b1;
-    }
+    int i0, j0, i1, j1;
+    shape_box(cam, sh, w, h, &i0, &j0, &i1, &j1);
     if (i1 < i0 || j1 < j0) return 0;
     const int bw = i1 - i0 + 1, bh = j1 - j0 + 1;
     unsigned char *box = calloc((size_t)bw * bh, 1);
@@ -106,6 +142,7 @@ size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigne
         free(box), free(lo);
         size_t n = 0;
         for (int k = 0; k < sh->n; k++) n += jm_predict_raster(cam, &sh->e[k], mask, w, h, value);
+        fill_quad(cam, sh, i0, j0, i1, j1, mask + (size_t)j0 * w + i0, NULL, (size_t)w, value);
         return n;
     }
     for (int j = 0; j < bh; j++) lo[j] = bw, hi[j] = -1;
@@ -131,6 +168,10 @@ size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigne
                 if (conic_at(C, u, v) < 0) box[(size_t)(j - j0) * bw + (i - i0)] = 1;
             }
     }
+    if (sh->nq == 4) { /* a panel: its inside, the whole box's rows */
+        fill_quad(cam, sh, i0, j0, i1, j1, box, NULL, (size_t)bw, 1);
+        for (int j = 0; j < bh; j++) lo[j] = 0, hi[j] = bw - 1;
+    }
     size_t n = 0;
     for (int j = 0; j < bh; j++)
         for (int i = lo[j]; i <= hi[j]; i++)
@@ -142,4 +183,8 @@ size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigne
 void jm_predict_shape_soft(const jm_camera *cam, const jm_shape *sh, double falloff, float *img, int w, int h)
 {
     for (int k = 0; k < sh->n; k++) jm_predict_soft(cam, &sh->e[k], falloff, img, w, h);
+    if (sh->nq != 4) return;
+    int i0, j0, i1, j1;
+    shape_box(cam, sh, w, h, &i0, &j0, &i1, &j1);
+    if (i1 >= i0 && j1 >= j0) fill_quad(cam, sh, i0, j0, i1, j1, NULL, img + (size_t)j0 * w + i0, (size_t)w, 0);
 }

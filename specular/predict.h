@@ -26,9 +26,12 @@ size_t jm_predict_raster(const jm_camera *cam, const jm_ellipse *e, unsigned cha
  * Writes max(existing, value) into a float image w x h. */
 void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, float *img, int w, int h);
 
-/* The same for a light's whole shape (the union of its conics, jm_segment_shape). Returns the
- * number of pixels set (each counted once). */
+/* The same for a light's whole shape (the union of its conics and a panel's quadrilateral,
+ * jm_segment_shape). Returns the number of pixels set (each counted once). */
 size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigned char *mask, int w, int h, unsigned char value);
+/* Sets to `value` the pixels (row stride `stride`) whose centre lies inside the quadrilateral q
+ * ((x, y) of 4 corners, pixels of this image). */
+void jm_predict_quad_raster(const double q[8], unsigned char *mask, int w, int h, size_t stride, unsigned char value);
 /* jm_predict_soft over the shape: the largest of its conics' soft values. */
 void jm_predict_shape_soft(const jm_camera *cam, const jm_shape *sh, double falloff, float *img, int w, int h);
 

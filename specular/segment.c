@@ -77,12 +77,210 @@ static double sweep_sampson(const sweep_t *w, double t, double x, double y)
     return jm_conic_sampson(C, x, y);
 }
 
+/* ---- panels (issue 37): the bead swept over centre + t h + u g, t, u in [-1, 1] ----
+ *
+ * Its outline is the quadrilateral of its corners grown by the bead: four edge sweeps, each a
+ * segment (the bead moved to an edge's middle, swept along the edge). The distance of a point to
+ * it is the Euclidean signed distance to the quadrilateral of the corners' conic centres, less
+ * the bead's reach (its conic's support) in the direction from the nearest point of the
+ * quadrilateral: the Sampson distance to the nearest conic, which the other kinds use, runs to
+ * minus infinity at a conic's centre, and a panel's interior is made of them. */
+enum { PANEL_EDGES = 4 };
+
+bool jm_segment_is_panel(const jm_segment *s) { return s->g[0] != 0 || s->g[1] != 0 || s->g[2] != 0; }
+
+/* Edge k of panel s as a segment: 0 and 1 along h at -g and +g, 2 and 3 along g at -h and +h. */
+static void panel_edge(const jm_segment *s, int k, jm_segment *e)
+{
+    const double *off = k < 2 ? s->g : s->h, *half = k < 2 ? s->h : s->g, sg = k & 1 ? 1 : -1;
+    double T[16] = {1, 0, 0, sg * off[0], 0, 1, 0, sg * off[1], 0, 0, 1, sg * off[2], 0, 0, 0, 1}, TQ[16];
+    for (int i = 0; i < 4; i++) /* the bead moved by sg off: T Q T^T */
+        for (int j = 0; j < 4; j++) {
+            TQ[4 * i + j] = 0;
+            for (int k2 = 0; k2 < 4; k2++) TQ[4 * i + j] += T[4 * i + k2] * s->Q[4 * k2 + j];
+        }
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++) {
+            e->Q[4 * i + j] = 0;
+            for (int k2 = 0; k2 < 4; k2++) e->Q[4 * i + j] += TQ[4 * i + k2] * T[4 * j + k2];
+        }
+    memcpy(e->h, half, sizeof e->h), memset(e->g, 0, sizeof e->g), e->bulge = 0;
+}
+
+/* The centre and shape matrix M (support in direction u: sqrt(u^T M u)) of the conic at t. */
+static bool sweep_conic(const sweep_t *w, double t, double c[2], double M[3])
+{
+    double Cs[9];
+    sweep_dual(w, t, Cs);
+    if (!(Cs[8] < 0)) return false;
+    for (int i = 0; i < 9; i++) Cs[i] /= -Cs[8];
+    c[0] = -Cs[2], c[1] = -Cs[5];
+    M[0] = Cs[0] + c[0] * c[0], M[1] = Cs[1] + c[0] * c[1], M[2] = Cs[4] + c[1] * c[1];
+    return M[0] > 0 && M[2] > 0 && M[0] * M[2] > M[1] * M[1];
+}
+
+/* What every consumer of one shape needs: one sweep (the segment, or the compact bead at t = 0),
+ * or a panel's four edges and its corners (q[2 k]: edge k's ends run q[2 k] -> q[2 k + 1] as t
+ * goes -1 -> 1). */
+typedef struct {
+    int n, compact;
+    sweep_t w[PANEL_EDGES];
+    double end[PANEL_EDGES][2][2]; /* a panel: edge k's conic centres at t = -1 and 1 */
+    double quad[8];                /* a panel: its corners in order round it */
+} sweeps_t;
+
+static bool sweeps_init(const double Pm[12], const jm_segment *s, sweeps_t *ws)
+{
+    if (!jm_segment_is_panel(s)) {
+        ws->n = 1, ws->compact = jm_segment_is_compact(s);
+        return sweep_init(Pm, s, &ws->w[0]);
+    }
+    ws->n = PANEL_EDGES, ws->compact = 0;
+    for (int k = 0; k < PANEL_EDGES; k++) {
+        jm_segment e;
+        double M[3];
+        panel_edge(s, k, &e);
+        if (!sweep_init(Pm, &e, &ws->w[k]) || !sweep_conic(&ws->w[k], -1, ws->end[k][0], M) || !sweep_conic(&ws->w[k], 1, ws->end[k][1], M)) return false;
+    }
+    /* round it: c-g-h (edge 0 at -1), c-g+h (0 at 1), c+g+h (1 at 1), c+g-h (1 at -1) */
+    const double *q[4] = {ws->end[0][0], ws->end[0][1], ws->end[1][1], ws->end[1][0]};
+    for (int i = 0; i < 4; i++) ws->quad[2 * i] = q[i][0], ws->quad[2 * i + 1] = q[i][1];
+    return true;
+}
+
+static bool in_quad(const double q[8], double x, double y)
+{
+    bool in = false;
+    for (int i = 0, j = 3; i < 4; j = i++) {
+        const double xi = q[2 * i], yi = q[2 * i + 1], xj = q[2 * j], yj = q[2 * j + 1];
+        if ((yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi) in = !in;
+    }
+    return in;
+}
+
+/* The panel's signed distance at (x, y) measured from edge k's point at t (inside: across the
+ * edge's line; outside: from that point), less the reach there of edge k's conic at t. */
+static double panel_edge_value(const sweeps_t *ws, int k, double t, int inside, double x, double y)
+{
+    double c[2], M[3];
+    if (!sweep_conic(&ws->w[k], t, c, M)) return NAN;
+    const double *a = ws->end[k][0], *b = ws->end[k][1], s = 0.5 * (t + 1);
+    double fx = a[0] + s * (b[0] - a[0]) - x, fy = a[1] + s * (b[1] - a[1]) - y, ux, uy, dist;
+    if (inside) { /* the edge's normal, pointing away from the quadrilateral's middle */
+        double ex = b[0] - a[0], ey = b[1] - a[1], el = hypot(ex, ey), mx = 0, my = 0;
+        if (!(el > 0)) return NAN;
+        for (int i = 0; i < 4; i++) mx += 0.25 * ws->quad[2 * i], my += 0.25 * ws->quad[2 * i + 1];
+        ux = -ey / el, uy = ex / el;
+        if (ux * (a[0] - mx) + uy * (a[1] - my) < 0) ux = -ux, uy = -uy;
+        dist = -fabs(fx * ux + fy * uy);
+    } else {
+        dist = hypot(fx, fy);
+        ux = dist > 0 ? -fx / dist : 0, uy = dist > 0 ? -fy / dist : 0;
+        if (!(dist > 0)) { /* on the quadrilateral's outline: across the edge */
+            double ex = b[0] - a[0], ey = b[1] - a[1], el = hypot(ex, ey);
+            if (!(el > 0)) return NAN;
+            ux = -ey / el, uy = ex / el;
+        }
+    }
+    return dist - sqrt(fmax(0, M[0] * ux * ux + 2 * M[1] * ux * uy + M[2] * uy * uy));
+}
+
+/* The nearest edge and its t for (x, y), and the distance there; *in whether inside the
+ * quadrilateral. */
+static double panel_nearest(const sweeps_t *ws, double x, double y, int *kout, double *tout, int *in)
+{
+    const int inside = in_quad(ws->quad, x, y);
+    double best = INFINITY, bt = 0;
+    int bk = 0;
+    for (int k = 0; k < PANEL_EDGES; k++) {
+        const double *a = ws->end[k][0], *b = ws->end[k][1];
+        double ex = b[0] - a[0], ey = b[1] - a[1], l2 = ex * ex + ey * ey;
+        double s = l2 > 0 ? ((x - a[0]) * ex + (y - a[1]) * ey) / l2 : 0;
+        s = s < 0 ? 0 : s > 1 ? 1 : s;
+        double fx = a[0] + s * ex - x, fy = a[1] + s * ey - y;
+        double d = inside ? (l2 > 0 ? fabs(fx * -ey + fy * ex) / sqrt(l2) : INFINITY) : hypot(fx, fy);
+        if (d < best) best = d, bk = k, bt = 2 * s - 1;
+    }
+    if (kout) *kout = bk;
+    if (tout) *tout = bt;
+    if (in) *in = inside;
+    return panel_edge_value(ws, bk, bt, inside, x, y);
+}
+
+bool jm_shape_in_quad(const jm_shape *sh, double x, double y) { return sh->nq == 4 && in_quad(sh->quad, x, y); }
+
+bool jm_shape_has_point(const jm_shape *sh, double x, double y)
+{
+    if (jm_shape_in_quad(sh, x, y)) return true;
+    for (int k = 0; k < sh->n; k++)
+        if (jm_ellipse_has_point(&sh->e[k], x, y)) return true;
+    return false;
+}
+
+/* A panel's shape: conics along each edge, its corners' quadrilateral, and the ellipse of the
+ * union's moments: the quadrilateral grown by the bead (each side moved out by its middle conic's
+ * reach across it, the corners left sharp), filled. */
+static bool panel_shape(const double Pm[12], const jm_segment *s, double spacing, jm_shape *out)
+{
+    sweeps_t ws;
+    out->n = out->nq = 0;
+    if (!sweeps_init(Pm, s, &ws)) return false;
+    for (int k = 0; k < PANEL_EDGES; k++) {
+        jm_ellipse e0, e1;
+        double Cs[9];
+        sweep_dual(&ws.w[k], -1, Cs);
+        if (jm_dual_to_ellipse(Cs, &e0)) return false;
+        sweep_dual(&ws.w[k], 1, Cs);
+        if (jm_dual_to_ellipse(Cs, &e1)) return false;
+        const double len = hypot(e1.cx - e0.cx, e1.cy - e0.cy), step = spacing * fmin(e0.b, e1.b);
+        const int n = 2 + (int)fmin(JM_CHAIN_MAX / PANEL_EDGES - 2, ceil(len / fmax(step, 1e-9)));
+        for (int j = 0; j < n; j++) {
+            sweep_dual(&ws.w[k], -1 + 2.0 * j / (n - 1), Cs);
+            if (!(Cs[8] < 0) || jm_dual_to_ellipse(Cs, &out->e[out->n])) return false;
+            out->n++;
+        }
+    }
+    out->nq = 4;
+    memcpy(out->quad, ws.quad, sizeof out->quad);
+    /* the sides q[i] -> q[i + 1] are edges 0, 3, 1, 2 */
+    static const int side_edge[4] = {0, 3, 1, 2};
+    double qx = 0, qy = 0, nrm[4][3], g[8];
+    for (int i = 0; i < 4; i++) qx += 0.25 * ws.quad[2 * i], qy += 0.25 * ws.quad[2 * i + 1];
+    for (int i = 0; i < 4; i++) {
+        const double *a = ws.quad + 2 * i, *b = ws.quad + (2 * i + 2) % 8;
+        double ex = b[0] - a[0], ey = b[1] - a[1], el = hypot(ex, ey), c[2], M[3];
+        if (!(el > 0) || !sweep_conic(&ws.w[side_edge[i]], 0, c, M)) return false;
+        double ux = -ey / el, uy = ex / el;
+        if (ux * (a[0] - qx) + uy * (a[1] - qy) < 0) ux = -ux, uy = -uy;
+        const double reach = sqrt(fmax(0, M[0] * ux * ux + 2 * M[1] * ux * uy + M[2] * uy * uy));
+        nrm[i][0] = ux, nrm[i][1] = uy, nrm[i][2] = ux * a[0] + uy * a[1] + reach; /* the side moved out: u.x = that */
+    }
+    for (int i = 0; i < 4; i++) { /* corner i: where sides i - 1 and i meet */
+        const double *p = nrm[(i + 3) % 4], *q = nrm[i], det = p[0] * q[1] - p[1] * q[0];
+        if (!(fabs(det) > 1e-12)) return false;
+        g[2 * i] = (p[2] * q[1] - p[1] * q[2]) / det, g[2 * i + 1] = (p[0] * q[2] - p[2] * q[0]) / det;
+    }
+    double A = 0, mx = 0, my = 0, ixx = 0, ixy = 0, iyy = 0; /* its area moments (shoelace) */
+    for (int i = 0; i < 4; i++) {
+        const double x0 = g[2 * i], y0 = g[2 * i + 1], x1 = g[(2 * i + 2) % 8], y1 = g[(2 * i + 3) % 8], cr = x0 * y1 - x1 * y0;
+        A += cr, mx += (x0 + x1) * cr, my += (y0 + y1) * cr;
+        ixx += (x0 * x0 + x0 * x1 + x1 * x1) * cr, iyy += (y0 * y0 + y0 * y1 + y1 * y1) * cr;
+        ixy += (x0 * y1 + 2 * x0 * y0 + 2 * x1 * y1 + x1 * y0) * cr;
+    }
+    if (!(fabs(A) > 0)) return false;
+    A *= 0.5, mx /= 6 * A, my /= 6 * A, ixx /= 12 * A, iyy /= 12 * A, ixy /= 24 * A;
+    const double S[3] = {4 * (ixx - mx * mx), 4 * (ixy - mx * my), 4 * (iyy - my * my)}; /* 4 x its covariance */
+    double D[9] = {S[0] - mx * mx, S[1] - mx * my, -mx, S[1] - mx * my, S[2] - my * my, -my, -mx, -my, -1};
+    return jm_dual_to_ellipse(D, &out->equiv) == 0;
+}
+
 bool jm_segment_shape(const double Pm[12], const jm_segment *s, double spacing, jm_shape *out)
 {
     sweep_t w;
-    out->n = 0;
-    if (!sweep_init(Pm, s, &w)) return false;
+    out->n = out->nq = 0;
     if (spacing <= 0) spacing = 0.5;
+    if (jm_segment_is_panel(s)) return panel_shape(Pm, s, spacing, out);
+    if (!sweep_init(Pm, s, &w)) return false;
     double Cs[9];
     jm_ellipse e0, e1;
     sweep_dual(&w, -1, Cs);
@@ -165,26 +363,53 @@ static double sweep_nearest(const sweep_t *w, double x, double y, double *t_out)
     return best;
 }
 
+/* The distance of (x, y) to the shape of ws; *k and *t where it is reached (the edge, the sweep
+ * parameter), *in whether inside a panel's quadrilateral (then measured across the edge). */
+static double sweeps_nearest(const sweeps_t *ws, double x, double y, int *k, double *t, int *in)
+{
+    *k = 0, *in = 0;
+    if (ws->n == PANEL_EDGES) return panel_nearest(ws, x, y, k, t, in);
+    if (ws->compact) {
+        *t = 0;
+        return sweep_sampson(&ws->w[0], 0, x, y);
+    }
+    return sweep_nearest(&ws->w[0], x, y, t);
+}
+
+/* The same at a given edge, t and side (the jacobian's: the nearest point held). */
+static double sweeps_value(const sweeps_t *ws, int k, double t, int in, double x, double y)
+{
+    return ws->n == PANEL_EDGES ? panel_edge_value(ws, k, t, in, x, y) : sweep_sampson(&ws->w[0], t, x, y);
+}
+
 double jm_segment_distance(const double Pm[12], const jm_segment *s, double x, double y, double *t)
 {
-    sweep_t w;
-    if (!sweep_init(Pm, s, &w)) return NAN;
-    if (jm_segment_is_compact(s)) {
-        if (t) *t = 0;
-        return sweep_sampson(&w, 0, x, y);
+    sweeps_t ws;
+    double tt;
+    int k, in;
+    if (!sweeps_init(Pm, s, &ws)) return NAN;
+    const double d = sweeps_nearest(&ws, x, y, &k, &tt, &in);
+    if (t) *t = tt;
+    return d;
+}
+
+void jm_segment_ss(const double Pm[12], const jm_segment *s, const double *xy, int n, double *ss, long *cnt)
+{
+    sweeps_t ws;
+    double t;
+    int k, in;
+    if (!sweeps_init(Pm, s, &ws)) return; /* the shape is seen once per view, not once per point */
+    for (int j = 0; j < n; j++) {
+        const double d = sweeps_nearest(&ws, xy[2 * j], xy[2 * j + 1], &k, &t, &in);
+        if (isfinite(d)) *ss += d * d, (*cnt)++;
     }
-    return sweep_nearest(&w, x, y, t);
 }
 
 double jm_segment_rms(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s)
 {
     double ss = 0;
     long cnt = 0;
-    for (int i = 0; i < n; i++)
-        for (int k = 0; k < ns[i]; k++) {
-            double d = jm_segment_distance(Pm[i], s, samples[i][2 * k], samples[i][2 * k + 1], NULL);
-            if (isfinite(d)) ss += d * d, cnt++;
-        }
+    for (int i = 0; i < n; i++) jm_segment_ss(Pm[i], s, samples[i], ns[i], &ss, &cnt);
     return cnt ? sqrt(ss / (double)cnt) : NAN;
 }
 
@@ -326,9 +551,81 @@ int jm_segment_init(const double *const *Pm, const jm_ellipse *e, const double *
         jm_ellipsoid bead = {{0}, {r, r, r}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
         for (int i = 0; i < 3; i++) bead.center[i] = p[i] + 0.5 * (a + b) * d[i], out->h[i] = 0.5 * (b - a) * d[i];
         jm_ellipsoid_to_dual(&bead, out->Q);
-        out->bulge = 0;
+        out->bulge = 0, memset(out->g, 0, sizeof out->g);
     }
     free(pi), free(lo);
+    return rc;
+}
+
+static void spheroid_frame(const double nrm[3], double R[9]);
+
+/* ---- the starting panel ---- */
+
+int jm_panel_init(const double *const *Pm, const double *const *samples, const int *ns, int n, const double c[3], const double normal[3],
+                  jm_segment *out)
+{
+    double R[9], *ext = malloc(sizeof *ext * 4 * (size_t)(n > 0 ? n : 1)), S[3] = {0, 0, 0};
+    double **uv = calloc((size_t)(n > 0 ? n : 1), sizeof *uv);
+    int nv = 0, rc = ext && uv ? JM_OK : jm_nomem("segment");
+    spheroid_frame(normal, R); /* columns: two directions in the plane, then its normal */
+    for (int i = 0; i < n && !rc; i++) { /* each view's samples on the plane through c */
+        double H[9], Hi[9], mx = 0, my = 0;
+        for (int r = 0; r < 3; r++) {
+            H[3 * r] = Pm[i][4 * r] * R[0] + Pm[i][4 * r + 1] * R[3] + Pm[i][4 * r + 2] * R[6];
+            H[3 * r + 1] = Pm[i][4 * r] * R[1] + Pm[i][4 * r + 1] * R[4] + Pm[i][4 * r + 2] * R[7];
+            H[3 * r + 2] = Pm[i][4 * r] * c[0] + Pm[i][4 * r + 1] * c[1] + Pm[i][4 * r + 2] * c[2] + Pm[i][4 * r + 3];
+        }
+        if (ns[i] < 3 || jm_mat3_inverse(H, Hi) || !(uv[nv] = malloc(sizeof **uv * 2 * (size_t)ns[i]))) continue;
+        int m = 0;
+        for (int k = 0; k < ns[i]; k++) {
+            const double x = samples[i][2 * k], y = samples[i][2 * k + 1], w = Hi[6] * x + Hi[7] * y + Hi[8];
+            if (!(fabs(w) > 1e-12)) continue;
+            uv[nv][2 * m] = (Hi[0] * x + Hi[1] * y + Hi[2]) / w, uv[nv][2 * m + 1] = (Hi[3] * x + Hi[4] * y + Hi[5]) / w;
+            mx += uv[nv][2 * m], my += uv[nv][2 * m + 1], m++;
+        }
+        if (m < 3) { free(uv[nv]), uv[nv] = NULL; continue; }
+        mx /= m, my /= m;
+        for (int k = 0; k < m; k++) {
+            const double dx = uv[nv][2 * k] - mx, dy = uv[nv][2 * k + 1] - my;
+            S[0] += dx * dx / m, S[1] += dx * dy / m, S[2] += dy * dy / m;
+        }
+        ext[4 * nv] = m; /* kept for the extents below */
+        nv++;
+    }
+    if (!rc && nv < 1) rc = jm_fail(JM_ERR_GEOMETRY, "panel: no view's outline back-projects onto the plane");
+    if (!rc) {
+        /* the pooled principal directions, then per view the extents along them */
+        const double th = 0.5 * atan2(2 * S[1], S[0] - S[2]), d[2][2] = {{cos(th), sin(th)}, {-sin(th), cos(th)}};
+        double *half0 = malloc(sizeof *half0 * 4 * (size_t)nv), *half1 = half0 + nv, *mid0 = half0 + 2 * (size_t)nv, *mid1 = half0 + 3 * (size_t)nv;
+        if (!half0) rc = jm_nomem("segment");
+        for (int v = 0; v < nv && !rc; v++) {
+            const int m = (int)ext[4 * v];
+            double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+            for (int k = 0; k < m; k++)
+                for (int a = 0; a < 2; a++) {
+                    const double p = d[a][0] * uv[v][2 * k] + d[a][1] * uv[v][2 * k + 1];
+                    lo[a] = fmin(lo[a], p), hi[a] = fmax(hi[a], p);
+                }
+            half0[v] = 0.5 * (hi[0] - lo[0]), half1[v] = 0.5 * (hi[1] - lo[1]), mid0[v] = 0.5 * (hi[0] + lo[0]), mid1[v] = 0.5 * (hi[1] + lo[1]);
+        }
+        if (!rc) {
+            double E[2] = {jm_median(half0, (size_t)nv), jm_median(half1, (size_t)nv)}, M[2] = {jm_median(mid0, (size_t)nv), jm_median(mid1, (size_t)nv)};
+            const double r = 0.1 * fmin(E[0], E[1]);
+            double ctr[3];
+            for (int i = 0; i < 3; i++) {
+                const double u0 = d[0][0] * R[3 * i] + d[0][1] * R[3 * i + 1], u1 = d[1][0] * R[3 * i] + d[1][1] * R[3 * i + 1];
+                ctr[i] = c[i] + M[0] * u0 + M[1] * u1;
+                out->h[i] = (E[0] - r) * u0, out->g[i] = (E[1] - r) * u1;
+            }
+            if (!(r > 0) || !(E[0] - r > 0) || !(E[1] - r > 0)) rc = jm_fail(JM_ERR_GEOMETRY, "panel: its outline has no extent on the plane");
+            jm_ellipsoid bead = {{ctr[0], ctr[1], ctr[2]}, {r, r, r}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+            jm_ellipsoid_to_dual(&bead, out->Q);
+            out->bulge = 0;
+        }
+        free(half0);
+    }
+    for (int v = 0; v < nv; v++) free(uv[v]);
+    free(uv), free(ext);
     return rc;
 }
 
@@ -338,8 +635,9 @@ int jm_segment_init(const double *const *Pm, const jm_ellipse *e, const double *
  * log radius in the plane, log half-thickness along its normal, log(1 + bulge)) keeps the bead
  * round in the plane, as long along a tube parallel to it as across: the length is the
  * segment's, not the bead's (with a free bead it took 0.13-0.29 m of a tube's length on the dev
- * captures). */
-enum { NP_SPHERE = 7, NP_SPHEROID = 9, NP_MAX = 9 };
+ * captures). A panel's stages: (centre, log radius, h, g), then (centre, h, g, log radius in the
+ * plane, log half-thickness), no bulge. */
+enum { NP_SPHERE = 7, NP_SPHEROID = 9, NP_PANEL_SPHERE = 10, NP_PANEL_SPHEROID = 11, NP_MAX = 11 };
 
 /* The spheroid's frame: two directions in the plane (normal nrm), then the normal. */
 static void spheroid_frame(const double nrm[3], double R[9])
@@ -359,6 +657,15 @@ static void spheroid_frame(const double nrm[3], double R[9])
 
 static void params_to_segment(const double *th, int np, const double *nrm, jm_segment *s)
 {
+    memset(s->g, 0, sizeof s->g);
+    if (np == NP_PANEL_SPHEROID) {
+        jm_ellipsoid e = {{th[0], th[1], th[2]}, {exp(th[9]), exp(th[9]), exp(th[10])}, {0}};
+        spheroid_frame(nrm, e.R);
+        jm_ellipsoid_to_dual(&e, s->Q);
+        memcpy(s->h, th + 3, sizeof s->h), memcpy(s->g, th + 6, sizeof s->g);
+        s->bulge = 0;
+        return;
+    }
     if (np == NP_SPHEROID) {
         jm_ellipsoid e = {{th[0], th[1], th[2]}, {exp(th[6]), exp(th[6]), exp(th[7])}, {0}};
         spheroid_frame(nrm, e.R);
@@ -370,6 +677,7 @@ static void params_to_segment(const double *th, int np, const double *nrm, jm_se
     double full[9] = {th[0], th[1], th[2], 0, 0, 0, th[3], th[3], th[3]};
     jm_refine_params_to_dual(full, s->Q);
     memcpy(s->h, th + 4, sizeof s->h);
+    if (np == NP_PANEL_SPHERE) memcpy(s->g, th + 7, sizeof s->g);
     s->bulge = 0;
 }
 
@@ -378,36 +686,40 @@ typedef struct {
     int n, np;
     const double *nrm; /* the plane's normal (the spheroid stage) */
     double *t; /* per sample: where it is nearest the sweep, kept for the jacobian */
+    int *k;    /* and a panel's edge there, + PANEL_EDGES when inside its quadrilateral */
 } view_t;
 
 static int cost(void *user, const double *th, double *res, double *jac)
 {
     view_t *v = user;
     jm_segment s;
-    sweep_t w;
+    sweeps_t w;
     params_to_segment(th, v->np, v->nrm, &s);
-    if (!sweep_init(v->P, &s, &w)) return 0;
+    if (!sweeps_init(v->P, &s, &w)) return 0;
     for (int k = 0; k < v->n; k++) {
-        res[k] = sweep_nearest(&w, v->pts[2 * k], v->pts[2 * k + 1], &v->t[k]);
+        int e, in;
+        res[k] = sweeps_nearest(&w, v->pts[2 * k], v->pts[2 * k + 1], &e, &v->t[k], &in);
+        v->k[k] = e + (in ? PANEL_EDGES : 0);
         if (!isfinite(res[k])) return 0;
     }
     if (!jac) return 1;
     /* at the nearest sweep parameter the distance is stationary in t (or t is at an end), so the
-     * derivative is the one at fixed t */
+     * derivative is the one at fixed t (and a panel's fixed edge and side) */
     for (int j = 0; j < v->np; j++) {
         double tp[NP_MAX], h = 1e-6 * fmax(1, fabs(th[j]));
-        sweep_t wp, wm;
+        sweeps_t wp, wm;
         memcpy(tp, th, sizeof *tp * (size_t)v->np);
         tp[j] = th[j] + h;
         params_to_segment(tp, v->np, v->nrm, &s);
-        int ok = sweep_init(v->P, &s, &wp);
+        int ok = sweeps_init(v->P, &s, &wp);
         tp[j] = th[j] - h;
         params_to_segment(tp, v->np, v->nrm, &s);
-        ok = ok && sweep_init(v->P, &s, &wm);
+        ok = ok && sweeps_init(v->P, &s, &wm);
         if (!ok) return 0;
         for (int k = 0; k < v->n; k++) {
-            double x = v->pts[2 * k], y = v->pts[2 * k + 1];
-            double dp = sweep_sampson(&wp, v->t[k], x, y), dm = sweep_sampson(&wm, v->t[k], x, y);
+            const double x = v->pts[2 * k], y = v->pts[2 * k + 1];
+            const int e = v->k[k] % PANEL_EDGES, in = v->k[k] >= PANEL_EDGES;
+            double dp = sweeps_value(&wp, e, v->t[k], in, x, y), dm = sweeps_value(&wm, e, v->t[k], in, x, y);
             if (!isfinite(dp) || !isfinite(dm)) return 0;
             jac[v->np * k + j] = (dp - dm) / (2 * h);
         }
@@ -419,13 +731,17 @@ static int cost(void *user, const double *th, double *res, double *jac)
  * yet sensitive to the few samples at the ends (a median is not). */
 static double robust_cost(const double *const *Pm, const double *const *samples, const int *ns, int n, const jm_segment *s)
 {
-    double sum = 0;
+    double sum = 0, t;
     long m = 0;
-    for (int i = 0; i < n; i++)
+    int e, in;
+    for (int i = 0; i < n; i++) {
+        sweeps_t ws;
+        const int seen = sweeps_init(Pm[i], s, &ws);
         for (int k = 0; k < ns[i]; k += 2) { /* every other sample is plenty for a start */
-            double d = jm_segment_distance(Pm[i], s, samples[i][2 * k], samples[i][2 * k + 1], NULL);
+            const double d = seen ? sweeps_nearest(&ws, samples[i][2 * k], samples[i][2 * k + 1], &e, &t, &in) : NAN;
             sum += isfinite(d) ? log1p(0.25 * d * d) : 100, m++;
         }
+    }
     return m ? sum / (double)m : INFINITY;
 }
 
@@ -443,7 +759,7 @@ static void scale_start(const double *const *Pm, const double *const *samples, c
                 double kl = kl0 + a * step, kr = kr0 * exp(b * 2 * step);
                 if (kl <= 0.05) continue;
                 t = base;
-                for (int i = 0; i < 3; i++) t.h[i] *= kl;
+                for (int i = 0; i < 3; i++) t.h[i] *= kl, t.g[i] *= kl;
                 double c[3];
                 jm_segment_ends(&base, c, NULL, NULL);
                 for (int i = 0; i < 3; i++)
@@ -457,7 +773,7 @@ static void scale_start(const double *const *Pm, const double *const *samples, c
 }
 
 static int solve_stage(const double *const *Pm, const double *const *samples, const int *ns, int n, double *th, int np, const double *nrm,
-                       int max_iterations, int loss, double loss_scale, double *ts, jm_lsq_summary *sum)
+                       int max_iterations, int loss, double loss_scale, double *ts, int *ks, jm_lsq_summary *sum)
 {
     view_t *v = calloc((size_t)n, sizeof *v);
     jm_lsq *p = jm_lsq_create(th, np);
@@ -465,7 +781,7 @@ static int solve_stage(const double *const *Pm, const double *const *samples, co
     size_t off = 0;
     for (int i = 0; i < n && !rc; i++) {
         if (ns[i] < 1) continue;
-        v[i] = (view_t){Pm[i], samples[i], ns[i], np, nrm, ts + off};
+        v[i] = (view_t){Pm[i], samples[i], ns[i], np, nrm, ts + off, ks + off};
         off += (size_t)ns[i];
         rc = jm_lsq_add(p, cost, &v[i], ns[i], loss, loss_scale);
         blocks++;
@@ -491,8 +807,10 @@ int jm_segment_refine(const double *const *Pm, const double *const *samples, con
     if (n < 1) return jm_fail(JM_ERR_GEOMETRY, "segment: no views");
     size_t total = 0;
     for (int i = 0; i < n; i++) total += ns[i] > 0 ? (size_t)ns[i] : 0;
-    double *ts = malloc(sizeof *ts * (total ? total : 1)), sph[NP_SPHERE];
-    if (!ts) return jm_nomem("segment");
+    double *ts = malloc(sizeof *ts * (total ? total : 1)), sph[NP_PANEL_SPHERE];
+    int *ks = malloc(sizeof *ks * (total ? total : 1));
+    if (!ts || !ks) { free(ts), free(ks); return jm_nomem("segment"); }
+    const int panel = jm_segment_is_panel(s0), np1 = panel ? NP_PANEL_SPHERE : NP_SPHERE, np2 = panel ? NP_PANEL_SPHEROID : NP_SPHEROID;
     jm_segment start = *s0;
     scale_start(Pm, samples, ns, n, &start);
     jm_ellipsoid e;
@@ -501,15 +819,18 @@ int jm_segment_refine(const double *const *Pm, const double *const *samples, con
         memcpy(sph, e.center, sizeof e.center);
         sph[3] = log(e.axes[0] * e.axes[1] * e.axes[2]) / 3;
         memcpy(sph + 4, start.h, sizeof start.h);
-        rc = solve_stage(Pm, samples, ns, n, sph, NP_SPHERE, normal, max_iterations, loss, loss_scale, ts, sum);
+        if (panel) memcpy(sph + 7, start.g, sizeof start.g);
+        rc = solve_stage(Pm, samples, ns, n, sph, np1, normal, max_iterations, loss, loss_scale, ts, ks, sum);
     }
-    if (!rc && !normal) params_to_segment(sph, NP_SPHERE, normal, s);
+    if (!rc && !normal) params_to_segment(sph, np1, normal, s);
     if (!rc && normal) { /* then round in the plane, its own thickness along the normal */
-        double sd[NP_SPHEROID] = {sph[0], sph[1], sph[2], sph[4], sph[5], sph[6], sph[3], sph[3], log1p(start.bulge)};
-        rc = solve_stage(Pm, samples, ns, n, sd, NP_SPHEROID, normal, max_iterations, loss, loss_scale, ts, sum);
-        sd[7] = fmax(sd[7], sd[6] - log(1000.0)); /* as jm_refine_quadric: no degenerate bead */
-        if (!rc) params_to_segment(sd, NP_SPHEROID, normal, s);
+        double sd[NP_MAX] = {sph[0], sph[1], sph[2], sph[4], sph[5], sph[6], sph[3], sph[3], log1p(start.bulge)};
+        if (panel) memcpy(sd + 6, sph + 7, 3 * sizeof *sd), sd[9] = sd[10] = sph[3];
+        rc = solve_stage(Pm, samples, ns, n, sd, np2, normal, max_iterations, loss, loss_scale, ts, ks, sum);
+        double *lr = sd + (panel ? 9 : 6);
+        lr[1] = fmax(lr[1], lr[0] - log(1000.0)); /* as jm_refine_quadric: no degenerate bead */
+        if (!rc) params_to_segment(sd, np2, normal, s);
     }
-    free(ts);
+    free(ts), free(ks);
     return rc;
 }

@@ -1,4 +1,4 @@
-/* jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--contrast C] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--sway DX,DY,DZ] [--shininess N] [--ks K] [--intensity I] [--seed S]: writes a
+/* jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--panel LENGTHxWIDTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--contrast C] [--boxes N] [--white-boxes 1] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--sway DX,DY,DZ] [--shininess N] [--ks K] [--intensity I] [--seed S]: writes a
  * synthetic capture with ground truth (see tests/synth_scene.h). */
 #include "synth_scene.h"
 
@@ -11,7 +11,7 @@
 int main(int argc, char **argv)
 {
     if (argc < 2 || argv[1][0] == '-') { /* OUT first: "--help" is not a folder to render into */
-        fprintf(stderr, "usage: jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--contrast C] [--boxes N] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--sway DX,DY,DZ] [--shininess N] [--ks K] [--intensity I] [--seed S]\n");
+        fprintf(stderr, "usage: jm_synth OUT [--frames N] [--size WxH] [--lights 1|2] [--switch A-B] [--switch2 A-B] [--tube LENGTH] [--panel LENGTHxWIDTH] [--ellipsoid A,B,C] [--blur PX:A-B] [--bricks 1] [--contrast C] [--boxes N] [--white-boxes 1] [--occluder FRAME[:SIDE]] [--white-sheet LIGHT] [--exposure-drift D] [--arc DEG] [--sway DX,DY,DZ] [--shininess N] [--ks K] [--intensity I] [--seed S]\n");
         return 2;
     }
     jm_synth_opts o;
@@ -25,11 +25,13 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--seed")) o.seed = strtoull(argv[i + 1], NULL, 10);
         else if (!strcmp(argv[i], "--switch")) sscanf(argv[i + 1], "%d-%d", &o.off_from[0], &o.off_to[0]);
         else if (!strcmp(argv[i], "--tube")) o.length[0] = atof(argv[i + 1]), o.yaw[0] = 0.3;
+        else if (!strcmp(argv[i], "--panel")) sscanf(argv[i + 1], "%lfx%lf", &o.length[0], &o.breadth[0]), o.yaw[0] = 0.3;
         else if (!strcmp(argv[i], "--ellipsoid"))
             sscanf(argv[i + 1], "%lf,%lf,%lf", &o.ellipsoid[0][0], &o.ellipsoid[0][1], &o.ellipsoid[0][2]), o.yaw[0] = 0.4;
         else if (!strcmp(argv[i], "--bricks")) o.bricks = atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--contrast")) o.contrast = atof(argv[i + 1]);
         else if (!strcmp(argv[i], "--boxes")) o.boxes = atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "--white-boxes")) o.white_boxes = atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "--occluder")) sscanf(argv[i + 1], "%d:%lf", &o.occluder, &o.occluder_side);
         else if (!strcmp(argv[i], "--white-sheet")) o.white_sheet = atoi(argv[i + 1]) + 1;
         else if (!strcmp(argv[i], "--exposure-drift")) o.exposure_drift = atof(argv[i + 1]);

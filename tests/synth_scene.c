@@ -21,6 +21,7 @@
  * 1/sqrt(shininess)), so that a sharp tube's highlight is a streak, not a string of beads. */
 #define TUBE_SAMPLES 24
 #define TUBE_SAMPLES_MAX 160
+#define PANEL_BEAD 0.02 /* m: a panel's highlight is where the mirrored ray passes within this of it */
 
 void jm_synth_opts_init(jm_synth_opts *o)
 {
@@ -179,6 +180,7 @@ static double brick(const texture_t *t, double x, double y)
 /* A box standing on the table: centre (x, y), half sizes, height. */
 typedef struct {
     double c[2], half[2], h;
+    int white; /* painted white (--white-boxes): its lit top is as bright and sharp-edged as a sharp highlight */
 } box_t;
 
 /* What stands or lies on the table: flat white squares (centre x, y and half size) and boxes. */
@@ -225,6 +227,7 @@ static int box_hit(const box_t *b, int n, const texture_t *t, const double C[3],
         double g = axis == 2 ? granite(t, X[0], X[1]) : axis == 0 ? granite(t, X[1], X[2] + 1.1) : granite(t, X[0], X[2] - 1.1);
         double shade = axis == 2 ? 1.0 : axis == 0 ? 0.72 : 0.55, base = (0.1 + 2 * g) * shade;
         rgb[0] = 0.9 * base, rgb[1] = 0.72 * base, rgb[2] = 0.5 * base;
+        if (b[k].white) rgb[0] = rgb[1] = rgb[2] = 0.95 * shade;
         *s_max = s0, hit = 1;
     }
     return hit;
@@ -260,7 +263,7 @@ static void place_props(const jm_synth_opts *o, clutter_t *cl)
         double u[2] = {C[0] - P[0], C[1] - P[1]}, un = hypot(u[0], u[1]);
         u[0] /= un, u[1] /= un;
         const double along = 0.06, side = o->occluder_side;
-        cl->box[cl->nbox++] = (box_t){{P[0] + along * u[0] - side * u[1], P[1] + along * u[1] + side * u[0]}, {0.06, 0.035}, 0.14};
+        cl->box[cl->nbox++] = (box_t){{P[0] + along * u[0] - side * u[1], P[1] + along * u[1] + side * u[0]}, {0.06, 0.035}, 0.14, 0};
     }
     int l = o->white_sheet - 1;
     if (l >= 0 && l < o->nlights && o->off_from[l] > 0) {
@@ -389,7 +392,7 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
     light_t lt[JM_SYNTH_MAX_LIGHTS];
     for (int l = 0; l < o->nlights; l++) {
         light_t *q = &lt[l];
-        q->on = light_on(o, l, f + 1), q->ns = o->length[l] > 0 ? tube_samples(o->shininess) : 1;
+        q->on = light_on(o, l, f + 1), q->ns = o->length[l] > 0 && !(o->breadth[l] > 0) ? tube_samples(o->shininess) : 1;
         q->cy = cos(o->yaw[l]), q->sy = sin(o->yaw[l]), q->e = o->intensity[l] / q->ns;
         for (int j = 0; j < 3; j++) q->inv_axes[j] = o->ellipsoid[l][j] > 0 ? 1 / o->ellipsoid[l][j] : 0;
         for (int k = 0; k < q->ns; k++) {
@@ -437,6 +440,21 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
                                  * by how far the ray misses (closest approach in the unit-sphere frame) */
                                 double miss = sqrt(fmax(0, qc + 1 - qb * qb / qa)) - 1;
                                 spec_total += o->ks * 0.48 * exp(-miss / 1.0);
+                            }
+                            continue;
+                        }
+                        if (o->breadth[l] > 0) {
+                            /* a panel, as a mirror sees it: specular where the mirrored ray meets its
+                             * plane within PANEL_BEAD of the rectangle, a glow falling off beyond */
+                            double rw[3] = {-v[0], -v[1], v[2]}, Lv[3] = {o->light[l][0] - X[0], o->light[l][1] - X[1], o->light[l][2]};
+                            double d2 = Lv[0] * Lv[0] + Lv[1] * Lv[1] + Lv[2] * Lv[2];
+                            diff += 0.35 * o->intensity[l] / d2 * Lv[2] / sqrt(d2);
+                            if (rw[2] > 0) {
+                                double s = o->light[l][2] / rw[2], px = X[0] + s * rw[0] - o->light[l][0], py = X[1] + s * rw[1] - o->light[l][1];
+                                double pu = q->cy * px + q->sy * py, pv = -q->sy * px + q->cy * py;
+                                double du = fmax(0, fabs(pu) - 0.5 * o->length[l]), dv = fmax(0, fabs(pv) - 0.5 * o->breadth[l]), dist = hypot(du, dv);
+                                if (dist <= PANEL_BEAD) spec_total += o->ks * 1.5, mask[l].data[(size_t)y * W + x] = 255;
+                                else spec_total += o->ks * 0.48 * exp(-(dist - PANEL_BEAD) / 0.03);
                             }
                             continue;
                         }
@@ -513,7 +531,7 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
     for (int k = 0; k < o->boxes && k < 8; k++, cl.nbox++) {
         double a = 2 * PI * (k + 0.3 * jm_rng_uniform(&pr)) / o->boxes, rad = 0.3 + 0.15 * jm_rng_uniform(&pr);
         cl.box[k] = (box_t){{rad * cos(a), rad * sin(a)}, {0.03 + 0.03 * jm_rng_uniform(&pr), 0.03 + 0.03 * jm_rng_uniform(&pr)},
-                            0.05 + 0.07 * jm_rng_uniform(&pr)};
+                            0.05 + 0.07 * jm_rng_uniform(&pr), o->white_boxes};
     }
     place_props(o, &cl);
     encode_init();
@@ -602,13 +620,13 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
     }
     for (int l = 0; l < o->nlights; l++) {
         json_t *jl = json_object();
-        json_object_set_new(jl, "kind", json_string(o->ellipsoid[l][0] > 0 ? "quadric" : o->length[l] > 0 ? "tube" : "point"));
+        json_object_set_new(jl, "kind", json_string(o->ellipsoid[l][0] > 0 ? "quadric" : o->length[l] > 0 && o->breadth[l] > 0 ? "panel" : o->length[l] > 0 ? "tube" : "point"));
         if (o->ellipsoid[l][0] > 0) {
             json_object_set_new(jl, "axes", jm_json_darray(o->ellipsoid[l], 3));
             json_object_set_new(jl, "rotation_z", json_real(o->yaw[l]));
         }
         if (o->length[l] > 0) {
-            double size[2] = {o->length[l], 0};
+            double size[2] = {o->length[l], o->breadth[l]};
             json_object_set_new(jl, "size", jm_json_darray(size, 2));
             json_object_set_new(jl, "rotation_z", json_real(o->yaw[l]));
         }

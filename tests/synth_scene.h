@@ -17,6 +17,9 @@ typedef struct {
     double intensity[JM_SYNTH_MAX_LIGHTS];
     double length[JM_SYNTH_MAX_LIGHTS]; /* 0: a point light; > 0: a tube this long (m), horizontal, its intensity spread over it, */
     double yaw[JM_SYNTH_MAX_LIGHTS];    /* along (cos yaw, sin yaw, 0), centred on light[] */
+    double breadth[JM_SYNTH_MAX_LIGHTS]; /* > 0 with a length: a panel, length x breadth (m), horizontal at light[]:
+                                           specular (radiance 1.5 ks) where the mirrored ray passes within 2 cm of it,
+                                           a glow falling off beyond (an LED ceiling panel) */
     double ellipsoid[JM_SYNTH_MAX_LIGHTS][3]; /* > 0: the model's own light, an ellipsoid with these
                                           semi-axes (x, y, z, turned by yaw about z) at light[]:
                                           specular (radiance 1.5 ks) exactly where the mirrored ray
@@ -36,6 +39,7 @@ typedef struct {
                           albedo 0.06) with that share of the granite's variation (dark lacquer: SfM
                           finds few features); bricks ignore it */
     int boxes;         /* clutter off the plane: this many textured boxes standing on the table */
+    int white_boxes;   /* those boxes painted white */
     int occluder;      /* > 0: a 7 x 7 x 14 cm box stands just in front of light 0's highlight as seen
                           from this 1-based frame, shifted sideways by occluder_side (m) so that it
                           hides part of the highlight for several frames */

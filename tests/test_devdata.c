@@ -75,7 +75,7 @@ static const json_t *light(const json_t *r, int truth)
     return json_array_get(json_object_get(json_object_get(r, "lights"), "per_light"), (size_t)truth);
 }
 
-/* The reconstructed light matched to true light l is of kind `want` ("quadric" or "segment") in
+/* The reconstructed light matched to true light l is of kind `want` ("quadric", "segment", "panel"...) in
  * lights.json. */
 static void check_kind(const char *ws, const json_t *l, const char *want)
 {
@@ -343,10 +343,13 @@ static void test_tube_laminate_sphere_start(void **s)
 }
 
 /* dev_phone_panel through its true cameras (its own COLMAP run is refused by the check, issue 36),
- * fitted on 1-32: the panel is one quadric; the bulb's highlight is in view only in 25-48 (8 of
- * them fitted), and was no track, so no light: its lit core was less than half masked in 24 of
- * its 24 lit frames. Its highlights are now a light of kind "detected" (issue 37): 2 of 24 such
- * frames, the union mask's IoU 0.800 -> 0.859. */
+ * fitted on 1-32. The square panel was one quadric, IoU 0.842 on the frames not fitted (ellipses
+ * fitted to its true masks reach 0.854 in the median frame): it is now a panel light (issue 37),
+ * cross-validated against the quadric on 29 of 32 views (p = 1.3e-6), 0.944 when written. The
+ * bulb's highlight is in view only in 25-48 (8 of them fitted), and was no track, so no light:
+ * its lit core was less than half masked in 24 of its 24 lit frames. Its highlights are now a
+ * light of kind "detected" (issue 37): 2 of 24 such frames, the union mask's IoU 0.800 -> 0.859
+ * (0.950 with the panel). */
 static void test_phone_panel_true_cameras(void **s)
 {
     (void)s;
@@ -356,15 +359,16 @@ static void test_phone_panel_true_cameras(void **s)
     if (!jm_is_dir(cap)) jm_test_skip("%s not found", cap);
     json_t *r = run_given_cameras(cap, DEV "/dev_phone_panel/gt", "--set quadrics.fit_frames=1-32 --set plane.given=0,0,1,0", ws, sizeof ws);
     const json_t *panel = light(r, 0), *bulb = light(r, 1);
-    check_kind(ws, panel, "quadric");
+    check_kind(ws, panel, "panel");
     check_kind(ws, bulb, "detected");
     print_message("dev_phone_panel, true cameras: the panel %.1f cm off, IoU on frames not fitted %.3f, lit frames with its core less than "
                   "half masked %.0f/%.0f; the bulb a detected light, %.0f/%.0f; union IoU %.3f\n",
                   100 * num(panel, "centre_error_m"), num(panel, "unfitted.iou_median"), num(panel, "core_half_missed_frames"), num(panel, "core_frames"),
                   num(bulb, "core_half_missed_frames"), num(bulb, "core_frames"), num(r, "predict.iou_median"));
     assert_true(num(panel, "core_half_missed_frames") == 0);
+    assert_true(num(panel, "unfitted.iou_median") >= 0.90);
     assert_true(num(bulb, "core_half_missed_frames") <= 2);
-    assert_true(num(r, "predict.iou_median") >= 0.85);
+    assert_true(num(r, "predict.iou_median") >= 0.90);
     json_decref(r);
     jm_remove_tree(tmp);
 }

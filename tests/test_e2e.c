@@ -521,9 +521,8 @@ static void test_tube_few_views(void **s)
 /* A light's kind chosen by the evidence of its own track (issue 37): each kind fitted without each
  * fifth of the views and scored on them. `kind` must win, its lights.json kind_choice must say so
  * from held-out views, and its predicted IoU median on the frames not fitted must exceed min_iou. */
-static void check_kind(const jm_synth_opts *o, const char *what, const char *kind, double min_iou)
+static void check_kind_of_run(const char *what, const char *kind, double min_iou)
 {
-    assert_int_equal(render_and_run(o, 1, "--set quadrics.fit_frames=1-21"), 0);
     json_t *r = jm_test_eval(tmp, ws, cap), *lj = load_lights(ws);
     assert_int_equal((int)jm_json_num(r, "lights.reconstructed"), 1);
     const double iou = jm_json_num(r, "lights.per_light.0.unfitted.iou_median");
@@ -537,6 +536,12 @@ static void check_kind(const jm_synth_opts *o, const char *what, const char *kin
     assert_true(iou > min_iou);
     json_decref(lj);
     json_decref(r);
+}
+
+static void check_kind(const jm_synth_opts *o, const char *what, const char *kind, double min_iou)
+{
+    assert_int_equal(render_and_run(o, 1, "--set quadrics.fit_frames=1-21"), 0);
+    check_kind_of_run(what, kind, min_iou);
     jm_remove_tree(tmp);
 }
 
@@ -563,6 +568,66 @@ static void test_short_tube_is_segment(void **s)
     jm_synth_opts_init(&o);
     o.length[0] = 0.4, o.yaw[0] = 0.3, o.intensity[0] = 8, o.shininess = 1500;
     check_kind(&o, "0.4 m tube", "segment", 0.96);
+}
+
+/* A 0.5 x 0.3 m panel light (issue 37): the mirrored ray within 2 cm of its rectangle is specular,
+ * so its highlight is a sharp rounded quadrilateral. One quadric gave it held-out IoU 0.892 when
+ * written; held out, the segment beats the quadric in 21 of 21 views and the panel the segment in
+ * 21 of 21: a panel, 0.994. Its edge drops about as sharply as a white box's (24.0-25.0 grey
+ * levels against detect.max_edge_drop = 24): the detector rejected it in 9 of 30 frames, whose
+ * detect/ masks were empty; the views now show those blobs to be a light's highlights (their
+ * mirrored rays meet the other frames' highlights' 1.4 m above the plane, within 0.0026 RMS, and the
+ * light's point is seen within a tenth of each blob's size of its centroid), so they are kept:
+ * every frame's detect/ mask holds the highlight. */
+static void test_panel_light(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.length[0] = 0.5, o.breadth[0] = 0.3, o.yaw[0] = 0.3;
+    assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
+    int empty = 0;
+    for (int f = 1; f <= o.frames; f++) {
+        char p[1200];
+        jm_image d;
+        snprintf(p, sizeof p, "%s/detect/frame_%04d.png", ws, f), read_mask(p, &d);
+        size_t on = 0;
+        for (size_t q = 0; q < (size_t)d.width * d.height; q++) on += d.data[q] != 0;
+        empty += on < 1000;
+        jm_image_free(&d);
+    }
+    print_message("panel: %d of %d frames without its highlight in detect/\n", empty, o.frames);
+    assert_int_equal(empty, 0);
+    check_kind_of_run("0.5 x 0.3 m panel", "panel", 0.98);
+    jm_remove_tree(tmp);
+}
+
+/* The same panel among six white boxes standing on the table (`--boxes 6 --white-boxes 1`): their
+ * lit tops are as bright and as sharp-edged as the panel's highlight, and a box stands at its edge
+ * in some frames. The views tell them apart: the panel's blobs' mirrored rays meet 1.4 m above the
+ * plane and its point is seen within a tenth of each blob's size of its centroid; the boxes' faces
+ * turn from view to view and meet nothing that tightly. The panel is found in 25 of 30 frames when
+ * written (10 of 30 before, the other 5 cut by a box), detected union IoU 0.000 -> 0.992 in the
+ * median frame, frames with a false blob 1, as before. With the tracks' ray tolerance alone,
+ * blobs of different boxes met as "lights" 0.15-0.22 m above the plane (14 frames with a false
+ * blob); without keeping only the part of a split blob the views vouch for, a box merged into the
+ * highlight came along (5). */
+static void test_panel_among_white_boxes(void **s)
+{
+    (void)s;
+    jm_synth_opts o;
+    jm_synth_opts_init(&o);
+    o.length[0] = 0.5, o.breadth[0] = 0.3, o.yaw[0] = 0.3, o.boxes = 6, o.white_boxes = 1;
+    assert_int_equal(render_and_run(&o, 1, "--set quadrics.fit_frames=1-21"), 0);
+    json_t *r = jm_test_eval(tmp, ws, cap);
+    const double found = jm_json_num(r, "detect.highlights_found"), falsef = jm_json_num(r, "detect.frames_with_false_blob");
+    print_message("panel among white boxes: found in %.0f of %.0f frames, %.0f frames with a false blob, detected IoU %.3f\n", found,
+                  jm_json_num(r, "detect.highlights_total"), falsef, jm_json_num(r, "detect.iou_median"));
+    assert_true(found >= 24);
+    assert_true(falsef <= 1);
+    assert_true(jm_json_num(r, "detect.iou_median") > 0.95);
+    json_decref(r);
+    jm_remove_tree(tmp);
 }
 
 /* Nothing seen is dropped (issue 37): a light that moves (a pendant swinging 1.5 m along x over
@@ -1226,7 +1291,7 @@ int main(void)
         cmocka_unit_test(test_synthetic_gt_cameras),
         cmocka_unit_test(test_switch_off),
         cmocka_unit_test(test_tube_light),
-        cmocka_unit_test(test_sharp_tube), cmocka_unit_test(test_tube_split_streak), cmocka_unit_test(test_tube_few_views), cmocka_unit_test(test_elongated_ellipsoid_is_quadric), cmocka_unit_test(test_short_tube_is_segment), cmocka_unit_test(test_moving_light),
+        cmocka_unit_test(test_sharp_tube), cmocka_unit_test(test_tube_split_streak), cmocka_unit_test(test_tube_few_views), cmocka_unit_test(test_elongated_ellipsoid_is_quadric), cmocka_unit_test(test_short_tube_is_segment), cmocka_unit_test(test_panel_light), cmocka_unit_test(test_panel_among_white_boxes), cmocka_unit_test(test_moving_light),
         cmocka_unit_test(test_ellipsoid_light),
         cmocka_unit_test(test_two_lights),
         cmocka_unit_test(test_export),

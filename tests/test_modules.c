@@ -214,6 +214,45 @@ static void test_lights_file_detected(void **s)
     jm_lights_free(&L);
 }
 
+/* A panel light (issue 37): its two half axes round-trip exactly, with its corners and size
+ * written; a panel without both half axes is an error naming the file and the light. */
+static void test_lights_file_panel(void **s)
+{
+    (void)s;
+    char p[512], want[700];
+    snprintf(p, sizeof p, "%s/lights.json", tmp);
+    jm_lights L, R;
+    assert_int_equal(jm_lights_alloc(&L, 1, 2), 0);
+    jm_ellipsoid e = {{0.1, 0.2, 1.5}, {0.02, 0.02, 0.01}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    jm_ellipsoid_to_dual(&e, L.Q);
+    memcpy(L.Q_linear, L.Q, sizeof(double) * 16);
+    L.half[0] = 0.25, L.half[1] = 0.01, L.half2[0] = -0.003, L.half2[1] = 0.15, L.half2[2] = 1e-4;
+    char *names[2] = {"a.png", "b.png"};
+    double n[3] = {0, 0, 1};
+    assert_int_equal(jm_lights_save(tmp, &L, names, n, -0.5), 0);
+    assert_int_equal(jm_lights_load(tmp, 2, &R), 0);
+    assert_string_equal(jm_lights_kind(&R, 0), "panel");
+    assert_memory_equal(R.half, L.half, 3 * sizeof(double));
+    assert_memory_equal(R.half2, L.half2, 3 * sizeof(double));
+    jm_segment sg;
+    jm_lights_segment(&R, 0, &sg);
+    assert_true(jm_segment_is_panel(&sg));
+    jm_lights_free(&R);
+    json_t *j;
+    assert_int_equal(jm_json_load(p, &j), 0);
+    json_t *l0 = json_array_get(json_object_get(j, "lights"), 0);
+    assert_string_equal(json_string_value(json_object_get(l0, "kind")), "panel");
+    assert_near(json_number_value(json_array_get(json_object_get(l0, "size"), 0)), 2 * sqrt(0.0625 + 1e-4), 1e-12);
+    assert_near(json_number_value(json_array_get(json_array_get(json_object_get(l0, "corners"), 2), 1)), 0.2 + 0.01 + 0.15, 1e-12);
+    json_array_remove(json_object_get(l0, "half_axes"), 1);
+    assert_int_equal(jm_json_save(j, p), 0);
+    assert_int_equal(jm_lights_load(tmp, 2, &R), JM_ERR_INPUT);
+    snprintf(want, sizeof want, "%s: light 0: a panel needs half_axes (two non-zero vectors of 3 numbers)", p);
+    assert_string_equal(jm_last_error(), want);
+    json_decref(j);
+    jm_lights_free(&L);
+}
+
 static void test_lights_file(void **s)
 {
     (void)s;
@@ -282,7 +321,7 @@ static void test_lights_file(void **s)
     json_object_set_new(l1, "kind", json_string("tube"));
     assert_int_equal(jm_json_save(j, bad), 0);
     assert_int_equal(jm_lights_load(baddir, 3, &R), JM_ERR_INPUT);
-    snprintf(want, sizeof want, "%s: light 1: unknown kind \"tube\" (quadric, segment or detected)", bad);
+    snprintf(want, sizeof want, "%s: light 1: unknown kind \"tube\" (quadric, segment, panel or detected)", bad);
     assert_string_equal(jm_last_error(), want);
     json_decref(j);
     /* the frame count is checked; 0 accepts any */
@@ -450,7 +489,7 @@ int main(void)
         cmocka_unit_test(test_predict),
         cmocka_unit_test(test_frames_select),
         cmocka_unit_test(test_frame_ranges),
-        cmocka_unit_test_setup_teardown(test_lights_file, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_lights_file_panel, setup, teardown), cmocka_unit_test_setup_teardown(test_lights_file, setup, teardown),
         cmocka_unit_test_setup_teardown(test_lights_file_detected, setup, teardown),
         cmocka_unit_test_setup_teardown(test_plane_file, setup, teardown),
         cmocka_unit_test_setup_teardown(test_diffuse_file_long_video, setup, teardown),

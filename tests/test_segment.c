@@ -25,6 +25,7 @@ static void truth(jm_segment *s)
     jm_ellipsoid_to_dual(&e, s->Q);
     s->h[0] = 0.5 * cos(0.12), s->h[1] = 0.5 * sin(0.12), s->h[2] = 0;
     s->bulge = 0.3; /* the middle bead 14 % wider than the ends' */
+    s->g[0] = s->g[1] = s->g[2] = 0;
 }
 
 /* V mirrored views on an arc of arc_deg around the tube. */
@@ -294,12 +295,146 @@ static void test_init_needs_views(void **st)
     assert_string_equal(jm_last_error(), "segment: 1 views, need at least 2");
 }
 
+/* ---- panels (issue 37) ---- */
+
+/* A 0.5 x 0.3 m panel 1.5 m above the plane, turned 0.4 rad, its bead round in the plane (2 cm)
+ * and 1 cm half-thick along its normal. */
+static void panel_truth(jm_segment *s)
+{
+    jm_ellipsoid e = {{0.1, 0.0, 1.5}, {0.02, 0.02, 0.01}, {1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    jm_ellipsoid_to_dual(&e, s->Q);
+    s->h[0] = 0.25 * cos(0.4), s->h[1] = 0.25 * sin(0.4), s->h[2] = 0;
+    s->g[0] = -0.15 * sin(0.4), s->g[1] = 0.15 * cos(0.4), s->g[2] = 0;
+    s->bulge = 0;
+}
+
+/* NS points on the panel's outline: bisection along rays from its equivalent ellipse's centre. */
+static void panel_outline(const double Pm[12], const jm_segment *s, double *pts)
+{
+    jm_shape sh;
+    assert_true(jm_segment_shape(Pm, s, 0, &sh));
+    assert_int_equal(sh.nq, 4);
+    for (int k = 0; k < NS; k++) {
+        const double a = 2 * M_PI * (k + 0.5) / NS;
+        to_outline(Pm, s, sh.equiv.cx, sh.equiv.cy, cos(a), sin(a), 3 * sh.equiv.a, pts + 2 * k);
+    }
+}
+
+/* The largest distance from a true corner to the nearest corner of r (the half axes' signs and
+ * order are one model). */
+static double corners_error(const jm_segment *r, const jm_segment *s)
+{
+    double cr[3], cs[3], worst = 0;
+    jm_segment_ends(r, cr, NULL, NULL), jm_segment_ends(s, cs, NULL, NULL);
+    for (int a = -1; a <= 1; a += 2)
+        for (int b = -1; b <= 1; b += 2) {
+            double best = INFINITY;
+            for (int c = -1; c <= 1; c += 2)
+                for (int d = -1; d <= 1; d += 2) {
+                    double e = 0;
+                    for (int i = 0; i < 3; i++) e += pow(cs[i] + a * s->h[i] + b * s->g[i] - (cr[i] + c * r->h[i] + d * r->g[i]), 2);
+                    best = fmin(best, sqrt(e));
+                }
+            worst = fmax(worst, best);
+        }
+    return worst;
+}
+
+/* The panel's raster (edge conics and the corners' quadrilateral) is where its outline distance is
+ * negative, but for pixels within a pixel of the outline; the distance is continuous across the
+ * quadrilateral's edges (its two formulas meet there). */
+static void test_panel_shape_matches_distance(void **st)
+{
+    (void)st;
+    double Pm[V][12];
+    views(Pm);
+    jm_segment s;
+    panel_truth(&s);
+    assert_true(jm_segment_is_panel(&s));
+    const int W = 640, H = 480;
+    unsigned char *m = calloc((size_t)W * H, 1);
+    for (int v = 0; v < V; v += 3) {
+        jm_shape sh;
+        assert_true(jm_segment_shape(Pm[v], &s, 0, &sh));
+        assert_int_equal(sh.nq, 4);
+        memset(m, 0, (size_t)W * H);
+        size_t n = jm_predict_shape_raster(NULL, &sh, m, W, H, 1), inside = 0, bad = 0;
+        for (int j = 0; j < H; j++)
+            for (int i = 0; i < W; i++) {
+                const double d = jm_segment_distance(Pm[v], &s, i + 0.5, j + 0.5, NULL);
+                inside += m[(size_t)j * W + i];
+                if (fabs(d) > 1 && (d < 0) != (m[(size_t)j * W + i] == 1)) bad++;
+            }
+        assert_int_equal(inside, n);
+        assert_true(n > 2000);
+        assert_int_equal(bad, 0);
+        /* across an edge of the quadrilateral, from its middle outwards */
+        const double mx = 0.5 * (sh.quad[0] + sh.quad[2]), my = 0.5 * (sh.quad[1] + sh.quad[3]);
+        const double cx = 0.25 * (sh.quad[0] + sh.quad[2] + sh.quad[4] + sh.quad[6]), cy = 0.25 * (sh.quad[1] + sh.quad[3] + sh.quad[5] + sh.quad[7]);
+        const double ux = (mx - cx) / hypot(mx - cx, my - cy), uy = (my - cy) / hypot(mx - cx, my - cy);
+        const double din = jm_segment_distance(Pm[v], &s, mx - 1e-6 * ux, my - 1e-6 * uy, NULL);
+        const double dout = jm_segment_distance(Pm[v], &s, mx + 1e-6 * ux, my + 1e-6 * uy, NULL);
+        assert_true(din < 0);
+        assert_near(din, dout, 1e-4);
+        /* the equivalent ellipse: about the union's area */
+        assert_near(M_PI * sh.equiv.a * sh.equiv.b, (double)n, 0.1 * n);
+    }
+    free(m);
+}
+
+/* Exact outlines, the start from jm_panel_init given a centre 5 cm off: the refinement recovers
+ * the corners to 0.1 mm and the outline to 1e-4 px; with 0.3 px noise and a third of the views
+ * cut (their samples past a line dropped, as by the frame's border), the corners within 1 cm. */
+static void test_panel_recovers(void **st)
+{
+    (void)st;
+    static double Pm[V][12], pts[V][2 * NS], cut[V][2 * NS];
+    const double *Pv[V], *Sv[V], *Cv[V];
+    int ns[V], nc[V];
+    jm_rng g;
+    jm_rng_seed(&g, 23);
+    views(Pm);
+    jm_segment s, s0, r;
+    panel_truth(&s);
+    for (int i = 0; i < V; i++) {
+        panel_outline(Pm[i], &s, pts[i]);
+        Pv[i] = Pm[i], Sv[i] = pts[i], ns[i] = NS, Cv[i] = cut[i], nc[i] = 0;
+        double mx = 0;
+        for (int k = 0; k < NS; k++) mx += pts[i][2 * k] / NS;
+        for (int k = 0; k < NS; k++) {
+            if (i % 3 == 1 && pts[i][2 * k] > mx + 10) continue; /* cut */
+            cut[i][2 * nc[i]] = pts[i][2 * k] + 0.3 * jm_rng_normal(&g), cut[i][2 * nc[i] + 1] = pts[i][2 * k + 1] + 0.3 * jm_rng_normal(&g);
+            nc[i]++;
+        }
+    }
+    double c[3];
+    jm_segment_ends(&s, c, NULL, NULL);
+    c[0] += 0.03, c[1] -= 0.03, c[2] += 0.02;
+    assert_int_equal(jm_panel_init(Pv, Sv, ns, V, c, normal, &s0), 0);
+    assert_true(jm_segment_is_panel(&s0));
+    double err0 = corners_error(&s0, &s);
+    printf("panel start: corners %.1f mm off, RMS %.2f px\n", 1000 * err0, jm_segment_rms(Pv, Sv, ns, V, &s0));
+    assert_true(err0 < 0.1);
+    jm_lsq_summary sum;
+    assert_int_equal(jm_segment_refine(Pv, Sv, ns, V, &s0, normal, 200, JM_LOSS_NONE, 1, &r, &sum), 0);
+    double err = corners_error(&r, &s), rms = jm_segment_rms(Pv, Sv, ns, V, &r);
+    printf("panel refined: corners %.3g m off, RMS %.3g px (%s)\n", err, rms, sum.brief);
+    assert_true(jm_segment_is_panel(&r));
+    assert_true(err < 1e-4);
+    assert_true(rms < 1e-4);
+    assert_int_equal(jm_panel_init(Pv, Cv, nc, V, c, normal, &s0), 0);
+    assert_int_equal(jm_segment_refine(Pv, Cv, nc, V, &s0, normal, 200, JM_LOSS_CAUCHY, 2, &r, &sum), 0);
+    err = corners_error(&r, &s);
+    printf("panel noisy and cut: corners %.1f mm off, RMS %.2f px\n", 1000 * err, jm_segment_rms(Pv, Cv, nc, V, &r));
+    assert_true(err < 0.01);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_compact_is_the_quadric), cmocka_unit_test(test_shape_matches_distance),
         cmocka_unit_test(test_recovers_exact),         cmocka_unit_test(test_recovers_noisy_cut), cmocka_unit_test(test_start_ignores_fragments),
-        cmocka_unit_test(test_init_needs_views),
+        cmocka_unit_test(test_init_needs_views),       cmocka_unit_test(test_panel_shape_matches_distance), cmocka_unit_test(test_panel_recovers),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

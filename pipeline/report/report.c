@@ -131,6 +131,7 @@ static json_t *report_lights(const jm_scene *s, const jm_lights *L, const jm_rep
         jm_lights_segment(L, l, &sg);
         json_object_set_new(o, "kind", json_string(jm_lights_kind(L, l)));
         if (!jm_segment_is_compact(&sg)) json_object_set_new(o, "length", json_real(2 * sqrt(jm_vec3_dot(sg.h, sg.h))));
+        if (jm_segment_is_panel(&sg)) json_object_set_new(o, "width", json_real(2 * sqrt(jm_vec3_dot(sg.g, sg.g))));
         if (!L->seen[l] && jm_dual_to_ellipsoid(L->Q + 16 * l, &e) == JM_OK) {
             json_object_set_new(o, "center", jm_json_darray(e.center, 3));
             json_object_set_new(o, "axes", jm_json_darray(e.axes, 3));
@@ -220,6 +221,8 @@ static void html_lights_table(jm_sbuf *h, const json_t *lights, int held_out)
         else jm_put(h, "<td>-</td><td>-</td>");
         if (!ok) jm_put(h, "<td>-</td>");
         else if (!strcmp(kind, "quadric")) jm_put(h, "<td>semi-axes %.3f, %.3f, %.3f</td>", ax[0], ax[1], ax[2]);
+        else if (!strcmp(kind, "panel"))
+            jm_put(h, "<td>%s x %s, bead %.3f</td>", num_text(a, sizeof a, o, "length", "%.3f"), num_text(b, sizeof b, o, "width", "%.3f"), ax[0]);
         else jm_put(h, "<td>length %s, bead %.3f</td>", num_text(a, sizeof a, o, "length", "%.3f"), ax[0]);
         jm_put(h, "<td>%lld / %lld / %lld</td>", (long long)json_integer_value(json_object_get(o, "frames_on")),
                (long long)json_integer_value(json_object_get(o, "frames_off")), (long long)json_integer_value(json_object_get(o, "frames_out")));

@@ -85,7 +85,21 @@ static void draw_light(jm_sbuf *h, const jm_scene *s, const jm_lights *L, int l,
     to_view(s, v, a, pa), to_view(s, v, b, pb), outline(&e, v, &rx, &ry, &ang);
 #define VX(u) (20 + ((u) - v->min[0]) * v->scale)
 #define VY(w) (H - 20 - ((w) - v->min[1]) * v->scale)
-    if (pa[0] != pb[0] || pa[1] != pb[1]) /* a segment: its bead swept from end to end */
+    jm_segment sg;
+    jm_lights_segment(L, l, &sg);
+    if (jm_segment_is_panel(&sg)) { /* a panel: its corners' parallelogram, grown by the bead */
+        double mid[3], q[4][2];
+        jm_segment_ends(&sg, mid, NULL, NULL);
+        for (int k = 0; k < 4; k++) {
+            double X[3];
+            for (int i = 0; i < 3; i++) X[i] = mid[i] + (k == 1 || k == 2 ? 1 : -1) * sg.h[i] + (k >= 2 ? 1 : -1) * sg.g[i];
+            to_view(s, v, X, q[k]);
+        }
+        jm_put(h, "<polygon points=\"%.1f,%.1f %.1f,%.1f %.1f,%.1f %.1f,%.1f\" fill=\"%s\" fill-opacity=\"0.4\" stroke=\"%s\" stroke-width=\"%.1f\" "
+                  "stroke-linejoin=\"round\"/>",
+               VX(q[0][0]), VY(q[0][1]), VX(q[1][0]), VY(q[1][1]), VX(q[2][0]), VY(q[2][1]), VX(q[3][0]), VY(q[3][1]), c, c,
+               fmax(1, 2 * ry * v->scale));
+    } else if (pa[0] != pb[0] || pa[1] != pb[1]) /* a segment: its bead swept from end to end */
         jm_put(h, "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"%s\" stroke-opacity=\"0.4\" stroke-width=\"%.1f\" stroke-linecap=\"round\"/>",
                VX(pa[0]), VY(pa[1]), VX(pb[0]), VY(pb[1]), c, fmax(2, 2 * ry * v->scale));
     for (int k = 0; k < 1 + (pa[0] != pb[0] || pa[1] != pb[1]); k++) {
@@ -131,7 +145,8 @@ void jm_report_views(jm_sbuf *h, const jm_scene *s, const jm_lights *L)
     draw_view(h, s, L, &top, 0);
     draw_view(h, s, L, &side, 1);
     jm_put(h, "</div><p>To scale, in the model's units (metres when the poses are metric): grey dots are camera centres, each "
-              "light's quadric is drawn as its outline in its colour (a segment light as its bead swept along the segment), the "
+              "light's quadric is drawn as its outline in its colour (a segment light as its bead swept along the segment, a panel "
+              "as its rectangle), the "
               "bar gives the scale.</p>");
 }
 

@@ -113,6 +113,8 @@ static char *frame_lights_json(const jm_scene *s, const jm_lights *L, size_t i)
             json_object_set_new(j, "half", json_pack("[f, f, f]", h[0], h[1], h[2]));
             json_object_set_new(j, "bulge", json_real(L->bulge[l]));
         }
+        const double *g = L->half2 + 3 * l;
+        if (g[0] != 0 || g[1] != 0 || g[2] != 0) json_object_set_new(j, "half2", json_pack("[f, f, f]", g[0], g[1], g[2]));
         jm_shape sh;
         if (jm_lights_predicted(L, l, i, f->registered, f->Pm, &sh))
             json_object_set_new(j, "ellipse", json_pack("[f, f, f, f, f]", sh.equiv.cx, sh.equiv.cy, sh.equiv.a, sh.equiv.b, sh.equiv.theta));

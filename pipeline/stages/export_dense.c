@@ -43,6 +43,12 @@ static int dense_mask(jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t
             if (jm_point_transform(Hm, C, Cu) || jm_point_to_ellipse(Cu, &eu)) continue;
             jm_ellipse_raster(&eu, m.data, m.width, m.height, m.stride, 255);
         }
+        double qu[8]; /* a panel's inside, its corners into the undistorted camera */
+        for (int k = 0; k < sh.nq; k++) {
+            const double *x = sh.quad + 2 * k, w = Hm[6] * x[0] + Hm[7] * x[1] + Hm[8];
+            qu[2 * k] = (Hm[0] * x[0] + Hm[1] * x[1] + Hm[2]) / w, qu[2 * k + 1] = (Hm[3] * x[0] + Hm[4] * x[1] + Hm[5]) / w;
+        }
+        if (sh.nq == 4) jm_predict_quad_raster(qu, m.data, m.width, m.height, m.stride, 255);
     }
     if (ctx->cfg.predict.dilate_px > 0) rc = jm_cv_dilate(&m, ctx->cfg.predict.dilate_px);
     for (size_t p = 0; p < m.stride * (size_t)m.height; p++) m.data[p] = m.data[p] ? 0 : 255;

@@ -31,6 +31,7 @@ typedef struct {
     double Q[16], Q_linear[16];
     double h[3];       /* a segment light's half segment (issue 17); 0: the paper's compact quadric */
     double bulge;      /* a segment light's bulge (jm_segment); 0 for a quadric */
+    double g[3];       /* a panel light's second half axis (issue 37); 0 for the other kinds */
     int nfit;
     int *fit;          /* per frame: detection used for fitting, or -1 */
     int *track_fit;    /* per frame: the track's own detection there (fit before any association), or -1 */
@@ -66,11 +67,11 @@ static void light_free(light_t *L) { free(L->fit), free(L->track_fit), free(L->s
 /* L's shape as a jm_segment (h = 0: the compact quadric), and L given the shape sg. */
 static void light_segment(const light_t *L, jm_segment *sg)
 {
-    memcpy(sg->Q, L->Q, sizeof sg->Q), memcpy(sg->h, L->h, sizeof sg->h), sg->bulge = L->bulge;
+    memcpy(sg->Q, L->Q, sizeof sg->Q), memcpy(sg->h, L->h, sizeof sg->h), memcpy(sg->g, L->g, sizeof sg->g), sg->bulge = L->bulge;
 }
 static void set_segment(light_t *L, const jm_segment *sg)
 {
-    memcpy(L->Q, sg->Q, sizeof sg->Q), memcpy(L->h, sg->h, sizeof sg->h), L->bulge = sg->bulge;
+    memcpy(L->Q, sg->Q, sizeof sg->Q), memcpy(L->h, sg->h, sizeof sg->h), memcpy(L->g, sg->g, sizeof sg->g), L->bulge = sg->bulge;
 }
 
 /* The light's predicted shape in view Pm (false: not predictable there). */
@@ -142,9 +143,12 @@ static double sampson_rms(const jm_scene *s, const light_t *L, const double Q[16
         const int seg = !jm_segment_is_compact(&sg);
         if (!seg && !jm_predict_has_conic(s->frames[i].Pm, Q, &e, C)) continue;
         const jm_det *d = &s->frames[i].dets[L->fit[i]];
+        if (seg) {
+            jm_segment_ss(s->frames[i].Pm, &sg, d->samples, d->nsamples, &ss, &cnt);
+            continue;
+        }
         for (int k = 0; k < d->nsamples; k++) {
-            double r = seg ? jm_segment_distance(s->frames[i].Pm, &sg, d->samples[2 * k], d->samples[2 * k + 1], NULL)
-                           : jm_conic_sampson(C, d->samples[2 * k], d->samples[2 * k + 1]);
+            double r = jm_conic_sampson(C, d->samples[2 * k], d->samples[2 * k + 1]);
             if (isfinite(r)) ss += r * r, cnt++;
         }
     }
@@ -426,7 +430,7 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         if (!L[l].ok || jm_dual_to_ellipsoid(L[l].Q, &e)) continue;
         memcpy(out.Q + 16 * k, L[l].Q, sizeof L[l].Q);
         memcpy(out.Q_linear + 16 * k, L[l].Q_linear, sizeof L[l].Q_linear);
-        memcpy(out.half + 3 * k, L[l].h, sizeof L[l].h);
+        memcpy(out.half + 3 * k, L[l].h, sizeof L[l].h), memcpy(out.half2 + 3 * k, L[l].g, sizeof L[l].g);
         out.bulge[k] = L[l].bulge;
         memcpy(out.state[k], L[l].state, s->n);
         memcpy(out.evidence[k], L[l].evidence, s->n * sizeof(double));
@@ -441,7 +445,11 @@ static int write_lights(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
         out.rms_refined[k] = L[l].rms_refined;
         snprintf(out.refinement[k], sizeof out.refinement[k], "%s", L[l].summary.brief);
         snprintf(out.kind_choice[k], sizeof out.kind_choice[k], "%s", L[l].choice);
-        if (L[l].h[0] || L[l].h[1] || L[l].h[2]) {
+        if (L[l].g[0] || L[l].g[1] || L[l].g[2]) {
+            jm_info("quadrics: light %d, a panel %.3g x %.3g centred at (%.3f, %.3f, %.3f), bead %.3g %.3g %.3g, %d views, RMS %.2f px", k,
+                    2 * sqrt(jm_vec3_dot(L[l].h, L[l].h)), 2 * sqrt(jm_vec3_dot(L[l].g, L[l].g)), e.center[0], e.center[1], e.center[2], e.axes[0],
+                    e.axes[1], e.axes[2], L[l].nfit, L[l].rms_refined);
+        } else if (L[l].h[0] || L[l].h[1] || L[l].h[2]) {
             char was[64] = "no quadric";
             if (isfinite(L[l].rms_linear)) snprintf(was, sizeof was, "RMS %.2f px as a quadric", L[l].rms_linear);
             jm_info("quadrics: light %d, a segment of length %.3g centred at (%.3f, %.3f, %.3f), bead %.3g %.3g %.3g, %d views, RMS %.2f px (%s)", k,
@@ -481,7 +489,7 @@ static int model_lights(jm_ctx *ctx, jm_scene *s)
         }
         memcpy(L[l].Q, ml.Q + 16 * l, sizeof L[l].Q);
         memcpy(L[l].Q_linear, ml.Q_linear + 16 * l, sizeof L[l].Q_linear);
-        memcpy(L[l].h, ml.half + 3 * l, sizeof L[l].h);
+        memcpy(L[l].h, ml.half + 3 * l, sizeof L[l].h), memcpy(L[l].g, ml.half2 + 3 * l, sizeof L[l].g);
         L[l].bulge = ml.bulge[l];
         L[l].rms_linear = ml.rms_linear[l];
         memcpy(L[l].profile, ml.profile[l], sizeof L[l].profile);
@@ -611,8 +619,10 @@ static void drop_outlier_views(const jm_scene *s, light_t *L, const jm_config *c
 }
 
 /* The segment fit of L on its current fit views into *sg, the solver's summary into *sum; its
- * contour RMS, NAN when it fails. */
-static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *c, int from_current, jm_segment *sg, jm_lsq_summary *sum)
+ * contour RMS, NAN when it fails. It starts from L itself (from_current: a segment or a panel),
+ * else from its highlights' axes, or (panel_at not NULL) as a panel whose bead is near panel_at. */
+static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *c, int from_current, const double *panel_at, jm_segment *sg,
+                          jm_lsq_summary *sum)
 {
     const double **Pv = malloc(sizeof *Pv * s->n), **Sv = malloc(sizeof *Sv * s->n);
     int *ns = malloc(sizeof *ns * s->n), nv = 0;
@@ -631,7 +641,7 @@ static double fit_segment(const jm_scene *s, const light_t *L, const jm_config *
         jm_refine_opts ro;
         refine_opts_from_config(c, &ro);
         light_segment(L, &s0);
-        if ((from_current || jm_segment_init(Pv, ev, Sv, ns, ends, nv, s->K[0], &s0) == JM_OK) &&
+        if ((from_current || (panel_at ? jm_panel_init(Pv, Sv, ns, nv, panel_at, s->plane.n, &s0) : jm_segment_init(Pv, ev, Sv, ns, ends, nv, s->K[0], &s0)) == JM_OK) &&
             jm_segment_refine(Pv, Sv, ns, nv, &s0, s->plane.n, ro.max_iterations, ro.loss, ro.loss_scale, sg, sum) == JM_OK)
             rms = jm_segment_rms(Pv, Sv, ns, nv, sg);
         else
@@ -671,7 +681,7 @@ static void refit_segment(const jm_scene *s, light_t *L, const jm_config *c)
 {
     jm_segment sg;
     jm_lsq_summary sum;
-    double rms = fit_segment(s, L, c, 1, &sg, &sum);
+    double rms = fit_segment(s, L, c, 1, NULL, &sg, &sum);
     if (!(rms < INFINITY)) return;
     light_t T = *L;
     set_segment(&T, &sg);
@@ -703,21 +713,29 @@ static void refit_segment(const jm_scene *s, light_t *L, const jm_config *c)
  * track took the quadrics stage from 118 to 303 s. */
 #define HELDOUT_MAX_VIEWS 60
 
-enum { KIND_QUADRIC, KIND_SEGMENT };
+enum { KIND_QUADRIC, KIND_SEGMENT, KIND_PANEL, KINDS };
+static const char *const kind_names[KINDS] = {"quadric", "segment", "panel"};
+/* Parameters, for the information criterion: a quadric 9; a segment its bead, half axis and
+ * bulge; a panel its bead and two half axes. */
+static const int kind_params[KINDS] = {9, 13, 15};
 
 /* Fits light T as a kind on its fit views: a quadric linearly (that solution kept in T->Q_linear),
  * else refined from a sphere at its rays' meeting point (why the linear solution failed into
  * lin[nlin] when lin is given), then refined when the configuration says so; a segment from its
- * highlights' axes. JM_OK when it worked. */
+ * highlights' axes; a panel around T's own centre (the quadric's fit, or the rays' meeting
+ * point). JM_OK when it worked. */
 static int fit_kind(const jm_scene *s, light_t *T, const jm_config *c, int kind, char *lin, size_t nlin)
 {
-    if (kind == KIND_SEGMENT) {
+    if (kind != KIND_QUADRIC) {
         jm_segment sg;
-        if (!(fit_segment(s, T, c, 0, &sg, &T->summary) < INFINITY)) return JM_ERR_GEOMETRY;
+        double at[3];
+        memcpy(at, T->X, sizeof at);
+        if (kind == KIND_PANEL && T->Q[15] != 0) at[0] = T->Q[3] / T->Q[15], at[1] = T->Q[7] / T->Q[15], at[2] = T->Q[11] / T->Q[15];
+        if (!(fit_segment(s, T, c, 0, kind == KIND_PANEL ? at : NULL, &sg, &T->summary) < INFINITY)) return JM_ERR_GEOMETRY;
         set_segment(T, &sg);
         return JM_OK;
     }
-    memset(T->h, 0, sizeof T->h), T->bulge = 0;
+    memset(T->h, 0, sizeof T->h), memset(T->g, 0, sizeof T->g), T->bulge = 0;
     if (fit_linear(s, T)) {
         if (lin) snprintf(lin, nlin, "its linear solution failed (%s)", jm_last_error());
         return sphere_start(s, T, c);
@@ -738,11 +756,9 @@ static double view_ss(const jm_scene *s, const light_t *T, size_t i, int det, in
     light_segment(T, &sg);
     const jm_det *d = &s->frames[i].dets[det];
     double ss = 0;
-    *cnt = 0;
-    for (int k = 0; k < d->nsamples; k++) {
-        double r = jm_segment_distance(s->frames[i].Pm, &sg, d->samples[2 * k], d->samples[2 * k + 1], NULL);
-        if (isfinite(r)) ss += r * r, (*cnt)++;
-    }
+    long n = 0;
+    jm_segment_ss(s->frames[i].Pm, &sg, d->samples, d->nsamples, &ss, &n);
+    *cnt = (int)n;
     return ss;
 }
 
@@ -756,7 +772,7 @@ static double view_residual(const jm_scene *s, const light_t *T, size_t i, int d
 
 /* Each of K's nv fit views' held-out residual, K a kind fitted on all of them, into res[nv] (views
  * in frame order): per fold, K refined without that fold's views, starting from itself (a warm
- * start, the same for both kinds: a segment started afresh from 4 views' axes failed in 3 of
+ * start, the same for every kind: a segment started afresh from 4 views' axes failed in 3 of
  * dev_checker_floor's 5 folds where the 5 views gave one; without refinement, the quadric's own
  * start on the remaining views). */
 static int heldout_residuals(const jm_scene *s, const light_t *K, const jm_config *c, int kind, int nv, double *res)
@@ -767,10 +783,10 @@ static int heldout_residuals(const jm_scene *s, const light_t *K, const jm_confi
     for (int f = 0; f < folds; f++) {
         int v = 0, ok;
         for (size_t i = 0; i < s->n; i++) T.fit[i] = K->fit[i] >= 0 && v++ % folds == f ? -1 : K->fit[i];
-        memcpy(T.Q, K->Q, sizeof T.Q), memcpy(T.h, K->h, sizeof T.h), T.bulge = K->bulge; /* the warm start */
-        if (kind == KIND_SEGMENT) {
+        memcpy(T.Q, K->Q, sizeof T.Q), memcpy(T.h, K->h, sizeof T.h), memcpy(T.g, K->g, sizeof T.g), T.bulge = K->bulge; /* the warm start */
+        if (kind != KIND_QUADRIC) {
             jm_segment sg;
-            if ((ok = fit_segment(s, &T, c, 1, &sg, &T.summary) < INFINITY)) set_segment(&T, &sg);
+            if ((ok = fit_segment(s, &T, c, 1, NULL, &sg, &T.summary) < INFINITY)) set_segment(&T, &sg);
         } else {
             ok = (c->quadrics.refine ? refine_views(s, &T, c, K->Q, T.Q) : fit_kind(s, &T, c, kind, NULL, 0)) == JM_OK;
         }
@@ -783,9 +799,8 @@ static int heldout_residuals(const jm_scene *s, const light_t *K, const jm_confi
 }
 
 /* In-sample evidence where too few views can be held out: the Bayesian information criterion of
- * T's contour residuals over all its fit views' samples, N ln(RSS / N) + k ln N, k its
- * parameters (a quadric 9, a segment 13: its bead, half axis and bulge); INFINITY when it
- * predicts nothing in one of them. */
+ * T's contour residuals over all its fit views' samples, N ln(RSS / N) + k ln N, k the kind's
+ * parameters (kind_params); INFINITY when it predicts nothing in one of them. */
 static double kind_bic(const jm_scene *s, const light_t *T, int kind)
 {
     double rss = 0;
@@ -797,41 +812,34 @@ static double kind_bic(const jm_scene *s, const light_t *T, int kind)
         if (!m) return INFINITY;
         n += m;
     }
-    return n ? n * log(rss / n + 1e-300) + (kind == KIND_SEGMENT ? 13 : 9) * log((double)n) : INFINITY;
+    return n ? n * log(rss / n + 1e-300) + kind_params[kind] * log((double)n) : INFINITY;
 }
 
-/* Whether the segment Ts predicts its nv (>= 5) fit views better than the quadric Tq (both fitted
- * on them all) where held out, by the sign test above; why receives the evidence. */
-static int segment_wins(const jm_scene *s, const light_t *Tq, const light_t *Ts, const jm_config *c, int nv, char *why, size_t whylen)
+/* Whether kind b (held-out residuals rb over nv views) predicts them better than the simpler kind a
+ * (ra) in significantly more views than worse (the sign test above); appends the evidence to
+ * why. */
+static int kind_wins(int a, const double *ra, int b, const double *rb, int nv, char *why, size_t whylen)
 {
-    int better = 0, worse = 0, nq = 0, ns = 0;
-    double *rq = malloc(sizeof *rq * (size_t)nv), *rs = malloc(sizeof *rs * (size_t)nv), *dq = malloc(sizeof *dq * (size_t)nv),
-           *ds = malloc(sizeof *ds * (size_t)nv);
-    if (rq && rs && dq && ds && !heldout_residuals(s, Tq, c, KIND_QUADRIC, nv, rq) && !heldout_residuals(s, Ts, c, KIND_SEGMENT, nv, rs))
-        for (int v = 0; v < nv; v++) {
-            better += rs[v] < rq[v], worse += rs[v] > rq[v];
-            if (isfinite(rq[v])) dq[nq++] = rq[v];
-            if (isfinite(rs[v])) ds[ns++] = rs[v];
-        }
+    int better = 0, worse = 0;
+    for (int v = 0; v < nv; v++) better += rb[v] < ra[v], worse += rb[v] > ra[v];
     const double p = jm_sign_test_p(better, worse);
-    char mq[48] = "none predicted", mg[48] = "none predicted";
-    if (nq) snprintf(mq, sizeof mq, "median %.2f px over %d", jm_median(dq, (size_t)nq), nq);
-    if (ns) snprintf(mg, sizeof mg, "median %.2f px over %d", jm_median(ds, (size_t)ns), ns);
-    snprintf(why, whylen, "%d-fold cross-validation over %d views: the segment predicts %d better, %d worse (sign test p = %.2g); quadric %s, segment %s",
-             nv < HELDOUT_FOLDS ? nv : HELDOUT_FOLDS, nv, better, worse, p, mq, mg);
-    free(rq), free(rs), free(dq), free(ds);
+    const size_t used = strlen(why);
+    snprintf(why + used, whylen - used, "%sthe %s predicts %d better, %d worse than the %s (sign test p = %.2g)", used ? "; " : "", kind_names[b], better,
+             worse, kind_names[a], p);
     return better + worse > 0 && p < 0.05;
 }
 
 /* Track L's kind by the evidence of its own views (above; at most HELDOUT_MAX_VIEWS of them,
- * spread evenly), then its start on all of them: the quadric's linear solution (or, when that is
- * no ellipsoid, its refinement from a sphere at the rays' meeting point), or the segment from its
- * highlights' axes; the other kind when the chosen one fails. */
+ * spread evenly): the quadric, unless the segment beats it, then the panel if it beats the kind
+ * kept so far (a simpler kind is kept unless a richer one earns its parameters); its start on all
+ * of them: the quadric's linear solution (or, when that is no ellipsoid, its refinement from a
+ * sphere at the rays' meeting point), the segment from its highlights' axes, the panel around the
+ * quadric's centre; another kind when one fails. */
 static void choose_kind(const jm_scene *s, light_t *L, const jm_config *c)
 {
     int all = 0, nv;
     for (size_t i = 0; i < s->n; i++) all += L->fit[i] >= 0;
-    light_t Tq = *L, Ts = *L;
+    light_t T[KINDS] = {*L, *L, *L};
     int *sub = NULL;
     if ((nv = all) > HELDOUT_MAX_VIEWS && (sub = malloc(sizeof *sub * s->n))) {
         long v = 0; /* view v is kept where floor(v M / all) steps: exactly M of them */
@@ -839,53 +847,94 @@ static void choose_kind(const jm_scene *s, light_t *L, const jm_config *c)
             sub[i] = L->fit[i] >= 0 && v * HELDOUT_MAX_VIEWS / all != (v + 1) * HELDOUT_MAX_VIEWS / all ? L->fit[i] : -1;
             v += L->fit[i] >= 0;
         }
-        Tq.fit = Ts.fit = sub, nv = HELDOUT_MAX_VIEWS;
+        for (int k = 0; k < KINDS; k++) T[k].fit = sub;
+        nv = HELDOUT_MAX_VIEWS;
     }
-    char lin[512] = "", why[512], of[32] = "";
-    const int okq = fit_kind(s, &Tq, c, KIND_QUADRIC, lin, sizeof lin) == JM_OK;
-    const int oks = nv >= 3 && fit_kind(s, &Ts, c, KIND_SEGMENT, NULL, 0) == JM_OK;
-    int seg = oks;
+    char lin[512] = "", why[512] = "", of[32] = "";
+    int ok[KINDS];
+    ok[KIND_QUADRIC] = fit_kind(s, &T[KIND_QUADRIC], c, KIND_QUADRIC, lin, sizeof lin) == JM_OK;
+    if (ok[KIND_QUADRIC]) memcpy(T[KIND_PANEL].Q, T[KIND_QUADRIC].Q, sizeof T[KIND_PANEL].Q); /* the panel's centre */
+    else memset(T[KIND_PANEL].Q, 0, sizeof T[KIND_PANEL].Q);
+    /* a panel (two half axes) is tried only where views can be held out: on dev_tiles_fine a
+     * 3-view fragment of the tube won the information criterion as a panel (260 against 292 as a
+     * quadric), and association then left the tube's segment 5 fewer views (held-out IoU 0.902 ->
+     * 0.875) */
+    for (int k = KIND_SEGMENT; k < KINDS; k++) ok[k] = nv >= (k == KIND_PANEL ? HELDOUT_FOLDS : 3) && fit_kind(s, &T[k], c, k, NULL, 0) == JM_OK;
     if (sub) snprintf(of, sizeof of, " (of %d)", all);
-    if (!okq || !oks) {
-        snprintf(why, sizeof why, "%s",
-                 !okq && !oks ? "neither a quadric nor a segment fits its views" : okq ? "no segment fits its views" : "no quadric fits its views");
+    int best = -1, nok = 0;
+    for (int k = 0; k < KINDS; k++) nok += ok[k];
+    if (nok <= 1) {
+        for (int k = 0; k < KINDS; k++)
+            if (ok[k]) best = k;
+        snprintf(why, sizeof why, "%s", best < 0 ? "no quadric, segment or panel fits its views" : best == KIND_QUADRIC ? "no segment or panel fits its views"
+                                      : best == KIND_SEGMENT                         ? "no quadric or panel fits its views"
+                                                                                     : "no quadric or segment fits its views");
     } else if (nv >= 5) {
-        seg = segment_wins(s, &Tq, &Ts, c, nv, why, sizeof why);
+        double *r[KINDS] = {NULL};
+        int rc = JM_OK;
+        for (int k = 0; k < KINDS && !rc; k++)
+            if (ok[k]) rc = (r[k] = malloc(sizeof *r[k] * (size_t)nv)) ? heldout_residuals(s, &T[k], c, k, nv, r[k]) : jm_nomem(NULL);
+        snprintf(why, sizeof why, "%d-fold cross-validation over %d views: ", nv < HELDOUT_FOLDS ? nv : HELDOUT_FOLDS, nv);
+        const size_t head = strlen(why);
+        for (int k = 0; k < KINDS && !rc; k++) {
+            if (!ok[k]) continue;
+            if (best < 0) best = k;
+            else if (kind_wins(best, r[best], k, r[k], nv, why + head, sizeof why - head)) best = k;
+        }
+        for (int k = 0; k < KINDS && !rc; k++) { /* each kind's median held-out residual */
+            double *d = malloc(sizeof *d * (size_t)nv);
+            int m = 0;
+            for (int v = 0; d && r[k] && v < nv; v++)
+                if (isfinite(r[k][v])) d[m++] = r[k][v];
+            const size_t used = strlen(why);
+            if (ok[k] && m) snprintf(why + used, sizeof why - used, "; %s median %.2f px over %d", kind_names[k], jm_median(d, (size_t)m), m);
+            else if (ok[k]) snprintf(why + used, sizeof why - used, "; %s none predicted", kind_names[k]);
+            free(d);
+        }
+        for (int k = 0; k < KINDS; k++) free(r[k]);
     } else {
-        const double bq = kind_bic(s, &Tq, KIND_QUADRIC), bs = kind_bic(s, &Ts, KIND_SEGMENT);
-        seg = bs < bq;
-        snprintf(why, sizeof why, "%d views, too few to cross-validate: information criterion %.1f as a quadric, %.1f as a segment", nv, bq, bs);
+        double bic[KINDS];
+        snprintf(why, sizeof why, "%d views, too few to cross-validate: information criterion", nv);
+        for (int k = 0, listed = 0; k < KINDS; k++) {
+            bic[k] = ok[k] ? kind_bic(s, &T[k], k) : INFINITY;
+            if (ok[k] && (best < 0 || bic[k] < bic[best])) best = k;
+            const size_t used = strlen(why);
+            if (ok[k]) snprintf(why + used, sizeof why - used, "%s %.1f as a %s", listed++ ? "," : "", bic[k], kind_names[k]);
+        }
     }
-    snprintf(L->choice, sizeof L->choice, "%s%s: %s", seg ? "segment" : okq ? "quadric" : "none", of, why);
+    snprintf(L->choice, sizeof L->choice, "%s%s: %s", best < 0 ? "none" : kind_names[best], of, why);
     const int subsampled = sub != NULL;
     free(sub);
-    Tq.fit = Ts.fit = L->fit; /* all the views again */
-    if (seg) {
+    for (int k = 0; k < KINDS; k++) T[k].fit = L->fit; /* all the views again */
+    if (best == KIND_SEGMENT || best == KIND_PANEL) {
+        light_t *Tb = &T[best];
         jm_segment sg, all_sg;
-        jm_lsq_summary sum = Ts.summary, all_sum;
-        light_segment(&Ts, &sg);
-        if (subsampled && fit_segment(s, &Ts, c, 1, &all_sg, &all_sum) < INFINITY) /* on all the views, from the choice's */
-            sg = all_sg, sum = all_sum, set_segment(&Ts, &sg);
-        adopt_segment(s, L, &sg, sampson_rms(s, &Ts, Ts.Q));
+        jm_lsq_summary sum = Tb->summary, all_sum;
+        light_segment(Tb, &sg);
+        if (subsampled && fit_segment(s, Tb, c, 1, NULL, &all_sg, &all_sum) < INFINITY) /* on all the views, from the choice's */
+            sg = all_sg, sum = all_sum, set_segment(Tb, &sg);
+        adopt_segment(s, L, &sg, sampson_rms(s, Tb, Tb->Q));
         L->summary = sum;
         memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
-        L->rms_linear = okq && !lin[0] ? sampson_rms(s, &Tq, Tq.Q) : NAN; /* a segment's "linear" RMS: the quadric's it was preferred to */
+        /* a segment's or panel's "linear" RMS: the quadric's it was preferred to */
+        L->rms_linear = ok[KIND_QUADRIC] && !lin[0] ? sampson_rms(s, &T[KIND_QUADRIC], T[KIND_QUADRIC].Q) : NAN;
         L->ok = 1, L->segment_tried = 1;
-        jm_info("quadrics: track %d is a segment (RMS %.2f px%s%s)%s: %s", L->id, L->rms_refined, lin[0] ? "; " : "", lin, of, why);
+        jm_info("quadrics: track %d is a %s (RMS %.2f px%s%s)%s: %s", L->id, kind_names[best], L->rms_refined, lin[0] ? "; " : "", lin, of, why);
         return;
     }
-    if (!(L->ok = okq)) {
+    if (!(L->ok = best == KIND_QUADRIC)) {
         jm_warn("quadrics: track %d: %s%s%s: dropped", L->id, why, lin[0] ? "; " : "", lin);
         return;
     }
     /* the quadric starts as its linear solution, else as the sphere's refinement (on all its views) */
+    light_t *Tq = &T[KIND_QUADRIC];
     if (subsampled) {
         lin[0] = 0;
         if (fit_linear(s, L)) snprintf(lin, sizeof lin, "its linear solution failed (%s)", jm_last_error()), L->ok = sphere_start(s, L, c) == JM_OK;
     } else {
-        memcpy(L->Q, lin[0] ? Tq.Q : Tq.Q_linear, sizeof L->Q);
-        L->nfit = Tq.nfit;
-        if (lin[0]) L->summary = Tq.summary;
+        memcpy(L->Q, lin[0] ? Tq->Q : Tq->Q_linear, sizeof L->Q);
+        L->nfit = Tq->nfit;
+        if (lin[0]) L->summary = Tq->summary;
     }
     if (lin[0]) jm_warn("quadrics: track %d: %s; refined from a sphere at the rays' meeting point instead", L->id, lin);
     jm_debug("quadrics: track %d: %s", L->id, L->choice);
@@ -905,7 +954,7 @@ static int segment_from_track(const jm_scene *s, light_t *L, const jm_config *c,
     for (size_t i = 0; i < s->n; i++) nt += L->fit[i] >= 0;
     jm_segment sg;
     jm_lsq_summary sum;
-    double rms = fit_segment(s, L, c, 0, &sg, &sum);
+    double rms = fit_segment(s, L, c, 0, NULL, &sg, &sum);
     if (rms < INFINITY) {
         L->summary = sum;
         adopt_segment(s, L, &sg, rms);
@@ -958,7 +1007,7 @@ static int fit_lights(jm_ctx *ctx, jm_scene *s, light_t *L, int nl, const unsign
 }
 
 /* The share of 25 points spread over ellipse e (its centre, and 8 on each of 3 rings) that lie
- * inside shape sh (any of its conics). */
+ * inside shape sh. */
 static double share_inside(const jm_shape *sh, const jm_ellipse *e)
 {
     int in = 0, n = 0;
@@ -967,9 +1016,7 @@ static double share_inside(const jm_shape *sh, const jm_ellipse *e)
         for (int k = 0; k < (ring ? 8 : 1); k++, n++) {
             const double r = ring / 3.5, phi = 2 * M_PI * k / 8, x = r * e->a * cos(phi), y = r * e->b * sin(phi);
             const double u = e->cx + c * x - s * y, v = e->cy + s * x + c * y;
-            int hit = 0;
-            for (int q = 0; q < sh->n && !hit; q++) hit = jm_ellipse_has_point(&sh->e[q], u, v);
-            in += hit;
+            in += jm_shape_has_point(sh, u, v);
         }
     return (double)in / n;
 }

@@ -1,5 +1,6 @@
 #include "lights_file.h"
 
+#include "../../core/numeric.h"
 #include "../../core/status.h"
 #include "../../io/json.h"
 #include "../../io/fs.h"
@@ -34,6 +35,7 @@ void jm_lights_free(jm_lights *L)
     free(L->Q);
     free(L->Q_linear);
     free(L->half);
+    free(L->half2);
     free(L->bulge);
     free(L->profile);
     free(L->evidence_threshold);
@@ -53,6 +55,7 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     L->Q = calloc(k, 16 * sizeof(double));
     L->Q_linear = calloc(k, 16 * sizeof(double));
     L->half = calloc(k, 3 * sizeof(double));
+    L->half2 = calloc(k, 3 * sizeof(double));
     L->bulge = calloc(k, sizeof(double));
     L->state = calloc(k, sizeof *L->state);
     L->fit_iou = calloc(k, sizeof *L->fit_iou);
@@ -64,7 +67,7 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
     L->refinement = calloc(k, sizeof *L->refinement);
     L->kind_choice = calloc(k, sizeof *L->kind_choice);
     L->seen = calloc(k, sizeof *L->seen);
-    int bad = !L->Q || !L->Q_linear || !L->half || !L->bulge || !L->state || !L->fit_iou || !L->evidence || !L->profile || !L->evidence_threshold || !L->rms_linear ||
+    int bad = !L->Q || !L->Q_linear || !L->half || !L->half2 || !L->bulge || !L->state || !L->fit_iou || !L->evidence || !L->profile || !L->evidence_threshold || !L->rms_linear ||
               !L->rms_refined || !L->refinement || !L->kind_choice || !L->seen;
     for (int l = 0; l < n && !bad; l++) L->evidence_threshold[l] = NAN;
     for (int l = 0; l < n && !bad; l++) {
@@ -84,7 +87,7 @@ int jm_lights_alloc(jm_lights *L, int n, size_t nframes)
 void jm_lights_segment(const jm_lights *L, int l, jm_segment *s)
 {
     memcpy(s->Q, L->Q + 16 * l, sizeof s->Q);
-    memcpy(s->h, L->half + 3 * l, sizeof s->h);
+    memcpy(s->h, L->half + 3 * l, sizeof s->h), memcpy(s->g, L->half2 + 3 * l, sizeof s->g);
     s->bulge = L->bulge[l];
 }
 
@@ -92,7 +95,7 @@ int jm_lights_make_detected(jm_lights *L, int l)
 {
     if (!(L->seen[l] = calloc(L->nframes ? L->nframes : 1, sizeof **L->seen))) return jm_nomem(NULL);
     memset(L->Q + 16 * l, 0, 16 * sizeof *L->Q), memset(L->Q_linear + 16 * l, 0, 16 * sizeof *L->Q);
-    memset(L->half + 3 * l, 0, 3 * sizeof *L->half);
+    memset(L->half + 3 * l, 0, 3 * sizeof *L->half), memset(L->half2 + 3 * l, 0, 3 * sizeof *L->half2);
     L->bulge[l] = 0, L->rms_linear[l] = L->rms_refined[l] = NAN;
     return JM_OK;
 }
@@ -102,7 +105,7 @@ const char *jm_lights_kind(const jm_lights *L, int l)
     if (L->seen[l]) return "detected";
     jm_segment s;
     jm_lights_segment(L, l, &s);
-    return jm_segment_is_compact(&s) ? "quadric" : "segment";
+    return jm_segment_is_panel(&s) ? "panel" : jm_segment_is_compact(&s) ? "quadric" : "segment";
 }
 
 bool jm_lights_shape(const jm_lights *L, int l, size_t i, const double Pm[12], jm_shape *sh)
@@ -148,7 +151,13 @@ static int load_light(const char *path, const json_t *o, const json_t *frames, j
     }
     if (!L->seen[l] && get_mat4(json_object_get(o, "dual_quadric_linear"), L->Q_linear + 16 * l))
         memcpy(L->Q_linear + 16 * l, L->Q + 16 * l, 16 * sizeof(double));
-    if (!L->seen[l] && kind && !strcmp(kind, "segment")) {
+    if (!L->seen[l] && kind && !strcmp(kind, "panel")) {
+        const json_t *ha = json_object_get(o, "half_axes");
+        if (json_array_size(ha) != 2 || jm_json_get_darray(json_array_get(ha, 0), L->half + 3 * l, 3) ||
+            jm_json_get_darray(json_array_get(ha, 1), L->half2 + 3 * l, 3) || !jm_vec3_dot(L->half + 3 * l, L->half + 3 * l) ||
+            !jm_vec3_dot(L->half2 + 3 * l, L->half2 + 3 * l))
+            return jm_fail(JM_ERR_INPUT, "%s: light %d: a panel needs half_axes (two non-zero vectors of 3 numbers)", path, l);
+    } else if (!L->seen[l] && kind && !strcmp(kind, "segment")) {
         if (jm_json_get_darray(json_object_get(o, "half_segment"), L->half + 3 * l, 3))
             return jm_fail(JM_ERR_INPUT, "%s: light %d: a segment needs half_segment (3 numbers)", path, l);
         const json_t *bu = json_object_get(o, "bulge"); /* absent: 0 (files before it) */
@@ -156,7 +165,7 @@ static int load_light(const char *path, const json_t *o, const json_t *frames, j
             return jm_fail(JM_ERR_INPUT, "%s: light %d: bulge must be a number above -1", path, l);
         L->bulge[l] = bu ? json_number_value(bu) : 0;
     } else if (!L->seen[l] && kind && strcmp(kind, "quadric")) {
-        return jm_fail(JM_ERR_INPUT, "%s: light %d: unknown kind \"%s\" (quadric, segment or detected)", path, l, kind);
+        return jm_fail(JM_ERR_INPUT, "%s: light %d: unknown kind \"%s\" (quadric, segment, panel or detected)", path, l, kind);
     }
     if (json_array_size(st) != L->nframes) return jm_fail(JM_ERR_INPUT, "%s: light %d: state needs %zu entries", path, l, L->nframes);
     for (size_t i = 0; i < L->nframes; i++) {
@@ -233,7 +242,16 @@ static json_t *light_json(const jm_lights *L, int l, char *const *frame_names, c
     jm_lights_segment(L, l, &sg);
     json_object_set_new(o, "kind", json_string(jm_lights_kind(L, l)));
     if (L->seen[l]) json_object_set_new(o, "detections", detections_json(L, l));
-    if (!jm_segment_is_compact(&sg)) {
+    if (jm_segment_is_panel(&sg)) {
+        double c[3], corners[12], ha[6];
+        jm_segment_ends(&sg, c, NULL, NULL);
+        for (int k = 0; k < 4; k++) /* round it: c-h-g, c+h-g, c+h+g, c-h+g */
+            for (int i = 0; i < 3; i++) corners[3 * k + i] = c[i] + (k == 1 || k == 2 ? 1 : -1) * sg.h[i] + (k >= 2 ? 1 : -1) * sg.g[i];
+        memcpy(ha, sg.h, sizeof sg.h), memcpy(ha + 3, sg.g, sizeof sg.g);
+        json_object_set_new(o, "half_axes", mat_json(ha, 2, 3));
+        json_object_set_new(o, "corners", mat_json(corners, 4, 3));
+        json_object_set_new(o, "size", json_pack("[f, f]", 2 * sqrt(jm_vec3_dot(sg.h, sg.h)), 2 * sqrt(jm_vec3_dot(sg.g, sg.g))));
+    } else if (!jm_segment_is_compact(&sg)) {
         double a[3], b[3], ends[6];
         jm_segment_ends(&sg, NULL, a, b);
         memcpy(ends, a, sizeof a), memcpy(ends + 3, b, sizeof b);

@@ -21,7 +21,9 @@ typedef struct {
     int n;                 /* lights, at most JM_MAX_LIGHTS */
     size_t nframes;        /* frames of the workspace the lights were fitted in */
     double *Q, *Q_linear;  /* n x 16: refined and linear dual quadrics (a segment's: its bead) */
-    double *half;          /* n x 3: half the segment a "segment" light's bead is swept along; 0 for a "quadric" */
+    double *half;          /* n x 3: half the segment a "segment" light's bead is swept along (a
+                              "panel": its first half axis); 0 for a "quadric" */
+    double *half2;         /* n x 3: a "panel" light's second half axis; 0 for the other kinds */
     double *bulge;         /* n: a "segment" light's bulge (jm_segment); 0 for a "quadric" */
     unsigned char **state; /* n arrays of nframes jm_light_state */
     double **fit_iou;      /* n arrays of nframes: IoU of prediction and detection in the frames
@@ -50,7 +52,7 @@ void jm_lights_free(jm_lights *L);
 void jm_lights_segment(const jm_lights *L, int l, jm_segment *s);
 bool jm_lights_shape(const jm_lights *L, int l, size_t i, const double Pm[12], jm_shape *sh);
 
-/* "quadric", "segment" or "detected" (jm_lights.seen). */
+/* "quadric", "segment", "panel" or "detected" (jm_lights.seen). */
 const char *jm_lights_kind(const jm_lights *L, int l);
 
 /* Makes light l a "detected" one: seen[l] allocated, every frame without a detection. */
@@ -75,7 +77,7 @@ int jm_lights_file_path(const char *ws, char *out, size_t n);
 
 /* Writes ws/lights.json atomically: the frame names, the plane (n, d), and per light its ellipsoid
  * (centre, axes, rotation), its kind ("quadric", or "segment" with its half vector, ends and
- * length, its bulge), dual quadrics, states with their evidence (and the profile and
+ * length, its bulge, or "panel" with its two half axes, corners and size), dual quadrics, states with their evidence (and the profile and
  * threshold it was measured against), fit frames with their IoU, residuals and refinement summary;
  * a "detected" light has no ellipsoid or quadric but its detections, one per frame or null.
  * Fitted lights whose quadric is not an ellipsoid are JM_ERR_GEOMETRY. */
