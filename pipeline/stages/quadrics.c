@@ -829,6 +829,56 @@ static int kind_wins(int a, const double *ra, int b, const double *rb, int nv, c
     return better + worse > 0 && p < 0.05;
 }
 
+/* The kind the evidence picks among T's fitted kinds (ok[k]) over nv views, -1 for none: the one
+ * that fits when only one does; else by cross-validation (5 views or more: the quadric, unless a
+ * richer kind beats the kind kept so far, kind_wins) or by the information criterion (3-4 views).
+ * why[whylen] receives the evidence. */
+static int decide_kind(const jm_scene *s, const light_t *T, const int *ok, int nv, const jm_config *c, char *why, size_t whylen)
+{
+    int best = -1, nok = 0;
+    for (int k = 0; k < KINDS; k++) nok += ok[k];
+    if (nok <= 1) {
+        for (int k = 0; k < KINDS; k++)
+            if (ok[k]) best = k;
+        snprintf(why, whylen, "%s", best < 0 ? "no quadric, segment or panel fits its views" : best == KIND_QUADRIC ? "no segment or panel fits its views"
+                                      : best == KIND_SEGMENT                         ? "no quadric or panel fits its views"
+                                                                                     : "no quadric or segment fits its views");
+    } else if (nv >= 5) {
+        double *r[KINDS] = {NULL};
+        int rc = JM_OK;
+        for (int k = 0; k < KINDS && !rc; k++)
+            if (ok[k]) rc = (r[k] = malloc(sizeof *r[k] * (size_t)nv)) ? heldout_residuals(s, &T[k], c, k, nv, r[k]) : jm_nomem(NULL);
+        snprintf(why, whylen, "%d-fold cross-validation over %d views: ", nv < HELDOUT_FOLDS ? nv : HELDOUT_FOLDS, nv);
+        const size_t head = strlen(why);
+        for (int k = 0; k < KINDS && !rc; k++) {
+            if (!ok[k]) continue;
+            if (best < 0) best = k;
+            else if (kind_wins(best, r[best], k, r[k], nv, why + head, whylen - head)) best = k;
+        }
+        for (int k = 0; k < KINDS && !rc; k++) { /* each kind's median held-out residual */
+            double *d = malloc(sizeof *d * (size_t)nv);
+            int m = 0;
+            for (int v = 0; d && r[k] && v < nv; v++)
+                if (isfinite(r[k][v])) d[m++] = r[k][v];
+            const size_t used = strlen(why);
+            if (ok[k] && m) snprintf(why + used, whylen - used, "; %s median %.2f px over %d", kind_names[k], jm_median(d, (size_t)m), m);
+            else if (ok[k]) snprintf(why + used, whylen - used, "; %s none predicted", kind_names[k]);
+            free(d);
+        }
+        for (int k = 0; k < KINDS; k++) free(r[k]);
+    } else {
+        double bic[KINDS];
+        snprintf(why, whylen, "%d views, too few to cross-validate: information criterion", nv);
+        for (int k = 0, listed = 0; k < KINDS; k++) {
+            bic[k] = ok[k] ? kind_bic(s, &T[k], k) : INFINITY;
+            if (ok[k] && (best < 0 || bic[k] < bic[best])) best = k;
+            const size_t used = strlen(why);
+            if (ok[k]) snprintf(why + used, whylen - used, "%s %.1f as a %s", listed++ ? "," : "", bic[k], kind_names[k]);
+        }
+    }
+    return best;
+}
+
 /* Track L's kind by the evidence of its own views (above; at most HELDOUT_MAX_VIEWS of them,
  * spread evenly): the quadric, unless the segment beats it, then the panel if it beats the kind
  * kept so far (a simpler kind is kept unless a richer one earns its parameters); its start on all
@@ -861,47 +911,7 @@ static void choose_kind(const jm_scene *s, light_t *L, const jm_config *c)
      * 0.875) */
     for (int k = KIND_SEGMENT; k < KINDS; k++) ok[k] = nv >= (k == KIND_PANEL ? HELDOUT_FOLDS : 3) && fit_kind(s, &T[k], c, k, NULL, 0) == JM_OK;
     if (sub) snprintf(of, sizeof of, " (of %d)", all);
-    int best = -1, nok = 0;
-    for (int k = 0; k < KINDS; k++) nok += ok[k];
-    if (nok <= 1) {
-        for (int k = 0; k < KINDS; k++)
-            if (ok[k]) best = k;
-        snprintf(why, sizeof why, "%s", best < 0 ? "no quadric, segment or panel fits its views" : best == KIND_QUADRIC ? "no segment or panel fits its views"
-                                      : best == KIND_SEGMENT                         ? "no quadric or panel fits its views"
-                                                                                     : "no quadric or segment fits its views");
-    } else if (nv >= 5) {
-        double *r[KINDS] = {NULL};
-        int rc = JM_OK;
-        for (int k = 0; k < KINDS && !rc; k++)
-            if (ok[k]) rc = (r[k] = malloc(sizeof *r[k] * (size_t)nv)) ? heldout_residuals(s, &T[k], c, k, nv, r[k]) : jm_nomem(NULL);
-        snprintf(why, sizeof why, "%d-fold cross-validation over %d views: ", nv < HELDOUT_FOLDS ? nv : HELDOUT_FOLDS, nv);
-        const size_t head = strlen(why);
-        for (int k = 0; k < KINDS && !rc; k++) {
-            if (!ok[k]) continue;
-            if (best < 0) best = k;
-            else if (kind_wins(best, r[best], k, r[k], nv, why + head, sizeof why - head)) best = k;
-        }
-        for (int k = 0; k < KINDS && !rc; k++) { /* each kind's median held-out residual */
-            double *d = malloc(sizeof *d * (size_t)nv);
-            int m = 0;
-            for (int v = 0; d && r[k] && v < nv; v++)
-                if (isfinite(r[k][v])) d[m++] = r[k][v];
-            const size_t used = strlen(why);
-            if (ok[k] && m) snprintf(why + used, sizeof why - used, "; %s median %.2f px over %d", kind_names[k], jm_median(d, (size_t)m), m);
-            else if (ok[k]) snprintf(why + used, sizeof why - used, "; %s none predicted", kind_names[k]);
-            free(d);
-        }
-        for (int k = 0; k < KINDS; k++) free(r[k]);
-    } else {
-        double bic[KINDS];
-        snprintf(why, sizeof why, "%d views, too few to cross-validate: information criterion", nv);
-        for (int k = 0, listed = 0; k < KINDS; k++) {
-            bic[k] = ok[k] ? kind_bic(s, &T[k], k) : INFINITY;
-            if (ok[k] && (best < 0 || bic[k] < bic[best])) best = k;
-            const size_t used = strlen(why);
-            if (ok[k]) snprintf(why + used, sizeof why - used, "%s %.1f as a %s", listed++ ? "," : "", bic[k], kind_names[k]);
-        }
-    }
+    const int best = decide_kind(s, T, ok, nv, c, why, sizeof why);
     snprintf(L->choice, sizeof L->choice, "%s%s: %s", best < 0 ? "none" : kind_names[best], of, why);
     const int subsampled = sub != NULL;
     free(sub);
