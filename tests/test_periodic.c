@@ -41,11 +41,12 @@ static int teardown(void **s)
 }
 
 /* Median over image pairs of the share of ws's verified matches that the true poses' plane
- * homography transfers within 3 px. */
+ * homography transfers within 3 px (a model the sfm stage refused keeps its database in logs/). */
 static double true_agreement(const char *ws)
 {
     char db[700], gt[700];
     snprintf(db, sizeof db, "%s/sfm/database.db", ws);
+    if (!jm_is_file(db)) snprintf(db, sizeof db, "%s/logs/database.db", ws); /* the sfm stage refused the model */
     snprintf(gt, sizeof gt, "%s/gt", cap);
     jm_colmap_db d;
     jm_colmap_model m;

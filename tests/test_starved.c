@@ -64,6 +64,11 @@ static void test_quarter_registered_is_refused(void **s)
     assert_false(jm_is_dir(p)); /* no partial output */
     snprintf(p, sizeof p, "%s/plane.json", ws);
     assert_false(jm_is_file(p));
+    /* the line names the database the refused model was built from, kept under logs/ */
+    snprintf(p, sizeof p, "%s/logs/database.db: the reconstruction fails", ws);
+    if (!strstr(line, p)) fail_msg("%s", line);
+    snprintf(p, sizeof p, "%s/logs/database.db", ws);
+    assert_true(jm_is_file(p));
 
     /* a quarter allowed: the same 4 frames pass the share, and the others are named unregistered */
     snprintf(args, sizeof args, "run %s/images -o %s --until sfm --set sfm.min_registered_share=0.25", cap, ws);

@@ -331,9 +331,10 @@ static int too_few_registered(const char *what, const jm_config *c, size_t reg, 
                    what, reg, nk, 100 * c->sfm.min_registered_share, log, tried);
 }
 
-/* COLMAP on the keyframes (keys[i]; the others localised afterwards) into *m. */
+/* COLMAP on the keyframes (keys[i]; the others localised afterwards) into *m. A model that fails
+ * its check is named by kept, where its database is kept (sfm/ is removed with the stage). */
 static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char *keys, const char *sfm, const char *imgs, const char *log,
-                       json_t *sum, jm_colmap_model *m)
+                       const char *kept, json_t *sum, jm_colmap_model *m)
 {
     const jm_config *c = &ctx->cfg;
     char db[4200], models[4200], matches[4200], list[4200];
@@ -390,15 +391,15 @@ static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char 
             int passed_guided = passed;
             if (!rc) rc = view_check(ctx, m, imgs, "colmap", sum, &vc, &passed);
             if (!rc && passed) enough = enough_registered(c, m, kn, nk, &reg);
-            if (!rc && !passed) rc = view_check_failed(db, passed_guided ? &vc : &vg, passed_guided ? "" : "; COLMAP's own matching fails it too");
+            if (!rc && !passed) rc = view_check_failed(kept, passed_guided ? &vc : &vg, passed_guided ? "" : "; COLMAP's own matching fails it too");
             else if (!rc && !enough) {
                 snprintf(tried, sizeof tried, "; matched guided by the tracked plane, %zu", reg_guided);
-                rc = too_few_registered(db, c, reg, nk, log, tried);
+                rc = too_few_registered(kept, c, reg, nk, log, tried);
             }
         } else if (!rc && !passed) {
-            rc = view_check_failed(db, &vc, "");
+            rc = view_check_failed(kept, &vc, "");
         } else if (!rc && !enough) {
-            rc = too_few_registered(db, c, reg, nk, log, "");
+            rc = too_few_registered(kept, c, reg, nk, log, "");
         }
     }
     jm_klt_free(&g.k);
@@ -420,16 +421,18 @@ int jm_stage_sfm(jm_ctx *ctx)
     unsigned char *keys = calloc(n ? n : 1, 1);
     if (!names || !keys) rc = jm_nomem("sfm");
     for (size_t i = 0; i < n && !rc; i++) names[i] = fr[i].name, keys[i] = (unsigned char)fr[i].key;
-    char sfm[4096], sparse[4096], imgs[4096], log[4200], logs[4096];
+    char sfm[4096], sparse[4096], imgs[4096], log[4200], logs[4096], db[4200], kept[4200];
     jm_colmap_model m;
     json_t *sum = json_object();
     /* the log outlives a failed stage (whose outputs are removed): it is not in sfm/ */
     if (rc || (rc = jm_ws_path(sfm, sizeof sfm, ctx->ws, "sfm")) || (rc = jm_ws_path(sparse, sizeof sparse, ctx->ws, "sparse")) ||
         (rc = jm_ws_path(imgs, sizeof imgs, ctx->ws, "images")) || (rc = jm_ws_path(logs, sizeof logs, ctx->ws, "logs")) ||
-        (rc = jm_path_fmt(log, sizeof log, "%s/colmap.log", logs)))
+        (rc = jm_path_fmt(log, sizeof log, "%s/colmap.log", logs)) || (rc = jm_path_fmt(db, sizeof db, "%s/database.db", sfm)) ||
+        (rc = jm_path_fmt(kept, sizeof kept, "%s/database.db", logs)))
         goto out;
     if ((rc = jm_mkdir_p(sfm)) || (rc = jm_mkdir_p(sparse)) || (rc = jm_mkdir_p(logs))) goto out;
     unlink(log);
+    unlink(kept);
     if (ctx->model_ws[0]) {
         if ((rc = register_frames(ctx, names, n, sfm, log, &m))) goto out;
     } else if (ctx->colmap_dir[0]) {
@@ -442,7 +445,8 @@ int jm_stage_sfm(jm_ctx *ctx)
             jm_colmap_free(&m);
             goto out;
         }
-    } else if ((rc = reconstruct(ctx, names, n, keys, sfm, imgs, log, sum, &m))) {
+    } else if ((rc = reconstruct(ctx, names, n, keys, sfm, imgs, log, kept, sum, &m))) {
+        if (jm_is_file(db)) rename(db, kept); /* what the failed model was built from, for COLMAP's GUI */
         goto out;
     }
     size_t registered = 0;
