@@ -34,8 +34,16 @@ int jm_plane_agreement_measure(const jm_colmap_db *db, const jm_colmap_model *m,
                                jm_plane_agreement *out)
 {
     memset(out, 0, sizeof *out);
-    double *frac = malloc((db->npairs ? db->npairs : 1) * sizeof(double));
-    if (!frac) return jm_nomem("check");
+    const size_t np = db->npairs ? db->npairs : 1;
+    size_t maxn = 1;
+    for (size_t p = 0; p < db->npairs; p++) maxn = db->pairs[p].n > maxn ? db->pairs[p].n : maxn;
+    double *frac = malloc(2 * np * sizeof(double)), *own = frac ? frac + np : NULL;
+    float *pa = malloc(4 * maxn * sizeof(float)), *pb = pa ? pa + 2 * maxn : NULL;
+    unsigned char *inl = malloc(maxn);
+    if (!frac || !pa || !inl) {
+        free(frac), free(pa), free(inl);
+        return jm_nomem("check");
+    }
     for (size_t p = 0; p < db->npairs; p++) {
         const jm_db_pair *pr = &db->pairs[p];
         const jm_db_image *ia = jm_colmap_db_image(db, pr->a), *ib = jm_colmap_db_image(db, pr->b);
@@ -53,14 +61,23 @@ int jm_plane_agreement_measure(const jm_colmap_db *db, const jm_colmap_model *m,
             double x[2], y[2];
             jm_camera_undistort_pixel(ca, ia->xy[2 * i], ia->xy[2 * i + 1], &x[0], &x[1]);
             jm_camera_undistort_pixel(cb, ib->xy[2 * j], ib->xy[2 * j + 1], &y[0], &y[1]);
+            pa[2 * n] = (float)x[0], pa[2 * n + 1] = (float)x[1], pb[2 * n] = (float)y[0], pb[2 * n + 1] = (float)y[1];
             n++;
             if (fmax(transfer(Hab, x, y), transfer(Hba, y, x)) < tol_px) agree++;
         }
         if (!n) continue;
+        double H[9];
+        size_t fit = 0;
+        if (n >= 8 && !jm_cv_ransac(pa, pb, (int)n, false, tol_px, H, inl))
+            for (size_t q = 0; q < n; q++) fit += inl[q];
+        jm_clear_error();
+        own[out->pairs] = (double)(fit > agree ? fit : agree) / (double)n;
         frac[out->pairs++] = (double)agree / (double)n;
         out->matches += n, out->agree += agree;
     }
     out->pair_median = out->pairs ? jm_median(frac, out->pairs) : 0;
+    out->own_median = out->pairs ? jm_median(own, out->pairs) : 0;
+    free(pa), free(inl);
     out->fraction = out->matches ? (double)out->agree / (double)out->matches : 0;
     free(frac);
     return JM_OK;

@@ -11,12 +11,15 @@ typedef struct {
     size_t matches, agree; /* their matches, and those the plane's homography transfers within tol_px */
     double pair_median;    /* median over the pairs of each pair's agreeing fraction */
     double fraction;       /* agree / matches */
+    double own_median;     /* median over the pairs of the share their own best homography (RANSAC, tol_px)
+                              transfers: what any one plane could reproduce of them */
 } jm_plane_agreement;
 
 /* How many of the database's verified matches agree with the homography that plane pl and the
  * model's poses induce between the two images (distortion removed; transfer error in the second
  * image, both ways, the larger below tol_px). Objects off the plane disagree, as do matches that
- * slipped by a period of a repetitive texture. */
+ * slipped by a period of a repetitive texture; neither fits the pair's own best homography
+ * either, which wrong poses of a plane's matches do. */
 int jm_plane_agreement_measure(const jm_colmap_db *db, const jm_colmap_model *m, const jm_plane *pl, double tol_px,
                                jm_plane_agreement *out);
 

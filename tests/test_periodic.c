@@ -41,8 +41,9 @@ static int teardown(void **s)
 }
 
 /* Median over image pairs of the share of ws's verified matches that the true poses' plane
- * homography transfers within 3 px (a model the sfm stage refused keeps its database in logs/). */
-static double true_agreement(const char *ws)
+ * homography transfers within 3 px (a model the sfm stage refused keeps its database in logs/);
+ * *own: the median share the pairs' own best homographies fit. */
+static double true_agreement(const char *ws, double *own)
 {
     char db[700], gt[700];
     snprintf(db, sizeof db, "%s/sfm/database.db", ws);
@@ -56,9 +57,11 @@ static double true_agreement(const char *ws)
     assert_int_equal(jm_plane_agreement_measure(&d, &m, &z0, 3, &a), 0);
     jm_colmap_db_free(&d);
     jm_colmap_free(&m);
-    print_message("%s: %zu pairs, %.1f%% of %zu verified matches agree with the true homography (pair median %.1f%%)\n", ws, a.pairs,
-                  100 * a.fraction, a.matches, 100 * a.pair_median);
+    print_message("%s: %zu pairs, %.1f%% of %zu verified matches agree with the true homography (pair median %.1f%%; their own best "
+                  "homographies %.1f%%)\n",
+                  ws, a.pairs, 100 * a.fraction, a.matches, 100 * a.pair_median, 100 * a.own_median);
     assert_true(a.pairs > 100);
+    *own = a.own_median;
     return a.pair_median;
 }
 
@@ -97,7 +100,11 @@ static void test_sift_slips_and_is_caught(void **s)
     assert_ptr_equal(strchr(line, '\n'), err + strlen(err) - 1); /* one line, the last */
     snprintf(p, sizeof p, "%s/plane.json", ws);
     assert_false(jm_is_file(p));
-    assert_true(true_agreement(ws) < 0.7);
+    /* slipped matches fit no one homography either (the check's message says so): a third of a
+     * pair's matches off any plane, on a floor with two small boxes */
+    double own;
+    assert_true(true_agreement(ws, &own) < 0.7);
+    assert_true(own < 0.9);
 }
 
 static void test_guided_holds(void **s)
@@ -107,7 +114,9 @@ static void test_guided_holds(void **s)
     char ws[600], err[4096], p[700];
     snprintf(ws, sizeof ws, "%s/ws", tmp);
     run_expect(ws, "", 0, err, sizeof err);
-    assert_true(true_agreement(ws) >= 0.9);
+    double own;
+    assert_true(true_agreement(ws, &own) >= 0.9);
+    assert_true(own >= 0.9); /* the plane's matches: the pairs' own homographies fit them as the true poses' does */
     json_t *r, *pj;
     assert_int_equal(jm_eval(ws, cap, &r), 0);
     double rot = jm_json_num(r, "poses.rotation_error_median_deg"), fe = jm_json_num(r, "focal_error_pct");

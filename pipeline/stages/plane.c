@@ -104,6 +104,7 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     if (rc) return rc;
     json_object_set_new(c, "agreement", json_real(a.fraction));
     json_object_set_new(c, "agreement_pair_median", json_real(a.pair_median));
+    json_object_set_new(c, "own_homography_pair_median", json_real(a.own_median));
     json_object_set_new(c, "pairs", json_integer((json_int_t)a.pairs));
     json_object_set_new(c, "matches", json_integer((json_int_t)a.matches));
     json_object_set_new(c, "focal_from_homographies_px", fh > 0 ? json_real(fh) : json_null());
@@ -111,21 +112,34 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     json_object_set_new(c, "focal_references", json_integer((json_int_t)refs));
     char said[64] = "cannot say";
     if (fh > 0) snprintf(said, sizeof said, "say %.1f px", fh);
-    jm_info("plane: %.1f%% of %zu verified matches agree with the plane's homographies (median over %zu pairs %.1f%%); focal %.1f px "
-            "(the homographies %s), distortion up to %.1f px",
-            100 * a.fraction, a.matches, a.pairs, 100 * a.pair_median, f, said, dist);
+    jm_info("plane: %.1f%% of %zu verified matches agree with the plane's homographies (median over %zu pairs %.1f%%; the pairs' own best "
+            "homographies %.1f%%); focal %.1f px (the homographies %s), distortion up to %.1f px",
+            100 * a.fraction, a.matches, a.pairs, 100 * a.pair_median, 100 * a.own_median, f, said, dist);
     double maxd = ctx->cfg.plane.max_focal_disagreement;
     int agree_ok = a.pairs > 0 && a.pair_median >= ctx->cfg.plane.min_agreement, focal_ok = !jm_focal_disagrees(f, fh, se, maxd);
     /* a focal COLMAP estimated (none given) that the homographies cannot confirm, for want of
      * references or of precision, is not vouched for */
     int confirmed = jm_focal_confirms(fh, se, maxd) || ctx->cfg.sfm.camera_params[0];
     json_object_set_new(c, "passed", json_boolean(agree_ok && focal_ok && confirmed && view_ok));
-    if (!agree_ok)
+    if (!agree_ok) {
+        /* what the numbers show, and only the remedies this run has not used */
+        char why[400], tried[200] = "";
+        if (a.own_median >= ctx->cfg.plane.min_agreement)
+            snprintf(why, sizeof why, "their own best homographies fit %.1f%%: the poses are wrong", 100 * a.own_median);
+        else
+            snprintf(why, sizeof why,
+                     "no one homography fits more than %.1f%% of a pair's matches: most lie off the plane (objects, reflections) or slipped by a "
+                     "period of a repetitive texture, and the poses cannot be vouched for",
+                     100 * a.own_median);
+        const int sift = !strcmp(ctx->cfg.sfm.features, "sift"); /* auto has tried the tracked plane where the frames track */
+        if (sift || !ctx->cfg.sfm.camera_params[0])
+            snprintf(tried, sizeof tried, "; %s%s%s", sift ? "try sfm.features = klt" : "", sift && !ctx->cfg.sfm.camera_params[0] ? ", or " : "",
+                     ctx->cfg.sfm.camera_params[0] ? "" : "give the intrinsics in sfm.camera_params if they are known");
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: in the median of %zu image pairs, %.1f%% of the verified matches agree within %.0f px with the "
-                       "homography of the fitted plane (need %.0f%%; focal %.1f px, distortion up to %.1f px): the poses are wrong (periodic texture? "
-                       "try sfm.features = klt, or sfm.camera_params if the intrinsics are known)",
-                       db, a.pairs, 100 * a.pair_median, AGREE_PX, 100 * ctx->cfg.plane.min_agreement, f, dist);
+                       "homography of the fitted plane (need %.0f%%; focal %.1f px, distortion up to %.1f px), %s%s",
+                       db, a.pairs, 100 * a.pair_median, AGREE_PX, 100 * ctx->cfg.plane.min_agreement, f, dist, why, tried);
+    }
     if (!confirmed && fh > 0)
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: COLMAP estimated the focal length (%.1f px), and the plane's homographies know it "
