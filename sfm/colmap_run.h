@@ -15,6 +15,7 @@ typedef struct {
     int exhaustive;           /* exhaustive matcher instead of sequential */
     int overlap;              /* sequential overlap */
     int max_features;
+    int max_image_size;       /* SIFT runs on images downscaled to at most this many pixels a side */
     int threads;              /* extraction and matching threads (0 = all cores) */
     int single_thread;        /* mapper with one thread (reproducible models) */
     int seed;
@@ -48,7 +49,7 @@ typedef struct {
     const char *output_path; /* folder for the model with the new images registered (created) */
     const char *log_path;
     unsigned camera_id;      /* the new images share this existing camera */
-    int max_features, threads;
+    int max_features, max_image_size, threads;
 } jm_colmap_reg_job;
 
 /* feature_extractor (image_list, existing camera) -> matches_importer (pairs) ->

@@ -76,7 +76,7 @@ static void job_in(jm_colmap_job *j, char *db, char *imgs, char *models, char *l
     sprintf(imgs, "%s/-images $(x)", tmp);
     sprintf(models, "%s/models", tmp);
     sprintf(log, "%s/colmap.log", tmp);
-    *j = (jm_colmap_job){db, imgs, models, log, "SIMPLE_RADIAL", "", 0, 0, 10, 8192, 2, 1, 7, 3, NULL, NULL, NULL, NULL};
+    *j = (jm_colmap_job){db, imgs, models, log, "SIMPLE_RADIAL", "", 0, 0, 10, 8192, 3200, 2, 1, 7, 3, NULL, NULL, NULL, NULL};
 }
 
 static void test_reconstruct_commands(void **s)

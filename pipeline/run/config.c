@@ -101,6 +101,7 @@ static const key_def KEYS[] = {
     {"sfm", "min_registered", T_INT, O(sfm.min_registered), 3, 1000000, "3", NULL, NULL},
     {"sfm", "min_registered_share", T_DBL, O(sfm.min_registered_share), 0, 1, "0.5", NULL, NULL},
     {"sfm", "max_features", T_INT, O(sfm.max_features), 100, 100000, "4096", NULL, NULL},
+    {"sfm", "max_image_size", T_INT, O(sfm.max_image_size), 100, 100000, "2048", NULL, NULL},
     {"sfm", "focal_recheck", T_DBL, O(sfm.focal_recheck), 0, 100, "0.05", NULL, NULL},
     {"sfm", "single_thread", T_BOOL, O(sfm.single_thread), 0, 1, "true", NULL, NULL},
 

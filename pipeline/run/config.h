@@ -17,7 +17,7 @@ typedef struct {
     } frames;
     struct {
         char camera_model[JM_CFG_STR], camera_params[JM_CFG_STR], features[JM_CFG_STR], matcher[JM_CFG_STR];
-        int overlap, exhaustive_max, min_registered, max_features, single_thread;
+        int overlap, exhaustive_max, min_registered, max_features, max_image_size, single_thread;
         double focal_recheck, min_registered_share;
     } sfm;
     struct {

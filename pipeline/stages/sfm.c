@@ -94,7 +94,8 @@ static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm,
     if (fp && fclose(fp) && !rc) rc = jm_fail(JM_ERR_IO, "%s: cannot write", pairs);
     if (!rc && (!mm.nimages || !mm.ncameras)) rc = jm_fail(JM_ERR_INPUT, "%s: the model has no images", msparse);
     if (!rc && !(rc = jm_path_fmt(p, sizeof p, "%s/all", sfm))) {
-        jm_colmap_reg_job job = {db, p, list, pairs, msparse, reg, log, mm.images[0].camera_id, ctx->cfg.sfm.max_features, ctx->cfg.run.threads};
+        jm_colmap_reg_job job = {db, p, list, pairs, msparse, reg, log, mm.images[0].camera_id, ctx->cfg.sfm.max_features,
+                                 ctx->cfg.sfm.max_image_size, ctx->cfg.run.threads};
         rc = jm_colmap_register(&job, m);
     }
     jm_colmap_free(&mm);
@@ -361,7 +362,7 @@ static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char 
     if (!rc) {
         jm_colmap_job job = {db, imgs, models, log,
                              c->sfm.camera_model, c->sfm.camera_params, 0, exhaustive, c->sfm.overlap,
-                             c->sfm.max_features, c->run.threads, c->sfm.single_thread, c->run.seed, 3,
+                             c->sfm.max_features, c->sfm.max_image_size, c->run.threads, c->sfm.single_thread, c->run.seed, 3,
                              use ? guided : NULL, &g, matches, nk < n ? list : NULL};
         rc = jm_colmap_reconstruct(&job, m);
         char fixed[256];
