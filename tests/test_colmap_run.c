@@ -92,7 +92,7 @@ static void test_reconstruct_commands(void **s)
     jm_colmap_free(&m);
     snprintf(want, sizeof want,
              "feature_extractor\n--database_path\n%s\n--image_path\n%s\n--SiftExtraction.use_gpu\n0\n--SiftExtraction.num_threads\n2\n"
-             "--SiftExtraction.max_num_features\n8192\n--SiftExtraction.max_num_orientations\n1\n--ImageReader.single_camera\n1\n--ImageReader.camera_model\nSIMPLE_RADIAL\n--\n"
+             "--SiftExtraction.max_num_features\n8192\n--SiftExtraction.max_image_size\n3200\n--SiftExtraction.max_num_orientations\n1\n--ImageReader.single_camera\n1\n--ImageReader.camera_model\nSIMPLE_RADIAL\n--\n"
              "sequential_matcher\n--database_path\n%s\n--SiftMatching.use_gpu\n0\n--SiftMatching.num_threads\n2\n--SequentialMatching.overlap\n10\n--\n"
              "mapper\n--database_path\n%s\n--image_path\n%s\n--output_path\n%s\n--random_seed\n7\n--Mapper.min_model_size\n3\n"
              "--Mapper.num_threads\n1\n--\n",
