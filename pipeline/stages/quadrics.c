@@ -36,6 +36,7 @@ typedef struct {
     int *fit;          /* per frame: detection used for fitting, or -1 */
     int *track_fit;    /* per frame: the track's own detection there (fit before any association), or -1 */
     int segment_tried; /* a segment was started from the track's own views */
+    int restarted;     /* segment_from_track has run (a panel's one restart) */
     char choice[512];  /* the kind chosen by evidence, and why (choose_kind) */
     int not_light;     /* dropped as no light at all (on the plane, or inside another light) */
     jm_ellipse *seen;  /* a "detected" light (keep_detected): its detection per frame (a = 0:
@@ -950,13 +951,17 @@ static void choose_kind(const jm_scene *s, light_t *L, const jm_config *c)
     jm_debug("quadrics: track %d: %s", L->id, L->choice);
 }
 
-/* A quadric that explains fewer than 3 of its track's views after association (the evidence
- * that it is the wrong kind: on a generator tube its linear solution from 4 views matched 1)
- * started again as a segment from the track's own views, once; 1 when that worked. */
+/* A quadric or a panel that explains fewer than 3 of its track's views after association (the
+ * evidence that it is the wrong kind) started again as a segment from the track's own views,
+ * once; 1 when that worked. On a generator tube a linear quadric from 4 views matched 1; on a CI
+ * COLMAP model of dev_pair_switch's video with 10 keyframes its bulb's 6-view track won as a
+ * panel, which matched 2: the bulb became two "detected" lights, its core less than half masked
+ * in 8 of 23 frames. */
 static int segment_from_track(const jm_scene *s, light_t *L, const jm_config *c, int views)
 {
-    if (is_segment(L) || L->segment_tried) return 0;
-    L->segment_tried = 1;
+    const int panel = L->g[0] || L->g[1] || L->g[2];
+    if (panel ? L->restarted : is_segment(L) || L->segment_tried) return 0;
+    L->segment_tried = L->restarted = 1;
     int *now = malloc(sizeof *now * (s->n ? s->n : 1)), nt = 0;
     if (!now) return 0;
     memcpy(now, L->fit, sizeof *now * s->n);
@@ -970,8 +975,8 @@ static int segment_from_track(const jm_scene *s, light_t *L, const jm_config *c,
         adopt_segment(s, L, &sg, rms);
         memcpy(L->Q_linear, sg.Q, sizeof sg.Q);
         L->rms_linear = NAN;
-        jm_warn("quadrics: track %d: its quadric explains %d views after association: started as a segment from the track's own %d views "
-                "instead, RMS %.2f px", L->id, views, nt, rms);
+        jm_warn("quadrics: track %d: its %s explains %d views after association: started as a segment from the track's own %d views "
+                "instead, RMS %.2f px", L->id, panel ? "panel" : "quadric", views, nt, rms);
     } else {
         memcpy(L->fit, now, sizeof *now * s->n);
     }
