@@ -131,10 +131,12 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
                      "no one homography fits more than %.1f%% of a pair's matches: most lie off the plane (objects, reflections) or slipped by a "
                      "period of a repetitive texture, and the poses cannot be vouched for",
                      100 * a.own_median);
-        const int sift = !strcmp(ctx->cfg.sfm.features, "sift"); /* auto has tried the tracked plane where the frames track */
-        if (sift || !ctx->cfg.sfm.camera_params[0])
-            snprintf(tried, sizeof tried, "; %s%s%s", sift ? "try sfm.features = klt" : "", sift && !ctx->cfg.sfm.camera_params[0] ? ", or " : "",
-                     ctx->cfg.sfm.camera_params[0] ? "" : "give the intrinsics in sfm.camera_params if they are known");
+        /* auto has tried the tracked plane where the frames track */
+        const int sift = !strcmp(ctx->cfg.sfm.features, "sift"), given = ctx->cfg.sfm.camera_params[0] != 0;
+        const char *klt = "; try sfm.features = klt", *intrinsics = "give the intrinsics in sfm.camera_params if they are known";
+        if (sift && !given) snprintf(tried, sizeof tried, "%s, or %s", klt, intrinsics);
+        else if (sift) snprintf(tried, sizeof tried, "%s", klt);
+        else if (!given) snprintf(tried, sizeof tried, "; %s", intrinsics);
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: in the median of %zu image pairs, %.1f%% of the verified matches agree within %.0f px with the "
                        "homography of the fitted plane (need %.0f%%; focal %.1f px, distortion up to %.1f px), %s%s",

@@ -36,7 +36,6 @@ typedef struct {
     int *fit;          /* per frame: detection used for fitting, or -1 */
     int *track_fit;    /* per frame: the track's own detection there (fit before any association), or -1 */
     int segment_tried; /* a segment was started from the track's own views */
-    int restarted;     /* segment_from_track has run (a panel's one restart) */
     char choice[512];  /* the kind chosen by evidence, and why (choose_kind) */
     int not_light;     /* dropped as no light at all (on the plane, or inside another light) */
     jm_ellipse *seen;  /* a "detected" light (keep_detected): its detection per frame (a = 0:
@@ -959,9 +958,9 @@ static void choose_kind(const jm_scene *s, light_t *L, const jm_config *c)
  * in 8 of 23 frames. */
 static int segment_from_track(const jm_scene *s, light_t *L, const jm_config *c, int views)
 {
-    const int panel = L->g[0] || L->g[1] || L->g[2];
-    if (panel ? L->restarted : is_segment(L) || L->segment_tried) return 0;
-    L->segment_tried = L->restarted = 1;
+    const int panel = L->g[0] || L->g[1] || L->g[2]; /* restarted, it is a segment, which is never restarted */
+    if (!panel && (is_segment(L) || L->segment_tried)) return 0;
+    L->segment_tried = 1;
     int *now = malloc(sizeof *now * (s->n ? s->n : 1)), nt = 0;
     if (!now) return 0;
     memcpy(now, L->fit, sizeof *now * s->n);
