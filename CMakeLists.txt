@@ -33,7 +33,8 @@ pkg_check_modules(INIH REQUIRED IMPORTED_TARGET inih)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
-pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)  # PNG files (io/png.c)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)  # test_image: libpng reads back what io/png.c writes
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)  # reads COLMAP databases (sfm/colmap_db.c)
 pkg_check_modules(AVFORMAT REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil)  # a video's frame timestamps (io/stream.c)
 find_package(OpenMP REQUIRED)
@@ -51,12 +52,12 @@ target_include_directories(jm_core PUBLIC ${CMAKE_SOURCE_DIR})
 find_package(Threads REQUIRED)
 target_link_libraries(jm_core PUBLIC ${M_LIB} Threads::Threads)
 
-# io: files, JSON, PNG, EXR (OpenEXR Core), child processes, video timestamps (libavformat), and the OpenCV shim (the only C++
+# io: files, JSON, PNG (libdeflate), EXR (OpenEXR Core), child processes, video timestamps (libavformat), and the OpenCV shim (the only C++
 # that sees OpenCV; --as-needed keeps OpenCV out of binaries that do not call it).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio photo video calib3d)
-add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/proc.c io/rle.c io/exr.c io/stream.c io/cv.cpp)
+add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/png.c io/proc.c io/rle.c io/exr.c io/stream.c io/cv.cpp)
 target_include_directories(jm_io PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::PNG OpenEXR::OpenEXRCore PkgConfig::AVFORMAT ${OpenCV_LIBS})
+target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::DEFLATE OpenEXR::OpenEXRCore PkgConfig::AVFORMAT ${OpenCV_LIBS})
 
 # sfm: cameras, COLMAP models and driver, plane, alignment.
 add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c sfm/klt.c sfm/localise.c sfm/guided.c sfm/colmap_db.c sfm/check.c sfm/viewcheck.c)
@@ -134,7 +135,7 @@ target_link_libraries(bench_quadrics PRIVATE jm_specular)
 
 # Fuzz harnesses for every parser we own (make fuzz).
 if(JM_FUZZ)
-  foreach(f colmap_text colmap_bin config json batchlist rle)
+  foreach(f colmap_text colmap_bin config json batchlist rle png)
     add_executable(fuzz_${f} tests/fuzz/fuzz_${f}.c)
     target_link_libraries(fuzz_${f} PRIVATE jm_pipeline)
     target_link_options(fuzz_${f} PRIVATE -fsanitize=fuzzer)
@@ -171,7 +172,7 @@ jm_test(test_segment jm_specular)
 jm_test(test_detect jm_pipeline)
 jm_test(test_eval jm_pipeline)
 jm_test(test_exr jm_io)
-jm_test(test_image jm_io)
+jm_test(test_image "jm_io;PkgConfig::PNG")
 jm_test(test_e2e jm_synthlib)
 add_dependencies(test_e2e jolimas)
 set_tests_properties(test_e2e PROPERTIES TIMEOUT 900)

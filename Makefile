@@ -40,7 +40,7 @@ valgrind: build
 
 # libFuzzer harnesses (clang, ASan+UBSan) over the committed seed corpora, FUZZ_SECONDS each
 FUZZ_SECONDS ?= 15
-FUZZERS = colmap_text colmap_bin config json batchlist rle
+FUZZERS = colmap_text colmap_bin config json batchlist rle png
 fuzz: deps
 	@CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DJM_FUZZ=ON >/dev/null
 	@cmake --build build-fuzz -j $(JOBS) $(addprefix --target fuzz_,$(FUZZERS))

@@ -3,6 +3,7 @@
 
 extern "C" {
 #include "../io/fs.h"
+#include "../io/png.h"
 #include "../core/status.h"
 }
 
@@ -59,11 +60,11 @@ void jm_cv_quiet(void)
     setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
 }
 
-/* Reads width/height from PNG and JPEG headers (other formats report 0, checked after decoding)
- * and whether the file is complete; an empty or unreadable file is an error. */
-static int header_size(const char *path, int *w, int *h, int *complete)
+/* Reads width/height from PNG and JPEG headers (other formats report 0, checked after decoding),
+ * whether the file is complete and whether it is a PNG; an empty or unreadable file is an error. */
+static int header_size(const char *path, int *w, int *h, int *complete, int *png)
 {
-    *w = *h = 0;
+    *w = *h = *png = 0;
     *complete = 1;
     FILE *f = fopen(path, "rb");
     if (!f) return jm_fail(JM_ERR_INPUT, "%s: cannot open: %s", path, strerror(errno));
@@ -73,6 +74,7 @@ static int header_size(const char *path, int *w, int *h, int *complete)
     if (n == 0) {
         rc = jm_fail(JM_ERR_INPUT, "%s: empty file", path);
     } else if (n >= 24 && !memcmp(b, "\x89PNG\r\n\x1a\n", 8)) {
+        *png = 1;
         *w = (int)((unsigned)b[16] << 24 | (unsigned)b[17] << 16 | (unsigned)b[18] << 8 | b[19]);
         *h = (int)((unsigned)b[20] << 24 | (unsigned)b[21] << 16 | (unsigned)b[22] << 8 | b[23]);
         if (*w <= 0 || *h <= 0) rc = jm_fail(JM_ERR_INPUT, "%s: PNG header declares a bad size", path);
@@ -127,7 +129,7 @@ static int header_size(const char *path, int *w, int *h, int *complete)
 
 int jm_image_size(const char *path, int *width, int *height)
 {
-    int complete, rc = header_size(path, width, height, &complete);
+    int complete, png, rc = header_size(path, width, height, &complete, &png);
     if (rc || (*width > 0 && *height > 0)) return rc;
     jm_image img;
     if ((rc = jm_image_read(path, 1, 0, &img))) return rc;
@@ -140,13 +142,14 @@ int jm_image_size(const char *path, int *width, int *height)
 int jm_image_read(const char *path, int channels, int max_dim, jm_image *out)
 {
     memset(out, 0, sizeof *out);
-    int w, h, complete, rc = header_size(path, &w, &h, &complete);
+    int w, h, complete, png, plain = 0, rc = header_size(path, &w, &h, &complete, &png);
     if (rc) return rc;
     if (max_dim > 0 && (w > max_dim || h > max_dim))
         return jm_fail(JM_ERR_INPUT, "%s: image is %dx%d, larger than frames.max_dim = %d", path, w, h, max_dim);
     /* refused here, before libpng/libjpeg print their own complaint or decode a part */
     if (complete == 0) return jm_fail(JM_ERR_INPUT, "%s: truncated PNG (no IEND chunk)", path);
     if (complete == 2) return jm_fail(JM_ERR_INPUT, "%s: truncated JPEG (no end-of-image marker)", path);
+    if (png && ((rc = jm_png_read_plain(path, channels, out, &plain)) || plain)) return rc; /* libdeflate: twice libpng's speed */
     GUARD(path, {
         int flags = cv::IMREAD_IGNORE_ORIENTATION | (channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
         cv::Mat m = cv::imread(path, flags);

@@ -2,7 +2,7 @@
 # Install the Debian 12 packages jolimas needs (only the missing ones). Works as root or via sudo.
 set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config libceres-dev libopencv-dev libopenexr-dev
-      openexr libeigen3-dev libjansson-dev libinih-dev libcmocka-dev liblapacke-dev libxxhash-dev libpng-dev libsqlite3-dev libavformat-dev libavcodec-dev libavutil-dev
+      openexr libeigen3-dev libjansson-dev libinih-dev libcmocka-dev liblapacke-dev libxxhash-dev libpng-dev libdeflate-dev libsqlite3-dev libavformat-dev libavcodec-dev libavutil-dev
       colmap ffmpeg valgrind clang libfuzzer-14-dev
       slurmctld slurmd slurm-client munge)  # the last four: test_slurm brings up a one-node Slurm
 missing=()

@@ -1,7 +1,7 @@
 #include "synth_scene.h"
 
 #include "io/fs.h"
-#include "io/image.h"
+#include "io/png.h"
 #include "io/json.h"
 #include "io/srgb.h"
 #include "core/rng.h"

@@ -9,7 +9,7 @@
 #include "core/status.h"
 #include "io/cv.h"
 #include "io/fs.h"
-#include "io/image.h"
+#include "io/png.h"
 #include "io/json.h"
 #include "io/rle.h"
 #include "synth_scene.h"

@@ -7,7 +7,7 @@
 #include "pipeline/workspace/guard.h"
 
 #include "io/fs.h"
-#include "io/image.h"
+#include "io/png.h"
 
 #include <jansson.h>
 #include <stdlib.h>

@@ -1,10 +1,13 @@
-/* io/image.c: PNG writing, read back by OpenCV (what COLMAP and our stages read with). */
+/* io/png.c: PNG writing and plain-PNG reading over libdeflate, against libpng (what OpenCV, and
+ * through it COLMAP, read and write PNGs with). */
 #include "testutil.h"
 
 #include "io/cv.h"
 #include "io/fs.h"
-#include "io/image.h"
+#include "io/png.h"
 #include "core/status.h"
+
+#include <png.h>
 
 static char tmp[64];
 
@@ -48,6 +51,139 @@ static void test_round_trip(void **s)
     assert_memory_equal(back.data, im.data, im.stride * (size_t)im.height);
     jm_image_free(&back);
     jm_image_free(&im);
+    assert_int_equal(jm_remove_tree(tmp), 0);
+}
+
+/* path decoded by libpng as OpenCV 4.6's PNG decoder asks it (grey from RGB with weights 0.299
+ * and 0.587, grey repeated into BGR, BGR order); 0, or -1 when libpng refuses the file. */
+static int libpng_read(const char *path, int channels, jm_image *out)
+{
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+    png_infop info = png_create_info_struct(png);
+    unsigned char **rows = NULL;
+    if (setjmp(png_jmpbuf(png))) {
+        png_destroy_read_struct(&png, &info, NULL), fclose(f), free(rows), jm_image_free(out);
+        return -1;
+    }
+    png_init_io(png, f);
+    png_read_info(png, info);
+    const int type = png_get_color_type(png, info), w = (int)png_get_image_width(png, info), h = (int)png_get_image_height(png, info);
+    if (channels == 1 && (type & PNG_COLOR_MASK_COLOR)) png_set_rgb_to_gray(png, 1, 0.299, 0.587);
+    if (channels == 3 && !(type & PNG_COLOR_MASK_COLOR)) png_set_gray_to_rgb(png);
+    if (channels == 3) png_set_bgr(png);
+    png_set_strip_alpha(png), png_set_strip_16(png);
+    png_set_interlace_handling(png);
+    png_read_update_info(png, info);
+    assert_int_equal(jm_image_alloc(out, w, h, channels), 0);
+    rows = malloc(sizeof *rows * (size_t)h);
+    for (int y = 0; y < h; y++) rows[y] = out->data + (size_t)y * out->stride;
+    png_read_image(png, rows);
+    png_read_end(png, NULL);
+    png_destroy_read_struct(&png, &info, NULL);
+    free(rows), fclose(f);
+    return 0;
+}
+
+/* im written by libpng with every row filter it has (its heuristic picks all five on this
+ * pattern), zlib level 6, interlaced or not. */
+static void libpng_write(const char *path, const jm_image *im, int interlace)
+{
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+    png_infop info = png_create_info_struct(png);
+    assert_int_equal(setjmp(png_jmpbuf(png)), 0);
+    png_init_io(png, f);
+    png_set_IHDR(png, info, (png_uint_32)im->width, (png_uint_32)im->height, 8, im->channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY,
+                 interlace ? PNG_INTERLACE_ADAM7 : PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_ALL_FILTERS);
+    png_set_compression_level(png, 6);
+    png_write_info(png, info);
+    if (im->channels == 3) png_set_bgr(png);
+    unsigned char **rows = malloc(sizeof *rows * (size_t)im->height);
+    for (int y = 0; y < im->height; y++) rows[y] = im->data + (size_t)y * im->stride;
+    png_write_image(png, rows);
+    png_write_end(png, info);
+    png_destroy_write_struct(&png, &info);
+    free(rows);
+    assert_int_equal(fclose(f), 0);
+}
+
+/* A noisy pattern with smooth and sharp parts, so that libpng's filter heuristic uses them all. */
+static void mixed(jm_image *im, int channels)
+{
+    assert_int_equal(jm_image_alloc(im, 203, 57, channels), 0);
+    for (int y = 0; y < im->height; y++)
+        for (size_t x = 0; x < im->stride; x++)
+            im->data[(size_t)y * im->stride + x] = (unsigned char)(y < 20 ? x + 3 * y : y < 40 ? (x * x * 31 + y * 17) % 251 : (x / 9) * 40 + y);
+}
+
+static void assert_same(const jm_image *a, const jm_image *b)
+{
+    assert_int_equal(a->width, b->width);
+    assert_int_equal(a->height, b->height);
+    assert_int_equal(a->channels, b->channels);
+    assert_memory_equal(a->data, b->data, a->stride * (size_t)a->height);
+}
+
+/* What we write, libpng reads as we do (both layouts, every level); what libpng writes with every
+ * filter, we read as libpng does, in either number of channels; what is not plain (interlaced)
+ * OpenCV reads; a damaged file is refused with OpenCV's error. */
+static void test_libpng_agrees(void **s)
+{
+    (void)s;
+    char p[256];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    for (int c = 1; c <= 3; c += 2) {
+        jm_image im, ours, theirs;
+        mixed(&im, c);
+        for (int level = 0; level <= 9; level += level ? 8 : 1) {
+            snprintf(p, sizeof p, "%s/ours_%d_%d.png", tmp, c, level);
+            FILE *f = fopen(p, "wb");
+            assert_int_equal(jm_png_write(f, p, &im, level), 0);
+            assert_int_equal(fclose(f), 0);
+            for (int want = 1; want <= 3; want += 2) {
+                assert_int_equal(libpng_read(p, want, &theirs), 0);
+                assert_int_equal(jm_image_read(p, want, 0, &ours), 0);
+                assert_same(&ours, &theirs);
+                if (want == c) assert_same(&ours, &im);
+                jm_image_free(&ours), jm_image_free(&theirs);
+            }
+        }
+        for (int interlace = 0; interlace <= 1; interlace++) {
+            snprintf(p, sizeof p, "%s/libpng_%d_%d.png", tmp, c, interlace);
+            libpng_write(p, &im, interlace);
+            for (int want = 1; want <= 3; want += 2) {
+                int done;
+                assert_int_equal(jm_png_read_plain(p, want, &ours, &done), 0);
+                assert_int_equal(done, !interlace); /* an interlaced file is OpenCV's to read */
+                jm_image_free(&ours);
+                assert_int_equal(libpng_read(p, want, &theirs), 0);
+                assert_int_equal(jm_image_read(p, want, 0, &ours), 0);
+                assert_same(&ours, &theirs);
+                if (want == c) assert_same(&ours, &im);
+                jm_image_free(&ours), jm_image_free(&theirs);
+            }
+        }
+        jm_image_free(&im);
+    }
+    /* one byte of the compressed rows changed: the CRC no longer holds, neither reader takes it */
+    snprintf(p, sizeof p, "%s/ours_3_1.png", tmp);
+    FILE *f = fopen(p, "r+b");
+    assert_int_equal(fseek(f, 8 + 25 + 8 + 40, SEEK_SET), 0);
+    int b = fgetc(f);
+    assert_int_equal(fseek(f, 8 + 25 + 8 + 40, SEEK_SET), 0);
+    fputc(b ^ 0x5a, f);
+    assert_int_equal(fclose(f), 0);
+    int done;
+    jm_image im;
+    assert_int_equal(jm_png_read_plain(p, 3, &im, &done), 0);
+    assert_int_equal(done, 0);
+    assert_null(im.data);
+    assert_int_equal(jm_image_read(p, 3, 0, &im), JM_ERR_INPUT);
+    assert_non_null(strstr(jm_last_error(), "ours_3_1.png: cannot decode image (corrupt or unsupported format)"));
     assert_int_equal(jm_remove_tree(tmp), 0);
 }
 
@@ -136,6 +272,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_round_trip),
+        cmocka_unit_test(test_libpng_agrees),
         cmocka_unit_test(test_pnp_bad_guess),
         cmocka_unit_test(test_dilate_disc),
         cmocka_unit_test(test_write_error),

@@ -2,7 +2,7 @@
 
 #include "../../core/status.h"
 #include "../../io/exr.h"
-#include "../../io/image.h"
+#include "../../io/png.h"
 #include "../../io/srgb.h"
 #include "../../io/fs.h"
 #include "../../io/json.h"

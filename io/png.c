@@ -1,0 +1,200 @@
+/* PNG over libdeflate: whole-buffer DEFLATE, about twice zlib's speed in both directions (a
+ * 1920 x 1080 frame: compressed in 20 ms against 42, inflated in 8 ms against 18). */
+#include "png.h"
+
+#include "fs.h"
+
+#include "../core/status.h"
+
+#include <errno.h>
+#include <libdeflate.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const unsigned char SIGNATURE[8] = {137, 'P', 'N', 'G', '\r', '\n', 26, '\n'};
+
+static void put32(unsigned char *p, uint32_t v) { p[0] = (unsigned char)(v >> 24), p[1] = (unsigned char)(v >> 16), p[2] = (unsigned char)(v >> 8), p[3] = (unsigned char)v; }
+static uint32_t get32(const unsigned char *p) { return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3]; }
+
+/* One chunk: its length, type, data and the CRC of type and data. */
+static void put_chunk(FILE *f, const char *type, const unsigned char *data, size_t n)
+{
+    unsigned char head[8], crc[4];
+    put32(head, (uint32_t)n);
+    memcpy(head + 4, type, 4);
+    uint32_t c = libdeflate_crc32(0, head + 4, 4);
+    fwrite(head, 1, 8, f);
+    if (n) c = libdeflate_crc32(c, data, n), fwrite(data, 1, n, f); /* (IEND's data is NULL, which libdeflate reads as a restart) */
+    put32(crc, c);
+    fwrite(crc, 1, 4, f);
+}
+
+/* The rows as PNG stores them before compression: a filter byte (1, "sub", or 0 for level 0),
+ * then the row in RGB order, each byte less the one a pixel to its left when filtered. */
+static void filter_rows(const jm_image *img, int sub, unsigned char *out)
+{
+    const int C = img->channels;
+    const size_t rb = (size_t)img->width * C;
+    for (int y = 0; y < img->height; y++) {
+        const unsigned char *r = img->data + (size_t)y * img->stride;
+        unsigned char *o = out + (size_t)y * (rb + 1);
+        *o++ = (unsigned char)sub;
+        if (C == 3)
+            for (size_t x = 0; x < rb; x += 3) o[x] = r[x + 2], o[x + 1] = r[x + 1], o[x + 2] = r[x];
+        else memcpy(o, r, rb);
+        for (size_t x = rb; sub && x-- > (size_t)C;) o[x] = (unsigned char)(o[x] - o[x - C]);
+    }
+}
+
+int jm_png_write(FILE *f, const char *path, const jm_image *img, int level)
+{
+    level = level < 0 ? 0 : level > 9 ? 9 : level;
+    const size_t n = (size_t)img->height * ((size_t)img->width * img->channels + 1);
+    /* grey images are masks: at level 2 libdeflate finds their long runs in half the time of level
+     * 1 (a 1920 x 1080 mask with two highlights: 2.4 ms against 5.4, 5.6 KB against 5.9; zlib's
+     * run-length strategy 2.4 ms, 5.3 KB) */
+    struct libdeflate_compressor *c = libdeflate_alloc_compressor(level == 1 && img->channels == 1 ? 2 : level);
+    size_t bound = c ? libdeflate_zlib_compress_bound(c, n) : 0, z = 0;
+    unsigned char *rows = malloc(n ? n : 1), *zbuf = malloc(bound ? bound : 1);
+    if (!c || !rows || !zbuf) {
+        libdeflate_free_compressor(c), free(rows), free(zbuf);
+        return jm_nomem(path);
+    }
+    filter_rows(img, level > 0, rows);
+    z = libdeflate_zlib_compress(c, rows, n, zbuf, bound);
+    libdeflate_free_compressor(c), free(rows);
+    if (!z) {
+        free(zbuf);
+        return jm_fail(JM_ERR_INTERNAL, "%s: cannot write PNG: compression failed", path);
+    }
+    unsigned char ihdr[13] = {0};
+    put32(ihdr, (uint32_t)img->width), put32(ihdr + 4, (uint32_t)img->height);
+    ihdr[8] = 8, ihdr[9] = img->channels == 3 ? 2 : 0; /* 8 bits, RGB or grey; deflate, filters per row, not interlaced */
+    errno = 0;
+    fwrite(SIGNATURE, 1, sizeof SIGNATURE, f);
+    put_chunk(f, "IHDR", ihdr, sizeof ihdr);
+    put_chunk(f, "IDAT", zbuf, z);
+    put_chunk(f, "IEND", NULL, 0);
+    free(zbuf);
+    if (fflush(f) || ferror(f)) return jm_fail(JM_ERR_IO, "%s: cannot write PNG: %s", path, errno ? strerror(errno) : "write failed");
+    return JM_OK;
+}
+
+int jm_png_write_file(const char *path, const jm_image *img)
+{
+    jm_atomic a;
+    int rc = jm_atomic_open(&a, path);
+    if (!rc && (rc = jm_png_write(a.f, path, img, 1))) jm_atomic_abort(&a);
+    return rc ? rc : jm_atomic_commit(&a);
+}
+
+static int paeth(int a, int b, int c)
+{
+    const int p = a + b - c, pa = abs(p - a), pb = abs(p - b), pc = abs(p - c);
+    return pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
+}
+
+/* Undoes the five row filters in place (rows of rb bytes after their filter byte, bpp bytes a
+ * pixel; the row above the first is zero); 0 when a filter byte is not one of them. */
+static int unfilter(unsigned char *buf, int height, size_t rb, int bpp)
+{
+    unsigned char *zero = calloc(rb ? rb : 1, 1);
+    const unsigned char *up = zero;
+    int ok = zero != NULL;
+    for (int y = 0; y < height && ok; y++) {
+        unsigned char *r = buf + (size_t)y * (rb + 1) + 1;
+        const size_t p = (size_t)bpp;
+        switch (r[-1]) {
+        case 0: break;
+        case 1: for (size_t x = p; x < rb; x++) r[x] = (unsigned char)(r[x] + r[x - p]); break;
+        case 2: for (size_t x = 0; x < rb; x++) r[x] = (unsigned char)(r[x] + up[x]); break;
+        case 3:
+            for (size_t x = 0; x < rb; x++) r[x] = (unsigned char)(r[x] + (((x >= p ? r[x - p] : 0) + up[x]) >> 1));
+            break;
+        case 4:
+            for (size_t x = 0; x < rb; x++) r[x] = (unsigned char)(r[x] + (x >= p ? paeth(r[x - p], up[x], up[x - p]) : up[x]));
+            break;
+        default: ok = 0;
+        }
+        up = r;
+    }
+    free(zero);
+    return ok;
+}
+
+/* The file's bytes, or NULL (nothing said: OpenCV reads it again and reports). */
+static unsigned char *slurp(const char *path, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    long len = f && fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;
+    unsigned char *b = len > 0 && fseek(f, 0, SEEK_SET) == 0 ? malloc((size_t)len) : NULL;
+    if (b && fread(b, 1, (size_t)len, f) != (size_t)len) free(b), b = NULL;
+    if (f) fclose(f);
+    *n = b ? (size_t)len : 0;
+    return b;
+}
+
+/* The plain file's size, kind and compressed data (its IDAT chunks joined), or 0 when it is not
+ * plain or any chunk's CRC is wrong. */
+static int parse(const unsigned char *b, size_t n, int *w, int *h, int *C, unsigned char **z, size_t *zn)
+{
+    *z = NULL, *zn = 0;
+    if (n < 8 || memcmp(b, SIGNATURE, 8)) return 0;
+    size_t at = 8, cap = 0;
+    int ihdr = 0, iend = 0;
+    while (!iend && at + 12 <= n) {
+        const size_t len = get32(b + at);
+        const unsigned char *type = b + at + 4, *data = type + 4;
+        if (len > n - at - 12 || libdeflate_crc32(0, type, len + 4) != get32(data + len)) break;
+        if (!memcmp(type, "IHDR", 4)) {
+            if (len != 13 || data[8] != 8 || (data[9] != 0 && data[9] != 2) || data[10] || data[11] || data[12]) break;
+            *w = (int)get32(data), *h = (int)get32(data + 4), *C = data[9] == 2 ? 3 : 1, ihdr = 1;
+        } else if (!memcmp(type, "IDAT", 4) && ihdr) {
+            if (*zn + len > cap) {
+                unsigned char *g = realloc(*z, cap = 2 * (*zn + len));
+                if (!g) break;
+                *z = g;
+            }
+            memcpy(*z + *zn, data, len), *zn += len;
+        } else if (!memcmp(type, "IEND", 4)) iend = 1;
+        else if (!memcmp(type, "tRNS", 4) || (!(type[0] & 32) && memcmp(type, "PLTE", 4))) break; /* transparency, an unknown critical chunk */
+        at += len + 12;
+    }
+    if (iend && ihdr && *zn && *w > 0 && *h > 0 && (double)*w * *h <= (double)(1 << 30)) return 1; /* OpenCV's own limit on pixels */
+    free(*z), *z = NULL;
+    return 0;
+}
+
+int jm_png_read_plain(const char *path, int channels, jm_image *out, int *done)
+{
+    *done = 0;
+    size_t n, zn;
+    int w = 0, h = 0, C = 0, rc = JM_OK;
+    unsigned char *b = slurp(path, &n), *z = NULL, *rows = NULL;
+    const int plain = b && parse(b, n, &w, &h, &C, &z, &zn);
+    free(b);
+    if (!plain) return JM_OK;
+    const size_t rb = (size_t)w * C, rn = (size_t)h * (rb + 1);
+    struct libdeflate_decompressor *d = libdeflate_alloc_decompressor();
+    size_t got = 0;
+    if (!d || !(rows = malloc(rn))) rc = jm_nomem(path);
+    else if (libdeflate_zlib_decompress(d, z, zn, rows, rn, &got) == LIBDEFLATE_SUCCESS && got == rn && unfilter(rows, h, rb, C) &&
+             !(rc = jm_image_alloc(out, w, h, channels))) {
+        for (int y = 0; y < h; y++) {
+            const unsigned char *r = rows + (size_t)y * (rb + 1) + 1;
+            unsigned char *o = out->data + (size_t)y * out->stride;
+            if (C == channels && C == 1) memcpy(o, r, rb);
+            else if (C == 1)
+                for (int x = 0; x < w; x++) o[3 * x] = o[3 * x + 1] = o[3 * x + 2] = r[x];
+            else if (channels == 3)
+                for (int x = 0; x < w; x++) o[3 * x] = r[3 * x + 2], o[3 * x + 1] = r[3 * x + 1], o[3 * x + 2] = r[3 * x];
+            else /* libpng's grey, as OpenCV asks for it: png_set_rgb_to_gray(0.299, 0.587), 15-bit weights, truncated */
+                for (int x = 0; x < w; x++) o[x] = (unsigned char)((9797u * r[3 * x] + 19234u * r[3 * x + 1] + 3737u * r[3 * x + 2]) >> 15);
+        }
+        *done = 1;
+    }
+    libdeflate_free_decompressor(d);
+    free(z), free(rows);
+    return rc;
+}
