@@ -107,7 +107,12 @@ static int unfilter(unsigned char *buf, int height, size_t rb, int bpp)
         const size_t p = (size_t)bpp;
         switch (r[-1]) {
         case 0: break;
-        case 1: for (size_t x = p; x < rb; x++) r[x] = (unsigned char)(r[x] + r[x - p]); break;
+        case 1: /* a running sum per channel, kept in a register: adding in memory waits on the store just made */
+            for (size_t k = 0; k < p; k++) {
+                unsigned char acc = 0;
+                for (size_t x = k; x < rb; x += p) acc = r[x] = (unsigned char)(r[x] + acc);
+            }
+            break;
         case 2: for (size_t x = 0; x < rb; x++) r[x] = (unsigned char)(r[x] + up[x]); break;
         case 3:
             for (size_t x = 0; x < rb; x++) r[x] = (unsigned char)(r[x] + (((x >= p ? r[x - p] : 0) + up[x]) >> 1));
