@@ -12,6 +12,7 @@
 #include "../../specular/state.h"
 #include "../../specular/tracks.h"
 #include "stages.h"
+#include "../run/parallel.h"
 #include "../../core/log.h"
 #include "../workspace/scene.h"
 #include "../../core/status.h"
@@ -330,42 +331,59 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
     return rc;
 }
 
+/* Frame i's profile around each lit light's predicted conic (prof[l * n + i]), from its image. */
+typedef struct {
+    const jm_scene *s;
+    const light_t *L;
+    int nl;
+    const char *dir;
+    jm_profile *prof;
+} profile_job;
+
+static int profile_one(void *user, size_t i)
+{
+    const profile_job *j = user;
+    const jm_scene *s = j->s;
+    const int W = s->width, H = s->height;
+    int any = 0;
+    for (int l = 0; l < j->nl; l++) any |= j->L[l].ok && j->L[l].state[i] == JM_LIGHT_ON;
+    if (!any) return JM_OK;
+    char path[4096];
+    jm_image im;
+    int rc = jm_path_join(path, sizeof path, j->dir, s->frames[i].name);
+    if (rc || (rc = jm_image_read(path, 3, 0, &im))) return rc;
+    unsigned char *white = im.width == W && im.height == H ? malloc((size_t)W * H) : NULL;
+    if (im.width != W || im.height != H) rc = jm_fail(JM_ERR_INPUT, "%s: image is %dx%d, the camera %dx%d", path, im.width, im.height, W, H);
+    else if (!white) rc = jm_nomem(NULL);
+    else jm_whiteness(&im, white);
+    jm_image_free(&im);
+    const double base = jm_srgb_to_linear(s->frames[i].diffuse_w);
+    const size_t n = s->n;
+    for (int l = 0; l < j->nl && !rc; l++) {
+        jm_shape sh;
+        if (j->L[l].ok && j->L[l].state[i] == JM_LIGHT_ON && light_shape(s->frames[i].Pm, &j->L[l], &sh))
+            jm_profile_measure(&s->cam, &sh.equiv, white, NULL, W, H, base, &j->prof[(size_t)l * n + i]);
+    }
+    free(white);
+    return rc;
+}
+
 /* Each light's on/off state in the frames where it is in view (issue 15): the profile of the
  * frame around its predicted conic against the profile it shows where its highlight is detected
  * (jm_profile_evidence), a detection matching the prediction counting at least half for ON,
- * decided over the whole sequence (jm_state_decide). The frames' images are read once. */
+ * decided over the whole sequence (jm_state_decide). The frames' images are read once, on
+ * run.threads threads. */
 static int decide_states(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
 {
-    const int W = s->width, H = s->height;
     const size_t n = s->n ? s->n : 1;
     jm_profile *prof = calloc(n * (size_t)(nl ? nl : 1), sizeof *prof); /* no pixel: no evidence */
-    unsigned char *white = malloc((size_t)W * H);
     double *llr = malloc(sizeof *llr * n);
     unsigned char *on = malloc(n);
-    int rc = prof && white && llr && on ? JM_OK : jm_nomem(NULL);
+    int rc = prof && llr && on ? JM_OK : jm_nomem(NULL);
     char dir[4096];
     jm_ws_path(dir, sizeof dir, ctx->ws, "images");
-    for (size_t i = 0; i < s->n && !rc; i++) {
-        int any = 0;
-        for (int l = 0; l < nl; l++) any |= L[l].ok && L[l].state[i] == JM_LIGHT_ON;
-        if (!any) continue;
-        char path[4096];
-        jm_image im;
-        if ((rc = jm_path_join(path, sizeof path, dir, s->frames[i].name)) || (rc = jm_image_read(path, 3, 0, &im))) break;
-        if (im.width != W || im.height != H) {
-            rc = jm_fail(JM_ERR_INPUT, "%s: frame %zu: image is %dx%d, the camera %dx%d", path, i + 1, im.width, im.height, W, H);
-            jm_image_free(&im);
-            break;
-        }
-        jm_whiteness(&im, white);
-        jm_image_free(&im);
-        double base = jm_srgb_to_linear(s->frames[i].diffuse_w);
-        for (int l = 0; l < nl; l++) {
-            jm_shape sh;
-            if (L[l].ok && L[l].state[i] == JM_LIGHT_ON && light_shape(s->frames[i].Pm, &L[l], &sh))
-                jm_profile_measure(&s->cam, &sh.equiv, white, NULL, W, H, base, &prof[(size_t)l * n + i]);
-        }
-    }
+    profile_job job = {s, L, nl, dir, prof};
+    if (!rc) rc = jm_parallel_frames("states", s->n, ctx->cfg.run.threads, profile_one, &job);
     jm_profile *det = malloc(sizeof *det * n);
     double *ev = malloc(sizeof *ev * n);
     if (!rc && (!det || !ev)) rc = jm_nomem(NULL);
@@ -398,7 +416,7 @@ static int decide_states(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
             if (!on[m++]) L[l].state[i] = JM_LIGHT_OFF, L[l].fit[i] = -1;
         }
     }
-    free(det), free(ev), free(prof), free(white), free(llr), free(on);
+    free(det), free(ev), free(prof), free(llr), free(on);
     return rc;
 }
 
