@@ -11,7 +11,19 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Lucas-Kanade's pyramid: 3 levels above the frame up to 2048 px, one more per doubling beyond, so
+ * the coarsest level stays about 240 px wide and its 21 px window covers the same share of a
+ * handheld step. A 3840x2160 walk (bench_video 600) with 3 levels lost 15 of 540 frames, their
+ * tracks cut to 23-29 points by steps the window could not span; with 4 none. */
 #define FLOW_LEVELS 3
+#define FLOW_LEVEL_PX 2048
+
+static int flow_levels(const jm_image *img)
+{
+    int levels = FLOW_LEVELS;
+    for (long side = img->width > img->height ? img->width : img->height; side > FLOW_LEVEL_PX; side /= 2) levels++;
+    return levels;
+}
 #define MIN_PLANE_POINTS 8
 /* Keypoints tracked from a keyframe: PnP's pose saturates long before 1500 (the 1920x1080
  * generator video: 1500 -> 500 moved the 60 localised poses by 0.0003 deg median, 0.02 max, and
@@ -122,7 +134,7 @@ static int track_chain(const jm_colmap_image *key, const idmap_t *map, size_t np
         pt[n++] = hit->idx;
     }
     for (size_t s = 1; s < cnt && !rc && n > 0; s++) {
-        if ((rc = jm_cv_flow(imgs[s - 1], imgs[s], pa, n, pb, false, FLOW_LEVELS, fb, ok))) break;
+        if ((rc = jm_cv_flow(imgs[s - 1], imgs[s], pa, n, pb, false, flow_levels(imgs[s]), fb, ok))) break;
         n = keep(pa, pb, pk, pt, ok, n);
         if ((rc = refine(imgs[0], imgs[s], pk, pa, n, fb, pb, ok))) break;
         n = keep(pa, pb, pk, pt, ok, n);
