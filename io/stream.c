@@ -9,6 +9,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* JM_FOCAL_35MM_KEY in m: its leading number, 0 when absent or not a plausible length. */
+static double focal_35mm(const AVDictionary *m)
+{
+    const AVDictionaryEntry *e = av_dict_get(m, JM_FOCAL_35MM_KEY, NULL, 0);
+    char *end;
+    double f = e ? strtod(e->value, &end) : 0;
+    return e && end != e->value && f >= 1 && f <= 1000 ? f : 0;
+}
+
 void jm_stream_info_free(jm_stream_info *s)
 {
     free(s->times);
@@ -48,6 +57,8 @@ int jm_stream_probe(const char *path, jm_stream_info *s)
         const char *trc = av_color_transfer_name(cp->color_trc);
         snprintf(s->transfer, sizeof s->transfer, "%s", trc && cp->color_trc != AVCOL_TRC_UNSPECIFIED ? trc : "unknown");
         s->hdr = cp->color_trc == AVCOL_TRC_SMPTE2084 || cp->color_trc == AVCOL_TRC_ARIB_STD_B67;
+        s->focal_35mm = focal_35mm(st->metadata);
+        if (!s->focal_35mm) s->focal_35mm = focal_35mm(fc->metadata);
         /* presentation order; a missing timestamp (AV_NOPTS_VALUE, the smallest int64) sorts first and
          * makes the times unusable */
         qsort(pts, s->n, sizeof *pts, jm_cmp_int64);

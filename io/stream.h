@@ -14,11 +14,16 @@ typedef struct {
     int hdr;           /* transfer is PQ (SMPTE ST 2084) or HLG (ARIB STD-B67) */
     char pix_fmt[32];  /* e.g. "yuv420p10le" */
     char transfer[32]; /* e.g. "smpte2084"; "unknown" when the stream does not say */
+    double focal_35mm; /* the lens's 35 mm equivalent focal length (mm) a phone recorded, 0 if none */
 } jm_stream_info;
 
+/* The QuickTime key an iPhone records its lens's 35 mm equivalent under ("26", "50.00mm"). */
+#define JM_FOCAL_35MM_KEY "com.apple.quicktime.camera.focal_length.35mm_equivalent"
+
 /* Reads the first video stream's packets of path (JM_ERR_INPUT naming the file when it has none
- * or cannot be read). Packets the container marks to be discarded (an edit list's lead-in) are not
- * frames. */
+ * or cannot be read), and JM_FOCAL_35MM_KEY from the stream's or the container's metadata (a value
+ * that is not a length from 1 to 1000 mm is none). Packets the container marks to be discarded (an
+ * edit list's lead-in) are not frames. */
 int jm_stream_probe(const char *path, jm_stream_info *s);
 void jm_stream_info_free(jm_stream_info *s);
 

@@ -1,13 +1,14 @@
 /* Phone video as it comes (issue 18), made by the real ffmpeg: a variable frame rate with
  * B-frames (each frame's time is the stream's own timestamp, the last ones too, which OpenCV 4.6
  * reports as 0), a portrait clip (rotation tag: frames come out upright, pixel for pixel), a 10-bit
- * stream (decoded with a warning), an HDR one (refused, nothing written) and the frames as JPEGs
- * (frames.video_images = jpg). */
+ * stream (decoded with a warning), an HDR one (refused, nothing written), the frames as JPEGs
+ * (frames.video_images = jpg) and the lens an iPhone names in its metadata. */
 #include "testutil.h"
 
 #include "io/cv.h"
 #include "io/fs.h"
 #include "io/image.h"
+#include "io/stream.h"
 
 #include <jansson.h>
 #include <math.h>
@@ -233,6 +234,35 @@ static void test_ten_bit_and_hdr(void **s)
     assert_false(jm_is_file(p));
 }
 
+/* Issue 36: the 35 mm equivalent focal length an iPhone records (QuickTime key, "26" or
+ * "50.00mm") is read into frames.json; a value that is no length is ignored, as is a clip without. */
+static void test_lens_metadata(void **s)
+{
+    (void)s;
+    need_ffmpeg();
+    const char *vals[] = {"26", "50.00mm", "wide", "0", NULL};
+    const double want[] = {26, 50, 0, 0, 0};
+    for (int k = 0; k < 5; k++) {
+        char v[512], ws[512], a[1024];
+        snprintf(v, sizeof v, "%s/lens%d.mp4", tmp, k);
+        snprintf(ws, sizeof ws, "%s/wl%d", tmp, k);
+        if (vals[k])
+            snprintf(a, sizeof a, "-f lavfi -i testsrc=size=320x240:rate=10 -frames:v 5 -c:v libx264 -movflags use_metadata_tags -metadata " JM_FOCAL_35MM_KEY "=%s", vals[k]);
+        else
+            snprintf(a, sizeof a, "-f lavfi -i testsrc=size=320x240:rate=10 -frames:v 5 -c:v libx264");
+        ffmpeg(a, v);
+        jm_stream_info st;
+        assert_int_equal(jm_stream_probe(v, &st), 0);
+        assert_true(st.focal_35mm == want[k]);
+        jm_stream_info_free(&st);
+        assert_int_equal(frames_of(v, ws), 0);
+        json_t *j = frames_json(ws), *f = json_object_get(j, "focal_35mm");
+        if (want[k] > 0) assert_true(json_real_value(f) == want[k]);
+        else assert_null(f);
+        json_decref(j);
+    }
+}
+
 int main(void)
 {
     jm_cv_quiet();
@@ -240,6 +270,7 @@ int main(void)
                                        cmocka_unit_test_setup_teardown(test_rotated, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_stride, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_jpeg_frames, setup, teardown),
-                                       cmocka_unit_test_setup_teardown(test_ten_bit_and_hdr, setup, teardown)};
+                                       cmocka_unit_test_setup_teardown(test_ten_bit_and_hdr, setup, teardown),
+                                       cmocka_unit_test_setup_teardown(test_lens_metadata, setup, teardown)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

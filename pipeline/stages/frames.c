@@ -239,6 +239,10 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
     json_object_set_new(root, "fps", json_real(info.fps));
     json_object_set_new(root, "times", json_string(stamped ? "stream" : "index/fps"));
     json_object_set_new(root, "pix_fmt", json_string(st.pix_fmt));
+    if (st.focal_35mm > 0) {
+        json_object_set_new(root, "focal_35mm", json_real(st.focal_35mm));
+        jm_info("frames: the video's metadata names its lens: %.1f mm, 35 mm equivalent (a witness of the focal length)", st.focal_35mm);
+    }
     jm_stream_info_free(&st);
     json_object_set_new(root, "video_frames", json_integer((json_int_t)n));
     json_object_set_new(root, "rotation", json_integer(info.rotation));

@@ -7,6 +7,7 @@
 #include "../../sfm/check.h"
 #include "../../sfm/colmap_db.h"
 #include "../../sfm/plane.h"
+#include "../workspace/frames_file.h"
 #include "../workspace/plane_file.h"
 #include "../workspace/sfm_summary.h"
 #include "../workspace/workspace.h"
@@ -63,6 +64,46 @@ static int given_plane(const char *spec, const double *pts, size_t n, const doub
 
 #define AGREE_PX 3.0
 
+/* What the clip's metadata says of the focal, for the check's line and its refusals: where it names
+ * its lens (frames.json's focal_35mm) *meta_px gets it in pixels (the 35 mm equivalent over 43.27
+ * mm, 35 mm film's diagonal, times the frame's; 0: none) and hint (n bytes) the camera_params to
+ * give for it ("" without). COLMAP is not started from it: on dev_phone_panel's clip every start
+ * from 0.95 to 1.36 times the true focal had the guided model register 3-6 of 45 keyframes,
+ * against 45 from COLMAP's own 1.2 times the longer side. */
+static void intrinsics_hint(const jm_ctx *ctx, const jm_camera *cam, char *hint, size_t n, double *meta_px)
+{
+    const double f35 = cam ? jm_frames_file_focal_35mm(ctx->ws) : 0;
+    char params[256];
+    *meta_px = f35 * (cam ? hypot((double)cam->width, (double)cam->height) : 0) / hypot(36, 24);
+    hint[0] = '\0';
+    if (*meta_px > 0 && !jm_camera_params_with_focal(cam, *meta_px, params, sizeof params))
+        snprintf(hint, n, " (the clip's metadata names a %.1f mm lens, 35 mm equivalent: e.g. sfm.camera_params = %s)", f35, params);
+}
+
+/* The check's refusal for matches that disagree with the plane: what the numbers show, and only
+ * the remedies this run has not used. */
+static int agreement_refused(const jm_ctx *ctx, const char *db, const jm_plane_agreement *a, double f, double dist, const char *hint)
+{
+    char why[400], tried[700] = "";
+    if (a->own_median >= ctx->cfg.plane.min_agreement)
+        snprintf(why, sizeof why, "their own best homographies fit %.1f%%: the poses are wrong", 100 * a->own_median);
+    else
+        snprintf(why, sizeof why,
+                 "no one homography fits more than %.1f%% of a pair's matches: most lie off the plane (objects, reflections) or slipped by a "
+                 "period of a repetitive texture, and the poses cannot be vouched for",
+                 100 * a->own_median);
+    /* auto has tried the tracked plane where the frames track */
+    const int sift = !strcmp(ctx->cfg.sfm.features, "sift"), given = ctx->cfg.sfm.camera_params[0] != 0;
+    const char *klt = "; try sfm.features = klt";
+    if (sift && !given) snprintf(tried, sizeof tried, "%s, or give the intrinsics in sfm.camera_params if they are known%s", klt, hint);
+    else if (sift) snprintf(tried, sizeof tried, "%s", klt);
+    else if (!given) snprintf(tried, sizeof tried, "; give the intrinsics in sfm.camera_params if they are known%s", hint);
+    return jm_fail(JM_ERR_COLMAP,
+                   "%s: the reconstruction fails its check: in the median of %zu image pairs, %.1f%% of the verified matches agree within %.0f px with the "
+                   "homography of the fitted plane (need %.0f%%; focal %.1f px, distortion up to %.1f px), %s%s",
+                   db, a->pairs, 100 * a->pair_median, AGREE_PX, 100 * ctx->cfg.plane.min_agreement, f, dist, why, tried);
+}
+
 /* The reconstruction check, before anything is built on the model: the share of COLMAP's verified
  * matches that the fitted plane's homographies reproduce (a model built on matches slipped by a
  * period of a tiled floor, or with a wrong focal length, fails it), the intrinsics, the plane's
@@ -110,8 +151,12 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
     json_object_set_new(c, "focal_from_homographies_px", fh > 0 ? json_real(fh) : json_null());
     json_object_set_new(c, "focal_from_homographies_se_px", fh > 0 ? json_real(se) : json_null());
     json_object_set_new(c, "focal_references", json_integer((json_int_t)refs));
-    char said[64] = "cannot say";
+    char said[160] = "cannot say", hint[512];
+    double meta = 0;
+    intrinsics_hint(ctx, cam, hint, sizeof hint, &meta);
+    json_object_set_new(c, "focal_metadata_px", meta > 0 ? json_real(meta) : json_null());
     if (fh > 0) snprintf(said, sizeof said, "say %.1f px", fh);
+    if (meta > 0) snprintf(said + strlen(said), sizeof said - strlen(said), "; the clip's metadata %.1f px", meta);
     jm_info("plane: %.1f%% of %zu verified matches agree with the plane's homographies (median over %zu pairs %.1f%%; the pairs' own best "
             "homographies %.1f%%); focal %.1f px (the homographies %s), distortion up to %.1f px",
             100 * a.fraction, a.matches, a.pairs, 100 * a.pair_median, 100 * a.own_median, f, said, dist);
@@ -121,39 +166,19 @@ static int check_model(jm_ctx *ctx, const jm_colmap_model *m, const jm_plane *pl
      * references or of precision, is not vouched for */
     int confirmed = jm_focal_confirms(fh, se, maxd) || ctx->cfg.sfm.camera_params[0];
     json_object_set_new(c, "passed", json_boolean(agree_ok && focal_ok && confirmed && view_ok));
-    if (!agree_ok) {
-        /* what the numbers show, and only the remedies this run has not used */
-        char why[400], tried[200] = "";
-        if (a.own_median >= ctx->cfg.plane.min_agreement)
-            snprintf(why, sizeof why, "their own best homographies fit %.1f%%: the poses are wrong", 100 * a.own_median);
-        else
-            snprintf(why, sizeof why,
-                     "no one homography fits more than %.1f%% of a pair's matches: most lie off the plane (objects, reflections) or slipped by a "
-                     "period of a repetitive texture, and the poses cannot be vouched for",
-                     100 * a.own_median);
-        /* auto has tried the tracked plane where the frames track */
-        const int sift = !strcmp(ctx->cfg.sfm.features, "sift"), given = ctx->cfg.sfm.camera_params[0] != 0;
-        const char *klt = "; try sfm.features = klt", *intrinsics = "give the intrinsics in sfm.camera_params if they are known";
-        if (sift && !given) snprintf(tried, sizeof tried, "%s, or %s", klt, intrinsics);
-        else if (sift) snprintf(tried, sizeof tried, "%s", klt);
-        else if (!given) snprintf(tried, sizeof tried, "; %s", intrinsics);
-        return jm_fail(JM_ERR_COLMAP,
-                       "%s: the reconstruction fails its check: in the median of %zu image pairs, %.1f%% of the verified matches agree within %.0f px with the "
-                       "homography of the fitted plane (need %.0f%%; focal %.1f px, distortion up to %.1f px), %s%s",
-                       db, a.pairs, 100 * a.pair_median, AGREE_PX, 100 * ctx->cfg.plane.min_agreement, f, dist, why, tried);
-    }
+    if (!agree_ok) return agreement_refused(ctx, db, &a, f, dist, hint);
     if (!confirmed && fh > 0)
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: COLMAP estimated the focal length (%.1f px), and the plane's homographies know it "
                        "only to +-%.0f%% (%.1f +- %.1f px from %zu reference images; they confirm to %.0f%%): too few or too imprecise matches (a dark "
-                       "or plain surface?); give the camera's intrinsics in sfm.camera_params",
-                       db, f, 100 * se / fh, fh, se, refs, 100 * maxd);
+                       "or plain surface?); give the camera's intrinsics in sfm.camera_params%s",
+                       db, f, 100 * se / fh, fh, se, refs, 100 * maxd, hint);
     if (!confirmed)
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: COLMAP estimated the focal length (%.1f px), and the plane's homographies cannot "
                        "confirm it (fewer than 3 images share 50 matches, most on the plane, with 3 others; %zu verified pairs, %zu matches): too "
-                       "few features match (a dark or plain surface?); give the camera's intrinsics in sfm.camera_params",
-                       db, f, a.pairs, a.matches);
+                       "few features match (a dark or plain surface?); give the camera's intrinsics in sfm.camera_params%s",
+                       db, f, a.pairs, a.matches, hint);
     if (!focal_ok)
         return jm_fail(JM_ERR_COLMAP,
                        "%s: the reconstruction fails its check: focal %.1f px, but the plane's homographies between %zu reference images and their neighbours "

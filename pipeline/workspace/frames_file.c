@@ -83,6 +83,16 @@ int jm_frames_file_source(const char *ws, char *src, size_t n, int *video)
     return JM_OK;
 }
 
+double jm_frames_file_focal_35mm(const char *ws)
+{
+    char p[4096];
+    json_t *j = NULL;
+    if (jm_ws_path(p, sizeof p, ws, FRAMES_FILE) || jm_json_load(p, &j)) return jm_clear_error(), 0;
+    double f = json_number_value(json_object_get(j, "focal_35mm"));
+    json_decref(j);
+    return f > 0 ? f : 0;
+}
+
 int jm_frames_file_save(const char *ws, const json_t *root)
 {
     char p[4096];

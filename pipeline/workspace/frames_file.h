@@ -28,6 +28,10 @@ int jm_frames_file_names(const char *ws, char ***names, size_t *count);
  * JM_ERR_INPUT when there is no frames.json or it cannot be read. */
 int jm_frames_file_source(const char *ws, char *src, size_t n, int *video);
 
+/* The 35 mm equivalent focal length (mm) the video's metadata gave its lens ("focal_35mm", which
+ * the frames stage records from a phone's clip), 0 when it gave none or frames.json is unreadable. */
+double jm_frames_file_focal_35mm(const char *ws);
+
 /* Writes frames.json atomically: `root` is the frames stage's record ("source", "kind", "frames":
  * [{"name", "source_index", ...}], and a video's stream fields). Does not take ownership. */
 int jm_frames_file_save(const char *ws, const json_t *root);
