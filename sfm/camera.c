@@ -185,20 +185,41 @@ void jm_camera_P(const double K[9], const double R[9], const double t[3], double
     }
 }
 
-int jm_camera_undistort_table(const jm_camera *c, int w, int h, float **out)
+/* The table of either precision: elem bytes (a float or a double) per coordinate. */
+static int undistort_table(const jm_camera *c, int w, int h, size_t elem, void **out)
 {
     *out = NULL;
     if (!c || jm_camera_is_pinhole(c)) return JM_OK;
-    float *t = malloc(sizeof *t * 2 * (size_t)w * (size_t)h);
+    unsigned char *t = malloc(elem * 2 * (size_t)w * (size_t)h);
     if (!t) return jm_nomem("undistortion table");
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++) {
-            double u, v;
-            jm_camera_undistort_pixel(c, x + 0.5, y + 0.5, &u, &v);
-            t[2 * ((size_t)y * w + x)] = (float)u, t[2 * ((size_t)y * w + x) + 1] = (float)v;
+            double uv[2];
+            size_t q = 2 * ((size_t)y * w + x);
+            jm_camera_undistort_pixel(c, x + 0.5, y + 0.5, &uv[0], &uv[1]);
+            for (int k = 0; k < 2; k++) {
+                if (elem == sizeof(float)) ((float *)(void *)t)[q + k] = (float)uv[k];
+                else ((double *)(void *)t)[q + k] = uv[k];
+            }
         }
     *out = t;
     return JM_OK;
+}
+
+int jm_camera_undistort_table(const jm_camera *c, int w, int h, float **out)
+{
+    void *t;
+    int rc = undistort_table(c, w, h, sizeof(float), &t);
+    *out = t;
+    return rc;
+}
+
+int jm_camera_undistort_table_f64(const jm_camera *c, int w, int h, double **out)
+{
+    void *t;
+    int rc = undistort_table(c, w, h, sizeof(double), &t);
+    *out = t;
+    return rc;
 }
 
 double jm_camera_distortion_px(const jm_camera *c)

@@ -45,6 +45,8 @@ void jm_camera_distort_pixel(const jm_camera *c, double xu, double yu, double *x
 /* The undistorted position of every pixel centre (x + 0.5, y + 0.5) of a w x h image, 2 floats
  * per pixel, row by row; *out = NULL for a pinhole (or no) camera. The caller frees *out. */
 int jm_camera_undistort_table(const jm_camera *c, int w, int h, float **out);
+/* The same in doubles: exactly jm_camera_undistort_pixel's values (16 bytes a pixel). */
+int jm_camera_undistort_table_f64(const jm_camera *c, int w, int h, double **out);
 /* The largest displacement (px) the distortion makes along the frame's border (where it is
  * largest for radial models): 0 for a pinhole. */
 double jm_camera_distortion_px(const jm_camera *c);

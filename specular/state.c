@@ -10,8 +10,8 @@
 
 static const double RING_EDGE[JM_STATE_RINGS + 1] = {0, 0.5, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5};
 
-void jm_profile_measure(const jm_camera *cam, const jm_ellipse *e, const unsigned char *white, const unsigned char *skip, int w, int h,
-                        double base, jm_profile *p)
+void jm_profile_measure(const jm_camera *cam, const double *undist, const jm_ellipse *e, const unsigned char *white, const unsigned char *skip,
+                        int w, int h, double base, jm_profile *p)
 {
     double lin[256];
     jm_srgb_to_linear_table(lin);
@@ -41,7 +41,8 @@ void jm_profile_measure(const jm_camera *cam, const jm_ellipse *e, const unsigne
             size_t q = (size_t)j * w + i;
             if (skip && skip[q]) continue;
             double u = i + 0.5, v = j + 0.5;
-            if (cam) jm_camera_undistort_pixel(cam, u, v, &u, &v);
+            if (cam && undist) u = undist[2 * q], v = undist[2 * q + 1];
+            else if (cam) jm_camera_undistort_pixel(cam, u, v, &u, &v);
             double du = u - e->cx, dv = v - e->cy, xa = (c * du + s * dv) / e->a, yb = (-s * du + c * dv) / e->b;
             double rho = sqrt(xa * xa + yb * yb);
             if (rho >= rmax) continue;

@@ -22,9 +22,10 @@ typedef struct {
 
 /* The profile of the 8-bit whiteness image `white` (w x h, min of the three channels) around the
  * undistorted ellipse e, seen through cam (NULL: pinhole), excess over the linear level `base`.
- * Pixels where `skip` (may be NULL) is non-zero are left out. */
-void jm_profile_measure(const jm_camera *cam, const jm_ellipse *e, const unsigned char *white, const unsigned char *skip, int w, int h,
-                        double base, jm_profile *p);
+ * Pixels where `skip` (may be NULL) is non-zero are left out. undist (may be NULL) is cam's
+ * jm_camera_undistort_table_f64 for w x h, which spares undistorting each pixel again. */
+void jm_profile_measure(const jm_camera *cam, const double *undist, const jm_ellipse *e, const unsigned char *white, const unsigned char *skip,
+                        int w, int h, double base, jm_profile *p);
 
 /* A light's template from the profiles of frames where its highlight was detected: per ring, the
  * median over those profiles of their (pixel-weighted) mean over sectors. Returns 0 with n < 1. */

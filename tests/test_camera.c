@@ -114,6 +114,30 @@ static void test_params_with_focal(void **s)
     assert_int_equal(jm_camera_params_with_focal(&cv, 490, b, 20), -1);
 }
 
+/* The undistortion tables: every pixel centre's jm_camera_undistort_pixel, exactly in doubles and
+ * rounded in floats; none for a pinhole. */
+static void test_undistort_tables(void **s)
+{
+    (void)s;
+    jm_camera c = {1, JM_CAM_OPENCV, 64, 48, 8, {60, 61, 31.5, 24.5, -0.2, 0.05, 0.001, -0.002}};
+    float *tf;
+    double *td;
+    assert_int_equal(jm_camera_undistort_table(&c, 64, 48, &tf), 0);
+    assert_int_equal(jm_camera_undistort_table_f64(&c, 64, 48, &td), 0);
+    for (int y = 0; y < 48; y++)
+        for (int x = 0; x < 64; x++) {
+            double u, v;
+            size_t q = 2 * ((size_t)y * 64 + x);
+            jm_camera_undistort_pixel(&c, x + 0.5, y + 0.5, &u, &v);
+            assert_true(td[q] == u && td[q + 1] == v);
+            assert_true(tf[q] == (float)u && tf[q + 1] == (float)v);
+        }
+    free(tf), free(td);
+    jm_camera p = {1, JM_CAM_PINHOLE, 64, 48, 4, {60, 61, 31.5, 24.5}};
+    assert_int_equal(jm_camera_undistort_table_f64(&p, 64, 48, &td), 0);
+    assert_null(td);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -122,6 +146,7 @@ int main(void)
         cmocka_unit_test(test_models_by_name),
         cmocka_unit_test(test_quaternion),
         cmocka_unit_test(test_params_with_focal),
+        cmocka_unit_test(test_undistort_tables),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -36,14 +36,14 @@ static void render(unsigned char *img, const jm_camera *cam, const jm_ellipse *e
 static double evidence_of(const unsigned char *img, const jm_camera *cam, const double t[JM_STATE_RINGS])
 {
     jm_profile p;
-    jm_profile_measure(cam, &E, img, NULL, W, H, BASE, &p);
+    jm_profile_measure(cam, NULL, &E, img, NULL, W, H, BASE, &p);
     return jm_profile_evidence(&p, t);
 }
 
 static void template_of(const unsigned char *img, const jm_camera *cam, double t[JM_STATE_RINGS])
 {
     jm_profile p;
-    jm_profile_measure(cam, &E, img, NULL, W, H, BASE, &p);
+    jm_profile_measure(cam, NULL, &E, img, NULL, W, H, BASE, &p);
     assert_int_equal(jm_profile_template(&p, 1, t), 1);
 }
 
@@ -54,7 +54,7 @@ static void test_measure(void **s)
     static unsigned char img[W * H];
     render(img, NULL, &E, 0.9);
     jm_profile p;
-    jm_profile_measure(NULL, &E, img, NULL, W, H, BASE, &p);
+    jm_profile_measure(NULL, NULL, &E, img, NULL, W, H, BASE, &p);
     long counted = 0, expected = 0;
     for (int k = 0; k < JM_STATE_SECTORS; k++)
         for (int r = 0; r < JM_STATE_RINGS; r++) counted += p.n[k][r];
@@ -73,7 +73,7 @@ static void test_measure(void **s)
     for (int j = 0; j < H; j++)
         for (int i = 0; i < W / 2; i++) skip[j * W + i] = 1;
     jm_profile q;
-    jm_profile_measure(NULL, &E, img, skip, W, H, BASE, &q);
+    jm_profile_measure(NULL, NULL, &E, img, skip, W, H, BASE, &q);
     long kept = 0;
     for (int k = 0; k < JM_STATE_SECTORS; k++)
         for (int r = 0; r < JM_STATE_RINGS; r++) kept += q.n[k][r];
@@ -137,10 +137,10 @@ static void test_evidence(void **s)
     cut.cx = W - 6;
     render(img, NULL, &cut, 0.9);
     jm_profile p;
-    jm_profile_measure(NULL, &cut, img, NULL, W, H, BASE, &p);
+    jm_profile_measure(NULL, NULL, &cut, img, NULL, W, H, BASE, &p);
     double border = jm_profile_evidence(&p, t);
     cut.cx = W + 80; /* entirely outside: nothing seen */
-    jm_profile_measure(NULL, &cut, img, NULL, W, H, BASE, &p);
+    jm_profile_measure(NULL, NULL, &cut, img, NULL, W, H, BASE, &p);
     double outside = jm_profile_evidence(&p, t);
     print_message("evidence: half under a box %.3f, cut by the border %.3f, outside the frame %.3f\n", boxed, border, outside);
     assert_true(boxed > 0.9);
@@ -163,6 +163,14 @@ static void test_distorted(void **s)
     assert_true(evidence_of(img, &cam, tp) > 0.97);
     /* measured as if pinhole, the same frame is another profile */
     assert_true(evidence_of(img, NULL, tp) < evidence_of(img, &cam, tp));
+    /* with the camera's undistortion table: the very same profile */
+    double *undist;
+    assert_int_equal(jm_camera_undistort_table_f64(&cam, W, H, &undist), 0);
+    jm_profile a, b;
+    jm_profile_measure(&cam, NULL, &E, img, NULL, W, H, BASE, &a);
+    jm_profile_measure(&cam, undist, &E, img, NULL, W, H, BASE, &b);
+    assert_memory_equal(&a, &b, sizeof a);
+    free(undist);
 }
 
 static void decide(const double *llr, size_t n, double cost, const char *expect)

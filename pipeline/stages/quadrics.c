@@ -337,6 +337,7 @@ typedef struct {
     const light_t *L;
     int nl;
     const char *dir;
+    const double *undist; /* the camera's undistortion of every pixel, NULL for a pinhole */
     jm_profile *prof;
 } profile_job;
 
@@ -362,7 +363,7 @@ static int profile_one(void *user, size_t i)
     for (int l = 0; l < j->nl && !rc; l++) {
         jm_shape sh;
         if (j->L[l].ok && j->L[l].state[i] == JM_LIGHT_ON && light_shape(s->frames[i].Pm, &j->L[l], &sh))
-            jm_profile_measure(&s->cam, &sh.equiv, white, NULL, W, H, base, &j->prof[(size_t)l * n + i]);
+            jm_profile_measure(&s->cam, j->undist, &sh.equiv, white, NULL, W, H, base, &j->prof[(size_t)l * n + i]);
     }
     free(white);
     return rc;
@@ -372,7 +373,8 @@ static int profile_one(void *user, size_t i)
  * frame around its predicted conic against the profile it shows where its highlight is detected
  * (jm_profile_evidence), a detection matching the prediction counting at least half for ON,
  * decided over the whole sequence (jm_state_decide). The frames' images are read once, on
- * run.threads threads. */
+ * run.threads threads, and the camera's undistortion of each pixel computed once for all (it was
+ * two thirds of the stage's time on a 300-frame 1080p walk). */
 static int decide_states(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
 {
     const size_t n = s->n ? s->n : 1;
@@ -382,8 +384,11 @@ static int decide_states(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl)
     int rc = prof && llr && on ? JM_OK : jm_nomem(NULL);
     char dir[4096];
     jm_ws_path(dir, sizeof dir, ctx->ws, "images");
-    profile_job job = {s, L, nl, dir, prof};
+    double *undist = NULL;
+    if (!rc) rc = jm_camera_undistort_table_f64(&s->cam, s->width, s->height, &undist);
+    profile_job job = {s, L, nl, dir, undist, prof};
     if (!rc) rc = jm_parallel_frames("states", s->n, ctx->cfg.run.threads, profile_one, &job);
+    free(undist);
     jm_profile *det = malloc(sizeof *det * n);
     double *ev = malloc(sizeof *ev * n);
     if (!rc && (!det || !ev)) rc = jm_nomem(NULL);
