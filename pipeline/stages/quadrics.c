@@ -21,6 +21,7 @@
 #include "../workspace/workspace.h"
 
 #include <math.h>
+#include <omp.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -794,19 +795,24 @@ static double view_residual(const jm_scene *s, const light_t *T, size_t i, int d
 }
 
 /* Each of K's nv fit views' held-out residual, K a kind fitted on all of them, into res[nv] (views
- * in frame order): per fold, K refined without that fold's views, starting from itself (a warm
- * start, the same for every kind: a segment started afresh from 4 views' axes failed in 3 of
+ * in frame order): per fold, on its own thread, K refined without that fold's views, starting from
+ * itself (a warm start, the same for every kind: a segment started afresh from 4 views' axes failed in 3 of
  * dev_checker_floor's 5 folds where the 5 views gave one; without refinement, the quadric's own
  * start on the remaining views). */
 static int heldout_residuals(const jm_scene *s, const light_t *K, const jm_config *c, int kind, int nv, double *res)
 {
-    light_t T = *K;
     const int folds = nv < HELDOUT_FOLDS ? nv : HELDOUT_FOLDS;
-    if (!(T.fit = malloc(sizeof *T.fit * s->n))) return jm_nomem(NULL);
+    int failed = 0;
+    /* the folds are independent: one thread each, up to run.threads */
+#pragma omp parallel for schedule(dynamic, 1) num_threads(c->run.threads > 0 ? c->run.threads : omp_get_num_procs()) reduction(| : failed)
     for (int f = 0; f < folds; f++) {
+        light_t T = *K;
+        if (!(T.fit = malloc(sizeof *T.fit * s->n))) {
+            failed = 1;
+            continue;
+        }
         int v = 0, ok;
         for (size_t i = 0; i < s->n; i++) T.fit[i] = K->fit[i] >= 0 && v++ % folds == f ? -1 : K->fit[i];
-        memcpy(T.Q, K->Q, sizeof T.Q), memcpy(T.h, K->h, sizeof T.h), memcpy(T.g, K->g, sizeof T.g), T.bulge = K->bulge; /* the warm start */
         if (kind != KIND_QUADRIC) {
             jm_segment sg;
             if ((ok = fit_segment(s, &T, c, 1, NULL, &sg, &T.summary) < INFINITY)) set_segment(&T, &sg);
@@ -816,9 +822,9 @@ static int heldout_residuals(const jm_scene *s, const light_t *K, const jm_confi
         v = 0;
         for (size_t i = 0; i < s->n; i++)
             if (K->fit[i] >= 0 && v++ % folds == f) res[v - 1] = ok ? view_residual(s, &T, i, K->fit[i]) : INFINITY;
+        free(T.fit);
     }
-    free(T.fit);
-    return JM_OK;
+    return failed ? jm_nomem(NULL) : JM_OK;
 }
 
 /* In-sample evidence where too few views can be held out: the Bayesian information criterion of
