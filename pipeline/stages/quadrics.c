@@ -294,42 +294,55 @@ static size_t det_masks_hits(const det_masks *m, size_t i, const unsigned char *
     return hit;
 }
 
-/* Association of every frame: whether each light is in view (ON, decided later) or OUT,
- * whether its highlight is detected there, and the detection to fit with. */
-static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed, det_masks *dm)
+/* Association of frame i: whether each light is in view (ON, decided later) or OUT, whether its
+ * highlight is detected there, and the detection to fit with; pred is W x H scratch. */
+static int associate_frame(const jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed, const det_masks *dm,
+                           size_t i, unsigned char *pred)
 {
     const int W = s->width, H = s->height;
-    int rc = dm->loaded ? JM_OK : det_masks_load(ctx, s, dm);
-    unsigned char *pred = rc ? NULL : malloc((size_t)W * H);
-    if (!rc && !pred) rc = jm_nomem(NULL);
-    for (size_t i = 0; i < s->n && !rc; i++) {
-        const jm_frame *f = &s->frames[i];
-        for (int l = 0; l < nl; l++) L[l].state[i] = JM_LIGHT_OUT, L[l].fit[i] = -1, L[l].detected[i] = 0;
-        if (!f->registered) continue;
-        /* detections to lights: the assignment with the largest total ellipse IoU (each >= 0.5) */
-        double *score = calloc((size_t)nl * (size_t)(f->ndet ? f->ndet : 1), sizeof *score);
-        int match[JM_MAX_LIGHTS];
-        if (!score) { rc = jm_nomem(NULL); break; }
-        for (int l = 0; l < nl; l++) {
-            jm_shape sh;
-            if (!L[l].ok || !light_shape(f->Pm, &L[l], &sh) || !jm_predict_is_in_view(&sh.equiv, W, H)) continue;
-            const jm_ellipse e = sh.equiv;
-            memset(pred, 0, (size_t)W * H);
-            size_t np = jm_predict_shape_raster(&s->cam, &sh, pred, W, H, 1);
-            if (!np) continue;
-            size_t hit = det_masks_hits(dm, i, pred, W);
-            L[l].detected[i] = (double)hit / (double)np >= ctx->cfg.tracks.match_coverage;
-            L[l].state[i] = JM_LIGHT_ON;
-            for (int k = 0; k < f->ndet; k++)
-                if (f->dets[k].fit_ok) score[l * f->ndet + k] = jm_ellipse_iou(&e, &f->dets[k].e);
-        }
-        rc = jm_assign_max(score, nl, f->ndet, 0.5, match);
-        free(score);
-        for (int l = 0; l < nl && !rc; l++)
-            if (match[l] >= 0 && allowed[i] && L[l].detected[i]) L[l].fit[i] = match[l];
+    const jm_frame *f = &s->frames[i];
+    for (int l = 0; l < nl; l++) L[l].state[i] = JM_LIGHT_OUT, L[l].fit[i] = -1, L[l].detected[i] = 0;
+    if (!f->registered) return JM_OK;
+    /* detections to lights: the assignment with the largest total ellipse IoU (each >= 0.5) */
+    double *score = calloc((size_t)nl * (size_t)(f->ndet ? f->ndet : 1), sizeof *score);
+    int match[JM_MAX_LIGHTS];
+    if (!score) return jm_nomem(NULL);
+    for (int l = 0; l < nl; l++) {
+        jm_shape sh;
+        if (!L[l].ok || !light_shape(f->Pm, &L[l], &sh) || !jm_predict_is_in_view(&sh.equiv, W, H)) continue;
+        const jm_ellipse e = sh.equiv;
+        memset(pred, 0, (size_t)W * H);
+        size_t np = jm_predict_shape_raster(&s->cam, &sh, pred, W, H, 1);
+        if (!np) continue;
+        size_t hit = det_masks_hits(dm, i, pred, W);
+        L[l].detected[i] = (double)hit / (double)np >= ctx->cfg.tracks.match_coverage;
+        L[l].state[i] = JM_LIGHT_ON;
+        for (int k = 0; k < f->ndet; k++)
+            if (f->dets[k].fit_ok) score[l * f->ndet + k] = jm_ellipse_iou(&e, &f->dets[k].e);
     }
-    free(pred);
+    int rc = jm_assign_max(score, nl, f->ndet, 0.5, match);
+    free(score);
+    for (int l = 0; l < nl && !rc; l++)
+        if (match[l] >= 0 && allowed[i] && L[l].detected[i]) L[l].fit[i] = match[l];
     return rc;
+}
+
+/* Every frame associated (above), on run.threads threads: each frame writes only its own entries. */
+static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const unsigned char *allowed, det_masks *dm)
+{
+    int rc = dm->loaded ? JM_OK : det_masks_load(ctx, s, dm), failed = 0;
+    if (rc) return rc;
+    const int threads = ctx->cfg.run.threads > 0 ? ctx->cfg.run.threads : omp_get_num_procs();
+#pragma omp parallel num_threads(threads) reduction(| : failed)
+    {
+        unsigned char *pred = malloc((size_t)s->width * s->height);
+        failed |= !pred;
+#pragma omp for schedule(dynamic, 8)
+        for (size_t i = 0; i < s->n; i++)
+            if (pred && !failed) failed |= associate_frame(ctx, s, L, nl, allowed, dm, i, pred) != JM_OK;
+        free(pred);
+    }
+    return failed ? jm_nomem(NULL) : JM_OK;
 }
 
 /* Frame i's profile around each lit light's predicted conic (prof[l * n + i]), from its image. */
