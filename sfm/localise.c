@@ -24,6 +24,7 @@ static int flow_levels(const jm_image *img)
     for (long side = img->width > img->height ? img->width : img->height; side > FLOW_LEVEL_PX; side /= 2) levels++;
     return levels;
 }
+
 #define MIN_PLANE_POINTS 8
 /* Keypoints tracked from a keyframe: PnP's pose saturates long before 1500 (the 1920x1080
  * generator video: 1500 -> 500 moved the 60 localised poses by 0.0003 deg median, 0.02 max, and
