@@ -589,7 +589,9 @@ static int drop_bad_lights(const jm_scene *s, light_t *L, int nl, const det_mask
         free(pred), free(bits), free(explained), free(inside), free(area), free(both), free(nboth);
         return jm_nomem(NULL);
     }
-    for (size_t i = 0; i < s->n; i++) {
+    int lights = 0; /* with fewer than two, no light can be part of another */
+    for (int a = 0; a < nl; a++) lights += L[a].ok;
+    for (size_t i = 0; i < s->n && lights > 1; i++) {
         memset(bits, 0, sizeof *bits * N), memset(both, 0, sizeof *both * K * K);
         for (int a = 0; a < nl; a++) {
             if (!L[a].ok || !(area[a] = light_raster(s, &L[a], i, pred))) continue;
