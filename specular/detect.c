@@ -422,6 +422,41 @@ static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const 
     }
 }
 
+/* Which OCC_CELL x OCC_CELL cells of m hold a set pixel (row-major, ceil(W / cell) per row). */
+#define OCC_CELL 16
+static unsigned char *occupancy(const jm_image *m, int cell)
+{
+    const int cw = (m->width + cell - 1) / cell, ch = (m->height + cell - 1) / cell;
+    unsigned char *occ = calloc((size_t)cw * ch + 1, 1);
+    for (int y = 0; occ && y < m->height; y++) {
+        const unsigned char *r = m->data + (size_t)y * m->stride;
+        for (int x = 0; x < m->width; x++)
+            if (r[x]) occ[(size_t)(y / cell) * cw + x / cell] = 1;
+    }
+    return occ;
+}
+
+/* Whether a cell of occ (occupancy) meets box b (x0, y0, x1, y1 inclusive) grown by g. */
+static int occupied(const unsigned char *occ, int W, int H, int cell, const int b[4], int g)
+{
+    const int cw = (W + cell - 1) / cell;
+    const int a0 = (b[0] - g > 0 ? b[0] - g : 0) / cell, a1 = (b[2] + g < W - 1 ? b[2] + g : W - 1) / cell;
+    const int c0 = (b[1] - g > 0 ? b[1] - g : 0) / cell, c1 = (b[3] + g < H - 1 ? b[3] + g : H - 1) / cell;
+    for (int c = c0; c <= c1; c++)
+        for (int a = a0; a <= a1; a++)
+            if (occ[(size_t)c * cw + a]) return 1;
+    return 0;
+}
+
+/* Box b (x0, y0, x1, y1 inclusive) grown by g, clipped to the W x H frame, and its area. */
+static void grow_box(int b[4], int g, int W, int H)
+{
+    b[0] = b[0] - g > 0 ? b[0] - g : 0, b[1] = b[1] - g > 0 ? b[1] - g : 0;
+    b[2] = b[2] + g < W - 1 ? b[2] + g : W - 1, b[3] = b[3] + g < H - 1 ? b[3] + g : H - 1;
+}
+
+static double box_area(const int b[4]) { return (double)(b[2] - b[0] + 1) * (b[3] - b[1] + 1); }
+
 /* The closing of cand by R, evaluated at the blind pixels (seen: 0 there, 255 elsewhere; it is
  * overwritten) and set there. A pixel's closing depends only on the pixels within 2R of it, so it
  * is computed on crops: each group of blind pixels' box grown by 2R (the frame's edge, where a
@@ -434,32 +469,42 @@ static int close_at_blind(jm_image *cand, const unsigned char *capped, jm_image 
     const size_t N = (size_t)W * H;
     for (size_t q = 0; q < N; q++) seen->data[q] = capped[q] == 3 ? 255 : 0;
     int *labels = NULL, nl = 0, rc = jm_cv_components(seen, 8, &labels, &nl);
-    int(*box)[4] = rc ? NULL : malloc(sizeof *box * (size_t)(nl + 1)); /* x0, y0, x1, y1 (inclusive); box[nl]: all */
+    int(*box)[5] = rc ? NULL : malloc(sizeof *box * (size_t)(nl + 1)); /* x0, y0, x1, y1 (inclusive), a crop; box[nl]: all */
     unsigned char *orig = rc ? NULL : malloc(N);
     if (!rc && (!box || !orig)) rc = jm_nomem("detect");
-    for (int l = 0; l <= nl && !rc; l++) box[l][0] = W, box[l][1] = H, box[l][2] = box[l][3] = -1;
+    for (int l = 0; l <= nl && !rc; l++) box[l][0] = W, box[l][1] = H, box[l][2] = box[l][3] = -1, box[l][4] = 1;
     for (int y = 0; y < H && !rc; y++)
         for (int x = 0; x < W; x++) {
             const int l = labels[(size_t)y * W + x];
             if (!l) continue;
-            for (int b = l; ; b = nl) {
-                box[b][0] = x < box[b][0] ? x : box[b][0], box[b][1] = y < box[b][1] ? y : box[b][1];
-                box[b][2] = x > box[b][2] ? x : box[b][2], box[b][3] = y;
-                if (b == nl) break;
-            }
+            box[l][0] = x < box[l][0] ? x : box[l][0], box[l][1] = y < box[l][1] ? y : box[l][1];
+            box[l][2] = x > box[l][2] ? x : box[l][2], box[l][3] = y;
         }
-    /* the crops: each group's box grown by 2R, clipped to the frame */
-    double each = 0, all = 0;
-    for (int l = 1; l <= nl && !rc; l++) {
-        box[l][0] = box[l][0] - 2 * R > 0 ? box[l][0] - 2 * R : 0, box[l][1] = box[l][1] - 2 * R > 0 ? box[l][1] - 2 * R : 0;
-        box[l][2] = box[l][2] + 2 * R < W - 1 ? box[l][2] + 2 * R : W - 1, box[l][3] = box[l][3] + 2 * R < H - 1 ? box[l][3] + 2 * R : H - 1;
-        const double a = (double)(box[l][2] - box[l][0] + 1) * (box[l][3] - box[l][1] + 1);
-        if (l < nl) each += a;
-        else all = a;
+    /* the crops: each group's box grown by 2R, clipped to the frame; a group without a candidate
+     * within R of its box has none (a closing is within the dilation by R), and no crop */
+    unsigned char *occ = rc ? NULL : occupancy(cand, OCC_CELL);
+    if (!rc && !occ) rc = jm_nomem("detect");
+    double each = 0;
+    int used = 0;
+    for (int l = 1; l < nl && !rc; l++) {
+        if (!(box[l][4] = occupied(occ, W, H, OCC_CELL, box[l], R))) continue;
+        for (int k = 0; k < 2; k++) box[nl][k] = used && box[nl][k] < box[l][k] ? box[nl][k] : box[l][k];
+        for (int k = 2; k < 4; k++) box[nl][k] = used && box[nl][k] > box[l][k] ? box[nl][k] : box[l][k];
+        used++;
+        grow_box(box[l], 2 * R, W, H);
+        each += box_area(box[l]);
     }
+    free(occ);
+    if (!rc && !used) {
+        free(labels), free(box), free(orig);
+        return JM_OK;
+    }
+    if (!rc) grow_box(box[nl], 2 * R, W, H);
+    const double all = rc ? 0 : box_area(box[nl]);
     if (!rc) memcpy(orig, cand->data, N);
     const int one = each >= all; /* one crop of every blind pixel */
     for (int l = one ? nl : 1; l < (one ? nl + 1 : nl) && !rc; l++) {
+        if (!box[l][4]) continue;
         const int x0 = box[l][0], y0 = box[l][1], w = box[l][2] - x0 + 1, h = box[l][3] - y0 + 1;
         jm_image sub;
         if ((rc = jm_image_alloc(&sub, w, h, 1))) break;

@@ -109,11 +109,12 @@ static double sample_lin(const unsigned char *white, int w, int h, const double 
     return (1 - fy) * ((1 - fx) * lut[r0[x0]] + fx * lut[r0[x1]]) + fy * ((1 - fx) * lut[r1[x0]] + fx * lut[r1[x1]]);
 }
 
-/* View v's sample of every cell centre it sees into out (MISSING elsewhere): within the cells its
+/* View v's sample of every cell centre it sees into out (MISSING elsewhere; with need, only in the
+ * columns a and rows b where need[a] and need[m->w + b]): within the cells its
  * image's corners and edge midpoints map to, when they all meet the plane; along a row of cells
  * the homography's numerators and denominator are linear. */
 static void sample_view(const jm_diffuse_view *v, const jm_camera *cam, int w, int h, const double lut[256], const jm_diffuse_map *m,
-                        uint16_t *out)
+                        const unsigned char *need, uint16_t *out)
 {
     const double *H = v->H;
     for (size_t c = 0; c < (size_t)m->w * m->h; c++) out[c] = MISSING;
@@ -133,8 +134,9 @@ static void sample_view(const jm_diffuse_view *v, const jm_camera *cam, int w, i
         const double t = m->t0 + (b + 0.5) * m->cell;
         double X = H[0] * s_a0 + H[1] * t + H[2], Y = H[3] * s_a0 + H[4] * t + H[5], Z = H[6] * s_a0 + H[7] * t + H[8];
         uint16_t *row = out + (size_t)b * m->w;
+        if (need && !need[m->w + b]) continue;
         for (int a = a0; a <= a1; a++, X += dX, Y += dY, Z += dZ) {
-            if (!(Z > 0)) continue;
+            if (!(Z > 0) || (need && !need[a])) continue;
             double x = X / Z, y = Y / Z;
             if (cam) jm_camera_distort_pixel(cam, x, y, &x, &y);
             double val = sample_lin(v->white, w, h, lut, x, y);
@@ -209,14 +211,23 @@ int jm_diffuse_view_gain(const jm_diffuse_map *m, const jm_diffuse_view *v, cons
     const size_t nc = (size_t)m->w * m->h;
     uint16_t *smp = malloc(sizeof *smp * (nc ? nc : 1));
     float *ratio = malloc(sizeof *ratio * (nc ? nc : 1));
+    unsigned char *need = calloc((size_t)m->w + m->h + 1, 1);
     double lut[256];
     *gain = 1, *spread = NAN;
-    if (!smp || !ratio) {
-        free(smp), free(ratio);
+    if (!smp || !ratio || !need) {
+        free(smp), free(ratio), free(need);
         return jm_nomem("diffuse map");
     }
     jm_srgb_to_linear_table(lut);
-    sample_view(v, cam, w, h, lut, m, smp);
+    /* the cells that the gain and its spread read: every 4th, and every 2nd from each block's first */
+    for (int k = 0; k < m->w; k += 4) need[k] = 1;
+    for (int k = 0; k < m->h; k += 4) need[m->w + k] = 1;
+    for (int bk = 0; bk < GAIN_BLOCKS; bk++) {
+        for (int k = bk * m->w / GAIN_BLOCKS; k < (bk + 1) * m->w / GAIN_BLOCKS; k += 2) need[k] = 1;
+        for (int k = bk * m->h / GAIN_BLOCKS; k < (bk + 1) * m->h / GAIN_BLOCKS; k += 2) need[m->w + k] = 1;
+    }
+    sample_view(v, cam, w, h, lut, m, need, smp);
+    free(need);
     size_t k = view_ratios(smp, m, 0, m->w, 0, m->h, 4, ratio); /* as the built views' gains: every 4th cell */
     if (k) *gain = quantile(ratio, k, 0.5);
     *spread = gain_spread(smp, m, ratio);
@@ -239,7 +250,7 @@ int jm_diffuse_build(const jm_diffuse_view *v, size_t n, const jm_camera *cam, i
     m->gain = malloc(sizeof *m->gain * n), m->gain_spread = malloc(sizeof *m->gain_spread * n), m->nframes = n;
     if (!smp || !buf || !ratio || !inv_gain || !m->lin || !m->count || !m->spread || !m->gain || !m->gain_spread) rc = jm_nomem("diffuse map");
     jm_srgb_to_linear_table(lut);
-    for (size_t i = 0; i < n && !rc; i++) sample_view(&v[i], cam, w, h, lut, m, smp + i * nc), m->gain[i] = 1;
+    for (size_t i = 0; i < n && !rc; i++) sample_view(&v[i], cam, w, h, lut, m, NULL, smp + i * nc), m->gain[i] = 1;
     /* the statistic over the gain-corrected samples, then each view's gain against it (the median
      * ratio, from every 4th cell of every 4th row), three times; gains keep a median of 1 */
     for (int round = 0; round < 3 && !rc; round++) {
