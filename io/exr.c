@@ -27,6 +27,12 @@ static void on_error(exr_const_context_t ctx, exr_result_t code, const char *msg
 
 int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int nplanes, const jm_exr_attr *attrs, int nattrs, int compression)
 {
+    return jm_exr_write_window(path, W, H, NULL, planes, nplanes, attrs, nattrs, compression);
+}
+
+int jm_exr_write_window(const char *path, int W, int H, const int window[4], const jm_exr_plane *planes, int nplanes, const jm_exr_attr *attrs,
+                        int nattrs, int compression)
+{
     static const exr_compression_t comp[] = {EXR_COMPRESSION_PIZ, EXR_COMPRESSION_ZIP, EXR_COMPRESSION_ZIPS, EXR_COMPRESSION_RLE,
                                              EXR_COMPRESSION_NONE};
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
@@ -38,6 +44,14 @@ int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int
     CHECK(exr_start_write(&ctx, path, EXR_INTERMEDIATE_TEMP_FILE, &init), "cannot create");
     CHECK(exr_add_part(ctx, NULL, EXR_STORAGE_SCANLINE, &part), "add part");
     CHECK(exr_initialize_required_attr_simple(ctx, part, W, H, comp[compression >= 0 && compression <= JM_EXR_NONE ? compression : 0]), "header");
+    exr_attr_box2i_t dw;
+    dw.min.x = window ? window[0] : 0, dw.min.y = window ? window[1] : 0;
+    dw.max.x = window ? window[2] : W - 1, dw.max.y = window ? window[3] : H - 1;
+    if (dw.min.x < 0 || dw.min.y < 0 || dw.max.x >= W || dw.max.y >= H || dw.min.x > dw.max.x || dw.min.y > dw.max.y) {
+        rc = jm_fail(JM_ERR_INTERNAL, "%s: data window (%d, %d)-(%d, %d) not in the %dx%d image", path, dw.min.x, dw.min.y, dw.max.x, dw.max.y, W, H);
+        goto done;
+    }
+    CHECK(exr_set_data_window(ctx, part, &dw), "data window");
     for (int i = 0; i < nplanes; i++) {
         int rgb = !strcmp(planes[i].name, "R") || !strcmp(planes[i].name, "G") || !strcmp(planes[i].name, "B");
         CHECK(exr_add_channel(ctx, part, planes[i].name, EXR_PIXEL_HALF,
@@ -78,7 +92,7 @@ int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int
     CHECK(exr_write_header(ctx), "write header");
     int32_t spc;
     CHECK(exr_get_scanlines_per_chunk(ctx, part, &spc), "chunk size");
-    for (int y = 0; y < H; y += spc) {
+    for (int y = dw.min.y; y <= dw.max.y; y += spc) {
         exr_chunk_info_t ci;
         CHECK(exr_write_scanline_chunk_info(ctx, part, y, &ci), "chunk info");
         if (!have_enc) {
@@ -97,9 +111,10 @@ int jm_exr_write(const char *path, int W, int H, const jm_exr_plane *planes, int
             ch->user_bytes_per_element = (int16_t)bytes;
             ch->user_pixel_stride = bytes;
             ch->user_line_stride = bytes * W;
-            ch->encode_from_ptr = half ? (const uint8_t *)(src->half + (size_t)y * W) : (const uint8_t *)(src->data + (size_t)y * W);
+            const size_t at = (size_t)y * W + (size_t)dw.min.x;
+            ch->encode_from_ptr = half ? (const uint8_t *)(src->half + at) : (const uint8_t *)(src->data + at);
         }
-        if (y == 0) CHECK(exr_encoding_choose_default_routines(ctx, part, &enc), "encoder routines");
+        if (y == dw.min.y) CHECK(exr_encoding_choose_default_routines(ctx, part, &enc), "encoder routines");
         CHECK(exr_encoding_run(ctx, part, &enc), "encode");
     }
 done:
@@ -143,11 +158,17 @@ int jm_exr_read(const char *path, int max_dim, jm_exr_image *img)
     exr_storage_t st;
     CHECK(exr_get_storage(ctx, 0, &st), "storage");
     if (st != EXR_STORAGE_SCANLINE) { rc = jm_fail(JM_ERR_INPUT, "%s: not a scanline image (tiled or deep)", path); goto done; }
-    exr_attr_box2i_t dw;
+    exr_attr_box2i_t dw, disp;
     CHECK(exr_get_data_window(ctx, 0, &dw), "data window");
-    int W = dw.max.x - dw.min.x + 1, H = dw.max.y - dw.min.y + 1;
+    CHECK(exr_get_display_window(ctx, 0, &disp), "display window");
+    int W = disp.max.x - disp.min.x + 1, H = disp.max.y - disp.min.y + 1;
     if (W <= 0 || H <= 0 || (max_dim > 0 && (W > max_dim || H > max_dim))) {
         rc = jm_fail(JM_ERR_INPUT, "%s: image size %dx%d out of range", path, W, H);
+        goto done;
+    }
+    if (dw.min.x < disp.min.x || dw.min.y < disp.min.y || dw.max.x > disp.max.x || dw.max.y > disp.max.y) {
+        rc = jm_fail(JM_ERR_INPUT, "%s: data window (%d, %d)-(%d, %d) outside the display window (%d, %d)-(%d, %d)", path, dw.min.x, dw.min.y,
+                     dw.max.x, dw.max.y, disp.min.x, disp.min.y, disp.max.x, disp.max.y);
         goto done;
     }
     const exr_attr_chlist_t *chl;
@@ -160,7 +181,7 @@ int jm_exr_read(const char *path, int max_dim, jm_exr_image *img)
             goto done;
         }
         snprintf(img->names[c], sizeof img->names[c], "%s", chl->entries[c].name.str);
-        img->data[c] = malloc(sizeof(float) * (size_t)W * (size_t)H);
+        img->data[c] = calloc((size_t)W * (size_t)H, sizeof(float)); /* 0 outside the data window */
         img->nchannels = c + 1;
         if (!img->data[c]) { rc = jm_nomem(path); goto done; }
     }
@@ -182,7 +203,7 @@ int jm_exr_read(const char *path, int max_dim, jm_exr_image *img)
             ch->user_bytes_per_element = 4;
             ch->user_pixel_stride = 4;
             ch->user_line_stride = 4 * W;
-            ch->decode_to_ptr = dst ? (uint8_t *)(dst + (size_t)(ci.start_y - dw.min.y) * W) : NULL;
+            ch->decode_to_ptr = dst ? (uint8_t *)(dst + (size_t)(ci.start_y - disp.min.y) * W + (dw.min.x - disp.min.x)) : NULL;
         }
         if (y == dw.min.y) CHECK(exr_decoding_choose_default_routines(ctx, 0, &dec), "decoder routines");
         CHECK(exr_decoding_run(ctx, 0, &dec), "decode");

@@ -32,6 +32,11 @@ enum { JM_EXR_PIZ, JM_EXR_ZIP, JM_EXR_ZIPS, JM_EXR_RLE, JM_EXR_NONE };
  * owned by the caller. */
 int jm_exr_write(const char *path, int width, int height, const jm_exr_plane *planes, int nplanes,
                  const jm_exr_attr *attrs, int nattrs, int compression);
+/* The same with a data window smaller than the image (its display window): window = x0, y0, x1,
+ * y1 (inclusive) within it, or NULL for the whole image. The planes are still width x height; only
+ * their pixels in the window are stored (readers take the others as 0). */
+int jm_exr_write_window(const char *path, int width, int height, const int window[4], const jm_exr_plane *planes, int nplanes,
+                        const jm_exr_attr *attrs, int nattrs, int compression);
 
 #define JM_EXR_MAX_CHANNELS 64
 
@@ -41,8 +46,10 @@ typedef struct {
     float *data[JM_EXR_MAX_CHANNELS]; /* width*height each, malloc'ed */
 } jm_exr_image;
 
-/* Reads every channel of a scanline file as float; rejects tiled/deep/multi-part files, sampling
- * other than 1 and images over max_dim (0 = no limit) before allocating. Free with jm_exr_free. */
+/* Reads every channel of a scanline file as float, the image being its display window (0 where
+ * the data window leaves a pixel out); rejects tiled/deep/multi-part files, sampling other than 1,
+ * a data window beyond the display window and images over max_dim (0 = no limit) before
+ * allocating. Free with jm_exr_free. */
 int jm_exr_read(const char *path, int max_dim, jm_exr_image *img);
 void jm_exr_free(jm_exr_image *img);
 /* The channel named `name`, or NULL. */

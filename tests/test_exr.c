@@ -91,8 +91,47 @@ static void test_bad_files(void **s)
     jm_remove_tree(dir);
 }
 
+/* A data window smaller than the image: only its pixels are stored (each compression), readers
+ * get the whole display window with 0 outside it, and exrheader reports both windows. */
+static void test_data_window(void **s)
+{
+    (void)s;
+    jm_test_tmpdir(dir, sizeof dir);
+    enum { W = 50, H = 70 };
+    static float y[W * H], want[W * H];
+    const int win[4] = {7, 33, 41, 68}; /* a chunk of 32 lines that starts at line 33 */
+    for (int i = 0; i < W * H; i++) {
+        const int px = i % W, py = i / W, in = px >= win[0] && px <= win[2] && py >= win[1] && py <= win[3];
+        y[i] = (float)(1 + i % 11) * 0.25f; /* non-zero everywhere: what lies outside must not be stored */
+        want[i] = in ? y[i] : 0.0f;
+    }
+    jm_exr_plane pl[1] = {{"spec.Y", y, NULL}};
+    char path[512], cmd[700];
+    for (int c = JM_EXR_PIZ; c <= JM_EXR_NONE; c++) {
+        snprintf(path, sizeof path, "%s/w%d.exr", dir, c);
+        assert_int_equal(jm_exr_write_window(path, W, H, win, pl, 1, NULL, 0, c), 0);
+        jm_exr_image img;
+        assert_int_equal(jm_exr_read(path, 0, &img), 0);
+        assert_int_equal(img.width, W);
+        assert_int_equal(img.height, H);
+        assert_memory_equal(jm_exr_channel(&img, "spec.Y"), want, sizeof want);
+        jm_exr_free(&img);
+    }
+    snprintf(cmd, sizeof cmd, "exrheader %s | grep -q 'dataWindow (type box2i): (7 33) - (41 68)' && exrheader %s | grep -q 'displayWindow (type box2i): (0 0) - (49 69)'", path, path);
+    assert_int_equal(system(cmd), 0);
+    /* a window beyond the image is refused, and nothing is written */
+    const int out[4] = {0, 0, W, H - 1};
+    snprintf(path, sizeof path, "%s/bad.exr", dir);
+    assert_int_equal(jm_exr_write_window(path, W, H, out, pl, 1, NULL, 0, JM_EXR_PIZ), JM_ERR_INTERNAL);
+    assert_non_null(strstr(jm_last_error(), "data window (0, 0)-(50, 69) not in the 50x70 image"));
+    assert_false(jm_is_file(path));
+    snprintf(cmd, sizeof cmd, "test \"$(ls -A %s | wc -l)\" = 5", dir); /* nor a temp file left */
+    assert_int_equal(system(cmd), 0);
+    jm_remove_tree(dir);
+}
+
 int main(void)
 {
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_roundtrip_channels_and_attributes), cmocka_unit_test(test_bad_files)};
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_roundtrip_channels_and_attributes), cmocka_unit_test(test_bad_files), cmocka_unit_test(test_data_window)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -159,10 +159,34 @@ static int exr_attributes(const jm_scene *s, size_t i, const char *lights, char 
     return na;
 }
 
+/* The smallest box (x0, y0, x1, y1 inclusive) that holds b and the non-zero elements of the W x H
+ * plane m of es-byte elements (8-bit masks; floats that are never -0); b[2] < 0 while it holds
+ * none. Rows are scanned 8 bytes at a time. */
+static void nonzero_box(const void *m, size_t es, int W, int H, int b[4])
+{
+    const size_t n = (size_t)W * es;
+    for (int y = 0; y < H; y++) {
+        const unsigned char *r = (const unsigned char *)m + (size_t)y * n;
+        size_t i = 0, j = n;
+        uint64_t w;
+        while (i + 8 <= n && (memcpy(&w, r + i, 8), !w)) i += 8;
+        while (i < n && !r[i]) i++;
+        if (i == n) continue;
+        while (j >= i + 8 && (memcpy(&w, r + j - 8, 8), !w)) j -= 8;
+        while (!r[j - 1]) j--;
+        const int x0 = (int)(i / es), x1 = (int)((j - 1) / es);
+        if (b[2] < 0) b[0] = x0, b[1] = b[3] = y, b[2] = x1;
+        b[0] = x0 < b[0] ? x0 : b[0], b[2] = x1 > b[2] ? x1 : b[2];
+        b[1] = y < b[1] ? y : b[1], b[3] = y > b[3] ? y : b[3];
+    }
+}
+
 /* exr/<stem>.exr of frame i, HALF: detect.Y (0 or 1), the soft prediction spec.Y, and each
  * light's mask light_<k>.Y (lm[k], no data where the light is not predicted: its 8-bit value /
  * 255, so 0 or 1 unless predict.masks = soft); with export.exr_plate the frame itself as linear
- * B, G, R. */
+ * B, G, R. Without the plate only the box of the non-zero pixels is stored (the data window; a
+ * pixel at the corner when there are none): readers take the rest as 0, and a frame costs what its
+ * highlights cover. */
 static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_image *img, const jm_image *det,
                      const jm_image *lm)
 {
@@ -171,7 +195,7 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     const size_t N = (size_t)W * H;
     const uint16_t one = jm_exr_half(1.0f);
     char dir[4096], path[4200], plane[256];
-    uint16_t *buf = malloc((size_t)np * N * sizeof *buf);
+    uint16_t *buf = calloc((size_t)np * N, sizeof *buf);
     float *soft = calloc(N, sizeof *soft);
     jm_exr_plane *pl = calloc((size_t)np, sizeof *pl);
     char (*names)[32] = calloc((size_t)np, sizeof *names), *lights = frame_lights_json(s, L, i);
@@ -183,23 +207,34 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
         else snprintf(names[k], sizeof names[k], "%s", bgr[k - 2 - L->n]);
         pl[k] = (jm_exr_plane){.name = names[k], .half = buf + (size_t)k * N};
     }
-    for (size_t p = 0; p < N && !rc; p++) buf[p] = det->data[p] ? one : 0;
-    for (size_t p = 0; plate && p < N && !rc; p++)
-        for (int c = 0; c < 3; c++) buf[(size_t)(2 + L->n + c) * N + p] = srgb_half[img->data[3 * p + (size_t)c]];
     for (int l = 0; l < L->n && !rc; l++) {
-        uint16_t *out = buf + (size_t)(2 + l) * N;
-        memset(out, 0, N * sizeof *out);
         jm_shape sh;
-        if (!lm[l].data || !jm_lights_shape(L, l, i, f->Pm, &sh)) continue;
-        jm_predict_shape_soft(&s->cam, &sh, ctx->cfg.predict.soft_falloff, soft, W, H);
-        for (size_t p = 0; p < N; p++) out[p] = lm[l].data[p] == 255 ? one : lm[l].data[p] ? jm_exr_half((float)lm[l].data[p] / 255.0f) : 0;
+        if (lm[l].data && jm_lights_shape(L, l, i, f->Pm, &sh)) jm_predict_shape_soft(&s->cam, &sh, ctx->cfg.predict.soft_falloff, soft, W, H);
     }
-    for (size_t p = 0; p < N && !rc; p++) buf[N + p] = soft[p] != 0.0f ? jm_exr_half(soft[p]) : 0;
+    int b[4] = {0, 0, W - 1, H - 1};
+    if (!plate) {
+        b[2] = -1;
+        nonzero_box(det->data, 1, W, H, b);
+        nonzero_box(soft, sizeof *soft, W, H, b);
+        for (int l = 0; l < L->n; l++)
+            if (lm[l].data) nonzero_box(lm[l].data, 1, W, H, b);
+        if (b[2] < 0) b[0] = b[1] = b[2] = b[3] = 0;
+    }
+    for (int y = b[1]; y <= b[3] && !rc; y++)
+        for (size_t p = (size_t)y * W + b[0]; p <= (size_t)y * W + b[2]; p++) {
+            buf[p] = det->data[p] ? one : 0;
+            buf[N + p] = soft[p] != 0.0f ? jm_exr_half(soft[p]) : 0;
+            for (int l = 0; l < L->n; l++) {
+                const unsigned char v = lm[l].data ? lm[l].data[p] : 0;
+                buf[(size_t)(2 + l) * N + p] = v == 255 ? one : v ? jm_exr_half((float)v / 255.0f) : 0;
+            }
+            for (int c = 0; plate && c < 3; c++) buf[(size_t)(2 + L->n + c) * N + p] = srgb_half[img->data[3 * p + (size_t)c]];
+        }
     jm_exr_attr at[10];
     int na = rc ? 0 : exr_attributes(s, i, lights, plane, at);
     jm_ws_path(dir, sizeof dir, ctx->ws, "exr");
     if (!rc) rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".exr");
-    if (!rc) rc = jm_exr_write(path, W, H, pl, np, at, na, JM_EXR_PIZ);
+    if (!rc) rc = jm_exr_write_window(path, W, H, b, pl, np, at, na, JM_EXR_PIZ);
     free(buf), free(soft), free(pl), free(names), free(lights);
     return rc;
 }
