@@ -61,7 +61,7 @@ target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::DEFLATE
 
 # sfm: cameras, COLMAP models and driver, plane, alignment.
 add_library(jm_sfm STATIC sfm/camera.c sfm/colmap_model.c sfm/colmap_run.c sfm/plane.c sfm/align.c sfm/klt.c sfm/localise.c sfm/guided.c sfm/colmap_db.c sfm/check.c sfm/viewcheck.c)
-target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE PkgConfig::SQLITE3)
+target_link_libraries(jm_sfm PUBLIC jm_io PkgConfig::LAPACKE PkgConfig::SQLITE3 OpenMP::OpenMP_C)
 
 # specular: conics, quadrics, tracks, prediction, detection, refinement (the only code that sees Ceres).
 find_package(Ceres 2.1 REQUIRED)

@@ -1,7 +1,8 @@
 /* Localisation alone (sfm/localise.c) on a workspace made with keyframes: its frames, the keyframes'
- * COLMAP model (sfm/models/<the largest>) and plane.json, timed per frame on one core; each frame's
- * pairs, inliers, RMS and plane check printed. Usage: bench_localise WS [OUT_DIR] (OUT_DIR gets the
- * localised model as text, to compare with ground truth). Not part of the tests. */
+ * COLMAP model (sfm/models/<the largest>) and plane.json, timed per frame (on one core unless THREADS); each frame's
+ * pairs, inliers, RMS and plane check printed. Usage: bench_localise WS [OUT_DIR] [THREADS] (OUT_DIR
+ * gets the localised model as text, to compare with ground truth; "-" for none; THREADS: gaps
+ * between keyframes tracked at once, and OpenCV's threads, default 1). Not part of the tests. */
 #include "core/status.h"
 #include "io/cv.h"
 #include "io/fs.h"
@@ -26,11 +27,12 @@ static double now(void)
 int main(int argc, char **argv)
 {
     if (argc < 2) {
-        fprintf(stderr, "usage: bench_localise WS [OUT_DIR]\n");
+        fprintf(stderr, "usage: bench_localise WS [OUT_DIR] [THREADS]\n");
         return 2;
     }
     jm_cv_quiet();
-    jm_cv_set_threads(1);
+    const int threads = argc > 3 ? atoi(argv[3]) : 1;
+    jm_cv_set_threads(threads);
     const char *ws = argv[1];
     jm_frame_rec *fr;
     size_t n;
@@ -58,7 +60,7 @@ int main(int argc, char **argv)
     }
     jm_localise_opts o;
     jm_localise_opts_init(&o);
-    o.plane_px = pl.threshold;
+    o.plane_px = pl.threshold, o.threads = threads;
     double t0 = now();
     if (jm_localise(&m, &pl, names, paths, n, &o, res)) goto fail;
     double dt = now() - t0;
@@ -66,8 +68,8 @@ int main(int argc, char **argv)
         if (!res[i].key)
             printf("%s: %d pairs, %d inliers, RMS %.2f px, plane check %.2f px%s%s\n", names[i], res[i].pairs, res[i].inliers, res[i].rms_px,
                    res[i].plane_px, res[i].posed ? "" : ": ", res[i].why);
-    printf("%zu frames localised in %.2f s: %.1f ms per frame (one core)\n", others, dt, others ? 1000 * dt / (double)others : 0.0);
-    if (argc > 2 && (jm_mkdir_p(argv[2]) || jm_colmap_write_text(argv[2], &m))) goto fail;
+    printf("%zu frames localised in %.2f s: %.1f ms per frame (%d thread%s)\n", others, dt, others ? 1000 * dt / (double)others : 0.0, threads, threads == 1 ? "" : "s");
+    if (argc > 2 && strcmp(argv[2], "-") && (jm_mkdir_p(argv[2]) || jm_colmap_write_text(argv[2], &m))) goto fail;
     return 0;
 fail:
     fprintf(stderr, "bench_localise: %s\n", jm_last_error());

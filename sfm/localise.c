@@ -34,7 +34,7 @@ static int flow_levels(const jm_image *img)
 
 void jm_localise_opts_init(jm_localise_opts *o)
 {
-    *o = (jm_localise_opts){30, 0.5, 2.0, 3.0, 0, 1.0};
+    *o = (jm_localise_opts){30, 0.5, 2.0, 3.0, 0, 1.0, 1};
 }
 
 /* A keyframe's triangulated keypoint tracked into a frame: where (OpenCV's pixel convention), where
@@ -251,8 +251,6 @@ typedef struct {
     size_t *add_pt;    /* new observations: point, image id, index among its points2d */
     unsigned *add_im, *add_ix;
     size_t nadd, capadd;
-    jm_image carry; /* the last gap's right keyframe: the next gap's left one */
-    long carry_f;
     jm_progress pr;
 } loc_t;
 
@@ -296,51 +294,110 @@ static int add_image(loc_t *c, const char *name, const double R[9], const double
     return JM_OK;
 }
 
-/* The frames g0..g1-1 between keyframe frames L and R (-1: none on that side). */
-static int gap(loc_t *c, char *const *names, char *const *paths, size_t g0, size_t g1, long L, long R, jm_localise_result *res)
+/* The frames g0..g1-1 between keyframe frames L and R (-1: none on that side): tracked and posed
+ * by gap_track, which reads the model and never changes it (gaps are tracked side by side), then
+ * added to the model in frame order by gap_commit. */
+typedef struct {
+    size_t g0, g1;
+    long L, R;
+    obs_list *lists;    /* per frame of the gap: its tracked pairs, */
+    unsigned char **inl; /* their PnP inliers */
+    double (*pose)[12]; /* and its pose R, t where res[f].posed */
+} gap_t;
+
+/* carry (NULL: none): the image of a keyframe a gap before read, and which frame it is (-1: none);
+ * it is taken for this gap's left keyframe and gets its right one. */
+static int gap_track(const loc_t *c, char *const *names, char *const *paths, gap_t *g, jm_image *carry, long *carry_f, jm_localise_result *res)
 {
-    size_t cnt = g1 - g0, np = c->m->npoints;
+    const size_t cnt = g->g1 - g->g0, np = c->m->npoints;
+    const long L = g->L, R = g->R;
     jm_image *img = calloc(cnt + 2, sizeof *img);
     jm_image **chain = calloc(cnt + 1, sizeof *chain);
-    obs_list *lists = calloc(cnt, sizeof *lists), **lp = calloc(cnt, sizeof *lp);
-    int rc = img && chain && lists && lp ? JM_OK : jm_nomem("localise");
+    obs_list **lp = calloc(cnt, sizeof *lp);
+    g->lists = calloc(cnt, sizeof *g->lists), g->inl = calloc(cnt, sizeof *g->inl), g->pose = calloc(cnt, sizeof *g->pose);
+    int rc = img && chain && lp && g->lists && g->inl && g->pose ? JM_OK : jm_nomem("localise");
     for (size_t k = 0; k < cnt + 2 && !rc; k++) {
-        long f = k == 0 ? L : k == cnt + 1 ? R : (long)(g0 + k - 1);
-        if (k == 0 && f >= 0 && f == c->carry_f) img[0] = c->carry, c->carry = (jm_image){0}, c->carry_f = -1;
+        long f = k == 0 ? L : k == cnt + 1 ? R : (long)(g->g0 + k - 1);
+        if (k == 0 && carry && f >= 0 && f == *carry_f) img[0] = *carry, *carry = (jm_image){0}, *carry_f = -1;
         else if (f >= 0) rc = jm_image_read(paths[f], 1, 0, &img[k]);
     }
     const jm_camera *cam = jm_colmap_camera_by_id(c->m, c->cam_id);
     if (!rc && L >= 0) { /* forward from L */
         for (size_t k = 0; k <= cnt; k++) chain[k] = &img[k];
-        for (size_t k = 0; k < cnt; k++) lp[k] = &lists[k];
+        for (size_t k = 0; k < cnt; k++) lp[k] = &g->lists[k];
         rc = track_chain(&c->m->images[c->kidx[L]], c->map, np, chain, cnt + 1, 0, c->o->fb_px, lp);
     }
     if (!rc && R >= 0) { /* backward from R */
         chain[0] = &img[cnt + 1];
-        for (size_t k = 0; k < cnt; k++) chain[k + 1] = &img[cnt - k], lp[k] = &lists[cnt - 1 - k];
+        for (size_t k = 0; k < cnt; k++) chain[k + 1] = &img[cnt - k], lp[k] = &g->lists[cnt - 1 - k];
         rc = track_chain(&c->m->images[c->kidx[R]], c->map, np, chain, cnt + 1, 1, c->o->fb_px, lp);
     }
     for (size_t k = 0; k < cnt && !rc; k++) {
-        size_t f = g0 + k;
-        int side = R >= 0 && (L < 0 || (long)f - L > R - (long)f);
-        unsigned char *inl = malloc(lists[k].n ? lists[k].n : 1);
-        double Rm[9], t[3];
-        if (!inl) { rc = jm_nomem("localise"); break; }
+        const size_t f = g->g0 + k;
+        const int side = R >= 0 && (L < 0 || (long)f - L > R - (long)f);
+        if (!(g->inl[k] = malloc(g->lists[k].n ? g->lists[k].n : 1))) { rc = jm_nomem("localise"); break; }
         res[f].plane_px = NAN;
         const jm_colmap_image *keys[2] = {L >= 0 ? &c->m->images[c->kidx[L]] : NULL, R >= 0 ? &c->m->images[c->kidx[R]] : NULL};
-        if (solve(c->m, cam, c->pl, &lists[k], keys, side, c->o, Rm, t, inl, &res[f])) {
-            res[f].posed = 1;
-            rc = add_image(c, names[f], Rm, t, &lists[k], inl);
-        }
+        res[f].posed = solve(c->m, cam, c->pl, &g->lists[k], keys, side, c->o, g->pose[k], g->pose[k] + 9, g->inl[k], &res[f]);
         jm_debug("localise: %s: %d pairs, %d inliers, RMS %.2f px, plane check %.2f px%s%s", names[f], res[f].pairs, res[f].inliers,
                  res[f].rms_px, res[f].plane_px, res[f].posed ? "" : ": ", res[f].why);
-        free(inl);
+    }
+    if (!rc && R >= 0 && carry) jm_image_free(carry), *carry = img[cnt + 1], *carry_f = R, img[cnt + 1] = (jm_image){0};
+    for (size_t k = 0; img && k < cnt + 2; k++) jm_image_free(&img[k]);
+    free(img), free(chain), free(lp);
+    return rc;
+}
+
+static int gap_commit(loc_t *c, char *const *names, const gap_t *g, const jm_localise_result *res)
+{
+    int rc = JM_OK;
+    for (size_t k = 0; k < g->g1 - g->g0 && !rc; k++) {
+        const size_t f = g->g0 + k;
+        if (res[f].posed) rc = add_image(c, names[f], g->pose[k], g->pose[k] + 9, &g->lists[k], g->inl[k]);
         jm_progress_step(&c->pr);
     }
-    if (!rc && R >= 0) jm_image_free(&c->carry), c->carry = img[cnt + 1], c->carry_f = R, img[cnt + 1] = (jm_image){0};
-    for (size_t k = 0; img && k < cnt + 2; k++) jm_image_free(&img[k]);
-    for (size_t k = 0; lists && k < cnt; k++) free(lists[k].v);
-    free(img), free(chain), free(lists), free(lp);
+    return rc;
+}
+
+static void gap_free(gap_t *g)
+{
+    for (size_t k = 0; k < g->g1 - g->g0; k++) free(g->lists ? g->lists[k].v : NULL), free(g->inl ? g->inl[k] : NULL);
+    free(g->lists), free(g->inl), free(g->pose);
+    g->lists = NULL, g->inl = NULL, g->pose = NULL;
+}
+
+/* Gaps tracked per thread between two commits: each thread takes a run of GAP_RUN consecutive gaps
+ * in turn, a gap's right keyframe image serving the next gap's left one. */
+#define GAP_RUN 8
+
+/* Gaps gs[0..n-1] tracked on `threads` threads, then committed in order; the first error in frame
+ * order is returned. */
+static int track_gaps(loc_t *c, char *const *names, char *const *paths, gap_t *gs, size_t n, int threads, jm_localise_result *res)
+{
+    int *rcs = calloc((size_t)threads, sizeof *rcs), rc = rcs ? JM_OK : jm_nomem("localise");
+    char (*msgs)[512] = calloc((size_t)threads, sizeof *msgs);
+    if (!rc && !msgs) rc = jm_nomem("localise");
+    const size_t batch = (size_t)threads * GAP_RUN;
+    for (size_t b = 0; b < n && !rc; b += batch) {
+        const size_t e = b + batch < n ? b + batch : n, run = (e - b + (size_t)threads - 1) / (size_t)threads;
+#pragma omp parallel for num_threads(threads) schedule(static, 1)
+        for (int t = 0; t < threads; t++) {
+            jm_image carry = {0};
+            long carry_f = -1;
+            rcs[t] = JM_OK;
+            for (size_t k = b + (size_t)t * run; k < e && k < b + (size_t)(t + 1) * run && !rcs[t]; k++)
+                rcs[t] = gap_track(c, names, paths, &gs[k], &carry, &carry_f, res);
+            if (rcs[t]) snprintf(msgs[t], sizeof msgs[t], "%s", jm_last_error());
+            jm_image_free(&carry);
+        }
+        for (int t = 0; t < threads && !rc; t++)
+            if (rcs[t]) rc = jm_fail(rcs[t], "%s", msgs[t]);
+        for (size_t k = b; k < e; k++) {
+            if (!rc) rc = gap_commit(c, names, &gs[k], res);
+            gap_free(&gs[k]);
+        }
+    }
+    free(rcs), free(msgs);
     return rc;
 }
 
@@ -369,7 +426,7 @@ static int add_tracks(loc_t *c)
 int jm_localise(jm_colmap_model *m, const jm_plane *pl, char *const *names, char *const *paths, size_t n, const jm_localise_opts *o,
                 jm_localise_result *res)
 {
-    loc_t c = {m, pl, o, NULL, NULL, 0, 1, NULL, NULL, NULL, NULL, 0, 0, {0}, -1, {0}};
+    loc_t c = {m, pl, o, NULL, NULL, 0, 1, NULL, NULL, NULL, NULL, 0, 0, {0}};
     memset(res, 0, n * sizeof *res);
     c.map = malloc((m->npoints ? m->npoints : 1) * sizeof *c.map);
     c.kidx = malloc((n ? n : 1) * sizeof *c.kidx);
@@ -389,15 +446,19 @@ int jm_localise(jm_colmap_model *m, const jm_plane *pl, char *const *names, char
     }
     if (!rc && todo == n) rc = jm_fail(JM_ERR_INPUT, "localise: no keyframe is in the model");
     if (!rc && todo) jm_progress_begin(&c.pr, "localise", (long)todo);
+    gap_t *gs = calloc(n ? n : 1, sizeof *gs);
+    size_t ng = 0;
+    if (!rc && !gs) rc = jm_nomem("localise");
     for (size_t i = 0; i < n && !rc && todo;) {
         if (c.kidx[i] >= 0) { i++; continue; }
         size_t g0 = i;
         while (i < n && c.kidx[i] < 0) i++;
-        rc = gap(&c, names, paths, g0, i, g0 > 0 ? (long)g0 - 1 : -1, i < n ? (long)i : -1, res);
+        gs[ng++] = (gap_t){g0, i, g0 > 0 ? (long)g0 - 1 : -1, i < n ? (long)i : -1, NULL, NULL, NULL};
     }
+    if (!rc) rc = track_gaps(&c, names, paths, gs, ng, o->threads > 1 ? o->threads : 1, res);
+    free(gs);
     if (!rc && todo) jm_progress_end(&c.pr);
     if (!rc) rc = add_tracks(&c);
-    jm_image_free(&c.carry);
     free(c.map), free(c.kidx), free(c.stamp), free(c.add_pt), free(c.add_im), free(c.add_ix);
     return rc;
 }

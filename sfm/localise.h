@@ -19,9 +19,10 @@ typedef struct {
     double agree_px;      /* plane check: the pose's plane homography from the nearer keyframe and the images' may differ this much */
     double plane_px;      /* a 3D point within this of the plane (world units) is a plane point */
     double fb_px;         /* Lucas-Kanade forward-backward tolerance */
+    int threads;          /* gaps between keyframes tracked at once */
 } jm_localise_opts;
 
-/* Defaults: 30 inliers and half the pairs, 2 px, plane check 3 px, fb 1 px. */
+/* Defaults: 30 inliers and half the pairs, 2 px, plane check 3 px, fb 1 px, one thread. */
 void jm_localise_opts_init(jm_localise_opts *o);
 
 typedef struct {

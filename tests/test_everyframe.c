@@ -7,9 +7,12 @@
 #include "io/cv.h"
 #include "io/exr.h"
 #include "io/fs.h"
+#include "pipeline/workspace/frames_file.h"
 #include "pipeline/workspace/lights_file.h"
+#include "pipeline/workspace/plane_file.h"
 #include "pipeline/workspace/scene.h"
 #include "sfm/colmap_model.h"
+#include "sfm/localise.h"
 #include "specular/predict.h"
 #include "synth_scene.h"
 
@@ -85,6 +88,44 @@ static void check_masks_and_exr(const char *ws)
     free(want);
     jm_lights_free(&L);
     jm_scene_free(&sc);
+}
+
+/* The gaps between keyframes are tracked side by side (run.threads) and added in frame order: the
+ * keyframes' model (sfm/models/0) localised again on 1 and on 3 threads (runs of gaps split
+ * unevenly) is the same model, to the last digit of its text files. */
+static void check_localise_threads(const char *ws)
+{
+    jm_frame_rec *fr;
+    size_t n;
+    jm_plane pl;
+    char p[1200], cmd[2600];
+    assert_int_equal(jm_frames_file_load(ws, &fr, &n), 0);
+    assert_int_equal(jm_plane_file_load(ws, &pl), 0);
+    char **names = calloc(n, sizeof *names), **paths = calloc(n, sizeof *paths);
+    jm_localise_result *res = calloc(n, sizeof *res);
+    for (size_t i = 0; i < n; i++) {
+        names[i] = fr[i].name;
+        snprintf(p, sizeof p, "%s/images/%s", ws, fr[i].name);
+        paths[i] = strdup(p);
+    }
+    for (int k = 0; k < 2; k++) {
+        jm_colmap_model m;
+        jm_localise_opts o;
+        jm_localise_opts_init(&o);
+        o.plane_px = pl.threshold, o.threads = k ? 3 : 1;
+        snprintf(p, sizeof p, "%s/sfm/models/0", ws);
+        assert_int_equal(jm_colmap_read(p, &m), 0);
+        assert_int_equal(jm_localise(&m, &pl, names, paths, n, &o, res), 0);
+        snprintf(p, sizeof p, "%s/loc%d", tmp, o.threads);
+        assert_int_equal(jm_mkdir_p(p), 0);
+        assert_int_equal(jm_colmap_write_text(p, &m), 0);
+        jm_colmap_free(&m);
+    }
+    snprintf(cmd, sizeof cmd, "diff -r %s/loc1 %s/loc3 > /dev/null", tmp, tmp);
+    assert_int_equal(system(cmd), 0);
+    for (size_t i = 0; i < n; i++) free(paths[i]);
+    free(names), free(paths), free(res);
+    jm_frames_file_free(fr, n);
 }
 
 static void test_video_every_frame(void **s)
@@ -195,6 +236,7 @@ static void test_video_every_frame(void **s)
         assert_near(t, vfr_time(i), 1e-9);
     }
     check_masks_and_exr(ws);
+    check_localise_threads(ws);
     snprintf(p, sizeof p, "%s/nerfstudio/transforms.json", ws);
     json_t *tj = json_load_file(p, 0, NULL);
     assert_non_null(tj);

@@ -34,3 +34,5 @@ int jm_parallel_frames(const char *label, size_t n, int threads, int (*fn)(void 
     free(msgs);
     return rc;
 }
+
+int jm_threads(int threads) { return threads > 0 ? threads : omp_get_num_procs(); }

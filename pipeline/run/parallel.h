@@ -10,4 +10,7 @@
  * in frame order as "frame <i + 1>: <message>", or JM_OK; every frame runs either way. */
 int jm_parallel_frames(const char *label, size_t n, int threads, int (*fn)(void *user, size_t i), void *user);
 
+/* The threads run.threads = `threads` means: itself, or every core for 0. */
+int jm_threads(int threads);
+
 #endif

@@ -21,7 +21,6 @@
 #include "../workspace/workspace.h"
 
 #include <math.h>
-#include <omp.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -332,7 +331,7 @@ static int associate(jm_ctx *ctx, const jm_scene *s, light_t *L, int nl, const u
 {
     int rc = dm->loaded ? JM_OK : det_masks_load(ctx, s, dm), failed = 0;
     if (rc) return rc;
-    const int threads = ctx->cfg.run.threads > 0 ? ctx->cfg.run.threads : omp_get_num_procs();
+    const int threads = jm_threads(ctx->cfg.run.threads);
 #pragma omp parallel num_threads(threads) reduction(| : failed)
     {
         unsigned char *pred = malloc((size_t)s->width * s->height);
@@ -819,7 +818,7 @@ static int heldout_residuals(const jm_scene *s, const light_t *K, const jm_confi
     const int folds = nv < HELDOUT_FOLDS ? nv : HELDOUT_FOLDS;
     int failed = 0;
     /* the folds are independent: one thread each, up to run.threads */
-#pragma omp parallel for schedule(dynamic, 1) num_threads(c->run.threads > 0 ? c->run.threads : omp_get_num_procs()) reduction(| : failed)
+#pragma omp parallel for schedule(dynamic, 1) num_threads(jm_threads(c->run.threads)) reduction(| : failed)
     for (int f = 0; f < folds; f++) {
         light_t T = *K;
         if (!(T.fit = malloc(sizeof *T.fit * s->n))) {

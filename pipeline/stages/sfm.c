@@ -16,6 +16,7 @@
 #include "../workspace/workspace.h"
 #include "../workspace/frames_file.h"
 #include "../workspace/sfm_summary.h"
+#include "../run/parallel.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -230,6 +231,7 @@ static int localise_rest(jm_ctx *ctx, char **names, size_t n, const char *imgs, 
     jm_localise_opts o;
     jm_localise_opts_init(&o);
     o.plane_px = ctx->cfg.plane.inlier_threshold * scale;
+    o.threads = jm_threads(ctx->cfg.run.threads);
     const double t0 = jm_now();
     if (!rc) rc = jm_localise(m, &pl, names, paths, n, &o, res);
     json_object_set_new(sum, "localise_seconds", json_real(jm_now() - t0));
