@@ -8,6 +8,7 @@
 #include "../workspace/frames_file.h"
 #include "../../core/log.h"
 #include "../../core/status.h"
+#include "../run/parallel.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -119,6 +120,30 @@ static int probe_stream(const jm_ctx *ctx, jm_stream_info *st)
 
 /* Pass 2: decodes the video again and writes the frames that sel marks (1: a frame, 2: a keyframe;
  * kept of them) into imgdir, each with its entry in frames: time from times (NULL: index / fps). */
+/* Frames encoded at once per thread: decoding stays in order, the encoding (most of the pass) runs
+ * on run.threads threads. */
+#define ENCODE_BATCH 2
+
+/* The images of the batch b[0..nb-1] written (names[k] in imgdir) on `threads` threads; the first
+ * failure in frame order is returned. */
+static int write_batch(const char *imgdir, jm_image *b, char (*names)[64], int nb, int threads)
+{
+    int rcs[64] = {0};
+    char msgs[64][512];
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+    for (int k = 0; k < nb; k++) {
+        char path[4096];
+        if (!(rcs[k] = jm_path_join(path, sizeof path, imgdir, names[k]))) rcs[k] = jm_image_write_quality(path, &b[k], JPEG_QUALITY);
+        if (rcs[k]) snprintf(msgs[k], sizeof msgs[k], "%s", jm_last_error());
+    }
+    int rc = JM_OK;
+    for (int k = 0; k < nb; k++) {
+        if (!rc && rcs[k]) rc = jm_fail(rcs[k], "%s", msgs[k]);
+        jm_image_free(&b[k]);
+    }
+    return rc;
+}
+
 static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const unsigned char *sel, size_t kept, const double *sharp,
                         const double *times, json_t *frames)
 {
@@ -126,31 +151,38 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
     jm_video_info info;
     int rc = jm_video_open(ctx->input, &v, &info), r;
     if (rc) return rc;
+    const int threads = jm_threads(ctx->cfg.run.threads) < 32 ? jm_threads(ctx->cfg.run.threads) : 32, batch = ENCODE_BATCH * threads;
+    jm_image b[64];
+    char names[64][64];
+    int nb = 0;
     jm_progress pr;
     jm_progress_begin(&pr, "frames", (long)kept);
     size_t out = 0;
-    jm_image f;
     bool got = false;
     for (size_t i = 0; i < n && rc == JM_OK; i++) {
-        if ((r = jm_video_read(v, &f, &got)) || !got) {
+        if ((r = jm_video_read(v, &b[nb], &got)) || !got) {
             rc = r ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
             break;
         }
-        if (sel[i]) {
-            char name[64], path[4096];
-            snprintf(name, sizeof name, "frame_%06zu.%s", ++out, ctx->cfg.frames.video_images);
-            if (!(rc = jm_path_join(path, sizeof path, imgdir, name))) rc = jm_image_write_quality(path, &f, JPEG_QUALITY);
-            json_t *fr = json_object();
-            json_object_set_new(fr, "name", json_string(name));
-            json_object_set_new(fr, "source_index", json_integer((json_int_t)i));
-            json_object_set_new(fr, "time", json_real(times ? times[i] : info.fps > 0 ? (double)i / info.fps : 0));
-            json_object_set_new(fr, "sharpness", json_real(sharp[i]));
-            json_object_set_new(fr, "key", json_boolean(sel[i] == 2));
-            json_array_append_new(frames, fr);
-            jm_progress_step(&pr);
+        if (!sel[i]) {
+            jm_image_free(&b[nb]);
+            continue;
         }
-        jm_image_free(&f);
+        snprintf(names[nb], sizeof names[nb], "frame_%06zu.%s", ++out, ctx->cfg.frames.video_images);
+        json_t *fr = json_object();
+        json_object_set_new(fr, "name", json_string(names[nb]));
+        json_object_set_new(fr, "source_index", json_integer((json_int_t)i));
+        json_object_set_new(fr, "time", json_real(times ? times[i] : info.fps > 0 ? (double)i / info.fps : 0));
+        json_object_set_new(fr, "sharpness", json_real(sharp[i]));
+        json_object_set_new(fr, "key", json_boolean(sel[i] == 2));
+        json_array_append_new(frames, fr);
+        if (++nb == batch) {
+            rc = write_batch(imgdir, b, names, nb, threads);
+            for (; nb > 0; nb--) jm_progress_step(&pr);
+        }
     }
+    if (!rc && nb) rc = write_batch(imgdir, b, names, nb, threads);
+    for (int k = 0; rc && k < nb; k++) jm_image_free(&b[k]); /* a failed run writes nothing more */
     jm_progress_end(&pr);
     jm_video_close(v);
     return rc;
