@@ -316,16 +316,22 @@ static int cmp_blob(const void *a, const void *b)
     return (x->x0 > y->x0) - (x->x0 < y->x0);
 }
 
-void jm_whiteness(const jm_image *bgr, unsigned char *white)
+void jm_whiteness_box(const jm_image *bgr, const int box[4], unsigned char *white)
 {
-    for (int y = 0; y < bgr->height; y++) {
-        const unsigned char *p = bgr->data + (size_t)y * bgr->stride;
+    for (int y = box[1]; y <= box[3]; y++) {
+        const unsigned char *p = bgr->data + (size_t)y * bgr->stride + 3 * (size_t)box[0];
         unsigned char *wr = white + (size_t)y * bgr->width;
-        for (int x = 0; x < bgr->width; x++, p += 3) {
+        for (int x = box[0]; x <= box[2]; x++, p += 3) {
             unsigned char mn = p[0] < p[1] ? p[0] : p[1];
             wr[x] = p[2] < mn ? p[2] : mn;
         }
     }
+}
+
+void jm_whiteness(const jm_image *bgr, unsigned char *white)
+{
+    const int all[4] = {0, 0, bgr->width - 1, bgr->height - 1};
+    jm_whiteness_box(bgr, all, white);
 }
 
 /* A frame's per-pixel threshold: a pixel with a diffuse level d (linear) has threshold

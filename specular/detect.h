@@ -85,5 +85,8 @@ void jm_detection_free(jm_detection *d);
 
 /* Whiteness min(B, G, R) of every pixel of a BGR image into white (width x height, packed). */
 void jm_whiteness(const jm_image *bgr, unsigned char *white);
+/* The same for the pixels of box (x0, y0, x1, y1, inclusive, within the image) only; the rest of
+ * white is left as it is. */
+void jm_whiteness_box(const jm_image *bgr, const int box[4], unsigned char *white);
 
 #endif

@@ -10,16 +10,10 @@
 
 static const double RING_EDGE[JM_STATE_RINGS + 1] = {0, 0.5, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5};
 
-void jm_profile_measure(const jm_camera *cam, const double *undist, const jm_ellipse *e, const unsigned char *white, const unsigned char *skip,
-                        int w, int h, double base, jm_profile *p)
+void jm_profile_box(const jm_camera *cam, const jm_ellipse *e, int w, int h, int box[4])
 {
-    double lin[256];
-    jm_srgb_to_linear_table(lin);
-    double sum[JM_STATE_SECTORS][JM_STATE_RINGS] = {{0}};
-    memset(p, 0, sizeof *p);
-    const double rmax = RING_EDGE[JM_STATE_RINGS];
     jm_ellipse big = *e;
-    big.a *= rmax, big.b *= rmax;
+    big.a *= RING_EDGE[JM_STATE_RINGS], big.b *= RING_EDGE[JM_STATE_RINGS];
     double x0, y0, x1, y1, pts[2 * 72];
     jm_ellipse_bbox(&big, &x0, &y0, &x1, &y1);
     if (cam && !jm_camera_is_pinhole(cam)) { /* the box in the distorted image */
@@ -31,10 +25,22 @@ void jm_profile_measure(const jm_camera *cam, const double *undist, const jm_ell
             x0 = fmin(x0, x), y0 = fmin(y0, y), x1 = fmax(x1, x), y1 = fmax(y1, y);
         }
         x0 -= 2, y0 -= 2, x1 += 2, y1 += 2;
-    } else {
-        cam = NULL;
     }
-    int i0 = (int)fmax(0, floor(x0)), j0 = (int)fmax(0, floor(y0)), i1 = (int)fmin(w - 1, ceil(x1)), j1 = (int)fmin(h - 1, ceil(y1));
+    box[0] = (int)fmax(0, floor(x0)), box[1] = (int)fmax(0, floor(y0)), box[2] = (int)fmin(w - 1, ceil(x1)), box[3] = (int)fmin(h - 1, ceil(y1));
+}
+
+void jm_profile_measure(const jm_camera *cam, const double *undist, const jm_ellipse *e, const unsigned char *white, const unsigned char *skip,
+                        int w, int h, double base, jm_profile *p)
+{
+    double lin[256];
+    jm_srgb_to_linear_table(lin);
+    double sum[JM_STATE_SECTORS][JM_STATE_RINGS] = {{0}};
+    memset(p, 0, sizeof *p);
+    const double rmax = RING_EDGE[JM_STATE_RINGS];
+    int b[4];
+    jm_profile_box(cam, e, w, h, b);
+    if (cam && jm_camera_is_pinhole(cam)) cam = NULL;
+    const int i0 = b[0], j0 = b[1], i1 = b[2], j1 = b[3];
     const double c = cos(e->theta), s = sin(e->theta);
     for (int j = j0; j <= j1; j++)
         for (int i = i0; i <= i1; i++) {

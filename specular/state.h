@@ -20,6 +20,10 @@ typedef struct {
     int n[JM_STATE_SECTORS][JM_STATE_RINGS];
 } jm_profile;
 
+/* The pixels jm_profile_measure reads around e (x0, y0, x1, y1, inclusive, within w x h; empty when
+ * x1 < x0 or y1 < y0). */
+void jm_profile_box(const jm_camera *cam, const jm_ellipse *e, int w, int h, int box[4]);
+
 /* The profile of the 8-bit whiteness image `white` (w x h, min of the three channels) around the
  * undistorted ellipse e, seen through cam (NULL: pinhole), excess over the linear level `base`.
  * Pixels where `skip` (may be NULL) is non-zero are left out. undist (may be NULL) is cam's

@@ -118,10 +118,10 @@ static int probe_stream(const jm_ctx *ctx, jm_stream_info *st)
  * colour too). Hence PNG by default. */
 #define JPEG_QUALITY 95
 
-/* Pass 2: decodes the video again and writes the frames that sel marks (1: a frame, 2: a keyframe;
- * kept of them) into imgdir, each with its entry in frames: time from times (NULL: index / fps). */
-/* Frames encoded at once per thread: decoding stays in order, the encoding (most of the pass) runs
- * on run.threads threads. */
+/* Frames decoded, then encoded or measured on run.threads threads at once, per thread: decoding
+ * stays in order. bench_video 120's frames stage on 2 threads: 3.6 s with 1 per thread, 3.4 s with
+ * 2 or 4 (4.2 s before, one thread doing it all). One thread takes each frame as it comes (2 at a
+ * time cost it 20 % more: 4.2 -> 5.0 s). */
 #define ENCODE_BATCH 2
 
 /* The images of the batch b[0..nb-1] written (names[k] in imgdir) on `threads` threads; the first
@@ -144,6 +144,58 @@ static int write_batch(const char *imgdir, jm_image *b, char (*names)[64], int n
     return rc;
 }
 
+/* The sharpness and thumbnail of the batch b[0..nb-1] on `threads` threads, into sharp[k] and
+ * thumbs + k TW TH; the images are freed. */
+static void measure_batch(jm_image *b, int nb, int threads, double *sharp, unsigned char *thumbs)
+{
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+    for (int k = 0; k < nb; k++) jm_cv_sharpness(&b[k], &sharp[k]), thumbnail(&b[k], thumbs + (size_t)k * TW * TH);
+    for (int k = 0; k < nb; k++) jm_image_free(&b[k]);
+}
+
+/* Threads for the frames' encoding and measures: run.threads, at most 32 (batches of 64 frames). */
+static int frame_threads(const jm_ctx *ctx)
+{
+    const int t = jm_threads(ctx->cfg.run.threads);
+    return t < 32 ? t : 32;
+}
+
+/* Pass 1: every frame of v decoded in order, its sharpness and thumbnail measured ENCODE_BATCH per
+ * thread at a time, into *sharp and *thumbs (malloc'ed, *n of them). */
+static int measure_frames(const jm_ctx *ctx, jm_video *v, double **sharp, unsigned char **thumbs, size_t *n)
+{
+    const int threads = frame_threads(ctx), batch = threads > 1 ? ENCODE_BATCH * threads : 1;
+    size_t cap = 256;
+    *sharp = malloc(cap * sizeof **sharp), *thumbs = malloc(cap * TW * TH), *n = 0;
+    int rc = *sharp && *thumbs ? JM_OK : jm_nomem(NULL), nb = 0;
+    jm_image b[64];
+    bool got = false;
+    while (!rc && !(rc = jm_video_read(v, &b[nb], &got)) && got) {
+        if (*n + (size_t)nb == (size_t)ctx->cfg.frames.max_frames) {
+            rc = jm_fail(JM_ERR_INPUT, "%s: more than frames.max_frames = %zu video frames", ctx->input, *n + (size_t)nb);
+            nb++; /* freed below */
+            break;
+        }
+        if (*n + (size_t)nb + 1 > cap) {
+            cap *= 2;
+            double *ns = realloc(*sharp, cap * sizeof **sharp);
+            unsigned char *nt = realloc(*thumbs, cap * TW * TH);
+            if (ns) *sharp = ns;
+            if (nt) *thumbs = nt;
+            if (!ns || !nt) { nb++; rc = jm_nomem(NULL); break; }
+        }
+        if (++nb < batch) continue;
+        measure_batch(b, nb, threads, *sharp + *n, *thumbs + *n * TW * TH);
+        if ((*n + (size_t)nb) / 100 != *n / 100) jm_debug("frames: decoded %zu", *n + (size_t)nb);
+        *n += (size_t)nb, nb = 0;
+    }
+    if (!rc && nb) measure_batch(b, nb, threads, *sharp + *n, *thumbs + *n * TW * TH), *n += (size_t)nb;
+    for (int k = 0; rc && k < nb; k++) jm_image_free(&b[k]);
+    return rc;
+}
+
+/* Pass 2: decodes the video again and writes the frames that sel marks (1: a frame, 2: a keyframe;
+ * kept of them) into imgdir, each with its entry in frames: time from times (NULL: index / fps). */
 static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const unsigned char *sel, size_t kept, const double *sharp,
                         const double *times, json_t *frames)
 {
@@ -151,7 +203,7 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
     jm_video_info info;
     int rc = jm_video_open(ctx->input, &v, &info), r;
     if (rc) return rc;
-    const int threads = jm_threads(ctx->cfg.run.threads) < 32 ? jm_threads(ctx->cfg.run.threads) : 32, batch = ENCODE_BATCH * threads;
+    const int threads = frame_threads(ctx), batch = threads > 1 ? ENCODE_BATCH * threads : 1;
     jm_image b[64];
     char names[64][64];
     int nb = 0;
@@ -226,33 +278,11 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
         return rc;
     }
     /* pass 1: sharpness and thumbnails of every frame */
-    size_t cap = 256, n = 0;
-    double *sharp = malloc(cap * sizeof *sharp);
-    unsigned char *thumbs = malloc(cap * TW * TH);
-    jm_image f;
-    int r = JM_OK;
-    bool got = false;
-    while (sharp && thumbs && !(r = jm_video_read(v, &f, &got)) && got) {
-        if (n == (size_t)ctx->cfg.frames.max_frames) {
-            jm_image_free(&f);
-            rc = jm_fail(JM_ERR_INPUT, "%s: more than frames.max_frames = %zu video frames", ctx->input, n);
-            break;
-        }
-        if (n == cap) {
-            cap *= 2;
-            double *ns = realloc(sharp, cap * sizeof *sharp);
-            unsigned char *nt = realloc(thumbs, cap * TW * TH);
-            if (ns) sharp = ns;
-            if (nt) thumbs = nt;
-            if (!ns || !nt) { jm_image_free(&f); rc = jm_nomem(NULL); break; }
-        }
-        jm_cv_sharpness(&f, &sharp[n]);
-        thumbnail(&f, thumbs + n * TW * TH);
-        jm_image_free(&f);
-        n++;
-        if (n % 100 == 0) jm_debug("frames: decoded %zu", n);
-    }
-    if (!rc && r) rc = r;
+    size_t n = 0;
+    double *sharp = NULL;
+    unsigned char *thumbs = NULL;
+    int r = measure_frames(ctx, v, &sharp, &thumbs, &n);
+    if (!rc) rc = r;
     jm_video_close(v);
     const int stamped = st.n == n;
     if (!rc && !stamped)

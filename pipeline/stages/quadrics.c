@@ -369,15 +369,17 @@ static int profile_one(void *user, size_t i)
     unsigned char *white = im.width == W && im.height == H ? malloc((size_t)W * H) : NULL;
     if (im.width != W || im.height != H) rc = jm_fail(JM_ERR_INPUT, "%s: image is %dx%d, the camera %dx%d", path, im.width, im.height, W, H);
     else if (!white) rc = jm_nomem(NULL);
-    else jm_whiteness(&im, white);
-    jm_image_free(&im);
     const double base = jm_srgb_to_linear(s->frames[i].diffuse_w);
     const size_t n = s->n;
-    for (int l = 0; l < j->nl && !rc; l++) {
+    for (int l = 0; l < j->nl && !rc; l++) { /* the whiteness only where the profile reads it */
         jm_shape sh;
-        if (j->L[l].ok && j->L[l].state[i] == JM_LIGHT_ON && light_shape(s->frames[i].Pm, &j->L[l], &sh))
-            jm_profile_measure(&s->cam, j->undist, &sh.equiv, white, NULL, W, H, base, &j->prof[(size_t)l * n + i]);
+        int box[4];
+        if (!(j->L[l].ok && j->L[l].state[i] == JM_LIGHT_ON && light_shape(s->frames[i].Pm, &j->L[l], &sh))) continue;
+        jm_profile_box(&s->cam, &sh.equiv, W, H, box);
+        if (box[2] >= box[0] && box[3] >= box[1]) jm_whiteness_box(&im, box, white);
+        jm_profile_measure(&s->cam, j->undist, &sh.equiv, white, NULL, W, H, base, &j->prof[(size_t)l * n + i]);
     }
+    jm_image_free(&im);
     free(white);
     return rc;
 }
