@@ -1,7 +1,8 @@
 /* The per-frame EXR's cost by compression (issue 38): a WxH frame (default 1920x1080) with the
  * channels jolimas writes (detect.Y and each light_<k>.Y near-binary masks, spec.Y the soft
  * prediction, HALF), with and without the frame itself as R, G, B (the plate: the generator's
- * granite under a highlight, linearised). Each layout is written REPS times (default 20) per
+ * granite under a highlight, linearised), and the mattes alone in their data window (the box of
+ * their non-zero pixels, as the export writes them). Each layout is written REPS times (default 20) per
  * compression on one thread; prints the median write time and the file size.
  * Usage: bench_exr [WxH] [REPS] [DIR]. Not part of the tests. */
 #include "core/numeric.h"
@@ -59,14 +60,22 @@ int main(int argc, char **argv)
     char path[4096];
     snprintf(path, sizeof path, "%s/bench_exr.exr", dir);
     printf("%dx%d, %d writes each, one thread; median ms / size\n", W, H, reps);
-    printf("%-6s %22s %22s\n", "", "mattes (4 channels)", "mattes + R,G,B plate");
+    /* the mattes' data window, as the export stores them: the box of their non-zero pixels */
+    int win[4] = {W, H, -1, -1};
+    for (size_t k = 0; k < (NP - 3) * N; k++)
+        if (buf[k]) {
+            const int x = (int)(k % N % W), y = (int)(k % N / W);
+            win[0] = x < win[0] ? x : win[0], win[1] = y < win[1] ? y : win[1], win[2] = x > win[2] ? x : win[2], win[3] = y > win[3] ? y : win[3];
+        }
+    printf("%-6s %22s %22s %22s\n", "", "mattes (4 channels)", "mattes + R,G,B plate", "mattes, data window");
     double *t = malloc(sizeof *t * (size_t)reps);
     for (int c = 0; c <= JM_EXR_NONE; c++) {
         printf("%-6s", cname[c]);
-        for (int plate = 0; plate < 2; plate++) {
+        for (int plate = 0; plate < 3; plate++) {
             for (int k = 0; k < reps; k++) {
                 double t0 = now();
-                if (jm_exr_write(path, W, H, pl, plate ? NP : NP - 3, NULL, 0, c)) return fprintf(stderr, "write failed\n"), 1;
+                if (jm_exr_write_window(path, W, H, plate == 2 ? win : NULL, pl, plate == 1 ? NP : NP - 3, NULL, 0, c))
+                    return fprintf(stderr, "write failed\n"), 1;
                 t[k] = now() - t0;
             }
             struct stat st;
@@ -75,6 +84,8 @@ int main(int argc, char **argv)
         }
         printf("\n");
     }
+    printf("data window (%d, %d)-(%d, %d): %.1f %% of the frame\n", win[0], win[1], win[2], win[3],
+           100.0 * (win[2] - win[0] + 1) * (win[3] - win[1] + 1) / (double)N);
     remove(path);
     free(t), free(buf);
     return 0;

@@ -74,6 +74,18 @@ static double dist3(const double a[3], const double b[3])
     return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
 }
 
+/* exrheader's text for path into hdr (n bytes); fails the test when it does not run. */
+static void exr_header(const char *path, char *hdr, size_t n)
+{
+    char cmd[1200];
+    snprintf(cmd, sizeof cmd, "exrheader %s 2>&1", path);
+    FILE *ph = popen(cmd, "r");
+    assert_non_null(ph);
+    size_t nh = fread(hdr, 1, n - 1, ph);
+    hdr[nh] = '\0';
+    assert_int_equal(pclose(ph), 0);
+}
+
 static int cmp(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -173,6 +185,7 @@ static void test_synthetic_gt_cameras(void **s)
     assert_int_equal(jm_exr_read(ep, 0, &ex), 0);
     const char *names[3] = {"detect.Y", "light_0.Y", "spec.Y"};
     assert_int_equal(ex.nchannels, 3);
+    const int EW = ex.width, EH = ex.height;
     for (int k = 0; k < 3; k++) assert_string_equal(ex.names[k], names[k]);
     jm_image lm, dm, img;
     snprintf(p, sizeof p, "%s/masks/light_0/frame_0025.png", ws);
@@ -187,6 +200,14 @@ static void test_synthetic_gt_cameras(void **s)
         assert_true(S[q] >= 0 && S[q] <= 1);
     }
     jm_exr_free(&ex);
+    /* the mattes stored RLE in the data window of their non-zero pixels, the display window the frame */
+    static char hdr[65536];
+    char whole[128], disp[128];
+    exr_header(ep, hdr, sizeof hdr);
+    snprintf(whole, sizeof whole, "dataWindow (type box2i): (0 0) - (%d %d)", EW - 1, EH - 1);
+    snprintf(disp, sizeof disp, "displayWindow (type box2i): (0 0) - (%d %d)", EW - 1, EH - 1);
+    if (strstr(hdr, whole) || !strstr(hdr, disp) || !strstr(hdr, "compression (type compression): run-length encoding"))
+        fail_msg("exrheader: the mattes' data window is the whole frame, the display window is not, or not RLE: %s", hdr);
     char *ljs;
     json_error_t jerr;
     assert_int_equal(jm_exr_read_attr_string(ep, "jolimas/lights", &ljs), 0);
@@ -219,13 +240,7 @@ static void test_synthetic_gt_cameras(void **s)
     jm_image_free(&lm), jm_image_free(&dm), jm_image_free(&img);
     jm_exr_free(&ex);
     /* OpenEXR's own exrheader reads it, with our channels and attributes */
-    char hdr[65536] = "";
-    snprintf(args, sizeof args, "exrheader %s/exr/frame_0025.exr 2>&1", ws);
-    FILE *ph = popen(args, "r");
-    assert_non_null(ph);
-    size_t nh = fread(hdr, 1, sizeof hdr - 1, ph);
-    hdr[nh] = '\0';
-    assert_int_equal(pclose(ph), 0);
+    exr_header(ep, hdr, sizeof hdr);
     static const char *const want[] = {"compression (type compression): piz", "light_0.Y, 16-bit floating-point", "worldToCamera (type m44f)",
                                        "jolimas/lights (type string)", "jolimas/K (type m33d)", "jolimas/sourceFrame (type int): 24"};
     for (int k = 0; k < 6; k++)

@@ -186,7 +186,9 @@ static void nonzero_box(const void *m, size_t es, int W, int H, int b[4])
  * 255, so 0 or 1 unless predict.masks = soft); with export.exr_plate the frame itself as linear
  * B, G, R. Without the plate only the box of the non-zero pixels is stored (the data window; a
  * pixel at the corner when there are none): readers take the rest as 0, and a frame costs what its
- * highlights cover. */
+ * highlights cover. Compression: RLE for the mattes, PIZ with the plate, each the fastest that
+ * bench_exr measures for them (mattes in their window, 1080p: RLE 5.2 ms / 144 KiB, PIZ 7.7 ms /
+ * 131 KiB; with the plate PIZ 95 ms / 8.4 MiB against RLE's 76 ms / 11.9 MiB, kept for its size). */
 static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, size_t i, const jm_image *img, const jm_image *det,
                      const jm_image *lm)
 {
@@ -234,7 +236,7 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     int na = rc ? 0 : exr_attributes(s, i, lights, plane, at);
     jm_ws_path(dir, sizeof dir, ctx->ws, "exr");
     if (!rc) rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".exr");
-    if (!rc) rc = jm_exr_write_window(path, W, H, b, pl, np, at, na, JM_EXR_PIZ);
+    if (!rc) rc = jm_exr_write_window(path, W, H, b, pl, np, at, na, plate ? JM_EXR_PIZ : JM_EXR_RLE);
     free(buf), free(soft), free(pl), free(names), free(lights);
     return rc;
 }
