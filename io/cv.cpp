@@ -235,10 +235,10 @@ void jm_video_close(jm_video *v) { delete v; }
 int jm_cv_sharpness(const jm_image *img, double *out)
 {
     GUARD("sharpness", {
-        /* kept from frame to frame: a 1080p frame's CV_64F Laplacian is 16 MB of fresh pages */
-        thread_local cv::Mat g, lap;
+        cv::Mat g, lap;
         if (img->channels == 3) cv::cvtColor(wrap(img), g, cv::COLOR_BGR2GRAY);
-        cv::Laplacian(img->channels == 3 ? g : wrap(img), lap, CV_64F);
+        else g = wrap(img);
+        cv::Laplacian(g, lap, CV_64F);
         cv::Scalar mu, sd;
         cv::meanStdDev(lap, mu, sd);
         *out = sd[0] * sd[0];
