@@ -129,7 +129,8 @@ static void cpu_only(argv_t *a, const char *sec, int threads)
 }
 
 /* feature_extractor's options shared by reconstruction and registration. */
-static void extractor(argv_t *a, const char *db, const char *image_path, const char *fx, int max_features, int max_image_size, int threads)
+static void extractor(argv_t *a, const char *db, const char *image_path, const char *fx, int max_features, int max_image_size, int threads,
+                      int no_upsampling)
 {
     start(a, "feature_extractor", db);
     arg(a, "--image_path");
@@ -143,6 +144,10 @@ static void extractor(argv_t *a, const char *db, const char *image_path, const c
      * texture and the matching time, and did not make the dev captures' poses better */
     arg(a, "--SiftExtraction.max_num_orientations");
     arg(a, "1");
+    if (no_upsampling) { /* a SIFT option in every version (not FeatureExtraction's) */
+        arg(a, "--SiftExtraction.first_octave");
+        arg(a, "0");
+    }
 }
 
 int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
@@ -159,7 +164,7 @@ int jm_colmap_reconstruct(const jm_colmap_job *job, jm_colmap_model *model)
     if ((rc = jm_mkdir_p(job->models_path))) return rc;
 
     argv_t a;
-    extractor(&a, job->database, job->image_path, fx, job->max_features, job->max_image_size, job->threads);
+    extractor(&a, job->database, job->image_path, fx, job->max_features, job->max_image_size, job->threads, job->no_upsampling);
     arg(&a, "--ImageReader.single_camera");
     arg(&a, "1");
     arg(&a, "--ImageReader.camera_model");
@@ -247,7 +252,7 @@ int jm_colmap_register(const jm_colmap_reg_job *job, jm_colmap_model *model)
     const char *fm = version >= 313 ? "FeatureMatching" : "SiftMatching";
     if ((rc = jm_mkdir_p(job->output_path))) return rc;
     argv_t a;
-    extractor(&a, job->database, job->image_path, fx, job->max_features, job->max_image_size, job->threads);
+    extractor(&a, job->database, job->image_path, fx, job->max_features, job->max_image_size, job->threads, job->no_upsampling);
     arg(&a, "--image_list_path");
     arg(&a, "%s", job->image_list);
     arg(&a, "--ImageReader.existing_camera_id");

@@ -26,6 +26,7 @@ typedef struct {
     void *match_arg;
     const char *import_matches;
     const char *image_list;   /* non-NULL: file of the image names (one per line) to use; else every image in image_path */
+    int no_upsampling;        /* SIFT's first octave is the image itself (first_octave 0), not the image doubled */
 } jm_colmap_job;
 
 /* While a COLMAP step runs, its progress (from its log) is logged at info level every `seconds`
@@ -50,6 +51,7 @@ typedef struct {
     const char *log_path;
     unsigned camera_id;      /* the new images share this existing camera */
     int max_features, max_image_size, threads;
+    int no_upsampling;       /* as in jm_colmap_job */
 } jm_colmap_reg_job;
 
 /* feature_extractor (image_list, existing camera) -> matches_importer (pairs) ->

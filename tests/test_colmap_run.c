@@ -76,7 +76,7 @@ static void job_in(jm_colmap_job *j, char *db, char *imgs, char *models, char *l
     sprintf(imgs, "%s/-images $(x)", tmp);
     sprintf(models, "%s/models", tmp);
     sprintf(log, "%s/colmap.log", tmp);
-    *j = (jm_colmap_job){db, imgs, models, log, "SIMPLE_RADIAL", "", 0, 0, 10, 8192, 3200, 2, 1, 7, 3, NULL, NULL, NULL, NULL};
+    *j = (jm_colmap_job){db, imgs, models, log, "SIMPLE_RADIAL", "", 0, 0, 10, 8192, 3200, 2, 1, 7, 3, NULL, NULL, NULL, NULL, 0};
 }
 
 static void test_reconstruct_commands(void **s)
@@ -102,7 +102,6 @@ static void test_reconstruct_commands(void **s)
     free(got);
 }
 
-/* Known intrinsics are passed and held fixed; exhaustive matching; all cores (-1) for threads 0. */
 /* Issue 19: a long COLMAP step shows its progress from its log while it runs (not a silent
  * minute): here the mapper's registrations so far. */
 static void test_progress_while_running(void **s)
@@ -136,6 +135,8 @@ static void test_progress_while_running(void **s)
     free(text);
 }
 
+/* Known intrinsics are passed and held fixed; exhaustive matching; all cores (-1) for threads 0;
+ * SIFT from the image itself (first octave 0) when asked. */
 static void test_reconstruct_known_intrinsics(void **s)
 {
     (void)s;
@@ -144,6 +145,7 @@ static void test_reconstruct_known_intrinsics(void **s)
     jm_colmap_job j;
     job_in(&j, db, imgs, models, log);
     j.camera_model = "PINHOLE", j.camera_params = "500,500,320,240", j.exhaustive = 1, j.threads = 0, j.single_thread = 0;
+    j.no_upsampling = 1;
     jm_colmap_model m;
     assert_int_equal(jm_colmap_reconstruct(&j, &m), JM_OK);
     jm_colmap_free(&m);
@@ -154,6 +156,7 @@ static void test_reconstruct_known_intrinsics(void **s)
     assert_non_null(strstr(got, "--Mapper.ba_refine_focal_length\n0\n--Mapper.ba_refine_extra_params\n0\n"));
     assert_non_null(strstr(got, "--SiftExtraction.num_threads\n-1\n"));
     assert_non_null(strstr(got, "--Mapper.num_threads\n-1\n"));
+    assert_non_null(strstr(got, "--SiftExtraction.max_num_orientations\n1\n--SiftExtraction.first_octave\n0\n")); /* no doubled image */
     free(got);
 }
 

@@ -46,6 +46,14 @@ static int read_import(const char *dir, jm_colmap_model *m)
     return found ? JM_OK : jm_colmap_read(dir, m); /* reports what is missing */
 }
 
+/* SIFT starts from the image doubled (COLMAP's first octave -1) only where the doubled image stays
+ * within sfm.max_image_size, the bound on the image SIFT works on: a 1920x1080 keyframe doubled is
+ * 3840 px, 3.4x the extraction time for a third more keypoints (README, Performance). */
+static int sift_no_upsampling(const jm_config *c, int width, int height)
+{
+    return 2 * (width > height ? width : height) > c->sfm.max_image_size;
+}
+
 /* jolimas predict: the new frames registered into the fitted workspace's model (its database
  * copied, features of the new frames, matches against every model image, image_registrator).
  * *m gets the cameras and the new frames only, under their own names, without points. */
@@ -96,7 +104,8 @@ static int register_frames(jm_ctx *ctx, char **names, size_t n, const char *sfm,
     if (!rc && (!mm.nimages || !mm.ncameras)) rc = jm_fail(JM_ERR_INPUT, "%s: the model has no images", msparse);
     if (!rc && !(rc = jm_path_fmt(p, sizeof p, "%s/all", sfm))) {
         jm_colmap_reg_job job = {db, p, list, pairs, msparse, reg, log, mm.images[0].camera_id, ctx->cfg.sfm.max_features,
-                                 ctx->cfg.sfm.max_image_size, ctx->cfg.run.threads};
+                                 ctx->cfg.sfm.max_image_size, ctx->cfg.run.threads,
+                                 cam && sift_no_upsampling(&ctx->cfg, (int)cam->width, (int)cam->height)};
         rc = jm_colmap_register(&job, m);
     }
     jm_colmap_free(&mm);
@@ -361,11 +370,14 @@ static int reconstruct(jm_ctx *ctx, char **names, size_t n, const unsigned char 
     if (!rc && !(rc = jm_path_fmt(db, sizeof db, "%s/database.db", sfm)) && !(rc = jm_path_fmt(models, sizeof models, "%s/models", sfm)) &&
         !(rc = jm_path_fmt(matches, sizeof matches, "%s/guided_matches.txt", sfm)))
         rc = track_frames(ctx, kn, nk, imgs, &g, &use, sum);
+    int w = 0, h = 0;
+    char first[4400];
+    if (!rc && nk && !(rc = jm_path_join(first, sizeof first, imgs, kn[0]))) rc = jm_image_size(first, &w, &h);
     if (!rc) {
         jm_colmap_job job = {db, imgs, models, log,
                              c->sfm.camera_model, c->sfm.camera_params, 0, exhaustive, c->sfm.overlap,
                              c->sfm.max_features, c->sfm.max_image_size, c->run.threads, c->sfm.single_thread, c->run.seed, 3,
-                             use ? guided : NULL, &g, matches, nk < n ? list : NULL};
+                             use ? guided : NULL, &g, matches, nk < n ? list : NULL, sift_no_upsampling(c, w, h)};
         rc = jm_colmap_reconstruct(&job, m);
         char fixed[256];
         if (!rc && !c->sfm.camera_params[0]) rc = focal_recheck(ctx, &job, m, fixed, sizeof fixed, &rerun_focal);
