@@ -28,6 +28,23 @@ int jm_nomem(const char *where)
     return where ? jm_fail(JM_ERR_NOMEM, "%s: out of memory", where) : jm_fail(JM_ERR_NOMEM, "out of memory");
 }
 
+int jm_outcome_set(jm_outcome *o, int rc)
+{
+    o->rc = rc;
+    if (rc) snprintf(o->msg, sizeof o->msg, "%s", jm_errbuf);
+    return rc;
+}
+
+int jm_outcome_raise(const jm_outcome *o, size_t n, size_t *at)
+{
+    for (size_t i = 0; i < n; i++)
+        if (o[i].rc) {
+            if (at) *at = i;
+            return jm_fail(o[i].rc, "%s", o[i].msg);
+        }
+    return JM_OK;
+}
+
 int jm_exit_code(int status)
 {
     switch (status) {

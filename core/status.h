@@ -2,6 +2,8 @@
 #ifndef JM_STATUS_H
 #define JM_STATUS_H
 
+#include <stddef.h>
+
 /* Every fallible jolimas call returns 0 on success or one of these negative codes. */
 typedef enum {
     JM_OK = 0,
@@ -28,6 +30,20 @@ const char *jm_last_error(void);
 
 /* Clears the thread-local message. */
 void jm_clear_error(void);
+
+/* One worker's outcome in a parallel loop: its status and, on failure, its message (which is
+ * thread-local, so it is copied before the loop ends). */
+typedef struct {
+    int rc;
+    char msg[512];
+} jm_outcome;
+
+/* o->rc = rc and, on failure, this thread's message copied into o->msg; returns rc. */
+int jm_outcome_set(jm_outcome *o, int rc);
+
+/* The first failure of o[0..n-1] raised on this thread (its status and message), its index into
+ * *at (when at is not NULL); JM_OK when none failed. */
+int jm_outcome_raise(const jm_outcome *o, size_t n, size_t *at);
 
 /* Process exit code documented in README.md for a status (0 for JM_OK). */
 int jm_exit_code(int status);

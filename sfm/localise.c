@@ -374,9 +374,8 @@ static void gap_free(gap_t *g)
  * order is returned. */
 static int track_gaps(loc_t *c, char *const *names, char *const *paths, gap_t *gs, size_t n, int threads, jm_localise_result *res)
 {
-    int *rcs = calloc((size_t)threads, sizeof *rcs), rc = rcs ? JM_OK : jm_nomem("localise");
-    char (*msgs)[512] = calloc((size_t)threads, sizeof *msgs);
-    if (!rc && !msgs) rc = jm_nomem("localise");
+    jm_outcome *o = calloc((size_t)threads, sizeof *o);
+    int rc = o ? JM_OK : jm_nomem("localise");
     const size_t batch = (size_t)threads * GAP_RUN;
     for (size_t b = 0; b < n && !rc; b += batch) {
         const size_t e = b + batch < n ? b + batch : n, run = (e - b + (size_t)threads - 1) / (size_t)threads;
@@ -384,20 +383,19 @@ static int track_gaps(loc_t *c, char *const *names, char *const *paths, gap_t *g
         for (int t = 0; t < threads; t++) {
             jm_image carry = {0};
             long carry_f = -1;
-            rcs[t] = JM_OK;
-            for (size_t k = b + (size_t)t * run; k < e && k < b + (size_t)(t + 1) * run && !rcs[t]; k++)
-                rcs[t] = gap_track(c, names, paths, &gs[k], &carry, &carry_f, res);
-            if (rcs[t]) snprintf(msgs[t], sizeof msgs[t], "%s", jm_last_error());
+            int trc = JM_OK;
+            for (size_t k = b + (size_t)t * run; k < e && k < b + (size_t)(t + 1) * run && !trc; k++)
+                trc = gap_track(c, names, paths, &gs[k], &carry, &carry_f, res);
+            jm_outcome_set(&o[t], trc);
             jm_image_free(&carry);
         }
-        for (int t = 0; t < threads && !rc; t++)
-            if (rcs[t]) rc = jm_fail(rcs[t], "%s", msgs[t]);
+        rc = jm_outcome_raise(o, (size_t)threads, NULL);
         for (size_t k = b; k < e; k++) {
             if (!rc) rc = gap_commit(c, names, &gs[k], res);
             gap_free(&gs[k]);
         }
     }
-    free(rcs), free(msgs);
+    free(o);
     return rc;
 }
 

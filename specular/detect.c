@@ -379,14 +379,15 @@ static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const 
     const size_t N = (size_t)W * H;
     long hist[256] = {0};
     const int smax = (int)o->saturation_max;
-    jm_whiteness(bgr, white);
-    for (int y = 0; y < H; y++) {
+    for (int y = 0; y < H; y++) { /* the whiteness computed in the same pass */
         const unsigned char *p = bgr->data + (size_t)y * bgr->stride;
-        const unsigned char *wr = white + (size_t)y * W;
+        unsigned char *wr = white + (size_t)y * W;
         unsigned char *gr = gated + (size_t)y * W;
         for (int x = 0; x < W; x++, p += 3) {
-            int mn = wr[x], mx = p[0] > p[1] ? p[0] : p[1];
+            int mn = p[0] < p[1] ? p[0] : p[1], mx = p[0] > p[1] ? p[0] : p[1];
+            if (p[2] < mn) mn = p[2];
             if (p[2] > mx) mx = p[2];
+            wr[x] = (unsigned char)mn;
             gr[x] = 255 * (mx - mn) <= smax * mx ? (unsigned char)mn : 0;
             hist[mn]++;
         }

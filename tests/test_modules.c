@@ -414,6 +414,16 @@ static void test_parallel(void **s)
     assert_int_equal(jm_parallel_frames("test", 20, 2, square_or_fail, v), JM_ERR_INPUT);
     assert_string_equal(jm_last_error(), "frame 4: item 3 is bad"); /* the first failure in frame order */
     for (int i = 0; i < 20; i++) assert_int_equal(v[i], i == 7 || i == 3 ? 0 : i * i); /* every frame ran */
+    jm_outcome o[3] = {{0}};
+    size_t at = 9;
+    assert_int_equal(jm_outcome_raise(o, 3, &at), JM_OK);
+    assert_int_equal(at, 9);
+    assert_int_equal(jm_outcome_set(&o[1], jm_fail(JM_ERR_IO, "second")), JM_ERR_IO);
+    assert_int_equal(jm_outcome_set(&o[2], jm_fail(JM_ERR_INPUT, "third")), JM_ERR_INPUT);
+    jm_clear_error();
+    assert_int_equal(jm_outcome_raise(o, 3, &at), JM_ERR_IO); /* the first, with its own message */
+    assert_int_equal(at, 1);
+    assert_string_equal(jm_last_error(), "second");
 }
 
 JM_TEST_TMPDIR_FIXTURES(tmp)

@@ -9,29 +9,22 @@
 
 int jm_parallel_frames(const char *label, size_t n, int threads, int (*fn)(void *user, size_t i), void *user)
 {
-    int *rcs = calloc(n ? n : 1, sizeof *rcs);
-    char (*msgs)[512] = calloc(n ? n : 1, sizeof *msgs);
-    if (!rcs || !msgs) {
-        free(rcs);
-        free(msgs);
-        return jm_nomem(label);
-    }
+    jm_outcome *o = calloc(n ? n : 1, sizeof *o);
+    if (!o) return jm_nomem(label);
     jm_progress pr;
     jm_progress_begin(&pr, label, (long)n);
     if (threads > 0) omp_set_num_threads(threads);
 #pragma omp parallel for schedule(dynamic, 1)
     for (long i = 0; i < (long)n; i++) {
-        rcs[i] = fn(user, (size_t)i);
-        if (rcs[i]) snprintf(msgs[i], sizeof msgs[i], "%s", jm_last_error());
+        jm_outcome_set(&o[i], fn(user, (size_t)i));
 #pragma omp critical
         jm_progress_step(&pr);
     }
     jm_progress_end(&pr);
-    int rc = JM_OK;
-    for (size_t i = 0; i < n && !rc; i++)
-        if (rcs[i]) rc = jm_fail(rcs[i], "frame %zu: %s", i + 1, msgs[i]);
-    free(rcs);
-    free(msgs);
+    size_t at = 0;
+    int rc = jm_outcome_raise(o, n, &at);
+    if (rc) rc = jm_fail(rc, "frame %zu: %s", at + 1, jm_last_error());
+    free(o);
     return rc;
 }
 

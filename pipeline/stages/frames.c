@@ -128,29 +128,29 @@ static int probe_stream(const jm_ctx *ctx, jm_stream_info *st)
  * failure in frame order is returned. */
 static int write_batch(const char *imgdir, jm_image *b, char (*names)[64], int nb, int threads)
 {
-    int rcs[64] = {0};
-    char msgs[64][512];
+    jm_outcome o[64];
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
     for (int k = 0; k < nb; k++) {
         char path[4096];
-        if (!(rcs[k] = jm_path_join(path, sizeof path, imgdir, names[k]))) rcs[k] = jm_image_write_quality(path, &b[k], JPEG_QUALITY);
-        if (rcs[k]) snprintf(msgs[k], sizeof msgs[k], "%s", jm_last_error());
+        int rc = jm_path_join(path, sizeof path, imgdir, names[k]);
+        jm_outcome_set(&o[k], rc ? rc : jm_image_write_quality(path, &b[k], JPEG_QUALITY));
     }
-    int rc = JM_OK;
-    for (int k = 0; k < nb; k++) {
-        if (!rc && rcs[k]) rc = jm_fail(rcs[k], "%s", msgs[k]);
-        jm_image_free(&b[k]);
-    }
-    return rc;
+    for (int k = 0; k < nb; k++) jm_image_free(&b[k]);
+    return jm_outcome_raise(o, (size_t)nb, NULL);
 }
 
 /* The sharpness and thumbnail of the batch b[0..nb-1] on `threads` threads, into sharp[k] and
- * thumbs + k TW TH; the images are freed. */
-static void measure_batch(jm_image *b, int nb, int threads, double *sharp, unsigned char *thumbs)
+ * thumbs + k TW TH; the images are freed, the first failure is returned. */
+static int measure_batch(jm_image *b, int nb, int threads, double *sharp, unsigned char *thumbs)
 {
+    jm_outcome o[64];
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
-    for (int k = 0; k < nb; k++) jm_cv_sharpness(&b[k], &sharp[k]), thumbnail(&b[k], thumbs + (size_t)k * TW * TH);
+    for (int k = 0; k < nb; k++) {
+        thumbnail(&b[k], thumbs + (size_t)k * TW * TH);
+        jm_outcome_set(&o[k], jm_cv_sharpness(&b[k], &sharp[k]));
+    }
     for (int k = 0; k < nb; k++) jm_image_free(&b[k]);
+    return jm_outcome_raise(o, (size_t)nb, NULL);
 }
 
 /* Threads for the frames' encoding and measures: run.threads, at most 32 (batches of 64 frames). */
@@ -160,11 +160,15 @@ static int frame_threads(const jm_ctx *ctx)
     return t < 32 ? t : 32;
 }
 
+/* Frames decoded before a batch is encoded or measured: ENCODE_BATCH per thread, or each frame as
+ * it comes on one thread. */
+static int frame_batch(int threads) { return threads > 1 ? ENCODE_BATCH * threads : 1; }
+
 /* Pass 1: every frame of v decoded in order, its sharpness and thumbnail measured ENCODE_BATCH per
  * thread at a time, into *sharp and *thumbs (malloc'ed, *n of them). */
 static int measure_frames(const jm_ctx *ctx, jm_video *v, double **sharp, unsigned char **thumbs, size_t *n)
 {
-    const int threads = frame_threads(ctx), batch = threads > 1 ? ENCODE_BATCH * threads : 1;
+    const int threads = frame_threads(ctx), batch = frame_batch(threads);
     size_t cap = 256;
     *sharp = malloc(cap * sizeof **sharp), *thumbs = malloc(cap * TW * TH), *n = 0;
     int rc = *sharp && *thumbs ? JM_OK : jm_nomem(NULL), nb = 0;
@@ -185,11 +189,11 @@ static int measure_frames(const jm_ctx *ctx, jm_video *v, double **sharp, unsign
             if (!ns || !nt) { nb++; rc = jm_nomem(NULL); break; }
         }
         if (++nb < batch) continue;
-        measure_batch(b, nb, threads, *sharp + *n, *thumbs + *n * TW * TH);
+        rc = measure_batch(b, nb, threads, *sharp + *n, *thumbs + *n * TW * TH);
         if ((*n + (size_t)nb) / 100 != *n / 100) jm_debug("frames: decoded %zu", *n + (size_t)nb);
         *n += (size_t)nb, nb = 0;
     }
-    if (!rc && nb) measure_batch(b, nb, threads, *sharp + *n, *thumbs + *n * TW * TH), *n += (size_t)nb;
+    if (!rc && nb) rc = measure_batch(b, nb, threads, *sharp + *n, *thumbs + *n * TW * TH), *n += (size_t)nb, nb = 0;
     for (int k = 0; rc && k < nb; k++) jm_image_free(&b[k]);
     return rc;
 }
@@ -203,7 +207,7 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
     jm_video_info info;
     int rc = jm_video_open(ctx->input, &v, &info), r;
     if (rc) return rc;
-    const int threads = frame_threads(ctx), batch = threads > 1 ? ENCODE_BATCH * threads : 1;
+    const int threads = frame_threads(ctx), batch = frame_batch(threads);
     jm_image b[64];
     char names[64][64];
     int nb = 0;
