@@ -138,13 +138,13 @@ static void extractor(argv_t *a, const char *db, const char *image_path, const c
     cpu_only(a, fx, threads);
     arg(a, "--SiftExtraction.max_num_features");
     arg(a, "%d", max_features);
-    arg(a, "--SiftExtraction.max_image_size");
+    arg(a, "--%s.max_image_size", fx); /* FeatureExtraction's in 3.13 (colmap PR 3600), SiftExtraction's before */
     arg(a, "%d", max_image_size);
     /* one descriptor per keypoint: a second orientation doubled the features of the plane's
      * texture and the matching time, and did not make the dev captures' poses better */
     arg(a, "--SiftExtraction.max_num_orientations");
     arg(a, "1");
-    if (no_upsampling) { /* a SIFT option in every version (not FeatureExtraction's) */
+    if (no_upsampling) { /* SiftExtraction's in every version */
         arg(a, "--SiftExtraction.first_octave");
         arg(a, "0");
     }

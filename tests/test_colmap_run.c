@@ -206,8 +206,9 @@ static void test_versions_and_failures(void **s)
     jm_colmap_job j;
     jm_colmap_model m;
     job_in(&j, db, imgs, models, log);
-    /* 3.13 moved the general options to FeatureExtraction / FeatureMatching; SIFT's own
-     * (max_num_features) stay under SiftExtraction (COLMAP's option_manager.cc) */
+    /* 3.13 moved the general options to FeatureExtraction / FeatureMatching, the image size
+     * among them; SIFT's own (max_num_features, first_octave) stay under SiftExtraction (COLMAP's
+     * option_manager.cc) */
     stand_in("3.13");
     int v;
     assert_int_equal(jm_colmap_version(&v), JM_OK);
@@ -219,7 +220,8 @@ static void test_versions_and_failures(void **s)
     assert_non_null(strstr(got, "--FeatureMatching.use_gpu\n0\n"));
     assert_null(strstr(got, "SiftExtraction.use_gpu"));
     assert_null(strstr(got, "SiftMatching"));
-    assert_non_null(strstr(got, "--SiftExtraction.max_num_features\n8192\n"));
+    assert_non_null(strstr(got, "--SiftExtraction.max_num_features\n8192\n--FeatureExtraction.max_image_size\n3200\n"));
+    assert_null(strstr(got, "SiftExtraction.max_image_size"));
     free(got);
     /* too old */
     stand_in("3.5");
