@@ -48,7 +48,7 @@ static int read_import(const char *dir, jm_colmap_model *m)
 
 /* SIFT starts from the image doubled (COLMAP's first octave -1) only where the doubled image stays
  * within sfm.max_image_size, the bound on the image SIFT works on: a 1920x1080 keyframe doubled is
- * 3840 px, 3.4x the extraction time for a third more keypoints (README, Performance). */
+ * 3840 px, 3.4x the extraction time for a third more keypoints (README, SIFT's first octave). */
 static int sift_no_upsampling(const jm_config *c, int width, int height)
 {
     return 2 * (width > height ? width : height) > c->sfm.max_image_size;
