@@ -82,7 +82,7 @@ target_link_libraries(jm_run PUBLIC jm_workspace PkgConfig::INIH PkgConfig::XXHA
 add_library(jm_report STATIC pipeline/report/report.c pipeline/report/report_plots.c pipeline/report/html.c pipeline/report/info.c)
 target_link_libraries(jm_report PUBLIC jm_run)
 add_library(jm_stages STATIC pipeline/stages/table.c pipeline/stages/frames.c pipeline/stages/frames_select.c pipeline/stages/sfm.c
-  pipeline/stages/plane.c pipeline/stages/detect.c pipeline/stages/tracks.c pipeline/stages/quadrics.c pipeline/stages/predict.c
+  pipeline/stages/plane.c pipeline/stages/detect.c pipeline/stages/detect_views.c pipeline/stages/tracks.c pipeline/stages/quadrics.c pipeline/stages/predict.c
   pipeline/stages/export.c pipeline/stages/clean.c pipeline/stages/export_dense.c)
 target_link_libraries(jm_stages PUBLIC jm_report)
 add_library(jm_eval STATIC pipeline/eval/eval.c pipeline/eval/eval_masks.c)

@@ -795,8 +795,8 @@ static jm_ellipse frame_ellipse(const jm_blob *b, const jm_camera *cam)
     return e;
 }
 
-int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, const float *diffuse, double gain,
-                            jm_detection *out)
+/* jm_detect_frame_diffuse before the other views' judgement. */
+static int detect_glows(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, const float *diffuse, double gain, jm_detection *out)
 {
     int rc = detect_pass(bgr, cam, o, diffuse, gain, out);
     int ne = 0;
@@ -831,6 +831,93 @@ int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_
         }
     }
     free(raised), free(white), free(e);
+    if (rc) jm_detection_free(out);
+    return rc;
+}
+
+/* The 8-connected regions of d's mask within box (x0, y0, w, h), the union of its blobs' boxes
+ * (the mask is nowhere else): *labels (box-sized; the caller frees), *count as jm_cv_components
+ * gives them, and per region its pixel count and moment sums in frame pixels (n, x, y, xx, yy, xy). */
+typedef struct {
+    int x0, y0, w, h, count, *labels;
+    double *sums;
+} regions_t;
+
+static int region_sums(const jm_detection *d, regions_t *r)
+{
+    int x1 = -1, y1 = -1;
+    r->x0 = d->width, r->y0 = d->height, r->labels = NULL, r->sums = NULL, r->count = 0;
+    for (int k = 0; k < d->nblobs; k++) {
+        const jm_blob *b = &d->blobs[k];
+        r->x0 = b->x0 < r->x0 ? b->x0 : r->x0, r->y0 = b->y0 < r->y0 ? b->y0 : r->y0;
+        x1 = b->x0 + b->w > x1 ? b->x0 + b->w : x1, y1 = b->y0 + b->h > y1 ? b->y0 + b->h : y1;
+    }
+    r->w = x1 > r->x0 ? x1 - r->x0 : 0, r->h = y1 > r->y0 ? y1 - r->y0 : 0;
+    if (!r->w || !r->h) return JM_OK;
+    const jm_image m = {r->w, r->h, 1, (size_t)d->width, d->mask + (size_t)r->y0 * d->width + r->x0};
+    int rc = jm_cv_components(&m, 8, &r->labels, &r->count);
+    if (rc) return rc;
+    if (!(r->sums = calloc((size_t)r->count, 6 * sizeof *r->sums))) return jm_nomem("detect");
+    for (int y = 0; y < r->h; y++)
+        for (int x = 0; x < r->w; x++) {
+            const int l = r->labels[(size_t)y * r->w + x], X = x + r->x0, Y = y + r->y0;
+            double *s = r->sums + 6 * l;
+            if (l) s[0]++, s[1] += X, s[2] += Y, s[3] += (double)X * X, s[4] += (double)Y * Y, s[5] += (double)X * Y;
+        }
+    return JM_OK;
+}
+
+int jm_detection_regions(const jm_detection *d, const jm_camera *cam, double **regions, int *n)
+{
+    *regions = NULL, *n = 0;
+    regions_t g;
+    int rc = region_sums(d, &g);
+    if (!rc && g.count > 1 && !(*regions = malloc(sizeof **regions * 5 * (size_t)(g.count - 1)))) rc = jm_nomem("detect");
+    for (int l = 1; l < g.count && !rc; l++) {
+        const double *s = g.sums + 6 * l;
+        double lmin, lmax, *r = *regions + 5 * (*n)++;
+        moment_axes(s[0], s[1], s[2], s[3], s[4], s[5], &lmin, &lmax);
+        r[0] = r[2] = s[1] / s[0] + 0.5, r[1] = r[3] = s[2] / s[0] + 0.5, r[4] = 2 * sqrt(fmax(lmax, 0));
+        if (cam) jm_camera_undistort_pixel(cam, r[0], r[1], &r[2], &r[3]);
+    }
+    free(g.labels), free(g.sums);
+    return rc;
+}
+
+/* The mask's regions whose centroids o->drop_regions lists are cleared, and the blobs centred in
+ * them removed. */
+static int drop_regions(jm_detection *d, const jm_detect_opts *o)
+{
+    regions_t g;
+    int rc = region_sums(d, &g);
+    unsigned char *gone = rc ? NULL : calloc((size_t)g.count + 1, 1);
+    if (!rc && !gone) rc = jm_nomem("detect");
+    for (int l = 1; l < g.count && !rc; l++)
+        for (int k = 0; k < o->ndrop_regions && !gone[l]; k++)
+            gone[l] = hypot(g.sums[6 * l + 1] / g.sums[6 * l] + 0.5 - o->drop_regions[2 * k], g.sums[6 * l + 2] / g.sums[6 * l] + 0.5 - o->drop_regions[2 * k + 1]) < 0.5;
+    for (int y = 0; y < g.h && !rc; y++)
+        for (int x = 0; x < g.w; x++)
+            if (gone[g.labels[(size_t)y * g.w + x]]) d->mask[(size_t)(y + g.y0) * d->width + x + g.x0] = 0;
+    int kept = 0;
+    for (int k = 0; k < d->nblobs && !rc; k++) {
+        jm_blob *b = &d->blobs[k];
+        const int x = (int)b->cx - g.x0, y = (int)b->cy - g.y0, l = x >= 0 && y >= 0 && x < g.w && y < g.h ? g.labels[(size_t)y * g.w + x] : 0;
+        if (gone[l]) {
+            jm_debug("detect: blob of %d px at (%.0f, %.0f): rejected, the other views show a lit surface there", b->area, b->cx, b->cy);
+            free(b->samples), d->rejected++;
+        } else
+            d->blobs[kept++] = *b;
+    }
+    if (!rc) d->nblobs = kept;
+    free(g.labels), free(g.sums), free(gone);
+    return rc;
+}
+
+int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_detect_opts *o, const float *diffuse, double gain,
+                            jm_detection *out)
+{
+    int rc = detect_glows(bgr, cam, o, diffuse, gain, out);
+    if (!rc && o->ndrop_regions) rc = drop_regions(out, o);
     if (rc) jm_detection_free(out);
     return rc;
 }

@@ -32,6 +32,11 @@ typedef struct {
      * (the detect stage's second pass). */
     const double *keep_sharp;
     int nkeep_sharp;
+    /* Not configured: the regions of this frame's mask to clear, with the blobs centred in them
+     * (their centroids as jm_detection_regions gives them, ndrop_regions of them), which the other
+     * views show to be a lit surface, not a reflection (the detect stage's second pass). */
+    const double *drop_regions;
+    int ndrop_regions;
 } jm_detect_opts;
 
 /* Defaults documented in configs/default.ini. */
@@ -82,6 +87,12 @@ int jm_detect_frame_diffuse(const jm_image *bgr, const jm_camera *cam, const jm_
                             jm_detection *out);
 
 void jm_detection_free(jm_detection *d);
+
+/* The 8-connected regions of d's mask, 5 doubles each into *regions (the caller frees; *n of
+ * them): the centroid (x, y) in frame pixels, undistorted by cam (may be NULL) (u, v), and twice
+ * the square root of the larger eigenvalue of its pixels' covariance (the major semi-axis of an
+ * ellipse of the same moments). */
+int jm_detection_regions(const jm_detection *d, const jm_camera *cam, double **regions, int *n);
 
 /* Whiteness min(B, G, R) of every pixel of a BGR image into white (width x height, packed). */
 void jm_whiteness(const jm_image *bgr, unsigned char *white);

@@ -25,4 +25,6 @@ void jm_detect_opts_init(jm_detect_opts *o)
     o->map_exposure_spread = 0.04;
     o->keep_sharp = NULL;
     o->nkeep_sharp = 0;
+    o->drop_regions = NULL;
+    o->ndrop_regions = 0;
 }

@@ -108,6 +108,54 @@ static void test_two_merged_highlights_split(void **s)
     jm_image_free(&img);
 }
 
+/* The mask's regions, and the detect stage's second pass: a region the other views show to be a lit
+ * surface (its centroid in drop_regions) is cleared, with the blob centred in it; the rest is as
+ * before, pixel for pixel. */
+static void test_regions_dropped(void **s)
+{
+    (void)s;
+    jm_image img;
+    jm_ellipse a = {200, 220, 40, 26, 0.2}, b = {420, 300, 30, 30, 0};
+    merged_scene(&img, &a, &b);
+    jm_detect_opts o;
+    jm_detect_opts_init(&o);
+    jm_detection d, e;
+    assert_int_equal(jm_detect_frame(&img, NULL, &o, &d), 0);
+    assert_int_equal(d.nblobs, 2);
+    double *r;
+    int n;
+    assert_int_equal(jm_detection_regions(&d, NULL, &r, &n), 0);
+    assert_int_equal(n, 2);
+    const double k = 1 + (255 - d.threshold) / (255 - 90); /* the outline's scale, as in test_known_ellipse */
+    int rb = hypot(r[0] - b.cx, r[1] - b.cy) < hypot(r[5] - b.cx, r[6] - b.cy) ? 0 : 1;
+    for (int q = 0; q < 2; q++) {
+        const jm_ellipse *t = q == rb ? &b : &a;
+        print_message("region %d: centroid (%.2f, %.2f), undistorted (%.2f, %.2f), major semi-axis %.2f; the highlight's (%.1f, %.1f), %.2f\n", q, r[5 * q],
+                      r[5 * q + 1], r[5 * q + 2], r[5 * q + 3], r[5 * q + 4], t->cx, t->cy, k * t->a);
+        assert_near(r[5 * q], t->cx, 0.5);
+        assert_near(r[5 * q + 1], t->cy, 0.5);
+        assert_true(r[5 * q + 2] == r[5 * q] && r[5 * q + 3] == r[5 * q + 1]); /* no camera */
+        assert_near(r[5 * q + 4] / (k * t->a), 1, 0.03);
+    }
+    o.drop_regions = r + 5 * rb, o.ndrop_regions = 1;
+    assert_int_equal(jm_detect_frame_diffuse(&img, NULL, &o, NULL, 1, &e), 0);
+    assert_int_equal(e.nblobs, 1);
+    assert_int_equal(e.rejected, d.rejected + 1);
+    assert_true(hypot(e.blobs[0].cx - a.cx, e.blobs[0].cy - a.cy) < 1);
+    long kept = 0, cleared = 0;
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            const size_t q = (size_t)y * W + x;
+            const int in_b = hypot(x + 0.5 - b.cx, y + 0.5 - b.cy) < 2 * b.a;
+            if (in_b) cleared += d.mask[q] != 0, assert_int_equal(e.mask[q], 0);
+            else kept += e.mask[q] != 0, assert_int_equal(e.mask[q], d.mask[q]);
+        }
+    assert_true(cleared > 2000 && kept > 2000);
+    free(r);
+    jm_detection_free(&d), jm_detection_free(&e);
+    jm_image_free(&img);
+}
+
 /* Unequal merged highlights: a part split off below min_part_frac of the merged blob is kept in
  * the mask, but its ellipse is not used (here the smaller part is a third of it). */
 static void test_split_sliver_not_fitted(void **s)
@@ -380,6 +428,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_known_ellipse),
         cmocka_unit_test(test_two_merged_highlights_split),
+        cmocka_unit_test(test_regions_dropped),
         cmocka_unit_test(test_split_sliver_not_fitted),
         cmocka_unit_test(test_nothing_to_detect),
         cmocka_unit_test(test_clipped_on_bright_surface),

@@ -477,6 +477,40 @@ static void check_lights(const char *what, const json_t *r, const char *ws, int 
     }
 }
 
+/* The frames f0..f1 of ws whose detected mask (detect/) holds a region of at least min_px pixels that
+ * no true highlight of cap (any light's gt mask) touches. */
+static int false_region_frames(const char *ws, const char *cap, int f0, int f1, long min_px)
+{
+    int frames = 0;
+    for (int f = f0; f <= f1; f++) {
+        char p[1024];
+        jm_image m, t;
+        snprintf(p, sizeof p, "%s/detect/frame_%04d.png", ws, f);
+        assert_int_equal(jm_image_read(p, 1, 0, &m), 0);
+        unsigned char *truth = calloc((size_t)m.width * m.height, 1);
+        assert_non_null(truth);
+        for (int l = 0;; l++) {
+            snprintf(p, sizeof p, "%s/gt/mask_L%d_%04d.png", cap, l, f);
+            if (!jm_is_file(p)) break;
+            assert_int_equal(jm_image_read(p, 1, 0, &t), 0);
+            for (size_t q = 0; q < (size_t)m.width * m.height; q++) truth[q] |= t.data[q] != 0;
+            jm_image_free(&t);
+        }
+        int *lab, nl;
+        assert_int_equal(jm_cv_components(&m, 8, &lab, &nl), 0);
+        long *area = calloc((size_t)nl, sizeof *area);
+        unsigned char *hit = calloc((size_t)nl, 1);
+        assert_true(area && hit);
+        for (size_t q = 0; q < (size_t)m.width * m.height; q++) area[lab[q]]++, hit[lab[q]] |= truth[q];
+        int bad = 0;
+        for (int l = 1; l < nl; l++) bad |= area[l] >= min_px && !hit[l];
+        frames += bad;
+        free(lab), free(area), free(hit), free(truth);
+        jm_image_free(&m);
+    }
+    return frames;
+}
+
 /* Issue 35: small grey tiles 4 degrees apart (more than half a period of motion between photos).
  * Before: the tracked plane slipped a period in 8 of 29 steps, COLMAP built a consistent, wrong
  * model on the guided matches (median rotation error 4.5 deg, the plane 3.8 deg off, the median
@@ -505,6 +539,11 @@ static void test_tiles_fine(void **s)
     assert_true(jm_json_num(pj, "check.plane_tracking.chosen_against_most_corners") >= 1); /* the slips it kept out */
     json_decref(pj);
     check_lights("dev_tiles_fine", r, ws, 2, (const char *const[]){"tube", "bulb"}, (const char *const[]){"segment", "quadric"}, 0.85);
+    /* the top of a box standing in the tube's glow, off the plane, is no highlight (detected as one in
+     * 5 of frames 13-19 before, 2000-3000 px each) */
+    const int off = false_region_frames(ws, cap, 13, 19, 200);
+    print_message("dev_tiles_fine: frames 13-19 with a detected region of 200 px or more on no true highlight: %d\n", off);
+    assert_int_equal(off, 0);
     json_decref(r);
     jm_remove_tree(tmp);
 }
