@@ -34,4 +34,12 @@ double jm_quantile(double *v, size_t n, double q);
  * a fair coin (1 when there are none). */
 double jm_sign_test_p(int wins, int losses);
 
+/* Held-out evidence for a model b with `extra` more parameters than model a, from their residuals
+ * ra, rb on n held-out observations (each observation's RMS residual; INFINITY where a model
+ * predicts nothing): *p the sign test of b better against worse, *gain b's log-likelihood gain
+ * sum ln(ra / rb), each residual taken as its observation's scale (-INFINITY when b predicts
+ * nothing where a does; observations a does not predict add nothing), and *price the Bayesian
+ * information criterion's extra / 2 ln n. Whether b wins: p < 0.05, or gain > price. */
+int jm_heldout_prefers(const double *ra, const double *rb, int n, int extra, double *p, double *gain, double *price);
+
 #endif

@@ -740,9 +740,9 @@ static void refit_segment(const jm_scene *s, light_t *L, const jm_config *c)
  * distance of its contour samples to the shape predicted there (INFINITY where the fit failed or
  * predicts nothing). The segment has more parameters, so it must earn them: it is taken only when
  * it predicts the held-out views better in significantly more of them than it predicts worse (a
- * one-sided sign test at 5 %, which 5 views of 5 can pass); otherwise the quadric stays, as in the
- * paper. A track of 3 or 4 views has too few to hold out and is decided in-sample by the Bayesian
- * information criterion. This replaces an axis-ratio gate (3.0, which dev_tube_laminate's 3.3 and
+ * one-sided sign test at 5 %, which 5 views of 5 can pass), or better by enough to pay for its
+ * parameters (kind_wins); otherwise the quadric stays, as in the paper. A track of 3 or 4 views
+ * has too few to hold out and is decided in-sample by the Bayesian information criterion. This replaces an axis-ratio gate (3.0, which dev_tube_laminate's 3.3 and
  * dev_checker_floor's 3.1 passed by little, and a 0.4 m generator tube did not) and a comparison
  * of in-sample RMS, which the more flexible model wins by construction (a generator ellipsoid
  * light became a segment by 0.36 px against 0.36). */
@@ -861,17 +861,25 @@ static double kind_bic(const jm_scene *s, const light_t *T, int kind)
 }
 
 /* Whether kind b (held-out residuals rb over nv views) predicts them better than the simpler kind a
- * (ra) in significantly more views than worse (the sign test above); appends the evidence to
- * why. */
+ * (ra): by count, in significantly more views than worse (the sign test above), or by size, where
+ * the count cannot tell (a few views worse by little): taking each held-out view as one
+ * observation whose RMS residual is its contour's scale, b's log-likelihood gain over a,
+ * sum ln(ra / rb), exceeds the information criterion's price of b's extra parameters,
+ * (kb - ka) / 2 ln nv (jm_heldout_prefers). A fresh COLMAP model of dev_pair_switch's video (10
+ * keyframes): its tube better in 10 of 14 views, 4 worse (p = 0.09), held-out medians 1.16 px
+ * against 2.67, gain 7.1 against 5.3: a segment. What the count decides stays as it was (a bulb
+ * whose segment is better in 6 of 6 views by 0.3-24 %, gain 0.42 against 3.6). Appends the
+ * evidence to why. */
 static int kind_wins(int a, const double *ra, int b, const double *rb, int nv, char *why, size_t whylen)
 {
     int better = 0, worse = 0;
     for (int v = 0; v < nv; v++) better += rb[v] < ra[v], worse += rb[v] > ra[v];
-    const double p = jm_sign_test_p(better, worse);
+    double p, gain, price;
+    const int wins = jm_heldout_prefers(ra, rb, nv, kind_params[b] - kind_params[a], &p, &gain, &price);
     const size_t used = strlen(why);
-    snprintf(why + used, whylen - used, "%sthe %s predicts %d better, %d worse than the %s (sign test p = %.2g)", used ? "; " : "", kind_names[b], better,
-             worse, kind_names[a], p);
-    return better + worse > 0 && p < 0.05;
+    snprintf(why + used, whylen - used, "%sthe %s predicts %d better, %d worse than the %s (sign test p = %.2g; log-likelihood gain %.3g for %.3g)",
+             used ? "; " : "", kind_names[b], better, worse, kind_names[a], p, gain, price);
+    return wins;
 }
 
 /* The kind the evidence picks among T's fitted kinds (ok[k]) over nv views, -1 for none: the one
