@@ -7,7 +7,6 @@
 #include "../../sfm/colmap_model.h"
 #include "../../specular/detect.h"
 #include "../../specular/diffuse.h"
-#include "../../specular/tracks.h"
 #include "../workspace/diffuse_file.h"
 #include "../workspace/scene.h"
 #include "detect_views.h"
@@ -25,7 +24,6 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
-
 
 /* Detects in every named image of `dir`, writing masks into `maskdir`. texts[i] is the frame's
  * detections as jm_json_dump's text (a long video's trees would grow the memory by ~20 KB a
