@@ -97,14 +97,13 @@ double jm_sign_test_p(int wins, int losses)
     return p < 1 ? p : 1;
 }
 
-int jm_heldout_prefers(const double *ra, const double *rb, int n, int extra, double *p, double *gain, double *price)
+int jm_heldout_prefers(const double *ra, const double *rb, int n, int extra, jm_heldout_evidence *e)
 {
-    int better = 0, worse = 0;
-    *gain = 0;
+    *e = (jm_heldout_evidence){0, 0, 1, 0, n > 0 ? 0.5 * extra * log((double)n) : 0};
     for (int v = 0; v < n; v++) {
-        better += rb[v] < ra[v], worse += rb[v] > ra[v];
-        if (isfinite(ra[v])) *gain += isfinite(rb[v]) ? log(ra[v] / rb[v]) : -INFINITY;
+        e->better += rb[v] < ra[v], e->worse += rb[v] > ra[v];
+        if (isfinite(ra[v])) e->gain += isfinite(rb[v]) ? log(ra[v] / rb[v]) : -INFINITY;
     }
-    *p = jm_sign_test_p(better, worse), *price = n > 0 ? 0.5 * extra * log((double)n) : 0;
-    return (better + worse > 0 && *p < 0.05) || *gain > *price;
+    e->p = jm_sign_test_p(e->better, e->worse);
+    return (e->better + e->worse > 0 && e->p < 0.05) || e->gain > e->price;
 }

@@ -36,10 +36,16 @@ double jm_sign_test_p(int wins, int losses);
 
 /* Held-out evidence for a model b with `extra` more parameters than model a, from their residuals
  * ra, rb on n held-out observations (each observation's RMS residual; INFINITY where a model
- * predicts nothing): *p the sign test of b better against worse, *gain b's log-likelihood gain
- * sum ln(ra / rb), each residual taken as its observation's scale (-INFINITY when b predicts
- * nothing where a does; observations a does not predict add nothing), and *price the Bayesian
- * information criterion's extra / 2 ln n. Whether b wins: p < 0.05, or gain > price. */
-int jm_heldout_prefers(const double *ra, const double *rb, int n, int extra, double *p, double *gain, double *price);
+ * predicts nothing): how many b predicts better and worse, p the sign test of those, gain b's
+ * log-likelihood gain sum ln(ra / rb), each residual taken as its observation's scale (-INFINITY
+ * when b predicts nothing where a does; observations a does not predict add nothing), and price
+ * the Bayesian information criterion's extra / 2 ln n. */
+typedef struct {
+    int better, worse;
+    double p, gain, price;
+} jm_heldout_evidence;
+
+/* Fills *e; whether b wins: p < 0.05, or gain > price. */
+int jm_heldout_prefers(const double *ra, const double *rb, int n, int extra, jm_heldout_evidence *e);
 
 #endif

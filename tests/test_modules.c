@@ -47,23 +47,25 @@ static void test_numeric(void **s)
      * asserting a segment failed), but by 2.3 times in the median: it pays for its 4 parameters */
     const double tq[14] = {1.815, 1.684, 1.924, 1.86, 1.638, 6.268, 3.535, 3.731, 5.762, 2.919, 2.627, 2.6, 2.81, 2.719};
     const double ts[14] = {1.01, 1.151, 0.909, 0.8856, 0.996, 6.875, 4.061, 3.795, 6.74, 0.9625, 0.7842, 1.16, 1.415, 1.255};
-    double p, gain, price;
-    assert_true(jm_heldout_prefers(tq, ts, 14, 4, &p, &gain, &price));
-    assert_near(p, 0.089782714844, 1e-11);
-    assert_near(gain, 7.135780168594, 1e-11); /* sums of logarithms, by Python */
-    assert_near(price, 2 * log(14), 1e-15);
-    assert_false(jm_heldout_prefers(ts, tq, 14, 4, &p, &gain, &price)); /* the other way round: worse by both */
+    jm_heldout_evidence e;
+    assert_true(jm_heldout_prefers(tq, ts, 14, 4, &e));
+    assert_int_equal(e.better, 10);
+    assert_int_equal(e.worse, 4);
+    assert_near(e.p, 0.089782714844, 1e-11);
+    assert_near(e.gain, 7.135780168594, 1e-11); /* sums of logarithms, by Python */
+    assert_near(e.price, 2 * log(14), 1e-15);
+    assert_false(jm_heldout_prefers(ts, tq, 14, 4, &e)); /* the other way round: worse by both */
     /* the same model's bulb: its segment better in 6 of 6 views, by 0.3-24 %, 0.42 of a 3.58 price:
      * the count decides */
     const double bq[6] = {0.9556, 1.008, 1.858, 0.6418, 1.609, 1.445}, bs[6] = {0.8593, 1.005, 1.854, 0.4858, 1.604, 1.411};
-    assert_true(jm_heldout_prefers(bq, bs, 6, 4, &p, &gain, &price));
-    assert_near(p, 1.0 / 64, 1e-15);
-    assert_near(gain, 0.416759831886, 1e-11);
+    assert_true(jm_heldout_prefers(bq, bs, 6, 4, &e));
+    assert_near(e.p, 1.0 / 64, 1e-15);
+    assert_near(e.gain, 0.416759831886, 1e-11);
     /* a richer model that predicts nothing in a view the simpler one predicts gains nothing by size */
     const double aq[5] = {6.8, 4.0, 5.3, 6.4, 4.9}, as[5] = {0.3, 0.2, 0.4, 0.3, INFINITY};
-    assert_false(jm_heldout_prefers(aq, as, 5, 4, &p, &gain, &price));
-    assert_true(isinf(gain) && gain < 0);
-    assert_near(p, 6.0 / 32, 1e-15); /* 4 better, 1 worse */
+    assert_false(jm_heldout_prefers(aq, as, 5, 4, &e));
+    assert_true(isinf(e.gain) && e.gain < 0);
+    assert_near(e.p, 6.0 / 32, 1e-15); /* 4 better, 1 worse */
     double A[9] = {2, 1, 0, 0, 1, 3, 1, 0, 1}, Ai[9], I[9];
     assert_int_equal(jm_mat3_inverse(A, Ai), JM_OK);
     jm_mat3_mul(A, Ai, I);

@@ -872,13 +872,11 @@ static double kind_bic(const jm_scene *s, const light_t *T, int kind)
  * evidence to why. */
 static int kind_wins(int a, const double *ra, int b, const double *rb, int nv, char *why, size_t whylen)
 {
-    int better = 0, worse = 0;
-    for (int v = 0; v < nv; v++) better += rb[v] < ra[v], worse += rb[v] > ra[v];
-    double p, gain, price;
-    const int wins = jm_heldout_prefers(ra, rb, nv, kind_params[b] - kind_params[a], &p, &gain, &price);
+    jm_heldout_evidence e;
+    const int wins = jm_heldout_prefers(ra, rb, nv, kind_params[b] - kind_params[a], &e);
     const size_t used = strlen(why);
     snprintf(why + used, whylen - used, "%sthe %s predicts %d better, %d worse than the %s (sign test p = %.2g; log-likelihood gain %.3g for %.3g)",
-             used ? "; " : "", kind_names[b], better, worse, kind_names[a], p, gain, price);
+             used ? "; " : "", kind_names[b], e.better, e.worse, kind_names[a], e.p, e.gain, e.price);
     return wins;
 }
 
