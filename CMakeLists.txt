@@ -212,3 +212,13 @@ jm_test(test_devdata jm_pipeline)
 add_dependencies(test_devdata jolimas)
 set_tests_properties(test_devdata PROPERTIES TIMEOUT 1800)
 add_dependencies(test_cli jolimas)
+
+# ctest -j starts the longest tests first (seconds under ASan on 2 cores, 2026-12-25): a clean
+# build has no cost data, and test_devdata started last kept one core idle for 4 minutes.
+set_tests_properties(test_devdata PROPERTIES COST 800)
+set_tests_properties(test_e2e PROPERTIES COST 600)
+set_tests_properties(test_periodic PROPERTIES COST 350)
+set_tests_properties(test_everyframe PROPERTIES COST 170)
+set_tests_properties(test_resume PROPERTIES COST 160)
+set_tests_properties(test_starved PROPERTIES COST 110)
+set_tests_properties(test_slurm PROPERTIES COST 100)
