@@ -704,24 +704,32 @@ static int cost(void *user, const double *th, double *res, double *jac)
     }
     if (!jac) return 1;
     /* at the nearest sweep parameter the distance is stationary in t (or t is at an end), so the
-     * derivative is the one at fixed t (and a panel's fixed edge and side) */
+     * derivative is the one at fixed t (and a panel's fixed edge and side): a central difference,
+     * or a one-sided one where the shape leaves the view on one side (a bead whose image is no
+     * longer an ellipse: the cost is defined here, so its slope is too) */
     for (int j = 0; j < v->np; j++) {
         double tp[NP_MAX], h = 1e-6 * fmax(1, fabs(th[j]));
-        sweeps_t wp, wm;
+        sweeps_t ws[2];
+        int ok[2];
         memcpy(tp, th, sizeof *tp * (size_t)v->np);
-        tp[j] = th[j] + h;
-        params_to_segment(tp, v->np, v->nrm, &s);
-        int ok = sweeps_init(v->P, &s, &wp);
-        tp[j] = th[j] - h;
-        params_to_segment(tp, v->np, v->nrm, &s);
-        ok = ok && sweeps_init(v->P, &s, &wm);
-        if (!ok) return 0;
+        for (int side = 0; side < 2; side++) {
+            tp[j] = th[j] + (side ? -h : h);
+            params_to_segment(tp, v->np, v->nrm, &s);
+            ok[side] = sweeps_init(v->P, &s, &ws[side]);
+        }
+        if (!ok[0] && !ok[1]) return 0;
         for (int k = 0; k < v->n; k++) {
             const double x = v->pts[2 * k], y = v->pts[2 * k + 1];
             const int e = v->k[k] % PANEL_EDGES, in = v->k[k] >= PANEL_EDGES;
-            double dp = sweeps_value(&wp, e, v->t[k], in, x, y), dm = sweeps_value(&wm, e, v->t[k], in, x, y);
-            if (!isfinite(dp) || !isfinite(dm)) return 0;
-            jac[v->np * k + j] = (dp - dm) / (2 * h);
+            double d[2];
+            for (int side = 0; side < 2; side++) d[side] = ok[side] ? sweeps_value(&ws[side], e, v->t[k], in, x, y) : NAN;
+            if (isfinite(d[0]) && isfinite(d[1])) jac[v->np * k + j] = (d[0] - d[1]) / (2 * h);
+            else { /* the side that is defined, against the point itself */
+                const int side = !isfinite(d[0]);
+                const double c = sweeps_value(&w, e, v->t[k], in, x, y);
+                if (!isfinite(c) || !isfinite(d[side])) return 0;
+                jac[v->np * k + j] = side ? (c - d[1]) / h : (d[0] - c) / h;
+            }
         }
     }
     return 1;

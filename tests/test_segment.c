@@ -198,6 +198,48 @@ static void test_recovers_exact(void **st)
     assert_true(rms < 1e-6);
 }
 
+/* A real track's refinement that stopped (issue 37, a Blender capture of 2026-12-25: a 0.8 m
+ * tube over walnut, its true cameras, frames 1-21; the panel start of one cross-validation fold,
+ * 16 views): in views where the streak runs out of the frame past its bottom border, a step of
+ * the numerical derivative left the shape's domain on one side (a bead whose image is no longer an
+ * ellipse), Ceres stopped with FAILURE, and that fold had no panel. Its mirrored cameras, contour
+ * samples and start are in tests/data/segment_edge.txt, as the quadrics stage passed them. The
+ * refinement now converges, its contour RMS below the start's. */
+static void test_refine_at_the_view_edge(void **st)
+{
+    (void)st;
+    const char *path = getenv("JM_SEGMENT_EDGE") ? getenv("JM_SEGMENT_EDGE") : JM_SOURCE_DIR "/tests/data/segment_edge.txt";
+    FILE *f = fopen(path, "r");
+    assert_non_null(f);
+    int nv, iters, loss;
+    double nrm[3], scale;
+    jm_segment s0, r;
+    assert_int_equal(fscanf(f, "%d %lf %lf %lf %d %d %lf", &nv, &nrm[0], &nrm[1], &nrm[2], &iters, &loss, &scale), 7);
+    for (int k = 0; k < 16; k++) assert_int_equal(fscanf(f, "%lf", &s0.Q[k]), 1);
+    for (int k = 0; k < 3; k++) assert_int_equal(fscanf(f, "%lf", &s0.h[k]), 1);
+    for (int k = 0; k < 3; k++) assert_int_equal(fscanf(f, "%lf", &s0.g[k]), 1);
+    assert_int_equal(fscanf(f, "%lf", &s0.bulge), 1);
+    double(*Pm)[12] = malloc(sizeof *Pm * (size_t)nv), **pts = calloc((size_t)nv, sizeof *pts);
+    const double **Pv = malloc(sizeof *Pv * (size_t)nv), **Sv = malloc(sizeof *Sv * (size_t)nv);
+    int *ns = malloc(sizeof *ns * (size_t)nv);
+    for (int v = 0; v < nv; v++) {
+        for (int k = 0; k < 12; k++) assert_int_equal(fscanf(f, "%lf", &Pm[v][k]), 1);
+        assert_int_equal(fscanf(f, "%d", &ns[v]), 1);
+        pts[v] = malloc(sizeof **pts * 2 * (size_t)(ns[v] ? ns[v] : 1));
+        for (int k = 0; k < 2 * ns[v]; k++) assert_int_equal(fscanf(f, "%lf", &pts[v][k]), 1);
+        Pv[v] = Pm[v], Sv[v] = pts[v];
+    }
+    fclose(f);
+    jm_lsq_summary sum;
+    const int rc = jm_segment_refine(Pv, Sv, ns, nv, &s0, nrm, iters, loss, scale, &r, &sum);
+    const double rms0 = jm_segment_rms(Pv, Sv, ns, nv, &s0), rms = rc ? NAN : jm_segment_rms(Pv, Sv, ns, nv, &r);
+    printf("%d views: rc %d (%s), contour RMS %.2f px from %.2f\n", nv, rc, rc ? jm_last_error() : sum.brief, rms, rms0);
+    assert_int_equal(rc, 0);
+    assert_true(rms < rms0);
+    for (int v = 0; v < nv; v++) free(pts[v]);
+    free(pts), free(Pm), free(Pv), free(Sv), free(ns);
+}
+
 /* Noisy (0.3 px) outlines, a third of the views cut (their samples past a line across the
  * streak dropped, as by the frame's border, and their ends not used for the start): ends within
  * 5 mm (1.7 mm here). */
@@ -433,7 +475,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_compact_is_the_quadric), cmocka_unit_test(test_shape_matches_distance),
-        cmocka_unit_test(test_recovers_exact),         cmocka_unit_test(test_recovers_noisy_cut), cmocka_unit_test(test_start_ignores_fragments),
+        cmocka_unit_test(test_recovers_exact), cmocka_unit_test(test_refine_at_the_view_edge),         cmocka_unit_test(test_recovers_noisy_cut), cmocka_unit_test(test_start_ignores_fragments),
         cmocka_unit_test(test_init_needs_views),       cmocka_unit_test(test_panel_shape_matches_distance), cmocka_unit_test(test_panel_recovers),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
