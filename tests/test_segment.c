@@ -208,8 +208,7 @@ static void test_recovers_exact(void **st)
 static void test_refine_at_the_view_edge(void **st)
 {
     (void)st;
-    const char *path = getenv("JM_SEGMENT_EDGE") ? getenv("JM_SEGMENT_EDGE") : JM_SOURCE_DIR "/tests/data/segment_edge.txt";
-    FILE *f = fopen(path, "r");
+    FILE *f = fopen(JM_SOURCE_DIR "/tests/data/segment_edge.txt", "r");
     assert_non_null(f);
     int nv, iters, loss;
     double nrm[3], scale;
@@ -475,7 +474,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_compact_is_the_quadric), cmocka_unit_test(test_shape_matches_distance),
-        cmocka_unit_test(test_recovers_exact), cmocka_unit_test(test_refine_at_the_view_edge),         cmocka_unit_test(test_recovers_noisy_cut), cmocka_unit_test(test_start_ignores_fragments),
+        cmocka_unit_test(test_recovers_exact),         cmocka_unit_test(test_refine_at_the_view_edge), cmocka_unit_test(test_recovers_noisy_cut),
+        cmocka_unit_test(test_start_ignores_fragments),
         cmocka_unit_test(test_init_needs_views),       cmocka_unit_test(test_panel_shape_matches_distance), cmocka_unit_test(test_panel_recovers),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
