@@ -47,13 +47,100 @@ static void filter_rows(const jm_image *img, int sub, unsigned char *out)
     }
 }
 
+/* Runs of equal bytes as DEFLATE (RFC 1951): one dynamic-Huffman block whose code is fixed for
+ * masks (a 258-byte repeat of the byte before: 2 bits; the literals 0 and 255: 3 bits; every other
+ * literal and length: 10 or 11), so that a mask's long runs cost a pass over its bytes rather than
+ * a match search at every byte. */
+typedef struct {
+    unsigned char *o;
+    size_t n, cap;
+    uint64_t acc;
+    int nb;
+} bits_t;
+
+static void put_bits(bits_t *b, uint32_t v, int n)
+{
+    b->acc |= (uint64_t)v << b->nb, b->nb += n;
+    while (b->nb >= 8) {
+        if (b->n < b->cap) b->o[b->n] = (unsigned char)b->acc;
+        b->n++, b->acc >>= 8, b->nb -= 8;
+    }
+}
+
+/* Canonical codes (RFC 1951 3.2.2) of the lengths len[0..n), bit-reversed for an LSB-first stream. */
+static void canonical(const unsigned char *len, int n, uint16_t *code)
+{
+    int count[16] = {0}, next[16] = {0};
+    for (int s = 0; s < n; s++) count[len[s]]++;
+    count[0] = 0;
+    for (int l = 1, c = 0; l < 16; l++) next[l] = c = (c + count[l - 1]) << 1;
+    for (int s = 0; s < n; s++) {
+        if (!len[s]) continue;
+        unsigned c = (unsigned)next[len[s]]++, r = 0;
+        for (int k = 0; k < len[s]; k++) r = r << 1 | (c >> k & 1);
+        code[s] = (uint16_t)r;
+    }
+}
+
+/* The mask code's length of literal/length symbol s (0..285): a complete prefix code. */
+static unsigned char mask_code_len(int s) { return s == 285 ? 1 : s == 0 || s == 255 ? 3 : (s >= 201 && s <= 254) ? 11 : 10; }
+
+/* rows[0..n) as a zlib stream into out (at most cap bytes); its length, or 0 when it would not fit. */
+static size_t rle_deflate(const unsigned char *rows, size_t n, unsigned char *out, size_t cap)
+{
+    static const uint16_t base[29] = {3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258};
+    static const unsigned char extra[29] = {0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0};
+    unsigned char len[286], cl_len[19] = {0};
+    uint16_t code[286], cl_code[19];
+    for (int s = 0; s < 286; s++) len[s] = mask_code_len(s);
+    canonical(len, 286, code);
+    cl_len[1] = cl_len[3] = cl_len[10] = cl_len[11] = 2; /* the code lengths' own code: the four lengths used, 2 bits each */
+    canonical(cl_len, 19, cl_code);
+    static const unsigned char order[19] = {16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 13, 2, 14, 1, 15};
+    bits_t b = {out, 0, cap, 0, 0};
+    put_bits(&b, 0x0178, 16); /* zlib: deflate, 32 KB window, no dictionary (0x78 0x01, a multiple of 31) */
+    put_bits(&b, 1 | 2 << 1, 3);                       /* the final block, dynamic Huffman */
+    put_bits(&b, 286 - 257, 5), put_bits(&b, 0, 5), put_bits(&b, 18 - 4, 4); /* 286 literal/lengths, 1 distance, 18 code-length codes */
+    for (int k = 0; k < 18; k++) put_bits(&b, cl_len[order[k]], 3);
+    for (int s = 0; s < 286; s++) put_bits(&b, cl_code[len[s]], 2);
+    put_bits(&b, cl_code[1], 2); /* the one distance code, 1 (distance 1): 1 bit */
+    for (size_t i = 0; i < n && b.n <= cap;) {
+        const unsigned char c = rows[i];
+        size_t j = i + 1;
+        while (j + 8 <= n) { /* the run's end, eight bytes at a time */
+            uint64_t w;
+            memcpy(&w, rows + j, 8);
+            if (w != 0x0101010101010101ull * c) break;
+            j += 8;
+        }
+        while (j < n && rows[j] == c) j++;
+        put_bits(&b, code[c], len[c]);
+        size_t r = j - i - 1;
+        for (; r >= 258; r -= 258) put_bits(&b, code[285] | 0u << 1, 2); /* length 258, distance 1 (code 0, one bit) */
+        if (r >= 3) {
+            int k = 27;
+            while (base[k] > r) k--;
+            put_bits(&b, code[257 + k], len[257 + k]), put_bits(&b, (uint32_t)(r - base[k]), extra[k]), put_bits(&b, 0, 1);
+        } else
+            for (; r; r--) put_bits(&b, code[c], len[c]);
+        i = j;
+    }
+    put_bits(&b, code[256], len[256]);
+    if (b.nb) put_bits(&b, 0, 8 - b.nb);
+    const uint32_t a = libdeflate_adler32(1, rows, n);
+    for (int k = 3; k >= 0; k--) put_bits(&b, a >> (8 * k) & 255, 8);
+    return b.n <= cap ? b.n : 0;
+}
+
 int jm_png_write(FILE *f, const char *path, const jm_image *img, int level)
 {
     level = level < 0 ? 0 : level > 9 ? 9 : level;
     const size_t n = (size_t)img->height * ((size_t)img->width * img->channels + 1);
-    /* grey images are masks: at level 2 libdeflate finds their long runs in half the time of level
-     * 1 (a 1920 x 1080 mask with two highlights: 2.4 ms against 5.4, 5.6 KB against 5.9; zlib's
-     * run-length strategy 2.4 ms, 5.3 KB) */
+    /* grey images are masks: their runs straight into DEFLATE, unfiltered (rle_deflate: a 1920 x
+     * 1080 mask with two highlights written in 0.45 ms against libdeflate's 3.4 at level 2, 3.4 KB
+     * against 5.5, and inflated in 0.32 ms against 0.93); a grey image that is no mask at level 2,
+     * where libdeflate finds long runs in half the time of level 1 */
+    const int runs = level > 0 && img->channels == 1;
     struct libdeflate_compressor *c = libdeflate_alloc_compressor(level == 1 && img->channels == 1 ? 2 : level);
     size_t bound = c ? libdeflate_zlib_compress_bound(c, n) : 0, z = 0;
     unsigned char *rows = malloc(n ? n : 1), *zbuf = malloc(bound ? bound : 1);
@@ -61,8 +148,8 @@ int jm_png_write(FILE *f, const char *path, const jm_image *img, int level)
         libdeflate_free_compressor(c), free(rows), free(zbuf);
         return jm_nomem(path);
     }
-    filter_rows(img, level > 0, rows);
-    z = libdeflate_zlib_compress(c, rows, n, zbuf, bound);
+    if (runs) filter_rows(img, 0, rows), z = rle_deflate(rows, n, zbuf, n / 8); /* not a mask when that is over an eighth */
+    if (!z) filter_rows(img, level > 0, rows), z = libdeflate_zlib_compress(c, rows, n, zbuf, bound);
     libdeflate_free_compressor(c), free(rows);
     if (!z) {
         free(zbuf);

@@ -15,10 +15,12 @@ extern "C" {
 
 /* Encodes img as PNG (BGR stored as RGB) into the open file f; `path` names it in messages.
  * level 0 stores the pixels unfiltered and uncompressed (fastest, ~3x larger); 1..9 are DEFLATE
- * levels with the "sub" row filter. Returns 0 or JM_ERR_IO with the message set. */
+ * levels with the "sub" row filter, except for a grey image whose runs of equal bytes compress it
+ * to an eighth or less (a mask): those runs, unfiltered, as one DEFLATE block (any level above 0).
+ * Returns 0 or JM_ERR_IO with the message set. */
 int jm_png_write(FILE *f, const char *path, const jm_image *img, int level);
 
-/* Writes img to path as PNG (level 1, the sub filter), atomically: what jm_image_write does for
+/* Writes img to path as PNG (level 1), atomically: what jm_image_write does for
  * a .png path. */
 int jm_png_write_file(const char *path, const jm_image *img);
 

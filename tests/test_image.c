@@ -187,6 +187,53 @@ static void test_libpng_agrees(void **s)
     assert_int_equal(jm_remove_tree(tmp), 0);
 }
 
+/* The first two bytes of path's compressed data (its zlib header). */
+static int zlib_header(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    unsigned char b[8 + 25 + 10];
+    assert_int_equal(fread(b, 1, sizeof b, f), sizeof b);
+    fclose(f);
+    assert_memory_equal(b + 8 + 25 + 4, "IDAT", 4);
+    return b[8 + 25 + 8] << 8 | b[8 + 25 + 9];
+}
+
+/* Grey masks go straight from their runs into DEFLATE (zlib header 78 01; libdeflate's is 78 5e):
+ * every run length from 1 to 600 (every length code and the 258-byte repeat), every byte value
+ * (3-, 10- and 11-bit literals), runs across rows, an empty and a full frame, a one-pixel image;
+ * libpng (zlib) and we read each back exactly. A grey image that is no mask (its runs' stream
+ * would be over an eighth of its bytes) goes through libdeflate. */
+static void test_mask_runs(void **s)
+{
+    (void)s;
+    char p[256];
+    jm_test_tmpdir(tmp, sizeof tmp);
+    static const int size[][2] = {{1920, 1080}, {1920, 1080}, {1920, 1080}, {613, 97}, {1, 1}, {1, 3000}, {257, 31}};
+    for (int k = 0; k < 7; k++) {
+        jm_image im, ours, theirs;
+        assert_int_equal(jm_image_alloc(&im, size[k][0], size[k][1], 1), 0);
+        const size_t n = (size_t)im.width * im.height;
+        if (k == 1) memset(im.data, 255, n);
+        for (size_t q = 0, run = 1, v = 0; k == 2 && q < n; run = run % 600 + 1, v = (v + 1) % 256) /* runs of 1..600 of every value */
+            for (size_t r = 0; r < run && q < n; r++) im.data[q++] = (unsigned char)(v % 3 ? (v % 2 ? 255 : 0) : v);
+        for (size_t q = 0; k == 3 && q < n; q++) im.data[q] = (unsigned char)((q / 37) % 2 ? 255 : 0);
+        for (size_t q = 0; k == 5 && q < n; q++) im.data[q] = (unsigned char)(q % 70 < 3 ? 255 : 0);
+        if (k == 6) jm_image_free(&im), pattern(&im, 1);
+        snprintf(p, sizeof p, "%s/mask_%d.png", tmp, k);
+        assert_int_equal(jm_image_write(p, &im), 0);
+        const int h = zlib_header(p);
+        if (k == 6 || k == 4) assert_int_equal(h, 0x785e); /* no mask; a stream longer than its 2 bytes */
+        else assert_int_equal(h, 0x7801);
+        assert_int_equal(libpng_read(p, 1, &theirs), 0);
+        assert_same(&theirs, &im);
+        assert_int_equal(jm_image_read(p, 1, 0, &ours), 0);
+        assert_same(&ours, &im);
+        jm_image_free(&ours), jm_image_free(&theirs), jm_image_free(&im);
+    }
+    assert_int_equal(jm_remove_tree(tmp), 0);
+}
+
 /* A full device: JM_ERR_IO and a message naming the file. */
 static void test_write_error(void **s)
 {
@@ -275,6 +322,7 @@ int main(void)
         cmocka_unit_test(test_libpng_agrees),
         cmocka_unit_test(test_pnp_bad_guess),
         cmocka_unit_test(test_dilate_disc),
+        cmocka_unit_test(test_mask_runs),
         cmocka_unit_test(test_write_error),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
