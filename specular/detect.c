@@ -429,16 +429,19 @@ static void threshold_frame(const jm_image *bgr, const jm_detect_opts *o, const 
     }
 }
 
-/* Which OCC_CELL x OCC_CELL cells of m hold a set pixel (row-major, ceil(W / cell) per row). */
+/* Which OCC_CELL x OCC_CELL cells of m hold a set pixel (row-major, ceil(W / cell) per row),
+ * among the cells that meet region r (x0, y0, x1, y1 inclusive); the others read as empty. */
 #define OCC_CELL 16
-static unsigned char *occupancy(const jm_image *m, int cell)
+static unsigned char *occupancy(const jm_image *m, int cell, const int r[4])
 {
     const int cw = (m->width + cell - 1) / cell, ch = (m->height + cell - 1) / cell;
+    const int x0 = r[0] / cell * cell, x1 = (r[2] / cell + 1) * cell < m->width ? (r[2] / cell + 1) * cell : m->width;
+    const int y1 = (r[3] / cell + 1) * cell < m->height ? (r[3] / cell + 1) * cell : m->height;
     unsigned char *occ = calloc((size_t)cw * ch + 1, 1);
-    for (int y = 0; occ && y < m->height; y++) {
-        const unsigned char *r = m->data + (size_t)y * m->stride;
-        for (int x = 0; x < m->width; x++)
-            if (r[x]) occ[(size_t)(y / cell) * cw + x / cell] = 1;
+    for (int y = r[1] / cell * cell; occ && y < y1; y++) {
+        const unsigned char *row = m->data + (size_t)y * m->stride;
+        for (int x = x0; x < x1; x++)
+            if (row[x]) occ[(size_t)(y / cell) * cw + x / cell] = 1;
     }
     return occ;
 }
@@ -464,33 +467,38 @@ static void grow_box(int b[4], int g, int W, int H)
 
 static double box_area(const int b[4]) { return (double)(b[2] - b[0] + 1) * (b[3] - b[1] + 1); }
 
-/* The closing of cand by R, evaluated at the blind pixels (seen: 0 there, 255 elsewhere; it is
- * overwritten) and set there. A pixel's closing depends only on the pixels within 2R of it, so it
- * is computed on crops: each group of blind pixels' box grown by 2R (the frame's edge, where a
- * crop meets it, is the frame's), or the box of all blind pixels when those crops would cover
- * more; the same pixels as one closing of the frame (a few white squares of a 1920 x 1080 frame:
- * 60 ms a frame before). */
-static int close_at_blind(jm_image *cand, const unsigned char *capped, jm_image *seen, int R)
+/* The closing of cand by R, evaluated at the blind pixels (capped 3, all within the box bb: x0,
+ * y0, x1, y1 inclusive) and set there. A pixel's closing depends only on the pixels within 2R of
+ * it, so it is computed on crops: each group of blind pixels' box grown by 2R (the frame's edge,
+ * where a crop meets it, is the frame's), or the box of all blind pixels when those crops would
+ * cover more; the same pixels as one closing of the frame (a few white squares of a 1920 x 1080
+ * frame: 60 ms a frame before). The groups are labelled in bb, and the frame is read only within
+ * 2R of it. */
+static int close_at_blind(jm_image *cand, const unsigned char *capped, const int bb[4], int R)
 {
-    const int W = cand->width, H = cand->height;
-    const size_t N = (size_t)W * H;
-    for (size_t q = 0; q < N; q++) seen->data[q] = capped[q] == 3 ? 255 : 0;
-    int *labels = NULL, nl = 0, rc = jm_cv_components(seen, 8, &labels, &nl);
+    const int W = cand->width, H = cand->height, bw = bb[2] - bb[0] + 1, bh = bb[3] - bb[1] + 1;
+    jm_image seen;
+    int *labels = NULL, nl = 0, rc = jm_image_alloc(&seen, bw, bh, 1);
+    for (int y = 0; y < bh && !rc; y++)
+        for (int x = 0; x < bw; x++) seen.data[(size_t)y * bw + x] = capped[(size_t)(bb[1] + y) * W + bb[0] + x] == 3 ? 255 : 0;
+    if (!rc) rc = jm_cv_components(&seen, 8, &labels, &nl);
+    jm_image_free(&seen);
     int(*box)[5] = rc ? NULL : malloc(sizeof *box * (size_t)(nl + 1)); /* x0, y0, x1, y1 (inclusive), a crop; box[nl]: all */
-    unsigned char *orig = rc ? NULL : malloc(N);
-    if (!rc && (!box || !orig)) rc = jm_nomem("detect");
+    int U[4] = {bb[0], bb[1], bb[2], bb[3]}, reach[4] = {bb[0], bb[1], bb[2], bb[3]}; /* what the crops and the occupancy read */
+    grow_box(U, 2 * R, W, H), grow_box(reach, R, W, H);
+    const int uw = U[2] - U[0] + 1;
+    unsigned char *orig = rc ? NULL : malloc((size_t)uw * (U[3] - U[1] + 1)), *occ = rc ? NULL : occupancy(cand, OCC_CELL, reach);
+    if (!rc && (!box || !orig || !occ)) rc = jm_nomem("detect");
     for (int l = 0; l <= nl && !rc; l++) box[l][0] = W, box[l][1] = H, box[l][2] = box[l][3] = -1, box[l][4] = 1;
-    for (int y = 0; y < H && !rc; y++)
-        for (int x = 0; x < W; x++) {
-            const int l = labels[(size_t)y * W + x];
+    for (int y = 0; y < bh && !rc; y++)
+        for (int x = 0; x < bw; x++) {
+            const int l = labels[(size_t)y * bw + x], X = bb[0] + x, Y = bb[1] + y;
             if (!l) continue;
-            box[l][0] = x < box[l][0] ? x : box[l][0], box[l][1] = y < box[l][1] ? y : box[l][1];
-            box[l][2] = x > box[l][2] ? x : box[l][2], box[l][3] = y;
+            box[l][0] = X < box[l][0] ? X : box[l][0], box[l][1] = Y < box[l][1] ? Y : box[l][1];
+            box[l][2] = X > box[l][2] ? X : box[l][2], box[l][3] = Y;
         }
     /* the crops: each group's box grown by 2R, clipped to the frame; a group without a candidate
      * within R of its box has none (a closing is within the dilation by R), and no crop */
-    unsigned char *occ = rc ? NULL : occupancy(cand, OCC_CELL);
-    if (!rc && !occ) rc = jm_nomem("detect");
     double each = 0;
     int used = 0;
     for (int l = 1; l < nl && !rc; l++) {
@@ -502,25 +510,21 @@ static int close_at_blind(jm_image *cand, const unsigned char *capped, jm_image 
         each += box_area(box[l]);
     }
     free(occ);
-    if (!rc && !used) {
-        free(labels), free(box), free(orig);
-        return JM_OK;
-    }
-    if (!rc) grow_box(box[nl], 2 * R, W, H);
-    const double all = rc ? 0 : box_area(box[nl]);
-    if (!rc) memcpy(orig, cand->data, N);
-    const int one = each >= all; /* one crop of every blind pixel */
-    for (int l = one ? nl : 1; l < (one ? nl + 1 : nl) && !rc; l++) {
+    if (!rc && used) grow_box(box[nl], 2 * R, W, H);
+    for (int y = U[1]; y <= U[3] && !rc && used; y++) memcpy(orig + (size_t)(y - U[1]) * uw, cand->data + (size_t)y * W + U[0], (size_t)uw);
+    const int one = used && each >= box_area(box[nl]); /* one crop of every blind pixel */
+    for (int l = one ? nl : 1; l < (one ? nl + 1 : nl) && !rc && used; l++) {
         if (!box[l][4]) continue;
         const int x0 = box[l][0], y0 = box[l][1], w = box[l][2] - x0 + 1, h = box[l][3] - y0 + 1;
         jm_image sub;
         if ((rc = jm_image_alloc(&sub, w, h, 1))) break;
-        for (int y = 0; y < h; y++) memcpy(sub.data + (size_t)y * sub.stride, orig + (size_t)(y0 + y) * W + x0, (size_t)w);
+        for (int y = 0; y < h; y++) memcpy(sub.data + (size_t)y * sub.stride, orig + (size_t)(y0 + y - U[1]) * uw + (x0 - U[0]), (size_t)w);
         if (!(rc = jm_cv_close(&sub, R)))
             for (int y = 0; y < h; y++)
                 for (int x = 0; x < w; x++) {
                     const size_t q = (size_t)(y0 + y) * W + x0 + x;
-                    if (capped[q] == 3 && (one || labels[q] == l) && sub.data[(size_t)y * sub.stride + x]) cand->data[q] = 255;
+                    if (capped[q] == 3 && (one || labels[(size_t)(y0 + y - bb[1]) * bw + (x0 + x - bb[0])] == l) && sub.data[(size_t)y * sub.stride + x])
+                        cand->data[q] = 255;
                 }
         jm_image_free(&sub);
     }
@@ -535,28 +539,42 @@ static int close_at_blind(jm_image *cand, const unsigned char *capped, jm_image 
  * square), at most a twentieth of the frame's width. Blind pixels so added at a highlight's rim
  * are trimmed to its fitted outline (trimmed_mask). (Each blind region judged by its own
  * surroundings instead merged dev_checker_floor's bulb and tube through the white squares
- * between them, and their rims' sharp edges rejected the blob in 20 of 30 frames.) */
+ * between them, and their rims' sharp edges rejected the blob in 20 of 30 frames.) The distances
+ * are measured in the blind pixels' box grown by a pixel: every pixel outside it is not blind, so
+ * each blind pixel's nearest one is in that box, its ring at the latest. */
 static int add_enclosed_blind(jm_image *cand, const unsigned char *capped, int W, int H)
 {
-    const size_t N = (size_t)W * H;
     size_t nb = 0;
-    for (size_t q = 0; q < N; q++) nb += capped[q] == 3;
+    int bb[4] = {W, H, -1, -1};
+    for (int y = 0; y < H; y++) { /* the blind pixels' count and box; most rows have none */
+        const unsigned char *r = capped + (size_t)y * W, *p = memchr(r, 3, (size_t)W);
+        for (int x = p ? (int)(p - r) : W; x < W; x++)
+            if (r[x] == 3) {
+                nb++;
+                bb[0] = x < bb[0] ? x : bb[0], bb[2] = x > bb[2] ? x : bb[2];
+                bb[1] = y < bb[1] ? y : bb[1], bb[3] = y;
+            }
+    }
     if (!nb) return JM_OK;
+    int D[4] = {bb[0], bb[1], bb[2], bb[3]};
+    grow_box(D, 1, W, H);
+    const int dw = D[2] - D[0] + 1, dh = D[3] - D[1] + 1;
     jm_image seen;
-    float *dist = malloc(sizeof *dist * N);
+    float *dist = malloc(sizeof *dist * (size_t)dw * dh);
     double *d = malloc(sizeof *d * nb);
-    int rc = dist && d ? jm_image_alloc(&seen, W, H, 1) : jm_nomem("detect");
+    int rc = dist && d ? jm_image_alloc(&seen, dw, dh, 1) : jm_nomem("detect");
     if (rc) {
         free(dist), free(d);
         return rc;
     }
-    for (size_t q = 0; q < N; q++) seen.data[q] = capped[q] == 3 ? 0 : 255;
+    for (int y = 0; y < dh; y++)
+        for (int x = 0; x < dw; x++) seen.data[(size_t)y * dw + x] = capped[(size_t)(D[1] + y) * W + D[0] + x] == 3 ? 0 : 255;
     if (!(rc = jm_cv_distance_to(&seen, dist))) {
         size_t k = 0;
-        for (size_t q = 0; q < N; q++)
-            if (capped[q] == 3) d[k++] = dist[q];
+        for (size_t q = 0; q < (size_t)dw * dh; q++)
+            if (!seen.data[q]) d[k++] = dist[q];
         int R = (int)ceil(fmin(jm_quantile(d, k, 0.9), W / 20.0));
-        if (R >= 1) rc = close_at_blind(cand, capped, &seen, R);
+        if (R >= 1) rc = close_at_blind(cand, capped, bb, R);
     }
     jm_image_free(&seen);
     free(dist), free(d);
