@@ -4,7 +4,8 @@
  * and the localisation of the frames that are not keyframes), peak RSS, and then the export of a
  * frame that is not a keyframe (masks, EXR and the consumer layouts; no overlay or cleaned frame)
  * timed by re-running the export with those two off. With THREADS = 1 the last line adds up what
- * one such frame costs one core: localise + detect + predict + its export.
+ * one such frame costs one core: localise + detect (less the diffuse map's build, once per capture)
+ * + predict + its export, and that with its share of the frames stage.
  * Usage: bench_video [FRAMES] [WxH] [THREADS] [DIR] [KEY=VALUE...] (settings for both runs, e.g.
  * frames.video_images=jpg). Needs ffmpeg and colmap. Not part of the tests. */
 #include "core/status.h"
@@ -114,9 +115,14 @@ int main(int argc, char **argv)
     if (run(a2, &w2, &r2)) return 1;
     const double exp1 = stage_seconds(ws, "export") / o.frames;
     printf("export of a frame without overlay or cleaned frame: %.1f ms (%d threads)\n", 1000 * exp1, threads);
-    if (threads == 1)
-        printf("a frame that is not a keyframe, one core: localise %.1f + detect %.1f + predict %.1f + export %.1f = %.1f ms\n",
-               nloc > 0 ? 1000 * loc / nloc : 0.0, 1000 * sec[3] / o.frames, 1000 * sec[6] / o.frames, 1000 * exp1,
-               (nloc > 0 ? 1000 * loc / nloc : 0.0) + 1000 * (sec[3] + sec[6]) / o.frames + 1000 * exp1);
+    /* the diffuse map is built once per capture (from at most detect.map_max_views frames): not a frame's cost */
+    const double map = stage_value(ws, "detect", "map_seconds"), det = sec[3] - (map > 0 ? map : 0);
+    printf("detect: the diffuse map's build %.1f s (once per capture), %.1f ms a frame besides\n", map, 1000 * det / o.frames);
+    if (threads == 1) {
+        const double lf = nloc > 0 ? 1000 * loc / nloc : 0.0, parts = lf + 1000 * (det + sec[6]) / o.frames + 1000 * exp1;
+        printf("a frame that is not a keyframe, one core: localise %.1f + detect %.1f + predict %.1f + export %.1f = %.1f ms; with its frames stage (decoded, "
+               "measured, written to images/) %.1f: %.1f ms\n",
+               lf, 1000 * det / o.frames, 1000 * sec[6] / o.frames, 1000 * exp1, parts, 1000 * sec[0] / o.frames, parts + 1000 * sec[0] / o.frames);
+    }
     return 0;
 }

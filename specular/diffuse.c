@@ -98,15 +98,23 @@ static int grid_of(const jm_diffuse_view *v, size_t n, int w, int h, size_t max_
     return rc;
 }
 
-/* Bilinear linear whiteness at COLMAP-convention (x, y), or -1 outside the image. */
-static double sample_lin(const unsigned char *white, int w, int h, const double *lut, double x, double y)
+/* View v's whiteness at pixel (x, y). */
+static inline unsigned char white_at(const jm_diffuse_view *v, int w, int x, int y)
+{
+    if (v->white) return v->white[(size_t)y * w + x];
+    const unsigned char *p = v->bgr + (size_t)y * v->stride + 3 * (size_t)x, m = p[0] < p[1] ? p[0] : p[1];
+    return p[2] < m ? p[2] : m;
+}
+
+/* Bilinear linear whiteness of view v at COLMAP-convention (x, y), or -1 outside the image. */
+static double sample_lin(const jm_diffuse_view *v, int w, int h, const double *lut, double x, double y)
 {
     double px = x - 0.5, py = y - 0.5;
     if (!(px >= 0 && py >= 0 && px <= w - 1 && py <= h - 1)) return -1;
     int x0 = (int)px, y0 = (int)py, x1 = x0 + 1 < w ? x0 + 1 : x0, y1 = y0 + 1 < h ? y0 + 1 : y0;
     double fx = px - x0, fy = py - y0;
-    const unsigned char *r0 = white + (size_t)y0 * w, *r1 = white + (size_t)y1 * w;
-    return (1 - fy) * ((1 - fx) * lut[r0[x0]] + fx * lut[r0[x1]]) + fy * ((1 - fx) * lut[r1[x0]] + fx * lut[r1[x1]]);
+    return (1 - fy) * ((1 - fx) * lut[white_at(v, w, x0, y0)] + fx * lut[white_at(v, w, x1, y0)]) +
+           fy * ((1 - fx) * lut[white_at(v, w, x0, y1)] + fx * lut[white_at(v, w, x1, y1)]);
 }
 
 /* View v's sample of every cell centre it sees into out (MISSING elsewhere; with need, only in the
@@ -139,7 +147,7 @@ static void sample_view(const jm_diffuse_view *v, const jm_camera *cam, int w, i
             if (!(Z > 0) || (need && !need[a])) continue;
             double x = X / Z, y = Y / Z;
             if (cam) jm_camera_distort_pixel(cam, x, y, &x, &y);
-            double val = sample_lin(v->white, w, h, lut, x, y);
+            double val = sample_lin(v, w, h, lut, x, y);
             if (val >= 0) row[a] = (uint16_t)(val * SCALE + 0.5);
         }
     }
@@ -320,13 +328,15 @@ void jm_diffuse_render(const jm_diffuse_map *m, const double H[9], double gain, 
         G[6 + k] = Hi[6 + k];
     }
     const float g = (float)gain;
+    typedef double pair __attribute__((vector_size(16))); /* both cell coordinates in one division, as exact as two */
     for (int y = 0; y < h; y++) {
         float *o = out + (size_t)y * w;
         const float *uv = undist ? undist + 2 * (size_t)y * w : NULL;
         for (int x = 0; x < w; x++) {
             double u = uv ? uv[2 * x] : x + 0.5, v = uv ? uv[2 * x + 1] : y + 0.5;
             double Z = G[6] * u + G[7] * v + G[8];
-            o[x] = fabs(Z) > 1e-12 ? g * gated_at(m, (G[0] * u + G[1] * v + G[2]) / Z, (G[3] * u + G[4] * v + G[5]) / Z) : NAN;
+            const pair ab = (pair){G[0] * u + G[1] * v + G[2], G[3] * u + G[4] * v + G[5]} / (pair){Z, Z};
+            o[x] = fabs(Z) > 1e-12 ? g * gated_at(m, ab[0], ab[1]) : NAN;
         }
     }
 }

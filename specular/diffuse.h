@@ -24,8 +24,10 @@ typedef struct {
 /* One registered frame: its whiteness (8-bit min of B, G, R, width x height) and the homography
  * from plane coordinates to its undistorted pixels. */
 typedef struct {
-    const unsigned char *white;
+    const unsigned char *white; /* w x h whiteness (min of B, G, R); NULL: computed from bgr where read */
     double H[9];
+    const unsigned char *bgr;   /* with white NULL: the BGR frame, rows `stride` bytes apart */
+    size_t stride;
 } jm_diffuse_view;
 
 /* Builds the map from n views of a w x h camera (cam NULL: pinhole). max_cells caps its size

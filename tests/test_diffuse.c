@@ -89,6 +89,20 @@ static void test_map_and_gains(void **s)
     print_message("view 0 measured against the map of the others: gain %.4f (its exposure says %.4f), spread %.4f\n", g0, want, sp0);
     assert_true(fabs(g0 / want - 1) < 0.01);
     assert_true(sp0 >= 0 && sp0 < 0.02); /* an exposure change: uniform over the plane */
+    /* the same view given as a BGR frame (its whiteness the least channel, in any of the three):
+     * the same gain and spread to the bit */
+    static unsigned char bgr[IW * IH * 3];
+    for (size_t q = 0; q < (size_t)IW * IH; q++)
+        for (int c = 0; c < 3; c++) {
+            const unsigned char w = sc.white[0][q];
+            bgr[3 * q + c] = (int)(q % 3) == c ? w : (unsigned char)(w + (255 - w) / (2 + c));
+        }
+    jm_diffuse_view vb = {NULL, {0}, bgr, 3 * (size_t)IW};
+    memcpy(vb.H, sc.v[0].H, sizeof vb.H);
+    double gb, spb;
+    assert_int_equal(jm_diffuse_view_gain(&m1, &vb, NULL, IW, IH, &gb, &spb), 0);
+    assert_memory_equal(&gb, &g0, sizeof gb);
+    assert_memory_equal(&spb, &sp0, sizeof spb);
     jm_diffuse_free(&m1);
     /* the map against the texture, where at least 5 views see it and no object stands, highlights
      * passing over it included; and the object's cells flagged by their spread */
@@ -172,7 +186,7 @@ static void test_degenerate(void **s)
     jm_diffuse_map m;
     assert_int_equal(jm_diffuse_build(NULL, 0, NULL, IW, IH, 50, 1000, &m), JM_ERR_GEOMETRY);
     static unsigned char white[IW * IH];
-    jm_diffuse_view v = {white, {1, 0, 0, 0, 1, 0, 0, 0, 0}};
+    jm_diffuse_view v = {white, {1, 0, 0, 0, 1, 0, 0, 0, 0}, NULL, 0};
     assert_int_equal(jm_diffuse_build(&v, 1, NULL, IW, IH, 50, 1000, &m), JM_ERR_GEOMETRY);
 }
 

@@ -39,7 +39,12 @@ static int run_a(void *u)
     for (int k = 0; k < F.warn_a; k++) jm_warn("a.in: frame %d: dim", k);
     return write_out(0, "a.txt");
 }
-static int run_c(void *u) { (void)u; return write_out(2, "c.txt"); }
+static int run_c(void *u)
+{
+    (void)u;
+    jm_runner_note("part_seconds", 2.5); /* kept in c's record only */
+    return write_out(2, "c.txt");
+}
 static int run_b(void *u)
 {
     (void)u;
@@ -144,7 +149,15 @@ static void test_warnings_and_hook(void **s)
     assert_string_equal(json_string_value(json_array_get(json_object_get(a, "warnings"), 1)), "a.in: frame 1: dim");
     assert_int_equal(json_integer_value(json_object_get(a, "warnings_total")), 2);
     assert_int_equal(json_array_size(json_object_get(b, "warnings")), 0);
-    json_decref(a), json_decref(b);
+    json_t *c = stage_record("c");
+    assert_true(json_real_value(json_object_get(c, "part_seconds")) == 2.5);
+    assert_null(json_object_get(b, "part_seconds"));
+    json_decref(a), json_decref(b), json_decref(c);
+    jm_runner_note("part_seconds", 1); /* outside a stage: nothing */
+    assert_int_equal(go("a", "b", 0, NULL), 0);
+    b = stage_record("b");
+    assert_null(json_object_get(b, "part_seconds"));
+    json_decref(b);
     assert_int_equal(F.recorded, 1);
     assert_string_equal(F.c_status_seen, "done");
     assert_int_equal(go(NULL, NULL, 0, NULL), 0); /* all up to date: no hook */

@@ -122,6 +122,13 @@ static void keep_warning(void *user, const char *text)
     if (json_array_size(w) < 100) json_array_append_new(w, json_string(text));
 }
 
+static json_t *running_rec; /* the record of the stage that runs, for jm_runner_note */
+
+void jm_runner_note(const char *key, double value)
+{
+    if (running_rec) json_object_set_new(running_rec, key, json_real(value));
+}
+
 /* Runs stage s over rec (already in the manifest m as "running"); records its paths or its error. */
 static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json_t *rec, void *user)
 {
@@ -132,7 +139,9 @@ static int run_stage(const jm_runner_opts *o, const jm_stage *s, json_t *m, json
     json_object_set_new(rec, "warnings", json_array());
     json_object_set_new(rec, "warnings_total", json_integer(0));
     jm_log_set_warn_hook(keep_warning, rec);
+    running_rec = rec;
     int rc = s->run(user);
+    running_rec = NULL;
     jm_log_set_warn_hook(NULL, NULL);
 #ifdef __GLIBC__
     malloc_trim(0); /* what the stage freed goes back to the system, not on top of the next stage's peak */

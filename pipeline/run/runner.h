@@ -49,6 +49,10 @@ int jm_runner_run(const jm_stage *stages, size_t n, const jm_runner_opts *o, voi
  * with, so a later jm_runner_run with the same configuration finds it up to date. */
 int jm_runner_run_last(const jm_stage *stages, size_t n, const jm_runner_opts *o, void *user);
 
+/* Records value under key in the running stage's manifest record (e.g. the seconds of one part
+ * of it); nothing outside a stage. Called from the thread that runs the stage. */
+void jm_runner_note(const char *key, double value);
+
 /* Computes the key of every stage into keys[i] (17 bytes each: 16 hex digits + NUL). */
 void jm_runner_keys(const jm_stage *stages, size_t n, const jm_runner_opts *o, char (*keys)[17]);
 

@@ -16,6 +16,7 @@
 #include "../workspace/lights_file.h"
 #include "../../core/status.h"
 #include "../run/parallel.h"
+#include "../run/runner.h"
 #include "../workspace/workspace.h"
 #include "../workspace/frames_file.h"
 #include "../workspace/guard.h"
@@ -52,17 +53,13 @@ typedef struct {
     const int *ndrop;
 } detect_job;
 
-/* Frame i's gain against the map, from its image (H: plane -> its undistorted pixels). */
+/* Frame i's gain against the map, from its image (H: plane -> its undistorted pixels; the
+ * whiteness only where the gain reads it). */
 static int view_gain(const detect_job *j, const jm_image *img, const double H[9], size_t i)
 {
-    unsigned char *white = malloc((size_t)img->width * img->height);
-    if (!white) return jm_nomem("detect");
-    jm_whiteness(img, white);
-    jm_diffuse_view v = {white, {0}};
+    jm_diffuse_view v = {NULL, {0}, img->data, img->stride};
     memcpy(v.H, H, sizeof v.H);
-    int rc = jm_diffuse_view_gain(j->map, &v, j->cam, img->width, img->height, &j->map->gain[i], &j->map->gain_spread[i]);
-    free(white);
-    return rc;
+    return jm_diffuse_view_gain(j->map, &v, j->cam, img->width, img->height, &j->map->gain[i], &j->map->gain_spread[i]);
 }
 
 /* Image i: its mask into maskdir, its detections (as text) into texts[i] and their count into counts[i]. */
@@ -245,7 +242,11 @@ int jm_stage_detect(jm_ctx *ctx)
     int have_map = 0;
     if (!rc && ctx->cfg.detect.diffuse_map && !(rc = jm_scene_load(ctx->ws, 0, &s))) {
         if (s.n != n) rc = jm_fail(JM_ERR_INPUT, "%s: %zu frames, the scene %zu", ctx->ws, n, s.n);
-        else rc = build_map(ctx, &s, names, imgs, &map, &have_map);
+        else {
+            const double t0 = jm_now();
+            rc = build_map(ctx, &s, names, imgs, &map, &have_map);
+            jm_runner_note("map_seconds", jm_now() - t0); /* once per capture: bench_video's frames do not pay it */
+        }
     }
     if (!rc) rc = jm_mkdir_p(maskdir);
     if (!rc)
