@@ -724,11 +724,10 @@ static int cost(void *user, const double *th, double *res, double *jac)
             double d[2];
             for (int side = 0; side < 2; side++) d[side] = ok[side] ? sweeps_value(&ws[side], e, v->t[k], in, x, y) : NAN;
             if (isfinite(d[0]) && isfinite(d[1])) jac[v->np * k + j] = (d[0] - d[1]) / (2 * h);
-            else { /* the side that is defined, against the point itself */
+            else { /* the side that is defined, against the point itself (res[k]: its distance at the same t) */
                 const int side = !isfinite(d[0]);
-                const double c = sweeps_value(&w, e, v->t[k], in, x, y);
-                if (!isfinite(c) || !isfinite(d[side])) return 0;
-                jac[v->np * k + j] = side ? (c - d[1]) / h : (d[0] - c) / h;
+                if (!isfinite(d[side])) return 0;
+                jac[v->np * k + j] = side ? (res[k] - d[1]) / h : (d[0] - res[k]) / h;
             }
         }
     }
