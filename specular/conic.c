@@ -5,6 +5,7 @@
 
 #include <lapacke.h>
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #define JM_PI 3.14159265358979323846
@@ -177,10 +178,14 @@ void jm_ellipse_sample(const jm_ellipse *e, int n, double *pts)
 double jm_mask_iou(const unsigned char *a, const unsigned char *b, size_t n, size_t *union_px)
 {
     size_t inter = 0, uni = 0;
-    for (size_t i = 0; i < n; i++) {
-        int x = a[i] != 0, y = b[i] != 0;
-        inter += (size_t)(x & y);
-        uni += (size_t)(x | y);
+    for (size_t i = 0; i < n; i += 8) { /* eight pixels at a time where both are empty, as masks mostly are */
+        uint64_t wa = 0, wb = 0;
+        if (i + 8 <= n && (memcpy(&wa, a + i, 8), memcpy(&wb, b + i, 8), !(wa | wb))) continue;
+        for (size_t j = i; j < i + 8 && j < n; j++) {
+            int x = a[j] != 0, y = b[j] != 0;
+            inter += (size_t)(x & y);
+            uni += (size_t)(x | y);
+        }
     }
     if (union_px) *union_px = uni;
     return uni ? (double)inter / (double)uni : 1.0;

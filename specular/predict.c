@@ -180,6 +180,22 @@ size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigne
     return n;
 }
 
+void jm_predict_shape_soft_box(const jm_camera *cam, const jm_shape *sh, double falloff, int w, int h, int box[4])
+{
+    box[0] = w, box[1] = h, box[2] = box[3] = -1;
+    for (int k = 0; k <= sh->n; k++) {
+        int b[4];
+        if (k < sh->n) {
+            jm_ellipse big = sh->e[k];
+            big.a *= 1 + falloff, big.b *= 1 + falloff;
+            distorted_box(cam, &big, w, h, &b[0], &b[1], &b[2], &b[3]);
+        } else if (sh->nq == 4) shape_box(cam, sh, w, h, &b[0], &b[1], &b[2], &b[3]);
+        else break;
+        if (b[2] < b[0] || b[3] < b[1]) continue;
+        for (int c = 0; c < 2; c++) box[c] = b[c] < box[c] ? b[c] : box[c], box[c + 2] = b[c + 2] > box[c + 2] ? b[c + 2] : box[c + 2];
+    }
+}
+
 void jm_predict_shape_soft(const jm_camera *cam, const jm_shape *sh, double falloff, float *img, int w, int h)
 {
     for (int k = 0; k < sh->n; k++) jm_predict_soft(cam, &sh->e[k], falloff, img, w, h);

@@ -381,6 +381,47 @@ static double corners_error(const jm_segment *r, const jm_segment *s)
     return worst;
 }
 
+/* jm_predict_shape_soft writes nothing outside jm_predict_shape_soft_box (a tube and a panel, a
+ * pinhole and a distorted camera), and the box is that of what it writes, give or take its margins. */
+static void test_soft_box(void **st)
+{
+    (void)st;
+    double Pm[V][12];
+    views(Pm);
+    const int W = 640, H = 480;
+    const jm_camera radial = {1, JM_CAM_SIMPLE_RADIAL, W, H, 4, {500, 320, 240, -0.08}};
+    float *img = malloc(sizeof *img * (size_t)W * H);
+    int tested = 0;
+    for (int kind = 0; kind < 2; kind++)
+        for (int c = 0; c < 2; c++)
+            for (int v = 0; v < V; v += 4) {
+                jm_segment s;
+                jm_shape sh;
+                if (kind) panel_truth(&s);
+                else truth(&s);
+                if (!jm_segment_shape(Pm[v], &s, 0, &sh)) continue;
+                const jm_camera *cam = c ? &radial : NULL;
+                int b[4], nz[4] = {W, H, -1, -1};
+                jm_predict_shape_soft_box(cam, &sh, 0.5, W, H, b);
+                memset(img, 0, sizeof *img * (size_t)W * H);
+                jm_predict_shape_soft(cam, &sh, 0.5, img, W, H);
+                for (int y = 0; y < H; y++)
+                    for (int x = 0; x < W; x++) {
+                        if (img[(size_t)y * W + x] == 0) continue;
+                        if (x < b[0] || x > b[2] || y < b[1] || y > b[3]) fail_msg("kind %d camera %d view %d: (%d, %d) outside the box", kind, c, v, x, y);
+                        nz[0] = x < nz[0] ? x : nz[0], nz[2] = x > nz[2] ? x : nz[2], nz[1] = y < nz[1] ? y : nz[1], nz[3] = y;
+                    }
+                if (nz[2] < 0) continue;
+                for (int k = 0; k < 2; k++) {
+                    assert_true(nz[k] - b[k] <= 4 + 0.1 * (nz[k + 2] - nz[k]));
+                    assert_true(b[k + 2] - nz[k + 2] <= 4 + 0.1 * (nz[k + 2] - nz[k]));
+                }
+                tested++;
+            }
+    assert_true(tested >= 8);
+    free(img);
+}
+
 /* The panel's raster (edge conics and the corners' quadrilateral) is where its outline distance is
  * negative, but for pixels within a pixel of the outline; the distance is continuous across the
  * quadrilateral's edges (its two formulas meet there). */
@@ -474,6 +515,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_compact_is_the_quadric), cmocka_unit_test(test_shape_matches_distance),
+        cmocka_unit_test(test_soft_box),
         cmocka_unit_test(test_recovers_exact),         cmocka_unit_test(test_refine_at_the_view_edge), cmocka_unit_test(test_recovers_noisy_cut),
         cmocka_unit_test(test_start_ignores_fragments),
         cmocka_unit_test(test_init_needs_views),       cmocka_unit_test(test_panel_shape_matches_distance), cmocka_unit_test(test_panel_recovers),

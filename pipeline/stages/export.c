@@ -159,22 +159,22 @@ static int exr_attributes(const jm_scene *s, size_t i, const char *lights, char 
     return na;
 }
 
-/* The smallest box (x0, y0, x1, y1 inclusive) that holds b and the non-zero elements of the W x H
- * plane m of es-byte elements (8-bit masks; floats that are never -0); b[2] < 0 while it holds
- * none. Rows are scanned 8 bytes at a time. */
-static void nonzero_box(const void *m, size_t es, int W, int H, int b[4])
+/* The smallest box (x0, y0, x1, y1 inclusive) that holds b and the non-zero elements of the W-wide
+ * plane m of es-byte elements (8-bit masks; floats that are never -0) in region r (inclusive;
+ * nothing is read outside it); b[2] < 0 while it holds none. Rows are scanned 8 bytes at a time. */
+static void nonzero_box(const void *m, size_t es, int W, const int r[4], int b[4])
 {
-    const size_t n = (size_t)W * es;
-    for (int y = 0; y < H; y++) {
-        const unsigned char *r = (const unsigned char *)m + (size_t)y * n;
+    const size_t n = (size_t)(r[2] - r[0] + 1) * es;
+    for (int y = r[1]; y <= r[3] && r[2] >= r[0]; y++) {
+        const unsigned char *row = (const unsigned char *)m + ((size_t)y * W + r[0]) * es;
         size_t i = 0, j = n;
         uint64_t w;
-        while (i + 8 <= n && (memcpy(&w, r + i, 8), !w)) i += 8;
-        while (i < n && !r[i]) i++;
+        while (i + 8 <= n && (memcpy(&w, row + i, 8), !w)) i += 8;
+        while (i < n && !row[i]) i++;
         if (i == n) continue;
-        while (j >= i + 8 && (memcpy(&w, r + j - 8, 8), !w)) j -= 8;
-        while (!r[j - 1]) j--;
-        const int x0 = (int)(i / es), x1 = (int)((j - 1) / es);
+        while (j >= i + 8 && (memcpy(&w, row + j - 8, 8), !w)) j -= 8;
+        while (!row[j - 1]) j--;
+        const int x0 = r[0] + (int)(i / es), x1 = r[0] + (int)((j - 1) / es);
         if (b[2] < 0) b[0] = x0, b[1] = b[3] = y, b[2] = x1;
         b[0] = x0 < b[0] ? x0 : b[0], b[2] = x1 > b[2] ? x1 : b[2];
         b[1] = y < b[1] ? y : b[1], b[3] = y > b[3] ? y : b[3];
@@ -197,8 +197,8 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     const size_t N = (size_t)W * H;
     const uint16_t one = jm_exr_half(1.0f);
     char dir[4096], path[4200], plane[256];
-    uint16_t *buf = calloc((size_t)np * N, sizeof *buf);
-    float *soft = calloc(N, sizeof *soft);
+    uint16_t *buf = malloc(sizeof *buf * (size_t)np * N); /* what the writer reads, the window, is all set below */
+    float *soft = malloc(sizeof *soft * N);                 /* zero, and read, only where the shapes reach */
     jm_exr_plane *pl = calloc((size_t)np, sizeof *pl);
     char (*names)[32] = calloc((size_t)np, sizeof *names), *lights = frame_lights_json(s, L, i);
     int rc = buf && soft && pl && names && lights ? JM_OK : jm_nomem(NULL);
@@ -209,23 +209,37 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
         else snprintf(names[k], sizeof names[k], "%s", bgr[k - 2 - L->n]);
         pl[k] = (jm_exr_plane){.name = names[k], .half = buf + (size_t)k * N};
     }
+    const double fo = ctx->cfg.predict.soft_falloff;
+    int sb[4] = {W, H, -1, -1}; /* the box the soft predictions reach */
     for (int l = 0; l < L->n && !rc; l++) {
         jm_shape sh;
-        if (lm[l].data && jm_lights_shape(L, l, i, f->Pm, &sh)) jm_predict_shape_soft(&s->cam, &sh, ctx->cfg.predict.soft_falloff, soft, W, H);
+        int lb[4];
+        if (!lm[l].data || !jm_lights_shape(L, l, i, f->Pm, &sh)) continue;
+        jm_predict_shape_soft_box(&s->cam, &sh, fo, W, H, lb);
+        for (int c = 0; c < 2 && lb[2] >= lb[0] && lb[3] >= lb[1]; c++)
+            sb[c] = lb[c] < sb[c] ? lb[c] : sb[c], sb[c + 2] = lb[c + 2] > sb[c + 2] ? lb[c + 2] : sb[c + 2];
     }
+    for (int y = sb[1]; y <= sb[3] && !rc; y++) memset(soft + (size_t)y * W + sb[0], 0, sizeof *soft * (size_t)(sb[2] - sb[0] + 1));
+    for (int l = 0; l < L->n && !rc; l++) {
+        jm_shape sh;
+        if (lm[l].data && jm_lights_shape(L, l, i, f->Pm, &sh)) jm_predict_shape_soft(&s->cam, &sh, fo, soft, W, H);
+    }
+    const int all[4] = {0, 0, W - 1, H - 1};
     int b[4] = {0, 0, W - 1, H - 1};
     if (!plate) {
         b[2] = -1;
-        nonzero_box(det->data, 1, W, H, b);
-        nonzero_box(soft, sizeof *soft, W, H, b);
+        nonzero_box(det->data, 1, W, all, b);
+        nonzero_box(soft, sizeof *soft, W, sb, b);
         for (int l = 0; l < L->n; l++)
-            if (lm[l].data) nonzero_box(lm[l].data, 1, W, H, b);
+            if (lm[l].data) nonzero_box(lm[l].data, 1, W, all, b);
         if (b[2] < 0) b[0] = b[1] = b[2] = b[3] = 0;
     }
     for (int y = b[1]; y <= b[3] && !rc; y++)
-        for (size_t p = (size_t)y * W + b[0]; p <= (size_t)y * W + b[2]; p++) {
+        for (int x = b[0]; x <= b[2]; x++) {
+            const size_t p = (size_t)y * W + x;
+            const int in = y >= sb[1] && y <= sb[3] && x >= sb[0] && x <= sb[2]; /* soft is set there only */
             buf[p] = det->data[p] ? one : 0;
-            buf[N + p] = soft[p] != 0.0f ? jm_exr_half(soft[p]) : 0;
+            buf[N + p] = in && soft[p] != 0.0f ? jm_exr_half(soft[p]) : 0;
             for (int l = 0; l < L->n; l++) {
                 const unsigned char v = lm[l].data ? lm[l].data[p] : 0;
                 buf[(size_t)(2 + l) * N + p] = v == 255 ? one : v ? jm_exr_half((float)v / 255.0f) : 0;
@@ -267,8 +281,14 @@ static double light_agreement(const jm_image *lm, int nl, int l, const jm_image 
     const unsigned char *P = lm[l].data;
     int x0 = W, y0 = H, x1 = -1, y1 = -1;
     for (int y = 0; y < H; y++)
-        for (int x = 0; x < W; x++)
+        for (int x = 0; x < W; x++) {
+            uint64_t w; /* eight at a time where none is over 127 (no high bit) */
+            if (x + 8 <= W && (memcpy(&w, P + (size_t)y * W + x, 8), !(w & 0x8080808080808080ull))) {
+                x += 7;
+                continue;
+            }
             if (P[(size_t)y * W + x] > 127) x0 = x < x0 ? x : x0, x1 = x > x1 ? x : x1, y0 = y < y0 ? y : y0, y1 = y;
+        }
     if (x1 < 0) return NAN;
     int gx = (x1 - x0 + 1) / 2, gy = (y1 - y0 + 1) / 2;
     x0 = x0 > gx ? x0 - gx : 0, y0 = y0 > gy ? y0 - gy : 0, x1 = x1 + gx < W ? x1 + gx : W - 1, y1 = y1 + gy < H ? y1 + gy : H - 1;
