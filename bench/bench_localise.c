@@ -12,6 +12,7 @@
 #include "sfm/colmap_model.h"
 #include "sfm/localise.h"
 
+#include <malloc.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -30,6 +31,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: bench_localise WS [OUT_DIR] [THREADS]\n");
         return 2;
     }
+    mallopt(M_MMAP_THRESHOLD, 256 << 20); /* as jolimas's main: per-frame buffers stay in the heap (without, 91 ms a frame against 81) */
+    mallopt(M_TRIM_THRESHOLD, 512 << 20);
     jm_cv_quiet();
     const int threads = argc > 3 ? atoi(argv[3]) : 1;
     jm_cv_set_threads(threads);

@@ -478,27 +478,63 @@ int jm_cv_local_contrast(jm_image *g, double sigma)
     })
 }
 
+/* An image's pyramid for Lucas-Kanade, with its Scharr derivatives (what calcOpticalFlowPyrLK
+ * builds from an image at every call, built once). */
+struct jm_flow_pyr {
+    std::vector<cv::Mat> pyr;
+    int width, height;
+};
+
+static const cv::Size FLOW_WIN(21, 21);
+
+int jm_cv_flow_pyr(const jm_image *img, int levels, jm_flow_pyr **out)
+{
+    *out = nullptr;
+    GUARD("flow", {
+        jm_flow_pyr *p = new jm_flow_pyr;
+        p->width = img->width, p->height = img->height;
+        cv::buildOpticalFlowPyramid(wrap(img), p->pyr, FLOW_WIN, levels, true);
+        *out = p;
+        return JM_OK;
+    })
+}
+
+void jm_cv_flow_pyr_free(jm_flow_pyr *p) { delete p; }
+
+/* Tracks pa from A to B and back (A, B: images or pyramids as calcOpticalFlowPyrLK takes them). */
+static void flow_both(cv::InputArray A, cv::InputArray B, int bw, int bh, const float *pa, int n, float *pb, bool guess, int levels, double fb_px,
+                      unsigned char *ok)
+{
+    std::vector<cv::Point2f> p0(n), p1(n), back(n);
+    for (int i = 0; i < n; i++) p0[i] = cv::Point2f(pa[2 * i], pa[2 * i + 1]);
+    for (int i = 0; i < n; i++) p1[i] = guess ? cv::Point2f(pb[2 * i], pb[2 * i + 1]) : p0[i];
+    std::vector<uchar> s1, s2;
+    std::vector<float> e;
+    cv::TermCriteria tc(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 40, 0.01);
+    cv::calcOpticalFlowPyrLK(A, B, p0, p1, s1, e, FLOW_WIN, levels, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
+    back = p0;
+    cv::calcOpticalFlowPyrLK(B, A, p1, back, s2, e, FLOW_WIN, levels, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
+    for (int i = 0; i < n; i++) {
+        double dx = back[i].x - p0[i].x, dy = back[i].y - p0[i].y;
+        ok[i] = s1[i] && s2[i] && dx * dx + dy * dy <= fb_px * fb_px && p1[i].x >= 0 && p1[i].y >= 0 && p1[i].x <= bw - 1 && p1[i].y <= bh - 1;
+        pb[2 * i] = p1[i].x, pb[2 * i + 1] = p1[i].y;
+    }
+}
+
 int jm_cv_flow(const jm_image *a, const jm_image *b, const float *pa, int n, float *pb, bool guess, int levels, double fb_px,
                unsigned char *ok)
 {
     GUARD("flow", {
-        if (n <= 0) return JM_OK;
-        std::vector<cv::Point2f> p0(n), p1(n), back(n);
-        for (int i = 0; i < n; i++) p0[i] = cv::Point2f(pa[2 * i], pa[2 * i + 1]);
-        for (int i = 0; i < n; i++) p1[i] = guess ? cv::Point2f(pb[2 * i], pb[2 * i + 1]) : p0[i];
-        std::vector<uchar> s1, s2;
-        std::vector<float> e;
-        cv::TermCriteria tc(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 40, 0.01);
-        cv::Mat A = wrap(a), B = wrap(b);
-        cv::calcOpticalFlowPyrLK(A, B, p0, p1, s1, e, cv::Size(21, 21), levels, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
-        back = p0;
-        cv::calcOpticalFlowPyrLK(B, A, p1, back, s2, e, cv::Size(21, 21), levels, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
-        for (int i = 0; i < n; i++) {
-            double dx = back[i].x - p0[i].x, dy = back[i].y - p0[i].y;
-            ok[i] = s1[i] && s2[i] && dx * dx + dy * dy <= fb_px * fb_px && p1[i].x >= 0 && p1[i].y >= 0 &&
-                    p1[i].x <= b->width - 1 && p1[i].y <= b->height - 1;
-            pb[2 * i] = p1[i].x, pb[2 * i + 1] = p1[i].y;
-        }
+        if (n > 0) flow_both(wrap(a), wrap(b), b->width, b->height, pa, n, pb, guess, levels, fb_px, ok);
+        return JM_OK;
+    })
+}
+
+int jm_cv_flow_pyrs(const jm_flow_pyr *a, const jm_flow_pyr *b, const float *pa, int n, float *pb, bool guess, int levels, double fb_px,
+                    unsigned char *ok)
+{
+    GUARD("flow", {
+        if (n > 0) flow_both(a->pyr, b->pyr, b->width, b->height, pa, n, pb, guess, levels, fb_px, ok);
         return JM_OK;
     })
 }

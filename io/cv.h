@@ -113,6 +113,16 @@ int jm_cv_local_contrast(jm_image *g, double sigma);
 int jm_cv_flow(const jm_image *a, const jm_image *b, const float *pa, int n, float *pb, bool guess, int levels, double fb_px,
                unsigned char *ok);
 
+/* A grey image's Lucas-Kanade pyramid with `levels` levels above it and their derivatives, built
+ * once for the several jm_cv_flow_pyrs it takes part in (what jm_cv_flow builds anew at every
+ * call: the same tracks). The image must outlive it. */
+typedef struct jm_flow_pyr jm_flow_pyr;
+int jm_cv_flow_pyr(const jm_image *img, int levels, jm_flow_pyr **out);
+void jm_cv_flow_pyr_free(jm_flow_pyr *p);
+/* jm_cv_flow between two built pyramids (levels at most those they were built with). */
+int jm_cv_flow_pyrs(const jm_flow_pyr *a, const jm_flow_pyr *b, const float *pa, int n, float *pb, bool guess, int levels, double fb_px,
+                    unsigned char *ok);
+
 /* src seen through the homography H (row-major, OpenCV's pixel convention, maps src to out):
  * out (allocated, src's size and channels) = src(H^-1 x), bilinear, 0 outside src. */
 int jm_cv_warp(const jm_image *src, const double H[9], jm_image *out);

@@ -88,7 +88,7 @@ static int keep(float *pa, const float *pb, float *pk, size_t *pt, const unsigne
  * keyframe is warped by the homography its tracks pk -> pa imply (the plane's, where most points
  * lie) and each point tracked again from there, straight from the keyframe, starting at pa: pb and
  * ok get the result. Without a homography (too few tracks) the tracks are kept as they are. */
-static int refine(const jm_image *key, const jm_image *img, const float *pk, const float *pa, int n, double fb, float *pb, unsigned char *ok)
+static int refine(const jm_image *key, const jm_flow_pyr *img, const float *pk, const float *pa, int n, double fb, float *pb, unsigned char *ok)
 {
     double H[9];
     size_t m = n > 0 ? (size_t)n : 1;
@@ -105,7 +105,9 @@ static int refine(const jm_image *key, const jm_image *img, const float *pk, con
             jm_homography_apply(H, pk[2 * i], pk[2 * i + 1], &u, &v);
             q[2 * i] = (float)u, q[2 * i + 1] = (float)v;
         }
-        if (!(rc = jm_cv_warp(key, H, &w))) rc = jm_cv_flow(&w, img, q, n, pb, true, 1, fb, ok);
+        jm_flow_pyr *wp = NULL;
+        if (!(rc = jm_cv_warp(key, H, &w)) && !(rc = jm_cv_flow_pyr(&w, 1, &wp))) rc = jm_cv_flow_pyrs(wp, img, q, n, pb, true, 1, fb, ok);
+        jm_cv_flow_pyr_free(wp);
         jm_image_free(&w);
     } else if (!rc) {
         jm_clear_error(); /* no homography: not an error */
@@ -134,13 +136,19 @@ static int track_chain(const jm_colmap_image *key, const idmap_t *map, size_t np
         pa[2 * n] = pk[2 * n] = (float)(key->points2d[i].x - 0.5), pa[2 * n + 1] = pk[2 * n + 1] = (float)(key->points2d[i].y - 0.5);
         pt[n++] = hit->idx;
     }
+    /* each image's pyramid built once: the step before's next image is this step's previous one */
+    jm_flow_pyr *prev = NULL, *cur = NULL;
+    const int levels = cnt > 1 ? flow_levels(imgs[1]) : 0;
+    if (!rc && cnt > 1 && n > 0) rc = jm_cv_flow_pyr(imgs[0], levels, &prev);
     for (size_t s = 1; s < cnt && !rc && n > 0; s++) {
-        if ((rc = jm_cv_flow(imgs[s - 1], imgs[s], pa, n, pb, false, flow_levels(imgs[s]), fb, ok))) break;
+        if ((rc = jm_cv_flow_pyr(imgs[s], levels, &cur)) || (rc = jm_cv_flow_pyrs(prev, cur, pa, n, pb, false, levels, fb, ok))) break;
         n = keep(pa, pb, pk, pt, ok, n);
-        if ((rc = refine(imgs[0], imgs[s], pk, pa, n, fb, pb, ok))) break;
+        if ((rc = refine(imgs[0], cur, pk, pa, n, fb, pb, ok))) break;
         n = keep(pa, pb, pk, pt, ok, n);
         for (int i = 0; i < n && !rc; i++) rc = push(lists[s - 1], (obs_t){pa[2 * i], pa[2 * i + 1], pk[2 * i], pk[2 * i + 1], pt[i], side});
+        jm_cv_flow_pyr_free(prev), prev = cur, cur = NULL;
     }
+    jm_cv_flow_pyr_free(prev), jm_cv_flow_pyr_free(cur);
     free(pa), free(pt), free(ok);
     return rc;
 }
