@@ -2,6 +2,7 @@
 #ifndef JM_FUZZ_COMMON_H
 #define JM_FUZZ_COMMON_H
 
+#include <dirent.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -9,14 +10,29 @@
 #include <string.h>
 #include <unistd.h>
 
+static char fuzz_dir_path[64];
+
+/* The folder and the inputs written there, removed when the harness exits (libFuzzer's runs end
+ * with exit()): a `make fuzz` leaves nothing in /tmp. */
+static void fuzz_dir_remove(void)
+{
+    DIR *d = opendir(fuzz_dir_path);
+    for (struct dirent *e; d && (e = readdir(d));) {
+        char p[512];
+        if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) snprintf(p, sizeof p, "%s/%s", fuzz_dir_path, e->d_name), unlink(p);
+    }
+    if (d) closedir(d);
+    rmdir(fuzz_dir_path);
+}
+
 static inline const char *fuzz_dir(void)
 {
-    static char dir[64];
-    if (!dir[0]) {
-        snprintf(dir, sizeof dir, "/tmp/jm_fuzz.XXXXXX");
-        if (!mkdtemp(dir)) abort();
+    if (!fuzz_dir_path[0]) {
+        snprintf(fuzz_dir_path, sizeof fuzz_dir_path, "/tmp/jm_fuzz.XXXXXX");
+        if (!mkdtemp(fuzz_dir_path)) abort();
+        atexit(fuzz_dir_remove);
     }
-    return dir;
+    return fuzz_dir_path;
 }
 
 static inline void fuzz_write(const char *name, const uint8_t *data, size_t n)
