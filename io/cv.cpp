@@ -9,6 +9,7 @@ extern "C" {
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -491,10 +492,10 @@ int jm_cv_flow_pyr(const jm_image *img, int levels, jm_flow_pyr **out)
 {
     *out = nullptr;
     GUARD("flow", {
-        jm_flow_pyr *p = new jm_flow_pyr;
+        std::unique_ptr<jm_flow_pyr> p(new jm_flow_pyr);
         p->width = img->width, p->height = img->height;
         cv::buildOpticalFlowPyramid(wrap(img), p->pyr, FLOW_WIN, levels, true);
-        *out = p;
+        *out = p.release();
         return JM_OK;
     })
 }

@@ -234,6 +234,40 @@ static void test_mask_runs(void **s)
     assert_int_equal(jm_remove_tree(tmp), 0);
 }
 
+/* Lucas-Kanade between built pyramids tracks exactly as between the images (a textured image and
+ * itself moved by (3.4, -2.7) px), at 3 levels and at 1 from the same pyramids. */
+static void test_flow_pyramids(void **s)
+{
+    (void)s;
+    enum { W = 320, H = 240, NP = 60 };
+    jm_image a, b;
+    assert_int_equal(jm_image_alloc(&a, W, H, 1), 0);
+    assert_int_equal(jm_image_alloc(&b, W, H, 1), 0);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) {
+            const double u = x - 3.4, v = y + 2.7;
+            a.data[y * W + x] = (unsigned char)(128 + 60 * sin(x * 0.21) * cos(y * 0.17) + 40 * sin((x + 2 * y) * 0.05));
+            b.data[y * W + x] = (unsigned char)(128 + 60 * sin(u * 0.21) * cos(v * 0.17) + 40 * sin((u + 2 * v) * 0.05));
+        }
+    float pa[2 * NP], p1[2 * NP], p2[2 * NP];
+    unsigned char ok1[NP], ok2[NP];
+    for (int i = 0; i < NP; i++) pa[2 * i] = 30.0f + (float)(i % 10) * 26, pa[2 * i + 1] = 30.0f + (float)(i / 10) * 33;
+    jm_flow_pyr *A, *B;
+    assert_int_equal(jm_cv_flow_pyr(&a, 3, &A), 0);
+    assert_int_equal(jm_cv_flow_pyr(&b, 3, &B), 0);
+    for (int levels = 3; levels >= 1; levels -= 2) {
+        assert_int_equal(jm_cv_flow(&a, &b, pa, NP, p1, false, levels, 0.5, ok1), 0);
+        assert_int_equal(jm_cv_flow_pyrs(A, B, pa, NP, p2, false, levels, 0.5, ok2), 0);
+        assert_memory_equal(p1, p2, sizeof p1);
+        assert_memory_equal(ok1, ok2, sizeof ok1);
+        int good = 0;
+        for (int i = 0; i < NP; i++) good += ok1[i] && fabs(p1[2 * i] - pa[2 * i] - 3.4) < 0.1 && fabs(p1[2 * i + 1] - pa[2 * i + 1] + 2.7) < 0.1;
+        assert_true(good >= NP * 3 / 4);
+    }
+    jm_cv_flow_pyr_free(A), jm_cv_flow_pyr_free(B);
+    jm_image_free(&a), jm_image_free(&b);
+}
+
 /* A full device: JM_ERR_IO and a message naming the file. */
 static void test_write_error(void **s)
 {
@@ -323,6 +357,7 @@ int main(void)
         cmocka_unit_test(test_pnp_bad_guess),
         cmocka_unit_test(test_dilate_disc),
         cmocka_unit_test(test_mask_runs),
+        cmocka_unit_test(test_flow_pyramids),
         cmocka_unit_test(test_write_error),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
