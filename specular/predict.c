@@ -66,10 +66,17 @@ size_t jm_predict_raster(const jm_camera *cam, const jm_ellipse *e, unsigned cha
     return n;
 }
 
-void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, float *img, int w, int h)
+/* The ellipse where jm_predict_soft's ramp around e reaches zero. */
+static jm_ellipse soft_reach(const jm_ellipse *e, double falloff)
 {
     jm_ellipse big = *e;
     big.a *= 1 + falloff, big.b *= 1 + falloff;
+    return big;
+}
+
+void jm_predict_soft(const jm_camera *cam, const jm_ellipse *e, double falloff, float *img, int w, int h)
+{
+    const jm_ellipse big = soft_reach(e, falloff);
     double C[9];
     jm_ellipse_to_point(e, C);
     int i0, j0, i1, j1;
@@ -182,12 +189,10 @@ size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigne
 
 void jm_predict_shape_soft_box(const jm_camera *cam, const jm_shape *sh, double falloff, int w, int h, int box[4])
 {
-    box[0] = w, box[1] = h, box[2] = box[3] = -1;
     for (int k = 0; k <= sh->n; k++) {
         int b[4];
         if (k < sh->n) {
-            jm_ellipse big = sh->e[k];
-            big.a *= 1 + falloff, big.b *= 1 + falloff;
+            const jm_ellipse big = soft_reach(&sh->e[k], falloff);
             distorted_box(cam, &big, w, h, &b[0], &b[1], &b[2], &b[3]);
         } else if (sh->nq == 4) shape_box(cam, sh, w, h, &b[0], &b[1], &b[2], &b[3]);
         else break;

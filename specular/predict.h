@@ -32,8 +32,8 @@ size_t jm_predict_shape_raster(const jm_camera *cam, const jm_shape *sh, unsigne
 /* Sets to `value` the pixels (row stride `stride`) whose centre lies inside the quadrilateral q
  * ((x, y) of 4 corners, pixels of this image). */
 void jm_predict_quad_raster(const double q[8], unsigned char *mask, int w, int h, size_t stride, unsigned char value);
-/* The box (x0, y0, x1, y1 inclusive; x1 < x0 when none) of the pixels jm_predict_shape_soft
- * may write. */
+/* Grows box (x0, y0, x1, y1 inclusive; start from {w, h, -1, -1}, which holds nothing) to hold the
+ * pixels jm_predict_shape_soft may write. */
 void jm_predict_shape_soft_box(const jm_camera *cam, const jm_shape *sh, double falloff, int w, int h, int box[4]);
 /* jm_predict_soft over the shape: the largest of its conics' soft values. */
 void jm_predict_shape_soft(const jm_camera *cam, const jm_shape *sh, double falloff, float *img, int w, int h);

@@ -401,7 +401,7 @@ static void test_soft_box(void **st)
                 else truth(&s);
                 if (!jm_segment_shape(Pm[v], &s, 0, &sh)) continue;
                 const jm_camera *cam = c ? &radial : NULL;
-                int b[4], nz[4] = {W, H, -1, -1};
+                int b[4] = {W, H, -1, -1}, nz[4] = {W, H, -1, -1};
                 jm_predict_shape_soft_box(cam, &sh, 0.5, W, H, b);
                 memset(img, 0, sizeof *img * (size_t)W * H);
                 jm_predict_shape_soft(cam, &sh, 0.5, img, W, H);
@@ -514,11 +514,11 @@ static void test_panel_recovers(void **st)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_compact_is_the_quadric), cmocka_unit_test(test_shape_matches_distance),
-        cmocka_unit_test(test_soft_box),
-        cmocka_unit_test(test_recovers_exact),         cmocka_unit_test(test_refine_at_the_view_edge), cmocka_unit_test(test_recovers_noisy_cut),
-        cmocka_unit_test(test_start_ignores_fragments),
-        cmocka_unit_test(test_init_needs_views),       cmocka_unit_test(test_panel_shape_matches_distance), cmocka_unit_test(test_panel_recovers),
+        cmocka_unit_test(test_compact_is_the_quadric),  cmocka_unit_test(test_shape_matches_distance),
+        cmocka_unit_test(test_soft_box),                cmocka_unit_test(test_recovers_exact),
+        cmocka_unit_test(test_refine_at_the_view_edge), cmocka_unit_test(test_recovers_noisy_cut),
+        cmocka_unit_test(test_start_ignores_fragments), cmocka_unit_test(test_init_needs_views),
+        cmocka_unit_test(test_panel_shape_matches_distance), cmocka_unit_test(test_panel_recovers),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

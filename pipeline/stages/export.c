@@ -213,11 +213,7 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     int sb[4] = {W, H, -1, -1}; /* the box the soft predictions reach */
     for (int l = 0; l < L->n && !rc; l++) {
         jm_shape sh;
-        int lb[4];
-        if (!lm[l].data || !jm_lights_shape(L, l, i, f->Pm, &sh)) continue;
-        jm_predict_shape_soft_box(&s->cam, &sh, fo, W, H, lb);
-        for (int c = 0; c < 2 && lb[2] >= lb[0] && lb[3] >= lb[1]; c++)
-            sb[c] = lb[c] < sb[c] ? lb[c] : sb[c], sb[c + 2] = lb[c + 2] > sb[c + 2] ? lb[c + 2] : sb[c + 2];
+        if (lm[l].data && jm_lights_shape(L, l, i, f->Pm, &sh)) jm_predict_shape_soft_box(&s->cam, &sh, fo, W, H, sb);
     }
     for (int y = sb[1]; y <= sb[3] && !rc; y++) memset(soft + (size_t)y * W + sb[0], 0, sizeof *soft * (size_t)(sb[2] - sb[0] + 1));
     for (int l = 0; l < L->n && !rc; l++) {
