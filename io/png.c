@@ -140,17 +140,25 @@ int jm_png_write(FILE *f, const char *path, const jm_image *img, int level)
      * 1080 mask with two highlights written in 0.45 ms against libdeflate's 3.4 at level 2, 3.4 KB
      * against 5.5, and inflated in 0.32 ms against 0.93); a grey image that is no mask at level 2,
      * where libdeflate finds long runs in half the time of level 1 */
-    const int runs = level > 0 && img->channels == 1;
-    struct libdeflate_compressor *c = libdeflate_alloc_compressor(level == 1 && img->channels == 1 ? 2 : level);
-    size_t bound = c ? libdeflate_zlib_compress_bound(c, n) : 0, z = 0;
-    unsigned char *rows = malloc(n ? n : 1), *zbuf = malloc(bound ? bound : 1);
-    if (!c || !rows || !zbuf) {
-        libdeflate_free_compressor(c), free(rows), free(zbuf);
-        return jm_nomem(path);
+    unsigned char *rows = malloc(n ? n : 1), *zbuf = NULL;
+    size_t z = 0;
+    if (!rows) return jm_nomem(path);
+    if (level > 0 && img->channels == 1) { /* not a mask when its runs take over an eighth */
+        if (!(zbuf = malloc(n / 8 + 1))) return free(rows), jm_nomem(path);
+        filter_rows(img, 0, rows), z = rle_deflate(rows, n, zbuf, n / 8);
     }
-    if (runs) filter_rows(img, 0, rows), z = rle_deflate(rows, n, zbuf, n / 8); /* not a mask when that is over an eighth */
-    if (!z) filter_rows(img, level > 0, rows), z = libdeflate_zlib_compress(c, rows, n, zbuf, bound);
-    libdeflate_free_compressor(c), free(rows);
+    if (!z) { /* libdeflate, allocated only here */
+        struct libdeflate_compressor *c = libdeflate_alloc_compressor(level == 1 && img->channels == 1 ? 2 : level);
+        const size_t bound = c ? libdeflate_zlib_compress_bound(c, n) : 0;
+        free(zbuf);
+        if (!c || !(zbuf = malloc(bound ? bound : 1))) {
+            libdeflate_free_compressor(c), free(rows);
+            return jm_nomem(path);
+        }
+        filter_rows(img, level > 0, rows), z = libdeflate_zlib_compress(c, rows, n, zbuf, bound);
+        libdeflate_free_compressor(c);
+    }
+    free(rows);
     if (!z) {
         free(zbuf);
         return jm_fail(JM_ERR_INTERNAL, "%s: cannot write PNG: compression failed", path);
