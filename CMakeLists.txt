@@ -36,7 +36,7 @@ pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)  # PNG files (io/png.c)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)  # test_image: libpng reads back what io/png.c writes
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)  # reads COLMAP databases (sfm/colmap_db.c)
-pkg_check_modules(AVFORMAT REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil)  # a video's frame timestamps (io/stream.c)
+pkg_check_modules(AVFORMAT REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil)  # a video's frame timestamps (io/stream.c), HDR video (io/hdr.c)
 find_package(OpenMP REQUIRED)
 find_package(OpenEXR 3.1 REQUIRED CONFIG)
 find_library(M_LIB m REQUIRED)
@@ -52,10 +52,10 @@ target_include_directories(jm_core PUBLIC ${CMAKE_SOURCE_DIR})
 find_package(Threads REQUIRED)
 target_link_libraries(jm_core PUBLIC ${M_LIB} Threads::Threads)
 
-# io: files, JSON, PNG (libdeflate), EXR (OpenEXR Core), child processes, video timestamps (libavformat), and the OpenCV shim (the only C++
+# io: files, JSON, PNG (libdeflate), EXR (OpenEXR Core), child processes, video timestamps (libavformat), HDR video (libavcodec), and the OpenCV shim (the only C++
 # that sees OpenCV; --as-needed keeps OpenCV out of binaries that do not call it).
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio photo video calib3d)
-add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/png.c io/proc.c io/rle.c io/exr.c io/stream.c io/cv.cpp)
+add_library(jm_io STATIC io/fs.c io/json.c io/image.c io/png.c io/proc.c io/rle.c io/exr.c io/stream.c io/hdr.c io/cv.cpp)
 target_include_directories(jm_io PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(jm_io PUBLIC jm_core PkgConfig::JANSSON PkgConfig::DEFLATE OpenEXR::OpenEXRCore PkgConfig::AVFORMAT ${OpenCV_LIBS})
 

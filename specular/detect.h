@@ -42,6 +42,11 @@ typedef struct {
 /* Defaults documented in configs/default.ini. */
 void jm_detect_opts_init(jm_detect_opts *o);
 
+/* o's radiance levels, given for frames whose white is the reference white (SDR), for frames that
+ * hold the radiance times exposure (an HDR video's, io/hdr.h): the specular level and the
+ * threshold's floor scaled by it. */
+void jm_detect_opts_expose(jm_detect_opts *o, double exposure);
+
 typedef struct {
     double cx, cy;             /* centroid (pixels, COLMAP convention) */
     int area, x0, y0, w, h;    /* pixel count and bounding box */

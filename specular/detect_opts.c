@@ -1,6 +1,8 @@
 /* The detector's defaults, apart from the detector: the configuration links them without OpenCV. */
 #include "detect.h"
 
+#include "../io/srgb.h"
+
 void jm_detect_opts_init(jm_detect_opts *o)
 {
     o->specular_radiance = 0.5;
@@ -27,4 +29,11 @@ void jm_detect_opts_init(jm_detect_opts *o)
     o->nkeep_sharp = 0;
     o->drop_regions = NULL;
     o->ndrop_regions = 0;
+}
+
+void jm_detect_opts_expose(jm_detect_opts *o, double exposure)
+{
+    if (exposure == 1) return; /* SDR: the options as given, to the bit */
+    o->specular_radiance *= exposure;
+    o->value_floor = jm_linear_to_srgb(exposure * jm_srgb_to_linear(o->value_floor));
 }

@@ -4,16 +4,19 @@
 #include "io/png.h"
 #include "io/json.h"
 #include "io/srgb.h"
+#include "synth_hdr.h"
 #include "core/rng.h"
 #include "core/status.h"
 #include "sfm/colmap_model.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #define PI 3.14159265358979323846
 #define TABLE 1.6 /* half size of the table (m) */
@@ -374,9 +377,10 @@ typedef struct {
     double p[TUBE_SAMPLES_MAX][3], e, cy, sy, inv_axes[3];
 } light_t;
 
-/* Frame f into img and the lights' masks (zeroed first). */
+/* Frame f into img and the lights' masks (zeroed first), and its radiance into lin_out (W x H
+ * pixels of R, G, B) unless NULL. */
 static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, const clutter_t *cl,
-                         const lobe_t *lobe, jm_image *img, jm_image *mask)
+                         const lobe_t *lobe, jm_image *img, jm_image *mask, double *lin_out)
 {
     const int W = o->width, H = o->height;
     double R[9], t[3], C[3];
@@ -477,8 +481,12 @@ static void render_frame(const jm_synth_opts *o, const texture_t *tex, int f, co
             unsigned char *px = img->data + (size_t)y * img->stride + 3 * (size_t)x;
             uint64_t hn = hash64(x, y + H * f, o->seed + 11); /* three picks of the noise table */
             for (int j = 0; j < 3; j++) {
-                int v8 = encode(exposure * lin[2 - j]) + gauss[(hn >> (16 * j)) & (NGAUSS - 1)];
+                const int noise = gauss[(hn >> (16 * j)) & (NGAUSS - 1)], v8 = encode(exposure * lin[2 - j]) + noise;
                 px[j] = (unsigned char)(v8 < 0 ? 0 : v8 > 255 ? 255 : v8);
+                if (lin_out) { /* the pixel's B, G, R as R, G, B */
+                    const double v = exposure * lin[2 - j], c = (v > 0.0031308 ? 1.055 * pow(v, 1 / 2.4) - 0.055 : 12.92 * (v > 0 ? v : 0)) + noise / 255.0;
+                    lin_out[3 * ((size_t)y * W + x) + 2 - j] = c <= 0.04045 ? (c > 0 ? c : 0) / 12.92 : pow((c + 0.055) / 1.055, 2.4);
+                }
             }
         }
     /* motion blur: a horizontal box of blur_px pixels over the frame (the masks stay sharp) */
@@ -547,21 +555,33 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
         return jm_fail(JM_ERR_NOMEM, "synth: out of memory");
     }
     lobe_init(lobe, o->shininess);
+    snprintf(p, sizeof p, "%s/hdr.yuv", dir);
+    const int hdr_fd = o->hdr ? open(p, O_WRONLY | O_CREAT | O_TRUNC, 0644) : -1;
+    if (o->hdr && hdr_fd < 0) rc = jm_fail(JM_ERR_IO, "%s: cannot create", p);
     /* frames in parallel, each thread with its own buffers; every file depends on its frame only */
     char err[1024] = "";
+    if (rc) snprintf(err, sizeof err, "%s", jm_last_error());
+    const int rc0 = rc;
 #pragma omp parallel
     {
         jm_image img = {0}, mask[JM_SYNTH_MAX_LIGHTS] = {{0}};
-        int trc = jm_image_alloc(&img, W, H, 3);
+        double *lin = o->hdr ? malloc(sizeof *lin * 3 * (size_t)W * H) : NULL;
+        uint16_t *yuv = o->hdr ? malloc(sizeof *yuv * 3 * (size_t)W * H / 2) : NULL;
+        int trc = rc0 ? rc0 : o->hdr && (!lin || !yuv) ? JM_ERR_NOMEM : jm_image_alloc(&img, W, H, 3);
         for (int l = 0; l < o->nlights && !trc; l++) trc = jm_image_alloc(&mask[l], W, H, 1);
 #pragma omp for schedule(dynamic, 1)
         for (int f = 0; f < o->frames; f++) {
             char fp[4200];
             int frc = trc;
             if (!frc) {
-                render_frame(o, &tex, f, &cl, lobe, &img, mask);
+                render_frame(o, &tex, f, &cl, lobe, &img, mask, lin);
                 snprintf(fp, sizeof fp, "%s/images/frame_%04d.png", dir, f + 1);
                 frc = write_png(fp, &img, 0);
+            }
+            if (!frc && lin) { /* frame f's place in hdr.yuv */
+                const size_t bytes = sizeof *yuv * 3 * (size_t)W * H / 2;
+                jm_synth_hdr_yuv(lin, W, H, o->hdr == 1, yuv);
+                if (pwrite(hdr_fd, yuv, bytes, (off_t)(bytes * (size_t)f)) != (ssize_t)bytes) frc = jm_fail(JM_ERR_IO, "%s/hdr.yuv: cannot write", dir);
             }
             for (int l = 0; l < o->nlights && !frc; l++) {
                 snprintf(fp, sizeof fp, "%s/gt/mask_L%d_%04d.png", dir, l, f + 1);
@@ -574,10 +594,12 @@ int jm_synth_render(const jm_synth_opts *o, const char *dir)
             }
         }
         jm_image_free(&img);
+        free(lin), free(yuv);
         for (int l = 0; l < o->nlights; l++) jm_image_free(&mask[l]);
     }
     texture_free(&tex);
     free(lobe);
+    if (hdr_fd >= 0 && close(hdr_fd) && !rc) rc = JM_ERR_IO, snprintf(err, sizeof err, "%s/hdr.yuv: cannot write", dir);
     if (rc) return jm_fail(rc, "%s", err);
     jm_colmap_model gt = {0};
     gt.ncameras = 1;

@@ -49,6 +49,10 @@ typedef struct {
     double white_sheet_half;
     double exposure_drift; /* auto-exposure drift: frame f's image is (1 + d (2 f / (frames - 1) - 1)) times
                               the scene's radiance (from 1 - d to 1 + d along the walk); the masks stay the scene's */
+    int hdr;           /* 1 PQ, 2 HLG: also writes hdr.yuv, every frame's radiance unclipped (1 = the 8-bit
+                          frames' white = the reference white) with the same noise (its codes' noise carried
+                          through the sRGB curve), as 10-bit BT.2020 Y'CbCr 4:2:0 (tests/synth_hdr.h); --blur's
+                          motion blur is not applied to it */
     unsigned long long seed;
 } jm_synth_opts;
 
@@ -56,7 +60,8 @@ typedef struct {
 void jm_synth_opts_init(jm_synth_opts *o);
 
 /* Renders into dir: images/frame_0001.png..., gt/scene.json, gt/cameras.txt, gt/images.txt,
- * gt/points3D.txt (points on the table), gt/mask_L<i>_<f>.png (specular radiance >= 0.5). */
+ * gt/points3D.txt (points on the table), gt/mask_L<i>_<f>.png (specular radiance >= 0.5), and with
+ * o->hdr hdr.yuv (its frames in order). */
 int jm_synth_render(const jm_synth_opts *o, const char *dir);
 
 /* Frame f's (0-based) exposure: its image's radiance over the scene's. */

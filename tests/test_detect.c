@@ -200,22 +200,28 @@ static void test_nothing_to_detect(void **s)
 }
 
 /* A highlight of radiance 0.5 on ellipse e (1 at its centre) over the diffuse level dif(x, y),
- * clipped at 1, into img (grey BGR), diffuse and truth (1 where the radiance is at least 0.5);
- * returns truth's count. */
-static long render_on_diffuse(const jm_ellipse *e, double (*dif)(int x, int y), jm_image *img, float *diffuse, unsigned char *truth)
+ * times exposure and clipped at 1, into img (grey BGR), diffuse (times exposure) and truth (1
+ * where the radiance is at least 0.5); returns truth's count. */
+static long render_exposed(const jm_ellipse *e, double (*dif)(int x, int y), double exposure, jm_image *img, float *diffuse, unsigned char *truth)
 {
     long nt = 0;
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
             double spec = 0.5 * pow(2.0, 1 - ellipse_r2(e, x, y)), d = dif(x, y);
             size_t q = (size_t)y * W + x;
-            diffuse[q] = (float)d;
+            diffuse[q] = (float)(exposure * d);
             truth[q] = spec >= 0.5, nt += truth[q];
-            unsigned char g = (unsigned char)(jm_linear_to_srgb(fmin(1, d + spec)) + 0.5);
+            unsigned char g = (unsigned char)(jm_linear_to_srgb(fmin(1, exposure * (d + spec))) + 0.5);
             unsigned char *p = img->data + (size_t)y * img->stride + 3 * (size_t)x;
             p[0] = p[1] = p[2] = g;
         }
     return nt;
+}
+
+/* The same as SDR frames hold it: the radiance clipped at 1. */
+static long render_on_diffuse(const jm_ellipse *e, double (*dif)(int x, int y), jm_image *img, float *diffuse, unsigned char *truth)
+{
+    return render_exposed(e, dif, 1, img, diffuse, truth);
 }
 
 /* IoU of a detection's mask and the nt pixels of truth. */
@@ -366,6 +372,60 @@ static void test_checkerboard_blind_squares(void **s)
     jm_image_free(&img);
 }
 
+/* dark stone under the light: nothing but the highlight's core clips */
+static double dark(int x, int y) { return 0.15 + 0.1 * (((x / 9) + (y / 7)) % 3) / 2.0; }
+
+/* Issue 36: an HDR video's frames hold its radiance times an exposure below 1 (io/hdr.h), and the
+ * detector, its radiance levels exposed the same (jm_detect_opts_expose), finds in them what an SDR
+ * frame shows, and where SDR clips the surface, the outline that SDR loses. On dark stone the mask
+ * is the SDR frame's to within a pixel (every pixel that differs touches the SDR mask's edge); on
+ * bright veined stone and on a checkerboard whose white squares clip (1.1 reference whites), the
+ * exposure that puts the highlight's outline there at 0.95 of white (0.95 / 1.6) gives a mask
+ * closer to the truth than SDR's. */
+static void test_hdr_exposure(void **s)
+{
+    (void)s;
+    static float diffuse[W * H];
+    static unsigned char truth[W * H], sdr[W * H];
+    double (*const surf[3])(int, int) = {dark, veined, checker};
+    const char *names[3] = {"dark stone", "veined stone", "checkerboard"};
+    const jm_ellipse e = {330, 250, 80, 50, 0.25};
+    for (int k = 0; k < 3; k++) {
+        double iou[2];
+        long far = 0, diff = 0;
+        for (int h = 0; h < 2; h++) {
+            const double x = h ? 0.95 / (1.1 + 0.5) : 1;
+            jm_image img;
+            jm_image_alloc(&img, W, H, 3);
+            const long nt = render_exposed(&e, surf[k], x, &img, diffuse, truth);
+            jm_detect_opts o;
+            jm_detect_opts_init(&o);
+            jm_detect_opts_expose(&o, x);
+            jm_detection d;
+            assert_int_equal(jm_detect_frame_diffuse(&img, NULL, &o, diffuse, 1, &d), 0);
+            iou[h] = mask_iou(d.mask, truth, nt);
+            if (!h) memcpy(sdr, d.mask, sizeof sdr);
+            for (int y = 1; h && y < H - 1; y++)
+                for (int xx = 1; xx < W - 1; xx++) {
+                    const size_t q = (size_t)y * W + xx;
+                    if (!d.mask[q] == !sdr[q]) continue;
+                    diff++;
+                    int edge = 0; /* a pixel of the SDR mask's edge within one pixel */
+                    for (int dy = -1; dy <= 1; dy++)
+                        for (int dx = -1; dx <= 1; dx++) edge |= !sdr[q + (size_t)(dy * W) + dx] != !sdr[q];
+                    far += !edge;
+                }
+            jm_detection_free(&d);
+            jm_image_free(&img);
+        }
+        print_message("%s: IoU with the truth, SDR %.3f, HDR %.3f; %ld pixels differ, %ld of them more than a pixel from SDR's edge\n", names[k], iou[0],
+                      iou[1], diff, far);
+        if (k == 0) assert_int_equal(far, 0);
+        else assert_true(iou[1] > iou[0] + 0.02);
+        assert_true(iou[1] >= 0.9);
+    }
+}
+
 /* Issue 17: a curved sharp streak with a ragged edge (noise in its radiance) keeps its outline:
  * the contour samples lie on its edge on both sides of the bend (samples on the convex hull of
  * the boundary ran along the chord of the inner side, up to its sagitta, 38 px, inside it, and
@@ -435,6 +495,7 @@ int main(void)
         cmocka_unit_test(test_sharp_streak_on_map),
         cmocka_unit_test(test_checkerboard_blind_squares),
         cmocka_unit_test(test_curved_ragged_streak),
+        cmocka_unit_test(test_hdr_exposure),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

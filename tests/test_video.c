@@ -1,14 +1,16 @@
 /* Phone video as it comes (issue 18), made by the real ffmpeg: a variable frame rate with
  * B-frames (each frame's time is the stream's own timestamp, the last ones too, which OpenCV 4.6
  * reports as 0), a portrait clip (rotation tag: frames come out upright, pixel for pixel), a 10-bit
- * stream (decoded with a warning), an HDR one (refused, nothing written), the frames as JPEGs
+ * stream (decoded with a warning), HDR ones (PQ and HLG: linear light), the frames as JPEGs
  * (frames.video_images = jpg) and the lens an iPhone names in its metadata. */
 #include "testutil.h"
 
 #include "io/cv.h"
 #include "io/fs.h"
 #include "io/image.h"
+#include "io/srgb.h"
 #include "io/stream.h"
+#include "synth_hdr.h"
 
 #include <jansson.h>
 #include <math.h>
@@ -204,15 +206,13 @@ static void test_jpeg_frames(void **s)
     json_decref(jj), json_decref(jp);
 }
 
-static void test_ten_bit_and_hdr(void **s)
+static void test_ten_bit(void **s)
 {
     (void)s;
     need_ffmpeg();
-    char v[512], h[512], ws[512], wh[512], want[2048], p[1024];
+    char v[512], ws[512], want[2048];
     snprintf(v, sizeof v, "%s/ten.mp4", tmp);
-    snprintf(h, sizeof h, "%s/hdr.mp4", tmp);
     snprintf(ws, sizeof ws, "%s/ws", tmp);
-    snprintf(wh, sizeof wh, "%s/wh", tmp);
     ffmpeg(VFR_ARGS " -pix_fmt yuv420p10le", v);
     assert_int_equal(frames_of(v, ws), 0);
     snprintf(want, sizeof want, "jolimas: warning: frames: %s is 10-bit video (yuv420p10le): its frames are decoded to 8 bits per channel\n", v);
@@ -220,18 +220,123 @@ static void test_ten_bit_and_hdr(void **s)
     json_t *j = frames_json(ws);
     assert_int_equal(json_array_size(json_object_get(j, "frames")), 20);
     assert_string_equal(json_string_value(json_object_get(j, "pix_fmt")), "yuv420p10le");
+    assert_null(json_object_get(j, "hdr"));
     json_decref(j);
-    /* PQ transfer: refused (bad input, exit 3), one line, no frame written */
-    ffmpeg(VFR_ARGS " -pix_fmt yuv420p10le -color_trc smpte2084 -color_primaries bt2020 -colorspace bt2020nc", h);
-    assert_int_equal(frames_of(h, wh), 3);
-    snprintf(want, sizeof want, "jolimas: error: %s: HDR video (yuv420p10le, transfer smpte2084): jolimas needs SDR frames; convert it first", h);
-    assert_true(!strncmp(err, want, strlen(want)));
-    assert_non_null(strchr(err, '\n'));
-    assert_true(strchr(err, '\n')[1] == '\0');
-    snprintf(p, sizeof p, "%s/images", wh);
-    assert_false(jm_is_dir(p));
-    snprintf(p, sizeof p, "%s/frames.json", wh);
-    assert_false(jm_is_file(p));
+}
+
+/* HDR test clips (issue 36), made from radiances we know rather than by another decoder
+ * (tests/synth_hdr.h): 64x48 frames of 8x8 patches, each a flat BT.709 colour in reference whites,
+ * up to 3 of them, above what SDR can hold. */
+#define HW 64
+#define HH 48
+static void patch_radiance(int px, int py, int f, double L[3])
+{
+    static const double grey[6] = {0.02, 0.1, 0.3, 0.7, 1.5, 3.0};
+    if (py < 3) { /* rows of greys, shifting with the frame */
+        const double g = grey[(px + py + f) % 6];
+        L[0] = L[1] = L[2] = g;
+    } else { /* colours well inside BT.709 */
+        static const double c[8][3] = {{0.8, 0.2, 0.1}, {0.1, 0.6, 0.2}, {0.15, 0.2, 0.9}, {1.2, 1.1, 0.3}, {0.4, 0.05, 0.5}, {0.05, 0.4, 0.45}, {2.0, 0.6, 0.3}, {0.25, 0.25, 0.25}};
+        for (int k = 0; k < 3; k++) L[k] = c[(px + f) % 8][k];
+    }
+}
+
+/* frames of the patches, encoded losslessly with the transfer's tags */
+static void hdr_clip(const char *path, int pq, int frames)
+{
+    char raw[512], a[2048];
+    snprintf(raw, sizeof raw, "%s/hdr.yuv", tmp);
+    FILE *out = fopen(raw, "wb");
+    assert_non_null(out);
+    for (int f = 0; f < frames; f++) {
+        static double rgb[HH * HW * 3];
+        static uint16_t yuv[HH * HW * 3 / 2];
+        for (int y = 0; y < HH; y++)
+            for (int x = 0; x < HW; x++) patch_radiance(x / 8, y / 8, f, rgb + 3 * (y * HW + x));
+        jm_synth_hdr_yuv(rgb, HW, HH, pq, yuv);
+        assert_int_equal(fwrite(yuv, sizeof yuv, 1, out), 1);
+    }
+    fclose(out);
+    snprintf(a, sizeof a,
+             "-f rawvideo -pix_fmt yuv420p10le -s %dx%d -r 10 -i %s -c:v libx265 -x265-params lossless=1:log-level=error -pix_fmt yuv420p10le "
+             "-color_trc %s -color_primaries bt2020 -colorspace bt2020nc -color_range tv",
+             HW, HH, raw, pq ? "smpte2084" : "arib-std-b67");
+    ffmpeg(a, path);
+}
+
+/* HDR video is decoded to linear light, not refused: every patch's radiance (away from patch edges,
+ * where 4:2:0 chroma mixes two patches) comes back within 1.5 % + 0.002 reference whites (the 8-bit
+ * frames' steps) after the frames' exposure, which keeps a highlight's outline on the brightest
+ * surfaces (3 reference whites here, 1/6 of the pixels) below white: the patches at 1.5 and 3
+ * reference whites that SDR would clip keep their radiance. A portrait tag turns the frames as for
+ * SDR. */
+static void test_hdr(void **s)
+{
+    (void)s;
+    need_ffmpeg();
+    for (int pq = 0; pq <= 1; pq++) {
+        char v[512], r[512], ws[512], wr[512], a[1024];
+        snprintf(v, sizeof v, "%s/%s.mp4", tmp, pq ? "pq" : "hlg");
+        snprintf(r, sizeof r, "%s/%s_portrait.mp4", tmp, pq ? "pq" : "hlg");
+        snprintf(ws, sizeof ws, "%s/w%d", tmp, pq);
+        snprintf(wr, sizeof wr, "%s/wr%d", tmp, pq);
+        hdr_clip(v, pq, 6);
+        assert_int_equal(frames_of(v, ws), 0);
+        assert_string_equal(err, "");
+        json_t *j = frames_json(ws), *h = json_object_get(j, "hdr"), *fr = json_object_get(j, "frames");
+        assert_non_null(h);
+        assert_string_equal(json_string_value(json_object_get(h, "transfer")), pq ? "smpte2084" : "arib-std-b67");
+        const double level = json_real_value(json_object_get(h, "bright_level")), e = json_real_value(json_object_get(h, "exposure"));
+        assert_true(fabs(level - 3.0) < 0.01 * 3.0);
+        assert_true(fabs(e * (level + 0.5) - 0.95) < 1e-9); /* a highlight's outline on the brightest patches at 0.95 of white */
+        assert_int_equal(json_array_size(fr), 6);
+        double worst = 0;
+        for (int f = 0; f < 6; f++) {
+            char p[1024];
+            jm_image im;
+            snprintf(p, sizeof p, "%s/images/%s", ws, json_string_value(json_object_get(json_array_get(fr, f), "name")));
+            assert_int_equal(jm_image_read(p, 3, 0, &im), 0);
+            assert_int_equal(im.width, HW);
+            assert_int_equal(im.height, HH);
+            for (int y = 0; y < HH; y++)
+                for (int x = 0; x < HW; x++) {
+                    if (x % 8 < 2 || x % 8 > 5 || y % 8 < 2 || y % 8 > 5) continue;
+                    double L[3];
+                    patch_radiance(x / 8, y / 8, f, L);
+                    for (int k = 0; k < 3; k++) {
+                        const double got = jm_srgb_to_linear(im.data[(size_t)y * im.stride + 3 * x + 2 - k]) / e;
+                        const double bad = fabs(got - L[k]) / (0.015 * L[k] + 0.002 / e);
+                        if (bad > worst) worst = bad;
+                    }
+                }
+            jm_image_free(&im);
+        }
+        print_message("%s: exposure %.4f, worst patch error %.2f of its tolerance\n", pq ? "PQ" : "HLG", e, worst);
+        assert_true(worst <= 1);
+        json_decref(j);
+        /* the portrait copy: the same frames turned 90 degrees clockwise */
+        snprintf(a, sizeof a, "-i %s -c copy -metadata:s:v:0 rotate=90", v);
+        ffmpeg(a, r);
+        assert_int_equal(frames_of(r, wr), 0);
+        j = frames_json(wr);
+        assert_int_equal((int)json_integer_value(json_object_get(j, "rotation")), 90);
+        char p[1024], q[1024];
+        jm_image up, turned;
+        snprintf(p, sizeof p, "%s/images/frame_000003.png", ws);
+        snprintf(q, sizeof q, "%s/images/frame_000003.png", wr);
+        assert_int_equal(jm_image_read(p, 3, 0, &up), 0);
+        assert_int_equal(jm_image_read(q, 3, 0, &turned), 0);
+        assert_int_equal(turned.width, HH);
+        assert_int_equal(turned.height, HW);
+        long diff = 0;
+        for (int y = 0; y < turned.height; y++)
+            for (int x = 0; x < turned.width; x++)
+                for (int c = 0; c < 3; c++)
+                    diff += turned.data[(size_t)y * turned.stride + 3 * x + c] != up.data[(size_t)(up.height - 1 - x) * up.stride + 3 * y + c];
+        assert_int_equal(diff, 0);
+        jm_image_free(&up), jm_image_free(&turned);
+        json_decref(j);
+    }
 }
 
 /* Issue 36: the 35 mm equivalent focal length an iPhone records (QuickTime key, "26" or
@@ -270,7 +375,8 @@ int main(void)
                                        cmocka_unit_test_setup_teardown(test_rotated, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_stride, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_jpeg_frames, setup, teardown),
-                                       cmocka_unit_test_setup_teardown(test_ten_bit_and_hdr, setup, teardown),
+                                       cmocka_unit_test_setup_teardown(test_ten_bit, setup, teardown),
+                                       cmocka_unit_test_setup_teardown(test_hdr, setup, teardown),
                                        cmocka_unit_test_setup_teardown(test_lens_metadata, setup, teardown)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -249,8 +249,11 @@ int jm_stage_detect(jm_ctx *ctx)
         }
     }
     if (!rc) rc = jm_mkdir_p(maskdir);
+    /* an HDR video's frames hold its radiance times their exposure */
+    jm_detect_opts o = ctx->cfg.detect;
+    jm_detect_opts_expose(&o, jm_frames_file_exposure(ctx->ws));
     if (!rc)
-        rc = detect_all(names, n, imgs, maskdir, cam, &ctx->cfg.detect, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, have_map ? &map : NULL,
+        rc = detect_all(names, n, imgs, maskdir, cam, &o, ctx->cfg.frames.max_dim, ctx->cfg.run.threads, have_map ? &map : NULL,
                         have_map ? &s : NULL, texts, counts, ctx);
     if (!rc && have_map) rc = jm_diffuse_file_save(ctx->ws, &map, &s); /* with every frame's gain */
     jm_diffuse_free(&map);

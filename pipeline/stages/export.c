@@ -17,6 +17,7 @@
 #include "../run/version.h"
 #include "../workspace/lights_file.h"
 #include "../run/parallel.h"
+#include "../workspace/frames_file.h"
 #include "../workspace/workspace.h"
 
 #include <errno.h>
@@ -25,11 +26,12 @@
 #include <string.h>
 #include <unistd.h>
 
-/* sRGB 8-bit -> linear as HALF bits, one table for every pixel */
+/* sRGB 8-bit -> linear as HALF bits, one table for every pixel: an HDR video's frames divided by
+ * their exposure (in reference whites, as decoded) */
 static uint16_t srgb_half[256];
-static void srgb_lut_init(void)
+static void srgb_lut_init(double exposure)
 {
-    for (int c = 0; c < 256; c++) srgb_half[c] = jm_exr_half((float)jm_srgb_to_linear(c));
+    for (int c = 0; c < 256; c++) srgb_half[c] = jm_exr_half((float)(jm_srgb_to_linear(c) / exposure));
 }
 
 static int read_mask(const char *dir, const char *name, int W, int H, jm_image *m)
@@ -503,7 +505,7 @@ int jm_stage_export(jm_ctx *ctx)
     jm_export_formats fm;
     int rc = jm_export_formats_parse(ctx->cfg.export_.formats, &fm);
     if (rc) return rc;
-    srgb_lut_init();
+    srgb_lut_init(jm_frames_file_exposure(ctx->ws));
     jm_scene s;
     if ((rc = jm_scene_load(ctx->ws, 0, &s))) return rc;
     jm_lights L;

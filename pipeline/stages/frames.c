@@ -2,11 +2,13 @@
 
 #include "../../io/cv.h"
 #include "../../io/fs.h"
+#include "../../io/hdr.h"
 #include "../../io/json.h"
 #include "../../io/stream.h"
 #include "stages.h"
 #include "../workspace/frames_file.h"
 #include "../../core/log.h"
+#include "../../core/numeric.h"
 #include "../../core/status.h"
 #include "../run/parallel.h"
 
@@ -91,22 +93,59 @@ static int frames_from_folder(jm_ctx *ctx, const char *imgdir, json_t *frames)
 }
 
 /* The frames' own timestamps (a phone records at a variable rate), and what the decoder makes of
- * the stream: 10-bit frames come out 8-bit (a warning); an HDR transfer would come out washed out
- * (refused). On failure st holds nothing. */
+ * the stream: 10-bit SDR frames come out 8-bit (a warning); HDR ones (PQ, HLG) are decoded to linear
+ * light by io/hdr. On failure st holds nothing. */
 static int probe_stream(const jm_ctx *ctx, jm_stream_info *st)
 {
     int rc = jm_stream_probe(ctx->input, st);
     if (rc) return rc;
-    if (st->hdr) {
-        rc = jm_fail(JM_ERR_INPUT,
-                     "%s: HDR video (%s, transfer %s): jolimas needs SDR frames; convert it first, e.g. ffmpeg -i IN -vf "
-                     "zscale=t=linear:npl=100,format=gbrpf32le,zscale=p=bt709,tonemap=hable,zscale=t=bt709:m=bt709:r=tv,format=yuv420p OUT.mp4",
-                     ctx->input, st->pix_fmt, st->transfer);
-        jm_stream_info_free(st);
-        return rc;
-    }
-    if (st->bits > 8) jm_warn("frames: %s is %d-bit video (%s): its frames are decoded to 8 bits per channel", ctx->input, st->bits, st->pix_fmt);
+    if (st->bits > 8 && !st->hdr) jm_warn("frames: %s is %d-bit video (%s): its frames are decoded to 8 bits per channel", ctx->input, st->bits, st->pix_fmt);
     return JM_OK;
+}
+
+/* A video's frames: OpenCV's decoder, or for PQ and HLG video io/hdr's, each frame's radiance in
+ * reference whites times exposure, sRGB-encoded. */
+typedef struct {
+    jm_video *cv;
+    jm_hdr *hdr;
+    double exposure;
+} frame_source;
+
+static int source_open(const char *path, int hdr, double exposure, frame_source *s, jm_video_info *info)
+{
+    memset(s, 0, sizeof *s);
+    s->exposure = exposure;
+    return hdr ? jm_hdr_open(path, &s->hdr, info) : jm_video_open(path, &s->cv, info);
+}
+
+/* The next frame into *f; an HDR frame's brightness (jm_hdr_read) into *bright when not NULL. */
+static int source_read(frame_source *s, jm_image *f, double *bright, bool *got)
+{
+    if (bright) *bright = 0;
+    return s->hdr ? jm_hdr_read(s->hdr, s->exposure, f, bright, got) : jm_video_read(s->cv, f, got);
+}
+
+static void source_close(frame_source *s)
+{
+    jm_video_close(s->cv);
+    jm_hdr_close(s->hdr);
+    memset(s, 0, sizeof *s);
+}
+
+/* An HDR video's frames are made with one exposure, chosen so that a highlight's outline on its
+ * brightest surfaces stays below the 8-bit frames' white: bright[k] is frame k's 90th percentile of
+ * max(R, G, B) in reference whites, the video's bright level their 90th percentile over frames,
+ * and the outline there, specular_radiance above it (detect.specular_radiance), lands at
+ * HDR_OUTLINE_AT of white, or the reference white at white (exposure 1, as SDR) when that leaves it
+ * lower. A brighter exposure keeps the texture's contrast for SIFT and the tracker (the frames of
+ * a generator walk exposed at 0.18 gave COLMAP 0.10 deg instead of 0.02). */
+#define HDR_OUTLINE_AT 0.95
+static double hdr_exposure(double *bright, size_t n, double specular_radiance, double *level)
+{
+    qsort(bright, n, sizeof *bright, jm_cmp_double); /* sorted in place: read only here */
+    *level = n ? bright[(size_t)(0.9 * (double)(n - 1))] : 0;
+    const double e = HDR_OUTLINE_AT / (*level + specular_radiance);
+    return e < 1 ? e : 1;
 }
 
 /* The decoded frames in images/ (jm_image_write_quality, by the name's extension): PNG, or with
@@ -165,16 +204,18 @@ static int frame_threads(const jm_ctx *ctx)
 static int frame_batch(int threads) { return threads > 1 ? ENCODE_BATCH * threads : 1; }
 
 /* Pass 1: every frame of v decoded in order, its sharpness and thumbnail measured ENCODE_BATCH per
- * thread at a time, into *sharp and *thumbs (malloc'ed, *n of them). */
-static int measure_frames(const jm_ctx *ctx, jm_video *v, double **sharp, unsigned char **thumbs, size_t *n)
+ * thread at a time, into *sharp and *thumbs (malloc'ed, *n of them), and an HDR frame's brightness
+ * into *bright (malloc'ed too). */
+static int measure_frames(const jm_ctx *ctx, frame_source *v, double **sharp, unsigned char **thumbs, double **bright, size_t *n)
 {
     const int threads = frame_threads(ctx), batch = frame_batch(threads);
     size_t cap = 256;
-    *sharp = malloc(cap * sizeof **sharp), *thumbs = malloc(cap * TW * TH), *n = 0;
-    int rc = *sharp && *thumbs ? JM_OK : jm_nomem(NULL), nb = 0;
+    *sharp = malloc(cap * sizeof **sharp), *thumbs = malloc(cap * TW * TH), *bright = malloc(cap * sizeof **bright), *n = 0;
+    int rc = *sharp && *thumbs && *bright ? JM_OK : jm_nomem(NULL), nb = 0;
     jm_image b[64];
+    double lb;
     bool got = false;
-    while (!rc && !(rc = jm_video_read(v, &b[nb], &got)) && got) {
+    while (!rc && !(rc = source_read(v, &b[nb], &lb, &got)) && got) {
         if (*n + (size_t)nb == (size_t)ctx->cfg.frames.max_frames) {
             rc = jm_fail(JM_ERR_INPUT, "%s: more than frames.max_frames = %zu video frames", ctx->input, *n + (size_t)nb);
             nb++; /* freed below */
@@ -182,12 +223,14 @@ static int measure_frames(const jm_ctx *ctx, jm_video *v, double **sharp, unsign
         }
         if (*n + (size_t)nb + 1 > cap) {
             cap *= 2;
-            double *ns = realloc(*sharp, cap * sizeof **sharp);
+            double *ns = realloc(*sharp, cap * sizeof **sharp), *nl = realloc(*bright, cap * sizeof **bright);
             unsigned char *nt = realloc(*thumbs, cap * TW * TH);
             if (ns) *sharp = ns;
+            if (nl) *bright = nl;
             if (nt) *thumbs = nt;
-            if (!ns || !nt) { nb++; rc = jm_nomem(NULL); break; }
+            if (!ns || !nt || !nl) { nb++; rc = jm_nomem(NULL); break; }
         }
+        (*bright)[*n + (size_t)nb] = lb;
         if (++nb < batch) continue;
         rc = measure_batch(b, nb, threads, *sharp + *n, *thumbs + *n * TW * TH);
         if ((*n + (size_t)nb) / 100 != *n / 100) jm_debug("frames: decoded %zu", *n + (size_t)nb);
@@ -198,14 +241,15 @@ static int measure_frames(const jm_ctx *ctx, jm_video *v, double **sharp, unsign
     return rc;
 }
 
-/* Pass 2: decodes the video again and writes the frames that sel marks (1: a frame, 2: a keyframe;
- * kept of them) into imgdir, each with its entry in frames: time from times (NULL: index / fps). */
+/* Pass 2: decodes the video again (an HDR one with this exposure) and writes the frames that sel
+ * marks (1: a frame, 2: a keyframe; kept of them) into imgdir, each with its entry in frames: time
+ * from times (NULL: index / fps). */
 static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const unsigned char *sel, size_t kept, const double *sharp,
-                        const double *times, json_t *frames)
+                        const double *times, int hdr, double exposure, json_t *frames)
 {
-    jm_video *v;
+    frame_source v;
     jm_video_info info;
-    int rc = jm_video_open(ctx->input, &v, &info), r;
+    int rc = source_open(ctx->input, hdr, exposure, &v, &info), r;
     if (rc) return rc;
     const int threads = frame_threads(ctx), batch = frame_batch(threads);
     jm_image b[64];
@@ -216,7 +260,7 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
     size_t out = 0;
     bool got = false;
     for (size_t i = 0; i < n && rc == JM_OK; i++) {
-        if ((r = jm_video_read(v, &b[nb], &got)) || !got) {
+        if ((r = source_read(&v, &b[nb], NULL, &got)) || !got) {
             rc = r ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
             break;
         }
@@ -240,7 +284,7 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
     if (!rc && nb) rc = write_batch(imgdir, b, names, nb, threads);
     for (int k = 0; rc && k < nb; k++) jm_image_free(&b[k]); /* a failed run writes nothing more */
     jm_progress_end(&pr);
-    jm_video_close(v);
+    source_close(&v);
     return rc;
 }
 
@@ -267,27 +311,49 @@ static int choose(const jm_ctx *ctx, size_t n, const double *sharp, const unsign
 
 static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, json_t *root)
 {
-    jm_video *v;
+    frame_source v;
     jm_video_info info;
-    int rc = jm_video_open(ctx->input, &v, &info);
+    int rc = source_open(ctx->input, 0, 1, &v, &info);
     if (rc) return rc;
     if (info.width > ctx->cfg.frames.max_dim || info.height > ctx->cfg.frames.max_dim) {
-        jm_video_close(v);
+        source_close(&v);
         return jm_fail(JM_ERR_INPUT, "%s: video is %dx%d, larger than frames.max_dim = %d", ctx->input, info.width,
                        info.height, ctx->cfg.frames.max_dim);
     }
     jm_stream_info st;
     if ((rc = probe_stream(ctx, &st))) {
-        jm_video_close(v);
+        source_close(&v);
         return rc;
     }
-    /* pass 1: sharpness and thumbnails of every frame */
+    if (st.hdr) { /* OpenCV would decode it as SDR, washed out */
+        const double fps = info.fps;
+        source_close(&v);
+        if ((rc = source_open(ctx->input, 1, 1, &v, &info))) {
+            jm_stream_info_free(&st);
+            return rc;
+        }
+        info.fps = fps;
+    }
+    /* pass 1: sharpness and thumbnails of every frame (an HDR one with its reference white at white) */
     size_t n = 0;
-    double *sharp = NULL;
+    double *sharp = NULL, *bright = NULL;
     unsigned char *thumbs = NULL;
-    int r = measure_frames(ctx, v, &sharp, &thumbs, &n);
+    int r = measure_frames(ctx, &v, &sharp, &thumbs, &bright, &n);
     if (!rc) rc = r;
-    jm_video_close(v);
+    source_close(&v);
+    double exposure = 1, level = 0;
+    if (!rc && st.hdr) {
+        exposure = hdr_exposure(bright, n, ctx->cfg.detect.specular_radiance, &level);
+        jm_info("frames: %s is HDR video (%s, transfer %s): decoded to linear light; bright surfaces at %.2f reference whites, "
+                "frames exposed %.3f (%s)",
+                ctx->input, st.pix_fmt, st.transfer, level, exposure, exposure < 1 ? "a highlight's outline on them below white" : "reference white at white");
+        json_t *h = json_object();
+        json_object_set_new(h, "transfer", json_string(st.transfer));
+        json_object_set_new(h, "bright_level", json_real(level));
+        json_object_set_new(h, "exposure", json_real(exposure));
+        json_object_set_new(root, "hdr", h);
+    }
+    free(bright);
     const int stamped = st.n == n;
     if (!rc && !stamped)
         jm_warn("frames: %s: the container lists %zu frames and %zu were decoded: frame times are index / fps (%.3f)", ctx->input, st.n, n,
@@ -301,7 +367,7 @@ static int frames_from_video(jm_ctx *ctx, const char *imgdir, json_t *frames, js
         if (!rc) jm_info("frames: %zu of %zu video frames, %zu of them keyframes for COLMAP", kept, n, keys);
         if (!rc && keys < 3) rc = jm_fail(JM_ERR_INPUT, "%s: only %zu distinct sharp frames (need 3)", ctx->input, keys);
     }
-    if (!rc) rc = write_chosen(ctx, imgdir, n, sel, kept, sharp, stamped ? st.times : NULL, frames);
+    if (!rc) rc = write_chosen(ctx, imgdir, n, sel, kept, sharp, stamped ? st.times : NULL, st.hdr, exposure, frames);
     json_object_set_new(root, "fps", json_real(info.fps));
     json_object_set_new(root, "times", json_string(stamped ? "stream" : "index/fps"));
     json_object_set_new(root, "pix_fmt", json_string(st.pix_fmt));

@@ -83,14 +83,27 @@ int jm_frames_file_source(const char *ws, char *src, size_t n, int *video)
     return JM_OK;
 }
 
-double jm_frames_file_focal_35mm(const char *ws)
+/* The number at frames.json's key (or key's member in object `in` when not NULL), 0 when absent or unreadable. */
+static double frames_number(const char *ws, const char *in, const char *key)
 {
     char p[4096];
     json_t *j = NULL;
     if (jm_ws_path(p, sizeof p, ws, FRAMES_FILE) || jm_json_load(p, &j)) return jm_clear_error(), 0;
-    double f = json_number_value(json_object_get(j, "focal_35mm"));
+    double f = json_number_value(json_object_get(in ? json_object_get(j, in) : j, key));
     json_decref(j);
+    return f;
+}
+
+double jm_frames_file_focal_35mm(const char *ws)
+{
+    const double f = frames_number(ws, NULL, "focal_35mm");
     return f > 0 ? f : 0;
+}
+
+double jm_frames_file_exposure(const char *ws)
+{
+    const double e = frames_number(ws, "hdr", "exposure");
+    return e > 0 ? e : 1;
 }
 
 int jm_frames_file_save(const char *ws, const json_t *root)

@@ -32,6 +32,10 @@ int jm_frames_file_source(const char *ws, char *src, size_t n, int *video);
  * the frames stage records from a phone's clip), 0 when it gave none or frames.json is unreadable. */
 double jm_frames_file_focal_35mm(const char *ws);
 
+/* An HDR video's frames' exposure ("hdr": {"exposure"}): WS/images holds its radiance in reference
+ * whites times this; 1 for SDR frames (or an unreadable frames.json). */
+double jm_frames_file_exposure(const char *ws);
+
 /* Writes frames.json atomically: `root` is the frames stage's record ("source", "kind", "frames":
  * [{"name", "source_index", ...}], and a video's stream fields). Does not take ownership. */
 int jm_frames_file_save(const char *ws, const json_t *root);
