@@ -206,9 +206,10 @@ static double percentile90(const unsigned *hist, size_t n)
     return v;
 }
 
-int jm_hdr_read(jm_hdr *h, double exposure, jm_image *frame, double *bright, bool *got)
+int jm_hdr_read(jm_hdr *h, double exposure, jm_image *frame, double *bright, float **linear, bool *got)
 {
     memset(frame, 0, sizeof *frame);
+    if (linear) *linear = NULL;
     int rc = decode_next(h, got);
     if (rc || !*got) return rc;
     *got = false;
@@ -216,6 +217,12 @@ int jm_hdr_read(jm_hdr *h, double exposure, jm_image *frame, double *bright, boo
     if ((!h->rgb || h->fr->format != h->format || w != h->width) && (rc = ycc_setup(h))) return rc;
     h->format = h->fr->format, h->width = w;
     if ((rc = jm_image_alloc(frame, turned ? ht : w, turned ? w : ht, 3))) return rc;
+    const size_t N = (size_t)w * ht;
+    float *lo = linear ? malloc(sizeof *lo * 3 * N) : NULL;
+    if (linear && !lo) {
+        jm_image_free(frame);
+        return jm_nomem(h->path);
+    }
     /* BT.2020 to BT.709 primaries, in linear light (ITU-R BT.2087) */
     static const float M[3][3] = {{1.660491f, -0.587641f, -0.072850f}, {-0.124550f, 1.132900f, -0.008349f}, {-0.018151f, -0.100579f, 1.118730f}};
     const ptrdiff_t S = (ptrdiff_t)frame->stride;
@@ -234,6 +241,7 @@ int jm_hdr_read(jm_hdr *h, double exposure, jm_image *frame, double *bright, boo
         rgb_row(h, y);
         const uint16_t *s = h->rgb;
         for (int x = 0; x < w; x++, s += 3, d += step) {
+            const size_t px = (size_t)((d - frame->data) / 3); /* the upright pixel (the frame's stride is 3 x its width) */
             float l[3] = {h->lin[s[0]], h->lin[s[1]], h->lin[s[2]]}, m = 0;
             for (int c = 0; c < 3; c++) {
                 float v = h->bt2020 ? M[c][0] * l[0] + M[c][1] * l[1] + M[c][2] * l[2] : l[c];
@@ -241,6 +249,7 @@ int jm_hdr_read(jm_hdr *h, double exposure, jm_image *frame, double *bright, boo
                 m = v > m ? v : m;
                 const float ev = v * e;
                 d[2 - c] = h->enc[ev < 1 ? (int)(ev * ENC_N + 0.5f) : ENC_N];
+                if (lo) lo[(size_t)(2 - c) * N + px] = v;
             }
             uint32_t bits;
             memcpy(&bits, &m, sizeof bits);
@@ -250,6 +259,7 @@ int jm_hdr_read(jm_hdr *h, double exposure, jm_image *frame, double *bright, boo
     }
     if (bright) *bright = percentile90(h->hist, (size_t)w * ht);
     h->decoded++;
+    if (linear) *linear = lo;
     *got = true;
     return JM_OK;
 }

@@ -20,10 +20,11 @@ typedef struct jm_hdr jm_hdr;
 int jm_hdr_open(const char *path, jm_hdr **h, jm_video_info *info);
 
 /* The next frame: its radiance times exposure, sRGB-encoded (clipped at 1) into *frame (allocated
- * here, BGR), and *bright (may be NULL) the 90th percentile of the frame's max(R, G, B) radiance in
+ * here, BGR), *bright (may be NULL) the 90th percentile of the frame's max(R, G, B) radiance in
  * reference whites, before the exposure (within 1 %): its bright surfaces, which highlights rarely
- * fill. *got is false at the end. */
-int jm_hdr_read(jm_hdr *h, double exposure, jm_image *frame, double *bright, bool *got);
+ * fill, and *linear (may be NULL; malloc'ed here) the radiance itself, not clipped: the planes B,
+ * G, R of the upright frame's pixels, one after the other. *got is false at the end. */
+int jm_hdr_read(jm_hdr *h, double exposure, jm_image *frame, double *bright, float **linear, bool *got);
 void jm_hdr_close(jm_hdr *h);
 
 #endif

@@ -6,6 +6,7 @@
 #include "testutil.h"
 
 #include "io/cv.h"
+#include "io/exr.h"
 #include "io/fs.h"
 #include "io/image.h"
 #include "io/srgb.h"
@@ -229,10 +230,12 @@ static void test_ten_bit(void **s)
  * up to 3 of them, above what SDR can hold. */
 #define HW 64
 #define HH 48
-static void patch_radiance(int px, int py, int f, double L[3])
+static void patch_radiance(int px, int py, int f, int pq, double L[3])
 {
     static const double grey[6] = {0.02, 0.1, 0.3, 0.7, 1.5, 3.0};
-    if (py < 3) { /* rows of greys, shifting with the frame */
+    if (px == 7 && py == 5) { /* a lamp's core: far above the frames' clip (HLG's signal ends at 3.77) */
+        L[0] = L[1] = L[2] = pq ? 20 : 3.7;
+    } else if (py < 3) { /* rows of greys, shifting with the frame */
         const double g = grey[(px + py + f) % 6];
         L[0] = L[1] = L[2] = g;
     } else { /* colours well inside BT.709 */
@@ -252,7 +255,7 @@ static void hdr_clip(const char *path, int pq, int frames)
         static double rgb[HH * HW * 3];
         static uint16_t yuv[HH * HW * 3 / 2];
         for (int y = 0; y < HH; y++)
-            for (int x = 0; x < HW; x++) patch_radiance(x / 8, y / 8, f, rgb + 3 * (y * HW + x));
+            for (int x = 0; x < HW; x++) patch_radiance(x / 8, y / 8, f, pq, rgb + 3 * (y * HW + x));
         jm_synth_hdr_yuv(rgb, HW, HH, pq, yuv);
         assert_int_equal(fwrite(yuv, sizeof yuv, 1, out), 1);
     }
@@ -268,8 +271,11 @@ static void hdr_clip(const char *path, int pq, int frames)
  * where 4:2:0 chroma mixes two patches) comes back within 1.5 % + 0.002 reference whites (the 8-bit
  * frames' steps) after the frames' exposure, which keeps a highlight's outline on the brightest
  * surfaces (3 reference whites here, 1/6 of the pixels) below white: the patches at 1.5 and 3
- * reference whites that SDR would clip keep their radiance. A portrait tag turns the frames as for
- * SDR. */
+ * reference whites that SDR would clip keep their radiance. A lamp's core beyond that clips in the
+ * 8-bit frames at 1 / exposure, and with export.exr_plate images_linear/ keeps it whole, 20
+ * reference whites (PQ) too, every patch within 2 % + 0.002 (a 10-bit PQ code is 1.1 % of
+ * radiance, and a channel adds chroma's step to luma's; HALF is within 0.05 %). A portrait tag
+ * turns the frames as for SDR. */
 static void test_hdr(void **s)
 {
     (void)s;
@@ -281,7 +287,8 @@ static void test_hdr(void **s)
         snprintf(ws, sizeof ws, "%s/w%d", tmp, pq);
         snprintf(wr, sizeof wr, "%s/wr%d", tmp, pq);
         hdr_clip(v, pq, 6);
-        assert_int_equal(frames_of(v, ws), 0);
+        snprintf(a, sizeof a, "run %s -o %s --until frames -q --set frames.duplicate_diff=0 --set export.exr_plate=true", v, ws);
+        assert_int_equal(jm_test_jolimas(tmp, NULL, a, err, sizeof err), 0);
         assert_string_equal(err, "");
         json_t *j = frames_json(ws), *h = json_object_get(j, "hdr"), *fr = json_object_get(j, "frames");
         assert_non_null(h);
@@ -290,29 +297,41 @@ static void test_hdr(void **s)
         assert_true(fabs(level - 3.0) < 0.01 * 3.0);
         assert_true(fabs(e * (level + 0.5) - 0.95) < 1e-9); /* a highlight's outline on the brightest patches at 0.95 of white */
         assert_int_equal(json_array_size(fr), 6);
-        double worst = 0;
+        double worst = 0, worst_lin = 0;
         for (int f = 0; f < 6; f++) {
-            char p[1024];
+            char p[1024], q[1024];
+            const char *name = json_string_value(json_object_get(json_array_get(fr, f), "name"));
             jm_image im;
-            snprintf(p, sizeof p, "%s/images/%s", ws, json_string_value(json_object_get(json_array_get(fr, f), "name")));
+            jm_exr_image lin;
+            snprintf(p, sizeof p, "%s/images/%s", ws, name);
+            snprintf(q, sizeof q, "%s/images_linear/%.*s.exr", ws, (int)(strrchr(name, '.') - name), name);
             assert_int_equal(jm_image_read(p, 3, 0, &im), 0);
+            assert_int_equal(jm_exr_read(q, 0, &lin), 0);
             assert_int_equal(im.width, HW);
             assert_int_equal(im.height, HH);
+            assert_int_equal(lin.width, HW);
+            assert_int_equal(lin.height, HH);
+            const float *ch[3] = {jm_exr_channel(&lin, "R"), jm_exr_channel(&lin, "G"), jm_exr_channel(&lin, "B")};
+            assert_true(ch[0] && ch[1] && ch[2]);
             for (int y = 0; y < HH; y++)
                 for (int x = 0; x < HW; x++) {
                     if (x % 8 < 2 || x % 8 > 5 || y % 8 < 2 || y % 8 > 5) continue;
                     double L[3];
-                    patch_radiance(x / 8, y / 8, f, L);
-                    for (int k = 0; k < 3; k++) {
-                        const double got = jm_srgb_to_linear(im.data[(size_t)y * im.stride + 3 * x + 2 - k]) / e;
-                        const double bad = fabs(got - L[k]) / (0.015 * L[k] + 0.002 / e);
+                    patch_radiance(x / 8, y / 8, f, pq, L);
+                    for (int k = 0; k < 3; k++) { /* the 8-bit frame clips at 1 / e, the linear one does not */
+                        const double got = jm_srgb_to_linear(im.data[(size_t)y * im.stride + 3 * x + 2 - k]) / e, want = fmin(L[k], 1 / e);
+                        const double bad = fabs(got - want) / (0.015 * want + 0.002 / e), bl = fabs(ch[k][y * HW + x] - L[k]) / (0.02 * L[k] + 0.002);
                         if (bad > worst) worst = bad;
+                        if (bl > worst_lin) worst_lin = bl;
                     }
                 }
             jm_image_free(&im);
+            jm_exr_free(&lin);
         }
-        print_message("%s: exposure %.4f, worst patch error %.2f of its tolerance\n", pq ? "PQ" : "HLG", e, worst);
+        print_message("%s: exposure %.4f, worst patch error %.2f of its tolerance (%.2f in images_linear/, the %g patch too)\n", pq ? "PQ" : "HLG", e,
+                      worst, worst_lin, pq ? 20 : 3.7);
         assert_true(worst <= 1);
+        assert_true(worst_lin <= 1);
         json_decref(j);
         /* the portrait copy: the same frames turned 90 degrees clockwise */
         snprintf(a, sizeof a, "-i %s -c copy -metadata:s:v:0 rotate=90", v);

@@ -26,6 +26,8 @@
 #include <string.h>
 #include <unistd.h>
 
+static const char *const bgr_names[3] = {"B", "G", "R"};
+
 /* sRGB 8-bit -> linear as HALF bits, one table for every pixel: an HDR video's frames divided by
  * their exposure (in reference whites, as decoded) */
 static uint16_t srgb_half[256];
@@ -204,11 +206,21 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     jm_exr_plane *pl = calloc((size_t)np, sizeof *pl);
     char (*names)[32] = calloc((size_t)np, sizeof *names), *lights = frame_lights_json(s, L, i);
     int rc = buf && soft && pl && names && lights ? JM_OK : jm_nomem(NULL);
-    static const char *const fixed[2] = {"detect.Y", "spec.Y"}, *const bgr[3] = {"B", "G", "R"};
+    /* an HDR video's plate: its radiance as the frames stage kept it, not clipped (images_linear/) */
+    jm_exr_image linear = {0};
+    const float *lin[3] = {NULL, NULL, NULL};
+    if (plate && !rc && !(rc = jm_ws_path(dir, sizeof dir, ctx->ws, "images_linear")))
+        rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".exr");
+    if (plate && !rc && jm_is_file(path) && !(rc = jm_exr_read(path, 0, &linear))) {
+        for (int c = 0; c < 3; c++) lin[c] = jm_exr_channel(&linear, bgr_names[c]);
+        if (linear.width != W || linear.height != H || !lin[0] || !lin[1] || !lin[2])
+            rc = jm_fail(JM_ERR_INPUT, "%s: not this frame's B, G, R at %dx%d", path, W, H);
+    }
+    static const char *const fixed[2] = {"detect.Y", "spec.Y"};
     for (int k = 0; k < np && !rc; k++) {
         if (k < 2) snprintf(names[k], sizeof names[k], "%s", fixed[k]);
         else if (k < 2 + L->n) snprintf(names[k], sizeof names[k], "light_%d.Y", k - 2);
-        else snprintf(names[k], sizeof names[k], "%s", bgr[k - 2 - L->n]);
+        else snprintf(names[k], sizeof names[k], "%s", bgr_names[k - 2 - L->n]);
         pl[k] = (jm_exr_plane){.name = names[k], .half = buf + (size_t)k * N};
     }
     const double fo = ctx->cfg.predict.soft_falloff;
@@ -242,7 +254,8 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
                 const unsigned char v = lm[l].data ? lm[l].data[p] : 0;
                 buf[(size_t)(2 + l) * N + p] = v == 255 ? one : v ? jm_exr_half((float)v / 255.0f) : 0;
             }
-            for (int c = 0; plate && c < 3; c++) buf[(size_t)(2 + L->n + c) * N + p] = srgb_half[img->data[3 * p + (size_t)c]];
+            for (int c = 0; plate && c < 3; c++)
+                buf[(size_t)(2 + L->n + c) * N + p] = lin[c] ? jm_exr_half(lin[c][p]) : srgb_half[img->data[3 * p + (size_t)c]];
         }
     jm_exr_attr at[10];
     int na = rc ? 0 : exr_attributes(s, i, lights, plane, at);
@@ -250,6 +263,7 @@ static int write_exr(const jm_ctx *ctx, const jm_scene *s, const jm_lights *L, s
     if (!rc) rc = jm_ws_stem_path(path, sizeof path, dir, f->name, ".exr");
     if (!rc) rc = jm_exr_write_window(path, W, H, b, pl, np, at, na, plate ? JM_EXR_PIZ : JM_EXR_RLE);
     free(buf), free(soft), free(pl), free(names), free(lights);
+    jm_exr_free(&linear);
     return rc;
 }
 
@@ -505,7 +519,13 @@ int jm_stage_export(jm_ctx *ctx)
     jm_export_formats fm;
     int rc = jm_export_formats_parse(ctx->cfg.export_.formats, &fm);
     if (rc) return rc;
-    srgb_lut_init(jm_frames_file_exposure(ctx->ws));
+    const double exposure = jm_frames_file_exposure(ctx->ws);
+    srgb_lut_init(exposure);
+    char lind[4096];
+    if (exposure != 1 && ctx->cfg.export_.exr && ctx->cfg.export_.exr_plate && !jm_ws_path(lind, sizeof lind, ctx->ws, "images_linear") && !jm_is_dir(lind))
+        jm_warn("export: the EXR plate is the 8-bit frames' radiance, clipped at %.2f reference whites: the frames stage kept no images_linear/ "
+                "(export.exr_plate was off when it ran; run again --from frames for the whole radiance)",
+                1 / exposure);
     jm_scene s;
     if ((rc = jm_scene_load(ctx->ws, 0, &s))) return rc;
     jm_lights L;

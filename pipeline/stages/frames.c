@@ -1,12 +1,14 @@
 #include "frames.h"
 
 #include "../../io/cv.h"
+#include "../../io/exr.h"
 #include "../../io/fs.h"
 #include "../../io/hdr.h"
 #include "../../io/json.h"
 #include "../../io/stream.h"
 #include "stages.h"
 #include "../workspace/frames_file.h"
+#include "../workspace/workspace.h"
 #include "../../core/log.h"
 #include "../../core/numeric.h"
 #include "../../core/status.h"
@@ -118,11 +120,13 @@ static int source_open(const char *path, int hdr, double exposure, frame_source 
     return hdr ? jm_hdr_open(path, &s->hdr, info) : jm_video_open(path, &s->cv, info);
 }
 
-/* The next frame into *f; an HDR frame's brightness (jm_hdr_read) into *bright when not NULL. */
-static int source_read(frame_source *s, jm_image *f, double *bright, bool *got)
+/* The next frame into *f; an HDR frame's brightness and radiance (jm_hdr_read) into *bright and
+ * *linear when not NULL (0 and NULL for SDR). */
+static int source_read(frame_source *s, jm_image *f, double *bright, float **linear, bool *got)
 {
     if (bright) *bright = 0;
-    return s->hdr ? jm_hdr_read(s->hdr, s->exposure, f, bright, got) : jm_video_read(s->cv, f, got);
+    if (linear) *linear = NULL;
+    return s->hdr ? jm_hdr_read(s->hdr, s->exposure, f, bright, linear, got) : jm_video_read(s->cv, f, got);
 }
 
 static void source_close(frame_source *s)
@@ -163,18 +167,31 @@ static double hdr_exposure(double *bright, size_t n, double specular_radiance, d
  * time cost it 20 % more: 4.2 -> 5.0 s). */
 #define ENCODE_BATCH 2
 
-/* The images of the batch b[0..nb-1] written (names[k] in imgdir) on `threads` threads; the first
- * failure in frame order is returned. */
-static int write_batch(const char *imgdir, jm_image *b, char (*names)[64], int nb, int threads)
+/* Frame k's radiance (planes B, G, R) as images_linear/<stem>.exr, HALF, PIZ: what the EXR's plate
+ * holds for an HDR video, unclipped. */
+static int write_linear(const char *lindir, const char *name, const jm_image *img, const float *lin)
+{
+    char path[4200];
+    const size_t N = (size_t)img->width * img->height;
+    const jm_exr_plane pl[3] = {{"B", lin, NULL}, {"G", lin + N, NULL}, {"R", lin + 2 * N, NULL}};
+    int rc = jm_ws_stem_path(path, sizeof path, lindir, name, ".exr");
+    return rc ? rc : jm_exr_write(path, img->width, img->height, pl, 3, NULL, 0, JM_EXR_PIZ);
+}
+
+/* The images of the batch b[0..nb-1] written (names[k] in imgdir, and lin[k] when not NULL into
+ * lindir) on `threads` threads; the first failure in frame order is returned. */
+static int write_batch(const char *imgdir, const char *lindir, jm_image *b, float **lin, char (*names)[64], int nb, int threads)
 {
     jm_outcome o[64];
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
     for (int k = 0; k < nb; k++) {
         char path[4096];
         int rc = jm_path_join(path, sizeof path, imgdir, names[k]);
-        jm_outcome_set(&o[k], rc ? rc : jm_image_write_quality(path, &b[k], JPEG_QUALITY));
+        if (!rc) rc = jm_image_write_quality(path, &b[k], JPEG_QUALITY);
+        if (!rc && lin[k]) rc = write_linear(lindir, names[k], &b[k], lin[k]);
+        jm_outcome_set(&o[k], rc);
     }
-    for (int k = 0; k < nb; k++) jm_image_free(&b[k]);
+    for (int k = 0; k < nb; k++) jm_image_free(&b[k]), free(lin[k]), lin[k] = NULL;
     return jm_outcome_raise(o, (size_t)nb, NULL);
 }
 
@@ -215,7 +232,7 @@ static int measure_frames(const jm_ctx *ctx, frame_source *v, double **sharp, un
     jm_image b[64];
     double lb;
     bool got = false;
-    while (!rc && !(rc = source_read(v, &b[nb], &lb, &got)) && got) {
+    while (!rc && !(rc = source_read(v, &b[nb], &lb, NULL, &got)) && got) {
         if (*n + (size_t)nb == (size_t)ctx->cfg.frames.max_frames) {
             rc = jm_fail(JM_ERR_INPUT, "%s: more than frames.max_frames = %zu video frames", ctx->input, *n + (size_t)nb);
             nb++; /* freed below */
@@ -251,8 +268,14 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
     jm_video_info info;
     int rc = source_open(ctx->input, hdr, exposure, &v, &info), r;
     if (rc) return rc;
-    const int threads = frame_threads(ctx), batch = frame_batch(threads);
+    const int threads = frame_threads(ctx), batch = frame_batch(threads), want_lin = hdr && ctx->cfg.export_.exr_plate;
+    char lindir[4096] = "";
+    if (want_lin && ((rc = jm_path_join(lindir, sizeof lindir, ctx->ws, "images_linear")) || (rc = jm_mkdir_p(lindir)))) {
+        source_close(&v);
+        return rc;
+    }
     jm_image b[64];
+    float *lin[64] = {NULL};
     char names[64][64];
     int nb = 0;
     jm_progress pr;
@@ -260,12 +283,12 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
     size_t out = 0;
     bool got = false;
     for (size_t i = 0; i < n && rc == JM_OK; i++) {
-        if ((r = source_read(&v, &b[nb], NULL, &got)) || !got) {
+        if ((r = source_read(&v, &b[nb], NULL, want_lin ? &lin[nb] : NULL, &got)) || !got) {
             rc = r ? r : jm_fail(JM_ERR_INPUT, "%s: frame %zu: video ended early on the second pass", ctx->input, i + 1);
             break;
         }
         if (!sel[i]) {
-            jm_image_free(&b[nb]);
+            jm_image_free(&b[nb]), free(lin[nb]), lin[nb] = NULL;
             continue;
         }
         snprintf(names[nb], sizeof names[nb], "frame_%06zu.%s", ++out, ctx->cfg.frames.video_images);
@@ -277,12 +300,12 @@ static int write_chosen(const jm_ctx *ctx, const char *imgdir, size_t n, const u
         json_object_set_new(fr, "key", json_boolean(sel[i] == 2));
         json_array_append_new(frames, fr);
         if (++nb == batch) {
-            rc = write_batch(imgdir, b, names, nb, threads);
+            rc = write_batch(imgdir, lindir, b, lin, names, nb, threads);
             for (; nb > 0; nb--) jm_progress_step(&pr);
         }
     }
-    if (!rc && nb) rc = write_batch(imgdir, b, names, nb, threads);
-    for (int k = 0; rc && k < nb; k++) jm_image_free(&b[k]); /* a failed run writes nothing more */
+    if (!rc && nb) rc = write_batch(imgdir, lindir, b, lin, names, nb, threads);
+    for (int k = 0; rc && k < nb; k++) jm_image_free(&b[k]), free(lin[k]); /* a failed run writes nothing more */
     jm_progress_end(&pr);
     source_close(&v);
     return rc;

@@ -11,7 +11,7 @@ JM_STAGES(ADAPT)
 static const char *const sect_frames = "frames", *const sect_sfm = "sfm,run.seed", *const sect_plane = "plane,run.seed",
                          *const sect_detect = "detect", *const sect_tracks = "tracks,quadrics,run.seed", *const sect_quadrics = "quadrics",
                          *const sect_predict = "predict", *const sect_export = "export";
-static const char *const out_frames[] = {"images", "frames.json", NULL};
+static const char *const out_frames[] = {"images", "images_linear", "frames.json", NULL};
 static const char *const out_sfm[] = {"sparse", "sfm", NULL};
 static const char *const out_plane[] = {"plane.json", NULL};
 static const char *const out_detect[] = {"detections.json", "detect", "plane_diffuse.exr", "plane_diffuse.png", NULL};
