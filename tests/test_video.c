@@ -111,6 +111,29 @@ static void test_stride(void **s)
     json_decref(j);
 }
 
+/* images/name of workspace wr is that of ws (w x h) turned 90 degrees clockwise, pixel for pixel:
+ * turned(x, y) = up(y, h - 1 - x). */
+static void assert_turned(const char *ws, const char *wr, const char *name, int w, int h)
+{
+    char p[1024], q[1024];
+    jm_image up, turned;
+    snprintf(p, sizeof p, "%s/images/%s", ws, name);
+    snprintf(q, sizeof q, "%s/images/%s", wr, name);
+    assert_int_equal(jm_image_read(p, 3, 0, &up), 0);
+    assert_int_equal(jm_image_read(q, 3, 0, &turned), 0);
+    assert_int_equal(up.width, w);
+    assert_int_equal(up.height, h);
+    assert_int_equal(turned.width, h);
+    assert_int_equal(turned.height, w);
+    long bad = 0;
+    for (int y = 0; y < turned.height; y++)
+        for (int x = 0; x < turned.width; x++)
+            for (int c = 0; c < 3; c++)
+                bad += turned.data[(size_t)y * turned.stride + 3 * x + c] != up.data[(size_t)(up.height - 1 - x) * up.stride + 3 * y + c];
+    assert_int_equal(bad, 0);
+    jm_image_free(&up), jm_image_free(&turned);
+}
+
 /* The same stream with a rotation tag (a remux: the same coded frames): the frames are the
  * untagged ones turned 90 degrees clockwise, exactly, with the same times. */
 static void test_rotated(void **s)
@@ -133,23 +156,7 @@ static void test_rotated(void **s)
     for (size_t i = 0; i < 20; i++) {
         const json_t *o = json_array_get(fr, i);
         assert_near(json_real_value(json_object_get(o, "time")), vfr_time((int)i), 1e-9);
-        char p[1024], q[1024];
-        jm_image up, turned;
-        snprintf(p, sizeof p, "%s/images/%s", ws, json_string_value(json_object_get(o, "name")));
-        snprintf(q, sizeof q, "%s/images/%s", wr, json_string_value(json_object_get(o, "name")));
-        assert_int_equal(jm_image_read(p, 3, 0, &up), 0);
-        assert_int_equal(jm_image_read(q, 3, 0, &turned), 0);
-        assert_int_equal(up.width, 320);
-        assert_int_equal(turned.width, 240);
-        assert_int_equal(turned.height, 320);
-        /* clockwise: turned(x, y) = up(y, H - 1 - x) */
-        long bad = 0;
-        for (int y = 0; y < turned.height; y++)
-            for (int x = 0; x < turned.width; x++)
-                for (int c = 0; c < 3; c++)
-                    bad += turned.data[(size_t)y * turned.stride + 3 * x + c] != up.data[(size_t)(up.height - 1 - x) * up.stride + 3 * y + c];
-        assert_int_equal(bad, 0);
-        jm_image_free(&up), jm_image_free(&turned);
+        assert_turned(ws, wr, json_string_value(json_object_get(o, "name")), 320, 240);
     }
     json_decref(j);
 }
@@ -339,21 +346,7 @@ static void test_hdr(void **s)
         assert_int_equal(frames_of(r, wr), 0);
         j = frames_json(wr);
         assert_int_equal((int)json_integer_value(json_object_get(j, "rotation")), 90);
-        char p[1024], q[1024];
-        jm_image up, turned;
-        snprintf(p, sizeof p, "%s/images/frame_000003.png", ws);
-        snprintf(q, sizeof q, "%s/images/frame_000003.png", wr);
-        assert_int_equal(jm_image_read(p, 3, 0, &up), 0);
-        assert_int_equal(jm_image_read(q, 3, 0, &turned), 0);
-        assert_int_equal(turned.width, HH);
-        assert_int_equal(turned.height, HW);
-        long diff = 0;
-        for (int y = 0; y < turned.height; y++)
-            for (int x = 0; x < turned.width; x++)
-                for (int c = 0; c < 3; c++)
-                    diff += turned.data[(size_t)y * turned.stride + 3 * x + c] != up.data[(size_t)(up.height - 1 - x) * up.stride + 3 * y + c];
-        assert_int_equal(diff, 0);
-        jm_image_free(&up), jm_image_free(&turned);
+        assert_turned(ws, wr, "frame_000003.png", HW, HH);
         json_decref(j);
     }
 }
